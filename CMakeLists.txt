@@ -1,0 +1,74 @@
+cmake_minimum_required(VERSION 3.25)
+project(evowalk VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(EVOWALK_WERROR "Treat compiler warnings as errors" OFF)
+option(EVOWALK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(EVOWALK_BUILD_TESTS "Build the test executables" ON)
+
+# Determinism: no fused multiply-add contraction, never -ffast-math.
+add_compile_options(-ffp-contract=off -fno-fast-math)
+if(EVOWALK_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(MPI REQUIRED COMPONENTS CXX)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+
+execute_process(COMMAND git rev-parse --short=12 HEAD
+                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE EVOWALK_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT EVOWALK_GIT_COMMIT)
+  set(EVOWALK_GIT_COMMIT "unknown")
+endif()
+
+set(EVOWALK_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion)
+if(EVOWALK_WERROR)
+  list(APPEND EVOWALK_WARNINGS -Werror)
+endif()
+
+add_library(evowalk_core STATIC
+  src/bench.cpp
+  src/cli.cpp
+  src/controller.cpp
+  src/episode.cpp
+  src/genome.cpp
+  src/h5.cpp
+  src/job.cpp
+  src/trajectory.cpp
+  src/walker.cpp
+)
+target_include_directories(evowalk_core PUBLIC src)
+target_compile_options(evowalk_core PRIVATE ${EVOWALK_WARNINGS})
+target_compile_definitions(evowalk_core PUBLIC
+  EVOWALK_VERSION="${PROJECT_VERSION}" EVOWALK_GIT_COMMIT="${EVOWALK_GIT_COMMIT}")
+# Bullet's headers are part of walker.hpp; the double-precision define must reach every user.
+target_link_libraries(evowalk_core
+  PUBLIC PkgConfig::BULLET Eigen3::Eigen OpenMP::OpenMP_CXX
+  PRIVATE MPI::MPI_CXX tomlplusplus::tomlplusplus hdf5::hdf5 CLI11::CLI11)
+target_include_directories(evowalk_core SYSTEM PUBLIC ${RANDOM123_INCLUDE_DIR})
+
+add_executable(evowalk src/main.cpp)
+target_compile_options(evowalk PRIVATE ${EVOWALK_WARNINGS})
+target_link_libraries(evowalk PRIVATE evowalk_core)
+
+if(EVOWALK_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,129 @@
+#include "bench.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <vector>
+
+#include "text.hpp"
+
+namespace evowalk {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+}
+
+// Settings whose episodes run exactly `steps` steps: no progress rule, an unreachable target.
+EvalSettings fixed_length(EvalSettings s, int steps) {
+  s.sim.max_time = steps * s.sim.timestep;
+  s.sim.progress_window = 0;
+  s.fitness.target_distance = 1e9;
+  return s;
+}
+
+double raw_rate(const EvalSettings& s, int steps) {
+  const auto start = std::chrono::steady_clock::now();
+  WalkerWorld world(s.walker, s.sim.solver_iterations, DriveMode::kBulletMotor);
+  for (int i = 0; i < steps; ++i) {
+    for (int j = 0; j < kJoints; ++j) world.set_bullet_motor_target(j, 0.0, s.sim.timestep);
+    world.step(s.sim.timestep);
+  }
+  return steps / seconds_since(start);
+}
+
+double eval_rate(const EvalSettings& s, const Genome& genome) {
+  const auto start = std::chrono::steady_clock::now();
+  const EvalResult r = evaluate(s, genome);
+  return static_cast<double>(r.steps) / seconds_since(start);
+}
+
+double batch_rate(const EvalSettings& s, const std::vector<Genome>& genomes, int threads) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto results = evaluate_batch(s, genomes, threads);
+  double steps = 0;
+  for (const auto& r : results) steps += static_cast<double>(r.steps);
+  return steps / seconds_since(start);
+}
+
+}  // namespace
+
+BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
+                      const BenchOptions& options) {
+  BenchReport report;
+  report.steps = options.steps;
+  report.threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const EvalSettings single = fixed_length(settings, options.steps);
+
+  // Raw and evaluated stepping alternate, so drifting machine load hits both alike.
+  std::vector<double> raw, eval, ratio, build;
+  eval_rate(single, genome);  // warm-up
+  for (int r = 0; r < options.repeats; ++r) {
+    raw.push_back(raw_rate(single, options.steps));
+    eval.push_back(eval_rate(single, genome));
+    ratio.push_back(eval.back() / raw.back());
+    constexpr int kWorlds = 200;
+    const auto start = std::chrono::steady_clock::now();
+    for (int w = 0; w < kWorlds; ++w) {
+      WalkerWorld world(settings.walker, settings.sim.solver_iterations);
+    }
+    build.push_back(seconds_since(start) / kWorlds * 1e6);
+  }
+  report.raw_steps_per_s = median(raw);
+  report.eval_steps_per_s = median(eval);
+  report.eval_over_raw = median(ratio);
+  report.construction_us = median(build);
+  const double episode_us = 5.0 / settings.sim.timestep / report.eval_steps_per_s * 1e6;
+  report.construction_share = report.construction_us / episode_us;
+
+  const EvalSettings batch = fixed_length(settings, options.batch_steps);
+  std::vector<Genome> genomes;
+  for (int k = 0; k < options.batch; ++k) {
+    RandomStream stream(0, 0, 0, static_cast<std::uint64_t>(k), Purpose::kTest);
+    genomes.push_back(random_genome(settings.genes, stream));
+  }
+  std::vector<double> one, many;
+  for (int r = 0; r < std::max(3, options.repeats / 2); ++r) {
+    one.push_back(batch_rate(batch, genomes, 1));
+    many.push_back(batch_rate(batch, genomes, report.threads));
+  }
+  report.batch_1_thread = median(one);
+  report.batch_n_threads = median(many);
+  report.efficiency = report.batch_n_threads / (report.threads * report.batch_1_thread);
+  return report;
+}
+
+std::string format_bench(const BenchReport& r, bool json) {
+  if (json) {
+    return cat(
+        "{\"steps\":", r.steps, ",\"threads\":", r.threads,
+        ",\"raw_steps_per_s\":", r.raw_steps_per_s, ",\"eval_steps_per_s\":", r.eval_steps_per_s,
+        ",\"eval_over_raw\":", r.eval_over_raw, ",\"construction_us\":", r.construction_us,
+        ",\"construction_share\":", r.construction_share, ",\"batch_1_thread\":", r.batch_1_thread,
+        ",\"batch_n_threads\":", r.batch_n_threads, ",\"efficiency\":", r.efficiency, "}\n");
+  }
+  char buf[1024];
+  std::snprintf(buf, sizeof buf,
+                "evowalk bench (%d steps per world, medians)\n"
+                "  raw Bullet stepping          %10.0f steps/s\n"
+                "  evaluation (controller etc.) %10.0f steps/s\n"
+                "  evaluation / raw             %10.3f\n"
+                "  world construction           %10.1f us  (%.3f%% of a 5 s episode)\n"
+                "  batch, 1 thread              %10.0f steps/s\n"
+                "  batch, %d threads             %10.0f steps/s\n"
+                "  parallel efficiency          %10.3f\n",
+                r.steps, r.raw_steps_per_s, r.eval_steps_per_s, r.eval_over_raw, r.construction_us,
+                100 * r.construction_share, r.batch_1_thread, r.threads, r.batch_n_threads,
+                r.efficiency);
+  return buf;
+}
+
+}  // namespace evowalk

@@ -1,0 +1,37 @@
+#pragma once
+
+#include <string>
+
+#include "episode.hpp"
+
+namespace evowalk {
+
+struct BenchOptions {
+  int steps = 4800;  // steps per single-world measurement
+  int repeats = 7;   // measurements per figure; the median is reported
+  int batch = 32;    // genomes per throughput measurement
+  int batch_steps = 1200;
+  int threads = 0;  // 0: all OpenMP threads
+};
+
+// Figures of `evowalk bench`; rates are steps per second, medians over the repeats.
+struct BenchReport {
+  int steps = 0;
+  int threads = 0;
+  double raw_steps_per_s = 0;     // Bullet stepping, constant targets held by Bullet's motors
+  double eval_steps_per_s = 0;    // evaluate(): controller, drives, metrics, termination checks
+  double eval_over_raw = 0;       // median of the paired ratios
+  double construction_us = 0;     // building and destroying one world
+  double construction_share = 0;  // of a 5 s episode at the evaluation rate
+  double batch_1_thread = 0;      // steps/s evaluating a batch with one thread
+  double batch_n_threads = 0;     // ... and with `threads` threads
+  double efficiency = 0;          // batch_n_threads / (threads * batch_1_thread)
+};
+
+// Measures the figures above for `genome` in the world of `settings`.
+BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
+                      const BenchOptions& options);
+
+std::string format_bench(const BenchReport& report, bool json);
+
+}  // namespace evowalk

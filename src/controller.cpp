@@ -1,0 +1,234 @@
+#include "controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "check.hpp"
+
+namespace evowalk {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+struct GeneDefault {
+  const char* name;
+  const char* unit;
+  double lower;
+  double upper;
+};
+
+// A joint's spring and damper are bounded to what the torque limit and timestep can express.
+constexpr double kMaxSpring = 5000.0;
+constexpr double kMaxDamper = 500.0;
+
+std::vector<GeneDefault> seed_defaults() {
+  return {
+      {"shoulder_spring", "N m/rad", 10, 1000},
+      {"shoulder_damper", "N m s/rad", 0.5, 100},
+      {"shoulder_front", "deg", -60, -5},
+      {"shoulder_back", "deg", 5, 60},
+      {"shoulder_middle", "deg", -20, 20},
+      {"elbow_spring", "N m/rad", 10, 1000},
+      {"elbow_damper", "N m s/rad", 0.5, 100},
+      {"elbow_front", "deg", -110, -20},
+      {"elbow_back", "deg", -20, 5},
+      {"leg_time", "s", 0.2, 2.5},
+  };
+}
+
+class SeedController final : public Controller {
+ public:
+  SeedController(const ControllerConfig& config, const Genome& g)
+      : tolerance_(config.reach_tolerance * kDegToRad),
+        shoulder_{g[seed_gene::kShoulderFront] * kDegToRad, g[seed_gene::kShoulderBack] * kDegToRad,
+                  g[seed_gene::kShoulderMiddle] * kDegToRad},
+        elbow_bent_(g[seed_gene::kElbowFront] * kDegToRad),
+        elbow_straight_(g[seed_gene::kElbowBack] * kDegToRad),
+        shoulder_gains_{g[seed_gene::kShoulderSpring], g[seed_gene::kShoulderDamper]},
+        elbow_gains_{g[seed_gene::kElbowSpring], g[seed_gene::kElbowDamper]},
+        leg_time_(g[seed_gene::kLegTime]) {
+    for (int i = 0; i < kLegs; ++i) {
+      order_[static_cast<std::size_t>(i)] = static_cast<int>(g[seed_gene::kLegOrder + i]);
+    }
+    phases_.fill(LegPhase::kRest);
+  }
+
+  void update(double t, const std::array<double, kJoints>& angles,
+              std::array<JointDrive, kJoints>& drives) override {
+    // Outer machine: each leg in turn gets leg_time seconds, cycling through the order forever.
+    const auto turn = static_cast<long long>(std::floor(t / leg_time_));
+    const int leg = order_[static_cast<std::size_t>(turn % kLegs)];
+    if (leg != active_) {
+      if (active_ >= 0) phases_[static_cast<std::size_t>(active_)] = LegPhase::kRest;
+      active_ = leg;
+      phases_[static_cast<std::size_t>(leg)] = LegPhase::kLift;
+    }
+    // Inner machine of the active leg: each state ends when its target is reached.
+    auto& phase = phases_[static_cast<std::size_t>(leg)];
+    const double shoulder = angles[static_cast<std::size_t>(2 * leg)];
+    const double elbow = angles[static_cast<std::size_t>(2 * leg + 1)];
+    auto reached = [&](double angle, double target) {
+      return std::abs(angle - target) <= tolerance_;
+    };
+    switch (phase) {
+      case LegPhase::kLift:
+        if (reached(shoulder, shoulder_.back)) phase = LegPhase::kSwing;
+        break;
+      case LegPhase::kSwing:
+        // The elbow may straighten only once the shoulder has reached the front position.
+        if (reached(shoulder, shoulder_.front)) phase = LegPhase::kStraighten;
+        break;
+      case LegPhase::kStraighten:
+        if (reached(elbow, elbow_straight_)) phase = LegPhase::kPullBack;
+        break;
+      case LegPhase::kPullBack:
+        if (reached(shoulder, shoulder_.middle)) phase = LegPhase::kRest;
+        break;
+      case LegPhase::kRest:
+        break;
+    }
+    for (int l = 0; l < kLegs; ++l) {
+      double shoulder_target = shoulder_.middle;
+      double elbow_target = elbow_straight_;
+      switch (phases_[static_cast<std::size_t>(l)]) {
+        case LegPhase::kLift:
+          shoulder_target = shoulder_.back;
+          elbow_target = elbow_bent_;
+          break;
+        case LegPhase::kSwing:
+          shoulder_target = shoulder_.front;
+          elbow_target = elbow_bent_;
+          break;
+        case LegPhase::kStraighten:
+          shoulder_target = shoulder_.front;
+          break;
+        case LegPhase::kPullBack:
+        case LegPhase::kRest:
+          break;
+      }
+      drives[static_cast<std::size_t>(2 * l)] = {shoulder_target, shoulder_gains_[0],
+                                                 shoulder_gains_[1]};
+      drives[static_cast<std::size_t>(2 * l + 1)] = {elbow_target, elbow_gains_[0],
+                                                     elbow_gains_[1]};
+    }
+  }
+
+  int active_leg() const override { return active_; }
+  LegPhase phase(int leg) const override { return phases_[static_cast<std::size_t>(leg)]; }
+
+ private:
+  struct ShoulderTargets {
+    double front, back, middle;
+  };
+  double tolerance_;
+  ShoulderTargets shoulder_;
+  double elbow_bent_;
+  double elbow_straight_;
+  std::array<double, 2> shoulder_gains_;
+  std::array<double, 2> elbow_gains_;
+  double leg_time_;
+  std::array<int, kLegs> order_{};
+  std::array<LegPhase, kLegs> phases_{};
+  int active_ = -1;
+};
+
+// One oscillator per joint, target = offset + amplitude sin(2 pi f t + phase).
+class SineController final : public Controller {
+ public:
+  SineController(const ControllerConfig& config, const Genome& g)
+      : spring_(config.sine_spring), damper_(config.sine_damper) {
+    for (std::size_t j = 0; j < kJoints; ++j) {
+      amplitude_[j] = g[3 * j] * kDegToRad;
+      offset_[j] = g[3 * j + 1] * kDegToRad;
+      phase_[j] = g[3 * j + 2] * kDegToRad;
+    }
+    omega_ = 2 * std::numbers::pi * g[3 * kJoints];
+  }
+
+  void update(double t, const std::array<double, kJoints>& /*angles*/,
+              std::array<JointDrive, kJoints>& drives) override {
+    for (std::size_t j = 0; j < kJoints; ++j) {
+      drives[j] = {offset_[j] + amplitude_[j] * std::sin(omega_ * t + phase_[j]), spring_, damper_};
+    }
+  }
+
+ private:
+  double spring_;
+  double damper_;
+  double omega_ = 0;
+  std::array<double, kJoints> amplitude_{};
+  std::array<double, kJoints> offset_{};
+  std::array<double, kJoints> phase_{};
+};
+
+}  // namespace
+
+const char* controller_kind_name(ControllerKind kind) {
+  return kind == ControllerKind::kSeed ? "seed" : "sine";
+}
+
+GeneSpec default_gene_spec(ControllerKind kind, const WalkerSpec& walker,
+                           std::vector<std::array<double, 2>>* admissible) {
+  GeneSpec spec;
+  std::vector<std::array<double, 2>> bounds;
+  const auto& sh = walker.shoulder_limits;
+  const auto& el = walker.elbow_limits;
+  if (kind == ControllerKind::kSeed) {
+    for (const auto& d : seed_defaults()) spec.genes.push_back({d.name, d.unit, d.lower, d.upper});
+    bounds = {{0, kMaxSpring}, {0, kMaxDamper}, {sh[0], sh[1]}, {sh[0], sh[1]}, {sh[0], sh[1]},
+              {0, kMaxSpring}, {0, kMaxDamper}, {el[0], el[1]}, {el[0], el[1]}, {0.01, 60.0}};
+    for (int i = 0; i < kLegs; ++i) {
+      spec.genes.push_back({"leg_order_" + std::to_string(i), "leg", 0, kLegs - 1});
+      bounds.push_back({0, kLegs - 1});
+    }
+    spec.blocks.push_back({seed_gene::kLegOrder, kLegs, "leg_order"});
+  } else {
+    for (int j = 0; j < kJoints; ++j) {
+      const std::string joint = joint_name(j);
+      const bool shoulder = j % 2 == 0;
+      const auto& lim = shoulder ? sh : el;
+      spec.genes.push_back({joint + "_amplitude", "deg", 0, shoulder ? 45.0 : 60.0});
+      spec.genes.push_back(
+          {joint + "_offset", "deg", shoulder ? -20.0 : -90.0, shoulder ? 20.0 : 0.0});
+      spec.genes.push_back({joint + "_phase", "deg", 0, 360});
+      bounds.push_back({0, lim[1] - lim[0]});
+      bounds.push_back({lim[0], lim[1]});
+      bounds.push_back({-720, 720});
+    }
+    spec.genes.push_back({"frequency", "Hz", 0.25, 3.0});
+    bounds.push_back({0.01, 20.0});
+  }
+  // Default ranges never exceed the admissible ones, whatever the walker's joint limits.
+  for (std::size_t k = 0; k < spec.genes.size(); ++k) {
+    auto& gene = spec.genes[k];
+    gene.lower = std::clamp(gene.lower, bounds[k][0], bounds[k][1]);
+    gene.upper = std::clamp(gene.upper, bounds[k][0], bounds[k][1]);
+  }
+  if (admissible != nullptr) *admissible = std::move(bounds);
+  return spec;
+}
+
+GeneSpec gene_spec(const ControllerConfig& config, const WalkerSpec& walker) {
+  GeneSpec spec = default_gene_spec(config.kind, walker);
+  for (const auto& [name, range] : config.ranges) {
+    const int k = spec.find(name);
+    EVOWALK_CHECK(k >= 0);
+    spec.genes[static_cast<std::size_t>(k)].lower = range[0];
+    spec.genes[static_cast<std::size_t>(k)].upper = range[1];
+  }
+  return spec;
+}
+
+Genome seed_default_genome() { return {500, 80, -30, 40, 0, 500, 25, -80, 1, 1.2, 0, 1, 2, 3}; }
+
+std::unique_ptr<Controller> make_controller(const ControllerConfig& config, const Genome& genome) {
+  if (config.kind == ControllerKind::kSeed) {
+    EVOWALK_CHECK(genome.size() == seed_gene::kCount);
+    return std::make_unique<SeedController>(config, genome);
+  }
+  EVOWALK_CHECK(genome.size() == 3 * kJoints + 1);
+  return std::make_unique<SineController>(config, genome);
+}
+
+}  // namespace evowalk

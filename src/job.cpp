@@ -1,0 +1,305 @@
+#include "job.hpp"
+
+#include <toml++/toml.h>
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <set>
+#include <sstream>
+#include <vector>
+
+#include "error.hpp"
+#include "text.hpp"
+
+namespace evowalk {
+namespace {
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+// "; did you mean 'x'?" for the nearest of `known`, if it is near enough to be a typo.
+std::string suggestion(std::string_view key, const std::vector<std::string>& known) {
+  std::string best;
+  std::size_t best_distance = std::max<std::size_t>(3, key.size() / 3) + 1;
+  for (const auto& k : known) {
+    const std::size_t d = edit_distance(key, k);
+    if (d < best_distance) {
+      best_distance = d;
+      best = k;
+    }
+  }
+  return best.empty() ? "" : cat("; did you mean '", best, "'?");
+}
+
+// Reads one TOML table, key by key, and reports every key it was not asked for as unknown.
+class TableReader {
+ public:
+  TableReader(const toml::table* table, std::string prefix, std::string_view source)
+      : table_(table), prefix_(std::move(prefix)), source_(source) {}
+
+  [[noreturn]] void fail(const toml::node* node, std::string_view key,
+                         std::string_view message) const {
+    std::string where(source_);
+    if (node != nullptr && node->source().begin.line > 0) {
+      where = cat(where, ":", node->source().begin.line, ":", node->source().begin.column);
+    }
+    throw InputError(cat(where, ": ", prefix_, key, ": ", message));
+  }
+
+  const toml::node* get(std::string_view key) {
+    known_.emplace_back(key);
+    return table_ == nullptr ? nullptr : table_->get(key);
+  }
+
+  double number(std::string_view key, double fallback, double lo, double hi) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return fallback;
+    return checked_number(node, key, lo, hi);
+  }
+
+  int integer(std::string_view key, int fallback, int lo, int hi) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return fallback;
+    const auto value = node->value_exact<std::int64_t>();
+    if (!value || *value < lo || *value > hi) {
+      fail(node, key, cat("expected an integer in [", lo, ", ", hi, "], got ", describe(*node)));
+    }
+    return static_cast<int>(*value);
+  }
+
+  template <std::size_t N>
+  std::array<double, N> numbers(std::string_view key, std::array<double, N> fallback, double lo,
+                                double hi) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return fallback;
+    return checked_numbers<N>(node, key, lo, hi);
+  }
+
+  std::string choice(std::string_view key, std::string fallback,
+                     std::initializer_list<std::string_view> allowed) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return fallback;
+    std::string options;
+    for (auto a : allowed) options += cat(options.empty() ? "" : ", ", "'", a, "'");
+    const auto value = node->value_exact<std::string>();
+    if (!value || std::find(allowed.begin(), allowed.end(), *value) == allowed.end()) {
+      fail(node, key, cat("expected one of ", options, ", got ", describe(*node)));
+    }
+    return *value;
+  }
+
+  const toml::table* table(std::string_view key) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return nullptr;
+    if (!node->is_table()) fail(node, key, cat("expected a table, got ", describe(*node)));
+    return node->as_table();
+  }
+
+  double checked_number(const toml::node* node, std::string_view key, double lo, double hi) const {
+    const auto value = node->is_number() ? node->value<double>() : std::nullopt;
+    if (!value || !std::isfinite(*value) || *value < lo || *value > hi) {
+      fail(node, key, cat("expected a number in [", lo, ", ", hi, "], got ", describe(*node)));
+    }
+    return *value;
+  }
+
+  template <std::size_t N>
+  std::array<double, N> checked_numbers(const toml::node* node, std::string_view key, double lo,
+                                        double hi) const {
+    const toml::array* array = node->as_array();
+    if (array == nullptr || array->size() != N) {
+      fail(node, key, cat("expected an array of ", N, " numbers, got ", describe(*node)));
+    }
+    std::array<double, N> out{};
+    for (std::size_t i = 0; i < N; ++i) {
+      out[i] = checked_number(array->get(i), cat(key, "[", i, "]"), lo, hi);
+    }
+    return out;
+  }
+
+  // Throws for the first key of the table that no reader asked for.
+  void finish() const {
+    if (table_ == nullptr) return;
+    for (auto&& [key, node] : *table_) {
+      if (std::find(known_.begin(), known_.end(), key.str()) == known_.end()) {
+        fail(&node, key.str(), cat("unknown key", suggestion(key.str(), known_)));
+      }
+    }
+  }
+
+  static std::string describe(const toml::node& node) {
+    std::ostringstream out;
+    if (node.is_string()) {
+      out << "the string \"" << *node.value<std::string>() << "\"";
+    } else if (node.is_table()) {
+      out << "a table";
+    } else if (node.is_array()) {
+      out << "an array of " << node.as_array()->size();
+    } else {
+      node.visit([&](auto&& v) { out << v; });
+    }
+    return out.str();
+  }
+
+ private:
+  const toml::table* table_;
+  std::string prefix_;
+  std::string_view source_;
+  std::vector<std::string> known_;
+};
+
+SimConfig read_sim(TableReader r) {
+  SimConfig s;
+  s.timestep = r.number("timestep", s.timestep, 1e-5, 0.05);
+  s.solver_iterations = r.integer("solver_iterations", s.solver_iterations, 1, 1000);
+  s.max_time = r.number("max_time", s.max_time, 0.01, 1e6);
+  s.progress_window = r.number("progress_window", s.progress_window, 0, 1e6);
+  s.progress_min = r.number("progress_min", s.progress_min, -1e3, 1e3);
+  s.blowup_speed = r.number("blowup_speed", s.blowup_speed, 1, 1e6);
+  if (s.progress_window > 0 && s.progress_window < s.timestep) {
+    r.fail(r.get("progress_window"), "progress_window",
+           cat("must be 0 (off) or at least one timestep (", s.timestep, " s)"));
+  }
+  r.finish();
+  return s;
+}
+
+FitnessConfig read_fitness(TableReader r) {
+  FitnessConfig f;
+  f.target_distance = r.number("target_distance", f.target_distance, 1e-3, 1e6);
+  f.speed_cap = r.number("speed_cap", f.speed_cap, 1e-6, 1e3);
+  f.distance_weight = r.number("distance_weight", f.distance_weight, 0, 1e3);
+  f.speed_weight = r.number("speed_weight", f.speed_weight, 0, 1e3);
+  if (f.distance_weight + f.speed_weight <= 0) {
+    r.fail(r.get("speed_weight"), "speed_weight",
+           "distance_weight and speed_weight must not both be 0");
+  }
+  r.finish();
+  return f;
+}
+
+WalkerSpec read_walker(TableReader r) {
+  WalkerSpec w;
+  constexpr double kMinLength = 1e-3;
+  constexpr double kMaxLength = 100;
+  constexpr double kMinMass = 1e-3;
+  constexpr double kMaxMass = 1e4;
+  w.body_size = r.numbers<3>("body_size", w.body_size, kMinLength, kMaxLength);
+  w.body_mass = r.number("body_mass", w.body_mass, kMinMass, kMaxMass);
+  w.head_radius = r.number("head_radius", w.head_radius, kMinLength, kMaxLength);
+  w.head_length = r.number("head_length", w.head_length, 0, kMaxLength);
+  w.head_mass = r.number("head_mass", w.head_mass, kMinMass, kMaxMass);
+  w.upper_leg_length = r.number("upper_leg_length", w.upper_leg_length, kMinLength, kMaxLength);
+  w.upper_leg_width = r.number("upper_leg_width", w.upper_leg_width, kMinLength, kMaxLength);
+  w.upper_leg_mass = r.number("upper_leg_mass", w.upper_leg_mass, kMinMass, kMaxMass);
+  w.lower_leg_length = r.number("lower_leg_length", w.lower_leg_length, kMinLength, kMaxLength);
+  w.lower_leg_width = r.number("lower_leg_width", w.lower_leg_width, kMinLength, kMaxLength);
+  w.lower_leg_mass = r.number("lower_leg_mass", w.lower_leg_mass, kMinMass, kMaxMass);
+  w.leg_attach = r.numbers<3>("leg_attach", w.leg_attach, -kMaxLength, kMaxLength);
+  for (const char* key : {"shoulder_limits", "elbow_limits"}) {
+    auto& limits = std::string_view(key) == "shoulder_limits" ? w.shoulder_limits : w.elbow_limits;
+    limits = r.numbers<2>(key, limits, -170, 170);
+    if (!(limits[0] <= 0 && 0 <= limits[1] && limits[0] < limits[1])) {
+      r.fail(r.get(key), key,
+             cat("expected [lower, upper] degrees with lower <= 0 <= upper and lower < upper "
+                 "(0 is the straight start pose), got [",
+                 limits[0], ", ", limits[1], "]"));
+    }
+  }
+  w.torque_limit = r.number("torque_limit", w.torque_limit, 1e-3, 1e6);
+  w.ground_friction = r.number("ground_friction", w.ground_friction, 0, 100);
+  w.leg_friction = r.number("leg_friction", w.leg_friction, 0, 100);
+  w.body_friction = r.number("body_friction", w.body_friction, 0, 100);
+  r.finish();
+  return w;
+}
+
+ControllerConfig read_controller(TableReader r, const WalkerSpec& walker, std::string_view source) {
+  ControllerConfig c;
+  c.kind = r.choice("kind", "seed", {"seed", "sine"}) == "seed" ? ControllerKind::kSeed
+                                                                : ControllerKind::kSine;
+  c.reach_tolerance = r.number("reach_tolerance", c.reach_tolerance, 0.01, 90);
+  c.sine_spring = r.number("sine_spring", c.sine_spring, 0, 1e5);
+  c.sine_damper = r.number("sine_damper", c.sine_damper, 0, 1e4);
+  if (c.sine_spring + c.sine_damper <= 0) {
+    r.fail(r.get("sine_damper"), "sine_damper", "sine_spring and sine_damper must not both be 0");
+  }
+  if (const toml::table* ranges = r.table("ranges")) {
+    std::vector<std::array<double, 2>> admissible;
+    const GeneSpec spec = default_gene_spec(c.kind, walker, &admissible);
+    std::vector<std::string> names;
+    for (const auto& g : spec.genes) names.push_back(g.name);
+    TableReader rr(ranges, "controller.ranges.", source);
+    for (auto&& [key, node] : *ranges) {
+      const int k = spec.find(key.str());
+      if (k < 0) {
+        rr.fail(&node, key.str(),
+                cat("no such gene for controller kind '", controller_kind_name(c.kind), "'",
+                    suggestion(key.str(), names)));
+      }
+      if (spec.block_of(k) != nullptr) {
+        rr.fail(&node, key.str(), "is part of a permutation block, whose range is fixed");
+      }
+      const auto& bounds = admissible[static_cast<std::size_t>(k)];
+      const auto range = rr.checked_numbers<2>(&node, key.str(), bounds[0], bounds[1]);
+      if (range[0] > range[1]) {
+        rr.fail(&node, key.str(),
+                cat("expected [lower, upper] with lower <= upper, got [", range[0], ", ", range[1],
+                    "]"));
+      }
+      c.ranges[std::string(key.str())] = range;
+    }
+  }
+  r.finish();
+  return c;
+}
+
+}  // namespace
+
+Job parse_job(std::string_view text, std::string_view source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& where = e.source().begin;
+    throw InputError(
+        cat(source, ":", where.line, ":", where.column, ": not valid TOML: ", e.description()));
+  }
+  Job job;
+  job.path = std::string(source);
+  job.text = std::string(text);
+  TableReader top(&root, "", source);
+  // The walker comes first: the controller's admissible gene ranges depend on its joint limits.
+  job.eval.walker = read_walker(TableReader(top.table("walker"), "walker.", source));
+  job.eval.sim = read_sim(TableReader(top.table("sim"), "sim.", source));
+  job.eval.fitness = read_fitness(TableReader(top.table("fitness"), "fitness.", source));
+  job.eval.controller = read_controller(TableReader(top.table("controller"), "controller.", source),
+                                        job.eval.walker, source);
+  top.finish();
+  job.eval.genes = gene_spec(job.eval.controller, job.eval.walker);
+  return job;
+}
+
+Job load_job(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(cat(path, ": cannot open the job file"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(cat(path, ": cannot read the job file"));
+  return parse_job(text.str(), path);
+}
+
+}  // namespace evowalk

@@ -1,0 +1,35 @@
+#pragma once
+
+#include <charconv>
+#include <concepts>
+#include <string>
+#include <string_view>
+
+namespace evowalk {
+
+// Shortest text that reads back as exactly `v` ("0.1", "1e-05", "inf", "nan").
+inline std::string to_text(double v) {
+  char buf[32];
+  const auto result = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, result.ptr);
+}
+
+inline std::string to_text(std::string_view s) { return std::string(s); }
+inline std::string to_text(const char* s) { return std::string(s); }
+inline std::string to_text(const std::string& s) { return s; }
+inline std::string to_text(char c) { return std::string(1, c); }
+inline std::string to_text(bool b) { return b ? "true" : "false"; }
+template <std::integral T>
+requires(!std::same_as<T, bool> && !std::same_as<T, char>) std::string to_text(T v) {
+  return std::to_string(v);
+}
+
+// Concatenates the text of every argument: cat("gene ", 3, " is ", 0.5).
+template <typename... Args>
+std::string cat(const Args&... args) {
+  std::string out;
+  (out += ... += to_text(args));
+  return out;
+}
+
+}  // namespace evowalk

@@ -1,0 +1,90 @@
+#include "trajectory.hpp"
+
+#include <cstdio>
+#include <stdexcept>
+
+#include "h5.hpp"
+#include "text.hpp"
+
+namespace evowalk {
+
+void TrajectoryRecorder::on_step(const StepView& view) {
+  if (view.step % every_ != 0) return;
+  step_.push_back(view.step);
+  time_.push_back(view.time);
+  for (int b = 0; b < kBodies; ++b) {
+    const btTransform& t = view.world.body(b).getWorldTransform();
+    const btVector3& p = t.getOrigin();
+    const btQuaternion q = t.getRotation();
+    position_.insert(position_.end(), {p.x(), p.y(), p.z()});
+    orientation_.insert(orientation_.end(), {q.x(), q.y(), q.z(), q.w()});
+  }
+  joint_angle_.insert(joint_angle_.end(), view.angles.begin(), view.angles.end());
+  joint_torque_.insert(joint_torque_.end(), view.torques.begin(), view.torques.end());
+  active_leg_.push_back(view.controller.active_leg());
+}
+
+void TrajectoryRecorder::write(const std::string& path, const EvalSettings& settings,
+                               const std::string& job_text, const Genome& genome,
+                               const EvalResult& result) const {
+  // Written beside the target and renamed into place, so a failed write never leaves a torn file.
+  const std::string part = path + ".part";
+  write_file(part, settings, job_text, genome, result);
+  if (std::rename(part.c_str(), path.c_str()) != 0) {
+    std::remove(part.c_str());
+    throw std::runtime_error(cat(path, ": cannot move the trajectory into place"));
+  }
+}
+
+void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings& settings,
+                                    const std::string& job_text, const Genome& genome,
+                                    const EvalResult& result) const {
+  h5::File file = h5::File::create(path);
+  const auto frames = static_cast<hsize_t>(time_.size());
+  file.attribute("schema", std::string("evowalk-trajectory"));
+  file.attribute("schema_version", std::int64_t{1});
+  file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
+  file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
+  file.attribute("controller", std::string(controller_kind_name(settings.controller.kind)));
+  file.attribute("timestep", settings.sim.timestep);
+  file.attribute("every", every_);
+  file.attribute("result", to_json(result));
+  file.write_string("job", job_text);
+
+  std::vector<std::string> gene_names;
+  for (const auto& g : settings.genes.genes) gene_names.push_back(g.name);
+  file.write_strings("genome/name", gene_names);
+  file.write("genome/value", genome, {genome.size()});
+
+  std::vector<std::string> bodies;
+  for (int b = 0; b < kBodies; ++b) bodies.emplace_back(body_name(b));
+  file.write_strings("bodies/name", bodies);
+  std::vector<std::string> joints;
+  for (int j = 0; j < kJoints; ++j) joints.emplace_back(joint_name(j));
+  file.write_strings("joints/name", joints);
+
+  const auto prims = walker_primitives(settings.walker);
+  std::vector<std::int64_t> prim_body, prim_kind;
+  std::vector<double> prim_offset, prim_size;
+  for (const auto& p : prims) {
+    prim_body.push_back(p.body);
+    prim_kind.push_back(static_cast<std::int64_t>(p.kind));
+    prim_offset.insert(prim_offset.end(), p.offset.begin(), p.offset.end());
+    prim_size.insert(prim_size.end(), p.size.begin(), p.size.end());
+  }
+  file.write("shapes/body", prim_body, {prims.size()});
+  file.write("shapes/kind", prim_kind, {prims.size()});
+  file.write("shapes/offset", prim_offset, {prims.size(), 3});
+  file.write("shapes/size", prim_size, {prims.size(), 3});
+
+  file.write("step", step_, {frames});
+  file.write("time", time_, {frames});
+  file.write("position", position_, {frames, kBodies, 3});
+  file.write("orientation", orientation_, {frames, kBodies, 4});
+  file.write("joint_angle", joint_angle_, {frames, kJoints});
+  file.write("joint_torque", joint_torque_, {frames, kJoints});
+  file.write("active_leg", active_leg_, {frames});
+  file.flush();
+}
+
+}  // namespace evowalk

@@ -1,0 +1,44 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "episode.hpp"
+
+namespace evowalk {
+
+// Records the pose of every body (and the joints' angles, torques and the active leg) every
+// `every`-th step of an episode, for replay and animation.
+class TrajectoryRecorder final : public StepObserver {
+ public:
+  explicit TrajectoryRecorder(std::int64_t every) : every_(every) {}
+  void on_step(const StepView& view) override;
+
+  std::int64_t frames() const { return static_cast<std::int64_t>(time_.size()); }
+  const std::vector<double>& time() const { return time_; }
+  const std::vector<double>& position() const { return position_; }        // [t, body, 3]
+  const std::vector<double>& orientation() const { return orientation_; }  // [t, body, 4] xyzw
+  const std::vector<double>& joint_angle() const { return joint_angle_; }  // [t, joint] rad
+  const std::vector<double>& joint_torque() const { return joint_torque_; }
+  const std::vector<std::int64_t>& active_leg() const { return active_leg_; }
+
+  // Writes the trajectory with everything needed to replay it to an HDF5 file.
+  void write(const std::string& path, const EvalSettings& settings, const std::string& job_text,
+             const Genome& genome, const EvalResult& result) const;
+
+ private:
+  void write_file(const std::string& path, const EvalSettings& settings,
+                  const std::string& job_text, const Genome& genome,
+                  const EvalResult& result) const;
+  std::int64_t every_;
+  std::vector<std::int64_t> step_;
+  std::vector<double> time_;
+  std::vector<double> position_;
+  std::vector<double> orientation_;
+  std::vector<double> joint_angle_;
+  std::vector<double> joint_torque_;
+  std::vector<std::int64_t> active_leg_;
+};
+
+}  // namespace evowalk

@@ -1,0 +1,290 @@
+#include "walker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "check.hpp"
+
+namespace evowalk {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+// Collision groups: legs touch only the ground, so they can never jam against the body or
+// each other; the body (and its head) touches only the ground too.
+constexpr int kGroundGroup = 1;
+constexpr int kBodyGroup = 2;
+constexpr int kLegGroup = 4;
+
+// Hinge axis in every body frame. A right-handed rotation about -z swings a hanging leg toward -x,
+// i.e. backward. Bullet's hinge angle runs the other way round the axis, so it is negated.
+const btVector3 kHingeAxis(0, 0, -1);
+
+// Sign of leg l's shoulder along x (front legs +) and z (right legs +).
+double leg_sign_x(int leg) { return leg < 2 ? 1.0 : -1.0; }
+double leg_sign_z(int leg) { return leg % 2 == 1 ? 1.0 : -1.0; }
+
+btVector3 box_inertia(double mass, const btVector3& half) {
+  const double x2 = 4 * half.x() * half.x();
+  const double y2 = 4 * half.y() * half.y();
+  const double z2 = 4 * half.z() * half.z();
+  return btVector3(mass / 12 * (y2 + z2), mass / 12 * (x2 + z2), mass / 12 * (x2 + y2));
+}
+
+// Offset along x from the body box's centre to the centre of mass of box plus head.
+double body_com_offset(const WalkerSpec& s) {
+  const double head_x = s.body_size[0] / 2 + s.head_length / 2;
+  return s.head_mass * head_x / (s.body_mass + s.head_mass);
+}
+
+}  // namespace
+
+// One constraint row about a hinge's axis that makes the joint behave as an implicit
+// spring-damper: torque = k (target - angle_end) - c velocity_end, solved by Bullet together with
+// every other joint and contact, and bounded by the torque limit.
+//
+// With D = k dt + c, the row asks for the velocity v* = k (target - angle) / D and is softened
+// with cfm = 1 / (J M^-1 J^T D dt). At the solver's fixed point v_end = v* - impulse / (D dt),
+// which is the implicit spring-damper law above.
+class DriveConstraint final : public btTypedConstraint {
+ public:
+  DriveConstraint(btRigidBody& a, btRigidBody& b, double torque_limit)
+      : btTypedConstraint(MAX_CONSTRAINT_TYPE, a, b), torque_limit_(torque_limit) {}
+
+  void set(const JointDrive& drive, double angle, double dt) {
+    gain_ = drive.spring * dt + drive.damper;
+    target_velocity_ = gain_ > 0 ? drive.spring * (drive.target - angle) / gain_ : 0;
+    max_impulse_ = gain_ > 0 ? torque_limit_ * dt : 0;
+    dt_ = dt;
+  }
+
+  void buildJacobian() override {}
+  void getInfo1(btConstraintInfo1* info) override {
+    info->m_numConstraintRows = 1;
+    info->nub = 0;
+  }
+  void getInfo2(btConstraintInfo2* info) override {
+    const btVector3 axis = m_rbA.getCenterOfMassTransform().getBasis() * kHingeAxis;
+    // Rows measure axis . (w_a J1 + w_b J2): with J1 = -axis, J2 = axis that is the joint velocity
+    // in evowalk's sign convention, and a positive impulse turns the child along +axis.
+    for (int i = 0; i < 3; ++i) {
+      info->m_J1angularAxis[i] = -axis[i];
+      info->m_J2angularAxis[i] = axis[i];
+    }
+    const double inv_inertia = axis.dot(m_rbA.getInvInertiaTensorWorld() * axis) +
+                               axis.dot(m_rbB.getInvInertiaTensorWorld() * axis);
+    info->m_constraintError[0] = target_velocity_;
+    info->cfm[0] = gain_ > 0 ? 1 / (inv_inertia * gain_ * dt_) : 0;
+    info->m_lowerLimit[0] = -max_impulse_;
+    info->m_upperLimit[0] = max_impulse_;
+  }
+  void setParam(int, btScalar, int) override {}
+  btScalar getParam(int, int) const override { return 0; }
+
+ private:
+  double torque_limit_;
+  double gain_ = 0;
+  double target_velocity_ = 0;
+  double max_impulse_ = 0;
+  double dt_ = 1;
+};
+
+std::array<double, 2> WalkerSpec::joint_limits_rad(int joint) const {
+  const auto& deg = joint % 2 == 0 ? shoulder_limits : elbow_limits;
+  return {deg[0] * kDegToRad, deg[1] * kDegToRad};
+}
+
+const char* body_name(int body) {
+  static constexpr std::array<const char*, kBodies> kNames = {"body",
+                                                              "front_left_upper",
+                                                              "front_left_lower",
+                                                              "front_right_upper",
+                                                              "front_right_lower",
+                                                              "hind_left_upper",
+                                                              "hind_left_lower",
+                                                              "hind_right_upper",
+                                                              "hind_right_lower"};
+  EVOWALK_CHECK(body >= 0 && body < kBodies);
+  return kNames[static_cast<std::size_t>(body)];
+}
+
+const char* joint_name(int joint) {
+  static constexpr std::array<const char*, kJoints> kNames = {
+      "front_left_shoulder", "front_left_elbow", "front_right_shoulder", "front_right_elbow",
+      "hind_left_shoulder",  "hind_left_elbow",  "hind_right_shoulder",  "hind_right_elbow"};
+  EVOWALK_CHECK(joint >= 0 && joint < kJoints);
+  return kNames[static_cast<std::size_t>(joint)];
+}
+
+std::vector<Primitive> walker_primitives(const WalkerSpec& s) {
+  const double c = body_com_offset(s);
+  std::vector<Primitive> prims;
+  prims.push_back({Primitive::Kind::kBox,
+                   0,
+                   {-c, 0, 0},
+                   {s.body_size[0] / 2, s.body_size[1] / 2, s.body_size[2] / 2}});
+  prims.push_back({Primitive::Kind::kCapsuleX,
+                   0,
+                   {s.body_size[0] / 2 + s.head_length / 2 - c, 0, 0},
+                   {s.head_radius, s.head_length / 2, 0}});
+  for (int leg = 0; leg < kLegs; ++leg) {
+    prims.push_back({Primitive::Kind::kBox,
+                     1 + 2 * leg,
+                     {0, 0, 0},
+                     {s.upper_leg_width / 2, s.upper_leg_length / 2, s.upper_leg_width / 2}});
+    prims.push_back({Primitive::Kind::kBox,
+                     2 + 2 * leg,
+                     {0, 0, 0},
+                     {s.lower_leg_width / 2, s.lower_leg_length / 2, s.lower_leg_width / 2}});
+  }
+  return prims;
+}
+
+WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMode mode)
+    : spec_(spec) {
+  // Small pools: a walker has a handful of contact pairs, and the default pools of 4096 entries
+  // would dominate the cost of building a world for every evaluation.
+  btDefaultCollisionConstructionInfo info;
+  info.m_defaultMaxPersistentManifoldPoolSize = 64;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 64;
+  collision_config_ = std::make_unique<btDefaultCollisionConfiguration>(info);
+  dispatcher_ = std::make_unique<btCollisionDispatcher>(collision_config_.get());
+  broadphase_ = std::make_unique<btDbvtBroadphase>();
+  solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
+  world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
+                                                     solver_.get(), collision_config_.get());
+  world_->setGravity(btVector3(0, -9.81, 0));
+  world_->getSolverInfo().m_numIterations = solver_iterations;
+
+  auto* ground_shape = new btStaticPlaneShape(btVector3(0, 1, 0), 0);
+  shapes_.emplace_back(ground_shape);
+  ground_ = std::make_unique<btRigidBody>(
+      btRigidBody::btRigidBodyConstructionInfo(0, nullptr, ground_shape, btVector3(0, 0, 0)));
+  ground_->setFriction(spec.ground_friction);
+  world_->addRigidBody(ground_.get(), kGroundGroup, kBodyGroup | kLegGroup);
+
+  const btVector3 body_half(spec.body_size[0] / 2, spec.body_size[1] / 2, spec.body_size[2] / 2);
+  const double c = body_com_offset(spec);
+  const double head_x = body_half.x() + spec.head_length / 2;
+  auto* body_box = new btBoxShape(body_half);
+  auto* head = new btCapsuleShapeX(spec.head_radius, spec.head_length);
+  auto* compound = new btCompoundShape(false, 2);
+  shapes_.emplace_back(body_box);
+  shapes_.emplace_back(head);
+  shapes_.emplace_back(compound);
+  compound->addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(-c, 0, 0)), body_box);
+  compound->addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(head_x - c, 0, 0)),
+                          head);
+  // Inertia of box and head about the common centre of mass (parallel axes along x).
+  btVector3 head_inertia;
+  head->calculateLocalInertia(spec.head_mass, head_inertia);
+  btVector3 inertia = box_inertia(spec.body_mass, body_half) + head_inertia;
+  const double shift = spec.body_mass * c * c + spec.head_mass * (head_x - c) * (head_x - c);
+  inertia += btVector3(0, shift, shift);
+
+  const btVector3 upper_half(spec.upper_leg_width / 2, spec.upper_leg_length / 2,
+                             spec.upper_leg_width / 2);
+  const btVector3 lower_half(spec.lower_leg_width / 2, spec.lower_leg_length / 2,
+                             spec.lower_leg_width / 2);
+  auto* upper_box = new btBoxShape(upper_half);
+  auto* lower_box = new btBoxShape(lower_half);
+  shapes_.emplace_back(upper_box);
+  shapes_.emplace_back(lower_box);
+
+  // Start pose: legs straight down, feet just above the ground.
+  const double leg_length = spec.upper_leg_length + spec.lower_leg_length;
+  const double body_y = leg_length - spec.leg_attach[1] + 0.005;
+  const btVector3 body_centre(0, body_y, 0);
+
+  auto make_body = [&](double mass, btCollisionShape* shape, const btVector3& local_inertia,
+                       const btVector3& position, double friction, int group) {
+    btRigidBody::btRigidBodyConstructionInfo ci(mass, nullptr, shape, local_inertia);
+    ci.m_startWorldTransform = btTransform(btQuaternion::getIdentity(), position);
+    ci.m_friction = friction;
+    auto body = std::make_unique<btRigidBody>(ci);
+    body->setActivationState(DISABLE_DEACTIVATION);
+    world_->addRigidBody(body.get(), group, kGroundGroup);
+    return body;
+  };
+
+  bodies_[0] = make_body(spec.body_mass + spec.head_mass, compound, inertia,
+                         body_centre + btVector3(c, 0, 0), spec.body_friction, kBodyGroup);
+  const auto [sh_lo, sh_hi] = spec.joint_limits_rad(0);
+  const auto [el_lo, el_hi] = spec.joint_limits_rad(1);
+  for (int leg = 0; leg < kLegs; ++leg) {
+    const btVector3 attach(leg_sign_x(leg) * spec.leg_attach[0], spec.leg_attach[1],
+                           leg_sign_z(leg) * spec.leg_attach[2]);
+    const btVector3 shoulder = body_centre + attach;
+    const btVector3 elbow = shoulder - btVector3(0, spec.upper_leg_length, 0);
+    const auto ui = static_cast<std::size_t>(1 + 2 * leg);
+    const auto li = ui + 1;
+    bodies_[ui] = make_body(
+        spec.upper_leg_mass, upper_box, box_inertia(spec.upper_leg_mass, upper_half),
+        shoulder - btVector3(0, spec.upper_leg_length / 2, 0), spec.leg_friction, kLegGroup);
+    bodies_[li] =
+        make_body(spec.lower_leg_mass, lower_box, box_inertia(spec.lower_leg_mass, lower_half),
+                  elbow - btVector3(0, spec.lower_leg_length / 2, 0), spec.leg_friction, kLegGroup);
+    auto shoulder_hinge = std::make_unique<btHingeConstraint>(
+        *bodies_[0], *bodies_[ui], attach - btVector3(c, 0, 0),
+        btVector3(0, spec.upper_leg_length / 2, 0), kHingeAxis, kHingeAxis);
+    auto elbow_hinge = std::make_unique<btHingeConstraint>(
+        *bodies_[ui], *bodies_[li], btVector3(0, -spec.upper_leg_length / 2, 0),
+        btVector3(0, spec.lower_leg_length / 2, 0), kHingeAxis, kHingeAxis);
+    shoulder_hinge->setLimit(-sh_hi, -sh_lo);
+    elbow_hinge->setLimit(-el_hi, -el_lo);
+    world_->addConstraint(shoulder_hinge.get(), true);
+    world_->addConstraint(elbow_hinge.get(), true);
+    if (mode == DriveMode::kSpringDamper) {
+      auto shoulder_drive =
+          std::make_unique<DriveConstraint>(*bodies_[0], *bodies_[ui], spec.torque_limit);
+      auto elbow_drive =
+          std::make_unique<DriveConstraint>(*bodies_[ui], *bodies_[li], spec.torque_limit);
+      world_->addConstraint(shoulder_drive.get(), false);
+      world_->addConstraint(elbow_drive.get(), false);
+      drives_[static_cast<std::size_t>(2 * leg)] = std::move(shoulder_drive);
+      drives_[static_cast<std::size_t>(2 * leg + 1)] = std::move(elbow_drive);
+    }
+    hinges_[static_cast<std::size_t>(2 * leg)] = std::move(shoulder_hinge);
+    hinges_[static_cast<std::size_t>(2 * leg + 1)] = std::move(elbow_hinge);
+  }
+}
+
+WalkerWorld::~WalkerWorld() {
+  for (auto& drive : drives_) {
+    if (drive) world_->removeConstraint(drive.get());
+  }
+  for (auto& hinge : hinges_) world_->removeConstraint(hinge.get());
+  for (auto& body : bodies_) world_->removeRigidBody(body.get());
+  world_->removeRigidBody(ground_.get());
+}
+
+void WalkerWorld::step(double dt) { world_->stepSimulation(dt, 0); }
+
+double WalkerWorld::joint_angle(int joint) const {
+  return -hinges_[static_cast<std::size_t>(joint)]->getHingeAngle();
+}
+
+double WalkerWorld::joint_velocity(int joint) const {
+  const auto& hinge = *hinges_[static_cast<std::size_t>(joint)];
+  const btVector3 relative =
+      hinge.getRigidBodyB().getAngularVelocity() - hinge.getRigidBodyA().getAngularVelocity();
+  return relative.dot(hinge.getRigidBodyA().getWorldTransform().getBasis() * kHingeAxis);
+}
+
+void WalkerWorld::set_drive(int joint, const JointDrive& drive, double dt) {
+  drives_[static_cast<std::size_t>(joint)]->set(drive, joint_angle(joint), dt);
+}
+
+double WalkerWorld::drive_torque(int joint, double dt) const {
+  return drives_[static_cast<std::size_t>(joint)]->getAppliedImpulse() / dt;
+}
+
+void WalkerWorld::set_bullet_motor_target(int joint, double angle, double dt) {
+  auto& hinge = *hinges_[static_cast<std::size_t>(joint)];
+  hinge.enableMotor(true);
+  hinge.setMaxMotorImpulse(spec_.torque_limit * dt);
+  hinge.setMotorTarget(-angle, dt);
+}
+
+}  // namespace evowalk

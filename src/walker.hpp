@@ -1,0 +1,126 @@
+#pragma once
+
+#include <btBulletDynamicsCommon.h>
+
+#include <array>
+#include <memory>
+#include <vector>
+
+namespace evowalk {
+
+inline constexpr int kLegs = 4;
+inline constexpr int kJoints = 2 * kLegs;  // joint 2*leg is the shoulder, 2*leg+1 the elbow
+inline constexpr int kBodies = 1 + 2 * kLegs;
+
+// Legs in the order the genome's leg-order genes name them (0-based).
+inline constexpr std::array<const char*, kLegs> kLegNames = {"front_left", "front_right",
+                                                             "hind_left", "hind_right"};
+
+// Geometry, masses, joint limits and contact of the quadruped: the `[walker]` table.
+// Lengths in m, masses in kg, angles in degrees, torque in N m. The walker faces +x, y is up,
+// z points to its right. A joint angle of 0 is a straight leg hanging down; a positive
+// shoulder angle swings the leg backward, a negative one forward.
+struct WalkerSpec {
+  std::array<double, 3> body_size{1.0, 0.2, 0.5};  // full extents along x, y, z
+  double body_mass = 4.0;
+  double head_radius = 0.08;
+  double head_length = 0.12;  // length of the capsule's cylinder, along x
+  double head_mass = 0.3;
+  double upper_leg_length = 0.4;
+  double upper_leg_width = 0.08;
+  double upper_leg_mass = 0.5;
+  double lower_leg_length = 0.4;
+  double lower_leg_width = 0.06;
+  double lower_leg_mass = 0.3;
+  std::array<double, 3> leg_attach{0.4, 0.0, 0.3};  // front-right shoulder from the body centre
+  std::array<double, 2> shoulder_limits{-75.0, 75.0};
+  std::array<double, 2> elbow_limits{-120.0, 10.0};
+  double torque_limit = 40.0;
+  double ground_friction = 1.0;
+  double leg_friction = 1.0;
+  double body_friction = 0.5;
+
+  double total_mass() const {
+    return body_mass + head_mass + kLegs * (upper_leg_mass + lower_leg_mass);
+  }
+  // Lower and upper limit of joint j in radians.
+  std::array<double, 2> joint_limits_rad(int joint) const;
+};
+
+// One box or capsule of a body, in the body's frame, for rendering a trajectory.
+struct Primitive {
+  enum class Kind { kBox = 0, kCapsuleX = 1 };
+  Kind kind;
+  int body;
+  std::array<double, 3> offset;  // centre in the body frame
+  std::array<double, 3> size;    // box: half extents; capsule: radius, half cylinder length, 0
+};
+
+// Name of body b: "body", then "<leg>_upper" and "<leg>_lower" for each leg.
+const char* body_name(int body);
+// Name of joint j: "<leg>_shoulder" or "<leg>_elbow".
+const char* joint_name(int joint);
+
+// The primitives that make up the walker's bodies, in body order.
+std::vector<Primitive> walker_primitives(const WalkerSpec& spec);
+
+// Spring-damper command for one joint: torque toward `target` (rad).
+struct JointDrive {
+  double target;
+  double spring;  // N m / rad
+  double damper;  // N m s / rad
+};
+
+class DriveConstraint;
+
+// How the joints are driven: by evowalk's spring-damper drives, or (for the raw-stepping
+// baseline of `evowalk bench`) by Bullet's own hinge motors.
+enum class DriveMode { kSpringDamper, kBulletMotor };
+
+// A fresh, self-contained Bullet world holding one walker on a ground plane. It owns every Bullet
+// object it uses; nothing is shared with other worlds, so each thread may own one.
+class WalkerWorld {
+ public:
+  WalkerWorld(const WalkerSpec& spec, int solver_iterations,
+              DriveMode mode = DriveMode::kSpringDamper);
+  ~WalkerWorld();
+  WalkerWorld(const WalkerWorld&) = delete;
+  WalkerWorld& operator=(const WalkerWorld&) = delete;
+
+  // Advances by exactly one fixed step of dt seconds.
+  void step(double dt);
+
+  // Joint angle in radians, in the sign convention of WalkerSpec.
+  double joint_angle(int joint) const;
+  // Joint angular velocity in rad/s, same sign convention.
+  double joint_velocity(int joint) const;
+
+  // Sets the spring-damper drive of joint j for the coming step of dt seconds. The drive is a
+  // constraint row solved together with the joints and contacts: the spring and damper act
+  // implicitly (on the state at the end of the step) and the torque is bounded by the torque
+  // limit, so no gain makes the drive unstable.
+  void set_drive(int joint, const JointDrive& drive, double dt);
+  // Torque (N m) the drive of joint j exerted during the last step.
+  double drive_torque(int joint, double dt) const;
+
+  // Drives joint j with Bullet's own hinge motor toward a fixed angle (DriveMode::kBulletMotor).
+  void set_bullet_motor_target(int joint, double angle, double dt);
+
+  const btRigidBody& body(int b) const { return *bodies_[static_cast<std::size_t>(b)]; }
+  const WalkerSpec& spec() const { return spec_; }
+
+ private:
+  WalkerSpec spec_;
+  std::unique_ptr<btDefaultCollisionConfiguration> collision_config_;
+  std::unique_ptr<btCollisionDispatcher> dispatcher_;
+  std::unique_ptr<btBroadphaseInterface> broadphase_;
+  std::unique_ptr<btSequentialImpulseConstraintSolver> solver_;
+  std::unique_ptr<btDiscreteDynamicsWorld> world_;
+  std::vector<std::unique_ptr<btCollisionShape>> shapes_;
+  std::unique_ptr<btRigidBody> ground_;
+  std::array<std::unique_ptr<btRigidBody>, kBodies> bodies_;
+  std::array<std::unique_ptr<btHingeConstraint>, kJoints> hinges_;
+  std::array<std::unique_ptr<DriveConstraint>, kJoints> drives_;
+};
+
+}  // namespace evowalk
