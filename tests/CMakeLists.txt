@@ -1,1 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+# One test executable per module; each test case is its own CTest test.
+function(evowalk_test name)
+  add_executable(${name} ${name}.cpp)
+  target_compile_options(${name} PRIVATE ${EVOWALK_WARNINGS})
+  target_link_libraries(${name} PRIVATE evowalk_core GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    EVOWALK_BINARY="$<TARGET_FILE:evowalk>"
+    EVOWALK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(${name} evowalk)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 600)
+endfunction()
+
+evowalk_test(test_genome)
+evowalk_test(test_job)
+evowalk_test(test_walker)
+evowalk_test(test_controller)
+evowalk_test(test_episode)
+evowalk_test(test_cli)
