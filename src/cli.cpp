@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -79,6 +80,12 @@ void print_result(const EvalResult& r) {
 int run_evaluate(const EvaluateArgs& args) {
   const Job job = job_or_defaults(args.job);
   const Genome genome = parse_genome(args.genome, job.eval.genes, "--genome");
+  if (!args.trajectory.empty()) {
+    const auto dir = std::filesystem::absolute(args.trajectory).parent_path();
+    if (!std::filesystem::is_directory(dir)) {
+      throw InputError(cat("--trajectory: directory '", dir.string(), "' does not exist"));
+    }
+  }
   if (args.trajectory.empty()) {
     const EvalResult r = evaluate(job.eval, genome);
     if (args.json) {

@@ -3,6 +3,7 @@
 #include <toml++/toml.h>
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <set>
@@ -294,6 +295,8 @@ Job parse_job(std::string_view text, std::string_view source) {
 }
 
 Job load_job(const std::string& path) {
+  if (std::filesystem::is_directory(path))
+    throw InputError(cat(path, ": is a directory, not a job file"));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(cat(path, ": cannot open the job file"));
   std::ostringstream text;

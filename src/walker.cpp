@@ -40,19 +40,26 @@ double body_com_offset(const WalkerSpec& s) {
 
 }  // namespace
 
-// One constraint row about a hinge's axis that makes the joint behave as an implicit
-// spring-damper: torque = k (target - angle_end) - c velocity_end, solved by Bullet together with
-// every other joint and contact, and bounded by the torque limit.
+// One constraint row about a hinge's axis that makes the joint an implicit spring-damper,
+// solved by Bullet together with every other joint and contact, its torque bounded by the limit.
 //
-// With D = k dt + c, the row asks for the velocity v* = k (target - angle) / D and is softened
-// with cfm = 1 / (J M^-1 J^T D dt). At the solver's fixed point v_end = v* - impulse / (D dt),
-// which is the implicit spring-damper law above.
+// The implicit law is torque = k (target - angle_end) - c velocity_end. With D = k dt + c and the
+// inertia I the joint moves, it gives the end-of-step velocity v + (v* - v) / (1 + I / (D dt)),
+// where v* = k (target - angle) / D. The row asks for exactly that velocity; a velocity between
+// the current one and v* can never pump energy in, whatever the gains. The velocity asked for
+// never carries the joint past its limits within the step, so the drive brakes a joint before
+// its limit instead of ramming it.
 class DriveConstraint final : public btTypedConstraint {
  public:
-  DriveConstraint(btRigidBody& a, btRigidBody& b, double torque_limit)
-      : btTypedConstraint(MAX_CONSTRAINT_TYPE, a, b), torque_limit_(torque_limit) {}
+  DriveConstraint(btRigidBody& a, btRigidBody& b, double torque_limit, std::array<double, 2> limits)
+      : btTypedConstraint(MAX_CONSTRAINT_TYPE, a, b),
+        torque_limit_(torque_limit),
+        limits_(limits) {}
 
-  void set(const JointDrive& drive, double angle, double dt) {
+  // Drive for the coming step; `inertia` is the joint's effective inertia about its axis.
+  void set(const JointDrive& drive, double angle, double inertia, double dt) {
+    angle_ = angle;
+    inertia_ = inertia;
     gain_ = drive.spring * dt + drive.damper;
     target_velocity_ = gain_ > 0 ? drive.spring * (drive.target - angle) / gain_ : 0;
     max_impulse_ = gain_ > 0 ? torque_limit_ * dt : 0;
@@ -72,10 +79,11 @@ class DriveConstraint final : public btTypedConstraint {
       info->m_J1angularAxis[i] = -axis[i];
       info->m_J2angularAxis[i] = axis[i];
     }
-    const double inv_inertia = axis.dot(m_rbA.getInvInertiaTensorWorld() * axis) +
-                               axis.dot(m_rbB.getInvInertiaTensorWorld() * axis);
-    info->m_constraintError[0] = target_velocity_;
-    info->cfm[0] = gain_ > 0 ? 1 / (inv_inertia * gain_ * dt_) : 0;
+    const double velocity = axis.dot(m_rbB.getAngularVelocity() - m_rbA.getAngularVelocity());
+    const double softness = gain_ > 0 ? inertia_ / (gain_ * dt_) : 0;
+    const double wanted = velocity + (target_velocity_ - velocity) / (1 + softness);
+    info->m_constraintError[0] = std::clamp(wanted, std::min(0.0, (limits_[0] - angle_) / dt_),
+                                            std::max(0.0, (limits_[1] - angle_) / dt_));
     info->m_lowerLimit[0] = -max_impulse_;
     info->m_upperLimit[0] = max_impulse_;
   }
@@ -84,6 +92,9 @@ class DriveConstraint final : public btTypedConstraint {
 
  private:
   double torque_limit_;
+  std::array<double, 2> limits_;
+  double angle_ = 0;
+  double inertia_ = 0;
   double gain_ = 0;
   double target_velocity_ = 0;
   double max_impulse_ = 0;
@@ -236,10 +247,10 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
     world_->addConstraint(shoulder_hinge.get(), true);
     world_->addConstraint(elbow_hinge.get(), true);
     if (mode == DriveMode::kSpringDamper) {
-      auto shoulder_drive =
-          std::make_unique<DriveConstraint>(*bodies_[0], *bodies_[ui], spec.torque_limit);
-      auto elbow_drive =
-          std::make_unique<DriveConstraint>(*bodies_[ui], *bodies_[li], spec.torque_limit);
+      auto shoulder_drive = std::make_unique<DriveConstraint>(
+          *bodies_[0], *bodies_[ui], spec.torque_limit, std::array{sh_lo, sh_hi});
+      auto elbow_drive = std::make_unique<DriveConstraint>(
+          *bodies_[ui], *bodies_[li], spec.torque_limit, std::array{el_lo, el_hi});
       world_->addConstraint(shoulder_drive.get(), false);
       world_->addConstraint(elbow_drive.get(), false);
       drives_[static_cast<std::size_t>(2 * leg)] = std::move(shoulder_drive);
@@ -272,8 +283,26 @@ double WalkerWorld::joint_velocity(int joint) const {
   return relative.dot(hinge.getRigidBodyA().getWorldTransform().getBasis() * kHingeAxis);
 }
 
+// Inertia a joint moves about its axis: the segments below it, held rigid, about its pivot.
+double WalkerWorld::effective_inertia(int joint) const {
+  const auto& hinge = *hinges_[static_cast<std::size_t>(joint)];
+  const btVector3 axis = hinge.getRigidBodyA().getWorldTransform().getBasis() * kHingeAxis;
+  const btVector3 pivot = hinge.getRigidBodyB().getWorldTransform() * hinge.getBFrame().getOrigin();
+  const int leg = joint / 2;
+  double inertia = 0;
+  for (int b = joint % 2 == 0 ? 1 + 2 * leg : 2 + 2 * leg; b <= 2 + 2 * leg; ++b) {
+    const btRigidBody& segment = *bodies_[static_cast<std::size_t>(b)];
+    const btVector3 local_axis = segment.getWorldTransform().getBasis().transpose() * axis;
+    const btVector3 arm = (segment.getCenterOfMassPosition() - pivot).cross(axis);
+    inertia += local_axis.dot(local_axis * segment.getLocalInertia()) +
+               arm.length2() / segment.getInvMass();
+  }
+  return inertia;
+}
+
 void WalkerWorld::set_drive(int joint, const JointDrive& drive, double dt) {
-  drives_[static_cast<std::size_t>(joint)]->set(drive, joint_angle(joint), dt);
+  drives_[static_cast<std::size_t>(joint)]->set(drive, joint_angle(joint), effective_inertia(joint),
+                                                dt);
 }
 
 double WalkerWorld::drive_torque(int joint, double dt) const {

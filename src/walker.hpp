@@ -110,6 +110,8 @@ class WalkerWorld {
   const WalkerSpec& spec() const { return spec_; }
 
  private:
+  double effective_inertia(int joint) const;
+
   WalkerSpec spec_;
   std::unique_ptr<btDefaultCollisionConfiguration> collision_config_;
   std::unique_ptr<btCollisionDispatcher> dispatcher_;

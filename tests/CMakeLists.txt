@@ -20,3 +20,7 @@ evowalk_test(test_walker)
 evowalk_test(test_controller)
 evowalk_test(test_episode)
 evowalk_test(test_cli)
+
+# The end-to-end tests read the HDF5 files the binary writes.
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_link_libraries(test_cli PRIVATE hdf5::hdf5)

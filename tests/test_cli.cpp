@@ -1,0 +1,209 @@
+// End-to-end tests: they run the real `evowalk` binary and read the files it writes.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/wait.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kSeedDefaults = "500,80,-30,40,0,500,25,-80,1,1.2,0,1,2,3";
+
+struct Outcome {
+  int code;
+  std::string output;  // stdout and stderr together
+};
+
+Outcome run(const std::string& args) {
+  const std::string command = std::string(EVOWALK_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  EXPECT_NE(pipe, nullptr);
+  std::string output;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("evowalk_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string file(const std::string& name, const std::string& text) const {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+std::vector<double> read_doubles(hid_t file, const char* name, std::vector<hsize_t>* dims) {
+  hid_t dset = H5Dopen2(file, name, H5P_DEFAULT);
+  EXPECT_GE(dset, 0) << name;
+  hid_t space = H5Dget_space(dset);
+  const int rank = H5Sget_simple_extent_ndims(space);
+  dims->assign(static_cast<std::size_t>(rank), 0);
+  H5Sget_simple_extent_dims(space, dims->data(), nullptr);
+  hsize_t n = 1;
+  for (hsize_t d : *dims) n *= d;
+  std::vector<double> data(n);
+  H5Dread(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
+  H5Sclose(space);
+  H5Dclose(dset);
+  return data;
+}
+
+TEST_F(Cli, EvaluatePrintsFitnessAndMetrics) {
+  const Outcome o = run("evaluate --genome " + kSeedDefaults);
+  EXPECT_EQ(o.code, 0) << o.output;
+  for (const char* word : {"fitness", "termination", "distance", "speed", "leg_activity", "height",
+                           "tilt", "energy", "cost_of_transport"}) {
+    EXPECT_NE(o.output.find(word), std::string::npos) << word;
+  }
+}
+
+TEST_F(Cli, EvaluateJsonIsOneObjectAndDeterministic) {
+  const Outcome a = run("evaluate --json --genome " + kSeedDefaults);
+  const Outcome b = run("evaluate --json --genome " + kSeedDefaults);
+  ASSERT_EQ(a.code, 0) << a.output;
+  EXPECT_EQ(a.output.front(), '{');
+  EXPECT_EQ(a.output, b.output);
+  EXPECT_NE(a.output.find("\"fitness\":"), std::string::npos);
+}
+
+TEST_F(Cli, BadGenomesExitTwoWithAClearMessage) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"1,2,3", "expected 14 comma-separated gene values, got 3"},
+      {"500,80,-30,40,0,500,25,-80,1,1.2,0,1,2,3,4", "got 15"},
+      {"500,x,-30,40,0,500,25,-80,1,1.2,0,1,2,3", "gene 1 (shoulder_damper) is 'x'"},
+      {"500,nan,-30,40,0,500,25,-80,1,1.2,0,1,2,3", "expected a finite number"},
+      {"500,80,-30,40,0,500,25,-80,1,inf,0,1,2,3", "gene 9 (leg_time) is inf"},
+      {"99999,80,-30,40,0,500,25,-80,1,1.2,0,1,2,3", "outside its range [10, 1000]"},
+      {"500,80,-30,40,0,500,25,-80,1,1.2,0,1,1,3", "must be a permutation"},
+  };
+  for (const auto& [genome, message] : cases) {
+    const Outcome o = run("evaluate --genome '" + genome + "'");
+    EXPECT_EQ(o.code, 2) << genome;
+    EXPECT_NE(o.output.find("--genome"), std::string::npos) << o.output;
+    EXPECT_NE(o.output.find(message), std::string::npos) << o.output;
+  }
+}
+
+TEST_F(Cli, BadJobFilesExitTwoNamingFileLineAndKey) {
+  const Outcome missing = run("evaluate --genome " + kSeedDefaults + " --job " + path("no.toml"));
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.output.find("no.toml: cannot open the job file"), std::string::npos)
+      << missing.output;
+
+  const std::string malformed = file("malformed.toml", "[sim]\ntimestep = = 3\n");
+  const Outcome m = run("evaluate --genome " + kSeedDefaults + " --job " + malformed);
+  EXPECT_EQ(m.code, 2);
+  EXPECT_NE(m.output.find("malformed.toml:2:"), std::string::npos) << m.output;
+
+  const std::string kind = file("kind.toml", "[controller]\nkind = \"neural\"\n");
+  const Outcome k = run("evaluate --genome " + kSeedDefaults + " --job " + kind);
+  EXPECT_EQ(k.code, 2);
+  EXPECT_NE(k.output.find("kind.toml:2:8: controller.kind: expected one of 'seed', 'sine'"),
+            std::string::npos)
+      << k.output;
+}
+
+TEST_F(Cli, ArgumentErrorsExitTwoAndHelpExitsZero) {
+  EXPECT_EQ(run("evaluate").code, 2);
+  EXPECT_EQ(run("evaluate --genome " + kSeedDefaults + " --bogus").code, 2);
+  EXPECT_EQ(run("").code, 2);
+  EXPECT_EQ(run("--help").code, 0);
+  const Outcome help = run("evaluate --help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.output.find("--trajectory"), std::string::npos);
+  EXPECT_EQ(run("bench --help").code, 0);
+}
+
+TEST_F(Cli, SineJobEvaluatesItsOwnGenome) {
+  const std::string job = file("sine.toml", "[controller]\nkind = \"sine\"\n[sim]\nmax_time = 4\n");
+  std::string genome;
+  for (int j = 0; j < 8; ++j) genome += j % 2 == 0 ? "20,0,0," : "30,-40,90,";
+  genome += "1.5";
+  const Outcome o = run("evaluate --json --job " + job + " --genome " + genome);
+  EXPECT_EQ(o.code, 0) << o.output;
+  // The seed's 14 genes are wrong for the sine controller.
+  const Outcome wrong = run("evaluate --job " + job + " --genome " + kSeedDefaults);
+  EXPECT_EQ(wrong.code, 2);
+  EXPECT_NE(wrong.output.find("expected 25"), std::string::npos) << wrong.output;
+}
+
+TEST_F(Cli, TrajectoryHoldsEveryBodyPoseWithGenomeAndJob) {
+  const std::string job = file("job.toml", "[sim]\nmax_time = 3\nprogress_window = 0\n");
+  const std::string traj = path("t.h5");
+  const Outcome o = run("evaluate --job " + job + " --genome " + kSeedDefaults + " --trajectory " +
+                        traj + " --trajectory-every 4");
+  ASSERT_EQ(o.code, 0) << o.output;
+  hid_t f = H5Fopen(traj.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  std::vector<hsize_t> dims;
+  const auto time = read_doubles(f, "time", &dims);
+  ASSERT_EQ(dims.size(), 1u);
+  EXPECT_EQ(dims[0], 720u / 4 + 1);  // steps 0, 4, ..., 720
+  EXPECT_DOUBLE_EQ(time[1], 4.0 / 240.0);
+  const auto pos = read_doubles(f, "position", &dims);
+  EXPECT_EQ(dims, (std::vector<hsize_t>{181, 9, 3}));
+  for (double v : pos) ASSERT_TRUE(std::isfinite(v));
+  read_doubles(f, "orientation", &dims);
+  EXPECT_EQ(dims, (std::vector<hsize_t>{181, 9, 4}));
+  const auto genome = read_doubles(f, "genome/value", &dims);
+  EXPECT_EQ(genome[0], 500);
+  EXPECT_EQ(genome[9], 1.2);
+  read_doubles(f, "shapes/size", &dims);
+  EXPECT_EQ(dims, (std::vector<hsize_t>{10, 3}));
+  EXPECT_GT(H5Lexists(f, "job", H5P_DEFAULT), 0);
+  EXPECT_GT(H5Lexists(f, "bodies/name", H5P_DEFAULT), 0);
+  H5Fclose(f);
+  EXPECT_FALSE(fs::exists(traj + ".part"));
+
+  // Same command, same bits.
+  const std::string again = path("u.h5");
+  ASSERT_EQ(run("evaluate --job " + job + " --genome " + kSeedDefaults + " --trajectory " + again +
+                " --trajectory-every 4")
+                .code,
+            0);
+  hid_t g = H5Fopen(again.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  hid_t f2 = H5Fopen(traj.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  std::vector<hsize_t> d1, d2;
+  EXPECT_EQ(read_doubles(f2, "position", &d1), read_doubles(g, "position", &d2));
+  H5Fclose(g);
+  H5Fclose(f2);
+}
+
+TEST_F(Cli, TrajectoryToAnUnwritablePathFailsCleanly) {
+  const Outcome o =
+      run("evaluate --genome " + kSeedDefaults + " --trajectory " + path("missing_dir/t.h5"));
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.output.find("--trajectory"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("missing_dir"), std::string::npos) << o.output;
+}
+
+TEST_F(Cli, BenchPrintsEveryFigure) {
+  const Outcome o = run("bench --json --steps 200 --repeats 1 --batch 4 --batch-steps 100");
+  ASSERT_EQ(o.code, 0) << o.output;
+  for (const char* key : {"raw_steps_per_s", "eval_steps_per_s", "eval_over_raw", "construction_us",
+                          "batch_1_thread", "batch_n_threads", "efficiency"}) {
+    EXPECT_NE(o.output.find(key), std::string::npos) << key;
+  }
+}
+
+}  // namespace

@@ -1,0 +1,207 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "controller.hpp"
+#include "episode.hpp"
+
+namespace evowalk {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Genome seed_genome_with_order(std::array<int, 4> order, double leg_time) {
+  Genome g = seed_default_genome();
+  g[seed_gene::kLegTime] = leg_time;
+  for (int i = 0; i < 4; ++i)
+    g[static_cast<std::size_t>(seed_gene::kLegOrder + i)] = order[static_cast<std::size_t>(i)];
+  return g;
+}
+
+// Records the active leg, the phase of every leg and the drives after each step.
+class Recorder final : public StepObserver {
+ public:
+  void on_step(const StepView& view) override {
+    time.push_back(view.time);
+    active.push_back(view.controller.active_leg());
+    std::array<LegPhase, kLegs> p{};
+    for (int l = 0; l < kLegs; ++l) p[static_cast<std::size_t>(l)] = view.controller.phase(l);
+    phases.push_back(p);
+    angles.push_back(view.angles);
+    drives.push_back(view.drives);
+  }
+  std::vector<double> time;
+  std::vector<int> active;
+  std::vector<std::array<LegPhase, kLegs>> phases;
+  std::vector<std::array<double, kJoints>> angles;
+  std::vector<std::array<JointDrive, kJoints>> drives;
+};
+
+TEST(SeedController, LegOrderIsHonouredOverTime) {
+  EvalSettings s = default_settings();
+  s.sim.max_time = 10;
+  s.sim.progress_window = 0;
+  const std::array<int, 4> order = {2, 0, 3, 1};
+  const double leg_time = 0.5;
+  Recorder rec;
+  evaluate(s, seed_genome_with_order(order, leg_time), &rec);
+  ASSERT_EQ(rec.time.size(), 2401u);
+  // After step n the controller has run for the step that started at (n - 1) dt.
+  for (std::size_t n = 1; n < rec.time.size(); ++n) {
+    const double t = static_cast<double>(n - 1) * s.sim.timestep;
+    const auto turn = static_cast<std::size_t>(std::floor(t / leg_time)) % 4;
+    ASSERT_EQ(rec.active[n], order[turn]) << "at t = " << t;
+  }
+}
+
+TEST(SeedController, OnlyTheActiveLegLeavesTheRestPose) {
+  EvalSettings s = default_settings();
+  s.sim.max_time = 10;
+  s.sim.progress_window = 0;
+  Recorder rec;
+  evaluate(s, seed_genome_with_order({1, 3, 0, 2}, 0.8), &rec);
+  for (std::size_t n = 1; n < rec.time.size(); ++n) {
+    for (int l = 0; l < kLegs; ++l) {
+      if (l != rec.active[n]) {
+        EXPECT_EQ(rec.phases[n][static_cast<std::size_t>(l)], LegPhase::kRest);
+      }
+    }
+  }
+}
+
+// Driven with synthetic angles: the elbow stays bent until the shoulder reaches the front.
+TEST(SeedController, ElbowWaitsForTheShoulder) {
+  ControllerConfig config;
+  const Genome g = seed_genome_with_order({0, 1, 2, 3}, 1.2);
+  auto c = make_controller(config, g);
+  const double front = g[seed_gene::kShoulderFront] * kDeg;
+  const double back = g[seed_gene::kShoulderBack] * kDeg;
+  const double bent = g[seed_gene::kElbowFront] * kDeg;
+  const double straight = g[seed_gene::kElbowBack] * kDeg;
+  std::array<double, kJoints> angles{};
+  std::array<JointDrive, kJoints> drives{};
+
+  c->update(0.0, angles, drives);
+  EXPECT_EQ(c->phase(0), LegPhase::kLift);
+  EXPECT_DOUBLE_EQ(drives[0].target, back);
+  EXPECT_DOUBLE_EQ(drives[1].target, bent);
+
+  angles[0] = back;  // shoulder reached the back position: swing forward, elbow still bent
+  c->update(0.1, angles, drives);
+  EXPECT_EQ(c->phase(0), LegPhase::kSwing);
+  EXPECT_DOUBLE_EQ(drives[0].target, front);
+  EXPECT_DOUBLE_EQ(drives[1].target, bent);
+
+  // However long the shoulder lags, and wherever the elbow is, the elbow keeps waiting.
+  angles[0] = front + 10 * kDeg;
+  angles[1] = straight;
+  for (double t = 0.2; t < 1.0; t += 0.1) {
+    c->update(t, angles, drives);
+    EXPECT_EQ(c->phase(0), LegPhase::kSwing);
+    EXPECT_DOUBLE_EQ(drives[1].target, bent);
+  }
+
+  angles[0] = front + 2 * kDeg;  // within the 5 degree tolerance
+  c->update(1.0, angles, drives);
+  EXPECT_EQ(c->phase(0), LegPhase::kStraighten);
+  EXPECT_DOUBLE_EQ(drives[0].target, front);
+  EXPECT_DOUBLE_EQ(drives[1].target, straight);
+
+  c->update(1.05, angles, drives);  // elbow already straight: pull back to the middle
+  EXPECT_EQ(c->phase(0), LegPhase::kPullBack);
+  EXPECT_DOUBLE_EQ(drives[0].target, g[seed_gene::kShoulderMiddle] * kDeg);
+
+  angles[0] = g[seed_gene::kShoulderMiddle] * kDeg;
+  c->update(1.1, angles, drives);
+  EXPECT_EQ(c->phase(0), LegPhase::kRest);
+
+  c->update(1.2, angles, drives);  // the next leg's turn
+  EXPECT_EQ(c->active_leg(), 1);
+  EXPECT_EQ(c->phase(1), LegPhase::kLift);
+}
+
+// In real episodes the phases follow lift, swing, straighten, pull back, rest, and the elbow
+// straightens only once the shoulder was within tolerance of the front position.
+TEST(SeedController, PhasesFollowTheStrokeInPhysics) {
+  EvalSettings s = default_settings();
+  s.sim.max_time = 20;
+  s.sim.progress_window = 0;
+  Genome g = seed_genome_with_order({0, 1, 2, 3}, 1.5);
+  g[seed_gene::kShoulderDamper] = 10;
+  g[seed_gene::kElbowDamper] = 5;
+  Recorder rec;
+  evaluate(s, g, &rec);
+  const double front = g[seed_gene::kShoulderFront] * kDeg;
+  const double tolerance = s.controller.reach_tolerance * kDeg;
+  int straightened = 0;
+  for (std::size_t n = 2; n < rec.time.size(); ++n) {
+    for (int l = 0; l < kLegs; ++l) {
+      const auto ul = static_cast<std::size_t>(l);
+      const LegPhase before = rec.phases[n - 1][ul];
+      const LegPhase now = rec.phases[n][ul];
+      if (before == now) continue;
+      const bool new_turn = now == LegPhase::kLift;
+      const bool to_rest = now == LegPhase::kRest;  // the stroke ended, or the turn did
+      const bool next = static_cast<int>(now) == static_cast<int>(before) + 1;
+      EXPECT_TRUE(new_turn || to_rest || next) << "leg " << l << " at step " << n;
+      if (now == LegPhase::kStraighten) {
+        ++straightened;
+        EXPECT_LE(std::abs(rec.angles[n - 1][2 * ul] - front), tolerance + 1e-12);
+      }
+      if (before == LegPhase::kSwing || before == LegPhase::kLift) {
+        EXPECT_DOUBLE_EQ(rec.drives[n - 1][2 * ul + 1].target, g[seed_gene::kElbowFront] * kDeg);
+      }
+    }
+  }
+  EXPECT_GT(straightened, 4);  // the stroke really ran, several times
+}
+
+TEST(SineController, TargetsFollowTheOscillators) {
+  ControllerConfig config;
+  config.kind = ControllerKind::kSine;
+  const GeneSpec spec = gene_spec(config, WalkerSpec{});
+  ASSERT_EQ(spec.size(), 3 * kJoints + 1);
+  RandomStream stream(3, 0, 0, 0, Purpose::kTest);
+  const Genome g = random_genome(spec, stream);
+  auto c = make_controller(config, g);
+  std::array<double, kJoints> angles{};
+  std::array<JointDrive, kJoints> drives{};
+  const double f = g[3 * kJoints];
+  for (double t : {0.0, 0.3, 1.7}) {
+    c->update(t, angles, drives);
+    for (std::size_t j = 0; j < kJoints; ++j) {
+      const double expected =
+          g[3 * j + 1] * kDeg +
+          g[3 * j] * kDeg * std::sin(2 * std::numbers::pi * f * t + g[3 * j + 2] * kDeg);
+      EXPECT_NEAR(drives[j].target, expected, 1e-12);
+      EXPECT_EQ(drives[j].spring, config.sine_spring);
+      EXPECT_EQ(drives[j].damper, config.sine_damper);
+    }
+  }
+  EXPECT_EQ(c->active_leg(), -1);
+}
+
+TEST(GeneSpec, SeedGenesAreTheSeedsFourteenInOrder) {
+  const GeneSpec spec = gene_spec(ControllerConfig{}, WalkerSpec{});
+  ASSERT_EQ(spec.size(), 14);
+  EXPECT_EQ(spec.genes[0].name, "shoulder_spring");
+  EXPECT_EQ(spec.genes[4].name, "shoulder_middle");
+  EXPECT_EQ(spec.genes[9].name, "leg_time");
+  ASSERT_EQ(spec.blocks.size(), 1u);
+  EXPECT_EQ(spec.blocks[0].first, 10);
+  EXPECT_EQ(spec.blocks[0].size, 4);
+  // The seed's test-UI defaults lie within the default ranges.
+  EXPECT_NO_THROW(validate_genome(seed_default_genome(), spec, "defaults"));
+}
+
+TEST(GeneSpec, RangeOverridesApply) {
+  ControllerConfig config;
+  config.ranges["leg_time"] = {0.5, 0.6};
+  const GeneSpec spec = gene_spec(config, WalkerSpec{});
+  EXPECT_EQ(spec.genes[seed_gene::kLegTime].lower, 0.5);
+  EXPECT_EQ(spec.genes[seed_gene::kLegTime].upper, 0.6);
+}
+
+}  // namespace
+}  // namespace evowalk

@@ -1,0 +1,381 @@
+#include "job.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <string_view>
+
+#include "controller.hpp"
+#include "episode.hpp"
+#include "error.hpp"
+#include "walker.hpp"
+
+namespace evowalk {
+namespace {
+
+// The message of the InputError that f throws; a failure (and a message no check matches) if
+// it throws none.
+template <typename F>
+std::string error_of(F f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected an InputError, none was thrown";
+  return "(no InputError was thrown)";
+}
+
+#define EXPECT_CONTAINS(text, part) EXPECT_PRED_FORMAT2(::testing::IsSubstring, part, text)
+
+std::string job_error(std::string_view text) {
+  return error_of([&] { parse_job(text, "job.toml"); });
+}
+
+void expect_same_genes(const GeneSpec& a, const GeneSpec& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.genes.size(); ++k) {
+    EXPECT_EQ(a.genes[k].name, b.genes[k].name);
+    EXPECT_EQ(a.genes[k].unit, b.genes[k].unit) << a.genes[k].name;
+    EXPECT_EQ(a.genes[k].lower, b.genes[k].lower) << a.genes[k].name;
+    EXPECT_EQ(a.genes[k].upper, b.genes[k].upper) << a.genes[k].name;
+  }
+  ASSERT_EQ(a.blocks.size(), b.blocks.size());
+  for (std::size_t i = 0; i < a.blocks.size(); ++i) {
+    EXPECT_EQ(a.blocks[i].first, b.blocks[i].first);
+    EXPECT_EQ(a.blocks[i].size, b.blocks[i].size);
+    EXPECT_EQ(a.blocks[i].name, b.blocks[i].name);
+  }
+}
+
+// A file in the test's temporary directory, removed at the end of the test.
+class TempFile {
+ public:
+  TempFile(const std::string& name, std::string_view contents)
+      : path_(std::filesystem::path(::testing::TempDir()) / name) {
+    std::ofstream out(path_, std::ios::binary);
+    out << contents;
+  }
+  ~TempFile() { std::filesystem::remove(path_); }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+  std::string path() const { return path_.string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+TEST(ParseJob, EmptyJobGivesAllDefaults) {
+  const Job job = parse_job("", "job.toml");
+  EXPECT_EQ(job.path, "job.toml");
+  EXPECT_EQ(job.text, "");
+  const SimConfig sim;
+  EXPECT_EQ(job.eval.sim.timestep, sim.timestep);
+  EXPECT_EQ(job.eval.sim.solver_iterations, sim.solver_iterations);
+  EXPECT_EQ(job.eval.sim.max_time, sim.max_time);
+  EXPECT_EQ(job.eval.sim.progress_window, sim.progress_window);
+  EXPECT_EQ(job.eval.sim.blowup_speed, sim.blowup_speed);
+  const FitnessConfig fitness;
+  EXPECT_EQ(job.eval.fitness.target_distance, fitness.target_distance);
+  EXPECT_EQ(job.eval.fitness.distance_weight, fitness.distance_weight);
+  const WalkerSpec walker;
+  EXPECT_EQ(job.eval.walker.body_size, walker.body_size);
+  EXPECT_EQ(job.eval.walker.shoulder_limits, walker.shoulder_limits);
+  EXPECT_EQ(job.eval.walker.torque_limit, walker.torque_limit);
+  const ControllerConfig controller;
+  EXPECT_EQ(job.eval.controller.kind, ControllerKind::kSeed);
+  EXPECT_EQ(job.eval.controller.reach_tolerance, controller.reach_tolerance);
+  EXPECT_TRUE(job.eval.controller.ranges.empty());
+  expect_same_genes(job.eval.genes, default_settings().genes);
+}
+
+TEST(ParseJob, EmptyTablesAndCommentsGiveDefaults) {
+  const Job job = parse_job(
+      "# a job\n[sim]\n[walker]\n[fitness]\n[controller]\n[controller.ranges]\n", "job.toml");
+  EXPECT_EQ(job.eval.sim.timestep, SimConfig{}.timestep);
+  EXPECT_EQ(job.eval.walker.body_mass, WalkerSpec{}.body_mass);
+  expect_same_genes(job.eval.genes, default_settings().genes);
+}
+
+TEST(ParseJob, ReadsValues) {
+  constexpr std::string_view kText = R"(
+[sim]
+timestep = 0.002
+solver_iterations = 20
+progress_window = 0
+
+[walker]
+body_size = [1.2, 0.3, 0.6]
+elbow_limits = [-100.0, 0.0]
+
+[fitness]
+speed_weight = 0.5
+
+[controller]
+kind = "sine"
+sine_spring = 150.0
+)";
+  const Job job = parse_job(kText, "job.toml");
+  EXPECT_EQ(job.text, kText);
+  EXPECT_EQ(job.eval.sim.timestep, 0.002);
+  EXPECT_EQ(job.eval.sim.solver_iterations, 20);
+  EXPECT_EQ(job.eval.sim.progress_window, 0.0);
+  EXPECT_EQ(job.eval.walker.body_size, (std::array<double, 3>{1.2, 0.3, 0.6}));
+  EXPECT_EQ(job.eval.walker.elbow_limits, (std::array<double, 2>{-100.0, 0.0}));
+  EXPECT_EQ(job.eval.fitness.speed_weight, 0.5);
+  EXPECT_EQ(job.eval.fitness.distance_weight, FitnessConfig{}.distance_weight);
+  EXPECT_EQ(job.eval.controller.kind, ControllerKind::kSine);
+  EXPECT_EQ(job.eval.controller.sine_spring, 150.0);
+  EXPECT_EQ(job.eval.controller.sine_damper, ControllerConfig{}.sine_damper);
+  // The resolved genes are the sine controller's.
+  EXPECT_EQ(job.eval.genes.size(), 3 * kJoints + 1);
+  EXPECT_EQ(job.eval.genes.find("frequency"), 3 * kJoints);
+  EXPECT_TRUE(job.eval.genes.blocks.empty());
+}
+
+TEST(ParseJob, AcceptsAnIntegerWhereAFloatIsExpected) {
+  const Job job =
+      parse_job("[sim]\nmax_time = 60\n[walker]\nbody_size = [1, 0.25, 1]\n", "job.toml");
+  EXPECT_EQ(job.eval.sim.max_time, 60.0);
+  EXPECT_EQ(job.eval.walker.body_size, (std::array<double, 3>{1.0, 0.25, 1.0}));
+}
+
+TEST(ParseJob, ControllerRangesChangeTheResolvedGenes) {
+  const Job job = parse_job(
+      "[controller]\n[controller.ranges]\nshoulder_spring = [100, 200]\nleg_time = [0.5, 0.5]\n",
+      "job.toml");
+  ASSERT_EQ(job.eval.controller.ranges.size(), 2u);
+  EXPECT_EQ(job.eval.controller.ranges.at("shoulder_spring"), (std::array<double, 2>{100, 200}));
+  const GeneSpec& genes = job.eval.genes;
+  const Gene& spring = genes.genes[seed_gene::kShoulderSpring];
+  EXPECT_EQ(spring.name, "shoulder_spring");
+  EXPECT_EQ(spring.lower, 100.0);
+  EXPECT_EQ(spring.upper, 200.0);
+  EXPECT_EQ(genes.genes[seed_gene::kLegTime].lower, 0.5);
+  EXPECT_EQ(genes.genes[seed_gene::kLegTime].upper, 0.5);
+  // Every other gene keeps its default range.
+  const GeneSpec defaults = default_settings().genes;
+  for (int k = 0; k < genes.size(); ++k) {
+    if (k == seed_gene::kShoulderSpring || k == seed_gene::kLegTime) continue;
+    const auto uk = static_cast<std::size_t>(k);
+    EXPECT_EQ(genes.genes[uk].lower, defaults.genes[uk].lower) << defaults.genes[uk].name;
+    EXPECT_EQ(genes.genes[uk].upper, defaults.genes[uk].upper) << defaults.genes[uk].name;
+  }
+}
+
+TEST(ParseJob, InlineRangesTableWorksToo) {
+  const Job job = parse_job("[controller]\nranges = { elbow_spring = [20, 30] }\n", "job.toml");
+  EXPECT_EQ(job.eval.genes.genes[seed_gene::kElbowSpring].lower, 20.0);
+  EXPECT_EQ(job.eval.genes.genes[seed_gene::kElbowSpring].upper, 30.0);
+}
+
+TEST(ParseJob, NarrowerJointLimitsClampTheDefaultGeneRanges) {
+  const Job job = parse_job("[walker]\nshoulder_limits = [-30, 30]\n", "job.toml");
+  const Gene& front = job.eval.genes.genes[seed_gene::kShoulderFront];
+  EXPECT_EQ(front.lower, -30.0);
+  EXPECT_EQ(front.upper, -5.0);
+  const Gene& back = job.eval.genes.genes[seed_gene::kShoulderBack];
+  EXPECT_EQ(back.lower, 5.0);
+  EXPECT_EQ(back.upper, 30.0);
+  // The admissible bound of a range follows the joint limits too.
+  const std::string msg = job_error(
+      "[walker]\nshoulder_limits = [-30, 30]\n[controller.ranges]\n"
+      "shoulder_front = [-40, -10]\n");
+  EXPECT_CONTAINS(msg, "job.toml:4:");
+  EXPECT_CONTAINS(msg, "controller.ranges.shoulder_front[0]: expected a number in [-30, 30]");
+}
+
+TEST(ParseJobErrors, UnknownKeyWithSuggestion) {
+  const std::string msg = job_error("[sim]\ntimestpe = 0.01\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg, "sim.timestpe: unknown key; did you mean 'timestep'?");
+}
+
+TEST(ParseJobErrors, UnknownKeyFarFromAnyKnownKeyHasNoSuggestion) {
+  const std::string msg = job_error("\n[walker]\nbody_size = [1, 1, 1]\ncolour = \"red\"\n");
+  EXPECT_CONTAINS(msg, "job.toml:4:");
+  EXPECT_CONTAINS(msg, "walker.colour: unknown key");
+  EXPECT_EQ(msg.find("did you mean"), std::string::npos) << msg;
+}
+
+TEST(ParseJobErrors, UnknownTable) {
+  const std::string typo = job_error("[sim]\ntimestep = 0.01\n[walkr]\nbody_mass = 3\n");
+  EXPECT_CONTAINS(typo, "job.toml:3:");
+  EXPECT_CONTAINS(typo, "walkr: unknown key; did you mean 'walker'?");
+  const std::string other = job_error("[islands]\ncount = 4\n");
+  EXPECT_CONTAINS(other, "job.toml:1:");
+  EXPECT_CONTAINS(other, "islands: unknown key");
+  const std::string nested = job_error("[controller.rangs]\nleg_time = [1, 2]\n");
+  EXPECT_CONTAINS(nested, "controller.rangs: unknown key; did you mean 'ranges'?");
+}
+
+TEST(ParseJobErrors, TableGivenAsAValue) {
+  const std::string msg = job_error("sim = 5\n");
+  EXPECT_CONTAINS(msg, "job.toml:1:");
+  EXPECT_CONTAINS(msg, "sim: expected a table, got 5");
+}
+
+TEST(ParseJobErrors, WrongType) {
+  const std::string msg = job_error("[sim]\n\ntimestep = \"fast\"\n");
+  EXPECT_CONTAINS(msg, "job.toml:3:");
+  EXPECT_CONTAINS(msg, "sim.timestep: expected a number in [1e-05, 0.05], got the string \"fast\"");
+  const std::string boolean = job_error("[walker]\nbody_mass = true\n");
+  EXPECT_CONTAINS(boolean, "job.toml:2:");
+  EXPECT_CONTAINS(boolean, "walker.body_mass: expected a number in [0.001, 10000], got true");
+}
+
+TEST(ParseJobErrors, OutOfRange) {
+  const std::string iterations = job_error("[sim]\nsolver_iterations = 0\n");
+  EXPECT_CONTAINS(iterations, "job.toml:2:");
+  EXPECT_CONTAINS(iterations, "sim.solver_iterations: expected an integer in [1, 1000], got 0");
+  const std::string timestep = job_error("[sim]\nmax_time = 10\ntimestep = -1\n");
+  EXPECT_CONTAINS(timestep, "job.toml:3:");
+  EXPECT_CONTAINS(timestep, "sim.timestep: expected a number in [1e-05, 0.05], got -1");
+  const std::string too_big = job_error("[sim]\ntimestep = 1\n");
+  EXPECT_CONTAINS(too_big, "job.toml:2:");
+  EXPECT_CONTAINS(too_big, "sim.timestep: expected a number in [1e-05, 0.05], got 1");
+}
+
+TEST(ParseJobErrors, NonFiniteNumber) {
+  const std::string msg = job_error("[sim]\nmax_time = inf\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg, "sim.max_time: expected a number in [0.01, 1e+06], got inf");
+  const std::string nan_msg = job_error("[fitness]\nspeed_cap = nan\n");
+  EXPECT_CONTAINS(nan_msg, "fitness.speed_cap: expected a number in");
+}
+
+TEST(ParseJobErrors, NonIntegerForIntegerKey) {
+  const std::string msg = job_error("[sim]\nsolver_iterations = 2.5\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg, "sim.solver_iterations: expected an integer in [1, 1000], got 2.5");
+}
+
+TEST(ParseJobErrors, UnknownControllerKind) {
+  const std::string msg = job_error("[controller]\nkind = \"neural\"\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg,
+                  "controller.kind: expected one of 'seed', 'sine', got the string \"neural\"");
+  const std::string number = job_error("[controller]\nkind = 1\n");
+  EXPECT_CONTAINS(number, "controller.kind: expected one of 'seed', 'sine', got 1");
+}
+
+TEST(ParseJobErrors, WrongArrayLength) {
+  const std::string msg = job_error("[walker]\nbody_size = [1, 2]\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg, "walker.body_size: expected an array of 3 numbers, got an array of 2");
+  const std::string scalar = job_error("[walker]\nleg_attach = 0.4\n");
+  EXPECT_CONTAINS(scalar, "walker.leg_attach: expected an array of 3 numbers, got 0.4");
+}
+
+TEST(ParseJobErrors, BadArrayElementNamesItsIndex) {
+  const std::string msg = job_error("[walker]\nbody_size = [1, 0.2, \"wide\"]\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg, "walker.body_size[2]: expected a number in [0.001, 100], got the string");
+}
+
+TEST(ParseJobErrors, JointLimitsMustContainZero) {
+  const std::string positive = job_error("[walker]\nshoulder_limits = [10, 80]\n");
+  EXPECT_CONTAINS(positive, "job.toml:2:");
+  EXPECT_CONTAINS(positive,
+                  "walker.shoulder_limits: expected [lower, upper] degrees with "
+                  "lower <= 0 <= upper and lower < upper");
+  EXPECT_CONTAINS(positive, "got [10, 80]");
+  const std::string negative = job_error("[walker]\n\nelbow_limits = [-90, -1]\n");
+  EXPECT_CONTAINS(negative, "job.toml:3:");
+  EXPECT_CONTAINS(negative, "walker.elbow_limits: expected [lower, upper] degrees");
+  EXPECT_CONTAINS(negative, "got [-90, -1]");
+  const std::string empty = job_error("[walker]\nelbow_limits = [0, 0]\n");
+  EXPECT_CONTAINS(empty, "walker.elbow_limits: expected [lower, upper] degrees");
+  const std::string beyond = job_error("[walker]\nelbow_limits = [-180, 10]\n");
+  EXPECT_CONTAINS(beyond, "walker.elbow_limits[0]: expected a number in [-170, 170], got -180");
+}
+
+TEST(ParseJobErrors, RangeForUnknownGeneWithSuggestion) {
+  const std::string msg = job_error("[controller.ranges]\nshoulder_sprign = [100, 200]\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg,
+                  "controller.ranges.shoulder_sprign: no such gene for controller kind 'seed'; "
+                  "did you mean 'shoulder_spring'?");
+  // A seed gene is not a gene of the sine controller.
+  const std::string sine =
+      job_error("[controller]\nkind = \"sine\"\n[controller.ranges]\nleg_time = [1, 2]\n");
+  EXPECT_CONTAINS(sine, "job.toml:4:");
+  EXPECT_CONTAINS(sine, "controller.ranges.leg_time: no such gene for controller kind 'sine'");
+}
+
+TEST(ParseJobErrors, RangeWithLowerAboveUpper) {
+  const std::string msg = job_error("[controller.ranges]\n\nshoulder_spring = [200, 100]\n");
+  EXPECT_CONTAINS(msg, "job.toml:3:");
+  EXPECT_CONTAINS(msg,
+                  "controller.ranges.shoulder_spring: expected [lower, upper] with "
+                  "lower <= upper, got [200, 100]");
+}
+
+TEST(ParseJobErrors, RangeOutsideAdmissibleBounds) {
+  const std::string msg = job_error("[controller.ranges]\nshoulder_front = [-200, 0]\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg,
+                  "controller.ranges.shoulder_front[0]: expected a number in [-75, 75], "
+                  "got -200");
+  const std::string gain = job_error("[controller.ranges]\nelbow_damper = [-1, 10]\n");
+  EXPECT_CONTAINS(gain, "controller.ranges.elbow_damper[0]: expected a number in [0, 500]");
+  const std::string length = job_error("[controller.ranges]\nleg_time = [1]\n");
+  EXPECT_CONTAINS(length, "controller.ranges.leg_time: expected an array of 2 numbers");
+}
+
+TEST(ParseJobErrors, RangeOnALegOrderGeneIsRefused) {
+  const std::string msg = job_error("[controller.ranges]\nleg_order_2 = [0, 3]\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg,
+                  "controller.ranges.leg_order_2: is part of a permutation block, whose "
+                  "range is fixed");
+}
+
+TEST(ParseJobErrors, MalformedToml) {
+  const std::string msg = job_error("[sim]\ntimestep = = 0.01\n");
+  EXPECT_CONTAINS(msg, "job.toml:2:");
+  EXPECT_CONTAINS(msg, "not valid TOML");
+  const std::string unclosed = job_error("[sim]\nmax_time = 10\n[walker\n");
+  EXPECT_CONTAINS(unclosed, "job.toml:3:");
+  EXPECT_CONTAINS(unclosed, "not valid TOML");
+  const std::string duplicate = job_error("[sim]\nmax_time = 10\nmax_time = 20\n");
+  EXPECT_CONTAINS(duplicate, "job.toml:3:");
+  EXPECT_CONTAINS(duplicate, "not valid TOML");
+}
+
+TEST(LoadJob, ReadsARealFile) {
+  constexpr std::string_view kText = "[sim]\nmax_time = 30\n\n[controller]\nkind = \"sine\"\n";
+  const TempFile file("evowalk_test_job_reads.toml", kText);
+  const Job job = load_job(file.path());
+  EXPECT_EQ(job.path, file.path());
+  EXPECT_EQ(job.text, kText);
+  EXPECT_EQ(job.eval.sim.max_time, 30.0);
+  EXPECT_EQ(job.eval.controller.kind, ControllerKind::kSine);
+  EXPECT_EQ(job.eval.genes.size(), 3 * kJoints + 1);
+}
+
+TEST(LoadJob, ErrorsNameTheFilePathAndLine) {
+  const TempFile file("evowalk_test_job_errors.toml", "[sim]\nmax_time = 30\nsteps = 5\n");
+  const std::string msg = error_of([&] { load_job(file.path()); });
+  EXPECT_CONTAINS(msg, file.path() + ":3:");
+  EXPECT_CONTAINS(msg, "sim.steps: unknown key");
+}
+
+TEST(LoadJob, MissingFile) {
+  const std::string path =
+      (std::filesystem::path(::testing::TempDir()) / "evowalk_no_such_dir" / "job.toml").string();
+  const std::string msg = error_of([&] { load_job(path); });
+  EXPECT_CONTAINS(msg, path + ": cannot open");
+}
+
+TEST(LoadJob, DirectoryIsNotAJobFile) {
+  const std::string dir = ::testing::TempDir();
+  const std::string msg = error_of([&] { load_job(dir); });
+  EXPECT_CONTAINS(msg, dir);
+}
+
+}  // namespace
+}  // namespace evowalk
