@@ -378,4 +378,57 @@ TEST(LoadJob, DirectoryIsNotAJobFile) {
 }
 
 }  // namespace
+// The shipped jobs/defaults.toml documents every key at its default: it must stay true.
+TEST(ShippedJobs, DefaultsFileResolvesToTheBuiltInDefaults) {
+  const Job job = load_job(std::string(EVOWALK_SOURCE_DIR) + "/jobs/defaults.toml");
+  const EvalSettings d = default_settings();
+  const EvalSettings& e = job.eval;
+  EXPECT_EQ(e.sim.timestep, d.sim.timestep);
+  EXPECT_EQ(e.sim.solver_iterations, d.sim.solver_iterations);
+  EXPECT_EQ(e.sim.max_time, d.sim.max_time);
+  EXPECT_EQ(e.sim.progress_window, d.sim.progress_window);
+  EXPECT_EQ(e.sim.progress_min, d.sim.progress_min);
+  EXPECT_EQ(e.sim.blowup_speed, d.sim.blowup_speed);
+  EXPECT_EQ(e.fitness.target_distance, d.fitness.target_distance);
+  EXPECT_EQ(e.fitness.speed_cap, d.fitness.speed_cap);
+  EXPECT_EQ(e.fitness.distance_weight, d.fitness.distance_weight);
+  EXPECT_EQ(e.fitness.speed_weight, d.fitness.speed_weight);
+  const WalkerSpec& w = e.walker;
+  const WalkerSpec& dw = d.walker;
+  EXPECT_EQ(w.body_size, dw.body_size);
+  EXPECT_EQ(w.body_mass, dw.body_mass);
+  EXPECT_EQ(w.head_radius, dw.head_radius);
+  EXPECT_EQ(w.head_length, dw.head_length);
+  EXPECT_EQ(w.head_mass, dw.head_mass);
+  EXPECT_EQ(w.upper_leg_length, dw.upper_leg_length);
+  EXPECT_EQ(w.upper_leg_width, dw.upper_leg_width);
+  EXPECT_EQ(w.upper_leg_mass, dw.upper_leg_mass);
+  EXPECT_EQ(w.lower_leg_length, dw.lower_leg_length);
+  EXPECT_EQ(w.lower_leg_width, dw.lower_leg_width);
+  EXPECT_EQ(w.lower_leg_mass, dw.lower_leg_mass);
+  EXPECT_EQ(w.leg_attach, dw.leg_attach);
+  EXPECT_EQ(w.shoulder_limits, dw.shoulder_limits);
+  EXPECT_EQ(w.elbow_limits, dw.elbow_limits);
+  EXPECT_EQ(w.torque_limit, dw.torque_limit);
+  EXPECT_EQ(w.ground_friction, dw.ground_friction);
+  EXPECT_EQ(w.leg_friction, dw.leg_friction);
+  EXPECT_EQ(w.body_friction, dw.body_friction);
+  EXPECT_EQ(e.controller.kind, d.controller.kind);
+  EXPECT_EQ(e.controller.reach_tolerance, d.controller.reach_tolerance);
+  EXPECT_EQ(e.controller.sine_spring, d.controller.sine_spring);
+  EXPECT_EQ(e.controller.sine_damper, d.controller.sine_damper);
+  ASSERT_EQ(e.genes.size(), d.genes.size());
+  for (int k = 0; k < d.genes.size(); ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    EXPECT_EQ(e.genes.genes[uk].lower, d.genes.genes[uk].lower) << d.genes.genes[uk].name;
+    EXPECT_EQ(e.genes.genes[uk].upper, d.genes.genes[uk].upper) << d.genes.genes[uk].name;
+  }
+}
+
+TEST(ShippedJobs, SineJobSelectsTheSineController) {
+  const Job job = load_job(std::string(EVOWALK_SOURCE_DIR) + "/jobs/sine.toml");
+  EXPECT_EQ(job.eval.controller.kind, ControllerKind::kSine);
+  EXPECT_EQ(job.eval.genes.size(), 25);
+}
+
 }  // namespace evowalk
