@@ -90,14 +90,16 @@ BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
     RandomStream stream(0, 0, 0, static_cast<std::uint64_t>(k), Purpose::kTest);
     genomes.push_back(random_genome(settings.genes, stream));
   }
-  std::vector<double> one, many;
-  for (int r = 0; r < std::max(3, options.repeats / 2); ++r) {
+  // Efficiency is the median of paired ratios: each pair runs back to back under the same load.
+  std::vector<double> one, many, efficiency;
+  for (int r = 0; r < options.repeats; ++r) {
     one.push_back(batch_rate(batch, genomes, 1));
     many.push_back(batch_rate(batch, genomes, report.threads));
+    efficiency.push_back(many.back() / (report.threads * one.back()));
   }
   report.batch_1_thread = median(one);
   report.batch_n_threads = median(many);
-  report.efficiency = report.batch_n_threads / (report.threads * report.batch_1_thread);
+  report.efficiency = median(efficiency);
   return report;
 }
 

@@ -25,7 +25,7 @@ struct BenchReport {
   double construction_share = 0;  // of a 5 s episode at the evaluation rate
   double batch_1_thread = 0;      // steps/s evaluating a batch with one thread
   double batch_n_threads = 0;     // ... and with `threads` threads
-  double efficiency = 0;          // batch_n_threads / (threads * batch_1_thread)
+  double efficiency = 0;          // median of paired n_threads / (threads * 1_thread)
 };
 
 // Measures the figures above for `genome` in the world of `settings`.
