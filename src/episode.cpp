@@ -154,9 +154,11 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
 
   r.steps = step;
   r.sim_time = static_cast<double>(step) * dt;
-  const auto n = static_cast<double>(step);
-  r.mean_height = height_sum / n;
-  r.mean_tilt = tilt_sum / n;
+  // After a blow-up the last step is not sampled, so there may be no sample at all.
+  const auto samples = static_cast<double>(r.termination == Termination::kBlowUp ? step - 1 : step);
+  r.mean_height = samples > 0 ? height_sum / samples : 0;
+  r.mean_tilt = samples > 0 ? tilt_sum / samples : 0;
+  if (samples == 0) r.min_height = 0;
   r.max_limit_excess = std::max(0.0, r.max_limit_excess) * kRadToDeg;
   for (int l = 0; l < kLegs; ++l) {
     r.leg_activity[static_cast<std::size_t>(l)] = travel[static_cast<std::size_t>(l)] / r.sim_time;

@@ -67,8 +67,6 @@ struct EvalResult {
   double energy = 0;             // J, sum of |torque x joint velocity| dt over all joints
   double cost_of_transport = 0;  // energy / (m g distance); +inf without forward progress
   double max_limit_excess = 0;   // deg, worst excursion of any joint past its limits
-
-  bool operator==(const EvalResult&) const = default;
 };
 
 // A read-only view of an episode after each step, for recorders and tests.

@@ -152,6 +152,10 @@ TEST(Walker, BlowUpIsAnInvalidResultNotACrash) {
   EXPECT_EQ(r.termination, Termination::kBlowUp);
   EXPECT_EQ(r.fitness, 0.0);
   EXPECT_LT(r.steps, 240);
+  // What describes the episode stays finite, so it can be logged and plotted.
+  for (double v : {r.mean_height, r.min_height, r.mean_tilt, r.max_tilt, r.energy, r.sim_time}) {
+    EXPECT_TRUE(std::isfinite(v));
+  }
 }
 
 }  // namespace
