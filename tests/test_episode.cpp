@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "episode.hpp"
+#include "test_support.hpp"
 #include "trajectory.hpp"
 
 namespace evowalk {
@@ -39,14 +40,7 @@ bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
-std::vector<Genome> random_genomes(const GeneSpec& spec, int n, std::uint64_t seed) {
-  std::vector<Genome> genomes;
-  for (int k = 0; k < n; ++k) {
-    RandomStream stream(seed, 0, 0, static_cast<std::uint64_t>(k), Purpose::kTest);
-    genomes.push_back(random_genome(spec, stream));
-  }
-  return genomes;
-}
+using testing::random_genomes;
 
 // A sine genome with every amplitude 0: the walker just stands.
 Genome standing_sine_genome(const GeneSpec& spec) {

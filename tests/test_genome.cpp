@@ -15,25 +15,13 @@
 #include "episode.hpp"
 #include "error.hpp"
 #include "random.hpp"
+#include "test_support.hpp"
 #include "walker.hpp"
 
 namespace evowalk {
 namespace {
 
-// The message of the InputError that f throws; a failure (and a message no check matches) if
-// it throws none.
-template <typename F>
-std::string error_of(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError, none was thrown";
-  return "(no InputError was thrown)";
-}
-
-#define EXPECT_CONTAINS(text, part) EXPECT_PRED_FORMAT2(::testing::IsSubstring, part, text)
+using testing::error_of;
 
 GeneSpec seed_spec() { return default_settings().genes; }
 

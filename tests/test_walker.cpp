@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "episode.hpp"
+#include "test_support.hpp"
 #include "walker.hpp"
 
 namespace evowalk {
@@ -15,14 +16,7 @@ constexpr double kDt = 1.0 / 240.0;
 constexpr double kRandomTolerance = 6.0;
 constexpr double kExtremeTolerance = 10.0;
 
-std::vector<Genome> random_genomes(const GeneSpec& spec, int n, std::uint64_t seed) {
-  std::vector<Genome> genomes;
-  for (int k = 0; k < n; ++k) {
-    RandomStream stream(seed, 0, 0, static_cast<std::uint64_t>(k), Purpose::kTest);
-    genomes.push_back(random_genome(spec, stream));
-  }
-  return genomes;
-}
+using testing::random_genomes;
 
 EvalSettings settings_for(ControllerKind kind, double max_time) {
   EvalSettings s = default_settings();
