@@ -48,9 +48,12 @@ add_library(evowalk_core STATIC
   src/cli.cpp
   src/controller.cpp
   src/episode.cpp
+  src/ga.cpp
   src/genome.cpp
   src/h5.cpp
   src/job.cpp
+  src/run.cpp
+  src/runlog.cpp
   src/trajectory.cpp
   src/walker.cpp
 )

@@ -7,9 +7,15 @@
 #include <iostream>
 #include <string>
 
+#include <bit>
+#include <optional>
+#include <vector>
+
 #include "bench.hpp"
 #include "error.hpp"
 #include "job.hpp"
+#include "run.hpp"
+#include "runlog.hpp"
 #include "text.hpp"
 #include "trajectory.hpp"
 
@@ -18,10 +24,28 @@ namespace {
 
 struct EvaluateArgs {
   std::string genome;
+  std::string from;
+  std::int64_t generation = -1;
+  int island = -1;
+  int index = -1;
+  bool best = false;
   std::string job;
   bool json = false;
   std::string trajectory;
   std::int64_t every = 1;
+};
+
+struct RunArgs {
+  std::string job;
+  std::string out;
+  std::vector<std::string> set;
+  bool restart = false;
+  bool quiet = false;
+};
+
+struct CheckArgs {
+  std::string job;
+  std::vector<std::string> set;
 };
 
 struct BenchArgs {
@@ -77,34 +101,123 @@ void print_result(const EvalResult& r) {
   std::printf("max_limit_excess   %.3f deg\n", r.max_limit_excess);
 }
 
+// The individual `evaluate --from` names: --index K, or --best (of a generation, island or run).
+struct LoggedIndividual {
+  Job job;
+  Genome genome;
+  Location where;
+};
+
+LoggedIndividual from_log(const EvaluateArgs& args) {
+  const RunInfo info = read_run_info(args.from);
+  LoggedIndividual out{parse_job(info.job_text, args.from + " (job)"), {}, {}};
+  const std::optional<std::int64_t> generation =
+      args.generation >= 0 ? std::optional(args.generation) : std::nullopt;
+  const std::optional<int> island = args.island >= 0 ? std::optional(args.island) : std::nullopt;
+  if (args.index >= 0) {
+    out.where.generation = generation.value_or(info.generations - 1);
+    out.where.island = island.value_or(0);
+    out.where.index = args.index;
+    out.where.fitness = read_fitness(args.from, out.where.generation, out.where.island, args.index);
+  } else {
+    out.where = find_best(args.from, generation, island);
+  }
+  out.genome = read_genome(args.from, out.where.generation, out.where.island, out.where.index);
+  return out;
+}
+
 int run_evaluate(const EvaluateArgs& args) {
-  const Job job = job_or_defaults(args.job);
-  const Genome genome = parse_genome(args.genome, job.eval.genes, "--genome");
+  if (args.genome.empty() == args.from.empty()) {
+    throw InputError("evaluate: give exactly one of --genome and --from");
+  }
+  if (!args.from.empty() && (args.index >= 0) == args.best) {
+    throw InputError("evaluate --from: give exactly one of --index and --best");
+  }
+  if (!args.from.empty() && !args.job.empty()) {
+    throw InputError("evaluate --from: the job comes from the log; --job cannot be combined");
+  }
+  Job job;
+  Genome genome;
+  std::optional<Location> logged;
+  if (!args.from.empty()) {
+    LoggedIndividual individual = from_log(args);
+    job = std::move(individual.job);
+    genome = std::move(individual.genome);
+    logged = individual.where;
+  } else {
+    job = job_or_defaults(args.job);
+    genome = parse_genome(args.genome, job.eval.genes, "--genome");
+  }
+  if (logged && !args.json) {
+    std::printf("individual         generation %lld, island %d, index %d\n",
+                static_cast<long long>(logged->generation), logged->island, logged->index);
+    std::printf("genome             %s\n", format_genome(genome).c_str());
+  }
   if (!args.trajectory.empty()) {
     const auto dir = std::filesystem::absolute(args.trajectory).parent_path();
     if (!std::filesystem::is_directory(dir)) {
       throw InputError(cat("--trajectory: directory '", dir.string(), "' does not exist"));
     }
   }
-  if (args.trajectory.empty()) {
-    const EvalResult r = evaluate(job.eval, genome);
-    if (args.json) {
-      std::printf("%s\n", to_json(r).c_str());
-    } else {
-      print_result(r);
-    }
-    return 0;
-  }
   TrajectoryRecorder recorder(args.every);
-  const EvalResult r = evaluate(job.eval, genome, &recorder);
-  recorder.write(args.trajectory, job.eval, job.text, genome, r);
+  const bool record = !args.trajectory.empty();
+  const EvalResult r = evaluate(job.eval, genome, record ? &recorder : nullptr);
+  if (record) recorder.write(args.trajectory, job.eval, resolved_toml(job), genome, r);
+  const bool reproduced = logged && std::bit_cast<std::uint64_t>(logged->fitness) ==
+                                        std::bit_cast<std::uint64_t>(r.fitness);
   if (args.json) {
-    std::printf("%s\n", to_json(r).c_str());
+    std::string json = to_json(r);
+    if (logged) {
+      json.pop_back();
+      json += cat(",\"logged_fitness\":", to_text(logged->fitness), ",\"reproduced\":", reproduced,
+                  "}");
+    }
+    std::printf("%s\n", json.c_str());
   } else {
     print_result(r);
-    std::printf("trajectory         %s (%lld frames)\n", args.trajectory.c_str(),
-                static_cast<long long>(recorder.frames()));
+    if (logged) {
+      std::printf("logged fitness     %.17g (%s)\n", logged->fitness,
+                  reproduced ? "reproduced bit for bit" : "NOT reproduced");
+    }
+    if (record) {
+      std::printf("trajectory         %s (%lld frames)\n", args.trajectory.c_str(),
+                  static_cast<long long>(recorder.frames()));
+    }
   }
+  return logged && !reproduced ? 1 : 0;
+}
+
+int run_run(const RunArgs& args, const std::string& command_line) {
+  const Job job = load_job(args.job, args.set);
+  RunOptions options;
+  options.out = args.out;
+  options.restart = args.restart;
+  options.quiet = args.quiet;
+  options.command_line = command_line;
+  const RunSummary s = run_job(job, options);
+  if (s.already_complete) {
+    std::fprintf(stderr,
+                 "evowalk: %s is complete (%lld generations); nothing to do "
+                 "(--restart starts over)\n",
+                 s.path.c_str(), static_cast<long long>(s.generations));
+    return 0;
+  }
+  const double overhead = s.wall_seconds > 0 ? 1 - s.evaluation_seconds / s.wall_seconds : 0;
+  std::fprintf(stderr,
+               "evowalk: %s after %lld generations, %lld evaluations, %.1f s; best fitness "
+               "%.6f%s\n"
+               "evowalk: GA, logging and bookkeeping %.2f%% of wall time; peak memory %.1f MB\n"
+               "evowalk: log: %s\n",
+               run_status_name(s.status), static_cast<long long>(s.generations),
+               static_cast<long long>(s.evaluations), s.wall_seconds, s.best_fitness,
+               s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
+               100 * overhead, static_cast<double>(s.peak_rss_kb) / 1024, s.path.c_str());
+  return 0;
+}
+
+int run_check(const CheckArgs& args) {
+  const Job job = load_job(args.job, args.set);
+  std::printf("# %s: valid; sweep points: 1\n%s", args.job.c_str(), resolved_toml(job).c_str());
   return 0;
 }
 
@@ -128,10 +241,19 @@ int run_cli(int argc, char** argv) {
   EvaluateArgs eval_args;
   CLI::App* evaluate_cmd =
       app.add_subcommand("evaluate", "Evaluate one genome once and print fitness and metrics");
+  evaluate_cmd->add_option("--genome", eval_args.genome,
+                           "Comma-separated gene values, in the controller's gene order");
+  evaluate_cmd->add_option("--from", eval_args.from,
+                           "A run.h5: evaluate a logged individual with the logged job");
   evaluate_cmd
-      ->add_option("--genome", eval_args.genome,
-                   "Comma-separated gene values, in the controller's gene order")
-      ->required();
+      ->add_option("--generation", eval_args.generation,
+                   "With --from: the generation (default: the last; with --best: all)")
+      ->check(CLI::NonNegativeNumber);
+  evaluate_cmd->add_option("--island", eval_args.island, "With --from: the island")
+      ->check(CLI::NonNegativeNumber);
+  evaluate_cmd->add_option("--index", eval_args.index, "With --from: the individual's index")
+      ->check(CLI::NonNegativeNumber);
+  evaluate_cmd->add_flag("--best", eval_args.best, "With --from: the best individual logged");
   evaluate_cmd->add_option("--job", eval_args.job, "Job file (TOML); defaults if omitted");
   evaluate_cmd->add_flag("--json", eval_args.json, "Print the result as one JSON object");
   evaluate_cmd->add_option("--trajectory", eval_args.trajectory,
@@ -139,6 +261,21 @@ int run_cli(int argc, char** argv) {
   evaluate_cmd
       ->add_option("--trajectory-every", eval_args.every, "Record every n-th step (default 1)")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
+
+  RunArgs run_args;
+  CLI::App* run_cmd =
+      app.add_subcommand("run", "Run the job's genetic algorithm, logging to run.h5");
+  run_cmd->add_option("job", run_args.job, "Job file (TOML)")->required();
+  run_cmd->add_option("--out", run_args.out, "Output directory (default: the job's run.output)");
+  run_cmd->add_option("--set", run_args.set, "Override a job key: --set ga.mutation_rate=0.1");
+  run_cmd->add_flag("--restart", run_args.restart, "Start over, even if the run is complete");
+  run_cmd->add_flag("--quiet", run_args.quiet, "No progress line per generation");
+
+  CheckArgs check_args;
+  CLI::App* check_cmd =
+      app.add_subcommand("check", "Validate a job and print it resolved, running nothing");
+  check_cmd->add_option("job", check_args.job, "Job file (TOML)")->required();
+  check_cmd->add_option("--set", check_args.set, "Override a job key: --set ga.mutation_rate=0.1");
 
   BenchArgs bench_args;
   CLI::App* bench_cmd = app.add_subcommand(
@@ -171,6 +308,12 @@ int run_cli(int argc, char** argv) {
 
   try {
     if (*evaluate_cmd) return run_evaluate(eval_args);
+    if (*run_cmd) {
+      std::string command_line;
+      for (int i = 0; i < argc; ++i) command_line += cat(i > 0 ? " " : "", argv[i]);
+      return run_run(run_args, command_line);
+    }
+    if (*check_cmd) return run_check(check_args);
     if (*bench_cmd) return run_bench_command(bench_args);
   } catch (const InputError& e) {
     std::fprintf(stderr, "evowalk: error: %s\n", e.what());

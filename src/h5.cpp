@@ -3,10 +3,28 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "error.hpp"
 #include "text.hpp"
 
 namespace evowalk::h5 {
 namespace {
+
+// Errors become exceptions with the path; HDF5's own stack trace would only repeat them.
+void quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+herr_t innermost(unsigned, const H5E_error2_t* error, void* data) {
+  if (error->desc != nullptr && error->desc[0] != '\0') {
+    *static_cast<std::string*>(data) = error->desc;
+  }
+  return 0;
+}
+
+// HDF5's most specific account of the last failure, as " (reason)", or "" if it gave none.
+std::string reason() {
+  std::string text;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, innermost, &text);
+  return text.empty() ? text : cat(" (", text, ")");
+}
 
 Handle checked(hid_t id, herr_t (*close)(hid_t), const std::string& what) {
   if (id < 0) throw std::runtime_error(cat("HDF5: cannot ", what));
@@ -24,21 +42,241 @@ Handle variable_string_type() {
   return type;
 }
 
+Handle fixed_string_type(std::size_t size) {
+  Handle type = checked(H5Tcopy(H5T_C_S1), H5Tclose, "copy the string type");
+  check(H5Tset_size(type.id(), size), "make a fixed-length string type");
+  check(H5Tset_strpad(type.id(), H5T_STR_NULLTERM), "set the string padding");
+  return type;
+}
+
+Handle link_creation_plist(const std::string& what) {
+  Handle lcpl = checked(H5Pcreate(H5P_LINK_CREATE), H5Pclose, what);
+  check(H5Pset_create_intermediate_group(lcpl.id(), 1), what);
+  return lcpl;
+}
+
+// Reads every string of a string dataset or attribute of type `file_type` and `count` elements;
+// `read` performs the H5Dread or H5Aread into memory type and buffer.
+template <typename Read>
+std::vector<std::string> read_string_elements(hid_t file_type, hsize_t count, hid_t space,
+                                              Read read) {
+  std::vector<std::string> out;
+  // HDF5 converts no strings between character sets, so memory takes the file's.
+  const H5T_cset_t cset = H5Tget_cset(file_type);
+  if (H5Tis_variable_str(file_type) > 0) {
+    Handle type = variable_string_type();
+    H5Tset_cset(type.id(), cset);
+    std::vector<char*> pointers(count, nullptr);
+    if (!read(type.id(), pointers.data())) return {};
+    for (char* p : pointers) out.emplace_back(p != nullptr ? p : "");
+    H5Dvlen_reclaim(type.id(), space, H5P_DEFAULT, pointers.data());
+    return out;
+  }
+  const std::size_t size = H5Tget_size(file_type);
+  Handle type = fixed_string_type(size + 1);
+  H5Tset_cset(type.id(), cset);
+  std::vector<char> buffer(count * (size + 1), '\0');
+  if (!read(type.id(), buffer.data())) return {};
+  for (hsize_t k = 0; k < count; ++k) out.emplace_back(buffer.data() + k * (size + 1));
+  return out;
+}
+
+hsize_t element_count(hid_t space) {
+  const hssize_t n = H5Sget_simple_extent_npoints(space);
+  return n < 0 ? 0 : static_cast<hsize_t>(n);
+}
+
 }  // namespace
 
+std::vector<hsize_t> Dataset::dims() {
+  if (live_ && H5Drefresh(dset_.id()) < 0) fail_read("cannot refresh");
+  Handle space(H5Dget_space(dset_.id()), H5Sclose);
+  const int rank = space.id() < 0 ? -1 : H5Sget_simple_extent_ndims(space.id());
+  if (rank < 0) fail_read("cannot read the extent");
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space.id(), dims.data(), nullptr);
+  return dims;
+}
+
+void Dataset::resize(hsize_t rows) {
+  Handle space(H5Dget_space(dset_.id()), H5Sclose);
+  const int rank = space.id() < 0 ? -1 : H5Sget_simple_extent_ndims(space.id());
+  if (rank < 1) fail_write(cat("cannot extend to ", rows, " rows"));
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space.id(), dims.data(), nullptr);
+  dims[0] = rows;
+  if (H5Dset_extent(dset_.id(), dims.data()) < 0) {
+    fail_write(cat("cannot extend to ", rows, " rows"));
+  }
+}
+
+void Dataset::write_rows_raw(hid_t type, hsize_t first, hsize_t count, const void* data) {
+  const std::string what = cat("cannot write ", count, " rows at row ", first);
+  Handle space(H5Dget_space(dset_.id()), H5Sclose);
+  const int rank = space.id() < 0 ? -1 : H5Sget_simple_extent_ndims(space.id());
+  if (rank < 1) fail_write(what);
+  std::vector<hsize_t> start(static_cast<std::size_t>(rank), 0);
+  std::vector<hsize_t> extent(static_cast<std::size_t>(rank));
+  H5Sget_simple_extent_dims(space.id(), extent.data(), nullptr);
+  start[0] = first;
+  extent[0] = count;
+  Handle memory(H5Screate_simple(rank, extent.data(), nullptr), H5Sclose);
+  if (memory.id() < 0 ||
+      H5Sselect_hyperslab(space.id(), H5S_SELECT_SET, start.data(), nullptr, extent.data(),
+                          nullptr) < 0 ||
+      H5Dwrite(dset_.id(), type, memory.id(), space.id(), H5P_DEFAULT, data) < 0) {
+    fail_write(what);
+  }
+}
+
+void Dataset::read_raw(hid_t type, const std::vector<hsize_t>& start,
+                       const std::vector<hsize_t>& count, void* out) {
+  const std::string what = "cannot read";
+  Handle space(H5Dget_space(dset_.id()), H5Sclose);
+  const int rank = space.id() < 0 ? -1 : H5Sget_simple_extent_ndims(space.id());
+  if (rank != static_cast<int>(start.size()) || start.size() != count.size()) {
+    fail_read(cat("cannot read: expected ", count.size(), " axes, found ", rank));
+  }
+  Handle memory(H5Screate_simple(rank, count.data(), nullptr), H5Sclose);
+  if (memory.id() < 0 ||
+      H5Sselect_hyperslab(space.id(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                          nullptr) < 0 ||
+      H5Dread(dset_.id(), type, memory.id(), space.id(), H5P_DEFAULT, out) < 0) {
+    fail_read(what);
+  }
+}
+
+void Dataset::write_scalar_raw(hid_t type, const void* data) {
+  if (H5Dwrite(dset_.id(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
+    fail_write("cannot write");
+  }
+}
+
+void Dataset::read_scalar_raw(hid_t type, void* out) {
+  Handle space(H5Dget_space(dset_.id()), H5Sclose);
+  if (space.id() < 0 || H5Sget_simple_extent_npoints(space.id()) != 1) {
+    fail_read("expected a single value");
+  }
+  if (H5Dread(dset_.id(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out) < 0) {
+    fail_read("cannot read");
+  }
+}
+
+void Dataset::write_fixed_string(const std::string& text) {
+  Handle file_type(H5Dget_type(dset_.id()), H5Tclose);
+  const std::size_t size = file_type.id() < 0 ? 0 : H5Tget_size(file_type.id());
+  if (H5Tis_variable_str(file_type.id()) != 0 || text.size() >= size) {
+    fail_write(cat("cannot store \"", text, "\" (", size, "-byte string)"));
+  }
+  std::vector<char> buffer(size, '\0');
+  std::copy(text.begin(), text.end(), buffer.begin());
+  write_scalar_raw(file_type.id(), buffer.data());
+}
+
+std::string Dataset::read_string() {
+  std::vector<std::string> strings = read_strings();
+  if (strings.size() != 1) fail_read(cat("expected one string, found ", strings.size()));
+  return strings[0];
+}
+
+std::vector<std::string> Dataset::read_strings() {
+  Handle type(H5Dget_type(dset_.id()), H5Tclose);
+  Handle space(H5Dget_space(dset_.id()), H5Sclose);
+  if (type.id() < 0 || space.id() < 0 || H5Tget_class(type.id()) != H5T_STRING) {
+    fail_read("is not a string");
+  }
+  bool ok = true;
+  auto strings =
+      read_string_elements(type.id(), element_count(space.id()), space.id(), [&](hid_t t, void* b) {
+        ok = H5Dread(dset_.id(), t, H5S_ALL, H5S_ALL, H5P_DEFAULT, b) >= 0;
+        return ok;
+      });
+  if (!ok) fail_read("cannot read");
+  return strings;
+}
+
+void Dataset::attribute(const std::string& name, const std::string& value) {
+  const char* pointer = value.c_str();
+  Handle type = variable_string_type();
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  Handle attr(H5Acreate2(dset_.id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT),
+              H5Aclose);
+  if (attr.id() < 0 || H5Awrite(attr.id(), type.id(), &pointer) < 0) {
+    fail_write(cat("cannot write attribute ", name));
+  }
+}
+
+void Dataset::attribute(const std::string& name, const std::vector<std::string>& values) {
+  std::vector<const char*> pointers;
+  for (const auto& s : values) pointers.push_back(s.c_str());
+  const hsize_t size = values.size();
+  Handle type = variable_string_type();
+  Handle space(H5Screate_simple(1, &size, nullptr), H5Sclose);
+  Handle attr(H5Acreate2(dset_.id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT),
+              H5Aclose);
+  if (attr.id() < 0 || H5Awrite(attr.id(), type.id(), pointers.data()) < 0) {
+    fail_write(cat("cannot write attribute ", name));
+  }
+}
+
+void Dataset::fail_write(const std::string& what) const {
+  throw std::runtime_error(cat(file_, ": ", name_, ": ", what, reason()));
+}
+
+void Dataset::fail_read(const std::string& what) const {
+  throw InputError(cat(file_, ": ", name_, ": ", what, reason()));
+}
+
 File File::create(const std::string& path) {
-  // Errors become exceptions with the path; HDF5's own stack trace would only repeat them.
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  quiet();
   hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (id < 0) throw std::runtime_error(cat(path, ": cannot create the HDF5 file"));
   return File(Handle(id, H5Fclose), path);
 }
 
+File File::create_latest(const std::string& path) {
+  quiet();
+  const std::string what = cat(path, ": cannot create the HDF5 file");
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (fapl.id() < 0 || H5Pset_libver_bounds(fapl.id(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST) < 0) {
+    throw std::runtime_error(what);
+  }
+  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id());
+  if (id < 0) throw std::runtime_error(cat(what, reason()));
+  return File(Handle(id, H5Fclose), path);
+}
+
+File File::open_swmr_write(const std::string& path) {
+  quiet();
+  const std::string what = cat(path, ": cannot open the HDF5 file for writing");
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (fapl.id() < 0 || H5Pset_libver_bounds(fapl.id(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST) < 0) {
+    throw std::runtime_error(what);
+  }
+  hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR | H5F_ACC_SWMR_WRITE, fapl.id());
+  if (id < 0) throw std::runtime_error(cat(what, reason()));
+  return File(Handle(id, H5Fclose), path);
+}
+
+File File::open_read(const std::string& path) {
+  quiet();
+  hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
+  const bool live = id >= 0;
+  // Files not in the latest format, or written without SWMR, refuse SWMR readers.
+  if (!live) id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (id < 0) throw InputError(cat(path, ": cannot open the HDF5 file", reason()));
+  return File(Handle(id, H5Fclose), path, true, live);
+}
+
+bool File::is_hdf5(const std::string& path) {
+  quiet();
+  return H5Fis_hdf5(path.c_str()) > 0;
+}
+
 void File::write_raw(const std::string& name, hid_t type, const void* data,
                      const std::vector<hsize_t>& dims) {
   const std::string what = cat("write ", name, " to ", path_);
-  Handle lcpl = checked(H5Pcreate(H5P_LINK_CREATE), H5Pclose, what);
-  check(H5Pset_create_intermediate_group(lcpl.id(), 1), what);
+  Handle lcpl = link_creation_plist(what);
   Handle space =
       checked(dims.empty() ? H5Screate(H5S_SCALAR)
                            : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
@@ -111,6 +349,132 @@ void File::attribute(const std::string& name, std::int64_t value) {
   write_attribute(name, H5T_NATIVE_INT64, &value);
 }
 
-void File::flush() { check(H5Fflush(file_.id(), H5F_SCOPE_GLOBAL), cat("flush ", path_)); }
+void File::attribute(const std::string& name, std::uint64_t value) {
+  write_attribute(name, H5T_NATIVE_UINT64, &value);
+}
+
+void File::flush() {
+  if (H5Fflush(file_.id(), H5F_SCOPE_GLOBAL) < 0) {
+    throw std::runtime_error(cat(path_, ": cannot flush", reason()));
+  }
+}
+
+Dataset File::create_extendible_raw(const std::string& name, hid_t type,
+                                    const std::vector<hsize_t>& row, hsize_t chunk_rows) {
+  const std::string what = cat(path_, ": ", name, ": cannot create the dataset");
+  std::vector<hsize_t> dims = {0};
+  dims.insert(dims.end(), row.begin(), row.end());
+  std::vector<hsize_t> max_dims = dims;
+  max_dims[0] = H5S_UNLIMITED;
+  std::vector<hsize_t> chunk = dims;
+  chunk[0] = std::max<hsize_t>(1, chunk_rows);
+  const int rank = static_cast<int>(dims.size());
+  Handle lcpl = link_creation_plist(what);
+  Handle space(H5Screate_simple(rank, dims.data(), max_dims.data()), H5Sclose);
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  if (space.id() < 0 || dcpl.id() < 0 || H5Pset_chunk(dcpl.id(), rank, chunk.data()) < 0 ||
+      H5Pset_shuffle(dcpl.id()) < 0 || H5Pset_deflate(dcpl.id(), 4) < 0) {
+    throw std::runtime_error(cat(what, reason()));
+  }
+  hid_t id =
+      H5Dcreate2(file_.id(), name.c_str(), type, space.id(), lcpl.id(), dcpl.id(), H5P_DEFAULT);
+  if (id < 0) throw std::runtime_error(cat(what, reason()));
+  return Dataset(Handle(id, H5Dclose), path_, name, false);
+}
+
+Dataset File::create_scalar_raw(const std::string& name, hid_t type) {
+  const std::string what = cat(path_, ": ", name, ": cannot create the dataset");
+  Handle lcpl = link_creation_plist(what);
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  // Space allocated now: allocating it later would change the object header under SWMR.
+  if (space.id() < 0 || dcpl.id() < 0 || H5Pset_alloc_time(dcpl.id(), H5D_ALLOC_TIME_EARLY) < 0) {
+    throw std::runtime_error(cat(what, reason()));
+  }
+  hid_t id =
+      H5Dcreate2(file_.id(), name.c_str(), type, space.id(), lcpl.id(), dcpl.id(), H5P_DEFAULT);
+  if (id < 0) throw std::runtime_error(cat(what, reason()));
+  return Dataset(Handle(id, H5Dclose), path_, name, false);
+}
+
+Dataset File::create_fixed_string(const std::string& name, std::size_t size,
+                                  const std::string& text) {
+  Handle type = fixed_string_type(size);
+  Dataset d = create_scalar_raw(name, type.id());
+  d.write_fixed_string(text);
+  return d;
+}
+
+void File::start_swmr_write() {
+  if (H5Fstart_swmr_write(file_.id()) < 0) {
+    throw std::runtime_error(cat(path_, ": cannot start SWMR writing", reason()));
+  }
+}
+
+Dataset File::open(const std::string& name) {
+  hid_t id = exists(name) ? H5Dopen2(file_.id(), name.c_str(), H5P_DEFAULT) : H5I_INVALID_HID;
+  if (id < 0) {
+    const std::string message = cat(path_, ": ", name, ": cannot open the dataset", reason());
+    if (reading_) throw InputError(message);
+    throw std::runtime_error(message);
+  }
+  return Dataset(Handle(id, H5Dclose), path_, name, live_);
+}
+
+bool File::exists(const std::string& name) {
+  // H5Lexists fails rather than answering when a group on the way is missing.
+  for (std::size_t slash = name.find('/');; slash = name.find('/', slash + 1)) {
+    const std::string prefix = name.substr(0, slash);
+    if (H5Lexists(file_.id(), prefix.c_str(), H5P_DEFAULT) <= 0) return false;
+    if (slash == std::string::npos) return true;
+  }
+}
+
+bool File::has_attribute(const std::string& name) {
+  return H5Aexists(file_.id(), name.c_str()) > 0;
+}
+
+Handle File::open_attribute(const std::string& name, H5T_class_t expected, const char* kind) {
+  if (!has_attribute(name)) throw InputError(cat(path_, ": no attribute ", name));
+  Handle attr(H5Aopen(file_.id(), name.c_str(), H5P_DEFAULT), H5Aclose);
+  Handle type(attr.id() < 0 ? H5I_INVALID_HID : H5Aget_type(attr.id()), H5Tclose);
+  Handle space(attr.id() < 0 ? H5I_INVALID_HID : H5Aget_space(attr.id()), H5Sclose);
+  if (type.id() < 0 || space.id() < 0 || H5Tget_class(type.id()) != expected ||
+      H5Sget_simple_extent_npoints(space.id()) != 1) {
+    throw InputError(cat(path_, ": attribute ", name, " is not ", kind));
+  }
+  return attr;
+}
+
+std::string File::string_attribute(const std::string& name) {
+  Handle attr = open_attribute(name, H5T_STRING, "a string");
+  Handle type(H5Aget_type(attr.id()), H5Tclose);
+  Handle space(H5Aget_space(attr.id()), H5Sclose);
+  bool ok = true;
+  auto strings = read_string_elements(type.id(), 1, space.id(), [&](hid_t t, void* b) {
+    ok = H5Aread(attr.id(), t, b) >= 0;
+    return ok;
+  });
+  if (!ok || strings.size() != 1) throw InputError(cat(path_, ": cannot read attribute ", name));
+  return strings[0];
+}
+
+std::int64_t File::int_attribute(const std::string& name) {
+  Handle attr = open_attribute(name, H5T_INTEGER, "an integer");
+  std::int64_t value = 0;
+  if (H5Aread(attr.id(), H5T_NATIVE_INT64, &value) < 0) {
+    throw InputError(cat(path_, ": cannot read attribute ", name, reason()));
+  }
+  return value;
+}
+
+std::uint64_t File::uint_attribute(const std::string& name) {
+  Handle attr = open_attribute(name, H5T_INTEGER, "an integer");
+  std::uint64_t value = 0;
+  if (H5Aread(attr.id(), H5T_NATIVE_UINT64, &value) < 0) {
+    throw InputError(cat(path_, ": cannot read attribute ", name, reason()));
+  }
+  return value;
+}
 
 }  // namespace evowalk::h5

@@ -54,7 +54,10 @@ class TableReader {
   [[noreturn]] void fail(const toml::node* node, std::string_view key,
                          std::string_view message) const {
     std::string where(source_);
-    if (node != nullptr && node->source().begin.line > 0) {
+    if (node != nullptr && node->source().path != nullptr &&
+        node->source().path->rfind("--set", 0) == 0) {
+      where = *node->source().path;  // a value given on the command line
+    } else if (node != nullptr && node->source().begin.line > 0) {
       where = cat(where, ":", node->source().begin.line, ":", node->source().begin.column);
     }
     throw InputError(cat(where, ": ", prefix_, key, ": ", message));
@@ -72,13 +75,18 @@ class TableReader {
   }
 
   int integer(std::string_view key, int fallback, int lo, int hi) {
+    return static_cast<int>(integer64(key, fallback, lo, hi));
+  }
+
+  std::int64_t integer64(std::string_view key, std::int64_t fallback, std::int64_t lo,
+                         std::int64_t hi) {
     const toml::node* node = get(key);
     if (node == nullptr) return fallback;
     const auto value = node->value_exact<std::int64_t>();
     if (!value || *value < lo || *value > hi) {
       fail(node, key, cat("expected an integer in [", lo, ", ", hi, "], got ", describe(*node)));
     }
-    return static_cast<int>(*value);
+    return *value;
   }
 
   template <std::size_t N>
@@ -99,6 +107,24 @@ class TableReader {
     if (!value || std::find(allowed.begin(), allowed.end(), *value) == allowed.end()) {
       fail(node, key, cat("expected one of ", options, ", got ", describe(*node)));
     }
+    return *value;
+  }
+
+  std::string string(std::string_view key, std::string fallback) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return fallback;
+    const auto value = node->value_exact<std::string>();
+    if (!value || value->empty()) {
+      fail(node, key, cat("expected a non-empty string, got ", describe(*node)));
+    }
+    return *value;
+  }
+
+  bool boolean(std::string_view key, bool fallback) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return fallback;
+    const auto value = node->value_exact<bool>();
+    if (!value) fail(node, key, cat("expected true or false, got ", describe(*node)));
     return *value;
   }
 
@@ -268,9 +294,106 @@ ControllerConfig read_controller(TableReader r, const WalkerSpec& walker, std::s
   return c;
 }
 
+RunConfig read_run(TableReader r) {
+  RunConfig c;
+  c.name = r.string("name", c.name);
+  if (c.name.find_first_of("/\\") != std::string::npos || c.name == "." || c.name == "..") {
+    r.fail(r.get("name"), "name", cat("must be a plain directory name, got \"", c.name, "\""));
+  }
+  c.seed = static_cast<std::uint64_t>(
+      r.integer64("seed", static_cast<std::int64_t>(c.seed), 0, std::int64_t{1} << 62));
+  c.generations = r.integer("generations", c.generations, 1, 10'000'000);
+  c.fitness_threshold = r.number("fitness_threshold", c.fitness_threshold, 0, 1e12);
+  c.output = r.string("output", c.output);
+  r.finish();
+  return c;
+}
+
+GaConfig read_ga(TableReader r) {
+  GaConfig c;
+  c.population = r.integer("population", c.population, 2, 10'000'000);
+  c.elitism = r.integer("elitism", c.elitism, 0, 10'000'000);
+  if (c.elitism >= c.population) {
+    r.fail(r.get("elitism"), "elitism",
+           cat("must be smaller than ga.population (", c.population, "), got ", c.elitism));
+  }
+  c.tournament_size = r.integer("tournament_size", c.tournament_size, 1, 10'000'000);
+  if (c.tournament_size > c.population) {
+    r.fail(r.get("tournament_size"), "tournament_size",
+           cat("must not exceed ga.population (", c.population, "), got ", c.tournament_size));
+  }
+  c.crossover = r.choice("crossover", "uniform", {"uniform", "none"}) == "uniform"
+                    ? CrossoverKind::kUniform
+                    : CrossoverKind::kNone;
+  c.mutation = r.choice("mutation", "reset", {"reset", "gaussian"}) == "reset"
+                   ? MutationKind::kReset
+                   : MutationKind::kGaussian;
+  c.mutation_rate = r.number("mutation_rate", c.mutation_rate, 0, 1);
+  c.mutation_sigma = r.number("mutation_sigma", c.mutation_sigma, 0, 10);
+  c.boost = r.number("boost", c.boost, 0, 1);
+  c.boost_below = r.number("boost_below", c.boost_below, -1e12, 1e12);
+  c.reevaluate_elites = r.boolean("reevaluate_elites", c.reevaluate_elites);
+  r.finish();
+  return c;
+}
+
+ParallelConfig read_parallel(TableReader r) {
+  ParallelConfig c;
+  c.threads = r.integer("threads", c.threads, 0, 4096);
+  r.finish();
+  return c;
+}
+
+// Applies "dotted.key=value" to the parsed document. The value is read as TOML (so numbers,
+// booleans, arrays and quoted strings keep their type); what is not TOML is taken as a string.
+void apply_override(toml::table& root, const std::string& assignment) {
+  const std::size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw InputError(cat("--set ", assignment,
+                         ": expected KEY=VALUE with a dotted key, such as "
+                         "ga.mutation_rate=0.1"));
+  }
+  const std::string key = assignment.substr(0, eq);
+  const std::string value = assignment.substr(eq + 1);
+  const std::string source = cat("--set ", assignment);
+  toml::table parsed;
+  try {
+    parsed = toml::parse(cat("value = ", value), source);
+  } catch (const toml::parse_error&) {
+    std::string quoted = "\"";
+    for (char c : value) {
+      if (c == '"' || c == '\\') quoted += '\\';
+      quoted += c;
+    }
+    try {
+      parsed = toml::parse(cat("value = ", quoted, "\""), source);
+    } catch (const toml::parse_error&) {
+      throw InputError(cat(source, ": the value is neither TOML nor a plain string"));
+    }
+  }
+  toml::table* table = &root;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? dot : dot - start);
+    if (part.empty()) throw InputError(cat(source, ": the key '", key, "' has an empty part"));
+    if (dot == std::string::npos) {
+      table->insert_or_assign(part, std::move(*parsed.get("value")));
+      return;
+    }
+    auto [it, inserted] = table->emplace<toml::table>(part);
+    if (!it->second.is_table()) {
+      throw InputError(cat(source, ": '", key.substr(0, dot), "' is not a table"));
+    }
+    table = it->second.as_table();
+    start = dot + 1;
+  }
+}
+
 }  // namespace
 
-Job parse_job(std::string_view text, std::string_view source) {
+Job parse_job(std::string_view text, std::string_view source,
+              const std::vector<std::string>& overrides) {
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -279,10 +402,14 @@ Job parse_job(std::string_view text, std::string_view source) {
     throw InputError(
         cat(source, ":", where.line, ":", where.column, ": not valid TOML: ", e.description()));
   }
+  for (const auto& assignment : overrides) apply_override(root, assignment);
   Job job;
   job.path = std::string(source);
   job.text = std::string(text);
   TableReader top(&root, "", source);
+  job.run = read_run(TableReader(top.table("run"), "run.", source));
+  job.ga = read_ga(TableReader(top.table("ga"), "ga.", source));
+  job.parallel = read_parallel(TableReader(top.table("parallel"), "parallel.", source));
   // The walker comes first: the controller's admissible gene ranges depend on its joint limits.
   job.eval.walker = read_walker(TableReader(top.table("walker"), "walker.", source));
   job.eval.sim = read_sim(TableReader(top.table("sim"), "sim.", source));
@@ -294,7 +421,7 @@ Job parse_job(std::string_view text, std::string_view source) {
   return job;
 }
 
-Job load_job(const std::string& path) {
+Job load_job(const std::string& path, const std::vector<std::string>& overrides) {
   if (std::filesystem::is_directory(path))
     throw InputError(cat(path, ": is a directory, not a job file"));
   std::ifstream in(path, std::ios::binary);
@@ -302,7 +429,96 @@ Job load_job(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw InputError(cat(path, ": cannot read the job file"));
-  return parse_job(text.str(), path);
+  return parse_job(text.str(), path, overrides);
+}
+
+}  // namespace evowalk
+
+namespace evowalk {
+namespace {
+
+// A TOML float that reads back as exactly v (always with a '.' or an exponent).
+std::string toml_float(double v) {
+  std::string t = to_text(v);
+  if (t.find_first_of(".eE") == std::string::npos) t += ".0";
+  return t;
+}
+
+template <std::size_t N>
+std::string toml_floats(const std::array<double, N>& values) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < N; ++i) out += cat(i > 0 ? ", " : "", toml_float(values[i]));
+  return out + "]";
+}
+
+std::string toml_string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+std::string resolved_toml(const Job& job) {
+  const auto& r = job.run;
+  const auto& g = job.ga;
+  const auto& s = job.eval.sim;
+  const auto& f = job.eval.fitness;
+  const auto& w = job.eval.walker;
+  const auto& c = job.eval.controller;
+  std::string t;
+  t += cat("[run]\nname = ", toml_string(r.name), "\nseed = ", r.seed,
+           "\ngenerations = ", r.generations,
+           "\nfitness_threshold = ", toml_float(r.fitness_threshold),
+           "\noutput = ", toml_string(r.output), "\n");
+  t += cat("\n[ga]\npopulation = ", g.population, "\nelitism = ", g.elitism,
+           "\ntournament_size = ", g.tournament_size, "\ncrossover = \"",
+           g.crossover == CrossoverKind::kUniform ? "uniform" : "none", "\"\nmutation = \"",
+           g.mutation == MutationKind::kReset ? "reset" : "gaussian",
+           "\"\nmutation_rate = ", toml_float(g.mutation_rate),
+           "\nmutation_sigma = ", toml_float(g.mutation_sigma), "\nboost = ", toml_float(g.boost),
+           "\nboost_below = ", toml_float(g.boost_below),
+           "\nreevaluate_elites = ", g.reevaluate_elites, "\n");
+  t += cat("\n[parallel]\nthreads = ", job.parallel.threads, "\n");
+  t += cat("\n[sim]\ntimestep = ", toml_float(s.timestep),
+           "\nsolver_iterations = ", s.solver_iterations, "\nmax_time = ", toml_float(s.max_time),
+           "\nprogress_window = ", toml_float(s.progress_window),
+           "\nprogress_min = ", toml_float(s.progress_min),
+           "\nblowup_speed = ", toml_float(s.blowup_speed), "\n");
+  t += cat("\n[fitness]\ntarget_distance = ", toml_float(f.target_distance),
+           "\nspeed_cap = ", toml_float(f.speed_cap),
+           "\ndistance_weight = ", toml_float(f.distance_weight),
+           "\nspeed_weight = ", toml_float(f.speed_weight), "\n");
+  t += cat("\n[walker]\nbody_size = ", toml_floats(w.body_size),
+           "\nbody_mass = ", toml_float(w.body_mass), "\nhead_radius = ", toml_float(w.head_radius),
+           "\nhead_length = ", toml_float(w.head_length), "\nhead_mass = ", toml_float(w.head_mass),
+           "\nupper_leg_length = ", toml_float(w.upper_leg_length),
+           "\nupper_leg_width = ", toml_float(w.upper_leg_width),
+           "\nupper_leg_mass = ", toml_float(w.upper_leg_mass),
+           "\nlower_leg_length = ", toml_float(w.lower_leg_length),
+           "\nlower_leg_width = ", toml_float(w.lower_leg_width),
+           "\nlower_leg_mass = ", toml_float(w.lower_leg_mass),
+           "\nleg_attach = ", toml_floats(w.leg_attach),
+           "\nshoulder_limits = ", toml_floats(w.shoulder_limits),
+           "\nelbow_limits = ", toml_floats(w.elbow_limits),
+           "\ntorque_limit = ", toml_float(w.torque_limit),
+           "\nground_friction = ", toml_float(w.ground_friction),
+           "\nleg_friction = ", toml_float(w.leg_friction),
+           "\nbody_friction = ", toml_float(w.body_friction), "\n");
+  t += cat("\n[controller]\nkind = \"", controller_kind_name(c.kind),
+           "\"\nreach_tolerance = ", toml_float(c.reach_tolerance),
+           "\nsine_spring = ", toml_float(c.sine_spring),
+           "\nsine_damper = ", toml_float(c.sine_damper), "\n\n[controller.ranges]\n");
+  const GeneSpec& genes = job.eval.genes;
+  for (int k = 0; k < genes.size(); ++k) {
+    if (genes.block_of(k) != nullptr) continue;
+    const Gene& gene = genes.genes[static_cast<std::size_t>(k)];
+    t += cat(gene.name, " = ", toml_floats(std::array{gene.lower, gene.upper}), "\n");
+  }
+  return t;
 }
 
 }  // namespace evowalk

@@ -2,7 +2,9 @@
 
 #include <Random123/philox.h>
 
+#include <cmath>
 #include <cstdint>
+#include <numbers>
 
 namespace evowalk {
 
@@ -40,6 +42,14 @@ class RandomStream {
 
   // Uniform double in [lo, hi).
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+
+  // Standard normal draw by Box-Muller from two uniforms; the second variate is discarded, so
+  // no value is carried over between calls.
+  double normal() {
+    const double u1 = 1.0 - uniform();  // in (0, 1], so the logarithm is finite
+    const double u2 = uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+  }
 
   // Uniform integer in [0, n), without modulo bias; n must be positive.
   std::uint64_t below(std::uint64_t n) {

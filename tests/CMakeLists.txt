@@ -20,7 +20,12 @@ evowalk_test(test_walker)
 evowalk_test(test_controller)
 evowalk_test(test_episode)
 evowalk_test(test_cli)
+evowalk_test(test_ga)
+evowalk_test(test_runlog)
+evowalk_test(test_run)
 
 # The end-to-end tests read the HDF5 files the binary writes.
 find_package(HDF5 REQUIRED COMPONENTS C)
 target_link_libraries(test_cli PRIVATE hdf5::hdf5)
+target_link_libraries(test_runlog PRIVATE hdf5::hdf5)
+target_link_libraries(test_run PRIVATE hdf5::hdf5)

@@ -1,9 +1,6 @@
 // End-to-end tests: they run the real `evowalk` binary and read the files it writes.
 #include <gtest/gtest.h>
 #include <hdf5.h>
-#include <sys/wait.h>
-
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -12,44 +9,25 @@
 #include <string>
 #include <vector>
 
+#include "test_support.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
 const std::string kSeedDefaults = "500,80,-30,40,0,500,25,-80,1,1.2,0,1,2,3";
 
-struct Outcome {
-  int code;
-  std::string output;  // stdout and stderr together
-};
+using evowalk::testing::Outcome;
 
-Outcome run(const std::string& args) {
-  const std::string command = std::string(EVOWALK_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  EXPECT_NE(pipe, nullptr);
-  std::string output;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
-}
+Outcome run(const std::string& args) { return evowalk::testing::run_evowalk(args); }
 
 class Cli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("evowalk_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   std::string file(const std::string& name, const std::string& text) const {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p.string();
+    return dir_.file(name, text);
   }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
+  std::string path(const std::string& name) const { return dir_.path(name); }
+  evowalk::testing::ScratchDir dir_;
 };
 
 std::vector<double> read_doubles(hid_t file, const char* name, std::vector<hsize_t>* dims) {

@@ -369,6 +369,11 @@ TEST(LoadJob, DirectoryIsNotAJobFile) {
 // The shipped jobs/defaults.toml documents every key at its default: it must stay true.
 TEST(ShippedJobs, DefaultsFileResolvesToTheBuiltInDefaults) {
   const Job job = load_job(std::string(EVOWALK_SOURCE_DIR) + "/jobs/defaults.toml");
+  const Job dj = parse_job("", "empty.toml");
+  EXPECT_EQ(resolved_toml(job), resolved_toml(dj));
+  EXPECT_EQ(job.run.name, dj.run.name);
+  EXPECT_EQ(job.ga.population, dj.ga.population);
+  EXPECT_EQ(job.parallel.threads, dj.parallel.threads);
   const EvalSettings d = default_settings();
   const EvalSettings& e = job.eval;
   EXPECT_EQ(e.sim.timestep, d.sim.timestep);

@@ -1,8 +1,14 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <unistd.h>
 
 #include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -33,6 +39,51 @@ inline std::vector<Genome> random_genomes(const GeneSpec& spec, int n, std::uint
     genomes.push_back(random_genome(spec, stream));
   }
   return genomes;
+}
+
+// A fresh directory per test, removed afterwards.
+class ScratchDir {
+ public:
+  ScratchDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = std::filesystem::temp_directory_path() /
+            (std::string("evowalk_") + info->test_suite_name() + "_" + info->name() + "_" +
+             std::to_string(::getpid()));
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() { std::filesystem::remove_all(path_); }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+
+  // Path of `name` inside the directory.
+  std::string path(const std::string& name) const { return (path_ / name).string(); }
+  // Writes `text` to `name` and returns its path.
+  std::string file(const std::string& name, const std::string& text) const {
+    std::ofstream(path_ / name) << text;
+    return path(name);
+  }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// Exit code and output (stdout and stderr together) of one run of the evowalk binary.
+struct Outcome {
+  int code;
+  std::string output;
+};
+
+// Runs `evowalk ARGS` through the shell (so ARGS may set variables or redirect) and waits.
+inline Outcome run_evowalk(const std::string& args, const std::string& env = "") {
+  const std::string command = env + " " + std::string(EVOWALK_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  EXPECT_NE(pipe, nullptr);
+  std::string output;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
 }
 
 }  // namespace evowalk::testing

@@ -1,0 +1,216 @@
+#include "ga.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <numeric>
+#include <utility>
+
+#include "check.hpp"
+
+namespace evowalk {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kMinusInf = -std::numeric_limits<double>::infinity();
+
+// The value a fitness is ranked by: an unevaluated individual (NaN) ranks below every other.
+double rank_key(double fitness) { return std::isnan(fitness) ? kMinusInf : fitness; }
+
+// The permutation block starting at gene k, or nullptr if gene k is real-valued; aborts if k
+// lies inside a block, which would mean a block was entered in the middle.
+const PermutationBlock* block_at(const GeneSpec& spec, int k) {
+  const PermutationBlock* block = spec.block_of(k);
+  EVOWALK_CHECK(block == nullptr || (block->first == k && block->size >= 1));
+  return block;
+}
+
+// Uniform Fisher-Yates shuffle of n values in place.
+void shuffle(double* first, int n, RandomStream& stream) {
+  for (int i = n - 1; i > 0; --i) {
+    const auto j = static_cast<int>(stream.below(static_cast<std::uint64_t>(i) + 1));
+    std::swap(first[i], first[j]);
+  }
+}
+
+// A normal step of sigma times the gene's range, reflected at the bound it crossed and clamped
+// if a large step crossed the opposite bound too.
+double gaussian_step(double value, const Gene& gene, double sigma, RandomStream& stream) {
+  double x = value + sigma * (gene.upper - gene.lower) * stream.normal();
+  if (x < gene.lower) {
+    x = 2.0 * gene.lower - x;
+  } else if (x > gene.upper) {
+    x = 2.0 * gene.upper - x;
+  }
+  return std::clamp(x, gene.lower, gene.upper);
+}
+
+}  // namespace
+
+Genome Population::genome(int p) const {
+  EVOWALK_CHECK(p >= 0 && p < size());
+  Genome g(static_cast<std::size_t>(genomes.cols()));
+  for (Eigen::Index k = 0; k < genomes.cols(); ++k) g[static_cast<std::size_t>(k)] = genomes(p, k);
+  return g;
+}
+
+void Population::set_genome(int p, const Genome& genome) {
+  EVOWALK_CHECK(p >= 0 && p < size());
+  EVOWALK_CHECK(static_cast<Eigen::Index>(genome.size()) == genomes.cols());
+  for (Eigen::Index k = 0; k < genomes.cols(); ++k)
+    genomes(p, k) = genome[static_cast<std::size_t>(k)];
+}
+
+Population make_population(int size, int genes) {
+  EVOWALK_CHECK(size >= 0 && genes >= 0);
+  Population pop;
+  pop.genomes = Population::GenomeMatrix::Zero(size, genes);
+  pop.fitness = Eigen::VectorXd::Constant(size, kNaN);
+  pop.origin.assign(static_cast<std::size_t>(size), Origin::kRandom);
+  pop.parents.assign(static_cast<std::size_t>(size), {-1, -1});
+  return pop;
+}
+
+void check_ga_config(const GaConfig& config) {
+  EVOWALK_CHECK(config.population >= 1);
+  EVOWALK_CHECK(config.elitism >= 0 && config.elitism <= config.population);
+  EVOWALK_CHECK(config.tournament_size >= 1);
+  EVOWALK_CHECK(config.mutation_rate >= 0 && config.mutation_rate <= 1);
+  EVOWALK_CHECK(std::isfinite(config.mutation_sigma) && config.mutation_sigma >= 0);
+  EVOWALK_CHECK(std::isfinite(config.boost) && config.boost >= 0);
+  EVOWALK_CHECK(!std::isnan(config.boost_below));
+}
+
+Population random_population(const GeneSpec& spec, int size, std::uint64_t seed,
+                             std::uint64_t island) {
+  Population pop = make_population(size, spec.size());
+  for (int p = 0; p < size; ++p) {
+    RandomStream stream(seed, island, 0, static_cast<std::uint64_t>(p), Purpose::kInitial);
+    pop.set_genome(p, random_genome(spec, stream));
+  }
+  return pop;
+}
+
+int tournament_select(const Eigen::VectorXd& fitness, int size, RandomStream& stream) {
+  EVOWALK_CHECK(fitness.size() >= 1 && size >= 1);
+  const auto n = static_cast<std::uint64_t>(fitness.size());
+  auto best = static_cast<int>(stream.below(n));
+  for (int i = 1; i < size; ++i) {
+    const auto candidate = static_cast<int>(stream.below(n));
+    // Strictly better only, so a tie stays with the earliest drawn.
+    if (rank_key(fitness[candidate]) > rank_key(fitness[best])) best = candidate;
+  }
+  return best;
+}
+
+Genome uniform_crossover(const Genome& a, const Genome& b, const GeneSpec& spec,
+                         RandomStream& stream) {
+  const auto n = static_cast<std::size_t>(spec.size());
+  EVOWALK_CHECK(a.size() == n && b.size() == n);
+  Genome child = a;
+  for (int k = 0; k < spec.size();) {
+    const PermutationBlock* block = block_at(spec, k);
+    const int width = block == nullptr ? 1 : block->size;
+    if (stream.uniform() < 0.5) {
+      const auto from = static_cast<std::ptrdiff_t>(k);
+      std::copy(b.begin() + from, b.begin() + from + width, child.begin() + from);
+    }
+    k += width;
+  }
+  return child;
+}
+
+void mutate(Genome& genome, const GeneSpec& spec, const GaConfig& config, double rate,
+            RandomStream& stream) {
+  EVOWALK_CHECK(genome.size() == static_cast<std::size_t>(spec.size()));
+  EVOWALK_CHECK(rate >= 0 && rate <= 1);
+  for (int k = 0; k < spec.size();) {
+    const PermutationBlock* block = block_at(spec, k);
+    const bool hit = stream.uniform() < rate;
+    if (block != nullptr) {
+      if (hit) shuffle(genome.data() + k, block->size, stream);
+      k += block->size;
+      continue;
+    }
+    const auto uk = static_cast<std::size_t>(k);
+    if (hit) {
+      const Gene& gene = spec.genes[uk];
+      genome[uk] = config.mutation == MutationKind::kReset
+                       ? stream.uniform(gene.lower, gene.upper)
+                       : gaussian_step(genome[uk], gene, config.mutation_sigma, stream);
+    }
+    ++k;
+  }
+}
+
+double effective_mutation_rate(const GaConfig& config, double previous_best) {
+  // Written so that NaN (nothing evaluated) counts as below the threshold.
+  if (!(previous_best >= config.boost_below)) {
+    return std::min(1.0, config.mutation_rate + config.boost);
+  }
+  return config.mutation_rate;
+}
+
+std::vector<int> elite_indices(const Eigen::VectorXd& fitness, int count) {
+  EVOWALK_CHECK(count >= 0 && count <= fitness.size());
+  std::vector<int> order(static_cast<std::size_t>(fitness.size()));
+  std::iota(order.begin(), order.end(), 0);
+  const auto fitter = [&](int i, int j) {
+    const double fi = rank_key(fitness[i]);
+    const double fj = rank_key(fitness[j]);
+    return fi > fj || (fi == fj && i < j);
+  };
+  std::partial_sort(order.begin(), order.begin() + count, order.end(), fitter);
+  order.resize(static_cast<std::size_t>(count));
+  return order;
+}
+
+Population next_generation(const Population& prev, const GeneSpec& spec, const GaConfig& config,
+                           std::uint64_t seed, std::uint64_t island, std::uint64_t generation) {
+  check_ga_config(config);
+  EVOWALK_CHECK(generation >= 1);
+  EVOWALK_CHECK(prev.size() >= 1 && prev.size() >= config.elitism);
+  EVOWALK_CHECK(prev.genomes.cols() == spec.size());
+  EVOWALK_CHECK(prev.fitness.size() == prev.size());
+
+  Population next = make_population(config.population, spec.size());
+  const std::vector<int> elites = elite_indices(prev.fitness, config.elitism);
+  for (int e = 0; e < config.elitism; ++e) {
+    const auto ue = static_cast<std::size_t>(e);
+    const int from = elites[ue];
+    next.genomes.row(e) = prev.genomes.row(from);
+    next.fitness[e] = prev.fitness[from];
+    next.origin[ue] = Origin::kElite;
+    next.parents[ue] = {from, -1};
+  }
+
+  double best = kMinusInf;
+  for (Eigen::Index p = 0; p < prev.fitness.size(); ++p)
+    best = std::max(best, rank_key(prev.fitness[p]));
+  const double rate = effective_mutation_rate(config, best);
+
+  for (int p = config.elitism; p < config.population; ++p) {
+    const auto up = static_cast<std::uint64_t>(p);
+    RandomStream selection(seed, island, generation, up, Purpose::kSelection);
+    const int a = tournament_select(prev.fitness, config.tournament_size, selection);
+    std::int64_t second = -1;
+    Genome child;
+    if (config.crossover == CrossoverKind::kUniform) {
+      const int b = tournament_select(prev.fitness, config.tournament_size, selection);
+      RandomStream crossover(seed, island, generation, up, Purpose::kCrossover);
+      child = uniform_crossover(prev.genome(a), prev.genome(b), spec, crossover);
+      second = b;
+    } else {
+      child = prev.genome(a);
+    }
+    RandomStream mutation(seed, island, generation, up, Purpose::kMutation);
+    mutate(child, spec, config, rate, mutation);
+    next.set_genome(p, child);
+    next.origin[static_cast<std::size_t>(p)] = Origin::kOffspring;
+    next.parents[static_cast<std::size_t>(p)] = {a, second};
+  }
+  return next;
+}
+
+}  // namespace evowalk

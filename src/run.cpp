@@ -1,0 +1,251 @@
+#include "run.hpp"
+
+#include <H5public.h>
+#include <omp.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <LinearMath/btScalar.h>
+#include <toml++/toml.h>
+#include <Eigen/Core>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include "error.hpp"
+#include "text.hpp"
+
+namespace evowalk {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+std::string provenance_json(const RunOptions& options, int threads) {
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  char start[64];
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  std::strftime(start, sizeof start, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return cat(
+      "{\"hosts\":[", json_string(host), "],\"ranks\":1,\"threads\":", threads,
+      ",\"command_line\":", json_string(options.command_line),
+      ",\"start_time\":", json_string(start), ",\"evowalk_version\":", json_string(EVOWALK_VERSION),
+      ",\"git_commit\":", json_string(EVOWALK_GIT_COMMIT),
+      ",\"libraries\":{\"bullet\":", btGetVersion(),
+      ",\"bullet_double_precision\":", btIsDoublePrecision(),
+      ",\"hdf5\":", json_string(H5_VERS_INFO), ",\"eigen\":\"", EIGEN_WORLD_VERSION, ".",
+      EIGEN_MAJOR_VERSION, ".", EIGEN_MINOR_VERSION, "\",\"tomlplusplus\":\"", TOML_LIB_MAJOR, ".",
+      TOML_LIB_MINOR, ".", TOML_LIB_PATCH, "\",\"openmp\":", _OPENMP, "}}");
+}
+
+// "table.key" -> value line of a resolved job, for naming the keys two jobs differ in.
+std::map<std::string, std::string> resolved_keys(const std::string& text) {
+  std::map<std::string, std::string> keys;
+  std::istringstream in(text);
+  std::string line;
+  std::string table;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      table = line.substr(1, line.find(']') - 1);
+      continue;
+    }
+    const std::size_t eq = line.find(" = ");
+    if (eq != std::string::npos) keys[table + "." + line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  return keys;
+}
+
+std::string differing_keys(const std::string& a, const std::string& b) {
+  const auto ka = resolved_keys(a);
+  const auto kb = resolved_keys(b);
+  std::string out;
+  auto add = [&](const std::string& key) { out += cat(out.empty() ? "" : ", ", key); };
+  for (const auto& [key, value] : ka) {
+    const auto it = kb.find(key);
+    if (it == kb.end() || it->second != value) add(key);
+  }
+  for (const auto& [key, value] : kb) {
+    if (ka.find(key) == ka.end()) add(key);
+  }
+  return out.empty() ? "(none by key; the texts differ)" : out;
+}
+
+// Resident memory of this process now, in MB (0 where /proc is not available).
+double resident_mb() {
+  long pages = 0;
+  long resident = 0;
+  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+    std::fclose(f);
+  }
+  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / 1048576.0;
+}
+
+std::string clock_text(double seconds) {
+  if (!std::isfinite(seconds) || seconds < 0) return "--:--:--";
+  const auto s = static_cast<long long>(seconds + 0.5);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%02lld:%02lld:%02lld", s / 3600, s / 60 % 60, s % 60);
+  return buf;
+}
+
+}  // namespace
+
+RunSummary run_job(const Job& job, const RunOptions& options) {
+  const auto run_start = Clock::now();
+  const std::string resolved = resolved_toml(job);
+  const fs::path dir = fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
+  RunSummary summary;
+  summary.path = (dir / "run.h5").string();
+
+  if (fs::exists(summary.path)) {
+    const RunInfo info = read_run_info(summary.path);
+    if (info.job_text != resolved) {
+      throw InputError(cat(summary.path, ": holds a run of a different job (keys that differ: ",
+                           differing_keys(info.job_text, resolved),
+                           "); choose another run.name or --out, or remove the old run"));
+    }
+    if (info.status == "complete" && !options.restart) {
+      summary.status = RunStatus::kComplete;
+      summary.already_complete = true;
+      summary.generations = info.generations;
+      return summary;
+    }
+    // The same job, incomplete (or --restart): the run is deterministic, so starting over
+    // gives the bits a resumed run would.
+  }
+  fs::create_directories(dir);
+
+  const int threads = job.parallel.threads > 0 ? job.parallel.threads : omp_get_max_threads();
+  const GeneSpec& genes = job.eval.genes;
+  const int n = job.ga.population;
+  const std::uint64_t seed = job.run.seed;
+  constexpr std::uint64_t kIsland = 0;
+
+  RunHeader header;
+  header.job_text = resolved;
+  header.provenance_json = provenance_json(options, threads);
+  header.seed = seed;
+  header.islands = 1;
+  header.population = n;
+  header.genes = genes;
+  RunLog log = RunLog::create(summary.path, header);
+
+  Population pop = random_population(genes, n, seed, kIsland);
+  std::vector<EvalResult> results(static_cast<std::size_t>(n));
+  std::vector<EvalResult> previous;
+  double best_so_far = -std::numeric_limits<double>::infinity();
+  double evaluation_total = 0;
+  summary.status = RunStatus::kComplete;
+
+  try {
+    for (int g = 0; g < job.run.generations; ++g) {
+      const auto generation_start = Clock::now();
+      // Elites keep their results (their episodes would repeat bit for bit) unless asked.
+      std::vector<int> todo;
+      std::vector<Genome> batch;
+      for (int p = 0; p < n; ++p) {
+        const auto up = static_cast<std::size_t>(p);
+        if (g > 0 && !job.ga.reevaluate_elites && pop.origin[up] == Origin::kElite) {
+          results[up] = previous[static_cast<std::size_t>(pop.parents[up][0])];
+        } else {
+          todo.push_back(p);
+          batch.push_back(pop.genome(p));
+        }
+      }
+      const auto evaluation_start = Clock::now();
+      const std::vector<EvalResult> evaluated = evaluate_batch(job.eval, batch, threads);
+      const double evaluation_seconds = seconds_between(evaluation_start, Clock::now());
+      evaluation_total += evaluation_seconds;
+      for (std::size_t k = 0; k < todo.size(); ++k) {
+        results[static_cast<std::size_t>(todo[k])] = evaluated[k];
+      }
+
+      GenerationRecord record;
+      record.generation = g;
+      record.genomes = pop.genomes;
+      record.results = results;
+      double sum = 0;
+      double best = -std::numeric_limits<double>::infinity();
+      int invalid = 0;
+      for (int p = 0; p < n; ++p) {
+        const auto up = static_cast<std::size_t>(p);
+        pop.fitness[p] = results[up].fitness;
+        record.origin.push_back(static_cast<std::int8_t>(pop.origin[up]));
+        record.parents.push_back(pop.parents[up]);
+        sum += results[up].fitness;
+        best = std::max(best, results[up].fitness);
+        invalid += results[up].valid ? 0 : 1;
+      }
+      const double mean = sum / n;
+      record.island_best = {best};
+      record.island_mean = {mean};
+      record.best_fitness = best;
+      record.evaluations = static_cast<std::int64_t>(todo.size());
+      record.evaluation_seconds = evaluation_seconds;
+      record.wall_seconds = seconds_between(generation_start, Clock::now());
+      log.append(record);
+
+      best_so_far = std::max(best_so_far, best);
+      summary.evaluations += record.evaluations;
+      summary.generations = g + 1;
+      if (!options.quiet) {
+        const double elapsed = seconds_between(run_start, Clock::now());
+        const double remaining = elapsed / (g + 1) * (job.run.generations - g - 1);
+        std::fprintf(stderr,
+                     "gen %d/%d  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
+                     "%.1f evals/s  elapsed %s  remaining <= %s  rss %.0f MB\n",
+                     g + 1, job.run.generations, best, best_so_far, mean, invalid,
+                     static_cast<double>(todo.size()) / std::max(evaluation_seconds, 1e-9),
+                     clock_text(elapsed).c_str(), clock_text(remaining).c_str(), resident_mb());
+      }
+      if (best >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
+      previous = results;
+      pop = next_generation(pop, genes, job.ga, seed, kIsland, static_cast<std::uint64_t>(g) + 1);
+    }
+  } catch (...) {
+    log.set_status(RunStatus::kFailed);
+    throw;
+  }
+  log.set_status(RunStatus::kComplete);
+
+  summary.best_fitness = best_so_far;
+  summary.evaluation_seconds = evaluation_total;
+  summary.wall_seconds = seconds_between(run_start, Clock::now());
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  summary.peak_rss_kb = usage.ru_maxrss;
+  return summary;
+}
+
+}  // namespace evowalk

@@ -1,0 +1,35 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "job.hpp"
+#include "runlog.hpp"
+
+namespace evowalk {
+
+struct RunOptions {
+  std::string out;           // output directory; empty: the job's run.output
+  bool restart = false;      // start over even if the output holds a run of this job
+  bool quiet = false;        // no progress lines
+  std::string command_line;  // for the provenance record
+};
+
+struct RunSummary {
+  std::string path;  // the run.h5
+  RunStatus status = RunStatus::kRunning;
+  bool already_complete = false;  // nothing ran: the output held this job, complete
+  std::int64_t generations = 0;
+  double best_fitness = 0;
+  std::int64_t evaluations = 0;
+  double wall_seconds = 0;
+  double evaluation_seconds = 0;  // of wall_seconds; the rest is GA, logging and bookkeeping
+  long peak_rss_kb = 0;
+};
+
+// Runs the job's genetic algorithm on one island, logging every generation to
+// OUT/<run name>/run.h5, and returns what happened. A log of a different job in that place is
+// refused (InputError naming the keys that differ).
+RunSummary run_job(const Job& job, const RunOptions& options);
+
+}  // namespace evowalk

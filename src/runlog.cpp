@@ -1,0 +1,599 @@
+#include "runlog.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <stdexcept>
+#include <system_error>
+
+#include "check.hpp"
+#include "error.hpp"
+#include "ga.hpp"
+#include "h5.hpp"
+#include "text.hpp"
+#include "walker.hpp"
+
+namespace evowalk {
+namespace {
+
+constexpr const char* kSchema = "evowalk-run";
+constexpr std::size_t kStatusBytes = 16;      // fixed length of the status string, NUL included
+constexpr hsize_t kMigrationChunkRows = 256;  // migrations have no fixed count per generation
+
+// A real-valued per-individual dataset population/<name>: a member of EvalResult, or the
+// activity of one leg.
+struct RealMetric {
+  std::string name;
+  const char* unit;
+  double EvalResult::*member;
+  int leg;  // >= 0: leg_activity[leg], and `member` is unused
+};
+
+const std::vector<RealMetric>& real_metrics() {
+  static const std::vector<RealMetric> metrics = [] {
+    std::vector<RealMetric> m = {{"fitness", "1", &EvalResult::fitness, -1},
+                                 {"distance", "m", &EvalResult::distance, -1},
+                                 {"speed", "m/s", &EvalResult::speed, -1},
+                                 {"sim_time", "s", &EvalResult::sim_time, -1}};
+    for (int leg = 0; leg < kLegs; ++leg) {
+      m.push_back(
+          {cat("leg_activity_", kLegNames[static_cast<std::size_t>(leg)]), "rad/s", nullptr, leg});
+    }
+    m.push_back({"mean_height", "m", &EvalResult::mean_height, -1});
+    m.push_back({"min_height", "m", &EvalResult::min_height, -1});
+    m.push_back({"mean_tilt", "deg", &EvalResult::mean_tilt, -1});
+    m.push_back({"max_tilt", "deg", &EvalResult::max_tilt, -1});
+    m.push_back({"energy", "J", &EvalResult::energy, -1});
+    m.push_back({"cost_of_transport", "1", &EvalResult::cost_of_transport, -1});
+    m.push_back({"max_limit_excess", "deg", &EvalResult::max_limit_excess, -1});
+    return m;
+  }();
+  return metrics;
+}
+
+double value_of(const RealMetric& m, const EvalResult& r) {
+  return m.leg >= 0 ? r.leg_activity[static_cast<std::size_t>(m.leg)] : r.*m.member;
+}
+
+double& value_of(const RealMetric& m, EvalResult& r) {
+  return m.leg >= 0 ? r.leg_activity[static_cast<std::size_t>(m.leg)] : r.*m.member;
+}
+
+constexpr int kTerminations = static_cast<int>(Termination::kBlowUp) + 1;
+constexpr int kOrigins = static_cast<int>(Origin::kMigrant) + 1;
+
+std::vector<std::string> termination_names() {
+  std::vector<std::string> names;
+  for (int t = 0; t < kTerminations; ++t) names.emplace_back(termination_name(Termination(t)));
+  return names;
+}
+
+// The names of the Origin values 0, 1, ...
+std::vector<std::string> origin_names() { return {"random", "elite", "offspring", "migrant"}; }
+static_assert(kOrigins == 4, "origin_names() must name every Origin");
+
+// The migration/ columns; all but the last (fitness) are int64.
+constexpr std::array<const char*, 6> kMigrationColumns = {
+    "generation", "source_island", "source_index", "target_island", "target_index", "fitness"};
+
+std::string shape_text(const std::vector<hsize_t>& dims) {
+  std::string text = "(";
+  for (std::size_t a = 0; a < dims.size(); ++a) text += cat(a > 0 ? ", " : "", dims[a]);
+  return text + ")";
+}
+
+// An existing log opened to read; the constructor validates file, schema and version.
+class LogReader {
+ public:
+  explicit LogReader(const std::string& path) : file_(open_checked(path)) {
+    if (!file_.has_attribute("schema")) {
+      throw InputError(cat(path, ": not an evowalk run log (no schema attribute)"));
+    }
+    const std::string schema = file_.string_attribute("schema");
+    if (schema != kSchema) {
+      throw InputError(cat(path, ": not an evowalk run log (schema is \"", schema,
+                           "\", expected \"", kSchema, "\")"));
+    }
+    const std::int64_t version = file_.int_attribute("schema_version");
+    if (version != kRunLogSchemaVersion) {
+      throw InputError(cat(path, ": unsupported schema_version ", version,
+                           " (this evowalk reads version ", kRunLogSchemaVersion, ")"));
+    }
+    islands = count_attribute("islands");
+    population = count_attribute("population");
+    genes = count_attribute("genes");
+    generations_ = file_.open("generations_completed").read_scalar<std::int64_t>();
+    if (generations_ < 0) {
+      throw InputError(cat(path, ": generations_completed is negative (", generations_, ")"));
+    }
+  }
+
+  const std::string& path() const { return file_.path(); }
+  h5::File& file() { return file_; }
+  std::int64_t generations() const { return generations_; }
+
+  // Opens a dataset of shape (g, row...) holding at least every complete generation; with
+  // `per_generation` false, of shape (n, row...) for any n.
+  h5::Dataset open(const std::string& name, const std::vector<hsize_t>& row,
+                   bool per_generation = true) {
+    h5::Dataset d = file_.open(name);
+    const std::vector<hsize_t> dims = d.dims();
+    bool ok = dims.size() == row.size() + 1 &&
+              (!per_generation || dims[0] >= static_cast<hsize_t>(generations_));
+    for (std::size_t a = 0; ok && a < row.size(); ++a) ok = dims[a + 1] == row[a];
+    if (!ok) {
+      std::string expected = per_generation ? cat("(>= ", generations_) : std::string("(n");
+      for (hsize_t extent : row) expected += cat(", ", extent);
+      throw InputError(
+          cat(path(), ": ", name, ": shape ", shape_text(dims), ", expected ", expected, ")"));
+    }
+    return d;
+  }
+
+  void check_generation(std::int64_t g) const {
+    if (generations_ == 0) {
+      throw InputError(cat(path(), ": generation ", g,
+                           " is out of range: the log has no complete generation yet"));
+    }
+    if (g < 0 || g >= generations_) {
+      throw InputError(cat(path(), ": generation ", g,
+                           " is out of range: the log has generations 0 to ", generations_ - 1));
+    }
+  }
+
+  void check_island(int island) const {
+    if (island < 0 || island >= islands) {
+      throw InputError(cat(path(), ": island ", island,
+                           " is out of range: the log has islands 0 to ", islands - 1));
+    }
+  }
+
+  void check_index(int index) const {
+    if (index < 0 || index >= population) {
+      throw InputError(cat(path(), ": index ", index,
+                           " is out of range: each island has individuals 0 to ", population - 1));
+    }
+  }
+
+  int islands = 0;
+  int population = 0;
+  int genes = 0;
+
+ private:
+  static h5::File open_checked(const std::string& path) {
+    std::error_code error;
+    if (!std::filesystem::exists(path, error)) throw InputError(cat(path, ": no such file"));
+    if (!h5::File::is_hdf5(path)) throw InputError(cat(path, ": not an HDF5 file"));
+    return h5::File::open_read(path);
+  }
+
+  int count_attribute(const char* name) {
+    const std::int64_t value = file_.int_attribute(name);
+    if (value < 1 || value > std::numeric_limits<int>::max()) {
+      throw InputError(
+          cat(path(), ": attribute ", name, " is ", value, ", expected a positive count"));
+    }
+    return static_cast<int>(value);
+  }
+
+  h5::File file_;
+  std::int64_t generations_ = 0;
+};
+
+hsize_t unsigned_of(std::int64_t v) { return static_cast<hsize_t>(v); }
+hsize_t unsigned_of(int v) { return static_cast<hsize_t>(v); }
+
+GenerationRecord read_generation(LogReader& log, std::int64_t generation) {
+  log.check_generation(generation);
+  const hsize_t g = unsigned_of(generation);
+  const hsize_t islands = unsigned_of(log.islands), population = unsigned_of(log.population);
+  const hsize_t genes = unsigned_of(log.genes), rows = islands * population;
+  GenerationRecord r;
+  r.generation = generation;
+  r.genomes.resize(static_cast<Eigen::Index>(rows), log.genes);
+  log.open("population/genome", {islands, population, genes})
+      .read({g, 0, 0, 0}, {1, islands, population, genes}, r.genomes.data());
+
+  r.results.resize(rows);
+  std::vector<double> reals(rows);
+  for (const RealMetric& m : real_metrics()) {
+    log.open(cat("population/", m.name), {islands, population})
+        .read({g, 0, 0}, {1, islands, population}, reals.data());
+    for (hsize_t j = 0; j < rows; ++j) value_of(m, r.results[j]) = reals[j];
+  }
+  std::vector<std::int64_t> steps(rows);
+  log.open("population/steps", {islands, population})
+      .read({g, 0, 0}, {1, islands, population}, steps.data());
+  std::vector<std::int8_t> termination(rows), valid(rows);
+  log.open("population/termination", {islands, population})
+      .read({g, 0, 0}, {1, islands, population}, termination.data());
+  log.open("population/valid", {islands, population})
+      .read({g, 0, 0}, {1, islands, population}, valid.data());
+  for (hsize_t j = 0; j < rows; ++j) {
+    if (termination[j] < 0 || termination[j] >= kTerminations) {
+      throw InputError(cat(log.path(), ": population/termination: value ",
+                           static_cast<int>(termination[j]), " (generation ", generation, ", row ",
+                           j, ") is not a termination reason"));
+    }
+    r.results[j].steps = steps[j];
+    r.results[j].termination = Termination(termination[j]);
+    r.results[j].valid = valid[j] != 0;
+  }
+  r.origin.resize(rows);
+  log.open("population/origin", {islands, population})
+      .read({g, 0, 0}, {1, islands, population}, r.origin.data());
+  std::vector<std::int64_t> parents(2 * rows);
+  log.open("population/parents", {islands, population, 2})
+      .read({g, 0, 0, 0}, {1, islands, population, 2}, parents.data());
+  r.parents.resize(rows);
+  for (hsize_t j = 0; j < rows; ++j) r.parents[j] = {parents[2 * j], parents[2 * j + 1]};
+
+  log.open("generation/best_fitness", {}).read({g}, {1}, &r.best_fitness);
+  r.island_best.resize(islands);
+  r.island_mean.resize(islands);
+  log.open("generation/island_best", {islands}).read({g, 0}, {1, islands}, r.island_best.data());
+  log.open("generation/island_mean", {islands}).read({g, 0}, {1, islands}, r.island_mean.data());
+  log.open("generation/evaluations", {}).read({g}, {1}, &r.evaluations);
+  log.open("generation/wall_seconds", {}).read({g}, {1}, &r.wall_seconds);
+  log.open("generation/evaluation_seconds", {}).read({g}, {1}, &r.evaluation_seconds);
+
+  // Migration rows are in generation order: find this generation's by bisection, reading only
+  // the rows it probes.
+  h5::Dataset column = log.open("migration/generation", {}, false);
+  const hsize_t total = column.dims()[0];
+  auto lower_bound = [&](std::int64_t value) {
+    hsize_t lo = 0, hi = total;
+    while (lo < hi) {
+      const hsize_t mid = lo + (hi - lo) / 2;
+      std::int64_t at = 0;
+      column.read({mid}, {1}, &at);
+      if (at < value) {
+        lo = mid + 1;
+      } else {
+        hi = mid;
+      }
+    }
+    return lo;
+  };
+  const hsize_t first = lower_bound(generation), count = lower_bound(generation + 1) - first;
+  if (count > 0) {
+    std::array<std::vector<std::int64_t>, 5> ints;
+    for (std::size_t c = 0; c < ints.size(); ++c) {
+      ints[c].resize(count);
+      log.open(cat("migration/", kMigrationColumns[c]), {}, false)
+          .read({first}, {count}, ints[c].data());
+    }
+    std::vector<double> fitness(count);
+    log.open("migration/fitness", {}, false).read({first}, {count}, fitness.data());
+    for (hsize_t k = 0; k < count; ++k) {
+      r.migrations.push_back(
+          {ints[0][k], ints[1][k], ints[2][k], ints[3][k], ints[4][k], fitness[k]});
+    }
+  }
+  return r;
+}
+
+}  // namespace
+
+const char* run_status_name(RunStatus status) {
+  switch (status) {
+    case RunStatus::kRunning:
+      return "running";
+    case RunStatus::kComplete:
+      return "complete";
+    case RunStatus::kStopped:
+      return "stopped";
+    case RunStatus::kFailed:
+      return "failed";
+  }
+  return "unknown";
+}
+
+struct RunLog::Impl {
+  explicit Impl(h5::File f) : file(std::move(f)) {}
+
+  // Creates (`create`) or opens every dataset but status and generations_completed.
+  void bind(bool create);
+  template <typename T>
+  h5::Dataset dataset(bool create, const std::string& name, const std::vector<hsize_t>& row,
+                      hsize_t chunk_rows = 1) {
+    return create ? file.create_extendible<T>(name, row, chunk_rows) : file.open(name);
+  }
+
+  // Declared first, so it is closed after every dataset.
+  h5::File file;
+  hsize_t islands = 0, population = 0, genes = 0;
+  std::int64_t generations = 0;
+  hsize_t migration_rows = 0;
+  h5::Dataset genome, steps, termination, valid, origin, parents;
+  std::vector<h5::Dataset> metrics;  // in real_metrics() order
+  h5::Dataset best_fitness, island_best, island_mean, evaluations, wall_seconds, evaluation_seconds;
+  std::array<h5::Dataset, kMigrationColumns.size()> migration;
+  h5::Dataset status, generations_completed;
+  // Buffers for one generation, reused.
+  std::vector<double> reals;
+  std::vector<std::int64_t> ints;
+  std::vector<std::int8_t> bytes;
+};
+
+void RunLog::Impl::bind(bool create) {
+  const hsize_t i = islands, p = population;
+  genome = dataset<double>(create, "population/genome", {i, p, genes});
+  metrics.clear();
+  for (const RealMetric& m : real_metrics()) {
+    metrics.push_back(dataset<double>(create, cat("population/", m.name), {i, p}));
+    if (create) metrics.back().attribute("unit", std::string(m.unit));
+  }
+  steps = dataset<std::int64_t>(create, "population/steps", {i, p});
+  termination = dataset<std::int8_t>(create, "population/termination", {i, p});
+  valid = dataset<std::int8_t>(create, "population/valid", {i, p});
+  origin = dataset<std::int8_t>(create, "population/origin", {i, p});
+  parents = dataset<std::int64_t>(create, "population/parents", {i, p, 2});
+  if (create) {
+    termination.attribute("names", termination_names());
+    origin.attribute("names", origin_names());
+  }
+  best_fitness = dataset<double>(create, "generation/best_fitness", {});
+  island_best = dataset<double>(create, "generation/island_best", {i});
+  island_mean = dataset<double>(create, "generation/island_mean", {i});
+  evaluations = dataset<std::int64_t>(create, "generation/evaluations", {});
+  wall_seconds = dataset<double>(create, "generation/wall_seconds", {});
+  evaluation_seconds = dataset<double>(create, "generation/evaluation_seconds", {});
+  for (std::size_t c = 0; c < migration.size(); ++c) {
+    const std::string name = cat("migration/", kMigrationColumns[c]);
+    migration[c] = c + 1 < migration.size()
+                       ? dataset<std::int64_t>(create, name, {}, kMigrationChunkRows)
+                       : dataset<double>(create, name, {}, kMigrationChunkRows);
+  }
+}
+
+RunLog::RunLog(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+RunLog::RunLog(RunLog&&) noexcept = default;
+RunLog& RunLog::operator=(RunLog&&) noexcept = default;
+RunLog::~RunLog() = default;
+
+RunLog RunLog::create(const std::string& path, const RunHeader& header) {
+  EVOWALK_CHECK(header.islands > 0 && header.population > 0 && header.genes.size() > 0);
+  auto log = std::make_unique<Impl>(h5::File::create_latest(path));
+  log->islands = static_cast<hsize_t>(header.islands);
+  log->population = static_cast<hsize_t>(header.population);
+  log->genes = static_cast<hsize_t>(header.genes.size());
+  h5::File& file = log->file;
+  file.attribute("schema", std::string(kSchema));
+  file.attribute("schema_version", kRunLogSchemaVersion);
+  file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
+  file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
+  file.attribute("seed", header.seed);
+  file.attribute("islands", std::int64_t{header.islands});
+  file.attribute("population", std::int64_t{header.population});
+  file.attribute("genes", static_cast<std::int64_t>(header.genes.size()));
+  file.write_string("job", header.job_text);
+  file.write_string("provenance", header.provenance_json);
+
+  std::vector<std::string> names, units;
+  std::vector<double> lower, upper;
+  for (const Gene& gene : header.genes.genes) {
+    names.push_back(gene.name);
+    units.push_back(gene.unit);
+    lower.push_back(gene.lower);
+    upper.push_back(gene.upper);
+  }
+  file.write_strings("genome/name", names);
+  file.write_strings("genome/unit", units);
+  file.write("genome/lower", lower, {lower.size()});
+  file.write("genome/upper", upper, {upper.size()});
+
+  log->bind(true);
+  log->status =
+      file.create_fixed_string("status", kStatusBytes, run_status_name(RunStatus::kRunning));
+  log->generations_completed = file.create_scalar<std::int64_t>("generations_completed", 0);
+  // SWMR forbids creating objects and attributes from here on; everything above is final.
+  file.start_swmr_write();
+  return RunLog(std::move(log));
+}
+
+RunLog RunLog::resume(const std::string& path, const RunHeader& header,
+                      std::optional<std::int64_t> generations) {
+  // A dead SWMR writer leaves the file marked open, and HDF5 1.10 has no call to clear that
+  // mark, so the complete generations are copied to a fresh file that then takes the old one's
+  // place; the copy also drops a half-written generation.
+  const std::string part = path + ".part";
+  try {
+    LogReader old(path);
+    if (old.islands != header.islands || old.population != header.population ||
+        old.genes != header.genes.size()) {
+      throw InputError(cat(path, ": the log holds ", old.islands, " islands x ", old.population,
+                           " individuals x ", old.genes, " genes, the run has ", header.islands,
+                           " x ", header.population, " x ", header.genes.size()));
+    }
+    const std::int64_t n = generations.value_or(old.generations());
+    if (n < 0 || n > old.generations()) {
+      throw InputError(cat(path, ": cannot resume after ", n, " generations: the log has ",
+                           old.generations(), " complete generations"));
+    }
+    RunLog copy = create(part, header);
+    for (std::int64_t g = 0; g < n; ++g) copy.append(read_generation(old, g));
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove(part, ignored);
+    throw;
+  }
+  std::error_code error;
+  std::filesystem::rename(part, path, error);
+  if (error) {
+    throw std::runtime_error(
+        cat(path, ": cannot replace the log with its copy ", part, " (", error.message(), ")"));
+  }
+
+  auto log = std::make_unique<Impl>(h5::File::open_swmr_write(path));
+  log->islands = static_cast<hsize_t>(header.islands);
+  log->population = static_cast<hsize_t>(header.population);
+  log->genes = static_cast<hsize_t>(header.genes.size());
+  log->bind(false);
+  log->status = log->file.open("status");
+  log->generations_completed = log->file.open("generations_completed");
+  log->generations = log->generations_completed.read_scalar<std::int64_t>();
+  log->migration_rows = log->migration[0].dims()[0];
+  return RunLog(std::move(log));
+}
+
+void RunLog::append(const GenerationRecord& r) {
+  Impl& log = *impl_;
+  const hsize_t rows = log.islands * log.population;
+  EVOWALK_CHECK(r.generation == log.generations);
+  EVOWALK_CHECK(static_cast<hsize_t>(r.genomes.rows()) == rows &&
+                static_cast<hsize_t>(r.genomes.cols()) == log.genes);
+  EVOWALK_CHECK(r.results.size() == rows && r.origin.size() == rows && r.parents.size() == rows);
+  EVOWALK_CHECK(r.island_best.size() == log.islands && r.island_mean.size() == log.islands);
+  for (const MigrationRecord& m : r.migrations) EVOWALK_CHECK(m.generation == r.generation);
+
+  // Every dataset is extended to g + 1 rows and row g written, so a failed append can be retried.
+  const auto g = static_cast<hsize_t>(log.generations);
+  auto put = [g](h5::Dataset& d, const auto* data) {
+    d.resize(g + 1);
+    d.write_rows(g, 1, data);
+  };
+  put(log.genome, r.genomes.data());
+  log.reals.resize(rows);
+  for (std::size_t k = 0; k < log.metrics.size(); ++k) {
+    for (hsize_t j = 0; j < rows; ++j) log.reals[j] = value_of(real_metrics()[k], r.results[j]);
+    put(log.metrics[k], log.reals.data());
+  }
+  log.ints.resize(2 * rows);
+  for (hsize_t j = 0; j < rows; ++j) log.ints[j] = r.results[j].steps;
+  put(log.steps, log.ints.data());
+  log.bytes.resize(rows);
+  for (hsize_t j = 0; j < rows; ++j)
+    log.bytes[j] = static_cast<std::int8_t>(r.results[j].termination);
+  put(log.termination, log.bytes.data());
+  for (hsize_t j = 0; j < rows; ++j) log.bytes[j] = r.results[j].valid ? 1 : 0;
+  put(log.valid, log.bytes.data());
+  put(log.origin, r.origin.data());
+  for (hsize_t j = 0; j < rows; ++j) {
+    log.ints[2 * j] = r.parents[j][0];
+    log.ints[2 * j + 1] = r.parents[j][1];
+  }
+  put(log.parents, log.ints.data());
+
+  put(log.best_fitness, &r.best_fitness);
+  put(log.island_best, r.island_best.data());
+  put(log.island_mean, r.island_mean.data());
+  put(log.evaluations, &r.evaluations);
+  put(log.wall_seconds, &r.wall_seconds);
+  put(log.evaluation_seconds, &r.evaluation_seconds);
+
+  const hsize_t moved = r.migrations.size();
+  if (moved > 0) {
+    log.ints.resize(moved);
+    log.reals.resize(moved);
+    for (std::size_t c = 0; c + 1 < log.migration.size(); ++c) {
+      for (hsize_t k = 0; k < moved; ++k) {
+        const MigrationRecord& m = r.migrations[k];
+        const std::array<std::int64_t, 5> columns = {m.generation, m.source_island, m.source_index,
+                                                     m.target_island, m.target_index};
+        log.ints[k] = columns[c];
+      }
+      log.migration[c].resize(log.migration_rows + moved);
+      log.migration[c].write_rows(log.migration_rows, moved, log.ints.data());
+    }
+    for (hsize_t k = 0; k < moved; ++k) log.reals[k] = r.migrations[k].fitness;
+    log.migration.back().resize(log.migration_rows + moved);
+    log.migration.back().write_rows(log.migration_rows, moved, log.reals.data());
+  }
+  // The data reaches the file before the count that makes readers look at it.
+  log.file.flush();
+  log.generations_completed.write_scalar<std::int64_t>(log.generations + 1);
+  log.status.write_fixed_string(run_status_name(RunStatus::kRunning));
+  log.file.flush();
+  log.generations += 1;
+  log.migration_rows += moved;
+}
+
+void RunLog::set_status(RunStatus status) {
+  impl_->status.write_fixed_string(run_status_name(status));
+  impl_->file.flush();
+}
+
+std::int64_t RunLog::generations() const { return impl_->generations; }
+
+const std::string& RunLog::path() const { return impl_->file.path(); }
+
+RunInfo read_run_info(const std::string& path) {
+  LogReader log(path);
+  h5::File& file = log.file();
+  RunInfo info;
+  info.status = file.open("status").read_string();
+  info.generations = log.generations();
+  info.job_text = file.open("job").read_string();
+  info.provenance_json = file.open("provenance").read_string();
+  info.evowalk_version = file.string_attribute("evowalk_version");
+  info.git_commit = file.string_attribute("git_commit");
+  info.islands = log.islands;
+  info.population = log.population;
+  info.genes = log.genes;
+  info.seed = file.uint_attribute("seed");
+  info.gene_names = file.open("genome/name").read_strings();
+  return info;
+}
+
+Genome read_genome(const std::string& path, std::int64_t g, int island, int index) {
+  LogReader log(path);
+  log.check_generation(g);
+  log.check_island(island);
+  log.check_index(index);
+  const hsize_t genes = unsigned_of(log.genes);
+  Genome genome(genes);
+  log.open("population/genome", {unsigned_of(log.islands), unsigned_of(log.population), genes})
+      .read({unsigned_of(g), unsigned_of(island), unsigned_of(index), 0}, {1, 1, 1, genes},
+            genome.data());
+  return genome;
+}
+
+double read_fitness(const std::string& path, std::int64_t g, int island, int index) {
+  LogReader log(path);
+  log.check_generation(g);
+  log.check_island(island);
+  log.check_index(index);
+  double fitness = 0;
+  log.open("population/fitness", {unsigned_of(log.islands), unsigned_of(log.population)})
+      .read({unsigned_of(g), unsigned_of(island), unsigned_of(index)}, {1, 1, 1}, &fitness);
+  return fitness;
+}
+
+GenerationRecord read_generation(const std::string& path, std::int64_t g) {
+  LogReader log(path);
+  return read_generation(log, g);
+}
+
+Location find_best(const std::string& path, std::optional<std::int64_t> generation,
+                   std::optional<int> island) {
+  LogReader log(path);
+  if (log.generations() == 0) {
+    throw InputError(cat(path, ": the log has no complete generation yet"));
+  }
+  if (generation) log.check_generation(*generation);
+  if (island) log.check_island(*island);
+  const std::int64_t g0 = generation.value_or(0);
+  const std::int64_t g1 = generation ? *generation + 1 : log.generations();
+  const int i0 = island.value_or(0);
+  const int i1 = island ? *island + 1 : log.islands;
+  const hsize_t population = unsigned_of(log.population);
+  const hsize_t count = unsigned_of(i1 - i0);
+  h5::Dataset fitness = log.open("population/fitness", {unsigned_of(log.islands), population});
+  // One generation at a time: memory stays flat however long the run.
+  std::vector<double> values(count * population);
+  std::optional<Location> best;
+  for (std::int64_t g = g0; g < g1; ++g) {
+    fitness.read({unsigned_of(g), unsigned_of(i0), 0}, {1, count, population}, values.data());
+    for (hsize_t k = 0; k < values.size(); ++k) {
+      const double f = values[k];
+      if (!best || f > best->fitness || (std::isnan(best->fitness) && !std::isnan(f))) {
+        best =
+            Location{g, i0 + static_cast<int>(k / population), static_cast<int>(k % population), f};
+      }
+    }
+  }
+  return *best;
+}
+
+}  // namespace evowalk

@@ -1,0 +1,139 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "episode.hpp"
+#include "genome.hpp"
+
+// The run log, run.h5: written by rank 0 one generation at a time in HDF5 SWMR mode, so a reader
+// can follow a live run; read back by `evaluate --from`, `info`, resume and the analysis.
+namespace evowalk {
+
+// The log's format version, root attribute `schema_version`; readers refuse any other.
+inline constexpr std::int64_t kRunLogSchemaVersion = 1;
+
+enum class RunStatus { kRunning, kComplete, kStopped, kFailed };
+
+// "running", "complete", "stopped" or "failed".
+const char* run_status_name(RunStatus status);
+
+// What a log states once, at creation.
+struct RunHeader {
+  std::string job_text;         // the resolved job as TOML
+  std::string provenance_json;  // hosts, ranks, threads, library versions, command line, start time
+  std::uint64_t seed = 0;
+  int islands = 1;
+  int population = 1;  // per island
+  GeneSpec genes;      // names, units, lower, upper
+};
+
+// One migrant: who left which island for which slot of which island.
+struct MigrationRecord {
+  std::int64_t generation;
+  std::int64_t source_island, source_index;
+  std::int64_t target_island, target_index;
+  double fitness;
+};
+
+// One generation of every island, rows island-major: row = island * population + individual.
+struct GenerationRecord {
+  using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::int64_t generation = 0;
+  Matrix genomes;                                    // (islands * population) x genes
+  std::vector<EvalResult> results;                   // fitness and every metric, one per row
+  std::vector<std::int8_t> origin;                   // Origin (ga.hpp) values, one per row
+  std::vector<std::array<std::int64_t, 2>> parents;  // rows of the previous generation, or -1
+  std::vector<double> island_best, island_mean;      // per island
+  double best_fitness = 0;                           // best of this generation over all islands
+  std::int64_t evaluations = 0;                      // evaluations performed in this generation
+  double wall_seconds = 0;                           // wall time of this generation
+  double evaluation_seconds = 0;                     // the part of it spent evaluating
+  std::vector<MigrationRecord> migrations;           // migrations into this generation
+};
+
+// The writer (rank 0). Every generation goes straight to disk; nothing is kept in memory.
+class RunLog {
+ public:
+  // Creates (truncating) the log with every dataset, status "running" and no generation, then
+  // starts SWMR writing; throws std::runtime_error naming the file on failure.
+  static RunLog create(const std::string& path, const RunHeader& header);
+
+  // Rewrites the log at `path` with `header` and the first `generations` complete generations of
+  // the existing log there (all of them if nullopt), then continues it; for resuming after an
+  // interruption or kill -9, when the old file may still be marked open by a dead SWMR writer.
+  // Throws InputError if the old log is unreadable or holds fewer generations.
+  static RunLog resume(const std::string& path, const RunHeader& header,
+                       std::optional<std::int64_t> generations = std::nullopt);
+
+  RunLog(RunLog&&) noexcept;
+  RunLog& operator=(RunLog&&) noexcept;
+  ~RunLog();
+
+  // Writes generation `record.generation` (which must be generations()) to every dataset, then
+  // sets status "running" and generations_completed and flushes, so a SWMR reader sees it whole.
+  void append(const GenerationRecord& record);
+
+  // Writes the status and flushes.
+  void set_status(RunStatus status);
+
+  // Complete generations in the log.
+  std::int64_t generations() const;
+
+  const std::string& path() const;
+
+ private:
+  struct Impl;
+  explicit RunLog(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// What `info` shows about a log.
+struct RunInfo {
+  std::string status;        // as stored: running, complete, stopped or failed
+  std::int64_t generations;  // complete generations
+  std::string job_text;
+  std::string provenance_json;
+  std::string evowalk_version;
+  std::string git_commit;
+  int islands;
+  int population;
+  int genes;
+  std::uint64_t seed;
+  std::vector<std::string> gene_names;
+};
+
+// Reads a log's header and status (closed or live). Every reader throws InputError naming the
+// file if it is missing, not HDF5, not an evowalk run log, of another schema_version, or damaged.
+RunInfo read_run_info(const std::string& path);
+
+// The genome of individual `index` of `island` in generation `g`; throws InputError naming the
+// argument and its valid range if one is out of range.
+Genome read_genome(const std::string& path, std::int64_t g, int island, int index);
+
+// The logged fitness of one individual; range errors as read_genome.
+double read_fitness(const std::string& path, std::int64_t g, int island, int index);
+
+// Everything logged about generation `g` (genomes, results, origin, parents, statistics,
+// migrations); range errors as read_genome.
+GenerationRecord read_generation(const std::string& path, std::int64_t g);
+
+struct Location {
+  std::int64_t generation;
+  int island;
+  int index;
+  double fitness;
+};
+
+// The individual with the best fitness, over every generation or only `generation`, over every
+// island or only `island`; ties go to the earliest generation, island and index, NaN never wins.
+// Throws InputError if the log has no complete generation or an argument is out of range.
+Location find_best(const std::string& path, std::optional<std::int64_t> generation,
+                   std::optional<int> island);
+
+}  // namespace evowalk

@@ -1,0 +1,286 @@
+// End-to-end tests of `evowalk run`, `check` and `evaluate --from`: the real binary, the real log.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "test_support.hpp"
+
+namespace {
+
+using evowalk::testing::Outcome;
+using evowalk::testing::run_evowalk;
+using evowalk::testing::ScratchDir;
+
+// Small and fast: 8 walkers, 4 generations, episodes of at most 6 s.
+const std::string kTinyJob = R"([run]
+name = "tiny"
+seed = 3
+generations = 4
+fitness_threshold = 2.0
+
+[ga]
+population = 8
+elitism = 2
+
+[sim]
+max_time = 6.0
+)";
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// Every dataset of an HDF5 file, by path, as raw bytes.
+struct Dataset {
+  std::vector<hsize_t> dims;
+  std::vector<unsigned char> bytes;
+  bool variable_string = false;
+  std::string text;  // for variable-length string scalars
+};
+
+std::map<std::string, Dataset> read_all(const std::string& path) {
+  std::map<std::string, Dataset> out;
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(file, 0) << path;
+  if (file < 0) return out;
+  std::vector<std::string> names;
+  H5Ovisit2(
+      file, H5_INDEX_NAME, H5_ITER_NATIVE,
+      [](hid_t, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+        if (info->type == H5O_TYPE_DATASET) {
+          static_cast<std::vector<std::string>*>(data)->push_back(name);
+        }
+        return 0;
+      },
+      &names, H5O_INFO_BASIC);
+  for (const auto& name : names) {
+    Dataset d;
+    hid_t dset = H5Dopen2(file, name.c_str(), H5P_DEFAULT);
+    hid_t space = H5Dget_space(dset);
+    hid_t type = H5Dget_type(dset);
+    const int rank = H5Sget_simple_extent_ndims(space);
+    d.dims.assign(static_cast<std::size_t>(rank), 0);
+    H5Sget_simple_extent_dims(space, d.dims.data(), nullptr);
+    if (H5Tis_variable_str(type) > 0) {
+      d.variable_string = true;
+      hssize_t n = H5Sget_simple_extent_npoints(space);
+      std::vector<char*> strings(static_cast<std::size_t>(n));
+      H5Dread(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, strings.data());
+      for (char* s : strings) d.text += std::string(s) + '\n';
+      H5Dvlen_reclaim(type, space, H5P_DEFAULT, strings.data());
+    } else {
+      d.bytes.resize(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)) *
+                     H5Tget_size(type));
+      H5Dread(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.bytes.data());
+    }
+    H5Tclose(type);
+    H5Sclose(space);
+    H5Dclose(dset);
+    out[name] = std::move(d);
+  }
+  H5Fclose(file);
+  return out;
+}
+
+template <typename T>
+std::vector<T> values(const Dataset& d) {
+  std::vector<T> v(d.bytes.size() / sizeof(T));
+  std::memcpy(v.data(), d.bytes.data(), d.bytes.size());
+  return v;
+}
+
+TEST(Run, WritesTheLogOfEveryGeneration) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"));
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_TRUE(contains(o.output, "gen 4/4")) << o.output;
+  EXPECT_TRUE(contains(o.output, "log: " + dir.path("out") + "/tiny/run.h5")) << o.output;
+
+  const auto log = read_all(dir.path("out/tiny/run.h5"));
+  ASSERT_TRUE(log.count("population/genome"));
+  EXPECT_EQ(log.at("population/genome").dims, (std::vector<hsize_t>{4, 1, 8, 14}));
+  EXPECT_EQ(log.at("population/fitness").dims, (std::vector<hsize_t>{4, 1, 8}));
+  EXPECT_EQ(log.at("population/parents").dims, (std::vector<hsize_t>{4, 1, 8, 2}));
+  EXPECT_EQ(log.at("generation/island_best").dims, (std::vector<hsize_t>{4, 1}));
+  for (const char* metric :
+       {"distance", "speed", "sim_time", "steps", "termination", "leg_activity_front_left",
+        "mean_height", "max_tilt", "energy", "cost_of_transport", "origin"}) {
+    EXPECT_TRUE(log.count(std::string("population/") + metric)) << metric;
+  }
+  const auto& status = log.at("status").bytes;
+  EXPECT_EQ(std::string(status.begin(), status.begin() + 8), "complete");
+
+  // Generation 0 is random; afterwards the first two rows are elites, copied bit for bit from
+  // the rows their parents index, and only the other six are evaluated.
+  const auto origin = values<std::int8_t>(log.at("population/origin"));
+  const auto parents = values<std::int64_t>(log.at("population/parents"));
+  const auto genome = values<double>(log.at("population/genome"));
+  const auto fitness = values<double>(log.at("population/fitness"));
+  const auto evaluations = values<std::int64_t>(log.at("generation/evaluations"));
+  EXPECT_EQ(evaluations, (std::vector<std::int64_t>{8, 6, 6, 6}));
+  for (int p = 0; p < 8; ++p) EXPECT_EQ(origin[static_cast<std::size_t>(p)], 0);
+  for (std::size_t g = 1; g < 4; ++g) {
+    for (std::size_t p = 0; p < 8; ++p) {
+      const std::size_t row = g * 8 + p;
+      EXPECT_EQ(origin[row], p < 2 ? 1 : 2);
+      if (p >= 2) continue;
+      const auto parent = static_cast<std::size_t>(parents[2 * row]);
+      EXPECT_EQ(parents[2 * row + 1], -1);
+      EXPECT_EQ(
+          std::memcmp(&genome[row * 14], &genome[((g - 1) * 8 + parent) * 14], 14 * sizeof(double)),
+          0);
+      EXPECT_EQ(std::memcmp(&fitness[row], &fitness[(g - 1) * 8 + parent], sizeof(double)), 0);
+    }
+  }
+  // The best fitness per generation never falls: elitism keeps the best.
+  const auto best = values<double>(log.at("generation/best_fitness"));
+  for (std::size_t g = 1; g < best.size(); ++g) EXPECT_GE(best[g], best[g - 1]);
+}
+
+TEST(Run, SameJobGivesTheSameBitsWithOneOrTwoThreads) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("b"), "OMP_NUM_THREADS=2").code,
+            0);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
+            0);
+  const auto a = read_all(dir.path("a/tiny/run.h5"));
+  const auto b = read_all(dir.path("b/tiny/run.h5"));
+  const auto c = read_all(dir.path("c/tiny/run.h5"));
+  ASSERT_GT(a.size(), 20u);
+  for (const auto& [name, data] : a) {
+    if (name == "provenance" || name == "generation/wall_seconds" ||
+        name == "generation/evaluation_seconds") {
+      continue;
+    }
+    for (const auto* other : {&b, &c}) {
+      ASSERT_TRUE(other->count(name)) << name;
+      EXPECT_EQ(data.dims, other->at(name).dims) << name;
+      EXPECT_EQ(data.bytes, other->at(name).bytes) << name;
+      EXPECT_EQ(data.text, other->at(name).text) << name;
+    }
+  }
+}
+
+TEST(Run, EvaluateFromTheLogReproducesTheLoggedFitness) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("out")).code, 0);
+  const std::string log = dir.path("out/tiny/run.h5");
+  const Outcome best = run_evowalk("evaluate --from " + log + " --best");
+  EXPECT_EQ(best.code, 0) << best.output;
+  EXPECT_TRUE(contains(best.output, "reproduced bit for bit")) << best.output;
+  const Outcome json = run_evowalk("evaluate --json --from " + log + " --generation 2 --index 5");
+  EXPECT_EQ(json.code, 0) << json.output;
+  EXPECT_TRUE(contains(json.output, "\"reproduced\":true")) << json.output;
+  const Outcome island = run_evowalk("evaluate --from " + log + " --island 0 --best");
+  EXPECT_EQ(island.code, 0) << island.output;
+
+  const Outcome range = run_evowalk("evaluate --from " + log + " --generation 9 --index 0");
+  EXPECT_EQ(range.code, 2);
+  EXPECT_TRUE(contains(range.output, "generation")) << range.output;
+  const Outcome both = run_evowalk("evaluate --from " + log + " --best --index 1");
+  EXPECT_EQ(both.code, 2);
+  const Outcome none = run_evowalk("evaluate --from " + dir.path("missing.h5") + " --best");
+  EXPECT_EQ(none.code, 2);
+  EXPECT_TRUE(contains(none.output, "missing.h5")) << none.output;
+  const Outcome not_log = run_evowalk("evaluate --from " + job + " --best");
+  EXPECT_EQ(not_log.code, 2);
+  EXPECT_TRUE(contains(not_log.output, "tiny.toml")) << not_log.output;
+}
+
+TEST(Run, ACompleteRunIsNotRunAgainAndADifferentJobIsRefused) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  const std::string out = " --quiet --out " + dir.path("out");
+  ASSERT_EQ(run_evowalk("run " + job + out).code, 0);
+  const auto before = read_all(dir.path("out/tiny/run.h5"));
+
+  const Outcome again = run_evowalk("run " + job + out);
+  EXPECT_EQ(again.code, 0);
+  EXPECT_TRUE(contains(again.output, "is complete")) << again.output;
+
+  const Outcome other = run_evowalk("run " + job + out + " --set ga.mutation_rate=0.2");
+  EXPECT_EQ(other.code, 2);
+  EXPECT_TRUE(contains(other.output, "different job")) << other.output;
+  EXPECT_TRUE(contains(other.output, "ga.mutation_rate")) << other.output;
+  // Nothing already written is lost.
+  const auto after = read_all(dir.path("out/tiny/run.h5"));
+  EXPECT_EQ(before.at("population/genome").bytes, after.at("population/genome").bytes);
+}
+
+TEST(Run, FitnessThresholdEndsTheRun) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  const Outcome o =
+      run_evowalk("run " + job + " --out " + dir.path("out") + " --set run.fitness_threshold=0.0");
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_TRUE(contains(o.output, "threshold reached")) << o.output;
+  const auto log = read_all(dir.path("out/tiny/run.h5"));
+  EXPECT_EQ(log.at("population/fitness").dims[0], 1u);
+}
+
+TEST(Run, QuietSilencesTheProgressLines) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("out"));
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_FALSE(contains(o.output, "gen 1/4")) << o.output;
+  EXPECT_TRUE(contains(o.output, "log:")) << o.output;
+}
+
+TEST(Check, PrintsTheResolvedJobAndRunsNothing) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  const Outcome o = run_evowalk("check " + job + " --set ga.mutation_rate=0.25 --set run.name=x");
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_TRUE(contains(o.output, "sweep points: 1")) << o.output;
+  EXPECT_TRUE(contains(o.output, "mutation_rate = 0.25")) << o.output;
+  EXPECT_TRUE(contains(o.output, "name = \"x\"")) << o.output;
+  EXPECT_TRUE(contains(o.output, "[walker]")) << o.output;
+  EXPECT_TRUE(contains(o.output, "shoulder_spring = [10.0, 1000.0]")) << o.output;
+}
+
+TEST(Check, BadJobsAndOverridesExitTwoBeforeAnythingIsWritten) {
+  ScratchDir dir;
+  const std::string out = " --out " + dir.path("out");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"[ga]\npopulation = 10\nelitism = 10\n", "bad.toml:3:11: ga.elitism: must be smaller"},
+      {"[ga]\ntournament_size = 40\n", "ga.tournament_size: must not exceed ga.population"},
+      {"[ga]\nmutaton_rate = 0.1\n", "did you mean 'mutation_rate'"},
+      {"[run]\ngenerations = 0\n", "run.generations: expected an integer in [1,"},
+      {"[run]\nname = \"a/b\"\n", "run.name: must be a plain directory name"},
+      {"[ga]\nmutation = \"creep\"\n", "expected one of 'reset', 'gaussian'"},
+      {"[islands]\ncount = 4\n", "islands: unknown key"},
+  };
+  for (const auto& [text, message] : cases) {
+    const std::string job = dir.file("bad.toml", text);
+    for (const std::string& command : {"check " + job, "run " + job + out}) {
+      const Outcome o = run_evowalk(command);
+      EXPECT_EQ(o.code, 2) << command << text;
+      EXPECT_TRUE(contains(o.output, message)) << o.output;
+    }
+  }
+  const std::string good = dir.file("good.toml", kTinyJob);
+  const Outcome set = run_evowalk("check " + good + " --set ga.mutation_rate=high");
+  EXPECT_EQ(set.code, 2);
+  EXPECT_TRUE(contains(set.output,
+                       "--set ga.mutation_rate=high: ga.mutation_rate: expected a "
+                       "number"))
+      << set.output;
+  const Outcome no_eq = run_evowalk("check " + good + " --set ga.mutation_rate");
+  EXPECT_EQ(no_eq.code, 2);
+  EXPECT_TRUE(contains(no_eq.output, "expected KEY=VALUE")) << no_eq.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("out")));
+}
+
+}  // namespace
