@@ -194,6 +194,7 @@ int run_run(const RunArgs& args, const std::string& command_line) {
   options.restart = args.restart;
   options.quiet = args.quiet;
   options.command_line = command_line;
+  install_stop_handlers();
   const RunSummary s = run_job(job, options);
   if (s.already_complete) {
     std::fprintf(stderr,
@@ -207,11 +208,12 @@ int run_run(const RunArgs& args, const std::string& command_line) {
                "evowalk: %s after %lld generations, %lld evaluations, %.1f s; best fitness "
                "%.6f%s\n"
                "evowalk: GA, logging and bookkeeping %.2f%% of wall time; peak memory %.1f MB\n"
-               "evowalk: log: %s\n",
+               "evowalk: log: %s%s\n",
                run_status_name(s.status), static_cast<long long>(s.generations),
                static_cast<long long>(s.evaluations), s.wall_seconds, s.best_fitness,
                s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
-               100 * overhead, static_cast<double>(s.peak_rss_kb) / 1024, s.path.c_str());
+               100 * overhead, static_cast<double>(s.peak_rss_kb) / 1024, s.path.c_str(),
+               s.status == RunStatus::kStopped ? " (stopped: run the same command to resume)" : "");
   return 0;
 }
 

@@ -10,11 +10,13 @@
 #include <Eigen/Core>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "error.hpp"
@@ -119,7 +121,21 @@ std::string clock_text(double seconds) {
   return buf;
 }
 
+volatile std::sig_atomic_t stop_signal = 0;
+
+extern "C" void request_stop(int signal) { stop_signal = signal; }
+
+bool stop_requested() { return stop_signal != 0; }
+
 }  // namespace
+
+void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = request_stop;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGUSR1, &action, nullptr);
+}
 
 RunSummary run_job(const Job& job, const RunOptions& options) {
   const auto run_start = Clock::now();
@@ -128,6 +144,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
   RunSummary summary;
   summary.path = (dir / "run.h5").string();
 
+  std::int64_t resume_from = 0;  // complete generations to keep from an interrupted run
   if (fs::exists(summary.path)) {
     const RunInfo info = read_run_info(summary.path);
     if (info.job_text != resolved) {
@@ -141,8 +158,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       summary.generations = info.generations;
       return summary;
     }
-    // The same job, incomplete (or --restart): the run is deterministic, so starting over
-    // gives the bits a resumed run would.
+    if (!options.restart) resume_from = info.generations;
   }
   fs::create_directories(dir);
 
@@ -159,17 +175,58 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
   header.islands = 1;
   header.population = n;
   header.genes = genes;
-  RunLog log = RunLog::create(summary.path, header);
 
-  Population pop = random_population(genes, n, seed, kIsland);
+  Population pop;
   std::vector<EvalResult> results(static_cast<std::size_t>(n));
   std::vector<EvalResult> previous;
   double best_so_far = -std::numeric_limits<double>::infinity();
+  int first = 0;
+  std::optional<RunLog> log;
+  if (resume_from > 0) {
+    // Continue from the last complete generation: the next population is a pure function of it
+    // and of the stream keys, so the resumed run is the same bits as an uninterrupted one.
+    const GenerationRecord last = read_generation(summary.path, resume_from - 1);
+    for (std::int64_t g = 0; g < resume_from; ++g) {
+      best_so_far = std::max(best_so_far, read_generation(summary.path, g).best_fitness);
+    }
+    log.emplace(RunLog::resume(summary.path, header, resume_from));
+    pop = make_population(n, genes.size());
+    pop.genomes = last.genomes;
+    for (int p = 0; p < n; ++p) {
+      const auto up = static_cast<std::size_t>(p);
+      pop.fitness[p] = last.results[up].fitness;
+      pop.origin[up] = static_cast<Origin>(last.origin[up]);
+      pop.parents[up] = last.parents[up];
+    }
+    summary.generations = resume_from;
+    if (last.best_fitness >= job.run.fitness_threshold || resume_from >= job.run.generations) {
+      log->set_status(RunStatus::kComplete);
+      summary.status = RunStatus::kComplete;
+      summary.best_fitness = best_so_far;
+      return summary;
+    }
+    previous = last.results;
+    pop =
+        next_generation(pop, genes, job.ga, seed, kIsland, static_cast<std::uint64_t>(resume_from));
+    first = static_cast<int>(resume_from);
+    if (!options.quiet) {
+      std::fprintf(stderr, "evowalk: resuming %s after generation %lld\n", summary.path.c_str(),
+                   static_cast<long long>(resume_from));
+    }
+  } else {
+    // Built beside its final name and moved into place with its header complete, so a kill at
+    // any moment leaves either no log or a readable one.
+    const std::string part = summary.path + ".part";
+    log.emplace(RunLog::create(part, header));
+    fs::rename(part, summary.path);
+    pop = random_population(genes, n, seed, kIsland);
+  }
+
   double evaluation_total = 0;
   summary.status = RunStatus::kComplete;
 
   try {
-    for (int g = 0; g < job.run.generations; ++g) {
+    for (int g = first; g < job.run.generations; ++g) {
       const auto generation_start = Clock::now();
       // Elites keep their results (their episodes would repeat bit for bit) unless asked.
       std::vector<int> todo;
@@ -214,7 +271,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       record.evaluations = static_cast<std::int64_t>(todo.size());
       record.evaluation_seconds = evaluation_seconds;
       record.wall_seconds = seconds_between(generation_start, Clock::now());
-      log.append(record);
+      log->append(record);
 
       best_so_far = std::max(best_so_far, best);
       summary.evaluations += record.evaluations;
@@ -230,14 +287,20 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
                      clock_text(elapsed).c_str(), clock_text(remaining).c_str(), resident_mb());
       }
       if (best >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
+      if (stop_requested()) {
+        // SIGTERM or SIGUSR1: this generation is logged and flushed; stop so a batch system can
+        // requeue the job, which then resumes here.
+        summary.status = RunStatus::kStopped;
+        break;
+      }
       previous = results;
       pop = next_generation(pop, genes, job.ga, seed, kIsland, static_cast<std::uint64_t>(g) + 1);
     }
   } catch (...) {
-    log.set_status(RunStatus::kFailed);
+    log->set_status(RunStatus::kFailed);
     throw;
   }
-  log.set_status(RunStatus::kComplete);
+  log->set_status(summary.status);
 
   summary.best_fitness = best_so_far;
   summary.evaluation_seconds = evaluation_total;

@@ -27,9 +27,15 @@ struct RunSummary {
   long peak_rss_kb = 0;
 };
 
+// Makes SIGTERM and SIGUSR1 request a stop: run_job finishes and logs the current generation,
+// marks the run stopped and returns, so the run can be resumed by running it again.
+void install_stop_handlers();
+
 // Runs the job's genetic algorithm on one island, logging every generation to
-// OUT/<run name>/run.h5, and returns what happened. A log of a different job in that place is
-// refused (InputError naming the keys that differ).
+// OUT/<run name>/run.h5, and returns what happened. An incomplete log of the same job (stopped,
+// or killed at any moment) is resumed from its last complete generation, giving the same bits as
+// an uninterrupted run; a complete one is left as it is. A log of a different job in that place
+// is refused (InputError naming the keys that differ).
 RunSummary run_job(const Job& job, const RunOptions& options);
 
 }  // namespace evowalk

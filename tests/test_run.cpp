@@ -95,6 +95,23 @@ std::vector<T> values(const Dataset& d) {
   return v;
 }
 
+// Every dataset of two logs is the same bits, timing and provenance aside.
+void expect_same_run(const std::map<std::string, Dataset>& a,
+                     const std::map<std::string, Dataset>& b) {
+  ASSERT_GT(a.size(), 20u);
+  EXPECT_EQ(a.size(), b.size());
+  for (const auto& [name, data] : a) {
+    if (name == "provenance" || name == "generation/wall_seconds" ||
+        name == "generation/evaluation_seconds") {
+      continue;
+    }
+    ASSERT_TRUE(b.count(name)) << name;
+    EXPECT_EQ(data.dims, b.at(name).dims) << name;
+    EXPECT_EQ(data.bytes, b.at(name).bytes) << name;
+    EXPECT_EQ(data.text, b.at(name).text) << name;
+  }
+}
+
 TEST(Run, WritesTheLogOfEveryGeneration) {
   ScratchDir dir;
   const std::string job = dir.file("tiny.toml", kTinyJob);
@@ -154,21 +171,8 @@ TEST(Run, SameJobGivesTheSameBitsWithOneOrTwoThreads) {
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
             0);
   const auto a = read_all(dir.path("a/tiny/run.h5"));
-  const auto b = read_all(dir.path("b/tiny/run.h5"));
-  const auto c = read_all(dir.path("c/tiny/run.h5"));
-  ASSERT_GT(a.size(), 20u);
-  for (const auto& [name, data] : a) {
-    if (name == "provenance" || name == "generation/wall_seconds" ||
-        name == "generation/evaluation_seconds") {
-      continue;
-    }
-    for (const auto* other : {&b, &c}) {
-      ASSERT_TRUE(other->count(name)) << name;
-      EXPECT_EQ(data.dims, other->at(name).dims) << name;
-      EXPECT_EQ(data.bytes, other->at(name).bytes) << name;
-      EXPECT_EQ(data.text, other->at(name).text) << name;
-    }
-  }
+  expect_same_run(a, read_all(dir.path("b/tiny/run.h5")));
+  expect_same_run(a, read_all(dir.path("c/tiny/run.h5")));
 }
 
 TEST(Run, EvaluateFromTheLogReproducesTheLoggedFitness) {
@@ -281,6 +285,79 @@ TEST(Check, BadJobsAndOverridesExitTwoBeforeAnythingIsWritten) {
   EXPECT_EQ(no_eq.code, 2);
   EXPECT_TRUE(contains(no_eq.output, "expected KEY=VALUE")) << no_eq.output;
   EXPECT_FALSE(std::filesystem::exists(dir.path("out")));
+}
+
+const std::string kResumeJob = R"([run]
+name = "r"
+seed = 5
+generations = 12
+fitness_threshold = 2.0
+
+[ga]
+population = 10
+elitism = 2
+
+[sim]
+max_time = 4.0
+)";
+
+// kill -9 at many moments of a run's life (creating the log, evaluating, writing), resuming
+// each time: the finished log is the same bits as an uninterrupted run's.
+TEST(Resume, KillNineAtAnyMomentLosesNothing) {
+  ScratchDir dir;
+  // Long enough that the twelve interrupted attempts cannot finish it between them.
+  const std::string job =
+      dir.file("r.toml", kResumeJob + "\n[parallel]\nthreads = 1\n") + " --set run.generations=30";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const std::vector<const char*> moments = {"0.01", "0.05", "0.12", "0.3",  "0.2", "0.45",
+                                            "0.07", "0.6",  "0.25", "0.35", "0.9", "0.15"};
+  int killed = 0;
+  for (const char* t : moments) {
+    const Outcome o = run_evowalk(std::string("run ") + job + " --quiet --out " + dir.path("k"),
+                                  std::string("timeout -s KILL ") + t);
+    if (o.code == 137 || o.code == -1) ++killed;  // 128 + SIGKILL through timeout
+    ASSERT_TRUE(o.code == 0 || o.code == 137 || o.code == -1) << o.code << o.output;
+  }
+  EXPECT_GE(killed, 10);
+  const Outcome last = run_evowalk("run " + job + " --quiet --out " + dir.path("k"));
+  ASSERT_EQ(last.code, 0) << last.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("k/r/run.h5.part")));
+  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("k/r/run.h5")));
+}
+
+// SIGTERM finishes the current generation, marks the run stopped and exits 0; running the same
+// command again completes it with the bits of an uninterrupted run.
+TEST(Resume, SigtermStopsAResumableRun) {
+  ScratchDir dir;
+  const std::string job = dir.file("r.toml", kResumeJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("s"),
+                                      "timeout --preserve-status -s TERM 0.6");
+  EXPECT_EQ(stopped.code, 0) << stopped.output;
+  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
+  const auto partial = read_all(dir.path("s/r/run.h5"));
+  const auto& status = partial.at("status").bytes;
+  EXPECT_EQ(std::string(status.begin(), status.begin() + 7), "stopped");
+  EXPECT_LT(partial.at("population/fitness").dims[0], 10u);
+
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("s"));
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
+  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
+}
+
+// --restart on a stopped run starts over instead of resuming, with the same result.
+TEST(Resume, RestartStartsOver) {
+  ScratchDir dir;
+  const std::string job = dir.file("r.toml", kResumeJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  run_evowalk("run " + job + " --quiet --out " + dir.path("s"),
+              "timeout --preserve-status -s TERM 0.5");
+  const Outcome o = run_evowalk("run " + job + " --restart --out " + dir.path("s"));
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_FALSE(contains(o.output, "resuming")) << o.output;
+  EXPECT_TRUE(contains(o.output, "gen 1/12")) << o.output;
+  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
 }
 
 }  // namespace
