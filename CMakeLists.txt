@@ -51,6 +51,7 @@ add_library(evowalk_core STATIC
   src/ga.cpp
   src/genome.cpp
   src/h5.cpp
+  src/island.cpp
   src/job.cpp
   src/run.cpp
   src/runlog.cpp

@@ -337,6 +337,34 @@ GaConfig read_ga(TableReader r) {
   return c;
 }
 
+IslandConfig read_islands(TableReader r, const GaConfig& ga) {
+  IslandConfig c;
+  c.count = r.integer("count", c.count, 1, 1'000'000);
+  c.topology = *parse_topology(r.choice(
+      "topology", "one_way_ring", {"one_way_ring", "two_way_ring", "full", "random", "none"}));
+  c.interval = r.integer("interval", c.interval, 1, 10'000'000);
+  c.migrants = r.integer("migrants", c.migrants, 0, 10'000'000);
+  c.select = *parse_migrant_select(r.choice("select", "best", {"best", "random", "tournament"}));
+  c.replace = *parse_migrant_replace(r.choice("replace", "worst", {"worst", "random"}));
+  c.tournament_size = r.integer("tournament_size", c.tournament_size, 1, 10'000'000);
+  c.random_degree = r.number("random_degree", c.random_degree, 0, 1e6);
+  // An island may receive from several others at once: the immigrants must fit beside its
+  // elites, which are never replaced.
+  const long long incoming = static_cast<long long>(c.migrants) * max_in_degree(c);
+  if (incoming > ga.population - ga.elitism) {
+    r.fail(r.get("migrants"), "migrants",
+           cat("up to ", incoming, " immigrants per island (", c.migrants, " per edge, ",
+               max_in_degree(c), " incoming edges) do not fit in ga.population - ga.elitism = ",
+               ga.population - ga.elitism));
+  }
+  if (c.tournament_size > ga.population) {
+    r.fail(r.get("tournament_size"), "tournament_size",
+           cat("must not exceed ga.population (", ga.population, "), got ", c.tournament_size));
+  }
+  r.finish();
+  return c;
+}
+
 ParallelConfig read_parallel(TableReader r) {
   ParallelConfig c;
   c.threads = r.integer("threads", c.threads, 0, 4096);
@@ -409,6 +437,7 @@ Job parse_job(std::string_view text, std::string_view source,
   TableReader top(&root, "", source);
   job.run = read_run(TableReader(top.table("run"), "run.", source));
   job.ga = read_ga(TableReader(top.table("ga"), "ga.", source));
+  job.islands = read_islands(TableReader(top.table("islands"), "islands.", source), job.ga);
   job.parallel = read_parallel(TableReader(top.table("parallel"), "parallel.", source));
   // The walker comes first: the controller's admissible gene ranges depend on its joint limits.
   job.eval.walker = read_walker(TableReader(top.table("walker"), "walker.", source));
@@ -482,6 +511,12 @@ std::string resolved_toml(const Job& job) {
            "\nmutation_sigma = ", toml_float(g.mutation_sigma), "\nboost = ", toml_float(g.boost),
            "\nboost_below = ", toml_float(g.boost_below),
            "\nreevaluate_elites = ", g.reevaluate_elites, "\n");
+  const auto& is = job.islands;
+  t += cat("\n[islands]\ncount = ", is.count, "\ntopology = \"", topology_name(is.topology),
+           "\"\ninterval = ", is.interval, "\nmigrants = ", is.migrants, "\nselect = \"",
+           migrant_select_name(is.select), "\"\nreplace = \"", migrant_replace_name(is.replace),
+           "\"\ntournament_size = ", is.tournament_size,
+           "\nrandom_degree = ", toml_float(is.random_degree), "\n");
   t += cat("\n[parallel]\nthreads = ", job.parallel.threads, "\n");
   t += cat("\n[sim]\ntimestep = ", toml_float(s.timestep),
            "\nsolver_iterations = ", s.solver_iterations, "\nmax_time = ", toml_float(s.max_time),

@@ -7,6 +7,7 @@
 
 #include "episode.hpp"
 #include "ga.hpp"
+#include "island.hpp"
 
 namespace evowalk {
 
@@ -30,6 +31,7 @@ struct Job {
   std::string text;  // as given
   RunConfig run;
   GaConfig ga;
+  IslandConfig islands;
   ParallelConfig parallel;
   EvalSettings eval;
 };

@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "error.hpp"
+#include "island.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -165,38 +166,47 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
   const int threads = job.parallel.threads > 0 ? job.parallel.threads : omp_get_max_threads();
   const GeneSpec& genes = job.eval.genes;
   const int n = job.ga.population;
+  const int islands = job.islands.count;
   const std::uint64_t seed = job.run.seed;
-  constexpr std::uint64_t kIsland = 0;
 
   RunHeader header;
   header.job_text = resolved;
   header.provenance_json = provenance_json(options, threads);
   header.seed = seed;
-  header.islands = 1;
+  header.islands = islands;
   header.population = n;
   header.genes = genes;
 
-  Population pop;
-  std::vector<EvalResult> results(static_cast<std::size_t>(n));
-  std::vector<EvalResult> previous;
+  const auto ui = static_cast<std::size_t>(islands);
+  const auto un = static_cast<std::size_t>(n);
+  std::vector<Population> pops(ui);
+  std::vector<std::vector<EvalResult>> results(ui, std::vector<EvalResult>(un));
+  std::vector<std::vector<EvalResult>> previous;
   double best_so_far = -std::numeric_limits<double>::infinity();
   int first = 0;
   std::optional<RunLog> log;
   if (resume_from > 0) {
-    // Continue from the last complete generation: the next population is a pure function of it
-    // and of the stream keys, so the resumed run is the same bits as an uninterrupted one.
+    // Continue from the last complete generation, migrants included: the next populations are a
+    // pure function of it and of the stream keys, so the resumed run is the same bits as an
+    // uninterrupted one.
     const GenerationRecord last = read_generation(summary.path, resume_from - 1);
     for (std::int64_t g = 0; g < resume_from; ++g) {
       best_so_far = std::max(best_so_far, read_generation(summary.path, g).best_fitness);
     }
     log.emplace(RunLog::resume(summary.path, header, resume_from));
-    pop = make_population(n, genes.size());
-    pop.genomes = last.genomes;
-    for (int p = 0; p < n; ++p) {
-      const auto up = static_cast<std::size_t>(p);
-      pop.fitness[p] = last.results[up].fitness;
-      pop.origin[up] = static_cast<Origin>(last.origin[up]);
-      pop.parents[up] = last.parents[up];
+    previous.assign(ui, std::vector<EvalResult>(un));
+    for (int i = 0; i < islands; ++i) {
+      auto& pop = pops[static_cast<std::size_t>(i)];
+      pop = make_population(n, genes.size());
+      pop.genomes = last.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n);
+      for (int p = 0; p < n; ++p) {
+        const auto up = static_cast<std::size_t>(p);
+        const auto row = static_cast<std::size_t>(i) * un + up;
+        pop.fitness[p] = last.results[row].fitness;
+        pop.origin[up] = static_cast<Origin>(last.origin[row]);
+        pop.parents[up] = last.parents[row];
+        previous[static_cast<std::size_t>(i)][up] = last.results[row];
+      }
     }
     summary.generations = resume_from;
     if (last.best_fitness >= job.run.fitness_threshold || resume_from >= job.run.generations) {
@@ -205,9 +215,11 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       summary.best_fitness = best_so_far;
       return summary;
     }
-    previous = last.results;
-    pop =
-        next_generation(pop, genes, job.ga, seed, kIsland, static_cast<std::uint64_t>(resume_from));
+    for (int i = 0; i < islands; ++i) {
+      auto& pop = pops[static_cast<std::size_t>(i)];
+      pop = next_generation(pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
+                            static_cast<std::uint64_t>(resume_from));
+    }
     first = static_cast<int>(resume_from);
     if (!options.quiet) {
       std::fprintf(stderr, "evowalk: resuming %s after generation %lld\n", summary.path.c_str(),
@@ -219,7 +231,10 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
     const std::string part = summary.path + ".part";
     log.emplace(RunLog::create(part, header));
     fs::rename(part, summary.path);
-    pop = random_population(genes, n, seed, kIsland);
+    for (int i = 0; i < islands; ++i) {
+      pops[static_cast<std::size_t>(i)] =
+          random_population(genes, n, seed, static_cast<std::uint64_t>(i));
+    }
   }
 
   double evaluation_total = 0;
@@ -228,16 +243,21 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
   try {
     for (int g = first; g < job.run.generations; ++g) {
       const auto generation_start = Clock::now();
-      // Elites keep their results (their episodes would repeat bit for bit) unless asked.
-      std::vector<int> todo;
+      // Every island's individuals in one loop. Elites keep their results (their episodes would
+      // repeat bit for bit) unless asked.
+      std::vector<std::pair<int, int>> todo;
       std::vector<Genome> batch;
-      for (int p = 0; p < n; ++p) {
-        const auto up = static_cast<std::size_t>(p);
-        if (g > 0 && !job.ga.reevaluate_elites && pop.origin[up] == Origin::kElite) {
-          results[up] = previous[static_cast<std::size_t>(pop.parents[up][0])];
-        } else {
-          todo.push_back(p);
-          batch.push_back(pop.genome(p));
+      for (int i = 0; i < islands; ++i) {
+        const auto& pop = pops[static_cast<std::size_t>(i)];
+        for (int p = 0; p < n; ++p) {
+          const auto up = static_cast<std::size_t>(p);
+          if (g > 0 && !job.ga.reevaluate_elites && pop.origin[up] == Origin::kElite) {
+            results[static_cast<std::size_t>(i)][up] =
+                previous[static_cast<std::size_t>(i)][static_cast<std::size_t>(pop.parents[up][0])];
+          } else {
+            todo.emplace_back(i, p);
+            batch.push_back(pop.genome(p));
+          }
         }
       }
       const auto evaluation_start = Clock::now();
@@ -245,28 +265,48 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       const double evaluation_seconds = seconds_between(evaluation_start, Clock::now());
       evaluation_total += evaluation_seconds;
       for (std::size_t k = 0; k < todo.size(); ++k) {
-        results[static_cast<std::size_t>(todo[k])] = evaluated[k];
+        const auto [i, p] = todo[k];
+        results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)] = evaluated[k];
+      }
+      for (int i = 0; i < islands; ++i) {
+        for (int p = 0; p < n; ++p) {
+          pops[static_cast<std::size_t>(i)].fitness[p] =
+              results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)].fitness;
+        }
       }
 
       GenerationRecord record;
       record.generation = g;
-      record.genomes = pop.genomes;
-      record.results = results;
-      double sum = 0;
-      double best = -std::numeric_limits<double>::infinity();
-      int invalid = 0;
-      for (int p = 0; p < n; ++p) {
-        const auto up = static_cast<std::size_t>(p);
-        pop.fitness[p] = results[up].fitness;
-        record.origin.push_back(static_cast<std::int8_t>(pop.origin[up]));
-        record.parents.push_back(pop.parents[up]);
-        sum += results[up].fitness;
-        best = std::max(best, results[up].fitness);
-        invalid += results[up].valid ? 0 : 1;
+      // Migrants arrive after evaluation and before the log: they are part of this generation's
+      // state, and the next generation is bred from it.
+      if (is_migration_generation(job.islands, g)) {
+        record.migrations = migrate(pops, &results, job.islands, job.ga.elitism, seed, g);
       }
-      const double mean = sum / n;
-      record.island_best = {best};
-      record.island_mean = {mean};
+      record.genomes.resize(static_cast<Eigen::Index>(islands) * n, genes.size());
+      double best = -std::numeric_limits<double>::infinity();
+      double total = 0;
+      int invalid = 0;
+      for (int i = 0; i < islands; ++i) {
+        const auto& pop = pops[static_cast<std::size_t>(i)];
+        record.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n) = pop.genomes;
+        double island_sum = 0;
+        double island_best = -std::numeric_limits<double>::infinity();
+        for (int p = 0; p < n; ++p) {
+          const auto up = static_cast<std::size_t>(p);
+          const EvalResult& r = results[static_cast<std::size_t>(i)][up];
+          record.results.push_back(r);
+          record.origin.push_back(static_cast<std::int8_t>(pop.origin[up]));
+          record.parents.push_back(pop.parents[up]);
+          island_sum += r.fitness;
+          island_best = std::max(island_best, r.fitness);
+          invalid += r.valid ? 0 : 1;
+        }
+        record.island_best.push_back(island_best);
+        record.island_mean.push_back(island_sum / n);
+        best = std::max(best, island_best);
+        total += island_sum;
+      }
+      const double mean = total / (static_cast<double>(islands) * n);
       record.best_fitness = best;
       record.evaluations = static_cast<std::int64_t>(todo.size());
       record.evaluation_seconds = evaluation_seconds;
@@ -278,13 +318,15 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       summary.generations = g + 1;
       if (!options.quiet) {
         const double elapsed = seconds_between(run_start, Clock::now());
-        const double remaining = elapsed / (g + 1) * (job.run.generations - g - 1);
-        std::fprintf(stderr,
-                     "gen %d/%d  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
-                     "%.1f evals/s  elapsed %s  remaining <= %s  rss %.0f MB\n",
-                     g + 1, job.run.generations, best, best_so_far, mean, invalid,
-                     static_cast<double>(todo.size()) / std::max(evaluation_seconds, 1e-9),
-                     clock_text(elapsed).c_str(), clock_text(remaining).c_str(), resident_mb());
+        const double remaining = elapsed / (g + 1 - first) * (job.run.generations - g - 1);
+        std::fprintf(
+            stderr,
+            "gen %d/%d  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
+            "%.1f evals/s  elapsed %s  remaining <= %s  rss %.0f MB%s\n",
+            g + 1, job.run.generations, best, best_so_far, mean, invalid,
+            static_cast<double>(todo.size()) / std::max(evaluation_seconds, 1e-9),
+            clock_text(elapsed).c_str(), clock_text(remaining).c_str(), resident_mb(),
+            record.migrations.empty() ? "" : cat("  migrated ", record.migrations.size()).c_str());
       }
       if (best >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
       if (stop_requested()) {
@@ -294,7 +336,11 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
         break;
       }
       previous = results;
-      pop = next_generation(pop, genes, job.ga, seed, kIsland, static_cast<std::uint64_t>(g) + 1);
+      for (int i = 0; i < islands; ++i) {
+        auto& pop = pops[static_cast<std::size_t>(i)];
+        pop = next_generation(pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
+                              static_cast<std::uint64_t>(g) + 1);
+      }
     }
   } catch (...) {
     log->set_status(RunStatus::kFailed);

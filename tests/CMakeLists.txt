@@ -23,6 +23,7 @@ evowalk_test(test_cli)
 evowalk_test(test_ga)
 evowalk_test(test_runlog)
 evowalk_test(test_run)
+evowalk_test(test_island)
 
 # The end-to-end tests read the HDF5 files the binary writes.
 find_package(HDF5 REQUIRED COMPONENTS C)

@@ -193,9 +193,9 @@ TEST(ParseJobErrors, UnknownTable) {
   const std::string typo = job_error("[sim]\ntimestep = 0.01\n[walkr]\nbody_mass = 3\n");
   EXPECT_CONTAINS(typo, "job.toml:3:");
   EXPECT_CONTAINS(typo, "walkr: unknown key; did you mean 'walker'?");
-  const std::string other = job_error("[islands]\ncount = 4\n");
+  const std::string other = job_error("[sweeps]\nrepeats = 4\n");
   EXPECT_CONTAINS(other, "job.toml:1:");
-  EXPECT_CONTAINS(other, "islands: unknown key");
+  EXPECT_CONTAINS(other, "sweeps: unknown key");
   const std::string nested = job_error("[controller.rangs]\nleg_time = [1, 2]\n");
   EXPECT_CONTAINS(nested, "controller.rangs: unknown key; did you mean 'ranges'?");
 }

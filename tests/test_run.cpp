@@ -264,7 +264,9 @@ TEST(Check, BadJobsAndOverridesExitTwoBeforeAnythingIsWritten) {
       {"[run]\ngenerations = 0\n", "run.generations: expected an integer in [1,"},
       {"[run]\nname = \"a/b\"\n", "run.name: must be a plain directory name"},
       {"[ga]\nmutation = \"creep\"\n", "expected one of 'reset', 'gaussian'"},
-      {"[islands]\ncount = 4\n", "islands: unknown key"},
+      {"[islands]\ncount = 2\ntopology = \"star\"\n", "islands.topology: expected one of"},
+      {"[ga]\npopulation = 4\nelitism = 2\n[islands]\ncount = 4\ntopology = \"full\"\n",
+       "islands.migrants: up to 3 immigrants per island"},
   };
   for (const auto& [text, message] : cases) {
     const std::string job = dir.file("bad.toml", text);
@@ -358,6 +360,79 @@ TEST(Resume, RestartStartsOver) {
   EXPECT_FALSE(contains(o.output, "resuming")) << o.output;
   EXPECT_TRUE(contains(o.output, "gen 1/12")) << o.output;
   expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
+}
+
+const std::string kIslandJob = R"([run]
+name = "isl"
+seed = 11
+generations = 7
+fitness_threshold = 2.0
+
+[ga]
+population = 6
+elitism = 1
+
+[islands]
+count = 3
+topology = "two_way_ring"
+interval = 2
+migrants = 1
+
+[sim]
+max_time = 3.0
+)";
+
+// Islands: every generation logs every island; migrations at the interval are recorded, and a
+// migrant is a bit-for-bit copy of its source with origin "migrant".
+TEST(Islands, MigrantsAreLoggedCopiesOfTheirSource) {
+  ScratchDir dir;
+  const std::string job = dir.file("isl.toml", kIslandJob);
+  const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"));
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto log = read_all(dir.path("out/isl/run.h5"));
+  EXPECT_EQ(log.at("population/genome").dims, (std::vector<hsize_t>{7, 3, 6, 14}));
+  EXPECT_EQ(log.at("generation/island_best").dims, (std::vector<hsize_t>{7, 3}));
+  const auto gen = values<std::int64_t>(log.at("migration/generation"));
+  const auto src_i = values<std::int64_t>(log.at("migration/source_island"));
+  const auto src_p = values<std::int64_t>(log.at("migration/source_index"));
+  const auto dst_i = values<std::int64_t>(log.at("migration/target_island"));
+  const auto dst_p = values<std::int64_t>(log.at("migration/target_index"));
+  const auto fit = values<double>(log.at("migration/fitness"));
+  // Generations 2, 4 and 6; two edges out of each of the 3 islands; one migrant per edge.
+  ASSERT_EQ(gen.size(), 18u);
+  const auto genome = values<double>(log.at("population/genome"));
+  const auto fitness = values<double>(log.at("population/fitness"));
+  const auto origin = values<std::int8_t>(log.at("population/origin"));
+  auto row = [](std::int64_t g, std::int64_t i, std::int64_t p) {
+    return static_cast<std::size_t>((g * 3 + i) * 6 + p);
+  };
+  for (std::size_t m = 0; m < gen.size(); ++m) {
+    EXPECT_EQ(gen[m] % 2, 0);
+    EXPECT_NE(src_i[m], dst_i[m]);
+    const std::size_t target = row(gen[m], dst_i[m], dst_p[m]);
+    EXPECT_EQ(origin[target], 3);
+    EXPECT_EQ(std::memcmp(&fitness[target], &fit[m], sizeof(double)), 0);
+    bool source_replaced = false;
+    for (std::size_t k = 0; k < gen.size(); ++k) {
+      source_replaced |= gen[k] == gen[m] && dst_i[k] == src_i[m] && dst_p[k] == src_p[m];
+    }
+    if (source_replaced) continue;
+    const std::size_t source = row(gen[m], src_i[m], src_p[m]);
+    EXPECT_EQ(std::memcmp(&genome[target * 14], &genome[source * 14], 14 * sizeof(double)), 0);
+  }
+}
+
+// Islands, resumed after SIGTERM and run with another thread count: the same bits.
+TEST(Islands, ResumedAndThreadedRunsGiveTheSameBits) {
+  ScratchDir dir;
+  const std::string job = dir.file("isl.toml", kIslandJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
+              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM 0.5");
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("b"), "OMP_NUM_THREADS=2").code,
+            0);
+  expect_same_run(read_all(dir.path("a/isl/run.h5")), read_all(dir.path("b/isl/run.h5")));
 }
 
 }  // namespace

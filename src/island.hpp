@@ -1,0 +1,99 @@
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "episode.hpp"
+#include "ga.hpp"
+#include "runlog.hpp"
+
+// The island model without transport: which islands exchange migrants when, who leaves, whose
+// slot they take, and which rank owns which island. Pure and deterministic: every random choice
+// comes from a RandomStream keyed by (seed, island, generation, individual, kMigration).
+namespace evowalk {
+
+// Who sends migrants to whom at a migration.
+enum class Topology { kOneWayRing, kTwoWayRing, kFull, kRandom, kNone };
+// Which individuals of the source island emigrate.
+enum class MigrantSelect { kBest, kRandom, kTournament };
+// Which individuals of the target island the immigrants overwrite.
+enum class MigrantReplace { kWorst, kRandom };
+
+// The `[islands]` table (filled by the job reader; the defaults are a single island).
+struct IslandConfig {
+  int count = 1;
+  Topology topology = Topology::kOneWayRing;
+  int interval = 10;  // generations between migrations
+  int migrants = 1;   // per edge
+  MigrantSelect select = MigrantSelect::kBest;
+  MigrantReplace replace = MigrantReplace::kWorst;
+  int tournament_size = 3;  // for MigrantSelect::kTournament
+  // kRandom: expected out-degree per island; each ordered pair (s, t), s != t, is an edge with
+  // probability random_degree / (count - 1), capped at 1.
+  double random_degree = 2;
+};
+
+// "one_way_ring", "two_way_ring", "full", "random" or "none".
+const char* topology_name(Topology topology);
+// "best", "random" or "tournament".
+const char* migrant_select_name(MigrantSelect select);
+// "worst" or "random".
+const char* migrant_replace_name(MigrantReplace replace);
+
+// The topology called `name` (as topology_name spells it), or nullopt.
+std::optional<Topology> parse_topology(std::string_view name);
+// The select policy called `name` (as migrant_select_name spells it), or nullopt.
+std::optional<MigrantSelect> parse_migrant_select(std::string_view name);
+// The replace policy called `name` (as migrant_replace_name spells it), or nullopt.
+std::optional<MigrantReplace> parse_migrant_replace(std::string_view name);
+
+// Aborts unless the configuration is internally consistent (the job-file reader checks input):
+// count >= 1, interval >= 1, migrants >= 0, tournament_size >= 1, random_degree finite and >= 0.
+void check_island_config(const IslandConfig& config);
+
+// True if migrants move at `generation`: generation > 0, count > 1, topology not kNone and
+// generation a multiple of interval.
+bool is_migration_generation(const IslandConfig& config, std::int64_t generation);
+
+// The directed edges (source, target) of the migration at `generation`, sorted and unique,
+// never source == target; kRandom draws each ordered pair in sorted order from the stream
+// (seed, 0, generation, 0, kMigration), so its graph depends only on (seed, generation).
+std::vector<std::pair<int, int>> migration_edges(const IslandConfig& config, std::uint64_t seed,
+                                                 std::int64_t generation);
+
+// The largest in-degree any island can have in any migration (kRandom: count - 1 unless its edge
+// probability is 0), so a job with migrants * max_in_degree <= population - elitism never fails
+// migrate's capacity check.
+int max_in_degree(const IslandConfig& config);
+
+// One synchronous migration step on all islands at once (a no-op returning nothing unless
+// is_migration_generation): every choice reads the state before the step, so no island gets its
+// own emigrants back and migrants never travel two hops; returns the moves in the order applied.
+//
+// For each edge (s, t) in sorted order, `migrants` distinct individuals of s are chosen from
+// stream (seed, s, generation, t, kMigration): kBest in elite_indices order; kRandom a uniform
+// sample without replacement; kTournament repeated tournament_select among those not yet chosen.
+// They take slots of t chosen from stream (seed, t, generation, s + count, kMigration) among the
+// slots that are neither one of t's `protect` fittest (elite_indices before the step) nor already
+// filled in this step: kWorst lowest fitness first, NaN lowest, ties to the higher index (the
+// reverse of elite_indices order); kRandom a uniform sample without replacement. The k-th chosen
+// emigrant fills the k-th chosen slot. Emigrants are copies (the source keeps them): genome and
+// fitness bit for bit, the EvalResult too if `results` (per island, per individual) is given,
+// origin kMigrant, parents {-1, -1}. Aborts (EVOWALK_CHECK) unless every island has
+// population - protect >= migrants * its in-degree and every source has >= migrants individuals.
+std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
+                                     std::vector<std::vector<EvalResult>>* results,
+                                     const IslandConfig& config, int protect, std::uint64_t seed,
+                                     std::int64_t generation);
+
+// The islands rank `rank` of `ranks` owns, ascending: contiguous blocks in rank order whose sizes
+// differ by at most one, the larger blocks first; requires 1 <= ranks <= count.
+std::vector<int> islands_of_rank(int rank, int ranks, int count);
+
+// The rank that owns `island` under islands_of_rank.
+int rank_of_island(int island, int ranks, int count);
+
+}  // namespace evowalk
