@@ -56,6 +56,7 @@ add_library(evowalk_core STATIC
   src/run.cpp
   src/runlog.cpp
   src/trajectory.cpp
+  src/transport.cpp
   src/walker.cpp
 )
 target_include_directories(evowalk_core PUBLIC src)

@@ -18,6 +18,7 @@
 #include "runlog.hpp"
 #include "text.hpp"
 #include "trajectory.hpp"
+#include "transport.hpp"
 
 namespace evowalk {
 namespace {
@@ -187,7 +188,7 @@ int run_evaluate(const EvaluateArgs& args) {
   return logged && !reproduced ? 1 : 0;
 }
 
-int run_run(const RunArgs& args, const std::string& command_line) {
+int run_run(const RunArgs& args, const std::string& command_line, Transport& transport) {
   const Job job = load_job(args.job, args.set);
   RunOptions options;
   options.out = args.out;
@@ -195,7 +196,8 @@ int run_run(const RunArgs& args, const std::string& command_line) {
   options.quiet = args.quiet;
   options.command_line = command_line;
   install_stop_handlers();
-  const RunSummary s = run_job(job, options);
+  const RunSummary s = run_job(job, options, transport);
+  if (transport.rank() != 0) return 0;
   if (s.already_complete) {
     std::fprintf(stderr,
                  "evowalk: %s is complete (%lld generations); nothing to do "
@@ -313,7 +315,22 @@ int run_cli(int argc, char** argv) {
     if (*run_cmd) {
       std::string command_line;
       for (int i = 0; i < argc; ++i) command_line += cat(i > 0 ? " " : "", argv[i]);
-      return run_run(run_args, command_line);
+      if (!launched_by_mpi()) {
+        SerialTransport serial;
+        return run_run(run_args, command_line, serial);
+      }
+      MpiTransport mpi(&argc, &argv);
+      try {
+        return run_run(run_args, command_line, mpi);
+      } catch (const InputError& e) {
+        // Every rank reads the same job and log, so every rank sees the same bad input.
+        if (mpi.rank() == 0) std::fprintf(stderr, "evowalk: error: %s\n", e.what());
+        return 2;
+      } catch (const std::exception& e) {
+        // Possibly seen by this rank alone, while the others wait in a collective: end them all.
+        std::fprintf(stderr, "evowalk: failed on rank %d: %s\n", mpi.rank(), e.what());
+        MpiTransport::abort(1);
+      }
     }
     if (*check_cmd) return run_check(check_args);
     if (*bench_cmd) return run_bench_command(bench_args);

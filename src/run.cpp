@@ -8,17 +8,21 @@
 #include <LinearMath/btScalar.h>
 #include <toml++/toml.h>
 #include <Eigen/Core>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
+#include <type_traits>
 
+#include "check.hpp"
 #include "error.hpp"
 #include "island.hpp"
 #include "text.hpp"
@@ -50,7 +54,7 @@ std::string json_string(const std::string& s) {
   return out + "\"";
 }
 
-std::string provenance_json(const RunOptions& options, int threads) {
+std::string provenance_json(const RunOptions& options, int threads, int ranks) {
   char host[256] = {};
   gethostname(host, sizeof host - 1);
   char start[64];
@@ -59,7 +63,7 @@ std::string provenance_json(const RunOptions& options, int threads) {
   gmtime_r(&now, &utc);
   std::strftime(start, sizeof start, "%Y-%m-%dT%H:%M:%SZ", &utc);
   return cat(
-      "{\"hosts\":[", json_string(host), "],\"ranks\":1,\"threads\":", threads,
+      "{\"hosts\":[", json_string(host), "],\"ranks\":", ranks, ",\"threads\":", threads,
       ",\"command_line\":", json_string(options.command_line),
       ",\"start_time\":", json_string(start), ",\"evowalk_version\":", json_string(EVOWALK_VERSION),
       ",\"git_commit\":", json_string(EVOWALK_GIT_COMMIT),
@@ -122,6 +126,25 @@ std::string clock_text(double seconds) {
   return buf;
 }
 
+// Sends this rank's islands' results to every rank and receives theirs: afterwards every rank
+// holds the results of every island. Islands are owned in contiguous blocks in rank order, so
+// the concatenation is in island order.
+void share_results(Transport& transport, const std::vector<int>& own,
+                   std::vector<std::vector<EvalResult>>& results) {
+  static_assert(std::is_trivially_copyable_v<EvalResult>);
+  const std::size_t n = results.front().size();
+  std::vector<unsigned char> local(own.size() * n * sizeof(EvalResult));
+  for (std::size_t k = 0; k < own.size(); ++k) {
+    std::memcpy(local.data() + k * n * sizeof(EvalResult),
+                results[static_cast<std::size_t>(own[k])].data(), n * sizeof(EvalResult));
+  }
+  const std::vector<unsigned char> all = transport.allgather(local);
+  EVOWALK_CHECK(all.size() == results.size() * n * sizeof(EvalResult));
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    std::memcpy(results[i].data(), all.data() + i * n * sizeof(EvalResult), n * sizeof(EvalResult));
+  }
+}
+
 volatile std::sig_atomic_t stop_signal = 0;
 
 extern "C" void request_stop(int signal) { stop_signal = signal; }
@@ -138,8 +161,14 @@ void install_stop_handlers() {
   sigaction(SIGUSR1, &action, nullptr);
 }
 
-RunSummary run_job(const Job& job, const RunOptions& options) {
+RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport) {
   const auto run_start = Clock::now();
+  const int rank = transport.rank();
+  const bool writer = rank == 0;  // rank 0 alone writes the log and prints
+  if (transport.size() > job.islands.count) {
+    throw InputError(cat("mpirun: ", transport.size(), " ranks for ", job.islands.count,
+                         " island(s) (islands.count); use at most one rank per island"));
+  }
   const std::string resolved = resolved_toml(job);
   const fs::path dir = fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
   RunSummary summary;
@@ -161,7 +190,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
     }
     if (!options.restart) resume_from = info.generations;
   }
-  fs::create_directories(dir);
+  if (writer) fs::create_directories(dir);
 
   const int threads = job.parallel.threads > 0 ? job.parallel.threads : omp_get_max_threads();
   const GeneSpec& genes = job.eval.genes;
@@ -171,7 +200,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
 
   RunHeader header;
   header.job_text = resolved;
-  header.provenance_json = provenance_json(options, threads);
+  header.provenance_json = provenance_json(options, threads, transport.size());
   header.seed = seed;
   header.islands = islands;
   header.population = n;
@@ -193,7 +222,9 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
     for (std::int64_t g = 0; g < resume_from; ++g) {
       best_so_far = std::max(best_so_far, read_generation(summary.path, g).best_fitness);
     }
-    log.emplace(RunLog::resume(summary.path, header, resume_from));
+    // Every rank has read the old log before rank 0 rewrites it.
+    transport.barrier();
+    if (writer) log.emplace(RunLog::resume(summary.path, header, resume_from));
     previous.assign(ui, std::vector<EvalResult>(un));
     for (int i = 0; i < islands; ++i) {
       auto& pop = pops[static_cast<std::size_t>(i)];
@@ -210,7 +241,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
     }
     summary.generations = resume_from;
     if (last.best_fitness >= job.run.fitness_threshold || resume_from >= job.run.generations) {
-      log->set_status(RunStatus::kComplete);
+      if (writer) log->set_status(RunStatus::kComplete);
       summary.status = RunStatus::kComplete;
       summary.best_fitness = best_so_far;
       return summary;
@@ -221,16 +252,18 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
                             static_cast<std::uint64_t>(resume_from));
     }
     first = static_cast<int>(resume_from);
-    if (!options.quiet) {
+    if (!options.quiet && writer) {
       std::fprintf(stderr, "evowalk: resuming %s after generation %lld\n", summary.path.c_str(),
                    static_cast<long long>(resume_from));
     }
   } else {
     // Built beside its final name and moved into place with its header complete, so a kill at
     // any moment leaves either no log or a readable one.
-    const std::string part = summary.path + ".part";
-    log.emplace(RunLog::create(part, header));
-    fs::rename(part, summary.path);
+    if (writer) {
+      const std::string part = summary.path + ".part";
+      log.emplace(RunLog::create(part, header));
+      fs::rename(part, summary.path);
+    }
     for (int i = 0; i < islands; ++i) {
       pops[static_cast<std::size_t>(i)] =
           random_population(genes, n, seed, static_cast<std::uint64_t>(i));
@@ -239,6 +272,9 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
 
   double evaluation_total = 0;
   summary.status = RunStatus::kComplete;
+  // Every rank breeds every island (cheap, and the same bits everywhere) but evaluates only its
+  // own; the evaluation results are all that travels between ranks.
+  const std::vector<int> own = islands_of_rank(rank, transport.size(), islands);
 
   try {
     for (int g = first; g < job.run.generations; ++g) {
@@ -247,14 +283,18 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       // repeat bit for bit) unless asked.
       std::vector<std::pair<int, int>> todo;
       std::vector<Genome> batch;
+      std::int64_t evaluations = 0;
       for (int i = 0; i < islands; ++i) {
         const auto& pop = pops[static_cast<std::size_t>(i)];
+        const bool mine = std::find(own.begin(), own.end(), i) != own.end();
         for (int p = 0; p < n; ++p) {
           const auto up = static_cast<std::size_t>(p);
           if (g > 0 && !job.ga.reevaluate_elites && pop.origin[up] == Origin::kElite) {
             results[static_cast<std::size_t>(i)][up] =
                 previous[static_cast<std::size_t>(i)][static_cast<std::size_t>(pop.parents[up][0])];
           } else {
+            ++evaluations;
+            if (!mine) continue;
             todo.emplace_back(i, p);
             batch.push_back(pop.genome(p));
           }
@@ -268,6 +308,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
         const auto [i, p] = todo[k];
         results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)] = evaluated[k];
       }
+      if (transport.size() > 1) share_results(transport, own, results);
       for (int i = 0; i < islands; ++i) {
         for (int p = 0; p < n; ++p) {
           pops[static_cast<std::size_t>(i)].fitness[p] =
@@ -308,15 +349,15 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       }
       const double mean = total / (static_cast<double>(islands) * n);
       record.best_fitness = best;
-      record.evaluations = static_cast<std::int64_t>(todo.size());
+      record.evaluations = evaluations;
       record.evaluation_seconds = evaluation_seconds;
       record.wall_seconds = seconds_between(generation_start, Clock::now());
-      log->append(record);
+      if (writer) log->append(record);
 
       best_so_far = std::max(best_so_far, best);
       summary.evaluations += record.evaluations;
       summary.generations = g + 1;
-      if (!options.quiet) {
+      if (!options.quiet && writer) {
         const double elapsed = seconds_between(run_start, Clock::now());
         const double remaining = elapsed / (g + 1 - first) * (job.run.generations - g - 1);
         std::fprintf(
@@ -329,7 +370,7 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
             record.migrations.empty() ? "" : cat("  migrated ", record.migrations.size()).c_str());
       }
       if (best >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
-      if (stop_requested()) {
+      if (transport.any(stop_requested())) {
         // SIGTERM or SIGUSR1: this generation is logged and flushed; stop so a batch system can
         // requeue the job, which then resumes here.
         summary.status = RunStatus::kStopped;
@@ -343,10 +384,10 @@ RunSummary run_job(const Job& job, const RunOptions& options) {
       }
     }
   } catch (...) {
-    log->set_status(RunStatus::kFailed);
+    if (log) log->set_status(RunStatus::kFailed);
     throw;
   }
-  log->set_status(summary.status);
+  if (log) log->set_status(summary.status);
 
   summary.best_fitness = best_so_far;
   summary.evaluation_seconds = evaluation_total;

@@ -5,6 +5,7 @@
 
 #include "job.hpp"
 #include "runlog.hpp"
+#include "transport.hpp"
 
 namespace evowalk {
 
@@ -36,6 +37,8 @@ void install_stop_handlers();
 // or killed at any moment) is resumed from its last complete generation, giving the same bits as
 // an uninterrupted run; a complete one is left as it is. A log of a different job in that place
 // is refused (InputError naming the keys that differ).
-RunSummary run_job(const Job& job, const RunOptions& options);
+// Under MPI the islands are spread over the ranks (at most one rank per island); rank 0 writes
+// the log. The log's contents do not depend on the number of ranks.
+RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport);
 
 }  // namespace evowalk

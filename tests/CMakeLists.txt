@@ -30,3 +30,5 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 target_link_libraries(test_cli PRIVATE hdf5::hdf5)
 target_link_libraries(test_runlog PRIVATE hdf5::hdf5)
 target_link_libraries(test_run PRIVATE hdf5::hdf5)
+# The MPI tests launch the binary with the mpiexec that belongs to the MPI evowalk links.
+target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")

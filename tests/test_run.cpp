@@ -435,4 +435,49 @@ TEST(Islands, ResumedAndThreadedRunsGiveTheSameBits) {
   expect_same_run(read_all(dir.path("a/isl/run.h5")), read_all(dir.path("b/isl/run.h5")));
 }
 
+// mpiexec as root on a machine with fewer cores than ranks, OpenMP threads free to spread.
+std::string mpiexec(int ranks) {
+  std::string command = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
+  command += EVOWALK_MPIEXEC;
+  command += " -n ";
+  command += std::to_string(ranks);
+  command += " --oversubscribe --bind-to none";
+  return command;
+}
+
+// Four islands on 1, 2, 3 and 4 ranks, with 1 and 2 threads each: the same bits as one process.
+TEST(Mpi, TheLogDoesNotDependOnRanksOrThreads) {
+  ScratchDir dir;
+  const std::string job =
+      dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=5";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
+  const auto serial = read_all(dir.path("serial/isl/run.h5"));
+  for (int ranks = 1; ranks <= 4; ++ranks) {
+    for (int threads : {1, 2}) {
+      std::string name = "r";
+      name += std::to_string(ranks);
+      name += "t";
+      name += std::to_string(threads);
+      SCOPED_TRACE(name);
+      const std::string out = dir.path(name);
+      std::string env = "OMP_NUM_THREADS=";
+      env += std::to_string(threads);
+      env += " ";
+      env += mpiexec(ranks);
+      const Outcome o = run_evowalk("run " + job + " --quiet --out " + out, env);
+      ASSERT_EQ(o.code, 0) << o.output;
+      expect_same_run(serial, read_all(out + "/isl/run.h5"));
+    }
+  }
+}
+
+TEST(Mpi, MoreRanksThanIslandsIsRefused) {
+  ScratchDir dir;
+  const std::string job = dir.file("isl.toml", kIslandJob);  // 3 islands
+  const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("out"), mpiexec(4));
+  EXPECT_NE(o.code, 0);
+  EXPECT_TRUE(contains(o.output, "4 ranks for 3 island(s)")) << o.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("out/isl/run.h5")));
+}
+
 }  // namespace

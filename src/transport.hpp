@@ -1,0 +1,57 @@
+#pragma once
+
+#include <memory>
+#include <vector>
+
+namespace evowalk {
+
+// How the ranks of a run exchange data: over MPI, or not at all for a single process.
+class Transport {
+ public:
+  virtual ~Transport() = default;
+  virtual int rank() const = 0;
+  virtual int size() const = 0;
+  // Every rank gives `local`; every rank gets all contributions concatenated in rank order.
+  virtual std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) = 0;
+  // True on every rank if `flag` is true on any rank.
+  virtual bool any(bool flag) = 0;
+  virtual void barrier() = 0;
+};
+
+// One process, no communication.
+class SerialTransport final : public Transport {
+ public:
+  int rank() const override { return 0; }
+  int size() const override { return 1; }
+  std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
+    return local;
+  }
+  bool any(bool flag) override { return flag; }
+  void barrier() override {}
+};
+
+// True if this process was started by an MPI launcher (mpirun, mpiexec, srun --mpi=pmix).
+bool launched_by_mpi();
+
+// MPI over MPI_COMM_WORLD: initialised (with the thread level evowalk needs, checked) on
+// construction and finalised on destruction. Only main creates it.
+class MpiTransport final : public Transport {
+ public:
+  MpiTransport(int* argc, char*** argv);
+  ~MpiTransport() override;
+  MpiTransport(const MpiTransport&) = delete;
+  MpiTransport& operator=(const MpiTransport&) = delete;
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+  std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override;
+  bool any(bool flag) override;
+  void barrier() override;
+  // Ends every rank of the job at once (for errors that only one rank saw).
+  [[noreturn]] static void abort(int code);
+
+ private:
+  int rank_ = 0;
+  int size_ = 1;
+};
+
+}  // namespace evowalk
