@@ -436,8 +436,12 @@ TEST(Islands, ResumedAndThreadedRunsGiveTheSameBits) {
 }
 
 // mpiexec as root on a machine with fewer cores than ranks, OpenMP threads free to spread.
+// Open MPI's plugins are unloaded at MPI_Finalize with memory still held, which LeakSanitizer
+// cannot attribute (their frames are gone), so leak checking is off for MPI runs in the
+// sanitizer build; every other check stays on.
 std::string mpiexec(int ranks) {
-  std::string command = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
+  std::string command = "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\" ";
+  command += "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
   command += EVOWALK_MPIEXEC;
   command += " -n ";
   command += std::to_string(ranks);
