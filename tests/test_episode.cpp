@@ -12,7 +12,7 @@
 namespace evowalk {
 namespace {
 
-std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+using testing::bits;
 
 // Every field of two results, compared as bits.
 void expect_same_bits(const EvalResult& a, const EvalResult& b) {

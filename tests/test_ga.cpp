@@ -16,6 +16,7 @@
 #include "controller.hpp"
 #include "genome.hpp"
 #include "random.hpp"
+#include "test_support.hpp"
 #include "text.hpp"
 #include "walker.hpp"
 
@@ -58,7 +59,7 @@ double rastrigin(const Genome& x) {
   return sum;
 }
 
-std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+using testing::bits;
 
 bool same_bits(const Genome& a, const Genome& b) {
   if (a.size() != b.size()) return false;
@@ -121,14 +122,7 @@ double reshuffle_changes(int n) {
 // 3.5 million checks, while the defects we look for shift proportions by many more.
 double tolerance(double p, double n) { return 5.0 * std::sqrt(p * (1.0 - p) / n); }
 
-double chi_square(const std::vector<double>& counts, const std::vector<double>& p, double total) {
-  double chi2 = 0;
-  for (std::size_t i = 0; i < counts.size(); ++i) {
-    const double expected = p[i] * total;
-    chi2 += (counts[i] - expected) * (counts[i] - expected) / expected;
-  }
-  return chi2;
-}
+using testing::chi_square;
 
 // The seed's tournament, which never updated its running maximum: it returns the last draw that
 // beat the first. Kept here only to show that the distribution test catches it.

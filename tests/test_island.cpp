@@ -18,6 +18,7 @@
 #include "ga.hpp"
 #include "random.hpp"
 #include "runlog.hpp"
+#include "test_support.hpp"
 
 namespace evowalk {
 namespace {
@@ -31,18 +32,11 @@ constexpr int kGenes = 3;
 constexpr double kChiSquare7 = 29.88;
 constexpr double kChiSquare9 = 33.72;
 
-std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+using testing::bits;
 
 std::size_t at(int i) { return static_cast<std::size_t>(i); }
 
-double chi_square(const std::vector<double>& counts, const std::vector<double>& p, double total) {
-  double chi2 = 0;
-  for (std::size_t i = 0; i < counts.size(); ++i) {
-    const double expected = p[i] * total;
-    chi2 += (counts[i] - expected) * (counts[i] - expected) / expected;
-  }
-  return chi2;
-}
+using testing::chi_square;
 
 bool same_result(const EvalResult& a, const EvalResult& b) {
   if (a.valid != b.valid || a.termination != b.termination || a.steps != b.steps) return false;

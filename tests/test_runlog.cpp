@@ -37,7 +37,7 @@ constexpr int kRows = kIslands * kPopulation;
 constexpr int kGenerations = 3;
 constexpr std::uint64_t kSeed = 0xFEDCBA9876543210ULL;  // above the int64 range on purpose
 
-std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+using evowalk::testing::bits;
 
 // A quiet NaN with a payload, to show the log keeps every bit.
 const double kPayloadNaN = std::bit_cast<double>(std::uint64_t{0x7ff8000000000123ULL});

@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <bit>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -29,6 +30,20 @@ std::string error_of(F f) {
   }
   ADD_FAILURE() << "expected an InputError, none was thrown";
   return "(no InputError was thrown)";
+}
+
+// The bits of a double, for bitwise comparisons that also tell NaNs and signed zeros apart.
+inline std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+
+// Pearson's chi-square statistic of observed `counts` against probabilities `p` over `total`.
+inline double chi_square(const std::vector<double>& counts, const std::vector<double>& p,
+                         double total) {
+  double chi2 = 0;
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    const double expected = p[i] * total;
+    chi2 += (counts[i] - expected) * (counts[i] - expected) / expected;
+  }
+  return chi2;
 }
 
 // n random genomes of `spec`, genome k from the test stream (seed, 0, 0, k).
