@@ -195,7 +195,6 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
   options.restart = args.restart;
   options.quiet = args.quiet;
   options.command_line = command_line;
-  install_stop_handlers();
   const RunSummary s = run_job(job, options, transport);
   if (transport.rank() != 0) return 0;
   if (s.already_complete) {
@@ -315,6 +314,8 @@ int run_cli(int argc, char** argv) {
     if (*run_cmd) {
       std::string command_line;
       for (int i = 0; i < argc; ++i) command_line += cat(i > 0 ? " " : "", argv[i]);
+      // First of all, so that a stop requested during start-up is not lost.
+      install_stop_handlers();
       if (!launched_by_mpi()) {
         SerialTransport serial;
         return run_run(run_args, command_line, serial);

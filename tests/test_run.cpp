@@ -439,9 +439,11 @@ TEST(Islands, ResumedAndThreadedRunsGiveTheSameBits) {
 // Open MPI's plugins are unloaded at MPI_Finalize with memory still held, which LeakSanitizer
 // cannot attribute (their frames are gone), so leak checking is off for MPI runs in the
 // sanitizer build; every other check stays on.
-std::string mpiexec(int ranks) {
+std::string mpiexec(int ranks, const std::string& wrapper = "") {
   std::string command = "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\" ";
   command += "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
+  command += wrapper;
+  command += " ";
   command += EVOWALK_MPIEXEC;
   command += " -n ";
   command += std::to_string(ranks);
@@ -482,6 +484,23 @@ TEST(Mpi, MoreRanksThanIslandsIsRefused) {
   EXPECT_NE(o.code, 0);
   EXPECT_TRUE(contains(o.output, "4 ranks for 3 island(s)")) << o.output;
   EXPECT_FALSE(std::filesystem::exists(dir.path("out/isl/run.h5")));
+}
+
+// SIGUSR1 to mpirun reaches every rank: they stop together after the same generation, and the
+// run, resumed on another number of ranks, ends with the bits of an uninterrupted run.
+TEST(Mpi, SigusrOneThroughMpirunStopsEveryRankResumably) {
+  ScratchDir dir;
+  const std::string job =
+      dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=40";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
+  std::string stop = "OMP_NUM_THREADS=1 ";
+  stop += mpiexec(2, "timeout --preserve-status -s USR1 2.5");
+  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("m"), stop);
+  EXPECT_EQ(stopped.code, 0) << stopped.output;
+  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
+  const Outcome resumed = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), mpiexec(4));
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
 }
 
 }  // namespace
