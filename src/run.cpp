@@ -219,9 +219,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     // pure function of it and of the stream keys, so the resumed run is the same bits as an
     // uninterrupted one.
     const GenerationRecord last = read_generation(summary.path, resume_from - 1);
-    for (std::int64_t g = 0; g < resume_from; ++g) {
-      best_so_far = std::max(best_so_far, read_generation(summary.path, g).best_fitness);
-    }
+    best_so_far = find_best(summary.path, std::nullopt, std::nullopt).fitness;
     // Every rank has read the old log before rank 0 rewrites it.
     transport.barrier();
     if (writer) log.emplace(RunLog::resume(summary.path, header, resume_from));

@@ -148,6 +148,13 @@ class LogReader {
     }
   }
 
+  // All three coordinates of one individual.
+  void check_individual(std::int64_t g, int island, int index) const {
+    check_generation(g);
+    check_island(island);
+    check_index(index);
+  }
+
   void check_index(int index) const {
     if (index < 0 || index >= population) {
       throw InputError(cat(path(), ": index ", index,
@@ -538,9 +545,7 @@ RunInfo read_run_info(const std::string& path) {
 
 Genome read_genome(const std::string& path, std::int64_t g, int island, int index) {
   LogReader log(path);
-  log.check_generation(g);
-  log.check_island(island);
-  log.check_index(index);
+  log.check_individual(g, island, index);
   const hsize_t genes = unsigned_of(log.genes);
   Genome genome(genes);
   log.open("population/genome", {unsigned_of(log.islands), unsigned_of(log.population), genes})
@@ -551,9 +556,7 @@ Genome read_genome(const std::string& path, std::int64_t g, int island, int inde
 
 double read_fitness(const std::string& path, std::int64_t g, int island, int index) {
   LogReader log(path);
-  log.check_generation(g);
-  log.check_island(island);
-  log.check_index(index);
+  log.check_individual(g, island, index);
   double fitness = 0;
   log.open("population/fitness", {unsigned_of(log.islands), unsigned_of(log.population)})
       .read({unsigned_of(g), unsigned_of(island), unsigned_of(index)}, {1, 1, 1}, &fitness);
