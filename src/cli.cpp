@@ -204,16 +204,29 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
                  s.path.c_str(), static_cast<long long>(s.generations));
     return 0;
   }
-  const double overhead = s.wall_seconds > 0 ? 1 - s.evaluation_seconds / s.wall_seconds : 0;
+  const RunTimings& t = s.timings;
+  const double ran = static_cast<double>(std::max<std::int64_t>(s.generations_run, 1));
+  const double wall = std::max(s.wall_seconds, 1e-9);
+  auto ms = [&](double seconds) { return 1000 * seconds / ran; };
   std::fprintf(stderr,
                "evowalk: %s after %lld generations, %lld evaluations, %.1f s; best fitness "
                "%.6f%s\n"
-               "evowalk: GA, logging and bookkeeping %.2f%% of wall time; peak memory %.1f MB\n"
+               "evowalk: %lld steps simulated, %.0f steps/s\n"
+               "evowalk: per generation on rank 0: evaluation %.1f ms, waiting for other ranks "
+               "%.2f ms, gather %.3f ms (%.1f kB in), migration %.3f ms, log write %.2f ms, "
+               "breeding %.2f ms, stop check %.3f ms\n"
+               "evowalk: migration + gather + write %.2f%% of wall time; all but evaluation "
+               "%.2f%%; peak memory %.1f MB\n"
                "evowalk: log: %s%s\n",
                run_status_name(s.status), static_cast<long long>(s.generations),
                static_cast<long long>(s.evaluations), s.wall_seconds, s.best_fitness,
                s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
-               100 * overhead, static_cast<double>(s.peak_rss_kb) / 1024, s.path.c_str(),
+               static_cast<long long>(t.steps), static_cast<double>(t.steps) / wall,
+               ms(t.evaluation), ms(t.waiting), ms(t.gather),
+               static_cast<double>(t.gathered_bytes) / ran / 1000, ms(t.migration), ms(t.write),
+               ms(t.breeding), ms(t.stop_check), 100 * (t.migration + t.gather + t.write) / wall,
+               100 * (1 - t.evaluation / wall), static_cast<double>(s.peak_rss_kb) / 1024,
+               s.path.c_str(),
                s.status == RunStatus::kStopped ? " (stopped: run the same command to resume)" : "");
   return 0;
 }

@@ -129,8 +129,9 @@ std::string clock_text(double seconds) {
 // Sends this rank's islands' results to every rank and receives theirs: afterwards every rank
 // holds the results of every island. Islands are owned in contiguous blocks in rank order, so
 // the concatenation is in island order.
-void share_results(Transport& transport, const std::vector<int>& own,
-                   std::vector<std::vector<EvalResult>>& results) {
+// Returns the bytes received.
+std::int64_t share_results(Transport& transport, const std::vector<int>& own,
+                           std::vector<std::vector<EvalResult>>& results) {
   static_assert(std::is_trivially_copyable_v<EvalResult>);
   const std::size_t n = results.front().size();
   std::vector<unsigned char> local(own.size() * n * sizeof(EvalResult));
@@ -143,6 +144,7 @@ void share_results(Transport& transport, const std::vector<int>& own,
   for (std::size_t i = 0; i < results.size(); ++i) {
     std::memcpy(results[i].data(), all.data() + i * n * sizeof(EvalResult), n * sizeof(EvalResult));
   }
+  return static_cast<std::int64_t>(all.size() - local.size());
 }
 
 volatile std::sig_atomic_t stop_signal = 0;
@@ -268,7 +270,13 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     }
   }
 
-  double evaluation_total = 0;
+  RunTimings& t = summary.timings;
+  // Adds the seconds since `since` to `total` and returns now.
+  auto lap = [](double& total, Clock::time_point since) {
+    const auto now = Clock::now();
+    total += seconds_between(since, now);
+    return now;
+  };
   summary.status = RunStatus::kComplete;
   // Every rank breeds every island (cheap, and the same bits everywhere) but evaluates only its
   // own; the evaluation results are all that travels between ranks.
@@ -279,9 +287,9 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       const auto generation_start = Clock::now();
       // Every island's individuals in one loop. Elites keep their results (their episodes would
       // repeat bit for bit) unless asked.
-      std::vector<std::pair<int, int>> todo;
+      std::vector<std::pair<int, int>> todo;  // this rank's evaluations
+      std::vector<std::pair<int, int>> evaluated_anywhere;
       std::vector<Genome> batch;
-      std::int64_t evaluations = 0;
       for (int i = 0; i < islands; ++i) {
         const auto& pop = pops[static_cast<std::size_t>(i)];
         const bool mine = std::find(own.begin(), own.end(), i) != own.end();
@@ -291,7 +299,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
             results[static_cast<std::size_t>(i)][up] =
                 previous[static_cast<std::size_t>(i)][static_cast<std::size_t>(pop.parents[up][0])];
           } else {
-            ++evaluations;
+            evaluated_anywhere.emplace_back(i, p);
             if (!mine) continue;
             todo.emplace_back(i, p);
             batch.push_back(pop.genome(p));
@@ -301,12 +309,21 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       const auto evaluation_start = Clock::now();
       const std::vector<EvalResult> evaluated = evaluate_batch(job.eval, batch, threads);
       const double evaluation_seconds = seconds_between(evaluation_start, Clock::now());
-      evaluation_total += evaluation_seconds;
+      t.evaluation += evaluation_seconds;
       for (std::size_t k = 0; k < todo.size(); ++k) {
         const auto [i, p] = todo[k];
         results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)] = evaluated[k];
       }
-      if (transport.size() > 1) share_results(transport, own, results);
+      if (transport.size() > 1) {
+        // The barrier separates waiting for the slowest rank (uneven episode lengths) from the
+        // cost of the gather itself.
+        const auto wait_start = Clock::now();
+        transport.barrier();
+        const auto gather_start = lap(t.waiting, wait_start);
+        t.gathered_bytes += share_results(transport, own, results);
+        t.collectives += 3;  // the barrier, the counts, the results
+        lap(t.gather, gather_start);
+      }
       for (int i = 0; i < islands; ++i) {
         for (int p = 0; p < n; ++p) {
           pops[static_cast<std::size_t>(i)].fitness[p] =
@@ -314,12 +331,18 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
         }
       }
 
+      for (const auto& [i, p] : evaluated_anywhere) {
+        t.steps += results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)].steps;
+      }
+
       GenerationRecord record;
       record.generation = g;
       // Migrants arrive after evaluation and before the log: they are part of this generation's
       // state, and the next generation is bred from it.
       if (is_migration_generation(job.islands, g)) {
+        const auto migration_start = Clock::now();
         record.migrations = migrate(pops, &results, job.islands, job.ga.elitism, seed, g);
+        lap(t.migration, migration_start);
       }
       record.genomes.resize(static_cast<Eigen::Index>(islands) * n, genes.size());
       double best = -std::numeric_limits<double>::infinity();
@@ -347,14 +370,19 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       }
       const double mean = total / (static_cast<double>(islands) * n);
       record.best_fitness = best;
-      record.evaluations = evaluations;
+      record.evaluations = static_cast<std::int64_t>(evaluated_anywhere.size());
       record.evaluation_seconds = evaluation_seconds;
       record.wall_seconds = seconds_between(generation_start, Clock::now());
-      if (writer) log->append(record);
+      if (writer) {
+        const auto write_start = Clock::now();
+        log->append(record);
+        lap(t.write, write_start);
+      }
 
       best_so_far = std::max(best_so_far, best);
       summary.evaluations += record.evaluations;
       summary.generations = g + 1;
+      ++summary.generations_run;
       if (!options.quiet && writer) {
         const double elapsed = seconds_between(run_start, Clock::now());
         const double remaining = elapsed / (g + 1 - first) * (job.run.generations - g - 1);
@@ -368,18 +396,24 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
             record.migrations.empty() ? "" : cat("  migrated ", record.migrations.size()).c_str());
       }
       if (best >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
-      if (transport.any(stop_requested())) {
+      const auto stop_check_start = Clock::now();
+      const bool stop = transport.any(stop_requested());
+      lap(t.stop_check, stop_check_start);
+      t.collectives += transport.size() > 1 ? 1 : 0;
+      if (stop) {
         // SIGTERM or SIGUSR1: this generation is logged and flushed; stop so a batch system can
         // requeue the job, which then resumes here.
         summary.status = RunStatus::kStopped;
         break;
       }
+      const auto breeding_start = Clock::now();
       previous = results;
       for (int i = 0; i < islands; ++i) {
         auto& pop = pops[static_cast<std::size_t>(i)];
         pop = next_generation(pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
                               static_cast<std::uint64_t>(g) + 1);
       }
+      lap(t.breeding, breeding_start);
     }
   } catch (...) {
     if (log) log->set_status(RunStatus::kFailed);
@@ -388,7 +422,6 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   if (log) log->set_status(summary.status);
 
   summary.best_fitness = best_so_far;
-  summary.evaluation_seconds = evaluation_total;
   summary.wall_seconds = seconds_between(run_start, Clock::now());
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);

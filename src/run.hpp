@@ -16,15 +16,31 @@ struct RunOptions {
   std::string command_line;  // for the provenance record
 };
 
+// Where the time of a run went, summed over the generations this process ran, and what crossed
+// between ranks: the figures behind the overhead line of the summary.
+struct RunTimings {
+  double evaluation = 0;            // s, evaluating this rank's individuals
+  double breeding = 0;              // s, selection, crossover, mutation of every island
+  double waiting = 0;               // s, waiting for the slowest rank to finish evaluating
+  double gather = 0;                // s, sharing the evaluation results between ranks
+  double migration = 0;             // s, moving migrants between islands
+  double write = 0;                 // s, appending generations to the log (rank 0)
+  double stop_check = 0;            // s, the collective that agrees on a stop
+  std::int64_t steps = 0;           // simulated by the evaluations of every rank
+  std::int64_t gathered_bytes = 0;  // received by this rank from the result gathers
+  std::int64_t collectives = 0;     // MPI collectives called (0 without MPI)
+};
+
 struct RunSummary {
   std::string path;  // the run.h5
   RunStatus status = RunStatus::kRunning;
   bool already_complete = false;  // nothing ran: the output held this job, complete
   std::int64_t generations = 0;
   double best_fitness = 0;
+  std::int64_t generations_run = 0;  // by this call (not counting those resumed from)
   std::int64_t evaluations = 0;
   double wall_seconds = 0;
-  double evaluation_seconds = 0;  // of wall_seconds; the rest is GA, logging and bookkeeping
+  RunTimings timings;  // of wall_seconds
   long peak_rss_kb = 0;
 };
 

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -501,6 +502,81 @@ TEST(Mpi, SigusrOneThroughMpirunStopsEveryRankResumably) {
   const Outcome resumed = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), mpiexec(4));
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
+}
+
+// A launcher that SIGKILLs one rank (by its rank number) a given time after it starts:
+// `kill_rank.sh RANK SECONDS COMMAND...`. The timer's output goes nowhere, so a run that ends
+// first is not held up by it.
+std::string kill_rank_script(const ScratchDir& dir) {
+  const std::string path = dir.file("kill_rank.sh", R"(#!/bin/sh
+rank=$1; seconds=$2; shift 2
+if [ "${OMPI_COMM_WORLD_RANK:-0}" = "$rank" ]; then
+  (sleep "$seconds"; kill -9 $$) >/dev/null 2>&1 &
+fi
+exec "$@"
+)");
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  return path;
+}
+
+// kill -9 of one rank at a dozen moments of a run on 2 ranks (rank 0 writes the log, rank 1
+// only evaluates): each time mpirun ends the job with an error, the log stays readable, and the
+// run resumed each time ends with the bits of an uninterrupted run on one process.
+TEST(Mpi, KillNineOfAnyRankAtAnyMomentLosesNothing) {
+  ScratchDir dir;
+  const std::string job =
+      dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=30";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
+  const std::string killer = kill_rank_script(dir);
+  const std::vector<const char*> moments = {"0.3", "0.6", "0.45", "0.9", "0.5",  "1.2",
+                                            "0.7", "1.5", "0.4",  "1.0", "0.55", "0.8"};
+  int killed = 0;
+  for (std::size_t k = 0; k < moments.size(); ++k) {
+    const std::string rank = k % 2 == 0 ? "0" : "1";
+    std::string env = "OMP_NUM_THREADS=1 ";
+    env += mpiexec(2);
+    env += " " + killer + " " + rank + " " + moments[k];
+    const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), env);
+    SCOPED_TRACE(std::string("rank ") + rank + " killed at " + moments[k] + " s");
+    if (o.code != 0) {
+      ++killed;
+      EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
+    }
+    if (std::filesystem::exists(dir.path("m/isl/run.h5"))) {
+      // The log opens (read like any log, with the writer gone) and replays its best walker.
+      const Outcome replay = run_evowalk("evaluate --from " + dir.path("m/isl/run.h5") + " --best");
+      EXPECT_EQ(replay.code, 0) << replay.output;
+    }
+  }
+  EXPECT_GE(killed, 10);
+  const Outcome last = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), mpiexec(2));
+  ASSERT_EQ(last.code, 0) << last.output;
+  expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
+}
+
+// A rank that dies takes the whole job down at once (no rank waits forever in a collective): the
+// run below would take about a minute, mpirun must be gone long before.
+TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
+  ScratchDir dir;
+  const std::string job = dir.file("isl.toml", kIslandJob) +
+                          " --set islands.count=2 --set run.generations=400 --set ga.population=8";
+  const std::string killer = kill_rank_script(dir);
+  std::string env = "OMP_NUM_THREADS=1 ";
+  env += mpiexec(2, "timeout -s KILL 60");
+  env += " " + killer + " 1 1.5";
+  const auto start = std::chrono::steady_clock::now();
+  const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), env);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_NE(o.code, 0) << o.output;
+  EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
+  EXPECT_LT(seconds, 30) << "mpirun hung after a rank died";
+  const Outcome replay = run_evowalk("evaluate --from " + dir.path("m/isl/run.h5") + " --best");
+  EXPECT_EQ(replay.code, 0) << replay.output;
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"),
+                                      "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.5");
+  EXPECT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
 }
 
 }  // namespace

@@ -16,7 +16,7 @@ for s in "${seeds[@]}"; do
   output=$("$evowalk" run jobs/seed.toml --quiet --restart --out "$out" --set run.seed="$s" \
            --set run.name="seed-$s" 2>&1)
   summary=$(grep '^evowalk: complete after' <<<"$output")
-  overhead=$(sed -nE 's/.*bookkeeping ([0-9.]+%) of wall time.*/\1/p' <<<"$output")
+  overhead=$(sed -nE 's/.*all but evaluation ([0-9.]+%).*/\1/p' <<<"$output")
   peak=$(sed -nE 's/.*peak memory ([0-9.]+) MB.*/\1/p' <<<"$output")
   gens=$(sed -E 's/.* after ([0-9]+) generations.*/\1/' <<<"$summary")
   evals=$(sed -E 's/.*, ([0-9]+) evaluations.*/\1/' <<<"$summary")

@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Scaling and overhead of the island model on this machine, each figure the median of REPEATS
+# runs, each ratio paired within one repetition (the machines are shared and noisy):
+#   weak scaling   R = 1 and 2 ranks, one island per rank, one thread each: efficiency is the
+#                  steps/s on 2 ranks over twice the steps/s on 1 (goal >= 0.9)
+#   hybrid         2 islands on 2 ranks x 1 thread and on 1 rank x 2 threads: wall-time ratio
+#                  (goal within 5%)
+#   overhead       8 islands x 30 on 2 ranks, migrating every generation: migration + gather +
+#                  log write as a share of wall time (goal <= 1%), bytes gathered per generation
+#                  and the time per collective
+# Usage: jobs/studies/scaling.sh [EVOWALK] [OUT] [REPEATS]
+#   (defaults: build/release/evowalk, out/scaling, 3)
+set -euo pipefail
+evowalk=$(realpath "${1:-build/release/evowalk}")
+out=${2:-out/scaling}
+repeats=${3:-3}
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+mpirun=(mpirun --oversubscribe --bind-to none)
+
+# The same work on every island: 30 walkers whose episodes all last the full 5 s (no progress
+# rule, a target no walker reaches), 6 generations, a threshold no run reaches. Real searches
+# also wait for their slowest island (uneven episode lengths); the overhead line reports that.
+generations=6
+common=(--quiet --restart --set ga.population=30 --set sim.max_time=5 --set sim.progress_window=0
+        --set fitness.target_distance=1000 --set run.generations=$generations
+        --set run.fitness_threshold=2 --set islands.interval=1)
+
+# run NAME RANKS THREADS ISLANDS: prints the summary lines of one run.
+run() {
+  local name=$1 ranks=$2 threads=$3 islands=$4 output
+  if ! output=$(OMP_NUM_THREADS=$threads "${mpirun[@]}" -n "$ranks" "$evowalk" run \
+      jobs/quickstart.toml --out "$out" --set run.name="$name" --set islands.count="$islands" \
+      --set parallel.threads="$threads" "${common[@]}" 2>&1); then
+    echo "scaling.sh: run $name failed:" >&2
+    echo "$output" >&2
+    return 1
+  fi
+  echo "$output"
+}
+field() { sed -nE "s|$1|\\1|p" <<<"$2" | head -1; }
+median() { printf '%s\n' "$@" | sort -g | awk '{v[NR]=$1} END {print (NR%2 ? v[(NR+1)/2] : (v[NR/2]+v[NR/2+1])/2)}'; }
+
+weak=() hybrid=() share=() bytes=() gather=() write=() imbalance=() gen=()
+for r in $(seq 1 "$repeats"); do
+  one=$(run weak1 1 1 1)
+  two=$(run weak2 2 1 2)
+  s1=$(field '.* ([0-9]+) steps/s.*' "$one")
+  s2=$(field '.* ([0-9]+) steps/s.*' "$two")
+  weak+=("$(awk -v a="$s1" -v b="$s2" 'BEGIN {printf "%.3f", b / (2 * a)}')")
+
+  ranks=$(run hybrid_r2 2 1 2)
+  threads=$(run hybrid_t2 1 2 2)
+  w1=$(field '.* evaluations, ([0-9.]+) s;.*' "$ranks")
+  w2=$(field '.* evaluations, ([0-9.]+) s;.*' "$threads")
+  hybrid+=("$(awk -v a="$w1" -v b="$w2" 'BEGIN {printf "%.3f", a / b}')")
+
+  eight=$(run overhead8x30 2 1 8)
+  share+=("$(field '.*migration \+ gather \+ write ([0-9.]+)% of wall time.*' "$eight")")
+  bytes+=("$(field '.*gather [0-9.]+ ms \(([0-9.]+) kB in\).*' "$eight")")
+  gather+=("$(field '.*, gather ([0-9.]+) ms.*' "$eight")")
+  write+=("$(field '.*log write ([0-9.]+) ms.*' "$eight")")
+  imbalance+=("$(field '.*waiting for other ranks ([0-9.]+) ms.*' "$eight")")
+  gen+=("$(awk -v w="$(field '.* evaluations, ([0-9.]+) s;.*' "$eight")" -v g=$generations 'BEGIN {printf "%.1f", 1000 * w / g}')")
+  echo "repeat $r: weak ${weak[-1]} (steps/s $s1 vs $s2), hybrid ${hybrid[-1]} ($w1 s vs $w2 s)," \
+       "8x30 overhead ${share[-1]}%" >&2
+done
+
+echo "figure                                          median    (runs)"
+printf '%-47s %-9s (%s)\n' "weak scaling efficiency, 1 -> 2 ranks" "$(median "${weak[@]}")" "${weak[*]}"
+printf '%-47s %-9s (%s)\n' "hybrid wall time, 2 ranks x 1 / 1 rank x 2" "$(median "${hybrid[@]}")" "${hybrid[*]}"
+printf '%-47s %-9s (%s)\n' "8x30: migration + gather + write, % of wall" "$(median "${share[@]}")" "${share[*]}"
+printf '%-47s %-9s (%s)\n' "8x30: generation wall time, ms" "$(median "${gen[@]}")" "${gen[*]}"
+printf '%-47s %-9s (%s)\n' "8x30: gathered per generation per rank, kB" "$(median "${bytes[@]}")" "${bytes[*]}"
+printf '%-47s %-9s (%s)\n' "8x30: gather per generation (3 collectives), ms" "$(median "${gather[@]}")" "${gather[*]}"
+printf '%-47s %-9s (%s)\n' "8x30: log write per generation, ms" "$(median "${write[@]}")" "${write[*]}"
+printf '%-47s %-9s (%s)\n' "8x30: waiting for the slowest rank, ms" "$(median "${imbalance[@]}")" "${imbalance[*]}"
