@@ -55,6 +55,7 @@ add_library(evowalk_core STATIC
   src/job.cpp
   src/run.cpp
   src/runlog.cpp
+  src/sweep.cpp
   src/trajectory.cpp
   src/transport.cpp
   src/walker.cpp
@@ -76,4 +77,5 @@ target_link_libraries(evowalk PRIVATE evowalk_core)
 if(EVOWALK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  include(cmake/analysis.cmake)
 endif()

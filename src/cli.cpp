@@ -8,6 +8,8 @@
 #include <string>
 
 #include <bit>
+#include <cmath>
+#include <map>
 #include <optional>
 #include <vector>
 
@@ -16,6 +18,7 @@
 #include "job.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
+#include "sweep.hpp"
 #include "text.hpp"
 #include "trajectory.hpp"
 #include "transport.hpp"
@@ -42,11 +45,17 @@ struct RunArgs {
   std::vector<std::string> set;
   bool restart = false;
   bool quiet = false;
+  int only_point = -1;
 };
 
 struct CheckArgs {
   std::string job;
   std::vector<std::string> set;
+  bool count_points = false;
+};
+
+struct InfoArgs {
+  std::string path;
 };
 
 struct BenchArgs {
@@ -188,8 +197,33 @@ int run_evaluate(const EvaluateArgs& args) {
   return logged && !reproduced ? 1 : 0;
 }
 
+int run_sweep_command(const Job& job, const RunArgs& args, const std::string& command_line,
+                      Transport& transport) {
+  SweepOptions options;
+  options.out = args.out;
+  options.restart = args.restart;
+  options.quiet = args.quiet;
+  options.command_line = command_line;
+  if (args.only_point >= 0) options.only_point = args.only_point;
+  const SweepSummary s = run_sweep(job, options, transport);
+  if (transport.rank() != 0) return s.failed > 0 ? 1 : 0;
+  const int not_run = s.points - s.complete - s.stopped - s.failed;
+  std::fprintf(stderr,
+               "evowalk: sweep %s: %d point(s) %s: %d complete, %d stopped, %d failed%s\n"
+               "evowalk: manifest: %s/manifest.json (evowalk info %s)\n",
+               s.dir.c_str(), s.points, options.only_point ? "run" : "in all", s.complete,
+               s.stopped, s.failed,
+               not_run > 0 ? cat(", ", not_run, " left for the next launch").c_str() : "",
+               s.dir.c_str(), s.dir.c_str());
+  return s.failed > 0 ? 1 : 0;
+}
+
 int run_run(const RunArgs& args, const std::string& command_line, Transport& transport) {
   const Job job = load_job(args.job, args.set);
+  if (job.sweep.enabled) return run_sweep_command(job, args, command_line, transport);
+  if (args.only_point >= 0) {
+    throw InputError(cat("--only-point: ", args.job, " has no [sweep] table; it is a single run"));
+  }
   RunOptions options;
   options.out = args.out;
   options.restart = args.restart;
@@ -233,7 +267,67 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
 
 int run_check(const CheckArgs& args) {
   const Job job = load_job(args.job, args.set);
-  std::printf("# %s: valid; sweep points: 1\n%s", args.job.c_str(), resolved_toml(job).c_str());
+  const std::vector<SweepPoint> points =
+      job.sweep.enabled ? sweep_points(job) : std::vector<SweepPoint>{};
+  const std::size_t count = job.sweep.enabled ? points.size() : 1;
+  if (args.count_points) {
+    std::printf("%zu\n", count);
+    return 0;
+  }
+  std::printf("# %s: valid; sweep points: %zu\n", args.job.c_str(), count);
+  if (job.sweep.enabled) {
+    std::string shape;
+    for (const auto& axis : job.sweep.axes) {
+      shape += cat(axis.values.size(), " value(s) of ", axis.key, " x ");
+    }
+    std::printf("# %s%d repeat(s), %d rank(s) per run; the job of every point is this one with:\n",
+                shape.c_str(), job.sweep.repeats, job.sweep.ranks_per_run);
+    for (const auto& point : points) {
+      std::printf("#   point %d: %s (seed %llu)\n", point.index, point.dir.c_str(),
+                  static_cast<unsigned long long>(point.job.run.seed));
+    }
+  }
+  std::printf("%s", resolved_toml(job).c_str());
+  return 0;
+}
+
+std::string fitness_text(std::optional<double> f) { return f ? cat(*f) : "-"; }
+
+int run_info(const InfoArgs& args) {
+  if (std::filesystem::is_directory(args.path)) {
+    const StoredSweep sweep = read_sweep_dir(args.path);
+    std::printf("sweep %s: %zu points\n", sweep.job.run.name.c_str(), sweep.points.size());
+    std::printf("%-6s %-9s %-12s %-10s %-12s %-9s %s\n", "point", "status", "generations", "best",
+                "evaluations", "wall_s", "path");
+    std::map<std::string, int> totals;
+    for (std::size_t k = 0; k < sweep.points.size(); ++k) {
+      const PointState& s = sweep.states[k];
+      ++totals[s.status];
+      std::printf("%-6d %-9s %-12s %-10s %-12lld %-9.1f %s%s\n", sweep.points[k].index,
+                  s.status.c_str(),
+                  cat(s.generations, "/", sweep.points[k].job.run.generations).c_str(),
+                  fitness_text(s.best_fitness).substr(0, 8).c_str(),
+                  static_cast<long long>(s.evaluations), s.wall_seconds,
+                  sweep.points[k].dir.c_str(), s.error.empty() ? "" : cat("  ", s.error).c_str());
+    }
+    std::string line;
+    for (const auto& [status, n] : totals) line += cat(line.empty() ? "" : ", ", n, " ", status);
+    std::printf("%s\n", line.c_str());
+    return 0;
+  }
+  const RunInfo info = read_run_info(args.path);
+  std::printf("run:          %s\n", args.path.c_str());
+  std::printf("status:       %s\n", info.status.c_str());
+  std::printf("generations:  %lld\n", static_cast<long long>(info.generations));
+  std::printf(
+      "best fitness: %s\n",
+      fitness_text(std::isnan(info.best_fitness) ? std::nullopt : std::optional(info.best_fitness))
+          .c_str());
+  std::printf("evaluations:  %lld\n", static_cast<long long>(info.evaluations));
+  std::printf("wall time:    %.1f s\n", info.wall_seconds);
+  std::printf("islands:      %d x %d walkers, %d genes, seed %llu\n", info.islands, info.population,
+              info.genes, static_cast<unsigned long long>(info.seed));
+  std::printf("evowalk:      %s (%s)\n", info.evowalk_version.c_str(), info.git_commit.c_str());
   return 0;
 }
 
@@ -286,12 +380,23 @@ int run_cli(int argc, char** argv) {
   run_cmd->add_option("--set", run_args.set, "Override a job key: --set ga.mutation_rate=0.1");
   run_cmd->add_flag("--restart", run_args.restart, "Start over, even if the run is complete");
   run_cmd->add_flag("--quiet", run_args.quiet, "No progress line per generation");
+  run_cmd
+      ->add_option("--only-point", run_args.only_point,
+                   "Sweeps: run only point K (0-based, as `check` lists them), for job arrays")
+      ->check(CLI::NonNegativeNumber);
 
   CheckArgs check_args;
   CLI::App* check_cmd =
       app.add_subcommand("check", "Validate a job and print it resolved, running nothing");
   check_cmd->add_option("job", check_args.job, "Job file (TOML)")->required();
   check_cmd->add_option("--set", check_args.set, "Override a job key: --set ga.mutation_rate=0.1");
+  check_cmd->add_flag("--count-points", check_args.count_points,
+                      "Print only the number of points (1 for a job without [sweep])");
+
+  InfoArgs info_args;
+  CLI::App* info_cmd =
+      app.add_subcommand("info", "Summarise a run (RUN.h5) or a sweep (its directory)");
+  info_cmd->add_option("path", info_args.path, "A run.h5 or a sweep directory")->required();
 
   BenchArgs bench_args;
   CLI::App* bench_cmd = app.add_subcommand(
@@ -347,6 +452,7 @@ int run_cli(int argc, char** argv) {
       }
     }
     if (*check_cmd) return run_check(check_args);
+    if (*info_cmd) return run_info(info_args);
     if (*bench_cmd) return run_bench_command(bench_args);
   } catch (const InputError& e) {
     std::fprintf(stderr, "evowalk: error: %s\n", e.what());

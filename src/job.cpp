@@ -10,11 +10,35 @@
 #include <sstream>
 #include <vector>
 
+#include "check.hpp"
 #include "error.hpp"
 #include "text.hpp"
 
 namespace evowalk {
 namespace {
+
+// A TOML float that reads back as exactly v (always with a '.' or an exponent).
+std::string toml_float(double v) {
+  std::string t = to_text(v);
+  if (t.find_first_of(".eE") == std::string::npos) t += ".0";
+  return t;
+}
+
+template <std::size_t N>
+std::string toml_floats(const std::array<double, N>& values) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < N; ++i) out += cat(i > 0 ? ", " : "", toml_float(values[i]));
+  return out + "]";
+}
+
+std::string toml_string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
 
 std::size_t edit_distance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
@@ -54,8 +78,8 @@ class TableReader {
   [[noreturn]] void fail(const toml::node* node, std::string_view key,
                          std::string_view message) const {
     std::string where(source_);
-    if (node != nullptr && node->source().path != nullptr &&
-        node->source().path->rfind("--set", 0) == 0) {
+    // A value from --set or from a sweep point is named by that, not by the file.
+    if (node != nullptr && node->source().path != nullptr && *node->source().path != source_) {
       where = *node->source().path;  // a value given on the command line
     } else if (node != nullptr && node->source().begin.line > 0) {
       where = cat(where, ":", node->source().begin.line, ":", node->source().begin.column);
@@ -374,16 +398,18 @@ ParallelConfig read_parallel(TableReader r) {
 
 // Applies "dotted.key=value" to the parsed document. The value is read as TOML (so numbers,
 // booleans, arrays and quoted strings keep their type); what is not TOML is taken as a string.
-void apply_override(toml::table& root, const std::string& assignment) {
+// `origin` names where the assignment comes from in error messages ("--set" or a sweep point).
+void apply_override(toml::table& root, const std::string& assignment,
+                    std::string_view origin = "--set") {
   const std::size_t eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
-    throw InputError(cat("--set ", assignment,
+    throw InputError(cat(origin, " ", assignment,
                          ": expected KEY=VALUE with a dotted key, such as "
                          "ga.mutation_rate=0.1"));
   }
   const std::string key = assignment.substr(0, eq);
   const std::string value = assignment.substr(eq + 1);
-  const std::string source = cat("--set ", assignment);
+  const std::string source = cat(origin, " ", assignment);
   toml::table parsed;
   try {
     parsed = toml::parse(cat("value = ", value), source);
@@ -418,22 +444,23 @@ void apply_override(toml::table& root, const std::string& assignment) {
   }
 }
 
-}  // namespace
-
-Job parse_job(std::string_view text, std::string_view source,
-              const std::vector<std::string>& overrides) {
-  toml::table root;
+toml::table parse_document(std::string_view text, std::string_view source) {
   try {
-    root = toml::parse(text, source);
+    return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     const auto& where = e.source().begin;
     throw InputError(
         cat(source, ":", where.line, ":", where.column, ": not valid TOML: ", e.description()));
   }
-  for (const auto& assignment : overrides) apply_override(root, assignment);
+}
+
+// Reads every table of a job but [sweep], which read_sweep reads.
+Job read_job(const toml::table& root, std::string_view text, std::string_view source,
+             const std::vector<std::string>& overrides) {
   Job job;
   job.path = std::string(source);
   job.text = std::string(text);
+  job.overrides = overrides;
   TableReader top(&root, "", source);
   job.run = read_run(TableReader(top.table("run"), "run.", source));
   job.ga = read_ga(TableReader(top.table("ga"), "ga.", source));
@@ -445,9 +472,184 @@ Job parse_job(std::string_view text, std::string_view source,
   job.eval.fitness = read_fitness(TableReader(top.table("fitness"), "fitness.", source));
   job.eval.controller = read_controller(TableReader(top.table("controller"), "controller.", source),
                                         job.eval.walker, source);
+  top.table("sweep");  // known; read by read_sweep
   top.finish();
   job.eval.genes = gene_spec(job.eval.controller, job.eval.walker);
   return job;
+}
+
+// A sweep value as TOML text: numbers, booleans, strings, or arrays of numbers.
+std::string sweep_value_text(const toml::node& node, const TableReader& reader,
+                             const std::string& key) {
+  if (const auto i = node.value_exact<std::int64_t>()) return to_text(*i);
+  if (const auto d = node.value_exact<double>()) {
+    if (!std::isfinite(*d)) reader.fail(&node, key, "expected finite numbers");
+    return toml_float(*d);
+  }
+  if (const auto b = node.value_exact<bool>()) return to_text(*b);
+  if (const auto str = node.value_exact<std::string>()) return toml_string(*str);
+  if (const toml::array* array = node.as_array()) {
+    std::string out = "[";
+    for (std::size_t k = 0; k < array->size(); ++k) {
+      const toml::node& element = *array->get(k);
+      if (!element.is_number()) reader.fail(&element, key, "expected arrays of numbers only");
+      out += cat(k > 0 ? ", " : "", sweep_value_text(element, reader, key));
+    }
+    return out + "]";
+  }
+  reader.fail(&node, key, "expected numbers, booleans, strings or arrays of numbers");
+}
+
+struct FoundAxis {
+  bool from_file;  // false: from --set
+  toml::source_position position;
+  SweepAxis axis;
+};
+
+// Every axis below `table` (key prefix `prefix`), with where it was written.
+void collect_axes(const toml::table& table, const std::string& prefix, const TableReader& reader,
+                  std::string_view source, std::vector<FoundAxis>& out) {
+  for (auto&& [part, node] : table) {
+    const std::string key = cat(prefix, prefix.empty() ? "" : ".", part.str());
+    if (prefix.empty() && (key == "repeats" || key == "ranks_per_run")) continue;
+    if (const toml::table* inner = node.as_table()) {
+      collect_axes(*inner, key, reader, source, out);
+      continue;
+    }
+    const toml::array* values = node.as_array();
+    if (values == nullptr || values->empty()) {
+      reader.fail(&node, key, "expected a non-empty array of the values this key takes");
+    }
+    FoundAxis found{node.source().path != nullptr && *node.source().path == source,
+                    node.source().begin,
+                    {key, {}}};
+    for (const toml::node& value : *values) {
+      std::string text = sweep_value_text(value, reader, key);
+      if (std::find(found.axis.values.begin(), found.axis.values.end(), text) !=
+          found.axis.values.end()) {
+        reader.fail(&value, key, cat("the value ", text, " is listed twice"));
+      }
+      found.axis.values.push_back(std::move(text));
+    }
+    out.push_back(std::move(found));
+  }
+}
+
+// Reads [sweep] against the job it varies: every axis must be a key of that job.
+SweepConfig read_sweep(const toml::table& sweep, const Job& base, std::string_view source) {
+  SweepConfig c;
+  c.enabled = true;
+  TableReader reader(&sweep, "sweep.", source);
+  c.repeats = reader.integer("repeats", c.repeats, 1, 1000000);
+  c.ranks_per_run = reader.integer("ranks_per_run", c.ranks_per_run, 1, 1 << 20);
+  std::vector<FoundAxis> found;
+  collect_axes(sweep, "", reader, source, found);
+  // In the order written in the file, then those given by --set.
+  std::stable_sort(found.begin(), found.end(), [](const FoundAxis& a, const FoundAxis& b) {
+    if (a.from_file != b.from_file) return a.from_file;
+    return a.position.line != b.position.line ? a.position.line < b.position.line
+                                              : a.position.column < b.position.column;
+  });
+  const auto keys = job_keys(resolved_toml(base));
+  std::vector<std::string> known;
+  for (const auto& entry : keys) known.push_back(entry.first);
+  for (auto& f : found) {
+    const std::string& key = f.axis.key;
+    const toml::node* node = sweep.at_path(key).node();
+    if (key == "run.seed") reader.fail(node, key, "vary the seed with sweep.repeats instead");
+    if (key == "run.name" || key == "run.output") {
+      reader.fail(node, key, "every point of a sweep shares the sweep's name and output");
+    }
+    if (keys.count(key) == 0) {
+      reader.fail(node, key, cat("not a key of the job", suggestion(key, known)));
+    }
+    c.axes.push_back(std::move(f.axis));
+  }
+  return c;
+}
+
+}  // namespace
+
+Job parse_job(std::string_view text, std::string_view source,
+              const std::vector<std::string>& overrides) {
+  toml::table root = parse_document(text, source);
+  for (const auto& assignment : overrides) apply_override(root, assignment);
+  Job job = read_job(root, text, source, overrides);
+  // Read after the job it varies (a copy of the table would lose the positions in the file).
+  if (const toml::table* sweep = TableReader(&root, "", source).table("sweep")) {
+    job.sweep = read_sweep(*sweep, job, source);
+  }
+  return job;
+}
+
+std::vector<SweepPoint> sweep_points(const Job& job) {
+  EVOWALK_CHECK(job.sweep.enabled);
+  const auto& axes = job.sweep.axes;
+  // Directory names use the last part of each key, or the whole key where two axes share it.
+  std::vector<std::string> leaves;
+  for (const auto& axis : axes) leaves.push_back(axis.key.substr(axis.key.rfind('.') + 1));
+  std::vector<std::string> labels = leaves;
+  for (std::size_t a = 0; a < axes.size(); ++a) {
+    if (std::count(leaves.begin(), leaves.end(), leaves[a]) > 1) labels[a] = axes[a].key;
+  }
+  std::size_t combinations = 1;
+  for (const auto& axis : axes) combinations *= axis.values.size();
+  std::vector<SweepPoint> points;
+  for (std::size_t c = 0; c < combinations; ++c) {
+    // Mixed-radix digits of c, the last axis fastest.
+    std::vector<std::size_t> digit(axes.size());
+    std::size_t rest = c;
+    for (std::size_t a = axes.size(); a-- > 0;) {
+      digit[a] = rest % axes[a].values.size();
+      rest /= axes[a].values.size();
+    }
+    for (int repeat = 0; repeat < job.sweep.repeats; ++repeat) {
+      SweepPoint point;
+      point.index = static_cast<int>(points.size());
+      point.repeat = repeat;
+      std::vector<std::string> assignments;
+      for (std::size_t a = 0; a < axes.size(); ++a) {
+        const std::string& value = axes[a].values[digit[a]];
+        point.parameters.emplace_back(axes[a].key, value);
+        assignments.push_back(cat(axes[a].key, "=", value));
+        std::string shown = value.front() == '"' ? value.substr(1, value.size() - 2) : value;
+        std::replace(shown.begin(), shown.end(), '/', '_');
+        shown.erase(std::remove(shown.begin(), shown.end(), ' '), shown.end());
+        point.dir += cat(labels[a], "=", shown, ",");
+      }
+      point.dir += cat("repeat=", repeat);
+      assignments.push_back(cat("run.seed=", job.run.seed + static_cast<std::uint64_t>(repeat)));
+      try {
+        toml::table root = parse_document(job.text, job.path);
+        for (const auto& assignment : job.overrides) apply_override(root, assignment);
+        root.erase("sweep");
+        for (const auto& assignment : assignments) apply_override(root, assignment, "sweep:");
+        point.job = read_job(root, job.text, job.path, job.overrides);
+      } catch (const InputError& e) {
+        throw InputError(cat(job.path, ": sweep point ", point.index, " (", point.dir,
+                             ") is invalid: ", e.what()));
+      }
+      points.push_back(std::move(point));
+    }
+  }
+  return points;
+}
+
+std::map<std::string, std::string> job_keys(const std::string& resolved) {
+  std::map<std::string, std::string> keys;
+  std::istringstream in(resolved);
+  std::string line;
+  std::string table;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      table = line.substr(1, line.find(']') - 1);
+      continue;
+    }
+    const std::size_t eq = line.find(" = ");
+    if (eq != std::string::npos) keys[table + "." + line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  return keys;
 }
 
 Job load_job(const std::string& path, const std::vector<std::string>& overrides) {
@@ -464,32 +666,6 @@ Job load_job(const std::string& path, const std::vector<std::string>& overrides)
 }  // namespace evowalk
 
 namespace evowalk {
-namespace {
-
-// A TOML float that reads back as exactly v (always with a '.' or an exponent).
-std::string toml_float(double v) {
-  std::string t = to_text(v);
-  if (t.find_first_of(".eE") == std::string::npos) t += ".0";
-  return t;
-}
-
-template <std::size_t N>
-std::string toml_floats(const std::array<double, N>& values) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < N; ++i) out += cat(i > 0 ? ", " : "", toml_float(values[i]));
-  return out + "]";
-}
-
-std::string toml_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
-}
-
-}  // namespace
 
 std::string resolved_toml(const Job& job) {
   const auto& r = job.run;

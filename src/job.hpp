@@ -1,8 +1,10 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "episode.hpp"
@@ -25,16 +27,49 @@ struct ParallelConfig {
   int threads = 0;  // OpenMP threads per rank; 0: OMP_NUM_THREADS or all cores
 };
 
+// One axis of a sweep: a job key and the values it takes.
+struct SweepAxis {
+  std::string key;                  // dotted job key, such as "ga.mutation_rate"
+  std::vector<std::string> values;  // each as TOML text, such as "0.05" or "\"full\""
+};
+
+// The `[sweep]` table. Its points are the Cartesian product of the axes' values (the first axis
+// in the file varying slowest), each run `repeats` times with run.seed + repeat as the seed.
+struct SweepConfig {
+  bool enabled = false;  // the job has a [sweep] table; without one it is a single run
+  std::vector<SweepAxis> axes;
+  int repeats = 1;
+  int ranks_per_run = 1;  // ranks of each group that runs points one after another
+};
+
 // A job file as read: everything it resolves to, and its text.
 struct Job {
   std::string path;
-  std::string text;  // as given
+  std::string text;                    // as given
+  std::vector<std::string> overrides;  // the --set assignments applied to it
   RunConfig run;
   GaConfig ga;
   IslandConfig islands;
   ParallelConfig parallel;
   EvalSettings eval;
+  SweepConfig sweep;  // for a sweep, the fields above are those of its job before any point
 };
+
+// One point of a sweep: its parameters and its job, which is a single run.
+struct SweepPoint {
+  int index = 0;    // in the order of the product, the repeat varying fastest
+  std::string dir;  // its directory, such as "mutation_rate=0.05,population=30,repeat=2"
+  std::vector<std::pair<std::string, std::string>> parameters;  // (key, TOML value text)
+  int repeat = 0;
+  Job job;
+};
+
+// Every point of a sweep job, each one validated like a job of its own; a point that would be
+// invalid throws InputError naming the point, the key and what was expected.
+std::vector<SweepPoint> sweep_points(const Job& job);
+
+// "table.key" -> value text of every key of a resolved job (resolved_toml's output).
+std::map<std::string, std::string> job_keys(const std::string& resolved);
 
 // Reads and validates a job file, with `overrides` ("dotted.key=value", as --set gives them)
 // applied first. Every key has a default; unknown keys, wrong types and out-of-range or

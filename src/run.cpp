@@ -37,23 +37,6 @@ double seconds_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
 std::string provenance_json(const RunOptions& options, int threads, int ranks) {
   char host[256] = {};
   gethostname(host, sizeof host - 1);
@@ -74,27 +57,9 @@ std::string provenance_json(const RunOptions& options, int threads, int ranks) {
       TOML_LIB_MINOR, ".", TOML_LIB_PATCH, "\",\"openmp\":", _OPENMP, "}}");
 }
 
-// "table.key" -> value line of a resolved job, for naming the keys two jobs differ in.
-std::map<std::string, std::string> resolved_keys(const std::string& text) {
-  std::map<std::string, std::string> keys;
-  std::istringstream in(text);
-  std::string line;
-  std::string table;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    if (line[0] == '[') {
-      table = line.substr(1, line.find(']') - 1);
-      continue;
-    }
-    const std::size_t eq = line.find(" = ");
-    if (eq != std::string::npos) keys[table + "." + line.substr(0, eq)] = line.substr(eq + 3);
-  }
-  return keys;
-}
-
 std::string differing_keys(const std::string& a, const std::string& b) {
-  const auto ka = resolved_keys(a);
-  const auto kb = resolved_keys(b);
+  const auto ka = job_keys(a);
+  const auto kb = job_keys(b);
   std::string out;
   auto add = [&](const std::string& key) { out += cat(out.empty() ? "" : ", ", key); };
   for (const auto& [key, value] : ka) {
@@ -151,9 +116,9 @@ volatile std::sig_atomic_t stop_signal = 0;
 
 extern "C" void request_stop(int signal) { stop_signal = signal; }
 
-bool stop_requested() { return stop_signal != 0; }
-
 }  // namespace
+
+bool stop_requested() { return stop_signal != 0; }
 
 void install_stop_handlers() {
   struct sigaction action {};
@@ -172,7 +137,10 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
                          " island(s) (islands.count); use at most one rank per island"));
   }
   const std::string resolved = resolved_toml(job);
-  const fs::path dir = fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
+  const fs::path dir =
+      !options.run_dir.empty()
+          ? fs::path(options.run_dir)
+          : fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
   RunSummary summary;
   summary.path = (dir / "run.h5").string();
 

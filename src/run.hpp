@@ -11,6 +11,7 @@ namespace evowalk {
 
 struct RunOptions {
   std::string out;           // output directory; empty: the job's run.output
+  std::string run_dir;       // the run's own directory, if not OUT/<run name> (sweep points)
   bool restart = false;      // start over even if the output holds a run of this job
   bool quiet = false;        // no progress lines
   std::string command_line;  // for the provenance record
@@ -47,6 +48,9 @@ struct RunSummary {
 // Makes SIGTERM and SIGUSR1 request a stop: run_job finishes and logs the current generation,
 // marks the run stopped and returns, so the run can be resumed by running it again.
 void install_stop_handlers();
+
+// True once SIGTERM or SIGUSR1 has arrived (on this process).
+bool stop_requested();
 
 // Runs the job's genetic algorithm on one island, logging every generation to
 // OUT/<run name>/run.h5, and returns what happened. An incomplete log of the same job (stopped,

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 #include <system_error>
 
@@ -540,6 +541,21 @@ RunInfo read_run_info(const std::string& path) {
   info.genes = log.genes;
   info.seed = file.uint_attribute("seed");
   info.gene_names = file.open("genome/name").read_strings();
+  const auto g = unsigned_of(info.generations);
+  std::vector<double> best(g);
+  std::vector<double> wall(g);
+  std::vector<std::int64_t> evaluations(g);
+  if (g > 0) {
+    log.open("generation/best_fitness", {}).read({0}, {g}, best.data());
+    log.open("generation/wall_seconds", {}).read({0}, {g}, wall.data());
+    log.open("generation/evaluations", {}).read({0}, {g}, evaluations.data());
+  }
+  info.best_fitness = std::numeric_limits<double>::quiet_NaN();
+  for (double b : best) {
+    if (std::isnan(info.best_fitness) || b > info.best_fitness) info.best_fitness = b;
+  }
+  info.evaluations = std::accumulate(evaluations.begin(), evaluations.end(), std::int64_t{0});
+  info.wall_seconds = std::accumulate(wall.begin(), wall.end(), 0.0);
   return info;
 }
 

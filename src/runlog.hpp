@@ -106,6 +106,11 @@ struct RunInfo {
   int genes;
   std::uint64_t seed;
   std::vector<std::string> gene_names;
+  // Over the complete generations: the best fitness logged (NaN if there is none), the
+  // evaluations performed and the wall time they took.
+  double best_fitness;
+  std::int64_t evaluations;
+  double wall_seconds;
 };
 
 // Reads a log's header and status (closed or live). Every reader throws InputError naming the

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <concepts>
+#include <cstdio>
 #include <string>
 #include <string_view>
 
@@ -30,6 +31,24 @@ std::string cat(const Args&... args) {
   std::string out;
   (out += ... += to_text(args));
   return out;
+}
+
+// `s` as a JSON string literal, quotes included.
+inline std::string json_string(std::string_view s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
 }
 
 }  // namespace evowalk

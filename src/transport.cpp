@@ -29,27 +29,78 @@ MpiTransport::MpiTransport(int* argc, char*** argv) {
 
 MpiTransport::~MpiTransport() { MPI_Finalize(); }
 
-std::vector<unsigned char> MpiTransport::allgather(const std::vector<unsigned char>& local) {
+namespace {
+
+std::vector<unsigned char> allgather_on(MPI_Comm comm, const std::vector<unsigned char>& local) {
+  int size = 0;
+  MPI_Comm_size(comm, &size);
   const int count = static_cast<int>(local.size());
-  std::vector<int> counts(static_cast<std::size_t>(size_));
-  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  std::vector<int> counts(static_cast<std::size_t>(size));
+  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
   std::vector<int> offsets(counts.size(), 0);
   std::exclusive_scan(counts.begin(), counts.end(), offsets.begin(), 0);
   std::vector<unsigned char> all(
       static_cast<std::size_t>(std::accumulate(counts.begin(), counts.end(), 0)));
   MPI_Allgatherv(local.data(), count, MPI_BYTE, all.data(), counts.data(), offsets.data(), MPI_BYTE,
-                 MPI_COMM_WORLD);
+                 comm);
   return all;
 }
 
-bool MpiTransport::any(bool flag) {
+bool any_on(MPI_Comm comm, bool flag) {
   int local = flag ? 1 : 0;
   int global = 0;
-  MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, comm);
   return global != 0;
 }
 
+std::unique_ptr<Transport> split_on(MPI_Comm comm, int color);
+
+// The ranks of one color after a split, over a communicator of their own.
+class MpiGroup final : public Transport {
+ public:
+  explicit MpiGroup(MPI_Comm comm) : comm_(comm) {
+    MPI_Comm_rank(comm_, &rank_);
+    MPI_Comm_size(comm_, &size_);
+  }
+  ~MpiGroup() override { MPI_Comm_free(&comm_); }
+  MpiGroup(const MpiGroup&) = delete;
+  MpiGroup& operator=(const MpiGroup&) = delete;
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+  std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
+    return allgather_on(comm_, local);
+  }
+  bool any(bool flag) override { return any_on(comm_, flag); }
+  void barrier() override { MPI_Barrier(comm_); }
+  std::unique_ptr<Transport> split(int color) override { return split_on(comm_, color); }
+
+ private:
+  MPI_Comm comm_;
+  int rank_ = 0;
+  int size_ = 1;
+};
+
+std::unique_ptr<Transport> split_on(MPI_Comm comm, int color) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm group = MPI_COMM_NULL;
+  MPI_Comm_split(comm, color, rank, &group);
+  return std::make_unique<MpiGroup>(group);
+}
+
+}  // namespace
+
+std::vector<unsigned char> MpiTransport::allgather(const std::vector<unsigned char>& local) {
+  return allgather_on(MPI_COMM_WORLD, local);
+}
+
+bool MpiTransport::any(bool flag) { return any_on(MPI_COMM_WORLD, flag); }
+
 void MpiTransport::barrier() { MPI_Barrier(MPI_COMM_WORLD); }
+
+std::unique_ptr<Transport> MpiTransport::split(int color) {
+  return split_on(MPI_COMM_WORLD, color);
+}
 
 void MpiTransport::abort(int code) {
   MPI_Abort(MPI_COMM_WORLD, code);

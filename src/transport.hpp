@@ -16,6 +16,9 @@ class Transport {
   // True on every rank if `flag` is true on any rank.
   virtual bool any(bool flag) = 0;
   virtual void barrier() = 0;
+  // Splits the ranks into groups by `color` (collective): the ranks of one color form a transport
+  // of their own, ranked in the order of this one.
+  virtual std::unique_ptr<Transport> split(int color) = 0;
 };
 
 // One process, no communication.
@@ -28,6 +31,7 @@ class SerialTransport final : public Transport {
   }
   bool any(bool flag) override { return flag; }
   void barrier() override {}
+  std::unique_ptr<Transport> split(int) override { return std::make_unique<SerialTransport>(); }
 };
 
 // True if this process was started by an MPI launcher (mpirun, mpiexec, srun --mpi=pmix).
@@ -46,6 +50,7 @@ class MpiTransport final : public Transport {
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override;
   bool any(bool flag) override;
   void barrier() override;
+  std::unique_ptr<Transport> split(int color) override;
   // Ends every rank of the job at once (for errors that only one rank saw).
   [[noreturn]] static void abort(int code);
 

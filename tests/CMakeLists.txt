@@ -24,11 +24,14 @@ evowalk_test(test_ga)
 evowalk_test(test_runlog)
 evowalk_test(test_run)
 evowalk_test(test_island)
+evowalk_test(test_sweep)
 
 # The end-to-end tests read the HDF5 files the binary writes.
 find_package(HDF5 REQUIRED COMPONENTS C)
 target_link_libraries(test_cli PRIVATE hdf5::hdf5)
 target_link_libraries(test_runlog PRIVATE hdf5::hdf5)
 target_link_libraries(test_run PRIVATE hdf5::hdf5)
+target_link_libraries(test_sweep PRIVATE hdf5::hdf5)
 # The MPI tests launch the binary with the mpiexec that belongs to the MPI evowalk links.
 target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")

@@ -424,4 +424,23 @@ TEST(ShippedJobs, SineJobSelectsTheSineController) {
   EXPECT_EQ(job.eval.genes.size(), 25);
 }
 
+// Every shipped job, and every point of every shipped sweep, is valid as shipped.
+TEST(ShippedJobs, EveryJobAndSweepPointIsValid) {
+  int jobs = 0;
+  int sweeps = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(EVOWALK_SOURCE_DIR) + "/jobs")) {
+    if (entry.path().extension() != ".toml") continue;
+    SCOPED_TRACE(entry.path().string());
+    const Job job = load_job(entry.path().string());
+    ++jobs;
+    if (job.sweep.enabled) {
+      ++sweeps;
+      EXPECT_GT(sweep_points(job).size(), 1u);
+    }
+  }
+  EXPECT_GE(jobs, 8);
+  EXPECT_GE(sweeps, 3);  // mutation_population, topology_study, tiny_sweep
+}
+
 }  // namespace evowalk

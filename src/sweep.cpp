@@ -1,0 +1,263 @@
+#include "sweep.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+
+#include "error.hpp"
+#include "run.hpp"
+#include "runlog.hpp"
+#include "text.hpp"
+
+namespace evowalk {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// Writes beside `path` and renames into place: readers never see half a file, and several
+// processes writing the same file (job array tasks) never interleave.
+void write_atomically(const fs::path& path, const std::string& text) {
+  char host[64] = {};
+  gethostname(host, sizeof host - 1);
+  const fs::path part = cat(path.string(), ".", host, ".", getpid(), ".part");
+  {
+    std::ofstream out(part, std::ios::binary | std::ios::trunc);
+    out << text;
+    if (!out.flush()) throw std::runtime_error(cat(part.string(), ": cannot write"));
+  }
+  fs::rename(part, path);
+}
+
+// The estimated cost of a point: walkers x generations x the longest episode.
+double estimated_cost(const Job& job) {
+  return static_cast<double>(job.islands.count) * job.ga.population * job.run.generations *
+         job.eval.sim.max_time;
+}
+
+// Which group runs which points: longest first, each to the group with the least work so far
+// (the lowest-numbered on ties). The same on every launch, whatever finished before.
+std::vector<std::vector<int>> assign_points(const std::vector<SweepPoint>& points, int groups) {
+  std::vector<int> order(points.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return estimated_cost(points[static_cast<std::size_t>(a)].job) >
+           estimated_cost(points[static_cast<std::size_t>(b)].job);
+  });
+  std::vector<std::vector<int>> assigned(static_cast<std::size_t>(groups));
+  std::vector<double> load(static_cast<std::size_t>(groups), 0);
+  for (int k : order) {
+    const auto g =
+        static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    assigned[g].push_back(k);
+    load[g] += estimated_cost(points[static_cast<std::size_t>(k)].job);
+  }
+  return assigned;
+}
+
+std::string set_text(const Job& job) {
+  std::string text;
+  for (const auto& assignment : job.overrides) text += assignment + "\n";
+  return text;
+}
+
+void write_manifest(const fs::path& dir, const Job& job, const std::vector<SweepPoint>& points) {
+  std::vector<PointState> states;
+  for (const auto& point : points) states.push_back(point_state((dir / point.dir).string()));
+  write_atomically(dir / "manifest.json", manifest_json(job, points, states));
+}
+
+std::string json_number(double v) { return std::isfinite(v) ? to_text(v) : "null"; }
+
+}  // namespace
+
+PointState point_state(const std::string& dir) {
+  PointState state;
+  const fs::path error = fs::path(dir) / "error.txt";
+  const fs::path log = fs::path(dir) / "run.h5";
+  if (fs::exists(error)) {
+    state.status = "failed";
+    state.error = read_text(error);
+    while (!state.error.empty() && state.error.back() == '\n') state.error.pop_back();
+  }
+  if (!fs::exists(log)) return state;
+  try {
+    const RunInfo info = read_run_info(log.string());
+    if (state.error.empty()) state.status = info.status;
+    state.generations = info.generations;
+    if (!std::isnan(info.best_fitness)) state.best_fitness = info.best_fitness;
+    state.evaluations = info.evaluations;
+    state.wall_seconds = info.wall_seconds;
+  } catch (const std::exception& e) {
+    state.status = "failed";
+    if (state.error.empty()) state.error = e.what();
+  }
+  return state;
+}
+
+std::string manifest_json(const Job& job, const std::vector<SweepPoint>& points,
+                          const std::vector<PointState>& states) {
+  std::string keys;
+  for (const auto& axis : job.sweep.axes)
+    keys += cat(keys.empty() ? "" : ", ", json_string(axis.key));
+  std::string overrides;
+  for (const auto& o : job.overrides)
+    overrides += cat(overrides.empty() ? "" : ", ", json_string(o));
+  std::string out =
+      cat("{\"schema\": \"evowalk-sweep\", \"schema_version\": 1, \"name\": ",
+          json_string(job.run.name), ",\n \"keys\": [", keys, "], \"repeats\": ", job.sweep.repeats,
+          ", \"ranks_per_run\": ", job.sweep.ranks_per_run, ", \"overrides\": [", overrides,
+          "],\n \"points\": [");
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const SweepPoint& p = points[k];
+    const PointState& s = states[k];
+    std::string parameters;
+    for (const auto& [key, value] : p.parameters) {
+      parameters += cat(parameters.empty() ? "" : ", ", json_string(key), ": ", value);
+    }
+    out += cat(k > 0 ? ",\n  " : "\n  ", "{\"index\": ", p.index,
+               ", \"path\": ", json_string(p.dir), ", \"parameters\": {", parameters,
+               "}, \"repeat\": ", p.repeat, ", \"seed\": ", p.job.run.seed,
+               ", \"status\": ", json_string(s.status), ", \"generations\": ", s.generations,
+               ", \"best_fitness\": ", s.best_fitness ? json_number(*s.best_fitness) : "null",
+               ", \"evaluations\": ", s.evaluations,
+               ", \"wall_seconds\": ", json_number(s.wall_seconds),
+               ", \"error\": ", json_string(s.error), "}");
+  }
+  return out + "\n ]}\n";
+}
+
+StoredSweep read_sweep_dir(const std::string& dir) {
+  const fs::path job_file = fs::path(dir) / "job.toml";
+  if (!fs::exists(job_file)) {
+    throw InputError(cat(dir,
+                         ": not a sweep directory (no job.toml; a sweep's directory is "
+                         "OUT/<sweep name>)"));
+  }
+  std::vector<std::string> overrides;
+  std::istringstream set(read_text(fs::path(dir) / "set.txt"));
+  for (std::string line; std::getline(set, line);) {
+    if (!line.empty()) overrides.push_back(line);
+  }
+  StoredSweep stored{load_job(job_file.string(), overrides), {}, {}};
+  if (!stored.job.sweep.enabled) throw InputError(cat(job_file.string(), ": has no [sweep] table"));
+  stored.points = sweep_points(stored.job);
+  for (const auto& point : stored.points) {
+    stored.states.push_back(point_state((fs::path(dir) / point.dir).string()));
+  }
+  return stored;
+}
+
+SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& world) {
+  // Every point is read and checked before anything runs or is written.
+  const std::vector<SweepPoint> points = sweep_points(job);
+  const int n = static_cast<int>(points.size());
+  if (options.only_point && (*options.only_point < 0 || *options.only_point >= n)) {
+    throw InputError(cat("--only-point ", *options.only_point, ": the sweep has ", n,
+                         " points, numbered 0 to ", n - 1));
+  }
+  const int group_size = options.only_point ? world.size() : job.sweep.ranks_per_run;
+  for (const auto& point : points) {
+    const int ranks = std::min(group_size, world.size());
+    if (ranks > point.job.islands.count) {
+      throw InputError(
+          cat(job.path, ": sweep point ", point.index, " (", point.dir, ") has ",
+              point.job.islands.count, " island(s) for ", ranks,
+              " ranks per run (sweep.ranks_per_run); use at most one rank per island"));
+    }
+  }
+  SweepSummary summary;
+  const fs::path dir = fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
+  summary.dir = dir.string();
+  if (world.rank() == 0) {
+    fs::create_directories(dir);
+    write_atomically(dir / "job.toml", job.text);
+    write_atomically(dir / "set.txt", set_text(job));
+    write_manifest(dir, job, points);
+  }
+  world.barrier();
+
+  const int color = world.rank() / group_size;
+  const int groups = (world.size() + group_size - 1) / group_size;
+  const std::unique_ptr<Transport> group = world.split(color);
+  const bool leader = group->rank() == 0;
+  const std::vector<int> mine =
+      options.only_point ? std::vector<int>{*options.only_point}
+                         : assign_points(points, groups)[static_cast<std::size_t>(color)];
+
+  int complete = 0;
+  int stopped = 0;
+  int failed = 0;
+  for (int k : mine) {
+    // A stop that arrived between points leaves the remaining ones for the requeue.
+    if (group->any(stop_requested())) break;
+    const SweepPoint& point = points[static_cast<std::size_t>(k)];
+    const fs::path point_dir = dir / point.dir;
+    if (leader) fs::remove(point_dir / "error.txt");
+    RunOptions run;
+    run.run_dir = point_dir.string();
+    run.restart = options.restart;
+    run.quiet = true;  // one line per point instead of one per generation
+    run.command_line = options.command_line;
+    std::string outcome;
+    try {
+      const RunSummary s = run_job(point.job, run, *group);
+      const RunStatus status = s.already_complete ? RunStatus::kComplete : s.status;
+      complete += status == RunStatus::kComplete ? 1 : 0;
+      stopped += status == RunStatus::kStopped ? 1 : 0;
+      char figures[96];
+      std::snprintf(figures, sizeof figures, ", %lld generations, best %.4f, %.1f s",
+                    static_cast<long long>(s.generations), s.best_fitness, s.wall_seconds);
+      outcome = cat(s.already_complete ? "complete already" : run_status_name(status), figures);
+    } catch (const std::exception& e) {
+      // Seen by every rank of the group alike (the checks before a run starts); the point is
+      // marked failed and the group goes on with its next point.
+      ++failed;
+      outcome = cat("failed: ", e.what());
+      if (leader) {
+        fs::create_directories(point_dir);
+        write_atomically(point_dir / "error.txt", cat(e.what(), "\n"));
+      }
+    }
+    if (leader) {
+      write_manifest(dir, job, points);
+      if (!options.quiet) {
+        std::fprintf(stderr, "evowalk: point %d of %d (%s): %s\n", point.index, n,
+                     point.dir.c_str(), outcome.c_str());
+      }
+    }
+    if (stopped > 0) break;  // a stop was asked for: leave the remaining points for the requeue
+  }
+
+  // Every group's counts, for the summary and the exit code.
+  std::vector<unsigned char> local(3 * sizeof(int));
+  const int counts[3] = {leader ? complete : 0, leader ? stopped : 0, leader ? failed : 0};
+  std::memcpy(local.data(), counts, sizeof counts);
+  const std::vector<unsigned char> all = world.allgather(local);
+  for (std::size_t r = 0; r < all.size() / sizeof counts; ++r) {
+    int c[3];
+    std::memcpy(c, all.data() + r * sizeof counts, sizeof counts);
+    summary.complete += c[0];
+    summary.stopped += c[1];
+    summary.failed += c[2];
+  }
+  summary.points = options.only_point ? 1 : n;
+  if (world.rank() == 0) write_manifest(dir, job, points);
+  return summary;
+}
+
+}  // namespace evowalk

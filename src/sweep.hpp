@@ -1,0 +1,62 @@
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "job.hpp"
+#include "transport.hpp"
+
+namespace evowalk {
+
+struct SweepOptions {
+  std::string out;  // output directory; empty: the job's run.output
+  bool restart = false;
+  bool quiet = false;
+  std::string command_line;
+  std::optional<int> only_point;  // run this point alone (for job arrays)
+};
+
+// What a point's directory holds, read from its files.
+struct PointState {
+  std::string status = "pending";  // pending, running, complete, stopped or failed
+  std::int64_t generations = 0;
+  std::optional<double> best_fitness;
+  std::int64_t evaluations = 0;
+  double wall_seconds = 0;
+  std::string error;  // for a failed point
+};
+
+struct SweepSummary {
+  std::string dir;  // OUT/<sweep name>
+  int points = 0;   // run by this call: all of them, or the one --only-point names
+  int complete = 0;
+  int stopped = 0;
+  int failed = 0;
+};
+
+// Runs the points of a sweep job. The ranks are split into groups of sweep.ranks_per_run; each
+// group runs its share of the points one after another (longest first, by the estimated cost
+// of each point, the same assignment on every launch). A point's log depends only on the point.
+// Complete points are skipped, interrupted ones resumed; a point that fails is marked failed
+// with its error and the others go on. OUT/<name>/ holds the job as given (job.toml, set.txt),
+// manifest.json, and one directory per point.
+SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& world);
+
+// The state of the point whose directory is `dir`.
+PointState point_state(const std::string& dir);
+
+// The points of the sweep stored in `dir` (its job.toml and set.txt), each with its state.
+struct StoredSweep {
+  Job job;
+  std::vector<SweepPoint> points;
+  std::vector<PointState> states;
+};
+StoredSweep read_sweep_dir(const std::string& dir);
+
+// manifest.json of a sweep: every point with its parameters, path, status and results.
+std::string manifest_json(const Job& job, const std::vector<SweepPoint>& points,
+                          const std::vector<PointState>& states);
+
+}  // namespace evowalk

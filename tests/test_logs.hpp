@@ -1,0 +1,107 @@
+// Reading whole run logs in tests: every dataset as raw bytes, and the comparison of two logs
+// that the determinism guarantee promises; launching the binary under mpiexec.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace evowalk::testing {
+
+// Every dataset of an HDF5 file, by path, as raw bytes.
+struct Dataset {
+  std::vector<hsize_t> dims;
+  std::vector<unsigned char> bytes;
+  bool variable_string = false;
+  std::string text;  // for variable-length string scalars
+};
+
+inline std::map<std::string, Dataset> read_all(const std::string& path) {
+  std::map<std::string, Dataset> out;
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(file, 0) << path;
+  if (file < 0) return out;
+  std::vector<std::string> names;
+  H5Ovisit2(
+      file, H5_INDEX_NAME, H5_ITER_NATIVE,
+      [](hid_t, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+        if (info->type == H5O_TYPE_DATASET) {
+          static_cast<std::vector<std::string>*>(data)->push_back(name);
+        }
+        return 0;
+      },
+      &names, H5O_INFO_BASIC);
+  for (const auto& name : names) {
+    Dataset d;
+    hid_t dset = H5Dopen2(file, name.c_str(), H5P_DEFAULT);
+    hid_t space = H5Dget_space(dset);
+    hid_t type = H5Dget_type(dset);
+    const int rank = H5Sget_simple_extent_ndims(space);
+    d.dims.assign(static_cast<std::size_t>(rank), 0);
+    H5Sget_simple_extent_dims(space, d.dims.data(), nullptr);
+    if (H5Tis_variable_str(type) > 0) {
+      d.variable_string = true;
+      hssize_t n = H5Sget_simple_extent_npoints(space);
+      std::vector<char*> strings(static_cast<std::size_t>(n));
+      H5Dread(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, strings.data());
+      for (char* s : strings) d.text += std::string(s) + '\n';
+      H5Dvlen_reclaim(type, space, H5P_DEFAULT, strings.data());
+    } else {
+      d.bytes.resize(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)) *
+                     H5Tget_size(type));
+      H5Dread(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.bytes.data());
+    }
+    H5Tclose(type);
+    H5Sclose(space);
+    H5Dclose(dset);
+    out[name] = std::move(d);
+  }
+  H5Fclose(file);
+  return out;
+}
+
+template <typename T>
+std::vector<T> values(const Dataset& d) {
+  std::vector<T> v(d.bytes.size() / sizeof(T));
+  std::memcpy(v.data(), d.bytes.data(), d.bytes.size());
+  return v;
+}
+
+// Every dataset of two logs is the same bits, timing and provenance aside.
+inline void expect_same_run(const std::map<std::string, Dataset>& a,
+                            const std::map<std::string, Dataset>& b) {
+  ASSERT_GT(a.size(), 20u);
+  EXPECT_EQ(a.size(), b.size());
+  for (const auto& [name, data] : a) {
+    if (name == "provenance" || name == "generation/wall_seconds" ||
+        name == "generation/evaluation_seconds") {
+      continue;
+    }
+    ASSERT_TRUE(b.count(name)) << name;
+    EXPECT_EQ(data.dims, b.at(name).dims) << name;
+    EXPECT_EQ(data.bytes, b.at(name).bytes) << name;
+    EXPECT_EQ(data.text, b.at(name).text) << name;
+  }
+}
+
+// mpiexec as root on a machine with fewer cores than ranks, OpenMP threads free to spread.
+// Open MPI's plugins are unloaded at MPI_Finalize with memory still held, which LeakSanitizer
+// cannot attribute (their frames are gone), so leak checking is off for MPI runs in the
+// sanitizer build; every other check stays on.
+inline std::string mpiexec(int ranks, const std::string& wrapper = "") {
+  std::string command = "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\" ";
+  command += "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ";
+  command += wrapper;
+  command += " ";
+  command += EVOWALK_MPIEXEC;
+  command += " -n ";
+  command += std::to_string(ranks);
+  command += " --oversubscribe --bind-to none";
+  return command;
+}
+
+}  // namespace evowalk::testing

@@ -1,0 +1,302 @@
+// Sweeps: the grid and its names, bad definitions, and `evowalk run` of a sweep end to end (the
+// layout, groups of ranks, skip and resume, a failing point, --only-point, `info`).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "error.hpp"
+#include "job.hpp"
+#include "test_logs.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using evowalk::InputError;
+using evowalk::Job;
+using evowalk::parse_job;
+using evowalk::sweep_points;
+using evowalk::SweepPoint;
+using evowalk::testing::error_of;
+using evowalk::testing::expect_same_run;
+using evowalk::testing::mpiexec;
+using evowalk::testing::Outcome;
+using evowalk::testing::read_all;
+using evowalk::testing::run_evowalk;
+using evowalk::testing::ScratchDir;
+namespace fs = std::filesystem;
+
+std::string sweep_error(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  return error_of([&] {
+    const Job job = parse_job(text, "s.toml", overrides);
+    sweep_points(job);
+  });
+}
+
+TEST(SweepGrid, CartesianProductFirstAxisSlowestRepeatFastest) {
+  const Job job = parse_job(R"([run]
+name = "g"
+seed = 40
+[sweep]
+ga.mutation_rate = [0.01, 0.2]
+"islands.topology" = ["full", "none"]
+ga.population = [10, 20, 30]
+repeats = 2
+)",
+                            "s.toml");
+  ASSERT_TRUE(job.sweep.enabled);
+  ASSERT_EQ(job.sweep.axes.size(), 3u);
+  EXPECT_EQ(job.sweep.axes[0].key, "ga.mutation_rate");
+  EXPECT_EQ(job.sweep.axes[1].key, "islands.topology");
+  EXPECT_EQ(job.sweep.axes[2].key, "ga.population");
+  const std::vector<SweepPoint> points = sweep_points(job);
+  ASSERT_EQ(points.size(), 24u);
+  EXPECT_EQ(points[0].dir, "mutation_rate=0.01,topology=full,population=10,repeat=0");
+  EXPECT_EQ(points[1].dir, "mutation_rate=0.01,topology=full,population=10,repeat=1");
+  EXPECT_EQ(points[2].dir, "mutation_rate=0.01,topology=full,population=20,repeat=0");
+  EXPECT_EQ(points[6].dir, "mutation_rate=0.01,topology=none,population=10,repeat=0");
+  EXPECT_EQ(points[23].dir, "mutation_rate=0.2,topology=none,population=30,repeat=1");
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    EXPECT_EQ(points[k].index, static_cast<int>(k));
+    EXPECT_FALSE(points[k].job.sweep.enabled);
+    EXPECT_EQ(points[k].job.run.seed, 40u + static_cast<unsigned>(points[k].repeat));
+    EXPECT_EQ(points[k].job.run.name, "g");
+  }
+  EXPECT_EQ(points[23].job.ga.mutation_rate, 0.2);
+  EXPECT_EQ(points[23].job.ga.population, 30);
+  EXPECT_EQ(points[23].job.islands.topology, evowalk::Topology::kNone);
+  EXPECT_EQ(points[23].parameters[1],
+            std::make_pair(std::string("islands.topology"), std::string("\"none\"")));
+}
+
+TEST(SweepGrid, RepeatsAloneAndOverridesOfTheSweep) {
+  const Job job = parse_job("[sweep]\nrepeats = 3\n", "s.toml");
+  const auto points = sweep_points(job);
+  ASSERT_EQ(points.size(), 3u);
+  EXPECT_EQ(points[2].dir, "repeat=2");
+  // --set reaches the sweep table as any other, and the points carry the other overrides.
+  const Job set = parse_job("[sweep]\nga.population = [10]\n", "s.toml",
+                            {"sweep.ga.population=[6, 8]", "ga.elitism=1", "sweep.repeats=2"});
+  const auto p = sweep_points(set);
+  ASSERT_EQ(p.size(), 4u);
+  EXPECT_EQ(p[3].dir, "population=8,repeat=1");
+  EXPECT_EQ(p[3].job.ga.elitism, 1);
+}
+
+TEST(SweepGrid, AxesSharingALastNameAreNamedInFull) {
+  const Job job = parse_job(
+      "[islands]\ncount = 2\n[sweep]\nga.tournament_size = [2, 3]\nislands.tournament_size = [2]\n",
+      "s.toml");
+  EXPECT_EQ(sweep_points(job)[0].dir, "ga.tournament_size=2,islands.tournament_size=2,repeat=0");
+}
+
+TEST(SweepGrid, BadDefinitionsAreRefusedNamingTheKeyOrPoint) {
+  EXPECT_CONTAINS(sweep_error("[sweep]\nga.mutaton_rate = [0.1]\n"),
+                  "s.toml:2:19: sweep.ga.mutaton_rate: not a key of the job; did you mean "
+                  "'ga.mutation_rate'?");
+  EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = 10\n"),
+                  "sweep.ga.population: expected a non-empty array");
+  EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = []\n"),
+                  "sweep.ga.population: expected a non-empty array");
+  EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = [10, 20, 10]\n"),
+                  "sweep.ga.population: the value 10 is listed twice");
+  EXPECT_CONTAINS(sweep_error("[sweep]\nrun.seed = [1, 2]\n"),
+                  "sweep.run.seed: vary the seed with sweep.repeats");
+  EXPECT_CONTAINS(sweep_error("[sweep]\nrun.name = [\"a\", \"b\"]\n"),
+                  "sweep.run.name: every point of a sweep shares");
+  EXPECT_CONTAINS(sweep_error("[sweep]\nrepeats = 0\n"), "sweep.repeats: expected an integer");
+  EXPECT_CONTAINS(sweep_error("sweep = 3\n"), "sweep: expected a table");
+  EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = [{a = 1}]\n"),
+                  "sweep.ga.population: expected numbers, booleans, strings");
+  // A value that is invalid for its key: the point and the key are named.
+  const std::string invalid = sweep_error("[ga]\nelitism = 2\n[sweep]\nga.population = [10, 2]\n");
+  EXPECT_CONTAINS(invalid, "s.toml: sweep point 1 (population=2,repeat=0) is invalid:");
+  EXPECT_CONTAINS(invalid, "ga.population");
+  EXPECT_CONTAINS(
+      sweep_error("[sweep]\nga.mutation = [\"reset\", \"often\"]\n"),
+      "sweep point 1 (mutation=often,repeat=0) is invalid: sweep: ga.mutation=\"often\"");
+}
+
+// A sweep of 4 points on 2 islands each, a fraction of a second per point.
+const std::string kSweep = R"([run]
+name = "sw"
+seed = 5
+generations = 3
+fitness_threshold = 2.0
+
+[ga]
+population = 6
+elitism = 1
+
+[islands]
+count = 2
+interval = 1
+
+[sim]
+max_time = 3.0
+
+[sweep]
+ga.mutation_rate = [0.05, 0.3]
+repeats = 2
+)";
+
+const std::vector<std::string> kPoints = {
+    "mutation_rate=0.05,repeat=0", "mutation_rate=0.05,repeat=1", "mutation_rate=0.3,repeat=0",
+    "mutation_rate=0.3,repeat=1"};
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(SweepRun, WritesTheJobTheManifestAndOneRunPerPoint) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"));
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_CONTAINS(o.output, "4 point(s) in all: 4 complete, 0 stopped, 0 failed");
+  EXPECT_EQ(read_text(dir.path("out/sw/job.toml")), kSweep);
+  const std::string manifest = read_text(dir.path("out/sw/manifest.json"));
+  EXPECT_CONTAINS(manifest, "\"schema\": \"evowalk-sweep\"");
+  for (const auto& point : kPoints) {
+    EXPECT_TRUE(fs::exists(dir.path("out/sw/" + point + "/run.h5"))) << point;
+    EXPECT_CONTAINS(manifest, "\"path\": \"" + point + "\"");
+  }
+  EXPECT_CONTAINS(manifest,
+                  "\"parameters\": {\"ga.mutation_rate\": 0.3}, \"repeat\": 1, "
+                  "\"seed\": 6, \"status\": \"complete\", \"generations\": 3");
+  const Outcome info = run_evowalk("info " + dir.path("out/sw"));
+  ASSERT_EQ(info.code, 0) << info.output;
+  EXPECT_CONTAINS(info.output, "sweep sw: 4 points");
+  EXPECT_CONTAINS(info.output, "4 complete");
+  EXPECT_CONTAINS(info.output, "3/3");
+  // A point's log is that of the single run of its job: it does not depend on the sweep.
+  const Outcome single =
+      run_evowalk("run " + dir.file("one.toml", kSweep.substr(0, kSweep.find("[sweep]"))) +
+                  " --quiet --set ga.mutation_rate=0.3 --set run.seed=6 --out " + dir.path("one"));
+  ASSERT_EQ(single.code, 0) << single.output;
+  expect_same_run(read_all(dir.path("one/sw/run.h5")),
+                  read_all(dir.path("out/sw/mutation_rate=0.3,repeat=1/run.h5")));
+  // Run again: everything is complete, nothing runs.
+  const Outcome again = run_evowalk("run " + job + " --out " + dir.path("out"));
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_CONTAINS(again.output, "complete already");
+  EXPECT_CONTAINS(again.output, "4 complete");
+}
+
+// R = 1, 2, 3 ranks with 1 and 2 ranks per run: whichever group runs a point, its log is the same.
+TEST(SweepRun, PointLogsDoNotDependOnRanksOrGroups) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
+  for (const auto& [ranks, per_run] :
+       std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {2, 2}, {3, 1}, {3, 2}}) {
+    const std::string name = "r" + std::to_string(ranks) + "g" + std::to_string(per_run);
+    SCOPED_TRACE(name);
+    std::string env = "OMP_NUM_THREADS=1 ";
+    env += mpiexec(ranks);
+    const Outcome o =
+        run_evowalk("run " + job + " --quiet --set sweep.ranks_per_run=" + std::to_string(per_run) +
+                        " --out " + dir.path(name),
+                    env);
+    ASSERT_EQ(o.code, 0) << o.output;
+    for (const auto& point : kPoints) {
+      SCOPED_TRACE(point);
+      expect_same_run(read_all(dir.path("serial/sw/" + point + "/run.h5")),
+                      read_all(dir.path(name + "/sw/" + point + "/run.h5")));
+    }
+  }
+}
+
+// A sweep killed at several moments and run again each time ends as an uninterrupted one.
+TEST(SweepRun, AKilledSweepResumesItsPartialPointsAndSkipsCompleteOnes) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep) + " --set run.generations=8";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  int killed = 0;
+  for (const char* t : {"0.4", "0.8", "1.2", "0.6", "1.5"}) {
+    const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("k"),
+                                  std::string("OMP_NUM_THREADS=1 timeout -s KILL ") + t);
+    killed += o.code != 0 ? 1 : 0;
+  }
+  EXPECT_GE(killed, 3);
+  const Outcome info = run_evowalk("info " + dir.path("k/sw"));
+  EXPECT_EQ(info.code, 0) << info.output;
+  const Outcome last = run_evowalk("run " + job + " --out " + dir.path("k"));
+  ASSERT_EQ(last.code, 0) << last.output;
+  EXPECT_CONTAINS(last.output, "complete already");  // the points finished before the kills
+  for (const auto& point : kPoints) {
+    SCOPED_TRACE(point);
+    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
+                    read_all(dir.path("k/sw/" + point + "/run.h5")));
+  }
+}
+
+TEST(SweepRun, AFailingPointIsMarkedFailedAndTheOthersGoOn) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  fs::create_directories(dir.path("out/sw/" + kPoints[1]));
+  dir.file("out/sw/" + kPoints[1] + "/run.h5", "not a log");
+  const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"));
+  EXPECT_EQ(o.code, 1) << o.output;
+  EXPECT_CONTAINS(o.output, "3 complete, 0 stopped, 1 failed");
+  EXPECT_CONTAINS(o.output, "(mutation_rate=0.05,repeat=1): failed:");
+  const std::string manifest = read_text(dir.path("out/sw/manifest.json"));
+  EXPECT_CONTAINS(manifest, "\"status\": \"failed\"");
+  EXPECT_CONTAINS(manifest, "not an HDF5 file");
+  const Outcome info = run_evowalk("info " + dir.path("out/sw"));
+  EXPECT_CONTAINS(info.output, "3 complete, 1 failed");
+  EXPECT_CONTAINS(info.output, "not an HDF5 file");
+  EXPECT_EQ(read_text(dir.path("out/sw/" + kPoints[1] + "/run.h5")), "not a log");  // kept
+}
+
+TEST(SweepRun, OnlyPointRunsOnePointAndChecksItsIndex) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  const Outcome o = run_evowalk("run " + job + " --only-point 2 --out " + dir.path("out"));
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_CONTAINS(o.output, "1 point(s) run: 1 complete");
+  EXPECT_TRUE(fs::exists(dir.path("out/sw/" + kPoints[2] + "/run.h5")));
+  EXPECT_FALSE(fs::exists(dir.path("out/sw/" + kPoints[0])));
+  EXPECT_CONTAINS(run_evowalk("info " + dir.path("out/sw")).output, "1 complete, 3 pending");
+  const Outcome bad = run_evowalk("run " + job + " --only-point 4 --out " + dir.path("out"));
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_CONTAINS(bad.output, "--only-point 4: the sweep has 4 points, numbered 0 to 3");
+  const Outcome single = run_evowalk("run " + dir.file("one.toml", "[run]\nname = \"one\"\n") +
+                                     " --only-point 0 --out " + dir.path("out"));
+  EXPECT_EQ(single.code, 2);
+  EXPECT_CONTAINS(single.output, "has no [sweep] table");
+  EXPECT_EQ(run_evowalk("check " + job + " --count-points").output, "4\n");
+}
+
+TEST(SweepRun, MoreRanksPerRunThanIslandsIsRefusedBeforeAnythingRuns) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep) + " --set sweep.ranks_per_run=3";
+  const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"), mpiexec(3));
+  EXPECT_NE(o.code, 0);
+  EXPECT_CONTAINS(o.output,
+                  "sweep point 0 (mutation_rate=0.05,repeat=0) has 2 island(s) for 3 "
+                  "ranks per run");
+  EXPECT_FALSE(fs::exists(dir.path("out/sw")));
+}
+
+TEST(SweepRun, SigtermStopsTheSweepResumably) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep) + " --set run.generations=12";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("s"),
+                                      "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.0");
+  EXPECT_EQ(stopped.code, 0) << stopped.output;
+  EXPECT_CONTAINS(stopped.output, "1 stopped");
+  EXPECT_CONTAINS(run_evowalk("info " + dir.path("s/sw")).output, "stopped");
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("s"));
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  for (const auto& point : kPoints) {
+    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
+                    read_all(dir.path("s/sw/" + point + "/run.h5")));
+  }
+}
+
+}  // namespace
