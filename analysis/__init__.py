@@ -1,0 +1,27 @@
+"""Analysis of evowalk run logs and sweeps: loading, plots, animations, live watching, reports.
+
+`python3 -m analysis --help` lists the commands. The library entry points are `load_run` and
+`load_sweep`. They are imported on first use, so that `python3 -m analysis` can switch to the
+system interpreter before anything imports numpy or h5py.
+"""
+
+_LAZY = {
+    "load_run": "load",
+    "Run": "load",
+    "RunLog": "load",
+    "NamedArray": "load",
+    "load_sweep": "sweep",
+    "Sweep": "sweep",
+    "SweepPoint": "sweep",
+    "AnalysisError": "errors",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'analysis' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)

@@ -1,0 +1,231 @@
+"""The command line: python3 -m analysis {plot, sweep, animate, watch, report} ..."""
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+from . import animate, plot, report, stats, watch
+from .errors import AnalysisError
+from .load import load_run
+from .sweep import load_sweep, write_csv
+
+
+def main(argv=None):
+    """Runs one command; returns the exit code (0 success, 1 failure, 2 bad input)."""
+    args = _parser().parse_args(argv)
+    try:
+        args.command(args)
+    except AnalysisError as error:
+        print(f"analysis: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+def _output(path):
+    """The output path, refused before any work if its directory does not exist."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise AnalysisError(f"{path}: cannot write there, no directory {path.parent}")
+    return path
+
+
+def _plot(args):
+    run = load_run(args.run)
+    stats.require_generations(run)
+    out = _output(args.output or run.path.with_suffix(".png"))
+    plot.save(plot.run_figure(run), out, args.dpi)
+    print(f"wrote {out}")
+
+
+def _sweep(args):
+    sweep = load_sweep(args.sweep)
+    out = _output(args.output or sweep.path / "sweep.png")
+    csv_path = _output(args.csv or sweep.path / "sweep.csv")
+    plot.save(plot.sweep_figure(sweep, args.x, args.y), out, args.dpi)
+    try:
+        write_csv(sweep, csv_path)
+    except OSError as error:
+        raise AnalysisError(f"{csv_path}: cannot write the table ({error.strerror})") from None
+    print(f"wrote {out}\nwrote {csv_path}")
+
+
+def _animate(args):
+    run = load_run(args.run)
+    where = _individual(run, args)
+    name = f"walker_g{where.generation}_i{where.island}_p{where.index}.gif"
+    out = _output(args.output or run.path.parent / name)
+    animate.check_output(out)
+    evowalk = animate.find_evowalk(args.evowalk)
+    frames = animate.animate(run, where, out, evowalk, args.fps, args.every, args.dpi)
+    print(f"wrote {out} ({frames} frames)")
+
+
+def _individual(run, args):
+    """The individual named by --index (with --generation, --island), else the best."""
+    if args.index is not None:
+        generation = run.generations - 1 if args.generation is None else args.generation
+        return stats.location(run, generation, args.island or 0, args.index)
+    return stats.best_location(run, args.generation, args.island)
+
+
+def _watch(args):
+    # Beside the log by default, whose directory exists if the log does.
+    out = _output(args.output) if args.output else Path(args.run).with_suffix(".png")
+    watch.watch(
+        args.run, out, args.text, args.interval, args.timeout, args.dpi,
+        echo=lambda line: print(line, flush=True),
+    )  # fmt: skip
+
+
+def _report(args):
+    target = Path(args.target)
+    if target.is_dir():
+        sweep = load_sweep(target)
+        out = _output(args.output or target / "report.html")
+        page = report.sweep_report(sweep, dpi=args.dpi)
+    else:
+        run = load_run(target)
+        stats.require_generations(run)
+        out = _output(args.output or run.path.with_name("report.html"))
+        page = report.run_report(run, None if args.no_animation else _best_gif(run, args), args.dpi)
+    try:
+        Path(out).write_text(page)
+    except OSError as error:
+        raise AnalysisError(f"{out}: cannot write the report ({error.strerror})") from None
+    print(f"wrote {out}")
+
+
+def _best_gif(run, args):
+    """The animation of the run's best individual, as GIF data."""
+    evowalk = animate.find_evowalk(args.evowalk)
+    with tempfile.TemporaryDirectory(prefix="evowalk-report-") as scratch:
+        gif = Path(scratch) / "best.gif"
+        animate.animate(run, stats.best_location(run), gif, evowalk, args.fps, args.every)
+        return gif.read_bytes()
+
+
+def _positive(kind):
+    """An argparse type: a positive int or float."""
+
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not value > 0:
+            what = "integer" if kind is int else "number"
+            raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _index(text):
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return int(text)
+
+
+def _parser():
+    parser = argparse.ArgumentParser(
+        prog="python3 -m analysis",
+        description="Plots, animations, live views and reports of evowalk runs and sweeps.",
+        epilog="Exit codes: 0 success, 1 failure (a failed run, a timeout), 2 bad input.",
+    )
+    verbs = parser.add_subparsers(required=True, metavar="COMMAND")
+
+    def verb(name, function, summary, target, target_help):
+        sub = verbs.add_parser(name, help=summary, description=summary)
+        sub.set_defaults(command=function)
+        sub.add_argument(target, metavar=target_help)
+        return sub
+
+    def dpi_option(sub, default=plot.DPI):
+        sub.add_argument(
+            "--dpi", type=_positive(int), default=default, help=f"resolution (default {default})"
+        )
+
+    def animation_options(sub):
+        sub.add_argument(
+            "--fps", type=_positive(int), default=animate.FPS,
+            help=f"frames per second (default {animate.FPS})",
+        )  # fmt: skip
+        sub.add_argument(
+            "--every", type=_positive(int), metavar="N",
+            help="simulation steps per frame (default: real time at --fps, faster for an "
+            f"episode of more than {animate.MAX_FRAMES} frames)",
+        )  # fmt: skip
+        sub.add_argument(
+            "--evowalk", metavar="PATH",
+            help="the evowalk binary (default: $EVOWALK, else build/release/evowalk)",
+        )  # fmt: skip
+
+    summary = "Fitness, diversity and the best individual's gait over the generations."
+    sub = verb("plot", _plot, summary, "run", "RUN.h5")
+    sub.add_argument("-o", "--output", metavar="FILE", help="image (default: RUN.png)")
+    dpi_option(sub)
+
+    summary = (
+        "Heatmaps of a sweep's final best fitness and evaluations to the threshold (medians "
+        "over the repeats), and its table as CSV."
+    )
+    sub = verb("sweep", _sweep, summary, "sweep", "SWEEP_DIR")
+    sub.add_argument("-o", "--output", metavar="FILE", help="image (default: SWEEP_DIR/sweep.png)")
+    sub.add_argument(
+        "--csv", metavar="FILE", help="one row per point (default: SWEEP_DIR/sweep.csv)"
+    )
+    sub.add_argument("--x", metavar="KEY", help="swept key along x (default: ga.mutation_rate)")
+    sub.add_argument("--y", metavar="KEY", help="swept key along y (default: ga.population)")
+    dpi_option(sub)
+
+    summary = "Replay an individual with evowalk and animate the walker in 3D."
+    sub = verb("animate", _animate, summary, "run", "RUN.h5")
+    which = sub.add_mutually_exclusive_group()
+    which.add_argument(
+        "--best", action="store_true",
+        help="the best individual (the default), within --generation and --island if given",
+    )  # fmt: skip
+    which.add_argument(
+        "--index", type=_index, metavar="K",
+        help="individual K of --island (default 0) in --generation (default: the last)",
+    )  # fmt: skip
+    sub.add_argument("--generation", type=_index, metavar="G", help="a generation of the log")
+    sub.add_argument("--island", type=_index, metavar="I", help="an island of the log")
+    sub.add_argument(
+        "-o", "--output", metavar="FILE.gif|FILE.mp4",
+        help="animation (default: walker_gG_iI_pK.gif beside the log); MP4 needs ffmpeg",
+    )  # fmt: skip
+    animation_options(sub)
+    dpi_option(sub, animate.DPI)
+
+    summary = "Follow a run while it is written, until it completes."
+    sub = verb("watch", _watch, summary, "run", "RUN.h5")
+    sub.add_argument("--text", action="store_true", help="a table row per generation, no plot")
+    sub.add_argument(
+        "-o", "--output", metavar="FILE", help="image redrawn each generation (default: RUN.png)"
+    )
+    sub.add_argument(
+        "--interval", type=_positive(float), default=1.0, metavar="S",
+        help="seconds between looks at the log (default 1)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--timeout", type=_positive(float), metavar="S",
+        help="give up (exit code 1) if the run is still running after S seconds",
+    )  # fmt: skip
+    dpi_option(sub)
+
+    summary = "One self-contained HTML page with every plot and the key figures."
+    sub = verb("report", _report, summary, "target", "RUN.h5|SWEEP_DIR")
+    sub.add_argument(
+        "-o", "--output", metavar="FILE",
+        help="the page (default: report.html beside the log, or in SWEEP_DIR)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--no-animation", action="store_true", help="leave out the animation of the best walker"
+    )
+    animation_options(sub)
+    dpi_option(sub)
+    return parser

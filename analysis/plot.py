@@ -1,0 +1,305 @@
+"""Figures of a run (fitness, diversity, gait metrics) and of a sweep (heatmaps, curves)."""
+
+import io
+import math
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
+from . import stats
+from .errors import AnalysisError
+from .sweep import facets, heatmap_axes, median_and_range
+
+DPI = 100
+# Figure sizes in inches: the run figure, its three parts on their own, one sweep heatmap.
+RUN_SIZE = (12.0, 16.0)
+FITNESS_SIZE = (12.0, 5.0)
+DIVERSITY_SIZE = (12.0, 3.5)
+METRICS_SIZE = (12.0, 10.0)
+HEATMAP_SIZE = (6.5, 4.5)
+CURVES_SIZE = (12.0, 5.0)
+
+BAND = (10, 90)  # percentiles of the population's fitness shaded behind the curves
+MAX_ISLAND_LEGEND = 8  # islands beyond this are drawn but not named in the legend
+
+# The gait panels: title, unit and the metrics drawn in each.
+METRIC_PANELS = (
+    ("distance", "m", ("distance",)),
+    ("speed", "m/s", ("speed",)),
+    ("body height", "m", ("mean_height", "min_height")),
+    ("tilt from upright", "deg", ("mean_tilt", "max_tilt")),
+    (
+        "leg activity",
+        "rad/s",
+        (
+            "leg_activity_front_left",
+            "leg_activity_front_right",
+            "leg_activity_hind_left",
+            "leg_activity_hind_right",
+        ),
+    ),
+    ("energy", "J", ("energy",)),
+    ("cost of transport", "", ("cost_of_transport",)),
+    ("worst excursion past a joint limit", "deg", ("max_limit_excess",)),
+)
+
+
+def new_figure(size):
+    """A figure drawn by Agg, independent of pyplot and of any display."""
+    figure = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def save(figure, path, dpi=DPI):
+    """Writes the figure to a file; its format follows the file's extension."""
+    try:
+        figure.savefig(path, dpi=dpi)
+    except (OSError, ValueError) as error:
+        raise AnalysisError(f"{path}: cannot write the figure ({error})") from None
+
+
+def png_bytes(figure, dpi=DPI):
+    """The figure as PNG data."""
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=dpi)
+    return buffer.getvalue()
+
+
+def run_figure(run):
+    """Fitness, diversity and the best individual's gait metrics over the generations."""
+    stats.require_generations(run)
+    figure = new_figure(RUN_SIZE)
+    grid = figure.add_gridspec(6, 2, height_ratios=(1.6, 1, 1, 1, 1, 1))
+    draw_fitness(figure.add_subplot(grid[0, :]), run)
+    draw_diversity(figure.add_subplot(grid[1, :]), run)
+    metric_axes = [figure.add_subplot(grid[2 + k // 2, k % 2]) for k in range(len(METRIC_PANELS))]
+    draw_metrics(metric_axes, run)
+    figure.suptitle(_run_title(run))
+    return figure
+
+
+def fitness_figure(run):
+    """The fitness curves alone."""
+    return _single(FITNESS_SIZE, draw_fitness, run)
+
+
+def diversity_figure(run):
+    """The diversity curves alone."""
+    return _single(DIVERSITY_SIZE, draw_diversity, run)
+
+
+def metrics_figure(run):
+    """The gait metrics of the best individual of each generation alone."""
+    stats.require_generations(run)
+    figure = new_figure(METRICS_SIZE)
+    rows = math.ceil(len(METRIC_PANELS) / 2)
+    draw_metrics([figure.add_subplot(rows, 2, k + 1) for k in range(len(METRIC_PANELS))], run)
+    return figure
+
+
+def _single(size, draw, run):
+    stats.require_generations(run)
+    figure = new_figure(size)
+    draw(figure.add_subplot(), run)
+    return figure
+
+
+def _run_title(run):
+    return (
+        f"{run.name}: {run.islands} island{'s' * (run.islands > 1)} x {run.population}, "
+        f"{run.generations} generation{'s' * (run.generations > 1)}, {run.status}"
+    )
+
+
+def _island_colors(count):
+    cmap = colormaps["tab10"] if count <= 10 else colormaps["viridis"]
+    return [cmap(i if count <= 10 else i / max(count - 1, 1)) for i in range(count)]
+
+
+def draw_fitness(ax, run):
+    """Best and mean fitness per island and overall, a percentile band, migrations marked."""
+    g = np.arange(run.generations)
+    low, high = stats.fitness_percentiles(run, BAND)
+    band = f"population {BAND[0]}-{BAND[1]}th percentile"
+    ax.fill_between(g, low, high, color="0.85", label=band)
+    colors = _island_colors(run.islands)
+    named = run.islands <= MAX_ISLAND_LEGEND
+    if run.islands > 1:
+        island_best = run.generation["island_best"].values
+        island_mean = run.generation["island_mean"].values
+        for i, color in enumerate(colors):
+            best, mean = (f"island {i} best", f"island {i} mean") if named else (None, None)
+            ax.plot(g, island_best[:, i], color=color, lw=1, label=best)
+            ax.plot(g, island_mean[:, i], color=color, lw=1, ls="--", label=mean)
+    mean = np.nanmean(run.fitness.values.reshape(run.generations, -1), axis=1)
+    ax.plot(g, run.generation["best_fitness"].values, color="black", lw=2, marker=".", label="best")
+    ax.plot(g, mean, color="black", lw=1.5, ls="--", label="mean")
+    ax.plot(g, stats.best_so_far(run), color="black", lw=1, ls=":", label="best so far")
+    migrations = run.migrations
+    if len(migrations):
+        for generation in np.unique(migrations["generation"]):
+            ax.axvline(generation, color="0.6", lw=0.6, ls=":", zorder=0)
+        ax.scatter(migrations["generation"], migrations["fitness"], marker="x", s=25, zorder=3,
+                   color=[colors[t] for t in migrations["target_island"]],
+                   label="migrant (colour: target island)")
+    # The job is resolved: every key is there.
+    highest = run.job["fitness"]["distance_weight"] + run.job["fitness"]["speed_weight"]
+    if run.fitness_threshold <= highest:
+        ax.axhline(run.fitness_threshold, color="tab:red", lw=1, ls="-.", label="threshold")
+    ax.set_ylabel("fitness")
+    ax.set_title("fitness")
+    _generation_axis(ax, run)
+    ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
+
+
+def draw_diversity(ax, run):
+    """Mean normalised distance between genomes, per island and pooled over the islands."""
+    g = np.arange(run.generations)
+    per_island, pooled = stats.diversity(run)
+    if run.islands > 1:
+        named = run.islands <= MAX_ISLAND_LEGEND
+        for i, color in enumerate(_island_colors(run.islands)):
+            label = f"island {i}" if named else None
+            ax.plot(g, per_island.values[:, i], color=color, lw=1, label=label)
+    ax.plot(g, pooled.values, color="black", lw=2, marker=".",
+            label="all islands" if run.islands > 1 else "population")
+    ax.set_ylabel("mean distance")
+    ax.set_title("diversity: mean distance between genomes, genes scaled to their ranges")
+    ax.set_ylim(bottom=0)
+    _generation_axis(ax, run)
+    ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
+
+
+def draw_metrics(axes, run):
+    """One panel per entry of METRIC_PANELS: the metrics of each generation's best individual."""
+    best = stats.best_metrics(run)
+    g = np.arange(run.generations)
+    for ax, (title, unit, names) in zip(axes, METRIC_PANELS):
+        for name in names:
+            if name in best:
+                values = np.where(np.isfinite(best[name]), best[name], np.nan)
+                ax.plot(g, values, marker=".", lw=1.2, label=name.replace("leg_activity_", ""))
+        ax.set_title(f"best individual: {title}", fontsize="medium")
+        ax.set_ylabel(unit)
+        _generation_axis(ax, run)
+        if len(names) > 1:
+            ax.legend(fontsize="x-small", ncol=2)
+
+
+def _generation_axis(ax, run):
+    ax.set_xlabel("generation")
+    ax.set_xlim(-0.5, max(run.generations - 0.5, 0.5))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.grid(alpha=0.3)
+
+
+def sweep_figure(sweep, x=None, y=None):
+    """Heatmaps over two swept keys (x, y) of the median final best fitness and the median
+    evaluations to the threshold over the repeats; one row of two per value of the other keys."""
+    x, y = heatmap_axes(sweep, x, y)
+    groups = facets(sweep, x, y)
+    width, height = HEATMAP_SIZE
+    figure = new_figure((2 * width, height * len(groups)))
+    for row, facet in enumerate(groups):
+        where = "".join(f"\n{k} = {_value(v)}" for k, v in facet.fixed.items())
+        best_ax = figure.add_subplot(len(groups), 2, 2 * row + 1)
+        evals_ax = figure.add_subplot(len(groups), 2, 2 * row + 2)
+        title = "median final best fitness" + where
+        _heatmap(best_ax, sweep, facet, x, y, _best_cell, "viridis", title)
+        title = f"median evaluations to fitness {_threshold(sweep)}" + where
+        _heatmap(evals_ax, sweep, facet, x, y, _evaluations_cell, "viridis_r", title)
+    figure.suptitle(f"sweep {sweep.name}: {len(sweep.points)} points, {sweep.repeats} repeats each")
+    return figure
+
+
+def _threshold(sweep):
+    thresholds = {p.run.fitness_threshold for p in sweep.points if p.run is not None}
+    return _value(thresholds.pop()) if len(thresholds) == 1 else "threshold"
+
+
+def _best_cell(points):
+    """Median final best fitness of a cell, and its annotation: the range over the repeats."""
+    median, low, high = median_and_range([p.final_best for p in points])
+    if math.isnan(median):
+        return median, "no data"
+    counted = sum(p.final_best is not None for p in points)
+    return median, f"{median:.3f}\n{low:.3f}-{high:.3f}\n(n={counted})"
+
+
+def _evaluations_cell(points):
+    """Median evaluations to the threshold; a repeat that did not reach it counts as infinite."""
+    logged = [p for p in points if p.run is not None and p.run.generations > 0]
+    if not logged:
+        return math.nan, "no data"
+    reached = [p.evaluations_to_threshold for p in logged if p.evaluations_to_threshold is not None]
+    median = float(np.median([math.inf] * (len(logged) - len(reached)) + reached))
+    lines = [f"{median:.0f}" if math.isfinite(median) else "not reached"]
+    if reached:
+        lines.append(f"{min(reached)}-{max(reached)}")
+    lines.append(f"{len(reached)}/{len(logged)} reached")
+    return (median if math.isfinite(median) else math.nan), "\n".join(lines)
+
+
+def _heatmap(ax, sweep, facet, x, y, cell_value, cmap_name, title):
+    xs = sweep.values(x) if x else [None]
+    ys = sweep.values(y) if y else [None]
+    grid = np.full((len(ys), len(xs)), np.nan)
+    texts = {}
+    for (xv, yv), points in facet.cells.items():
+        cell = (ys.index(yv), xs.index(xv))
+        grid[cell], texts[cell] = cell_value(points)
+    cmap = colormaps[cmap_name].copy()
+    cmap.set_bad("0.85")
+    finite = grid[np.isfinite(grid)]
+    norm = Normalize(*((finite.min(), finite.max()) if finite.size else (0.0, 1.0)))
+    image = ax.imshow(grid, origin="lower", cmap=cmap, norm=norm, aspect="auto")
+    if finite.size:
+        ax.figure.colorbar(image, ax=ax)
+    for (row, col), text in texts.items():
+        value = grid[row, col]
+        red, green, blue, _ = cmap(norm(value)) if math.isfinite(value) else (1, 1, 1, 1)
+        dark = 0.299 * red + 0.587 * green + 0.114 * blue < 0.5
+        ax.text(col, row, text, ha="center", va="center", fontsize="small",
+                color="white" if dark else "black")
+    ax.set_xticks(range(len(xs)), [_value(v) for v in xs])
+    ax.set_yticks(range(len(ys)), [_value(v) for v in ys])
+    ax.set_xlabel(x or "")
+    ax.set_ylabel(y or "")
+    ax.set_title(title, fontsize="medium")
+
+
+def sweep_curves_figure(sweep):
+    """Best fitness so far against evaluations for every point, one colour per parameter set."""
+    figure = new_figure(CURVES_SIZE)
+    ax = figure.add_subplot()
+    combos = list(dict.fromkeys(tuple(p.parameters.values()) for p in sweep.points))
+    colors = _island_colors(len(combos))
+    labelled = set()
+    for point in sweep.points:
+        if point.run is None or point.run.generations == 0:
+            continue
+        combo = tuple(point.parameters.values())
+        label = None
+        if combo not in labelled and len(combos) <= 2 * MAX_ISLAND_LEGEND:
+            parameters = point.parameters.items()
+            label = ", ".join(f"{k.split('.')[-1]}={_value(v)}" for k, v in parameters)
+            labelled.add(combo)
+        evaluations = np.cumsum(point.run.generation["evaluations"].values)
+        ax.plot(evaluations, stats.best_so_far(point.run), marker=".",
+                color=colors[combos.index(combo)], lw=1.2, label=label)
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("best fitness so far")
+    ax.set_title("every point of the sweep (one line per repeat)")
+    ax.grid(alpha=0.3)
+    if labelled:
+        ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
+    return figure
+
+
+def _value(v):
+    return f"{v:g}" if isinstance(v, float) else str(v)

@@ -1,0 +1,157 @@
+"""One self-contained HTML page about a run or a sweep: key figures, every plot, the animation."""
+
+import base64
+import html
+import math
+
+import numpy as np
+
+from . import plot, stats
+from .sweep import table
+
+STYLE = """
+body { font-family: sans-serif; max-width: 1250px; margin: 2em auto; color: #222; }
+table { border-collapse: collapse; margin: 1em 0; }
+td, th { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-size: 0.9em; }
+th { background: #eee; }
+img { max-width: 100%; display: block; margin: 1em 0; }
+pre { background: #f6f6f6; padding: 1em; overflow-x: auto; }
+"""
+
+
+def run_report(run, animation_gif=None, dpi=plot.DPI):
+    """The page of a run: key figures, the fitness, diversity and gait-metric plots, and the
+    animation of the best walker (GIF data) if given."""
+    stats.require_generations(run)
+    sections = [
+        "<h2>Key figures</h2>",
+        _table(run_figures(run)),
+        "<h2>Fitness</h2>",
+        _image("fitness", "png", plot.png_bytes(plot.fitness_figure(run), dpi)),
+        "<h2>Diversity</h2>",
+        _image("diversity", "png", plot.png_bytes(plot.diversity_figure(run), dpi)),
+        "<h2>Gait of the best individual of each generation</h2>",
+        _image("metrics", "png", plot.png_bytes(plot.metrics_figure(run), dpi)),
+    ]
+    if animation_gif is not None:
+        sections += ["<h2>The best walker</h2>", _image("animation", "gif", animation_gif)]
+    sections += ["<h2>Job</h2>", f"<pre>{html.escape(run.job_text)}</pre>"]
+    return _page(f"evowalk run {run.name}", sections)
+
+
+def run_figures(run):
+    """The run's key figures as (label, value) rows."""
+    best = stats.best_location(run)
+    where = (best.generation, best.island, best.index)
+    termination = int(run.metrics["termination"].values[where])
+    reached = stats.evaluations_to_threshold(run)
+    wall = run.generation["wall_seconds"].values.sum()
+    evaluating = run.generation["evaluation_seconds"].values.sum()
+    provenance = run.provenance
+    return [
+        ("log", str(run.path)),
+        ("status", run.status),
+        ("generations", f"{run.generations} of at most {run.max_generations}"),
+        ("islands x individuals", f"{run.islands} x {run.population}, {len(run.gene_names)} genes"),
+        ("evaluations", f"{int(run.generation['evaluations'].values.sum())}"),
+        ("best fitness", f"{best.fitness:.6f} (generation {best.generation}, island "
+                         f"{best.island}, individual {best.index})"),
+        ("best: distance, speed, time", f"{run.metrics['distance'].values[where]:.2f} m, "
+                                        f"{run.metrics['speed'].values[where]:.3f} m/s, "
+                                        f"{run.metrics['sim_time'].values[where]:.1f} s"),
+        ("best: episode ended by", _name(run.termination_names, termination)),
+        (f"fitness threshold {run.fitness_threshold:g}",
+         "not reached" if reached is None else f"reached after {reached} evaluations"),
+        ("migrations", str(len(run.migrations))),
+        ("wall time", f"{wall:.1f} s, {_share(wall - evaluating, wall)} outside evaluation"),
+        ("seed", str(run.seed)),
+        ("hosts, ranks, threads", f"{', '.join(provenance.get('hosts', []))}; "
+                                  f"{provenance.get('ranks', '?')} ranks; "
+                                  f"{provenance.get('threads', '?')} threads"),
+        ("started", str(provenance.get("start_time", ""))),
+        ("command", str(provenance.get("command_line", ""))),
+        ("evowalk", f"{run.evowalk_version} ({run.git_commit})"),
+    ]  # fmt: skip
+
+
+def sweep_report(sweep, dpi=plot.DPI):
+    """The page of a sweep: key figures, the heatmaps, every point's curve and the points table."""
+    header, rows = table(sweep)
+    sections = [
+        "<h2>Key figures</h2>",
+        _table(sweep_figures(sweep)),
+        "<h2>Heatmaps</h2>",
+        _image("heatmaps", "png", plot.png_bytes(plot.sweep_figure(sweep), dpi)),
+        "<h2>Best fitness against evaluations</h2>",
+        _image("curves", "png", plot.png_bytes(plot.sweep_curves_figure(sweep), dpi)),
+        "<h2>Points</h2>",
+        _table([[_cell(v) for v in row] for row in rows], header),
+        "<h2>Job</h2>",
+        f"<pre>{html.escape(sweep.job_text)}</pre>",
+    ]
+    return _page(f"evowalk sweep {sweep.name}", sections)
+
+
+def sweep_figures(sweep):
+    """The sweep's key figures as (label, value) rows."""
+    statuses = {}
+    for point in sweep.points:
+        statuses[point.status] = statuses.get(point.status, 0) + 1
+    rows = [
+        ("directory", str(sweep.path)),
+        ("points", f"{len(sweep.points)}: "
+                   + ", ".join(f"{n} {status}" for status, n in statuses.items())),
+        ("repeats", str(sweep.repeats)),
+    ]  # fmt: skip
+    rows += [(key, ", ".join(_cell(v) for v in sweep.values(key))) for key in sweep.keys]
+    scored = [p for p in sweep.points if p.final_best is not None]
+    if scored:
+        best = max(scored, key=lambda p: p.final_best)
+        where = ", ".join(f"{k} = {_cell(v)}" for k, v in best.parameters.items())
+        rows.append(("best point", f"{best.final_best:.6f} ({where}, repeat {best.repeat})"))
+    evaluations = [p.evaluations for p in sweep.points if p.evaluations is not None]
+    wall = [p.wall_seconds for p in sweep.points if p.wall_seconds is not None]
+    rows.append(("evaluations", str(int(np.sum(evaluations)))))
+    rows.append(("wall time", f"{np.sum(wall):.1f} s"))
+    return rows
+
+
+def _share(part, whole):
+    return f"{100 * part / whole:.2f}%" if whole > 0 else "0%"
+
+
+def _name(names, code):
+    return names[code] if 0 <= code < len(names) else str(code)
+
+
+def _cell(value):
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.6g}"
+    return str(value)
+
+
+def _image(name, kind, data):
+    encoded = base64.b64encode(data).decode("ascii")
+    return f'<img id="{name}" alt="{name}" src="data:image/{kind};base64,{encoded}">'
+
+
+def _table(rows, header=None):
+    lines = ["<table>"]
+    if header is not None:
+        lines.append("<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>")
+    for row in rows:
+        cells = "".join(f"<td>{html.escape(str(v))}</td>" for v in row)
+        lines.append(f"<tr>{cells}</tr>")
+    lines.append("</table>")
+    return "\n".join(lines)
+
+
+def _page(title, sections):
+    body = "\n".join(sections)
+    return (
+        f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        f"<title>{html.escape(title)}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
+        f"<h1>{html.escape(title)}</h1>\n{body}\n</body>\n</html>\n"
+    )

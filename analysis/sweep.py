@@ -1,0 +1,208 @@
+"""Reading a sweep directory (manifest.json and one run log per point) into one row per point."""
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import stats
+from .errors import AnalysisError
+from .load import Run, load_run
+
+SCHEMA = "evowalk-sweep"
+SCHEMA_VERSION = 1
+
+# The sweep the heatmaps show by default, when it sweeps both keys.
+DEFAULT_AXES = ("ga.mutation_rate", "ga.population")
+
+
+@dataclass
+class SweepPoint:
+    """One point of a sweep: its parameters, repeat, status and results."""
+
+    index: int
+    path: Path  # the point's directory
+    parameters: dict  # dotted key -> value
+    repeat: int
+    seed: int
+    status: str  # from the manifest: pending, running, complete, stopped or failed
+    generations: int  # complete generations
+    final_best: float | None  # best fitness of the whole run
+    evaluations: int | None
+    evaluations_to_threshold: int | None  # None: the threshold was not reached (yet)
+    wall_seconds: float | None
+    error: str
+    run: Run | None  # the point's log without its population, if it has one
+
+
+@dataclass
+class Sweep:
+    """A sweep: its name, swept keys, job and points in manifest order."""
+
+    path: Path
+    name: str
+    keys: list
+    repeats: int
+    job_text: str  # the job as given (job.toml)
+    points: list
+
+    def values(self, key):
+        """The distinct values of a swept key, in the order the manifest first lists them."""
+        seen = []
+        for point in self.points:
+            if point.parameters[key] not in seen:
+                seen.append(point.parameters[key])
+        return seen
+
+
+@dataclass
+class Facet:
+    """The points sharing one value of every swept key other than the two heatmap axes."""
+
+    fixed: dict  # key -> value of the other swept keys
+    cells: dict  # (x value, y value) -> [SweepPoint]
+
+
+def load_sweep(path):
+    """Reads a sweep directory: its manifest, and the results of every point that has a log."""
+    path = Path(path)
+    if not path.is_dir():
+        what = "no such directory" if not path.exists() else "not a directory"
+        raise AnalysisError(f"{path}: {what}, expected a sweep directory")
+    manifest_path = path / "manifest.json"
+    if not manifest_path.is_file():
+        raise AnalysisError(f"{path}: not an evowalk sweep (no manifest.json)")
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise AnalysisError(f"{manifest_path}: not valid JSON ({error})") from None
+    if not isinstance(manifest, dict) or manifest.get("schema") != SCHEMA:
+        schema = manifest.get("schema") if isinstance(manifest, dict) else None
+        raise AnalysisError(
+            f'{manifest_path}: not an evowalk sweep manifest (schema is "{schema}", '
+            f'expected "{SCHEMA}")'
+        )
+    if manifest.get("schema_version") != SCHEMA_VERSION:
+        raise AnalysisError(
+            f"{manifest_path}: unsupported schema_version {manifest.get('schema_version')} "
+            f"(this analysis reads version {SCHEMA_VERSION})"
+        )
+    try:
+        keys = list(manifest["keys"])
+        points = [_point(path, entry, keys) for entry in manifest["points"]]
+        name, repeats = str(manifest["name"]), int(manifest["repeats"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise AnalysisError(f"{manifest_path}: malformed manifest ({error!r})") from None
+    job_path = path / "job.toml"
+    job_text = job_path.read_text() if job_path.is_file() else ""
+    return Sweep(path, name, keys, repeats, job_text, points)
+
+
+def _point(sweep_dir, entry, keys):
+    point = SweepPoint(
+        index=int(entry["index"]),
+        path=sweep_dir / entry["path"],
+        parameters={key: entry["parameters"][key] for key in keys},
+        repeat=int(entry["repeat"]),
+        seed=int(entry["seed"]),
+        status=str(entry["status"]),
+        generations=int(entry.get("generations") or 0),
+        final_best=entry.get("best_fitness"),
+        evaluations=entry.get("evaluations"),
+        evaluations_to_threshold=None,
+        wall_seconds=entry.get("wall_seconds"),
+        error=str(entry.get("error") or ""),
+        run=None,
+    )
+    log = point.path / "run.h5"
+    if not log.is_file():
+        return point
+    try:
+        run = load_run(log, population=False)
+    except AnalysisError as error:
+        point.error = point.error or str(error)
+        return point
+    # The log is the truth for a point that is still running or was resumed.
+    point.run = run
+    point.generations = run.generations
+    if run.generations > 0:
+        point.final_best = float(stats.best_so_far(run)[-1])
+        point.evaluations = int(run.generation["evaluations"].values.sum())
+        point.evaluations_to_threshold = stats.evaluations_to_threshold(run)
+        point.wall_seconds = float(run.generation["wall_seconds"].values.sum())
+    return point
+
+
+def heatmap_axes(sweep, x=None, y=None):
+    """The keys along the heatmaps' x and y axes (y None for a one-key sweep); mutation rate
+    against population by default, otherwise the first two swept keys."""
+    for key in (x, y):
+        if key is not None and key not in sweep.keys:
+            raise AnalysisError(
+                f"{sweep.path}: {key} is not a swept key; the sweep varies "
+                f"{', '.join(sweep.keys) or 'only the seed'}"
+            )
+    if x is not None and x == y:
+        raise AnalysisError(f"--x and --y are both {x}")
+    preferred = list(DEFAULT_AXES) if set(DEFAULT_AXES) <= set(sweep.keys) else []
+    free = iter(dict.fromkeys(k for k in preferred + sweep.keys if k not in (x, y)))
+    x = x if x is not None else next(free, None)
+    y = y if y is not None else next(free, None)
+    return x, y
+
+
+def facets(sweep, x, y):
+    """The sweep's points grouped by the swept keys other than x and y, then by (x, y) cell."""
+    others = [k for k in sweep.keys if k not in (x, y)]
+    groups = {}
+    for point in sweep.points:
+        fixed = tuple(point.parameters[k] for k in others)
+        cell = (point.parameters.get(x), point.parameters.get(y))
+        groups.setdefault(fixed, {}).setdefault(cell, []).append(point)
+    return [Facet(dict(zip(others, fixed)), cells) for fixed, cells in groups.items()]
+
+
+TABLE_COLUMNS = (
+    "index",
+    "path",
+    "repeat",
+    "seed",
+    "status",
+    "generations",
+    "final_best",
+    "evaluations",
+    "evaluations_to_threshold",
+    "wall_seconds",
+    "error",
+)
+
+
+def table(sweep):
+    """The sweep as a table, one row per point: (header, rows), the swept keys after the path."""
+    header = list(TABLE_COLUMNS[:2]) + sweep.keys + list(TABLE_COLUMNS[2:])
+    rows = []
+    for point in sweep.points:
+        values = {name: getattr(point, name) for name in TABLE_COLUMNS}
+        values["path"] = point.path.relative_to(sweep.path).as_posix()
+        values.update(point.parameters)
+        rows.append([values[name] for name in header])
+    return header, rows
+
+
+def write_csv(sweep, path):
+    """Writes table(sweep) as CSV; an empty field is a missing value."""
+    header, rows = table(sweep)
+    with open(path, "w", newline="") as out:
+        writer = csv.writer(out)
+        writer.writerow(header)
+        writer.writerows([["" if v is None else v for v in row] for row in rows])
+
+
+def median_and_range(values):
+    """(median, min, max) of the values that are not None, or NaNs if there are none."""
+    finite = np.array([v for v in values if v is not None], dtype=float)
+    if finite.size == 0:
+        return np.nan, np.nan, np.nan
+    return float(np.median(finite)), float(finite.min()), float(finite.max())

@@ -1,0 +1,70 @@
+"""Following a run while it is written: a table row or a redrawn plot per new generation."""
+
+import time
+
+import numpy as np
+
+from . import plot
+from .errors import AnalysisError
+from .load import RunLog
+
+COLUMNS = (("generation", 12), ("best", 8), ("best so far", 11), ("mean", 8), ("evaluations", 11),
+           ("wall s", 8))  # fmt: skip
+HEADER = "  ".join(f"{name:>{width}}" for name, width in COLUMNS)
+
+
+def watch(path, out=None, text=False, interval=1.0, timeout=None, dpi=plot.DPI, echo=print):
+    """Follows the run log at `path` until its status is no longer running.
+
+    With `text`, echoes one table row per new generation; otherwise redraws the run figure to
+    `out` at each new generation. Raises AnalysisError after `timeout` seconds (exit code 1) or
+    if the run failed (exit code 1).
+    """
+    started = time.monotonic()
+    with RunLog(path) as log:
+        run = log.read(population=not text)
+        echo(
+            f"following {path}: {run.status}, {run.generations} of at most "
+            f"{run.max_generations} generations logged"
+        )
+        if text:
+            echo(HEADER)
+        shown = 0
+        while True:
+            if run.generations > shown:
+                if text:
+                    for g in range(shown, run.generations):
+                        echo(_row(run, g))
+                else:
+                    plot.save(plot.run_figure(run), out, dpi)
+                    echo(f"generation {run.generations - 1}: wrote {out}")
+                shown = run.generations
+            if run.status != "running":
+                break
+            if timeout is not None and time.monotonic() - started > timeout:
+                raise AnalysisError(
+                    f"{path}: still running after {timeout:g} s (--timeout), "
+                    f"{run.generations} generations logged",
+                    exit_code=1,
+                )
+            time.sleep(interval)
+            status, generations = log.refresh()
+            if generations > shown or status != "running":
+                run = log.read(population=not text)
+    echo(f"{path}: {run.status} after {run.generations} generations")
+    if run.status == "failed":
+        raise AnalysisError(f"{path}: the run failed", exit_code=1)
+
+
+def _row(run, g):
+    """One table row: generation g of the run."""
+    best = run.generation["best_fitness"].values
+    values = (
+        str(g),
+        f"{best[g]:.4f}",
+        f"{np.nanmax(best[: g + 1]):.4f}",
+        f"{np.mean(run.generation['island_mean'].values[g]):.4f}",
+        str(int(run.generation["evaluations"].values[: g + 1].sum())),
+        f"{run.generation['wall_seconds'].values[: g + 1].sum():.1f}",
+    )
+    return "  ".join(f"{value:>{width}}" for value, (_, width) in zip(values, COLUMNS))

@@ -1,0 +1,27 @@
+# The Python analysis tests (analysis/tests), run by the system interpreter, which has Debian's
+# numpy, h5py, matplotlib, Pillow and pytest, against the evowalk binary built here.
+
+find_program(EVOWALK_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT EVOWALK_PYTHON)
+  message(FATAL_ERROR "The analysis tests need /usr/bin/python3: apt-get install python3")
+endif()
+
+execute_process(
+  COMMAND ${EVOWALK_PYTHON} -c "import h5py, numpy, matplotlib, PIL, pytest"
+  RESULT_VARIABLE evowalk_python_modules
+  ERROR_VARIABLE evowalk_python_error
+  OUTPUT_QUIET)
+if(NOT evowalk_python_modules EQUAL 0)
+  string(REGEX MATCH "No module named [^\n]+" evowalk_python_error "${evowalk_python_error}")
+  message(FATAL_ERROR
+    "${EVOWALK_PYTHON} lacks a module the analysis tests need (${evowalk_python_error}): "
+    "apt-get install python3-h5py python3-numpy python3-matplotlib python3-pil python3-pytest")
+endif()
+
+add_test(NAME analysis
+  COMMAND ${EVOWALK_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_SOURCE_DIR}/analysis/tests
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(analysis PROPERTIES
+  ENVIRONMENT "EVOWALK=$<TARGET_FILE:evowalk>"
+  LABELS python
+  TIMEOUT 300)
