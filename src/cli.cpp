@@ -210,11 +210,15 @@ int run_sweep_command(const Job& job, const RunArgs& args, const std::string& co
   const int not_run = s.points - s.complete - s.stopped - s.failed;
   std::fprintf(stderr,
                "evowalk: sweep %s: %d point(s) %s: %d complete, %d stopped, %d failed%s\n"
+               "evowalk: %.1f s for the sweep, %.1f s for its points one after another, on %d "
+               "rank(s) in groups of %d\n"
                "evowalk: manifest: %s/manifest.json (evowalk info %s)\n",
                s.dir.c_str(), s.points, options.only_point ? "run" : "in all", s.complete,
                s.stopped, s.failed,
                not_run > 0 ? cat(", ", not_run, " left for the next launch").c_str() : "",
-               s.dir.c_str(), s.dir.c_str());
+               s.wall_seconds, s.point_seconds, transport.size(),
+               options.only_point ? transport.size() : job.sweep.ranks_per_run, s.dir.c_str(),
+               s.dir.c_str());
   return s.failed > 0 ? 1 : 0;
 }
 

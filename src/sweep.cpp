@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -79,6 +80,10 @@ void write_manifest(const fs::path& dir, const Job& job, const std::vector<Sweep
   std::vector<PointState> states;
   for (const auto& point : points) states.push_back(point_state((dir / point.dir).string()));
   write_atomically(dir / "manifest.json", manifest_json(job, points, states));
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 std::string json_number(double v) { return std::isfinite(v) ? to_text(v) : "null"; }
@@ -163,6 +168,7 @@ StoredSweep read_sweep_dir(const std::string& dir) {
 }
 
 SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& world) {
+  const auto start = std::chrono::steady_clock::now();
   // Every point is read and checked before anything runs or is written.
   const std::vector<SweepPoint> points = sweep_points(job);
   const int n = static_cast<int>(points.size());
@@ -202,6 +208,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   int complete = 0;
   int stopped = 0;
   int failed = 0;
+  double point_seconds = 0;
   for (int k : mine) {
     // A stop that arrived between points leaves the remaining ones for the requeue.
     if (group->any(stop_requested())) break;
@@ -214,6 +221,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
     run.quiet = true;  // one line per point instead of one per generation
     run.command_line = options.command_line;
     std::string outcome;
+    const auto point_start = std::chrono::steady_clock::now();
     try {
       const RunSummary s = run_job(point.job, run, *group);
       const RunStatus status = s.already_complete ? RunStatus::kComplete : s.status;
@@ -235,6 +243,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
     }
     if (leader) {
       write_manifest(dir, job, points);
+      point_seconds += seconds_since(point_start);
       if (!options.quiet) {
         std::fprintf(stderr, "evowalk: point %d of %d (%s): %s\n", point.index, n,
                      point.dir.c_str(), outcome.c_str());
@@ -244,19 +253,23 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   }
 
   // Every group's counts, for the summary and the exit code.
-  std::vector<unsigned char> local(3 * sizeof(int));
-  const int counts[3] = {leader ? complete : 0, leader ? stopped : 0, leader ? failed : 0};
+  const double counts[4] = {leader ? static_cast<double>(complete) : 0,
+                            leader ? static_cast<double>(stopped) : 0,
+                            leader ? static_cast<double>(failed) : 0, leader ? point_seconds : 0};
+  std::vector<unsigned char> local(sizeof counts);
   std::memcpy(local.data(), counts, sizeof counts);
   const std::vector<unsigned char> all = world.allgather(local);
   for (std::size_t r = 0; r < all.size() / sizeof counts; ++r) {
-    int c[3];
+    double c[4];
     std::memcpy(c, all.data() + r * sizeof counts, sizeof counts);
-    summary.complete += c[0];
-    summary.stopped += c[1];
-    summary.failed += c[2];
+    summary.complete += static_cast<int>(c[0]);
+    summary.stopped += static_cast<int>(c[1]);
+    summary.failed += static_cast<int>(c[2]);
+    summary.point_seconds += c[3];
   }
   summary.points = options.only_point ? 1 : n;
   if (world.rank() == 0) write_manifest(dir, job, points);
+  summary.wall_seconds = seconds_since(start);
   return summary;
 }
 

@@ -34,6 +34,8 @@ struct SweepSummary {
   int complete = 0;
   int stopped = 0;
   int failed = 0;
+  double wall_seconds = 0;   // of the whole sweep, from the first check to the last point
+  double point_seconds = 0;  // the wall times of the points this call ran, summed
 };
 
 // Runs the points of a sweep job. The ranks are split into groups of sweep.ranks_per_run; each

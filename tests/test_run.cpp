@@ -163,6 +163,23 @@ TEST(Run, FitnessThresholdEndsTheRun) {
   EXPECT_EQ(log.at("population/fitness").dims[0], 1u);
 }
 
+TEST(Run, InfoSummarisesALogAndRefusesWhatIsNotOne) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("out")).code, 0);
+  const Outcome info = run_evowalk("info " + dir.path("out/tiny/run.h5"));
+  ASSERT_EQ(info.code, 0) << info.output;
+  EXPECT_CONTAINS(info.output, "status:       complete");
+  EXPECT_CONTAINS(info.output, "generations:  4");
+  EXPECT_CONTAINS(info.output, "islands:      1 x 8 walkers, 14 genes, seed 3");
+  const Outcome text = run_evowalk("info " + dir.file("x.h5", "not a log"));
+  EXPECT_EQ(text.code, 2);
+  EXPECT_CONTAINS(text.output, "x.h5");
+  const Outcome none = run_evowalk("info " + dir.path("out"));  // a directory, but no sweep
+  EXPECT_EQ(none.code, 2);
+  EXPECT_CONTAINS(none.output, "not a sweep directory");
+}
+
 TEST(Run, QuietSilencesTheProgressLines) {
   ScratchDir dir;
   const std::string job = dir.file("tiny.toml", kTinyJob);
@@ -486,6 +503,11 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
   EXPECT_LT(seconds, 30) << "mpirun hung after a rank died";
   const Outcome replay = run_evowalk("evaluate --from " + dir.path("m/isl/run.h5") + " --best");
   EXPECT_EQ(replay.code, 0) << replay.output;
+  // The log of the killed run says it was running: it never got to mark itself otherwise.
+  const Outcome info = run_evowalk("info " + dir.path("m/isl/run.h5"));
+  EXPECT_EQ(info.code, 0) << info.output;
+  EXPECT_CONTAINS(info.output, "status:       running");
+  EXPECT_CONTAINS(info.output, "islands:      2 x 8 walkers, 14 genes, seed 11");
   const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"),
                                       "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.5");
   EXPECT_EQ(resumed.code, 0) << resumed.output;

@@ -4,7 +4,7 @@
 #   weak scaling   R = 1 and 2 ranks, one island per rank, one thread each: efficiency is the
 #                  steps/s on 2 ranks over twice the steps/s on 1 (goal >= 0.9)
 #   hybrid         2 islands on 2 ranks x 1 thread and on 1 rank x 2 threads: wall-time ratio
-#                  (goal within 5%)
+#                  from the steps/s of each (goal within 5%)
 #   overhead       8 islands x 30 on 2 ranks, migrating every generation: migration + gather +
 #                  log write as a share of wall time (goal <= 1%), bytes gathered per generation
 #                  and the time per collective
@@ -18,9 +18,9 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 mpirun=(mpirun --oversubscribe --bind-to none)
 
 # The same work on every island: 30 walkers whose episodes all last the full 5 s (no progress
-# rule, a target no walker reaches), 6 generations, a threshold no run reaches. Real searches
+# rule, a target no walker reaches), 10 generations, a threshold no run reaches. Real searches
 # also wait for their slowest island (uneven episode lengths); the overhead line reports that.
-generations=6
+generations=10
 common=(--quiet --restart --set ga.population=30 --set sim.max_time=5 --set sim.progress_window=0
         --set fitness.target_distance=1000 --set run.generations=$generations
         --set run.fitness_threshold=2 --set islands.interval=1)
@@ -50,9 +50,10 @@ for r in $(seq 1 "$repeats"); do
 
   ranks=$(run hybrid_r2 2 1 2)
   threads=$(run hybrid_t2 1 2 2)
-  w1=$(field '.* evaluations, ([0-9.]+) s;.*' "$ranks")
-  w2=$(field '.* evaluations, ([0-9.]+) s;.*' "$threads")
-  hybrid+=("$(awk -v a="$w1" -v b="$w2" 'BEGIN {printf "%.3f", a / b}')")
+  # The same work both ways: the ratio of the rates is the inverse ratio of the wall times.
+  w1=$(field '.* ([0-9]+) steps/s.*' "$ranks")
+  w2=$(field '.* ([0-9]+) steps/s.*' "$threads")
+  hybrid+=("$(awk -v a="$w1" -v b="$w2" 'BEGIN {printf "%.3f", b / a}')")
 
   eight=$(run overhead8x30 2 1 8)
   share+=("$(field '.*migration \+ gather \+ write ([0-9.]+)% of wall time.*' "$eight")")
@@ -61,7 +62,7 @@ for r in $(seq 1 "$repeats"); do
   write+=("$(field '.*log write ([0-9.]+) ms.*' "$eight")")
   imbalance+=("$(field '.*waiting for other ranks ([0-9.]+) ms.*' "$eight")")
   gen+=("$(awk -v w="$(field '.* evaluations, ([0-9.]+) s;.*' "$eight")" -v g=$generations 'BEGIN {printf "%.1f", 1000 * w / g}')")
-  echo "repeat $r: weak ${weak[-1]} (steps/s $s1 vs $s2), hybrid ${hybrid[-1]} ($w1 s vs $w2 s)," \
+  echo "repeat $r: weak ${weak[-1]} (steps/s $s1 vs $s2), hybrid ${hybrid[-1]} (steps/s $w1 vs $w2)," \
        "8x30 overhead ${share[-1]}%" >&2
 done
 
