@@ -1,5 +1,7 @@
 #include "sweep.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -76,10 +78,16 @@ std::string set_text(const Job& job) {
   return text;
 }
 
+// Several processes (groups, job array tasks) rewrite the manifest; each reads every point's
+// state and writes under a lock, so the last writer has seen every point that finished before
+// it. Where the file system has no locks, best effort: the next rewrite corrects the manifest.
 void write_manifest(const fs::path& dir, const Job& job, const std::vector<SweepPoint>& points) {
+  const int lock = ::open((dir / "manifest.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock >= 0) ::flock(lock, LOCK_EX);
   std::vector<PointState> states;
   for (const auto& point : points) states.push_back(point_state((dir / point.dir).string()));
   write_atomically(dir / "manifest.json", manifest_json(job, points, states));
+  if (lock >= 0) ::close(lock);  // releases the lock
 }
 
 double seconds_since(std::chrono::steady_clock::time_point start) {

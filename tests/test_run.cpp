@@ -473,9 +473,10 @@ TEST(Mpi, KillNineOfAnyRankAtAnyMomentLosesNothing) {
       EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
     }
     if (std::filesystem::exists(dir.path("m/isl/run.h5"))) {
-      // The log opens (read like any log, with the writer gone) and replays its best walker.
-      const Outcome replay = run_evowalk("evaluate --from " + dir.path("m/isl/run.h5") + " --best");
-      EXPECT_EQ(replay.code, 0) << replay.output;
+      // The log opens, with the writer gone, at its last complete generation (maybe none yet).
+      const Outcome info = run_evowalk("info " + dir.path("m/isl/run.h5"));
+      EXPECT_EQ(info.code, 0) << info.output;
+      EXPECT_CONTAINS(info.output, "status:       running");
     }
   }
   EXPECT_GE(killed, 10);

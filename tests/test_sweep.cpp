@@ -193,7 +193,10 @@ TEST(SweepRun, PointLogsDoNotDependOnRanksOrGroups) {
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
   for (const auto& [ranks, per_run] :
        std::vector<std::pair<int, int>>{{1, 1}, {2, 1}, {2, 2}, {3, 1}, {3, 2}}) {
-    const std::string name = "r" + std::to_string(ranks) + "g" + std::to_string(per_run);
+    std::string name = "r";
+    name += std::to_string(ranks);
+    name += "g";
+    name += std::to_string(per_run);
     SCOPED_TRACE(name);
     std::string env = "OMP_NUM_THREADS=1 ";
     env += mpiexec(ranks);

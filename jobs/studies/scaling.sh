@@ -40,13 +40,14 @@ run() {
 field() { sed -nE "s|$1|\\1|p" <<<"$2" | head -1; }
 median() { printf '%s\n' "$@" | sort -g | awk '{v[NR]=$1} END {print (NR%2 ? v[(NR+1)/2] : (v[NR/2]+v[NR/2+1])/2)}'; }
 
-weak=() hybrid=() share=() bytes=() gather=() write=() imbalance=() gen=()
+rate1=() rate2=() rank2=() thread2=() weak=() hybrid=() share=() bytes=() gather=() write=() imbalance=() gen=()
 for r in $(seq 1 "$repeats"); do
   one=$(run weak1 1 1 1)
   two=$(run weak2 2 1 2)
   s1=$(field '.* ([0-9]+) steps/s.*' "$one")
   s2=$(field '.* ([0-9]+) steps/s.*' "$two")
   weak+=("$(awk -v a="$s1" -v b="$s2" 'BEGIN {printf "%.3f", b / (2 * a)}')")
+  rate1+=("$s1") rate2+=("$s2")
 
   ranks=$(run hybrid_r2 2 1 2)
   threads=$(run hybrid_t2 1 2 2)
@@ -54,6 +55,7 @@ for r in $(seq 1 "$repeats"); do
   w1=$(field '.* ([0-9]+) steps/s.*' "$ranks")
   w2=$(field '.* ([0-9]+) steps/s.*' "$threads")
   hybrid+=("$(awk -v a="$w1" -v b="$w2" 'BEGIN {printf "%.3f", b / a}')")
+  rank2+=("$w1") thread2+=("$w2")
 
   eight=$(run overhead8x30 2 1 8)
   share+=("$(field '.*migration \+ gather \+ write ([0-9.]+)% of wall time.*' "$eight")")
@@ -69,6 +71,13 @@ done
 echo "figure                                          median    (runs)"
 printf '%-47s %-9s (%s)\n' "weak scaling efficiency, 1 -> 2 ranks" "$(median "${weak[@]}")" "${weak[*]}"
 printf '%-47s %-9s (%s)\n' "hybrid wall time, 2 ranks x 1 / 1 rank x 2" "$(median "${hybrid[@]}")" "${hybrid[*]}"
+ratio() { awk -v a="$1" -v b="$2" "BEGIN {printf \"%.3f\", $3}"; }
+printf '%-47s %-9s (steps/s %s vs %s)\n' "weak scaling, ratio of the median rates" \
+  "$(ratio "$(median "${rate1[@]}")" "$(median "${rate2[@]}")" 'b / (2 * a)')" \
+  "$(median "${rate1[@]}")" "$(median "${rate2[@]}")"
+printf '%-47s %-9s (steps/s %s vs %s)\n' "hybrid, ratio of the median rates" \
+  "$(ratio "$(median "${rank2[@]}")" "$(median "${thread2[@]}")" 'b / a')" \
+  "$(median "${rank2[@]}")" "$(median "${thread2[@]}")"
 printf '%-47s %-9s (%s)\n' "8x30: migration + gather + write, % of wall" "$(median "${share[@]}")" "${share[*]}"
 printf '%-47s %-9s (%s)\n' "8x30: generation wall time, ms" "$(median "${gen[@]}")" "${gen[*]}"
 printf '%-47s %-9s (%s)\n' "8x30: gathered per generation per rank, kB" "$(median "${bytes[@]}")" "${bytes[*]}"

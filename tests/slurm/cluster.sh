@@ -3,8 +3,8 @@
 # and for trying the sbatch scripts by hand. Needs root and Debian's munge, slurmctld, slurmd and
 # slurm-client packages. See DEVELOPERS.md.
 #
-#   cluster.sh start [DIR]   start a cluster in DIR (default: a new temporary directory);
-#                            prints DIR on stdout once the node is idle
+#   cluster.sh start [DIR]   start a cluster in DIR (new or empty; default: a new temporary
+#                            directory); prints DIR on stdout once the node is idle
 #   cluster.sh env DIR       prints the export line that points Slurm's commands at DIR
 #   cluster.sh status DIR    shows the daemons and the node
 #   cluster.sh stop DIR      cancels every job, stops every daemon and job process it started;
@@ -16,7 +16,7 @@
 set -euo pipefail
 
 usage() {
-  sed -n '5,10s/^# \{0,1\}//p' "$0" >&2
+  sed -n '6,11s/^# \{0,1\}//p' "$0" >&2
   exit 2
 }
 
@@ -123,7 +123,12 @@ cluster_pids() {
     grep -lszxF "SLURM_CONF=$dir/slurm.conf" /proc/[0-9]*/environ |
       xargs -r grep -lsz '^SLURM_JOB_ID=' || true
   } | sed -n 's|^/proc/\([0-9]*\)/environ$|\1|p'
-  for pid in $(pgrep -x slurmstepd || true); do
+  local comm_file comm
+  for comm_file in /proc/[0-9]*/comm; do
+    { read -r comm <"$comm_file"; } 2>/dev/null || continue
+    [[ $comm == slurmstepd ]] || continue
+    pid=${comm_file#/proc/}
+    pid=${pid%/comm}
     cwd=$(readlink "/proc/$pid/cwd" 2>/dev/null) || continue
     if [[ $cwd == "$dir"/* ]]; then echo "$pid"; fi
   done
@@ -170,10 +175,11 @@ cmd_stop() {
 
   # Jobs first, while the controller can still cancel them; the step daemons then end their
   # processes and report back.
-  if alive "$ctld"; then
-    scancel --quiet --partition=test 2>/dev/null || true
+  # Bounded: a controller that died would have the clients retry for their whole timeout.
+  if alive "$ctld" && timeout 5 scontrol ping >/dev/null 2>&1; then
+    timeout 10 scancel --quiet --partition=test 2>/dev/null || true
     local deadline=$((SECONDS + 30))
-    while [[ -n $(squeue --noheader --format=%i 2>/dev/null || true) ]] &&
+    while [[ -n $(timeout 5 squeue --noheader --format=%i 2>/dev/null || true) ]] &&
       ((SECONDS < deadline)); do
       sleep 0.5
     done
@@ -220,7 +226,10 @@ cmd_start() {
   if [[ -z $dir ]]; then
     dir=$(mktemp -d "${TMPDIR:-/tmp}/evowalk-slurm.XXXXXX")
   else
-    [[ ! -e $dir/slurm.conf ]] || die "$dir: a cluster is already there; stop it first"
+    # stop removes the directory, so it must hold nothing but the cluster.
+    if [[ -e $dir ]] && [[ -n $(ls -A "$dir") ]]; then
+      die "$dir: not empty; give a new or empty directory"
+    fi
     mkdir -p "$dir"
   fi
   dir=$(cd "$dir" && pwd)
@@ -230,7 +239,8 @@ cmd_start() {
   ((${#dir} < 80)) || die "$dir: path too long for munge's socket; pass a shorter DIR"
 
   local host port cpus
-  host=$(hostname -s)
+  host=$(uname -n)
+  host=${host%%.*}
   port=$(pick_ports)
   cpus=${EVOWALK_SLURM_CPUS:-4}
   mkdir -p "$dir"/{state,spool,tmp,run,log}

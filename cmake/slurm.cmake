@@ -1,0 +1,31 @@
+# The Slurm tests (tests/slurm): jobs/slurm/*.sbatch on a real single-node Slurm that the tests
+# start and stop themselves. One CTest test for the whole file, because the cluster is started
+# once per pytest session. It skips, and CTest reports it skipped, where Slurm is not installed
+# or the tests do not run as root.
+#
+# Not registered in sanitizer builds: the tests exercise the batch scripts and Slurm, which an
+# instrumented evowalk would only slow down (and Open MPI's plugins trip LeakSanitizer).
+
+if(EVOWALK_SANITIZE)
+  return()
+endif()
+
+if(NOT DEFINED EVOWALK_PYTHON)
+  # Debian's interpreter: python3-h5py, python3-numpy and python3-pytest belong to it.
+  find_program(EVOWALK_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+endif()
+
+add_test(NAME slurm
+  COMMAND ${EVOWALK_PYTHON} -m pytest -p no:cacheprovider -v -rsxX
+          --basetemp=${CMAKE_BINARY_DIR}/slurm-tests
+          ${PROJECT_SOURCE_DIR}/tests/slurm
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(slurm PROPERTIES
+  ENVIRONMENT "EVOWALK=$<TARGET_FILE:evowalk>"
+  LABELS slurm
+  # Its jobs use every CPU and its waits have deadlines: nothing else should run beside it.
+  RUN_SERIAL TRUE
+  # About two minutes here; each wait in the tests has its own, shorter deadline.
+  TIMEOUT 900
+  # pytest's closing line when every test was skipped ("== 11 skipped in 0.4s ==").
+  SKIP_REGULAR_EXPRESSION "= [0-9]+ skipped in ")

@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# One evowalk run as a Slurm batch job that survives its time limit: Slurm warns the script two
+# minutes before the end, evowalk finishes its generation and stops, the script requeues the
+# job, and the requeued job resumes from the log. See jobs/slurm/README.md.
+#
+#   sbatch jobs/slurm/run.sbatch JOB.toml [--out DIR] [--set KEY=VALUE]... [other run options]
+#
+# Environment: EVOWALK (the binary), EVOWALK_LAUNCHER (srun, mpirun or none; default srun),
+# EVOWALK_LAUNCHER_ARGS (extra launcher options, split on spaces).
+#
+#SBATCH --job-name=evowalk
+#SBATCH --ntasks=1
+#SBATCH --cpus-per-task=2
+#SBATCH --time=02:00:00
+#SBATCH --signal=B:USR1@120
+#SBATCH --requeue
+#SBATCH --open-mode=append
+#SBATCH --output=%x-%j.out
+set -euo pipefail
+
+if (($# < 1)); then
+  echo "run.sbatch: usage: sbatch run.sbatch JOB.toml [evowalk run options]" >&2
+  exit 2
+fi
+
+# sbatch runs a copy of this script from Slurm's spool, so paths are relative to the submit
+# directory (the working directory), never to the script.
+find_evowalk() {
+  if [[ -n ${EVOWALK:-} ]]; then
+    echo "$EVOWALK"
+  elif command -v evowalk >/dev/null; then
+    command -v evowalk
+  else
+    echo "${SLURM_SUBMIT_DIR:-.}/build/release/evowalk"
+  fi
+}
+evowalk=$(find_evowalk)
+if [[ ! -x $evowalk ]]; then
+  echo "run.sbatch: no evowalk binary at '$evowalk': set EVOWALK, put evowalk on PATH," \
+    "or build it in \$SLURM_SUBMIT_DIR/build/release" >&2
+  exit 2
+fi
+
+# One OpenMP thread per CPU Slurm gave each task.
+export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
+# Cluster file systems (Lustre, NFS) often refuse flock; HDF5 then carries on without it.
+export HDF5_USE_FILE_LOCKING=BEST_EFFORT
+if [[ $(id -u) -eq 0 ]]; then
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+fi
+
+read -r -a launcher_args <<<"${EVOWALK_LAUNCHER_ARGS:-}"
+case ${EVOWALK_LAUNCHER:-srun} in
+  srun) launch=(srun --mpi=pmix --kill-on-bad-exit=1 "${launcher_args[@]}") ;;
+  # mpirun reads the task count and hosts from the allocation; OpenMP threads must not be
+  # pinned to the one core Open MPI would bind each rank to.
+  mpirun) launch=(mpirun --bind-to none "${launcher_args[@]}") ;;
+  none) launch=("${launcher_args[@]}") ;;
+  *)
+    echo "run.sbatch: EVOWALK_LAUNCHER='$EVOWALK_LAUNCHER': expected srun, mpirun or none" >&2
+    exit 2
+    ;;
+esac
+
+# The pre-timeout USR1 (B: sends it to this shell only) asks for a stop and a requeue; a TERM
+# (scancel, the time limit itself) asks for a stop only. Both go on to the launcher, which
+# passes them to every rank; evowalk then finishes its generation and exits 0.
+stop_requested=0
+cancelled=0
+launcher_pid=""
+trap 'stop_requested=1; [[ -z $launcher_pid ]] || kill -USR1 "$launcher_pid" 2>/dev/null || :' USR1
+trap 'cancelled=1; [[ -z $launcher_pid ]] || kill -TERM "$launcher_pid" 2>/dev/null || :' TERM
+
+echo "run.sbatch: job ${SLURM_JOB_ID:-?} restart ${SLURM_RESTART_COUNT:-0}" \
+  "on ${SLURMD_NODENAME:-$(uname -n)}:" \
+  "${launch[*]:+${launch[*]} }$evowalk run $*" >&2
+# In the background, because bash runs traps only between commands: a foreground launcher would
+# hold the signal back until it exited.
+"${launch[@]}" "$evowalk" run "$@" &
+launcher_pid=$!
+while :; do
+  status=0
+  wait "$launcher_pid" || status=$?
+  # A trapped signal ends wait early (status > 128) while the launcher is still running.
+  kill -0 "$launcher_pid" 2>/dev/null || break
+done
+
+if ((stop_requested && !cancelled)); then
+  echo "run.sbatch: stopped on request (launcher exit $status); requeueing job $SLURM_JOB_ID" >&2
+  scontrol requeue "$SLURM_JOB_ID"
+  exit 0
+fi
+exit "$status"

@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# A sweep as a Slurm job array: array task K runs sweep point K (evowalk run --only-point K),
+# with the same stop, requeue and resume as run.sbatch, per task. See jobs/slurm/README.md.
+#
+#   n=$(evowalk check JOB.toml --count-points [--set ...])
+#   sbatch --array=0-$((n - 1))%4 jobs/slurm/sweep-array.sbatch JOB.toml [--out DIR] [--set ...]
+#
+# The array range has no default here: it depends on the sweep, so it is given at submission,
+# with %4 (or another throttle) to bound how many points run at once.
+#
+# Environment: EVOWALK (the binary), EVOWALK_LAUNCHER (srun, mpirun or none; default srun),
+# EVOWALK_LAUNCHER_ARGS (extra launcher options, split on spaces).
+#
+#SBATCH --job-name=evowalk-sweep
+#SBATCH --ntasks=1
+#SBATCH --cpus-per-task=2
+#SBATCH --time=02:00:00
+#SBATCH --signal=B:USR1@120
+#SBATCH --requeue
+#SBATCH --open-mode=append
+#SBATCH --output=%x-%A_%a.out
+set -euo pipefail
+
+if (($# < 1)); then
+  echo "sweep-array.sbatch: usage: sbatch --array=0-N%4 sweep-array.sbatch JOB.toml" \
+    "[evowalk run options], with N one less than evowalk check JOB.toml --count-points" >&2
+  exit 2
+fi
+if [[ -z ${SLURM_ARRAY_TASK_ID:-} ]]; then
+  echo "sweep-array.sbatch: not an array task: submit with --array=0-N%4, where N is one less" \
+    "than the number of points (evowalk check JOB.toml --count-points)" >&2
+  exit 2
+fi
+
+# sbatch runs a copy of this script from Slurm's spool, so paths are relative to the submit
+# directory (the working directory), never to the script.
+find_evowalk() {
+  if [[ -n ${EVOWALK:-} ]]; then
+    echo "$EVOWALK"
+  elif command -v evowalk >/dev/null; then
+    command -v evowalk
+  else
+    echo "${SLURM_SUBMIT_DIR:-.}/build/release/evowalk"
+  fi
+}
+evowalk=$(find_evowalk)
+if [[ ! -x $evowalk ]]; then
+  echo "sweep-array.sbatch: no evowalk binary at '$evowalk': set EVOWALK," \
+    "put evowalk on PATH, or build it in \$SLURM_SUBMIT_DIR/build/release" >&2
+  exit 2
+fi
+
+# One OpenMP thread per CPU Slurm gave each task.
+export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
+# Cluster file systems (Lustre, NFS) often refuse flock; HDF5 then carries on without it.
+export HDF5_USE_FILE_LOCKING=BEST_EFFORT
+if [[ $(id -u) -eq 0 ]]; then
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+fi
+
+read -r -a launcher_args <<<"${EVOWALK_LAUNCHER_ARGS:-}"
+case ${EVOWALK_LAUNCHER:-srun} in
+  srun) launch=(srun --mpi=pmix --kill-on-bad-exit=1 "${launcher_args[@]}") ;;
+  # mpirun reads the task count and hosts from the allocation; OpenMP threads must not be
+  # pinned to the one core Open MPI would bind each rank to.
+  mpirun) launch=(mpirun --bind-to none "${launcher_args[@]}") ;;
+  none) launch=("${launcher_args[@]}") ;;
+  *)
+    echo "sweep-array.sbatch: EVOWALK_LAUNCHER='$EVOWALK_LAUNCHER':" \
+      "expected srun, mpirun or none" >&2
+    exit 2
+    ;;
+esac
+
+# The pre-timeout USR1 (B: sends it to this shell only) asks for a stop and a requeue; a TERM
+# (scancel, the time limit itself) asks for a stop only. Both go on to the launcher, which
+# passes them to every rank; evowalk then finishes its generation and exits 0.
+stop_requested=0
+cancelled=0
+launcher_pid=""
+trap 'stop_requested=1; [[ -z $launcher_pid ]] || kill -USR1 "$launcher_pid" 2>/dev/null || :' USR1
+trap 'cancelled=1; [[ -z $launcher_pid ]] || kill -TERM "$launcher_pid" 2>/dev/null || :' TERM
+
+echo "sweep-array.sbatch: point $SLURM_ARRAY_TASK_ID, job ${SLURM_JOB_ID:-?}" \
+  "restart ${SLURM_RESTART_COUNT:-0} on ${SLURMD_NODENAME:-$(uname -n)}:" \
+  "${launch[*]:+${launch[*]} }$evowalk run --only-point $SLURM_ARRAY_TASK_ID $*" >&2
+# In the background, because bash runs traps only between commands: a foreground launcher would
+# hold the signal back until it exited.
+"${launch[@]}" "$evowalk" run --only-point "$SLURM_ARRAY_TASK_ID" "$@" &
+launcher_pid=$!
+while :; do
+  status=0
+  wait "$launcher_pid" || status=$?
+  # A trapped signal ends wait early (status > 128) while the launcher is still running.
+  kill -0 "$launcher_pid" 2>/dev/null || break
+done
+
+if ((stop_requested && !cancelled)); then
+  echo "sweep-array.sbatch: stopped on request (launcher exit $status); requeueing job" \
+    "$SLURM_JOB_ID (${SLURM_ARRAY_JOB_ID}_$SLURM_ARRAY_TASK_ID)" >&2
+  scontrol requeue "$SLURM_JOB_ID"
+  exit 0
+fi
+exit "$status"

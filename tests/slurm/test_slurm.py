@@ -1,0 +1,235 @@
+"""jobs/slurm/*.sbatch on a real single-node Slurm: runs with srun and with mpirun, the USR1
+stop with requeue and resume, cancellation, bad submissions, and a sweep as a job array.
+
+Every finished log is compared, bit for bit, with an uninterrupted run of the same job made
+outside Slurm: the same job gives the same log whatever the ranks, threads and interruptions.
+"""
+
+import json
+import re
+
+import h5py
+import pytest
+from slurm_support import (QUICKSTART, RUN_SBATCH, SWEEP_SBATCH, TINY_SWEEP, assert_same_run,
+                           poll, read_status, run_evowalk, settings)
+
+# Six generations of two islands of eight, 5 s episodes: about a second of work. The threshold is
+# above the highest fitness (1), so the run goes through every generation.
+SMALL = {
+    "run.generations": 6,
+    "ga.population": 8,
+    "ga.elitism": 1,
+    "sim.max_time": 5,
+    "run.fitness_threshold": 2,
+    "islands.count": 2,
+}
+# Long enough (several seconds) to be signalled after its first generation and still be running.
+LONG = {**SMALL, "run.generations": 14, "ga.population": 12}
+# The point directories of jobs/tiny_sweep.toml, in the order of their indices.
+SWEEP_POINTS = [f"mutation_rate={rate},population={population},repeat={repeat}"
+                for rate in ("0.05", "0.2") for population in (6, 8) for repeat in (0, 1)]
+# The tiny sweep's points, made long enough to be signalled, as LONG is.
+SWEEP_LONG = {"run.generations": 14}
+NOT_YET = "sweeps not in this binary yet"
+
+
+@pytest.fixture(scope="session")
+def reference(evowalk, tmp_path_factory):
+    """reference(job, values, *extra) -> run.h5 of the job run once, uninterrupted, outside
+    Slurm (cached for the session)."""
+    made = {}
+
+    def make(job, values, *extra):
+        key = (str(job), tuple(sorted(values.items())), extra)
+        if key not in made:
+            out = tmp_path_factory.mktemp("reference")
+            done = run_evowalk(evowalk, "run", job, "--out", out, "--quiet", *settings(values),
+                               *extra)
+            assert done.returncode == 0, done.stderr
+            made[key] = next(out.rglob("run.h5"))
+        return made[key]
+
+    return make
+
+
+def outcome(record):
+    """A finished job's state, exit code (code:signal) and number of requeues."""
+    return record.get("JobState"), record.get("ExitCode"), record.get("Restarts")
+
+
+def provenance(path):
+    with h5py.File(path, "r", libver="latest", swmr=True) as f:
+        return json.loads(f["provenance"][()])
+
+
+def generations_printed(text, total):
+    """The generation numbers of the progress lines ("gen 3/14 ..."), in order."""
+    return [int(g) for g in re.findall(rf"^gen (\d+)/{total}\b", text, re.MULTILINE)]
+
+
+def wait_for_generation(cluster, job_id, log, generation, output):
+    """Waits until the running job has logged `generation` generations; fails at once if the job
+    ends first."""
+
+    def logged():
+        if read_status(log)[1] >= generation:
+            return True
+        records = cluster.jobs(job_id)
+        if records and records[0].get("JobState") not in {"PENDING", "RUNNING", "CONFIGURING"}:
+            pytest.fail(f"job {job_id} ended before generation {generation}:\n"
+                        + cluster.describe(job_id, output))
+        return False
+
+    poll(logged, 90, f"{log} to log {generation} generation(s)",
+         describe=lambda: cluster.describe(job_id, output))
+
+
+def sweeps_supported(evowalk, request):
+    """The number of points of the tiny sweep, or None (and an expected failure) when this binary
+    has no sweeps yet."""
+    counted = run_evowalk(evowalk, "check", TINY_SWEEP, "--count-points")
+    if counted.returncode != 0:
+        request.node.add_marker(pytest.mark.xfail(reason=NOT_YET, strict=False))
+        return None
+    return int(counted.stdout.strip())
+
+
+def wall_seconds(path):
+    with h5py.File(path, "r", libver="latest", swmr=True) as f:
+        return f["generation/wall_seconds"][()]
+
+
+def stop_requeue_resume(cluster, job_id, target, log, total, output):
+    """Signals the running job as #SBATCH --signal=B:USR1@120 does (USR1 to the batch shell
+    only), then follows it through its requeue to the end. Returns the generation it stopped at.
+    """
+    wait_for_generation(cluster, job_id, log, 1, output)
+    cluster.command("scancel", "--batch", "--signal=USR1", target)
+
+    def requeued():
+        state, _, restarts = outcome((cluster.jobs(job_id) or [{}])[0])
+        return (state, restarts) == ("PENDING", "1")
+
+    poll(requeued, 60, f"job {job_id} to be requeued",
+         describe=lambda: cluster.describe(job_id, output))
+    # While it waits to start again, its log is stopped part way.
+    status, stopped_at = read_status(log)
+    assert status == "stopped" and 1 <= stopped_at < total, (status, stopped_at)
+    before = wall_seconds(log)[:stopped_at]
+
+    [record] = cluster.wait_finished(job_id, 180, output)
+    why = cluster.describe(job_id, output)
+    assert outcome(record) == ("COMPLETED", "0:0", "1"), why
+    assert read_status(log) == ("complete", total), why
+    # The generations logged before the stop were kept, not run again: their timings, which no
+    # rerun could reproduce, are still those of the first start.
+    assert wall_seconds(log)[:stopped_at].tobytes() == before.tobytes(), why
+    return stopped_at
+
+
+@pytest.mark.parametrize("launcher, cpus", [("srun", 2), ("mpirun", 1)])
+def test_run_sbatch_completes_a_two_rank_run(cluster, reference, tmp_path, launcher, cpus):
+    out, output = tmp_path / "out", tmp_path / "job.out"
+    job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, "--quiet", *settings(SMALL)],
+                         ["--ntasks=2", f"--cpus-per-task={cpus}", f"--output={output}"],
+                         EVOWALK_LAUNCHER=launcher)
+    [record] = cluster.wait_finished(job, 120, output)
+    why = cluster.describe(job, output)
+    assert outcome(record) == ("COMPLETED", "0:0", "0"), why
+    log = out / "quickstart" / "run.h5"
+    assert read_status(log) == ("complete", SMALL["run.generations"]), why
+    # Two MPI ranks, and one OpenMP thread per CPU of --cpus-per-task.
+    assert (provenance(log)["ranks"], provenance(log)["threads"]) == (2, cpus), why
+    assert_same_run(reference(QUICKSTART, SMALL), log)
+
+
+@pytest.mark.parametrize("launcher", ["srun", "mpirun"])
+def test_usr1_stops_requeues_and_resumes(cluster, reference, tmp_path, launcher):
+    out, output = tmp_path / "out", tmp_path / "job.out"
+    log = out / "quickstart" / "run.h5"
+    total = LONG["run.generations"]
+    job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(LONG)],
+                         ["--ntasks=2", "--cpus-per-task=1", f"--output={output}"],
+                         EVOWALK_LAUNCHER=launcher)
+    stopped_at = stop_requeue_resume(cluster, job, job, log, total, output)
+    text = output.read_text()
+    why = cluster.describe(job, output)
+    # One output file over both starts (--open-mode=append), each generation printed once.
+    assert f"resuming {log} after generation {stopped_at}" in text, why
+    assert generations_printed(text, total) == list(range(1, total + 1)), why
+    assert_same_run(reference(QUICKSTART, LONG), log)
+
+
+def test_scancel_stops_the_run_and_does_not_requeue(cluster, tmp_path):
+    out, output = tmp_path / "out", tmp_path / "job.out"
+    log = out / "quickstart" / "run.h5"
+    job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(LONG)],
+                         ["--ntasks=2", "--cpus-per-task=1", f"--output={output}"])
+    wait_for_generation(cluster, job, log, 1, output)
+    cluster.command("scancel", job)
+    [record] = cluster.wait_finished(job, 60, output)
+    why = cluster.describe(job, output)
+    state, _, restarts = outcome(record)
+    assert (state, restarts) == ("CANCELLED", "0"), why
+    # SIGTERM reached evowalk, which logged its generation and marked the run resumable.
+    status, generations = read_status(log)
+    assert status == "stopped" and 1 <= generations < LONG["run.generations"], why
+
+
+BAD_SUBMISSIONS = {
+    "bad job key": (RUN_SBATCH, ["--set", "ga.population=-1"], {}, [], "ga.population"),
+    "no binary": (RUN_SBATCH, [], {"EVOWALK": "/nonexistent/evowalk"}, [], "no evowalk binary"),
+    "unknown launcher": (RUN_SBATCH, [], {"EVOWALK_LAUNCHER": "pbsdsh"}, [],
+                         "expected srun, mpirun or none"),
+    "sweep without --array": (SWEEP_SBATCH, [], {}, [], "not an array task"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_SUBMISSIONS))
+def test_bad_submission_fails_with_its_reason(cluster, tmp_path, case):
+    script, extra, env, options, message = BAD_SUBMISSIONS[case]
+    output = tmp_path / "job.out"
+    job = cluster.sbatch(script, [QUICKSTART, "--out", tmp_path / "out", *extra],
+                         [*options, f"--output={output}"], **env)
+    [record] = cluster.wait_finished(job, 60, output)
+    why = cluster.describe(job, output)
+    assert outcome(record) == ("FAILED", "2:0", "0"), why
+    assert message in output.read_text(), why
+
+
+def test_sweep_array_runs_every_point(cluster, evowalk, reference, tmp_path, request):
+    points = sweeps_supported(evowalk, request)
+    if points is not None:
+        assert points == len(SWEEP_POINTS)
+    count = points or len(SWEEP_POINTS)
+    out = tmp_path / "out"
+    # As documented: one array task per point, at most four at once.
+    job = cluster.sbatch(SWEEP_SBATCH, [TINY_SWEEP, "--out", out, "--quiet"],
+                         [f"--array=0-{count - 1}%4", "--ntasks=1", "--cpus-per-task=1",
+                          f"--output={tmp_path}/sweep-%A_%a.out"])
+    records = cluster.wait_finished(job, 180)
+    why = cluster.describe(job, *sorted(tmp_path.glob("sweep-*.out")))
+    assert sorted(int(r["ArrayTaskId"]) for r in records) == list(range(count)), why
+    assert all(outcome(r) == ("COMPLETED", "0:0", "0") for r in records), why
+    sweep = out / "tiny_sweep"
+    for point in SWEEP_POINTS:
+        assert read_status(sweep / point / "run.h5") == ("complete", 3), f"{point}\n{why}"
+    # The tasks share the manifest; the last one to finish must leave every point complete.
+    manifest = json.loads((sweep / "manifest.json").read_text())
+    listed = {p["path"]: p["status"] for p in manifest["points"]}
+    assert listed == dict.fromkeys(SWEEP_POINTS, "complete"), manifest
+    # Point 0 as an array task holds the same bits as point 0 run by itself outside Slurm.
+    assert_same_run(reference(TINY_SWEEP, {}, "--only-point", "0"),
+                    sweep / SWEEP_POINTS[0] / "run.h5")
+
+
+def test_sweep_array_task_requeues_and_resumes(cluster, evowalk, reference, tmp_path, request):
+    sweeps_supported(evowalk, request)
+    out = tmp_path / "out"
+    log = out / "tiny_sweep" / SWEEP_POINTS[0] / "run.h5"
+    job = cluster.sbatch(SWEEP_SBATCH, [TINY_SWEEP, "--out", out, *settings(SWEEP_LONG)],
+                         ["--array=0", "--ntasks=2", "--cpus-per-task=1",
+                          f"--output={tmp_path}/sweep-%A_%a.out"])
+    output = tmp_path / f"sweep-{job}_0.out"
+    stop_requeue_resume(cluster, job, f"{job}_0", log, SWEEP_LONG["run.generations"], output)
+    assert_same_run(reference(TINY_SWEEP, SWEEP_LONG, "--only-point", "0"), log)
