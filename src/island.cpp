@@ -309,26 +309,4 @@ std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
   return records;
 }
 
-std::vector<int> islands_of_rank(int rank, int ranks, int count) {
-  EVOWALK_CHECK(1 <= ranks && ranks <= count);
-  EVOWALK_CHECK(0 <= rank && rank < ranks);
-  const int base = count / ranks;
-  const int extra = count % ranks;
-  const int first = rank * base + std::min(rank, extra);
-  const int size = base + (rank < extra ? 1 : 0);
-  std::vector<int> owned(at(size));
-  std::iota(owned.begin(), owned.end(), first);
-  return owned;
-}
-
-int rank_of_island(int island, int ranks, int count) {
-  EVOWALK_CHECK(1 <= ranks && ranks <= count);
-  EVOWALK_CHECK(0 <= island && island < count);
-  const int base = count / ranks;
-  const int extra = count % ranks;
-  // The first `extra` ranks own base + 1 islands each, the rest base.
-  const int big = extra * (base + 1);
-  return island < big ? island / (base + 1) : extra + (island - big) / base;
-}
-
 }  // namespace evowalk

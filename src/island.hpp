@@ -89,11 +89,4 @@ std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
                                      const IslandConfig& config, int protect, std::uint64_t seed,
                                      std::int64_t generation);
 
-// The islands rank `rank` of `ranks` owns, ascending: contiguous blocks in rank order whose sizes
-// differ by at most one, the larger blocks first; requires 1 <= ranks <= count.
-std::vector<int> islands_of_rank(int rank, int ranks, int count);
-
-// The rank that owns `island` under islands_of_rank.
-int rank_of_island(int island, int ranks, int count);
-
 }  // namespace evowalk

@@ -91,23 +91,27 @@ std::string clock_text(double seconds) {
   return buf;
 }
 
-// Sends this rank's islands' results to every rank and receives theirs: afterwards every rank
-// holds the results of every island. Islands are owned in contiguous blocks in rank order, so
-// the concatenation is in island order.
-// Returns the bytes received.
-std::int64_t share_results(Transport& transport, const std::vector<int>& own,
+// Sends the results this rank evaluated to every rank and receives theirs: afterwards every
+// rank holds every result. Rank r evaluated entries r, r + R, r + 2R, ... of `evaluated` (the
+// same list on every rank), in that order; `mine` holds them. Returns the bytes received.
+std::int64_t share_results(Transport& transport, const std::vector<std::pair<int, int>>& evaluated,
+                           const std::vector<EvalResult>& mine,
                            std::vector<std::vector<EvalResult>>& results) {
   static_assert(std::is_trivially_copyable_v<EvalResult>);
-  const std::size_t n = results.front().size();
-  std::vector<unsigned char> local(own.size() * n * sizeof(EvalResult));
-  for (std::size_t k = 0; k < own.size(); ++k) {
-    std::memcpy(local.data() + k * n * sizeof(EvalResult),
-                results[static_cast<std::size_t>(own[k])].data(), n * sizeof(EvalResult));
-  }
+  std::vector<unsigned char> local(mine.size() * sizeof(EvalResult));
+  std::memcpy(local.data(), mine.data(), local.size());
   const std::vector<unsigned char> all = transport.allgather(local);
-  EVOWALK_CHECK(all.size() == results.size() * n * sizeof(EvalResult));
-  for (std::size_t i = 0; i < results.size(); ++i) {
-    std::memcpy(results[i].data(), all.data() + i * n * sizeof(EvalResult), n * sizeof(EvalResult));
+  EVOWALK_CHECK(all.size() == evaluated.size() * sizeof(EvalResult));
+  // The contributions arrive in rank order: rank r's j-th result is entry r + j R.
+  const auto ranks = static_cast<std::size_t>(transport.size());
+  std::size_t offset = 0;
+  for (std::size_t r = 0; r < ranks; ++r) {
+    for (std::size_t k = r; k < evaluated.size(); k += ranks) {
+      const auto [i, p] = evaluated[k];
+      std::memcpy(&results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)],
+                  all.data() + offset, sizeof(EvalResult));
+      offset += sizeof(EvalResult);
+    }
   }
   return static_cast<std::int64_t>(all.size() - local.size());
 }
@@ -156,6 +160,8 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       summary.status = RunStatus::kComplete;
       summary.already_complete = true;
       summary.generations = info.generations;
+      summary.best_fitness = info.best_fitness;
+      summary.evaluations = info.evaluations;
       return summary;
     }
     if (!options.restart) resume_from = info.generations;
@@ -246,9 +252,11 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     return now;
   };
   summary.status = RunStatus::kComplete;
-  // Every rank breeds every island (cheap, and the same bits everywhere) but evaluates only its
-  // own; the evaluation results are all that travels between ranks.
-  const std::vector<int> own = islands_of_rank(rank, transport.size(), islands);
+  // Every rank breeds every island (cheap, and the same bits everywhere) and evaluates every
+  // R-th of the generation's evaluations, taken across all islands: the islands' different
+  // costs are shared out instead of one rank waiting for the island of another. The evaluation
+  // results are all that travels between ranks.
+  const auto ranks = static_cast<std::size_t>(transport.size());
 
   try {
     for (int g = first; g < job.run.generations; ++g) {
@@ -260,17 +268,17 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       std::vector<Genome> batch;
       for (int i = 0; i < islands; ++i) {
         const auto& pop = pops[static_cast<std::size_t>(i)];
-        const bool mine = std::find(own.begin(), own.end(), i) != own.end();
         for (int p = 0; p < n; ++p) {
           const auto up = static_cast<std::size_t>(p);
           if (g > 0 && !job.ga.reevaluate_elites && pop.origin[up] == Origin::kElite) {
             results[static_cast<std::size_t>(i)][up] =
                 previous[static_cast<std::size_t>(i)][static_cast<std::size_t>(pop.parents[up][0])];
           } else {
+            if (evaluated_anywhere.size() % ranks == static_cast<std::size_t>(rank)) {
+              todo.emplace_back(i, p);
+              batch.push_back(pop.genome(p));
+            }
             evaluated_anywhere.emplace_back(i, p);
-            if (!mine) continue;
-            todo.emplace_back(i, p);
-            batch.push_back(pop.genome(p));
           }
         }
       }
@@ -283,12 +291,12 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
         results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)] = evaluated[k];
       }
       if (transport.size() > 1) {
-        // The barrier separates waiting for the slowest rank (uneven episode lengths) from the
+        // The barrier separates waiting for the slowest rank (episodes of uneven cost) from the
         // cost of the gather itself.
         const auto wait_start = Clock::now();
         transport.barrier();
         const auto gather_start = lap(t.waiting, wait_start);
-        t.gathered_bytes += share_results(transport, own, results);
+        t.gathered_bytes += share_results(transport, evaluated_anywhere, evaluated, results);
         t.collectives += 3;  // the barrier, the counts, the results
         lap(t.gather, gather_start);
       }

@@ -697,49 +697,5 @@ TEST(Migrate, InvalidArgumentsAbort) {
   EXPECT_EQ(records.size(), 12u);
 }
 
-// Ranks own contiguous blocks in rank order, sizes within one, larger first, covering every
-// island once; rank_of_island inverts islands_of_rank.
-TEST(IslandsOfRank, PartitionForEveryRankCount) {
-  for (int count = 1; count <= 9; ++count) {
-    for (int ranks = 1; ranks <= count; ++ranks) {
-      SCOPED_TRACE(std::to_string(ranks) + " ranks, " + std::to_string(count) + " islands");
-      std::vector<int> all;
-      std::vector<std::size_t> sizes;
-      for (int r = 0; r < ranks; ++r) {
-        const std::vector<int> owned = islands_of_rank(r, ranks, count);
-        EXPECT_FALSE(owned.empty());
-        sizes.push_back(owned.size());
-        for (int i : owned) {
-          EXPECT_EQ(rank_of_island(i, ranks, count), r) << "island " << i;
-          all.push_back(i);
-        }
-      }
-      std::vector<int> expected(at(count));
-      for (int i = 0; i < count; ++i) expected[at(i)] = i;
-      EXPECT_EQ(all, expected);
-      EXPECT_TRUE(std::is_sorted(sizes.rbegin(), sizes.rend()));
-      EXPECT_LE(sizes.front() - sizes.back(), 1u);
-      const auto base = at(count / ranks);
-      EXPECT_EQ(islands_of_rank(ranks - 1, ranks, count).size(), base);
-      EXPECT_EQ(islands_of_rank(0, ranks, count).size(), base + (count % ranks != 0 ? 1 : 0));
-    }
-  }
-  EXPECT_EQ(islands_of_rank(0, 2, 5), (std::vector<int>{0, 1, 2}));
-  EXPECT_EQ(islands_of_rank(1, 2, 5), (std::vector<int>{3, 4}));
-  EXPECT_EQ(islands_of_rank(3, 4, 9), (std::vector<int>{7, 8}));
-  EXPECT_EQ(islands_of_rank(0, 4, 9), (std::vector<int>{0, 1, 2}));
-  EXPECT_EQ(rank_of_island(3, 4, 9), 1);
-}
-
-// More ranks than islands, or a rank or island out of range, abort.
-TEST(IslandsOfRank, InvalidArgumentsAbort) {
-  GTEST_FLAG_SET(death_test_style, "threadsafe");
-  EXPECT_DEATH(islands_of_rank(0, 5, 4), "internal check failed");
-  EXPECT_DEATH(islands_of_rank(0, 0, 4), "internal check failed");
-  EXPECT_DEATH(islands_of_rank(2, 2, 4), "internal check failed");
-  EXPECT_DEATH(rank_of_island(4, 2, 4), "internal check failed");
-  EXPECT_DEATH(rank_of_island(0, 5, 4), "internal check failed");
-}
-
 }  // namespace
 }  // namespace evowalk
