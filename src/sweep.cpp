@@ -12,7 +12,6 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
-#include <numeric>
 #include <sstream>
 
 #include "error.hpp"
@@ -52,11 +51,10 @@ double estimated_cost(const Job& job) {
          job.eval.sim.max_time;
 }
 
-// Which group runs which points: longest first, each to the group with the least work so far
-// (the lowest-numbered on ties). The same on every launch, whatever finished before.
-std::vector<std::vector<int>> assign_points(const std::vector<SweepPoint>& points, int groups) {
-  std::vector<int> order(points.size());
-  std::iota(order.begin(), order.end(), 0);
+// Which group runs which of the points `todo`: longest first, each to the group with the least
+// work so far (the lowest-numbered on ties). A point's log does not depend on its group.
+std::vector<std::vector<int>> assign_points(const std::vector<SweepPoint>& points,
+                                            std::vector<int> order, int groups) {
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
     return estimated_cost(points[static_cast<std::size_t>(a)].job) >
            estimated_cost(points[static_cast<std::size_t>(b)].job);
@@ -209,9 +207,21 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   const int groups = (world.size() + group_size - 1) / group_size;
   const std::unique_ptr<Transport> group = world.split(color);
   const bool leader = group->rank() == 0;
+  // The points still to run, as every rank reads them from disk after the barrier: a relaunch
+  // shares out only what is left, instead of the whole grid's assignment with holes in it.
+  std::vector<int> todo;
+  for (const auto& point : points) {
+    if (options.restart || point_state((dir / point.dir).string()).status != "complete") {
+      todo.push_back(point.index);
+    }
+  }
+  const int skipped = options.only_point ? 0 : n - static_cast<int>(todo.size());
+  if (world.rank() == 0 && skipped > 0 && !options.quiet) {
+    std::fprintf(stderr, "evowalk: %d point(s) complete already, skipped\n", skipped);
+  }
   const std::vector<int> mine =
       options.only_point ? std::vector<int>{*options.only_point}
-                         : assign_points(points, groups)[static_cast<std::size_t>(color)];
+                         : assign_points(points, todo, groups)[static_cast<std::size_t>(color)];
 
   int complete = 0;
   int stopped = 0;
@@ -275,6 +285,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
     summary.failed += static_cast<int>(c[2]);
     summary.point_seconds += c[3];
   }
+  summary.complete += skipped;
   summary.points = options.only_point ? 1 : n;
   if (world.rank() == 0) write_manifest(dir, job, points);
   summary.wall_seconds = seconds_since(start);

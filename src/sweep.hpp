@@ -39,9 +39,9 @@ struct SweepSummary {
 };
 
 // Runs the points of a sweep job. The ranks are split into groups of sweep.ranks_per_run; each
-// group runs its share of the points one after another (longest first, by the estimated cost
-// of each point, the same assignment on every launch). A point's log depends only on the point.
-// Complete points are skipped, interrupted ones resumed; a point that fails is marked failed
+// group runs its share of the points not yet complete one after another (longest first, by the
+// estimated cost of each point). A point's log depends only on the point, never on its group.
+// Interrupted points are resumed; a point that fails is marked failed
 // with its error and the others go on. OUT/<name>/ holds the job as given (job.toml, set.txt),
 // manifest.json, and one directory per point.
 SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& world);
