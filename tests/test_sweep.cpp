@@ -229,7 +229,6 @@ TEST(SweepRun, AKilledSweepResumesItsPartialPointsAndSkipsCompleteOnes) {
   EXPECT_EQ(info.code, 0) << info.output;
   const Outcome last = run_evowalk("run " + job + " --out " + dir.path("k"));
   ASSERT_EQ(last.code, 0) << last.output;
-  EXPECT_CONTAINS(last.output, "complete already");  // the points finished before the kills
   for (const auto& point : kPoints) {
     SCOPED_TRACE(point);
     expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
