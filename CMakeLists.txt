@@ -28,6 +28,8 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(fmt 9 REQUIRED)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
 execute_process(COMMAND git rev-parse --short=12 HEAD
@@ -67,7 +69,8 @@ target_compile_definitions(evowalk_core PUBLIC
 # Bullet's headers are part of walker.hpp; the double-precision define must reach every user.
 target_link_libraries(evowalk_core
   PUBLIC PkgConfig::BULLET Eigen3::Eigen OpenMP::OpenMP_CXX
-  PRIVATE MPI::MPI_CXX tomlplusplus::tomlplusplus hdf5::hdf5 CLI11::CLI11)
+  PRIVATE MPI::MPI_CXX tomlplusplus::tomlplusplus hdf5::hdf5 CLI11::CLI11
+          nlohmann_json::nlohmann_json fmt::fmt)
 target_include_directories(evowalk_core SYSTEM PUBLIC ${RANDOM123_INCLUDE_DIR})
 
 add_executable(evowalk src/main.cpp)
