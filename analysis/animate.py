@@ -1,5 +1,6 @@
 """Replaying an individual with `evowalk evaluate --trajectory` and rendering the walker in 3D."""
 
+import importlib
 import json
 import math
 import os
@@ -9,17 +10,28 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
-import numpy as np
-from matplotlib import animation
-from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
-from PIL import Image
+from .dependencies import missing_modules
+
+try:
+    import h5py
+    import numpy as np
+    from matplotlib import animation
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+    from PIL import Image
+except ImportError as error:
+    raise missing_modules(__name__, error) from None
 
 from .errors import AnalysisError
 from .plot import new_figure
 
 REPOSITORY = Path(__file__).resolve().parent.parent
+# A checkout has the package beside the sources; an installed copy sits among other packages.
+CHECKOUT = (REPOSITORY / "CMakeLists.txt").is_file()
 DEFAULT_BINARY = REPOSITORY / "build" / "release" / "evowalk"
+HOW_TO_GET_EVOWALK = (
+    "build it (cmake --workflow --preset release), install it (cmake --install) or put it on "
+    "PATH, or name it with --evowalk PATH or $EVOWALK"
+)
 
 FPS = 20
 DPI = 80
@@ -54,19 +66,63 @@ class Trajectory:
 
 
 def find_evowalk(explicit=None):
-    """The evowalk binary: `explicit`, else $EVOWALK, else build/release/evowalk."""
-    if explicit:
-        source, path = "--evowalk", Path(explicit)
-    elif os.environ.get("EVOWALK"):
-        source, path = "$EVOWALK", Path(os.environ["EVOWALK"])
+    """The evowalk binary: `explicit` (--evowalk), else $EVOWALK, else the binary recorded when
+    the package was installed, else build/release/evowalk of a checkout, else evowalk on PATH.
+
+    A binary named by --evowalk or $EVOWALK must be there (it is never second-guessed); the
+    others are tried in turn, and the error lists them all.
+    """
+    for source, value in (("--evowalk", explicit), ("$EVOWALK", os.environ.get("EVOWALK"))):
+        if value:
+            path = Path(value)
+            problem = _not_a_binary(path)
+            if problem:
+                raise AnalysisError(f"{path}: no evowalk binary there ({source}: {problem}); "
+                                    f"{HOW_TO_GET_EVOWALK}")  # fmt: skip
+            return path
+    tried = ["no --evowalk", "$EVOWALK unset"]
+    candidates = []
+    installed = installed_binary()
+    if installed:
+        candidates.append(("recorded at install", Path(installed)))
     else:
-        source, path = "the release build", DEFAULT_BINARY
-    if not (path.is_file() and os.access(path, os.X_OK)):
-        raise AnalysisError(
-            f"{path}: no evowalk binary there ({source}); build it "
-            "(cmake --workflow --preset release) or name one with --evowalk or $EVOWALK"
-        )
-    return path
+        tried.append("no binary recorded at install")
+    if CHECKOUT:
+        candidates.append(("the checkout's release build", DEFAULT_BINARY))
+    for source, path in candidates:
+        problem = _not_a_binary(path)
+        if not problem:
+            return path
+        tried.append(f"{path} ({source}): {problem}")
+    on_path = shutil.which("evowalk")
+    if on_path:
+        return Path(on_path)
+    tried.append("no evowalk on PATH")
+    raise AnalysisError(f"no evowalk binary found ({', '.join(tried)}); {HOW_TO_GET_EVOWALK}")
+
+
+def installed_binary():
+    """The binary `cmake --install` recorded in the installed package (_installed.py), or None;
+    a checkout has no such record."""
+    name = f"{__package__}._installed"
+    try:
+        installed = importlib.import_module(name)
+    except ModuleNotFoundError as error:
+        if error.name != name:
+            raise
+        return None
+    return getattr(installed, "EVOWALK", None)
+
+
+def _not_a_binary(path):
+    """Why `path` is not an executable file, or None if it is one."""
+    if not path.exists():
+        return "no such file"
+    if not path.is_file():
+        return "not a file"
+    if not os.access(path, os.X_OK):
+        return "not executable"
+    return None
 
 
 def record(evowalk, run_path, where, every, out_path):
@@ -79,7 +135,7 @@ def record(evowalk, run_path, where, every, out_path):
     ]  # fmt: skip
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
-        message = (done.stderr.strip() or done.stdout.strip()).replace("\n", "; ")
+        message = (done.stderr.strip() or done.stdout.strip() or "no output").replace("\n", "; ")
         raise AnalysisError(
             f"{run_path}: evowalk evaluate failed (exit {done.returncode}): {message}",
             exit_code=1 if done.returncode == 1 else 2,

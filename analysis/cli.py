@@ -10,6 +10,10 @@ from .errors import AnalysisError
 from .load import load_run
 from .sweep import load_sweep, write_csv
 
+# The package's own name: analysis in a checkout, evowalk_analysis once installed.
+PROG = __package__
+COMMAND = f"python3 -m {PROG}"
+
 
 def main(argv=None):
     """Runs one command; returns the exit code (0 success, 1 failure, 2 bad input)."""
@@ -17,7 +21,7 @@ def main(argv=None):
     try:
         args.command(args)
     except AnalysisError as error:
-        print(f"analysis: {error}", file=sys.stderr)
+        print(f"{PROG}: {error}", file=sys.stderr)
         return error.exit_code
     except KeyboardInterrupt:
         return 130
@@ -90,7 +94,10 @@ def _report(args):
         run = load_run(target)
         stats.require_generations(run)
         out = _output(args.output or run.path.with_name("report.html"))
-        page = report.run_report(run, None if args.no_animation else _best_gif(run, args), args.dpi)
+        gif, note = (None, None) if args.no_animation else _best_gif(run, args)
+        if note:
+            print(f"{PROG}: note: {note}", file=sys.stderr)
+        page = report.run_report(run, gif, args.dpi, animation_note=note)
     try:
         Path(out).write_text(page)
     except OSError as error:
@@ -99,12 +106,21 @@ def _report(args):
 
 
 def _best_gif(run, args):
-    """The animation of the run's best individual, as GIF data."""
-    evowalk = animate.find_evowalk(args.evowalk)
-    with tempfile.TemporaryDirectory(prefix="evowalk-report-") as scratch:
-        gif = Path(scratch) / "best.gif"
-        animate.animate(run, stats.best_location(run), gif, evowalk, args.fps, args.every)
-        return gif.read_bytes()
+    """The animation of the run's best individual as GIF data, and None; or, if it cannot be
+    made (no evowalk binary, a failed replay), None and a note saying why and how to get it."""
+    try:
+        evowalk = animate.find_evowalk(args.evowalk)
+        with tempfile.TemporaryDirectory(prefix="evowalk-report-") as scratch:
+            gif = Path(scratch) / "best.gif"
+            animate.animate(run, stats.best_location(run), gif, evowalk, args.fps, args.every)
+            return gif.read_bytes(), None
+    except AnalysisError as error:
+        note = (
+            f"the report has no animation of the best walker: {error}. Once evowalk can replay "
+            f"the log, run `{COMMAND} report {args.target}` again (or `{COMMAND} animate "
+            f"{args.target} --best` for the animation alone)"
+        )
+        return None, note
 
 
 def _positive(kind):
@@ -131,7 +147,7 @@ def _index(text):
 
 def _parser():
     parser = argparse.ArgumentParser(
-        prog="python3 -m analysis",
+        prog=COMMAND,
         description="Plots, animations, live views and reports of evowalk runs and sweeps.",
         epilog="Exit codes: 0 success, 1 failure (a failed run, a timeout), 2 bad input.",
     )
@@ -160,7 +176,8 @@ def _parser():
         )  # fmt: skip
         sub.add_argument(
             "--evowalk", metavar="PATH",
-            help="the evowalk binary (default: $EVOWALK, else build/release/evowalk)",
+            help="the evowalk binary (default: $EVOWALK, else the one recorded at install, else "
+            "build/release/evowalk of a checkout, else evowalk on PATH)",
         )  # fmt: skip
 
     summary = "Fitness, diversity and the best individual's gait over the generations."

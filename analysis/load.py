@@ -5,10 +5,16 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import h5py
-import numpy as np
+from .dependencies import missing_modules
+
+try:
+    import h5py
+    import numpy as np
+except ImportError as error:
+    raise missing_modules(__name__, error) from None
 
 from .errors import AnalysisError
+from .lock import Writer, writer_alive
 
 SCHEMA = "evowalk-run"
 SCHEMA_VERSION = 1
@@ -104,6 +110,13 @@ class Run:
     metrics: dict | None = None  # population/<metric> [generation, island, individual]
     origin: NamedArray | None = None  # codes into origin_names
     parents: NamedArray | None = None  # [generation, island, individual, parent]: rows or -1
+    # The process writing the log when it was read (writer_alive), None if there was none.
+    writer: Writer | None = None
+
+    @property
+    def interrupted(self):
+        """The log says running, but no process was writing it: the writer was killed."""
+        return self.status == "running" and self.writer is None
 
     @property
     def name(self):
@@ -154,8 +167,14 @@ class RunLog:
             raise AnalysisError(f"{self.path}: generations_completed is negative ({generations})")
         return status, generations
 
+    def writer(self):
+        """The process writing the log now (see lock.writer_alive), or None."""
+        return writer_alive(self.path)
+
     def read(self, population=True):
         """Everything the log holds about its complete generations."""
+        # The writer first: a writer that ends cleanly marks the log before it drops its lock.
+        writer = self.writer()
         status, n = self.refresh()
         attrs = self._file.attrs
         islands, individuals = int(attrs["islands"]), int(attrs["population"])
@@ -193,6 +212,7 @@ class RunLog:
             migrations=self._migrations(n),
             origin_names=self._names("population/origin"),
             termination_names=self._names("population/termination"),
+            writer=writer,
         )
         if population:
             self._read_population(run)

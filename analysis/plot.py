@@ -3,12 +3,17 @@
 import io
 import math
 
-import numpy as np
-from matplotlib import colormaps
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.colors import Normalize
-from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from .dependencies import missing_modules
+
+try:
+    import numpy as np
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+except ImportError as error:
+    raise missing_modules(__name__, error) from None
 
 from . import stats
 from .errors import AnalysisError
@@ -213,7 +218,10 @@ def sweep_figure(sweep, x=None, y=None):
         _heatmap(best_ax, sweep, facet, x, y, _best_cell, "viridis", title)
         title = f"median evaluations to fitness {_threshold(sweep)}" + where
         _heatmap(evals_ax, sweep, facet, x, y, _evaluations_cell, "viridis_r", title)
-    figure.suptitle(f"sweep {sweep.name}: {len(sweep.points)} points, {sweep.repeats} repeats each")
+    title = f"sweep {sweep.name}: {len(sweep.points)} points, {sweep.repeats} repeats each"
+    if sweep.overrides:
+        title += "\n--set " + ", ".join(sweep.overrides)
+    figure.suptitle(title)
     return figure
 
 

@@ -4,7 +4,12 @@ import base64
 import html
 import math
 
-import numpy as np
+from .dependencies import missing_modules
+
+try:
+    import numpy as np
+except ImportError as error:
+    raise missing_modules(__name__, error) from None
 
 from . import plot, stats
 from .sweep import table
@@ -16,12 +21,14 @@ td, th { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; font-s
 th { background: #eee; }
 img { max-width: 100%; display: block; margin: 1em 0; }
 pre { background: #f6f6f6; padding: 1em; overflow-x: auto; }
+.note { background: #fff4d6; border: 1px solid #d9b44a; padding: 0.6em 0.9em; }
 """
 
 
-def run_report(run, animation_gif=None, dpi=plot.DPI):
+def run_report(run, animation_gif=None, dpi=plot.DPI, animation_note=None):
     """The page of a run: key figures, the fitness, diversity and gait-metric plots, and the
-    animation of the best walker (GIF data) if given."""
+    animation of the best walker (GIF data) if given, or else `animation_note` (why there is
+    none, and how to get it) if given."""
     stats.require_generations(run)
     sections = [
         "<h2>Key figures</h2>",
@@ -35,6 +42,8 @@ def run_report(run, animation_gif=None, dpi=plot.DPI):
     ]
     if animation_gif is not None:
         sections += ["<h2>The best walker</h2>", _image("animation", "gif", animation_gif)]
+    elif animation_note is not None:
+        sections += ["<h2>The best walker</h2>", _note("animation-note", animation_note)]
     sections += ["<h2>Job</h2>", f"<pre>{html.escape(run.job_text)}</pre>"]
     return _page(f"evowalk run {run.name}", sections)
 
@@ -50,7 +59,7 @@ def run_figures(run):
     provenance = run.provenance
     return [
         ("log", str(run.path)),
-        ("status", run.status),
+        ("status", _status(run)),
         ("generations", f"{run.generations} of at most {run.max_generations}"),
         ("islands x individuals", f"{run.islands} x {run.population}, {len(run.gene_names)} genes"),
         ("evaluations", f"{int(run.generation['evaluations'].values.sum())}"),
@@ -74,6 +83,16 @@ def run_figures(run):
     ]  # fmt: skip
 
 
+def _status(run):
+    """The status, and for a running log whether a process is writing it."""
+    if run.status != "running":
+        return run.status
+    if run.writer is None:
+        return ("running, but no evowalk process is writing it: the run was interrupted; running "
+                "the same evowalk command resumes it")  # fmt: skip
+    return f"running (written by {run.writer})"
+
+
 def sweep_report(sweep, dpi=plot.DPI):
     """The page of a sweep: key figures, the heatmaps, every point's curve and the points table."""
     header, rows = table(sweep)
@@ -89,6 +108,12 @@ def sweep_report(sweep, dpi=plot.DPI):
         "<h2>Job</h2>",
         f"<pre>{html.escape(sweep.job_text)}</pre>",
     ]
+    if sweep.overrides:
+        assignments = html.escape("\n".join(sweep.overrides))
+        sections += [
+            "<p>with these overrides (evowalk run --set) applied to it:</p>",
+            f'<pre id="overrides">{assignments}</pre>',
+        ]
     return _page(f"evowalk sweep {sweep.name}", sections)
 
 
@@ -102,6 +127,7 @@ def sweep_figures(sweep):
         ("points", f"{len(sweep.points)}: "
                    + ", ".join(f"{n} {status}" for status, n in statuses.items())),
         ("repeats", str(sweep.repeats)),
+        ("--set overrides", ", ".join(sweep.overrides) or "none"),
     ]  # fmt: skip
     rows += [(key, ", ".join(_cell(v) for v in sweep.values(key))) for key in sweep.keys]
     scored = [p for p in sweep.points if p.final_best is not None]
@@ -112,7 +138,10 @@ def sweep_figures(sweep):
     evaluations = [p.evaluations for p in sweep.points if p.evaluations is not None]
     wall = [p.wall_seconds for p in sweep.points if p.wall_seconds is not None]
     rows.append(("evaluations", str(int(np.sum(evaluations)))))
-    rows.append(("wall time", f"{np.sum(wall):.1f} s"))
+    # Points run side by side overlap in time: their sum is not the sweep's elapsed time, which
+    # nothing records.
+    rows.append(("point time, summed over points", f"{np.sum(wall):.1f} s over {len(wall)} "
+                 "points (not the sweep's elapsed time, which is not recorded)"))  # fmt: skip
     return rows
 
 
@@ -130,6 +159,10 @@ def _cell(value):
     if isinstance(value, float):
         return "nan" if math.isnan(value) else f"{value:.6g}"
     return str(value)
+
+
+def _note(name, text):
+    return f'<p class="note" id="{name}">{html.escape(text)}</p>'
 
 
 def _image(name, kind, data):

@@ -2,7 +2,12 @@
 
 from dataclasses import dataclass
 
-import numpy as np
+from .dependencies import missing_modules
+
+try:
+    import numpy as np
+except ImportError as error:
+    raise missing_modules(__name__, error) from None
 
 from .errors import AnalysisError
 from .load import GENERATION, ISLAND, NamedArray

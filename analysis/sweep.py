@@ -2,10 +2,15 @@
 
 import csv
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
+from .dependencies import missing_modules
+
+try:
+    import numpy as np
+except ImportError as error:
+    raise missing_modules(__name__, error) from None
 
 from . import stats
 from .errors import AnalysisError
@@ -47,6 +52,7 @@ class Sweep:
     repeats: int
     job_text: str  # the job as given (job.toml)
     points: list
+    overrides: list = field(default_factory=list)  # the job's --set assignments, "key=value"
 
     def values(self, key):
         """The distinct values of a swept key, in the order the manifest first lists them."""
@@ -95,9 +101,25 @@ def load_sweep(path):
         name, repeats = str(manifest["name"]), int(manifest["repeats"])
     except (KeyError, TypeError, ValueError) as error:
         raise AnalysisError(f"{manifest_path}: malformed manifest ({error!r})") from None
+    overrides = manifest.get("overrides")
+    if overrides is None:
+        overrides = _set_file(path / "set.txt")
+    elif not (isinstance(overrides, list) and all(isinstance(o, str) for o in overrides)):
+        raise AnalysisError(f"{manifest_path}: malformed manifest (overrides is not a list of "
+                            "strings)")  # fmt: skip
     job_path = path / "job.toml"
     job_text = job_path.read_text() if job_path.is_file() else ""
-    return Sweep(path, name, keys, repeats, job_text, points)
+    return Sweep(path, name, keys, repeats, job_text, points, overrides)
+
+
+def _set_file(path):
+    """The overrides in set.txt (one key=value a line), for a manifest that does not list them."""
+    if not path.is_file():
+        return []
+    try:
+        return [line.strip() for line in path.read_text().splitlines() if line.strip()]
+    except (OSError, UnicodeDecodeError) as error:
+        raise AnalysisError(f"{path}: unreadable ({error})") from None
 
 
 def _point(sweep_dir, entry, keys):

@@ -1,8 +1,12 @@
-"""Fixtures: the evowalk binary, a small real run made with it, and the command line in-process."""
+"""Fixtures: the evowalk binary, a small real run made with it, the command line in-process, and
+child processes that can never hang the suite."""
 
 import os
+import signal
 import subprocess
 import sys
+import threading
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +30,8 @@ SMALL = {
     "run.fitness_threshold": 2,
 }
 SMALL_GENERATIONS = 4
+# Seconds any process a test starts may take before it is killed with its process group.
+PROCESS_TIMEOUT = 120
 
 
 def settings(**overrides):
@@ -62,9 +68,83 @@ def small_run(evowalk, tmp_path_factory):
 
 
 def run_evowalk(evowalk, *args):
-    done = subprocess.run([str(evowalk), *map(str, args)], capture_output=True, text=True)
+    done = run_process([evowalk, *args])
     assert done.returncode == 0, f"evowalk {' '.join(map(str, args))}: {done.stderr}"
     return done
+
+
+@contextmanager
+def spawned(args, timeout=PROCESS_TIMEOUT, **popen):
+    """Starts `args` (Popen keywords `popen`) as the leader of a new session, so of a process group
+    of its own; kills the whole group when the block ends, or after `timeout` seconds, which fails
+    the test. Blocking reads of its pipes end then too: a hung child never hangs the suite."""
+    args = [str(a) for a in args]
+    process = subprocess.Popen(args, start_new_session=True, **popen)
+    expired = threading.Event()
+
+    def expire():
+        expired.set()
+        kill_group(process)
+
+    timer = threading.Timer(timeout, expire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield process
+    finally:
+        timer.cancel()
+        kill_group(process)
+        process.wait()
+        for stream in (process.stdin, process.stdout, process.stderr):
+            if stream is not None:
+                stream.close()
+        if expired.is_set():
+            pytest.fail(f"{' '.join(args)}: still running after {timeout} s, killed with its "
+                        "process group")  # fmt: skip
+
+
+def kill_group(process):
+    """SIGKILL to the process group `process` leads (see spawned), if any of it is left."""
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def run_process(args, timeout=PROCESS_TIMEOUT, **popen):
+    """subprocess.run(args, capture_output=True, text=True), in a process group that is killed
+    after `timeout` seconds (failing the test)."""
+    with spawned(args, timeout, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                 **popen) as process:  # fmt: skip
+        out, err = process.communicate()
+    return subprocess.CompletedProcess(process.args, process.returncode, out, err)
+
+
+# Stands in for evowalk's writer: takes the writer's lock on the file argv[1] (F_OFD_SETLK,
+# F_WRLCK, the whole file), writes the writer's line of JSON into it (or argv[2] if given), says
+# "locked" and sleeps until killed.
+LOCK_SINCE = "2026-12-15T16:00:00Z"
+HOLD_LOCK = """
+import fcntl, json, os, socket, struct, sys, time
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT, 0o644)
+fcntl.fcntl(fd, fcntl.F_OFD_SETLK, struct.pack("hhqqi4x", fcntl.F_WRLCK, os.SEEK_SET, 0, 0, 0))
+line = json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "since": SINCE}) + "\\n"
+os.ftruncate(fd, 0)
+os.write(fd, (sys.argv[2] if len(sys.argv) > 2 else line).encode())
+print("locked", flush=True)
+time.sleep(3600)
+""".replace("SINCE", repr(LOCK_SINCE))
+
+
+@contextmanager
+def lock_holder(lock, *content):
+    """A process holding the writer's lock on `lock` (a run.lock) until the block ends or it is
+    killed; it writes the writer's line of JSON into the file, or `content` if given."""
+    with spawned([sys.executable, "-c", HOLD_LOCK, lock, *content],
+                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as process:  # fmt: skip
+        line = process.stdout.readline()
+        assert line == "locked\n", f"the lock holder failed: {process.stderr.read()}"
+        yield process
 
 
 @dataclass
@@ -88,10 +168,7 @@ def cli(capsys):
 
 def analysis_process(*args, **kwargs):
     """Runs `python3 -m analysis ARGS` as its own process from the repository root."""
-    return subprocess.run(
-        [sys.executable, "-m", "analysis", *map(str, args)],
-        cwd=REPOSITORY, capture_output=True, text=True, **kwargs,
-    )  # fmt: skip
+    return run_process([sys.executable, "-m", "analysis", *args], cwd=REPOSITORY, **kwargs)
 
 
 def png_size(path_or_bytes):

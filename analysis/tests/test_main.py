@@ -1,6 +1,8 @@
 """`python3 -m analysis` switches to /usr/bin/python3 when its interpreter lacks the packages."""
 
-from conftest import REPOSITORY
+import os
+
+from conftest import REPOSITORY, run_process
 
 SYSTEM_PYTHON = "/usr/bin/python3"
 
@@ -21,10 +23,5 @@ def test_without_any_interpreter_that_has_them_the_error_names_the_packages(tmp_
 
 
 def analysis_process_with(python, flag, *args, env=None):
-    import os
-    import subprocess
-
-    return subprocess.run(
-        [python, flag, "-m", "analysis", *map(str, args)],
-        cwd=REPOSITORY, capture_output=True, text=True, env={**os.environ, **(env or {})},
-    )  # fmt: skip
+    return run_process([python, flag, "-m", "analysis", *args], cwd=REPOSITORY,
+                       env={**os.environ, **(env or {})})  # fmt: skip

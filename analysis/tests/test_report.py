@@ -1,10 +1,12 @@
 """`report` writes one self-contained page that embeds every plot and the animation."""
 
 import base64
+import html
 import io
 import re
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from analysis import load_run
@@ -43,3 +45,26 @@ def test_run_report_without_animation(cli, small_run, tmp_path):
     result = cli("report", small_run, "-o", out, "--no-animation", "--dpi", 40)
     assert result.code == 0, result.err
     assert set(embedded(out.read_text())) == {"fitness", "diversity", "metrics"}
+
+
+@pytest.mark.parametrize("binary, why", [
+    ("missing", "{binary}: no evowalk binary there (--evowalk: no such file); build it"),
+    ("/bin/false", "{run}: evowalk evaluate failed (exit 1): "),
+], ids=["no binary", "replay fails"])  # fmt: skip
+def test_run_report_without_animation_says_why(cli, small_run, tmp_path, binary, why):
+    binary = tmp_path / binary if binary == "missing" else binary
+    out = tmp_path / "report.html"
+    result = cli("report", small_run, "-o", out, "--evowalk", binary, "--dpi", 10)
+    assert result.code == 0, result.err
+    assert result.out == f"wrote {out}\n"
+    why = why.format(binary=binary, run=small_run)
+    assert result.err.startswith(f"analysis: note: the report has no animation of the best "
+                                 f"walker: {why}")  # fmt: skip
+    assert result.err.endswith(
+        f"Once evowalk can replay the log, run `python3 -m analysis report {small_run}` again (or "
+        f"`python3 -m analysis animate {small_run} --best` for the animation alone)\n"
+    )
+    page = out.read_text()
+    assert set(embedded(page)) == {"fitness", "diversity", "metrics"}
+    note = result.err.removeprefix("analysis: note: ").rstrip("\n")
+    assert f'<p class="note" id="animation-note">{html.escape(note)}</p>' in page

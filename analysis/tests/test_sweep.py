@@ -1,28 +1,31 @@
-"""load_sweep, the `sweep` heatmaps and CSV, and a sweep's report, on jobs/tiny_sweep.toml."""
+"""load_sweep, the `sweep` heatmaps and CSV, and a sweep's report, on jobs/tiny_sweep.toml run
+with --set overrides."""
 
 import csv
 import itertools
-import subprocess
+import json
+import shutil
 import tomllib
 
 import h5py
 import pytest
 
 from analysis import load_sweep, plot
-from conftest import TINY_SWEEP, png_size
+from conftest import TINY_SWEEP, png_size, run_process
 from test_report import embedded
-
 
 JOB = tomllib.loads(TINY_SWEEP.read_text())
 SWEPT = {f"ga.{key}": values for key, values in JOB["sweep"]["ga"].items()}
 REPEATS = JOB["sweep"]["repeats"]
+# Shorter episodes (a quicker sweep) and a second elite.
+OVERRIDES = ["sim.max_time=2.5", "ga.elitism=2"]
 
 
 @pytest.fixture(scope="module")
 def sweep_dir(evowalk, tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    done = subprocess.run([str(evowalk), "run", str(TINY_SWEEP), "--out", str(out), "--quiet"],
-                          capture_output=True, text=True)  # fmt: skip
+    overrides = [arg for assignment in OVERRIDES for arg in ("--set", assignment)]
+    done = run_process([evowalk, "run", TINY_SWEEP, "--out", out, "--quiet", *overrides])
     assert done.returncode == 0, done.stderr
     return out / JOB["run"]["name"]
 
@@ -78,3 +81,32 @@ def test_sweep_report_embeds_every_plot(cli, sweep_dir, tmp_path):
     page = out.read_text()
     assert set(embedded(page)) == {"heatmaps", "curves"}
     assert page.count("<tr>") >= len(load_sweep(sweep_dir).points) + 1
+
+
+def test_the_sweep_shows_its_overrides_and_names_its_summed_time_honestly(cli, sweep_dir, tmp_path):
+    sweep = load_sweep(sweep_dir)
+    assert sweep.overrides == OVERRIDES
+    assert all(point.run.job["sim"]["max_time"] == 2.5 for point in sweep.points)
+    out = tmp_path / "report.html"
+    assert cli("report", sweep_dir, "-o", out, "--dpi", 20).code == 0
+    page = out.read_text()
+    assert f"<td>--set overrides</td><td>{', '.join(OVERRIDES)}</td>" in page
+    assert '<pre id="overrides">' + "\n".join(OVERRIDES) + "</pre>" in page
+    summed = sum(point.wall_seconds for point in sweep.points)
+    assert (f"<td>point time, summed over points</td><td>{summed:.1f} s over "
+            f"{len(sweep.points)} points (not the sweep&#x27;s elapsed time, which is not "
+            "recorded)</td>") in page  # fmt: skip
+    assert "<td>wall time</td>" not in page
+    titles = [text.get_text() for text in plot.sweep_figure(sweep).texts]
+    assert any(title.endswith("\n--set " + ", ".join(OVERRIDES)) for title in titles), titles
+
+
+def test_overrides_come_from_set_txt_when_the_manifest_lacks_them(sweep_dir, tmp_path):
+    copy = tmp_path / "sweep"
+    copy.mkdir()
+    for name in ("job.toml", "set.txt"):
+        shutil.copyfile(sweep_dir / name, copy / name)
+    manifest = json.loads((sweep_dir / "manifest.json").read_text())
+    del manifest["overrides"]
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    assert load_sweep(copy).overrides == OVERRIDES
