@@ -62,21 +62,46 @@ case ${EVOWALK_LAUNCHER:-srun} in
     ;;
 esac
 
+# scancel and the time limit send SIGTERM to every process of the job: this shell, the launcher
+# and the ranks. evowalk stops after its generation by itself, so the launcher must not kill
+# the ranks first. srun, told by the controller that the job ends, waits for them. Open MPI's
+# mpirun answers a TERM by killing its ranks at once, losing the generation in progress, so it is
+# started with SIGTERM blocked: it never acts on Slurm's TERM, and the ranks, which it starts
+# with no signal blocked, still get theirs. Bash cannot block a signal for a command; perl can
+# (perl-base is Essential on Debian). Across nodes, mpirun's remote daemons still get the TERM
+# and kill their ranks: use srun there (see README.md).
+block_term=()
+if [[ ${EVOWALK_LAUNCHER:-srun} == mpirun ]]; then
+  # Blocks SIGTERM, then runs its arguments as a command (exit 127 if it cannot, as bash would).
+  with_term_blocked='use POSIX; sigprocmask(SIG_BLOCK, POSIX::SigSet->new(SIGTERM)) or die "$!\n";
+    if (@ARGV) { exec {$ARGV[0]} @ARGV; print STDERR "$ARGV[0]: $!\n"; exit 127 }'
+  if perl -e "$with_term_blocked" 2>/dev/null; then
+    block_term=(perl -e "$with_term_blocked" --)
+  else
+    echo "run.sbatch: warning: no perl to start mpirun with SIGTERM blocked: scancel and the" \
+      "time limit will make mpirun kill the ranks, losing the generation in progress (the run" \
+      "resumes from the one before). Install perl, or use EVOWALK_LAUNCHER=srun." >&2
+  fi
+fi
+
 # The pre-timeout USR1 (B: sends it to this shell only) asks for a stop and a requeue; a TERM
-# (scancel, the time limit itself) asks for a stop only. Both go on to the launcher, which
-# passes them to every rank; evowalk then finishes its generation and exits 0.
+# (scancel, the time limit itself) asks for a stop only. Either way the launcher gets USR1,
+# which srun and mpirun pass to every rank: evowalk then finishes its generation and exits 0.
+# Never TERM: srun and mpirun both answer it by killing the ranks. (Under scancel the ranks get
+# Slurm's TERM as well; a second stop request changes nothing.)
 stop_requested=0
 cancelled=0
 launcher_pid=""
-trap 'stop_requested=1; [[ -z $launcher_pid ]] || kill -USR1 "$launcher_pid" 2>/dev/null || :' USR1
-trap 'cancelled=1; [[ -z $launcher_pid ]] || kill -TERM "$launcher_pid" 2>/dev/null || :' TERM
+stop_launcher() { [[ -z $launcher_pid ]] || kill -USR1 "$launcher_pid" 2>/dev/null || :; }
+trap 'stop_requested=1; stop_launcher' USR1
+trap 'cancelled=1; stop_launcher' TERM
 
 echo "run.sbatch: job ${SLURM_JOB_ID:-?} restart ${SLURM_RESTART_COUNT:-0}" \
   "on ${SLURMD_NODENAME:-$(uname -n)}:" \
-  "${launch[*]:+${launch[*]} }$evowalk run $*" >&2
+  "${launch[*]:+${launch[*]} }$evowalk run $*${block_term[*]:+ (mpirun with SIGTERM blocked)}" >&2
 # In the background, because bash runs traps only between commands: a foreground launcher would
 # hold the signal back until it exited.
-"${launch[@]}" "$evowalk" run "$@" &
+"${block_term[@]}" "${launch[@]}" "$evowalk" run "$@" &
 launcher_pid=$!
 while :; do
   status=0

@@ -66,8 +66,9 @@ SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
 CredType=cred/munge
-# cred_expire is also how long a requeued job waits before it may start again (default 120 s).
-AuthInfo=socket=$dir/munge/munge.socket.2,cred_expire=10
+# cred_expire is also how long a requeued job waits before it may start again (default 120 s;
+# 5 s is the least Slurm takes).
+AuthInfo=socket=$dir/munge/munge.socket.2,cred_expire=5
 StateSaveLocation=$dir/state
 SlurmdSpoolDir=$dir/spool
 TmpFS=$dir/tmp
@@ -93,9 +94,9 @@ ReturnToService=2
 JobRequeue=1
 # Finished jobs stay visible to scontrol for five minutes, long enough for a test to read them.
 MinJobAge=300
-# A cancelled or timed-out job gets this long between SIGTERM and SIGKILL: enough for evowalk to
-# finish a test-sized generation.
-KillWait=10
+# A cancelled or timed-out job gets this long between SIGTERM and SIGKILL, for evowalk to finish
+# the generation in progress: Slurm's default, ample for a test-sized one on a loaded machine.
+KillWait=30
 InactiveLimit=0
 SlurmctldTimeout=30
 SlurmdTimeout=30
@@ -178,7 +179,8 @@ cmd_stop() {
   # Bounded: a controller that died would have the clients retry for their whole timeout.
   if alive "$ctld" && timeout 5 scontrol ping >/dev/null 2>&1; then
     timeout 10 scancel --quiet --partition=test 2>/dev/null || true
-    local deadline=$((SECONDS + 30))
+    # KillWait (30 s) and a little more.
+    local deadline=$((SECONDS + 40))
     while [[ -n $(timeout 5 squeue --noheader --format=%i 2>/dev/null || true) ]] &&
       ((SECONDS < deadline)); do
       sleep 0.5

@@ -3,11 +3,11 @@
 
 import os
 import shutil
-import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
-from slurm_support import CLUSTER_SH, PATH, SLURM_TOOLS, Cluster, find_evowalk
+from slurm_support import CLUSTER_SH, PATH, SLURM_TOOLS, Cluster, find_evowalk, run
 
 
 @pytest.fixture(scope="session")
@@ -27,15 +27,30 @@ def cluster(request):
     if missing:
         pytest.skip(f"Slurm is not installed (no {', '.join(missing)}); see .ci/packages.txt and DEVELOPERS.md")
     evowalk = request.getfixturevalue("evowalk")
-    started = subprocess.run([str(CLUSTER_SH), "start"], capture_output=True, text=True,
-                             timeout=120, env=dict(os.environ, PATH=PATH))
+    env = dict(os.environ, PATH=PATH)
+    # The cluster's directory is made here, not by cluster.sh, so that it can be stopped even
+    # when its start fails or times out half way (the daemons it started are not in its process
+    # group, and live on).
+    directory = Path(tempfile.mkdtemp(prefix="evowalk-slurm."))
+
+    def stop(check=True):
+        stopped = run([CLUSTER_SH, "stop", directory], 120, env=env)
+        if check and stopped.returncode != 0:
+            pytest.fail(f"cluster.sh stop exited {stopped.returncode}:\n{stopped.stderr}")
+
+    try:
+        started = run([CLUSTER_SH, "start", directory], 120, env=env)
+    except BaseException:  # timed out (and killed) or interrupted
+        if (directory / "slurm.conf").exists():
+            stop()
+        raise
     if started.returncode != 0:
+        # cluster.sh has stopped what it started and removed the directory; in case it could not:
+        if (directory / "slurm.conf").exists():
+            stop(check=False)
+        shutil.rmtree(directory, ignore_errors=True)
         pytest.fail(f"cluster.sh start exited {started.returncode}:\n{started.stderr}")
-    directory = Path(started.stdout.strip().splitlines()[-1])
     try:
         yield Cluster(directory, evowalk)
     finally:
-        stopped = subprocess.run([str(CLUSTER_SH), "stop", str(directory)], capture_output=True,
-                                 text=True, timeout=120, env=dict(os.environ, PATH=PATH))
-        if stopped.returncode != 0:
-            pytest.fail(f"cluster.sh stop exited {stopped.returncode}:\n{stopped.stderr}")
+        stop()

@@ -1,9 +1,10 @@
-"""Helpers for the Slurm tests: paths, the evowalk binary, run logs, polling, and the session's
-cluster (submit, watch, describe jobs)."""
+"""Helpers for the Slurm tests: paths, the evowalk binary, subprocesses, evowalk's output, run
+logs, polling, and the session's cluster (submit, watch, describe jobs)."""
 
 import os
 import re
 import shutil
+import signal
 import subprocess
 import time
 from dataclasses import dataclass
@@ -49,10 +50,79 @@ def settings(values):
     return [arg for key, value in values.items() for arg in ("--set", f"{key}={value}")]
 
 
+def run(args, timeout, **options):
+    """Runs a command to the end and returns the completed process (text output captured).
+    Every command the tests start goes through here. It runs in a session of its own, and on a
+    timeout (or an interrupt) its whole process group is killed, not only the command itself, so
+    that no child it started (an mpirun, the ranks) lives on or holds the pipes open and hangs
+    the test run; the timeout is then a test failure with the output so far."""
+    args = list(map(str, args))
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True, **options)
+    try:
+        stdout, stderr = process.communicate(timeout=timeout)
+    except BaseException as error:
+        try:
+            os.killpg(process.pid, signal.SIGKILL)
+        except ProcessLookupError:  # the whole group had already gone
+            pass
+        try:
+            stdout, stderr = process.communicate(timeout=5)
+        except subprocess.TimeoutExpired:  # a process that left the group holds the pipes
+            process.wait()
+            stdout, stderr = "", "(not read: a process outside the group holds the pipes)"
+        if isinstance(error, subprocess.TimeoutExpired):
+            pytest.fail(f"{' '.join(args)} did not finish in {timeout} s; its process group was "
+                        f"killed\n---- stdout\n{stdout}\n---- stderr\n{stderr}")
+        raise
+    return subprocess.CompletedProcess(args, process.returncode, stdout, stderr)
+
+
 def run_evowalk(evowalk, *args, timeout=300):
     """Runs evowalk outside Slurm; returns the completed process (output captured)."""
-    return subprocess.run([str(evowalk), *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=REPOSITORY)
+    return run([evowalk, *args], timeout, cwd=REPOSITORY)
+
+
+# evowalk's progress line and resume message are changing; the tests read both forms, here and
+# nowhere else, so that they pass with the binary of either side of the change:
+#   progress line, 4 of 12 generations done:
+#     before  "gen 4/12  best ..."      (the count done)
+#     after   "gen 3 [4/12]  best ..."  (the generation's 0-based index as in the log, then the
+#                                        count done)
+#   resume message, 5 complete generations (indices 0 to 4) in PATH's log:
+#     before  "evowalk: resuming PATH after generation 5"
+#     after   "evowalk: resuming PATH after generation 4 (5 complete)"
+# Once every binary prints the new forms, the old alternatives can go.
+PROGRESS_LINE = re.compile(r"^gen (?:(?P<index>\d+) \[(?P<done>\d+)/(?P<total>\d+)\]"
+                           r"|(?P<old_done>\d+)/(?P<old_total>\d+))\s", re.MULTILINE)
+
+
+def generations_printed(text, total):
+    """The progress lines of a run of `total` generations in evowalk's output, as the count of
+    generations done that each reports (1 to total over a whole run), in order."""
+    done = []
+    for line in PROGRESS_LINE.finditer(text):
+        if line["done"] is not None:
+            count, of = int(line["done"]), int(line["total"])
+            assert int(line["index"]) == count - 1, f"{line[0]!r}: the index is not done - 1"
+        else:
+            count, of = int(line["old_done"]), int(line["old_total"])
+        if of == total:
+            done.append(count)
+    return done
+
+
+def resumed_after(text, log):
+    """The number of complete generations evowalk's output says it resumed `log` after, or None
+    when it did not resume it."""
+    message = re.search(rf"^evowalk: resuming {re.escape(str(log))} after generation (\d+)"
+                        r"(?: \((\d+) complete\))?$", text, re.MULTILINE)
+    if not message:
+        return None
+    if message[2] is None:
+        return int(message[1])
+    assert int(message[1]) == int(message[2]) - 1, f"resume message {message[0]!r}"
+    return int(message[2])
 
 
 def read_status(path):
@@ -131,8 +201,7 @@ class Cluster:
         return env
 
     def command(self, *args, check=True, **env):
-        done = subprocess.run(list(map(str, args)), capture_output=True, text=True, timeout=60,
-                              env=self.env(**env), cwd=REPOSITORY)
+        done = run(args, 60, env=self.env(**env), cwd=REPOSITORY)
         if check and done.returncode != 0:
             pytest.fail(f"{' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}")
         return done

@@ -1,17 +1,19 @@
 """jobs/slurm/*.sbatch on a real single-node Slurm: runs with srun and with mpirun, the USR1
-stop with requeue and resume, cancellation, bad submissions, and a sweep as a job array.
+stop with requeue and resume, cancellation and other SIGTERMs, bad submissions, and a sweep as a
+job array.
 
 Every finished log is compared, bit for bit, with an uninterrupted run of the same job made
 outside Slurm: the same job gives the same log whatever the ranks, threads and interruptions.
 """
 
 import json
-import re
+import os
 
 import h5py
 import pytest
-from slurm_support import (QUICKSTART, RUN_SBATCH, SWEEP_SBATCH, TINY_SWEEP, assert_same_run,
-                           poll, read_status, run_evowalk, settings)
+from slurm_support import (PATH, QUICKSTART, RUN_SBATCH, SWEEP_SBATCH, TINY_SWEEP,
+                           assert_same_run, generations_printed, poll, read_status, resumed_after,
+                           run_evowalk, settings)
 
 # Six generations of two islands of eight, 5 s episodes: about a second of work. The threshold is
 # above the highest fitness (1), so the run goes through every generation.
@@ -24,13 +26,21 @@ SMALL = {
     "islands.count": 2,
 }
 # Long enough (several seconds) to be signalled after its first generation and still be running.
-LONG = {**SMALL, "run.generations": 14, "ga.population": 12}
+LONG = {**SMALL, "run.generations": 10, "ga.population": 12}
+# Generations of about a second and a half on two ranks of an idle two-core machine (two islands
+# of 40, episodes of up to 10 s; several seconds on a loaded one), so that a SIGTERM sent as soon
+# as the first is logged comes while the second is in progress, over a second before its end: a
+# launcher that kills the ranks (mpirun does within half a second) loses it. Well within the test
+# cluster's KillWait (30 s). The stop comes after the second generation; the third is left for
+# the resumption.
+SLOW = {**SMALL, "run.generations": 3, "ga.population": 40, "sim.max_time": 10}
+# Two ranks of one CPU each.
+TWO_RANKS = ["--ntasks=2", "--cpus-per-task=1"]
 # The point directories of jobs/tiny_sweep.toml, in the order of their indices.
 SWEEP_POINTS = [f"mutation_rate={rate},population={population},repeat={repeat}"
                 for rate in ("0.05", "0.2") for population in (6, 8) for repeat in (0, 1)]
 # The tiny sweep's points, made long enough to be signalled, as LONG is.
-SWEEP_LONG = {"run.generations": 14}
-NOT_YET = "sweeps not in this binary yet"
+SWEEP_LONG = {"run.generations": 10}
 
 
 @pytest.fixture(scope="session")
@@ -62,11 +72,6 @@ def provenance(path):
         return json.loads(f["provenance"][()])
 
 
-def generations_printed(text, total):
-    """The generation numbers of the progress lines ("gen 3/14 ..."), in order."""
-    return [int(g) for g in re.findall(rf"^gen (\d+)/{total}\b", text, re.MULTILINE)]
-
-
 def wait_for_generation(cluster, job_id, log, generation, output):
     """Waits until the running job has logged `generation` generations; fails at once if the job
     ends first."""
@@ -82,16 +87,6 @@ def wait_for_generation(cluster, job_id, log, generation, output):
 
     poll(logged, 90, f"{log} to log {generation} generation(s)",
          describe=lambda: cluster.describe(job_id, output))
-
-
-def sweeps_supported(evowalk, request):
-    """The number of points of the tiny sweep, or None (and an expected failure) when this binary
-    has no sweeps yet."""
-    counted = run_evowalk(evowalk, "check", TINY_SWEEP, "--count-points")
-    if counted.returncode != 0:
-        request.node.add_marker(pytest.mark.xfail(reason=NOT_YET, strict=False))
-        return None
-    return int(counted.stdout.strip())
 
 
 def wall_seconds(path):
@@ -155,25 +150,121 @@ def test_usr1_stops_requeues_and_resumes(cluster, reference, tmp_path, launcher)
     text = output.read_text()
     why = cluster.describe(job, output)
     # One output file over both starts (--open-mode=append), each generation printed once.
-    assert f"resuming {log} after generation {stopped_at}" in text, why
+    assert resumed_after(text, log) == stopped_at, why
     assert generations_printed(text, total) == list(range(1, total + 1)), why
     assert_same_run(reference(QUICKSTART, LONG), log)
 
 
-def test_scancel_stops_the_run_and_does_not_requeue(cluster, tmp_path):
+def signal_mid_generation(cluster, job_id, log, output, *scancel):
+    """Waits for the running job to log its first generation, then at once (while the next one
+    is in progress) runs scancel with the given options on it. Returns the number of generations
+    logged before the signal."""
+    wait_for_generation(cluster, job_id, log, 1, output)
+    logged = read_status(log)[1]
+    cluster.command("scancel", *scancel, job_id)
+    return logged
+
+
+def assert_stopped_after(log, logged, total, why):
+    """The run stopped gracefully after the generation that was in progress at the signal: the
+    log is stopped (killed ranks leave it running), and holds that generation, not only those
+    logged before the signal. Returns its number of generations."""
+    status, generations = read_status(log)
+    assert status == "stopped", f"log {status} after {generations} generations\n{why}"
+    assert logged < generations < total, f"{logged} generations before the signal, " \
+        f"{generations} after\n{why}"
+    return generations
+
+
+@pytest.mark.parametrize("launcher", ["srun", "mpirun"])
+def test_scancel_stops_the_run_and_does_not_requeue(cluster, evowalk, reference, tmp_path,
+                                                     launcher):
     out, output = tmp_path / "out", tmp_path / "job.out"
     log = out / "quickstart" / "run.h5"
-    job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(LONG)],
-                         ["--ntasks=2", "--cpus-per-task=1", f"--output={output}"])
-    wait_for_generation(cluster, job, log, 1, output)
-    cluster.command("scancel", job)
+    total = SLOW["run.generations"]
+    args = [QUICKSTART, "--out", out, *settings(SLOW)]
+    job = cluster.sbatch(RUN_SBATCH, args, [*TWO_RANKS, f"--output={output}"],
+                         EVOWALK_LAUNCHER=launcher)
+    # SIGTERM to every process of the job: the batch shell, the launcher and the ranks.
+    logged = signal_mid_generation(cluster, job, log, output)
     [record] = cluster.wait_finished(job, 60, output)
     why = cluster.describe(job, output)
     state, _, restarts = outcome(record)
     assert (state, restarts) == ("CANCELLED", "0"), why
-    # SIGTERM reached evowalk, which logged its generation and marked the run resumable.
-    status, generations = read_status(log)
-    assert status == "stopped" and 1 <= generations < LONG["run.generations"], why
+    stopped_at = assert_stopped_after(log, logged, total, why)
+    # The same command, outside Slurm, resumes the run after the generations it logged and ends
+    # with the bits of the run that was never interrupted.
+    resumed = run_evowalk(evowalk, "run", *args)
+    text = resumed.stdout + resumed.stderr
+    assert resumed.returncode == 0, text
+    assert resumed_after(text, log) == stopped_at, text
+    assert generations_printed(text, total) == list(range(stopped_at + 1, total + 1)), text
+    assert read_status(log) == ("complete", total)
+    assert_same_run(reference(QUICKSTART, SLOW), log)
+
+
+@pytest.mark.parametrize("launcher", ["srun", "mpirun"])
+def test_term_to_the_batch_shell_alone_stops_the_run(cluster, tmp_path, launcher):
+    """A SIGTERM to the batch shell only (scancel --batch --signal=TERM): the script passes a
+    stop on to the launcher as USR1, which srun and mpirun forward to the ranks (a TERM, both
+    would answer by killing them). Not a cancellation: the job ends when the run has stopped."""
+    out, output = tmp_path / "out", tmp_path / "job.out"
+    log = out / "quickstart" / "run.h5"
+    job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(SLOW)],
+                         [*TWO_RANKS, f"--output={output}"], EVOWALK_LAUNCHER=launcher)
+    logged = signal_mid_generation(cluster, job, log, output, "--batch", "--signal=TERM")
+    [record] = cluster.wait_finished(job, 60, output)
+    why = cluster.describe(job, output)
+    # A TERM asks for a stop without requeue; evowalk's exit status is the job's.
+    assert outcome(record) == ("COMPLETED", "0:0", "0"), why
+    assert_stopped_after(log, logged, SLOW["run.generations"], why)
+
+
+def test_mpirun_without_perl_warns_and_runs(cluster, tmp_path):
+    """Where perl is missing, mpirun cannot be started with SIGTERM blocked: the script says so
+    and runs it as it is. (A perl that fails stands in for none: the script tries it the same
+    way.)"""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "perl").write_text("#!/bin/sh\nexit 127\n")
+    (fake / "perl").chmod(0o755)
+    out, output = tmp_path / "out", tmp_path / "job.out"
+    values = {**SMALL, "run.generations": 2}
+    job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, "--quiet", *settings(values)],
+                         [*TWO_RANKS, f"--output={output}"], EVOWALK_LAUNCHER="mpirun",
+                         PATH=os.pathsep.join([str(fake), PATH]))
+    [record] = cluster.wait_finished(job, 120, output)
+    why = cluster.describe(job, output)
+    assert outcome(record) == ("COMPLETED", "0:0", "0"), why
+    warning = "run.sbatch: warning: no perl to start mpirun with SIGTERM blocked"
+    assert warning in output.read_text(), why
+    assert read_status(out / "quickstart" / "run.h5") == ("complete", 2), why
+
+
+@pytest.mark.skipif(os.environ.get("EVOWALK_SLURM_SLOW") != "1",
+                    reason="reaching a time limit takes 60 to 90 s: EVOWALK_SLURM_SLOW=1 runs it")
+def test_time_limit_stops_the_run(cluster, tmp_path):
+    """The time limit's SIGTERM (to every process of the job, as scancel's), with srun and with
+    mpirun side by side. The limit is a minute, which the controller, checking every 30 s, acts
+    on 60 to 90 s after the start. The script's warning (USR1@120) would come at once under such
+    a limit and requeue the job: --signal=B:CONT@1, harmless to the shell, replaces it."""
+    jobs = {}
+    for launcher in ("srun", "mpirun"):
+        out, output = tmp_path / launcher, tmp_path / f"{launcher}.out"
+        # Far more generations than fit in 90 s: the limit ends the run, not its last generation.
+        values = {**SLOW, "run.generations": 1000}
+        job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(values)],
+                             [*TWO_RANKS, "--time=1", "--signal=B:CONT@1",
+                              f"--output={output}"], EVOWALK_LAUNCHER=launcher)
+        jobs[launcher] = job, out / "quickstart" / "run.h5", output
+    for launcher, (job, log, output) in jobs.items():
+        [record] = cluster.wait_finished(job, 150, output)
+        why = cluster.describe(job, output)
+        state, _, restarts = outcome(record)
+        assert (state, restarts) == ("TIMEOUT", "0"), why
+        # Killed ranks would leave it running, and lose the generation in progress.
+        status, generations = read_status(log)
+        assert status == "stopped" and generations >= 1, (status, generations, why)
 
 
 BAD_SUBMISSIONS = {
@@ -197,11 +288,12 @@ def test_bad_submission_fails_with_its_reason(cluster, tmp_path, case):
     assert message in output.read_text(), why
 
 
-def test_sweep_array_runs_every_point(cluster, evowalk, reference, tmp_path, request):
-    points = sweeps_supported(evowalk, request)
-    if points is not None:
-        assert points == len(SWEEP_POINTS)
-    count = points or len(SWEEP_POINTS)
+def test_sweep_array_runs_every_point(cluster, evowalk, reference, tmp_path):
+    # As the README says to size the array: one task per point that evowalk counts.
+    counted = run_evowalk(evowalk, "check", TINY_SWEEP, "--count-points")
+    assert counted.returncode == 0, counted.stderr
+    count = int(counted.stdout.strip())
+    assert count == len(SWEEP_POINTS), counted.stdout
     out = tmp_path / "out"
     # As documented: one array task per point, at most four at once.
     job = cluster.sbatch(SWEEP_SBATCH, [TINY_SWEEP, "--out", out, "--quiet"],
@@ -223,8 +315,7 @@ def test_sweep_array_runs_every_point(cluster, evowalk, reference, tmp_path, req
                     sweep / SWEEP_POINTS[0] / "run.h5")
 
 
-def test_sweep_array_task_requeues_and_resumes(cluster, evowalk, reference, tmp_path, request):
-    sweeps_supported(evowalk, request)
+def test_sweep_array_task_requeues_and_resumes(cluster, reference, tmp_path):
     out = tmp_path / "out"
     log = out / "tiny_sweep" / SWEEP_POINTS[0] / "run.h5"
     job = cluster.sbatch(SWEEP_SBATCH, [TINY_SWEEP, "--out", out, *settings(SWEEP_LONG)],
