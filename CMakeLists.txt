@@ -55,6 +55,7 @@ add_library(evowalk_core STATIC
   src/h5.cpp
   src/island.cpp
   src/job.cpp
+  src/lock.cpp
   src/run.cpp
   src/runlog.cpp
   src/sweep.cpp
@@ -73,9 +74,16 @@ target_link_libraries(evowalk_core
           nlohmann_json::nlohmann_json fmt::fmt)
 target_include_directories(evowalk_core SYSTEM PUBLIC ${RANDOM123_INCLUDE_DIR})
 
-add_executable(evowalk src/main.cpp)
-target_compile_options(evowalk PRIVATE ${EVOWALK_WARNINGS})
-target_link_libraries(evowalk PRIVATE evowalk_core)
+# The program, and the `evowalk` command that starts it with the stop signals blocked while its
+# shared libraries load (src/launcher.cpp): static, and never instrumented by the sanitizers.
+add_executable(evowalk-main src/main.cpp)
+target_compile_options(evowalk-main PRIVATE ${EVOWALK_WARNINGS})
+target_link_libraries(evowalk-main PRIVATE evowalk_core)
+add_executable(evowalk src/launcher.cpp)
+set_target_properties(evowalk PROPERTIES
+  COMPILE_OPTIONS "-ffp-contract=off;${EVOWALK_WARNINGS}"
+  LINK_OPTIONS "-static")
+add_dependencies(evowalk evowalk-main)
 
 if(EVOWALK_BUILD_TESTS)
   enable_testing()

@@ -114,14 +114,15 @@ std::string format_bench(const BenchReport& r, bool json) {
   }
   char buf[1024];
   std::snprintf(buf, sizeof buf,
-                "evowalk bench (%d steps per world, medians)\n"
+                "evowalk bench (%d steps per world; medians over the repeats)\n"
                 "  raw Bullet stepping          %10.0f steps/s\n"
                 "  evaluation (controller etc.) %10.0f steps/s\n"
-                "  evaluation / raw             %10.3f\n"
+                "  evaluation / raw             %10.3f  (median of the ratios of each repeat's "
+                "pair, not the ratio of the two medians)\n"
                 "  world construction           %10.1f us  (%.3f%% of a 5 s episode)\n"
                 "  batch, 1 thread              %10.0f steps/s\n"
                 "  batch, %d threads             %10.0f steps/s\n"
-                "  parallel efficiency          %10.3f\n",
+                "  parallel efficiency          %10.3f  (median of the paired ratios, likewise)\n",
                 r.steps, r.raw_steps_per_s, r.eval_steps_per_s, r.eval_over_raw, r.construction_us,
                 100 * r.construction_share, r.batch_1_thread, r.threads, r.batch_n_threads,
                 r.efficiency);

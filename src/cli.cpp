@@ -5,6 +5,7 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <new>
 #include <string>
 
 #include <bit>
@@ -16,6 +17,7 @@
 #include "bench.hpp"
 #include "error.hpp"
 #include "job.hpp"
+#include "lock.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
 #include "sweep.hpp"
@@ -207,14 +209,15 @@ int run_sweep_command(const Job& job, const RunArgs& args, const std::string& co
   if (args.only_point >= 0) options.only_point = args.only_point;
   const SweepSummary s = run_sweep(job, options, transport);
   if (transport.rank() != 0) return s.failed > 0 ? 1 : 0;
-  const int not_run = s.points - s.complete - s.stopped - s.failed;
+  const int not_run = s.points - s.complete - s.stopped - s.failed - s.elsewhere;
   std::fprintf(stderr,
-               "evowalk: sweep %s: %d point(s) %s: %d complete, %d stopped, %d failed%s\n"
+               "evowalk: sweep %s: %d point(s) %s: %d complete, %d stopped, %d failed%s%s\n"
                "evowalk: %.1f s for the sweep, %.1f s for its points one after another, on %d "
                "rank(s) in groups of %d\n"
                "evowalk: manifest: %s/manifest.json (evowalk info %s)\n",
                s.dir.c_str(), s.points, options.only_point ? "run" : "in all", s.complete,
                s.stopped, s.failed,
+               s.elsewhere > 0 ? cat(", ", s.elsewhere, " run by another launch").c_str() : "",
                not_run > 0 ? cat(", ", not_run, " left for the next launch").c_str() : "",
                s.wall_seconds, s.point_seconds, transport.size(),
                options.only_point ? transport.size() : job.sweep.ranks_per_run, s.dir.c_str(),
@@ -244,40 +247,51 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
   }
   const RunTimings& t = s.timings;
   const double ran = static_cast<double>(std::max<std::int64_t>(s.generations_run, 1));
+  const std::int64_t resumed = s.generations - s.generations_run;
+  const std::string range = s.generations == 1
+                                ? std::string("1 generation (0")
+                                : cat(s.generations, " generations (0 to ", s.generations - 1);
+  const std::string generations =
+      s.generations == 0 ? std::string("no generation")
+      : resumed > 0 ? cat(range, "; ", resumed, " from the log, ", s.generations_run, " run now)")
+                    : cat(range, ")");
+  const std::string evaluations = resumed > 0
+                                      ? cat(s.evaluations, " evaluations now (",
+                                            s.evaluations + s.evaluations_before, " in all)")
+                                      : cat(s.evaluations, " evaluations");
   const double wall = std::max(s.wall_seconds, 1e-9);
   auto ms = [&](double seconds) { return 1000 * seconds / ran; };
-  std::fprintf(stderr,
-               "evowalk: %s after %lld generations, %lld evaluations, %.1f s; best fitness "
-               "%.6f%s\n"
-               "evowalk: %lld steps simulated, %.0f steps/s\n"
-               "evowalk: per generation on rank 0: evaluation %.1f ms, waiting for other ranks "
-               "%.2f ms, gather %.3f ms (%.1f kB in), migration %.3f ms, log write %.2f ms, "
-               "breeding %.2f ms, stop check %.3f ms\n"
-               "evowalk: migration + gather + write %.2f%% of wall time; all but evaluation "
-               "%.2f%%; peak memory %.1f MB\n"
-               "evowalk: log: %s%s\n",
-               run_status_name(s.status), static_cast<long long>(s.generations),
-               static_cast<long long>(s.evaluations), s.wall_seconds, s.best_fitness,
-               s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
-               static_cast<long long>(t.steps), static_cast<double>(t.steps) / wall,
-               ms(t.evaluation), ms(t.waiting), ms(t.gather),
-               static_cast<double>(t.gathered_bytes) / ran / 1000, ms(t.migration), ms(t.write),
-               ms(t.breeding), ms(t.stop_check), 100 * (t.migration + t.gather + t.write) / wall,
-               100 * (1 - t.evaluation / wall), static_cast<double>(s.peak_rss_kb) / 1024,
-               s.path.c_str(),
-               s.status == RunStatus::kStopped ? " (stopped: run the same command to resume)" : "");
+  std::fprintf(
+      stderr,
+      "evowalk: %s after %s, %s, %.1f s; best fitness %.6f%s\n"
+      "evowalk: %lld steps simulated, %.0f steps/s\n"
+      "evowalk: per generation on rank 0: evaluation %.1f ms, waiting for other ranks "
+      "%.2f ms, gather %.3f ms (%.1f kB in), migration %.3f ms, log write %.2f ms, "
+      "breeding %.2f ms, stop check %.3f ms\n"
+      "evowalk: migration + gather + write %.2f%% of wall time; all but evaluation "
+      "%.2f%%; peak memory %.1f MB\n"
+      "evowalk: log: %s%s\n",
+      run_status_name(s.status), generations.c_str(), evaluations.c_str(), s.wall_seconds,
+      s.best_fitness, s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
+      static_cast<long long>(t.steps), static_cast<double>(t.steps) / wall, ms(t.evaluation),
+      ms(t.waiting), ms(t.gather), static_cast<double>(t.gathered_bytes) / ran / 1000,
+      ms(t.migration), ms(t.write), ms(t.breeding), ms(t.stop_check),
+      100 * (t.migration + t.gather + t.write) / wall, 100 * (1 - t.evaluation / wall),
+      static_cast<double>(s.peak_rss_kb) / 1024, s.path.c_str(),
+      s.status == RunStatus::kStopped ? " (stopped: run the same command to resume)" : "");
   return 0;
 }
 
 int run_check(const CheckArgs& args) {
   const Job job = load_job(args.job, args.set);
-  const std::vector<SweepPoint> points =
-      job.sweep.enabled ? sweep_points(job) : std::vector<SweepPoint>{};
-  const std::size_t count = job.sweep.enabled ? points.size() : 1;
+  const std::size_t count = job.sweep.enabled ? sweep_point_count(job.sweep) : 1;
   if (args.count_points) {
     std::printf("%zu\n", count);
     return 0;
   }
+  // Every point is validated (and listed) only when asked for more than their number.
+  const std::vector<SweepPoint> points =
+      job.sweep.enabled ? sweep_points(job) : std::vector<SweepPoint>{};
   std::printf("# %s: valid; sweep points: %zu\n", args.job.c_str(), count);
   if (job.sweep.enabled) {
     std::string shape;
@@ -321,7 +335,17 @@ int run_info(const InfoArgs& args) {
   }
   const RunInfo info = read_run_info(args.path);
   std::printf("run:          %s\n", args.path.c_str());
-  std::printf("status:       %s\n", info.status.c_str());
+  std::string status = info.status;
+  if (info.status == "running") {
+    // The lock beside the log tells a live writer from one that was killed.
+    const std::string dir = std::filesystem::path(args.path).parent_path().string();
+    const std::optional<LockHolder> holder = lock_holder(dir.empty() ? "." : dir);
+    status = holder ? cat("running (written by ", holder->text(), ")")
+                    : std::string(
+                          "interrupted (logged as running, but no process writes it: it "
+                          "was killed; run the same command to resume it)");
+  }
+  std::printf("status:       %s\n", status.c_str());
   std::printf("generations:  %lld\n", static_cast<long long>(info.generations));
   std::printf(
       "best fitness: %s\n",
@@ -380,7 +404,13 @@ int run_cli(int argc, char** argv) {
   CLI::App* run_cmd =
       app.add_subcommand("run", "Run the job's genetic algorithm, logging to run.h5");
   run_cmd->add_option("job", run_args.job, "Job file (TOML)")->required();
-  run_cmd->add_option("--out", run_args.out, "Output directory (default: the job's run.output)");
+  run_cmd->add_option("--out", run_args.out, "Output directory (default: the job's run.output)")
+      ->check(CLI::Validator(
+          [](const std::string& dir) {
+            return dir.empty() ? std::string("expected a directory, got an empty string")
+                               : std::string();
+          },
+          "DIR"));
   run_cmd->add_option("--set", run_args.set, "Override a job key: --set ga.mutation_rate=0.1");
   run_cmd->add_flag("--restart", run_args.restart, "Start over, even if the run is complete");
   run_cmd->add_flag("--quiet", run_args.quiet, "No progress line per generation");
@@ -425,19 +455,21 @@ int run_cli(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {
+    release_stop_handlers();
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
+    release_stop_handlers();
     app.exit(e);
     return 2;
   }
+  // Only `run` stops gracefully; every other command ends on a stop signal as usual.
+  if (!*run_cmd) release_stop_handlers();
 
   try {
     if (*evaluate_cmd) return run_evaluate(eval_args);
     if (*run_cmd) {
       std::string command_line;
       for (int i = 0; i < argc; ++i) command_line += cat(i > 0 ? " " : "", argv[i]);
-      // First of all, so that a stop requested during start-up is not lost.
-      install_stop_handlers();
       if (!launched_by_mpi()) {
         SerialTransport serial;
         return run_run(run_args, command_line, serial);
@@ -461,6 +493,9 @@ int run_cli(int argc, char** argv) {
   } catch (const InputError& e) {
     std::fprintf(stderr, "evowalk: error: %s\n", e.what());
     return 2;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "evowalk: failed: out of memory\n");
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "evowalk: failed: %s\n", e.what());
     return 1;

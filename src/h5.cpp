@@ -1,7 +1,9 @@
 #include "h5.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <stdexcept>
+#include <system_error>
 
 #include "error.hpp"
 #include "text.hpp"
@@ -10,7 +12,13 @@ namespace evowalk::h5 {
 namespace {
 
 // Errors become exceptions with the path; HDF5's own stack trace would only repeat them.
-void quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+// HDF5's exit-time cleanup is off: it would try again to close a file whose last write failed
+// (disk full) and crash there, while every file evowalk opens is closed by its owner anyway.
+void quiet() {
+  static const bool cleanup_off = H5dont_atexit() >= 0;
+  (void)cleanup_off;
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+}
 
 herr_t innermost(unsigned, const H5E_error2_t* error, void* data) {
   if (error->desc != nullptr && error->desc[0] != '\0') {
@@ -19,10 +27,25 @@ herr_t innermost(unsigned, const H5E_error2_t* error, void* data) {
   return 0;
 }
 
-// HDF5's most specific account of the last failure, as " (reason)", or "" if it gave none.
-std::string reason() {
+// HDF5's most specific account of the last failure, or "" if it gave none. A failed system
+// call is reported by the system's own words ("No space left on device"), which HDF5 buries in
+// a line of file descriptors and buffer addresses.
+std::string reason_text() {
   std::string text;
   H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD, innermost, &text);
+  const std::string marker = "error message = '";
+  const std::size_t start = text.find(marker);
+  if (start != std::string::npos) {
+    const std::size_t end = text.find('\'', start + marker.size());
+    if (end != std::string::npos)
+      return text.substr(start + marker.size(), end - start - marker.size());
+  }
+  return text;
+}
+
+// The same, as " (reason)", or "".
+std::string reason() {
+  const std::string text = reason_text();
   return text.empty() ? text : cat(" (", text, ")");
 }
 
@@ -87,6 +110,13 @@ hsize_t element_count(hid_t space) {
 }
 
 }  // namespace
+
+WriteError::WriteError(const std::string& file, const std::string& object,
+                       const std::string& action, const std::string& reason)
+    : std::runtime_error(cat(file, ": ", object.empty() ? "" : cat(object, ": "), action,
+                             reason.empty() ? "" : cat(" (", reason, ")"))),
+      object_(object),
+      reason_(reason) {}
 
 std::vector<hsize_t> Dataset::dims() {
   if (live_ && H5Drefresh(dset_.id()) < 0) fail_read("cannot refresh");
@@ -220,7 +250,7 @@ void Dataset::attribute(const std::string& name, const std::vector<std::string>&
 }
 
 void Dataset::fail_write(const std::string& what) const {
-  throw std::runtime_error(cat(file_, ": ", name_, ": ", what, reason()));
+  throw WriteError(file_, name_, what, reason_text());
 }
 
 void Dataset::fail_read(const std::string& what) const {
@@ -242,7 +272,7 @@ File File::create_latest(const std::string& path) {
     throw std::runtime_error(what);
   }
   hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id());
-  if (id < 0) throw std::runtime_error(cat(what, reason()));
+  if (id < 0) throw WriteError(path, "", "cannot create the HDF5 file", reason_text());
   return File(Handle(id, H5Fclose), path);
 }
 
@@ -260,12 +290,32 @@ File File::open_swmr_write(const std::string& path) {
 
 File File::open_read(const std::string& path) {
   quiet();
-  hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
+  // A SWMR reader retries a metadata read whose checksum fails, in case the writer was
+  // rewriting it, sleeping twice as long each time; HDF5's default of 100 attempts makes a
+  // damaged file hang its reader for ever. kSwmrReadAttempts attempts wait about 30 ms in all.
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (fapl.id() < 0 || H5Pset_metadata_read_attempts(fapl.id(), kSwmrReadAttempts) < 0) {
+    throw std::runtime_error(cat(path, ": cannot set up the HDF5 reader"));
+  }
+  hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl.id());
   const bool live = id >= 0;
   // Files not in the latest format, or written without SWMR, refuse SWMR readers.
   if (!live) id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (id < 0) throw InputError(cat(path, ": cannot open the HDF5 file", reason()));
-  return File(Handle(id, H5Fclose), path, true, live);
+  File file(Handle(id, H5Fclose), path, true, live);
+  // HDF5 checks a file's size against its superblock only when it is not opened as a SWMR
+  // reader; a truncated log would otherwise fail later, reading past its end.
+  haddr_t eoa = 0;
+  std::error_code error;
+  const std::uintmax_t size = std::filesystem::file_size(path, error);
+  if (H5Fget_eoa(id, &eoa) < 0 || error) {
+    throw InputError(cat(path, ": cannot read the size of the HDF5 file", reason()));
+  }
+  if (size < eoa) {
+    throw InputError(cat(path, ": the file is truncated (", size, " bytes, its superblock says ",
+                         eoa, "): damaged or copied incompletely"));
+  }
+  return file;
 }
 
 bool File::is_hdf5(const std::string& path) {
@@ -355,7 +405,7 @@ void File::attribute(const std::string& name, std::uint64_t value) {
 
 void File::flush() {
   if (H5Fflush(file_.id(), H5F_SCOPE_GLOBAL) < 0) {
-    throw std::runtime_error(cat(path_, ": cannot flush", reason()));
+    throw WriteError(path_, "", "cannot flush", reason_text());
   }
 }
 
@@ -407,7 +457,7 @@ Dataset File::create_fixed_string(const std::string& name, std::size_t size,
 
 void File::start_swmr_write() {
   if (H5Fstart_swmr_write(file_.id()) < 0) {
-    throw std::runtime_error(cat(path_, ": cannot start SWMR writing", reason()));
+    throw WriteError(path_, "", "cannot start SWMR writing", reason_text());
   }
 }
 

@@ -3,12 +3,30 @@
 #include <hdf5.h>
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <vector>
 
 // The only module that touches HDF5 ids: a small RAII layer over the C API.
 namespace evowalk::h5 {
+
+// Metadata reads a SWMR reader attempts before it gives up on a damaged file (see open_read).
+inline constexpr unsigned kSwmrReadAttempts = 25;
+
+// A write that failed: a std::runtime_error naming the file, the object and the action, which
+// also keeps the object and the cause apart ("No space left on device", or HDF5's reason).
+class WriteError : public std::runtime_error {
+ public:
+  WriteError(const std::string& file, const std::string& object, const std::string& action,
+             const std::string& reason);
+  const std::string& object() const { return object_; }  // dataset path, or "" for the file
+  const std::string& reason() const { return reason_; }  // may be empty
+
+ private:
+  std::string object_;
+  std::string reason_;
+};
 
 // Owns one HDF5 id and closes it with the matching H5*close.
 class Handle {
@@ -63,7 +81,7 @@ requires kElement<T> hid_t file_type() {
   if constexpr (std::is_same_v<T, std::int8_t>) return H5T_STD_I8LE;
 }
 
-// One open dataset. Errors name the file and the dataset: std::runtime_error when writing,
+// One open dataset. Errors name the file and the dataset: WriteError when writing,
 // evowalk::InputError when reading (what is read is input).
 class Dataset {
  public:

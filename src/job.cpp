@@ -3,6 +3,7 @@
 #include <toml++/toml.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
@@ -34,8 +35,17 @@ std::string toml_floats(const std::array<double, N>& values) {
 std::string toml_string(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", u);
+      out += buf;
+    } else {
+      out += c;
+    }
   }
   return out + "\"";
 }
@@ -77,14 +87,20 @@ class TableReader {
 
   [[noreturn]] void fail(const toml::node* node, std::string_view key,
                          std::string_view message) const {
+    fail_at(node != nullptr ? &node->source() : nullptr, key, message);
+  }
+
+  // As fail, at `region` (a key's or a value's place in the text).
+  [[noreturn]] void fail_at(const toml::source_region* region, std::string_view key,
+                            std::string_view message) const {
     std::string where(source_);
     // A value from --set or from a sweep point is named by that, not by the file.
-    if (node != nullptr && node->source().path != nullptr && *node->source().path != source_) {
-      where = *node->source().path;  // a value given on the command line
-    } else if (node != nullptr && node->source().begin.line > 0) {
-      where = cat(where, ":", node->source().begin.line, ":", node->source().begin.column);
+    if (region != nullptr && region->path != nullptr && *region->path != source_) {
+      where = *region->path;  // a value given on the command line
+    } else if (region != nullptr && region->begin.line > 0) {
+      where = cat(where, ":", region->begin.line, ":", region->begin.column);
     }
-    throw InputError(cat(where, ": ", prefix_, key, ": ", message));
+    throw InputError(cat(where, ": ", prefix_, printable(key), ": ", message));
   }
 
   const toml::node* get(std::string_view key) {
@@ -186,7 +202,7 @@ class TableReader {
     if (table_ == nullptr) return;
     for (auto&& [key, node] : *table_) {
       if (std::find(known_.begin(), known_.end(), key.str()) == known_.end()) {
-        fail(&node, key.str(), cat("unknown key", suggestion(key.str(), known_)));
+        fail_at(&key.source(), key.str(), cat("unknown key", suggestion(key.str(), known_)));
       }
     }
   }
@@ -194,7 +210,7 @@ class TableReader {
   static std::string describe(const toml::node& node) {
     std::ostringstream out;
     if (node.is_string()) {
-      out << "the string \"" << *node.value<std::string>() << "\"";
+      out << "the string \"" << printable(*node.value<std::string>()) << "\"";
     } else if (node.is_table()) {
       out << "a table";
     } else if (node.is_array()) {
@@ -321,21 +337,29 @@ ControllerConfig read_controller(TableReader r, const WalkerSpec& walker, std::s
 RunConfig read_run(TableReader r) {
   RunConfig c;
   c.name = r.string("name", c.name);
-  if (c.name.find_first_of("/\\") != std::string::npos || c.name == "." || c.name == "..") {
-    r.fail(r.get("name"), "name", cat("must be a plain directory name, got \"", c.name, "\""));
+  if (!plain_name(c.name)) {
+    r.fail(r.get("name"), "name",
+           cat("must be a plain directory name (letters, digits and . _ - + = , @, not "
+               "starting with . or -, at most ",
+               kMaxNameLength, " characters), got \"", printable(c.name), "\""));
   }
   c.seed = static_cast<std::uint64_t>(
       r.integer64("seed", static_cast<std::int64_t>(c.seed), 0, std::int64_t{1} << 62));
   c.generations = r.integer("generations", c.generations, 1, 10'000'000);
   c.fitness_threshold = r.number("fitness_threshold", c.fitness_threshold, 0, 1e12);
   c.output = r.string("output", c.output);
+  if (std::any_of(c.output.begin(), c.output.end(),
+                  [](char ch) { return static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f; })) {
+    r.fail(r.get("output"), "output",
+           cat("must not contain control characters, got \"", printable(c.output), "\""));
+  }
   r.finish();
   return c;
 }
 
 GaConfig read_ga(TableReader r) {
   GaConfig c;
-  c.population = r.integer("population", c.population, 2, 10'000'000);
+  c.population = r.integer("population", c.population, 2, kMaxWalkers);
   c.elitism = r.integer("elitism", c.elitism, 0, 10'000'000);
   if (c.elitism >= c.population) {
     r.fail(r.get("elitism"), "elitism",
@@ -363,7 +387,13 @@ GaConfig read_ga(TableReader r) {
 
 IslandConfig read_islands(TableReader r, const GaConfig& ga) {
   IslandConfig c;
-  c.count = r.integer("count", c.count, 1, 1'000'000);
+  c.count = r.integer("count", c.count, 1, kMaxWalkers);
+  if (static_cast<long long>(c.count) * ga.population > kMaxWalkers) {
+    r.fail(r.get("count"), "count",
+           cat(c.count, " islands of ga.population = ", ga.population, " make ",
+               static_cast<long long>(c.count) * ga.population, " walkers per generation; at most ",
+               kMaxWalkers, " are allowed (every rank holds about 1 kB per walker)"));
+  }
   c.topology = *parse_topology(r.choice(
       "topology", "one_way_ring", {"one_way_ring", "two_way_ring", "full", "random", "none"}));
   c.interval = r.integer("interval", c.interval, 1, 10'000'000);
@@ -396,55 +426,81 @@ ParallelConfig read_parallel(TableReader r) {
   return c;
 }
 
-// Applies "dotted.key=value" to the parsed document. The value is read as TOML (so numbers,
-// booleans, arrays and quoted strings keep their type); what is not TOML is taken as a string.
-// `origin` names where the assignment comes from in error messages ("--set" or a sweep point).
-void apply_override(toml::table& root, const std::string& assignment,
-                    std::string_view origin = "--set") {
-  const std::size_t eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0) {
-    throw InputError(cat(origin, " ", assignment,
-                         ": expected KEY=VALUE with a dotted key, such as "
-                         "ga.mutation_rate=0.1"));
+// toml++ parses a dotted key recursively, so a key of some ten thousand parts overflows the
+// stack before it could be refused (arrays and inline tables it limits itself, to 256 levels):
+// text is checked for its size and for the parts of its keys before it is parsed. Dots are
+// counted outside strings and comments, between the characters that end a key or a value.
+void check_shape(std::string_view text, std::string_view source) {
+  if (text.size() > kMaxJobBytes) {
+    throw InputError(cat(source, ": ", text.size(), " bytes; a job is at most ", kMaxJobBytes,
+                         " bytes (1 MiB)"));
   }
-  const std::string key = assignment.substr(0, eq);
-  const std::string value = assignment.substr(eq + 1);
-  const std::string source = cat(origin, " ", assignment);
-  toml::table parsed;
-  try {
-    parsed = toml::parse(cat("value = ", value), source);
-  } catch (const toml::parse_error&) {
-    std::string quoted = "\"";
-    for (char c : value) {
-      if (c == '"' || c == '\\') quoted += '\\';
-      quoted += c;
+  enum class State { kPlain, kBasic, kLiteral, kMultiBasic, kMultiLiteral, kComment };
+  State state = State::kPlain;
+  int parts = 1;
+  std::size_t line = 1;
+  std::size_t line_start = 0;
+  auto at = [&](std::size_t i, std::string_view quote) {
+    return text.substr(i, quote.size()) == quote;
+  };
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      line_start = i + 1;
     }
-    try {
-      parsed = toml::parse(cat("value = ", quoted, "\""), source);
-    } catch (const toml::parse_error&) {
-      throw InputError(cat(source, ": the value is neither TOML nor a plain string"));
+    switch (state) {
+      case State::kPlain:
+        if (c == '#') {
+          state = State::kComment;
+        } else if (c == '"') {
+          state = at(i, "\"\"\"") ? State::kMultiBasic : State::kBasic;
+          if (state == State::kMultiBasic) i += 2;
+        } else if (c == '\'') {
+          state = at(i, "'''") ? State::kMultiLiteral : State::kLiteral;
+          if (state == State::kMultiLiteral) i += 2;
+        } else if (c == '.') {
+          if (++parts > kMaxKeyParts) {
+            throw InputError(cat(source, ":", line, ":", i - line_start + 1,
+                                 ": a key of more than ", kMaxKeyParts,
+                                 " dotted parts; keys nest at most ", kMaxKeyParts, " deep"));
+          }
+        } else if (std::string_view("=,[]{}\n").find(c) != std::string_view::npos) {
+          parts = 1;
+        }
+        break;
+      case State::kBasic:
+      case State::kMultiBasic:
+        if (c == '\\') {
+          ++i;
+        } else if (state == State::kBasic && (c == '"' || c == '\n')) {
+          state = State::kPlain;
+        } else if (state == State::kMultiBasic && at(i, "\"\"\"")) {
+          state = State::kPlain;
+          i += 2;
+        }
+        break;
+      case State::kLiteral:
+        if (c == '\'' || c == '\n') state = State::kPlain;
+        break;
+      case State::kMultiLiteral:
+        if (at(i, "'''")) {
+          state = State::kPlain;
+          i += 2;
+        }
+        break;
+      case State::kComment:
+        if (c == '\n') {
+          state = State::kPlain;
+          parts = 1;
+        }
+        break;
     }
-  }
-  toml::table* table = &root;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? dot : dot - start);
-    if (part.empty()) throw InputError(cat(source, ": the key '", key, "' has an empty part"));
-    if (dot == std::string::npos) {
-      table->insert_or_assign(part, std::move(*parsed.get("value")));
-      return;
-    }
-    auto [it, inserted] = table->emplace<toml::table>(part);
-    if (!it->second.is_table()) {
-      throw InputError(cat(source, ": '", key.substr(0, dot), "' is not a table"));
-    }
-    table = it->second.as_table();
-    start = dot + 1;
   }
 }
 
 toml::table parse_document(std::string_view text, std::string_view source) {
+  check_shape(text, source);
   try {
     return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
@@ -452,6 +508,77 @@ toml::table parse_document(std::string_view text, std::string_view source) {
     throw InputError(
         cat(source, ":", where.line, ":", where.column, ": not valid TOML: ", e.description()));
   }
+}
+
+// The first '=' of an assignment that is not inside a quoted key part.
+std::size_t assignment_equals(std::string_view assignment) {
+  char quote = 0;
+  for (std::size_t i = 0; i < assignment.size(); ++i) {
+    const char c = assignment[i];
+    if (quote != 0) {
+      if (c == quote) quote = 0;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '=') {
+      return i;
+    }
+  }
+  return std::string_view::npos;
+}
+
+// Puts the one key path of `from` (a.b.c = value, as parsed) into `into`, replacing what is
+// there. Tables the job does not have come over whole, with their place in the assignment.
+void merge_assignment(toml::table& into, toml::table&& from, const std::string& prefix,
+                      const std::string& source) {
+  for (auto&& [part, node] : from) {
+    const std::string key = cat(prefix, prefix.empty() ? "" : ".", part.str());
+    const auto existing = into.find(part.str());
+    toml::table* inner = node.as_table();
+    if (existing != into.end() && inner != nullptr && !inner->is_inline()) {
+      if (!existing->second.is_table()) {
+        throw InputError(cat(source, ": '", printable(key), "' is not a table"));
+      }
+      merge_assignment(*existing->second.as_table(), std::move(*inner), key, source);
+    } else {
+      into.insert_or_assign(part, std::move(node));
+    }
+  }
+}
+
+// Applies "dotted.key=value" to the parsed document. The assignment is read as the TOML line
+// `dotted.key = value`, so keys may be quoted ("sweep.\"ga.population\"=[10, 20]") and numbers,
+// booleans, arrays and strings keep their type; a value that is not TOML is taken as a string.
+// `origin` names where the assignment comes from in error messages ("--set" or a sweep point).
+void apply_override(toml::table& root, const std::string& assignment,
+                    std::string_view origin = "--set") {
+  const std::string source = cat(origin, " ", printable(assignment));
+  const std::size_t eq = assignment_equals(assignment);
+  if (eq == std::string::npos || assignment.find_first_not_of(" \t") == eq) {
+    throw InputError(cat(source,
+                         ": expected KEY=VALUE with a dotted key, such as "
+                         "ga.mutation_rate=0.1"));
+  }
+  const std::string key = assignment.substr(0, eq);
+  const std::string value = assignment.substr(eq + 1);
+  check_shape(assignment, source);
+  auto parse = [&](const std::string& text) -> std::optional<toml::table> {
+    try {
+      return toml::parse(text, source);
+    } catch (const toml::parse_error&) {
+      return std::nullopt;
+    }
+  };
+  std::optional<toml::table> parsed = parse(cat(key, " = ", value));
+  if (!parsed) parsed = parse(cat(key, " = ", toml_string(value)));
+  if (!parsed) {
+    if (!parse(cat(key, " = 0"))) {
+      throw InputError(cat(source, ": '", printable(key),
+                           "' is not a key: dotted parts of letters, digits, _ and -, each "
+                           "possibly quoted, such as ga.mutation_rate"));
+    }
+    throw InputError(cat(source, ": the value is neither TOML nor a plain string"));
+  }
+  merge_assignment(root, std::move(*parsed), "", source);
 }
 
 // Reads every table of a job but [sweep], which read_sweep reads.
@@ -523,10 +650,10 @@ void collect_axes(const toml::table& table, const std::string& prefix, const Tab
     FoundAxis found{node.source().path != nullptr && *node.source().path == source,
                     node.source().begin,
                     {key, {}}};
+    std::set<std::string> seen;
     for (const toml::node& value : *values) {
       std::string text = sweep_value_text(value, reader, key);
-      if (std::find(found.axis.values.begin(), found.axis.values.end(), text) !=
-          found.axis.values.end()) {
+      if (!seen.insert(text).second) {
         reader.fail(&value, key, cat("the value ", text, " is listed twice"));
       }
       found.axis.values.push_back(std::move(text));
@@ -565,6 +692,13 @@ SweepConfig read_sweep(const toml::table& sweep, const Job& base, std::string_vi
     }
     c.axes.push_back(std::move(f.axis));
   }
+  if (sweep_point_count(c) > kMaxSweepPoints) {
+    std::string shape;
+    for (const auto& axis : c.axes) shape += cat(axis.values.size(), " x ");
+    throw InputError(cat(source, ": sweep: ", shape, c.repeats, " repeat(s) make more than ",
+                         kMaxSweepPoints,
+                         " points, the most one sweep may have; split it into several sweeps"));
+  }
   return c;
 }
 
@@ -582,9 +716,23 @@ Job parse_job(std::string_view text, std::string_view source,
   return job;
 }
 
+std::size_t sweep_point_count(const SweepConfig& sweep) {
+  std::size_t count = static_cast<std::size_t>(sweep.repeats);
+  for (const auto& axis : sweep.axes) {
+    // Checked: 16 axes of 16 values are 2^64 points, which would wrap to 0.
+    if (axis.values.size() > kMaxSweepPoints || count * axis.values.size() > kMaxSweepPoints) {
+      return kMaxSweepPoints + 1;
+    }
+    count *= axis.values.size();
+  }
+  return count;
+}
+
 std::vector<SweepPoint> sweep_points(const Job& job) {
   EVOWALK_CHECK(job.sweep.enabled);
   const auto& axes = job.sweep.axes;
+  const std::size_t count = sweep_point_count(job.sweep);
+  EVOWALK_CHECK(count <= kMaxSweepPoints);
   // Directory names use the last part of each key, or the whole key where two axes share it.
   std::vector<std::string> leaves;
   for (const auto& axis : axes) leaves.push_back(axis.key.substr(axis.key.rfind('.') + 1));
@@ -592,10 +740,14 @@ std::vector<SweepPoint> sweep_points(const Job& job) {
   for (std::size_t a = 0; a < axes.size(); ++a) {
     if (std::count(leaves.begin(), leaves.end(), leaves[a]) > 1) labels[a] = axes[a].key;
   }
-  std::size_t combinations = 1;
-  for (const auto& axis : axes) combinations *= axis.values.size();
+  // The job without its sweep, parsed once; every point starts from a copy of it.
+  toml::table base = parse_document(job.text, job.path);
+  for (const auto& assignment : job.overrides) apply_override(base, assignment);
+  base.erase("sweep");
+  const auto repeats = static_cast<std::size_t>(job.sweep.repeats);
   std::vector<SweepPoint> points;
-  for (std::size_t c = 0; c < combinations; ++c) {
+  points.reserve(count);
+  for (std::size_t c = 0; c < count / repeats; ++c) {
     // Mixed-radix digits of c, the last axis fastest.
     std::vector<std::size_t> digit(axes.size());
     std::size_t rest = c;
@@ -620,11 +772,9 @@ std::vector<SweepPoint> sweep_points(const Job& job) {
       point.dir += cat("repeat=", repeat);
       assignments.push_back(cat("run.seed=", job.run.seed + static_cast<std::uint64_t>(repeat)));
       try {
-        toml::table root = parse_document(job.text, job.path);
-        for (const auto& assignment : job.overrides) apply_override(root, assignment);
-        root.erase("sweep");
+        toml::table root = base;
         for (const auto& assignment : assignments) apply_override(root, assignment, "sweep:");
-        point.job = read_job(root, job.text, job.path, job.overrides);
+        point.job = read_job(root, "", job.path, job.overrides);
       } catch (const InputError& e) {
         throw InputError(cat(job.path, ": sweep point ", point.index, " (", point.dir,
                              ") is invalid: ", e.what()));
@@ -633,6 +783,16 @@ std::vector<SweepPoint> sweep_points(const Job& job) {
     }
   }
   return points;
+}
+
+bool plain_name(std::string_view name) {
+  if (name.empty() || name.size() > kMaxNameLength || name[0] == '.' || name[0] == '-') {
+    return false;
+  }
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+           std::string_view("._-+=,@").find(c) != std::string_view::npos;
+  });
 }
 
 std::map<std::string, std::string> job_keys(const std::string& resolved) {
@@ -652,15 +812,54 @@ std::map<std::string, std::string> job_keys(const std::string& resolved) {
   return keys;
 }
 
+JobDifference compare_jobs(const std::string& logged, const std::string& wanted) {
+  const auto a = job_keys(logged);
+  const auto b = job_keys(wanted);
+  std::set<std::string> keys;
+  for (const auto& [key, value] : a) {
+    const auto it = b.find(key);
+    if (it == b.end() || it->second != value) keys.insert(key);
+  }
+  for (const auto& [key, value] : b) {
+    if (a.count(key) == 0) keys.insert(key);
+  }
+  JobDifference d;
+  for (const auto& key : keys) {
+    if (key == "run.output" || key == "parallel.threads") {
+      d.neutral.push_back(key);
+    } else if (key == "run.generations" || key == "run.fitness_threshold") {
+      d.extent.push_back(key);
+    } else {
+      d.other.push_back(key);
+    }
+  }
+  // The texts may differ where no key does (a comment, the order): treat that as another key.
+  if (keys.empty() && logged != wanted) d.other.push_back("(none by key; the texts differ)");
+  return d;
+}
+
+std::string key_list(const std::vector<std::string>& keys) {
+  std::string out;
+  for (const auto& key : keys) out += cat(out.empty() ? "" : ", ", key);
+  return out;
+}
+
 Job load_job(const std::string& path, const std::vector<std::string>& overrides) {
   if (std::filesystem::is_directory(path))
     throw InputError(cat(path, ": is a directory, not a job file"));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(cat(path, ": cannot open the job file"));
-  std::ostringstream text;
-  text << in.rdbuf();
+  // Read at most one byte past the limit: a device or a pipe may never end (/dev/zero).
+  std::string text(kMaxJobBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (in.bad()) throw InputError(cat(path, ": cannot read the job file"));
-  return parse_job(text.str(), path, overrides);
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxJobBytes) {
+    throw InputError(cat(path, ": larger than ", kMaxJobBytes,
+                         " bytes (1 MiB), the limit for a "
+                         "job file"));
+  }
+  return parse_job(text, path, overrides);
 }
 
 }  // namespace evowalk

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -26,6 +27,13 @@ struct RunConfig {
 struct ParallelConfig {
   int threads = 0;  // OpenMP threads per rank; 0: OMP_NUM_THREADS or all cores
 };
+
+// Limits on what a job may ask for, each refused with a message that names it.
+inline constexpr std::size_t kMaxJobBytes = std::size_t{1} << 20;  // size of a job file
+inline constexpr int kMaxKeyParts = 64;                  // dotted parts of one key (a.b.c is 3)
+inline constexpr int kMaxWalkers = 1'000'000;            // islands.count x ga.population
+inline constexpr std::size_t kMaxSweepPoints = 100'000;  // points of a sweep, repeats included
+inline constexpr std::size_t kMaxNameLength = 100;       // run.name
 
 // One axis of a sweep: a job key and the values it takes.
 struct SweepAxis {
@@ -65,11 +73,35 @@ struct SweepPoint {
 };
 
 // Every point of a sweep job, each one validated like a job of its own; a point that would be
-// invalid throws InputError naming the point, the key and what was expected.
+// invalid throws InputError naming the point, the key and what was expected. The points' jobs
+// carry no text (the sweep's job has it). Linear in the number of points.
 std::vector<SweepPoint> sweep_points(const Job& job);
+
+// The number of points of a sweep job (the product of its axes' lengths times its repeats),
+// counted without building them; at most kMaxSweepPoints (the job reader refuses more).
+std::size_t sweep_point_count(const SweepConfig& sweep);
+
+// Whether `name` is a plain directory name: 1 to kMaxNameLength letters, digits and . _ - + = , @,
+// not starting with '.' or '-'.
+bool plain_name(std::string_view name);
 
 // "table.key" -> value text of every key of a resolved job (resolved_toml's output).
 std::map<std::string, std::string> job_keys(const std::string& resolved);
+
+// How a job differs from the job of an existing log, key by key (both resolved TOML): in keys
+// that change nothing the log holds (run.output, parallel.threads: the log is the same bits
+// whatever the thread count), in the keys that only say how far a run goes (run.generations,
+// run.fitness_threshold), or in any other.
+struct JobDifference {
+  std::vector<std::string> neutral;
+  std::vector<std::string> extent;
+  std::vector<std::string> other;
+  bool none() const { return neutral.empty() && extent.empty() && other.empty(); }
+};
+JobDifference compare_jobs(const std::string& logged, const std::string& wanted);
+
+// "a, b, c".
+std::string key_list(const std::vector<std::string>& keys);
 
 // Reads and validates a job file, with `overrides` ("dotted.key=value", as --set gives them)
 // applied first. Every key has a default; unknown keys, wrong types and out-of-range or

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -25,6 +26,7 @@
 #include "check.hpp"
 #include "error.hpp"
 #include "island.hpp"
+#include "lock.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -55,21 +57,6 @@ std::string provenance_json(const RunOptions& options, int threads, int ranks) {
       ",\"hdf5\":", json_string(H5_VERS_INFO), ",\"eigen\":\"", EIGEN_WORLD_VERSION, ".",
       EIGEN_MAJOR_VERSION, ".", EIGEN_MINOR_VERSION, "\",\"tomlplusplus\":\"", TOML_LIB_MAJOR, ".",
       TOML_LIB_MINOR, ".", TOML_LIB_PATCH, "\",\"openmp\":", _OPENMP, "}}");
-}
-
-std::string differing_keys(const std::string& a, const std::string& b) {
-  const auto ka = job_keys(a);
-  const auto kb = job_keys(b);
-  std::string out;
-  auto add = [&](const std::string& key) { out += cat(out.empty() ? "" : ", ", key); };
-  for (const auto& [key, value] : ka) {
-    const auto it = kb.find(key);
-    if (it == kb.end() || it->second != value) add(key);
-  }
-  for (const auto& [key, value] : kb) {
-    if (ka.find(key) == ka.end()) add(key);
-  }
-  return out.empty() ? "(none by key; the texts differ)" : out;
 }
 
 // Resident memory of this process now, in MB (0 where /proc is not available).
@@ -116,30 +103,174 @@ std::int64_t share_results(Transport& transport, const std::vector<std::pair<int
   return static_cast<std::int64_t>(all.size() - local.size());
 }
 
+// Rank 0 makes the run's directory and takes its lock; the ranks agree on the outcome before
+// anything else, so that all of them refuse together (a lock held elsewhere: RunBusy).
+std::optional<DirectoryLock> take_run_directory(const fs::path& dir, const RunOptions& options,
+                                                Transport& transport) {
+  std::optional<DirectoryLock> lock;
+  LockHolder holder;
+  bool busy = false;
+  std::string error;
+  if (transport.rank() == 0) {
+    try {
+      std::error_code failure;
+      fs::create_directories(dir, failure);
+      if (failure) {
+        throw InputError(
+            cat(dir.string(), ": cannot create the run directory (", failure.message(), ")"));
+      }
+      lock = DirectoryLock::try_acquire(dir.string(), &holder);
+      busy = !lock;
+    } catch (const InputError& e) {
+      const std::string where = !options.run_dir.empty() ? std::string("the sweep's --out")
+                                : !options.out.empty()   ? cat("--out ", options.out)
+                                                         : std::string("run.output");
+      error = cat(e.what(), "; choose a writable directory (", where, ")");
+    }
+  }
+  if (transport.any(busy)) {
+    throw RunBusy(transport.rank() == 0
+                      ? cat(dir.string(), ": another evowalk is writing this run: ", holder.text(),
+                            "; wait for it to end, or stop it with SIGTERM or SIGUSR1 (it "
+                            "finishes its generation first)")
+                      : std::string("another evowalk is writing this run (see rank 0)"));
+  }
+  if (transport.any(!error.empty())) {
+    throw InputError(transport.rank() == 0 ? error : "rank 0 cannot use the run directory");
+  }
+  return lock;
+}
+
+// A log that cannot be read back is left as it is; the message says how to go on.
+[[noreturn]] void refuse_damaged(const std::string& path, const std::string& problem) {
+  throw InputError(cat(problem, "; ", path,
+                       " cannot be resumed and is left as it is: --restart replaces it with a "
+                       "new run"));
+}
+
+// OpenMP threads per rank when the job does not say: OMP_NUM_THREADS where it is set, otherwise
+// this process's cores shared out among the ranks on this node.
+int default_threads(const Transport& transport) {
+  const char* set = std::getenv("OMP_NUM_THREADS");
+  if (set != nullptr && *set != '\0') return omp_get_max_threads();
+  return std::max(1, omp_get_num_procs() / std::max(1, transport.ranks_on_node()));
+}
+
+// Where a run starts, given what its directory holds.
+struct Start {
+  bool already_complete = false;  // the log holds this run, complete: nothing to do
+  std::int64_t resume_from = 0;   // complete generations of the log to keep and continue from
+  RunInfo info;                   // of the existing log, if any
+};
+
+// The first generation of `log` (0-based) whose best fitness reaches `threshold`, if any.
+std::optional<std::int64_t> threshold_generation(const RunInfo& log, double threshold) {
+  for (std::size_t g = 0; g < log.generation_best.size(); ++g) {
+    if (log.generation_best[g] >= threshold) return static_cast<std::int64_t>(g);
+  }
+  return std::nullopt;
+}
+
+// Compares the job with the log already at `path` (if any): the same run is resumed (or is
+// complete already); one that differs only in how far it goes (run.generations,
+// run.fitness_threshold) continues the log if the log is the beginning of that run, bit for bit
+// as if it had been asked for from the start; any other difference is refused, unless `restart`.
+Start decide_start(const Job& job, const std::string& resolved, const std::string& path,
+                   bool restart) {
+  Start start;
+  if (!fs::exists(path) || restart) return start;
+  try {
+    start.info = read_run_info(path);
+  } catch (const InputError& e) {
+    refuse_damaged(path, e.what());
+  }
+  const RunInfo& log = start.info;
+  const JobDifference diff = compare_jobs(log.job_text, resolved);
+  if (!diff.other.empty()) {
+    throw InputError(
+        cat(path, ": holds a run of a different job (keys that differ: ", key_list(diff.other),
+            diff.extent.empty() ? "" : cat(", ", key_list(diff.extent)),
+            "); only run.generations and run.fitness_threshold may change, to extend a run; choose "
+            "another run.name or --out, or --restart to replace the log with a new run"));
+  }
+  const bool extended = !diff.extent.empty();
+  if (!extended && log.status == "complete") {
+    start.already_complete = true;
+    return start;
+  }
+  if (extended) {
+    // The log must be the beginning of the run this job asks for: no earlier generation may
+    // reach the new threshold, and the log may not be longer than the new generations.
+    const std::optional<std::int64_t> reached =
+        threshold_generation(log, job.run.fitness_threshold);
+    std::string conflict;
+    if (log.generations > job.run.generations) {
+      conflict = cat("the log holds ", log.generations,
+                     " generations, more than run.generations = ", job.run.generations);
+    } else if (reached && *reached + 1 < log.generations) {
+      conflict =
+          cat("generation ", *reached,
+              " of the log already reaches run.fitness_threshold = ", job.run.fitness_threshold,
+              ", so this job's run ends there");
+    }
+    if (!conflict.empty()) {
+      throw InputError(cat(path, ": cannot extend the run to this job: ", conflict,
+                           "; choose another run.name or --out, or --restart to replace the log"));
+    }
+  }
+  start.resume_from = log.generations;
+  return start;
+}
+
 volatile std::sig_atomic_t stop_signal = 0;
 
-extern "C" void request_stop(int signal) { stop_signal = signal; }
+constexpr int kStopSignals[] = {SIGTERM, SIGUSR1, SIGINT};
+
+void set_handler(int signal, void (*handler)(int)) {
+  struct sigaction action {};
+  action.sa_handler = handler;
+  sigemptyset(&action.sa_mask);
+  sigaction(signal, &action, nullptr);
+}
+
+// Only async-signal-safe calls: sigaction, raise, write.
+extern "C" void request_stop(int signal) {
+  if (signal == SIGINT && stop_signal == SIGINT) {
+    // A second Ctrl-C aborts at once; the log resumes from its last complete generation.
+    set_handler(SIGINT, SIG_DFL);
+    raise(SIGINT);
+    return;
+  }
+  if (signal == SIGINT) {
+    constexpr char kNote[] =
+        "\nevowalk: Ctrl-C: stopping after the current generation (Ctrl-C again aborts)\n";
+    [[maybe_unused]] const ssize_t written = write(STDERR_FILENO, kNote, sizeof kNote - 1);
+  }
+  stop_signal = signal;
+}
 
 }  // namespace
 
 bool stop_requested() { return stop_signal != 0; }
 
 void install_stop_handlers() {
-  struct sigaction action {};
-  action.sa_handler = request_stop;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGTERM, &action, nullptr);
-  sigaction(SIGUSR1, &action, nullptr);
+  for (int signal : kStopSignals) set_handler(signal, request_stop);
+  // The launcher (src/launcher.cpp) started this program with them blocked.
+  sigset_t stops;
+  sigemptyset(&stops);
+  for (int signal : kStopSignals) sigaddset(&stops, signal);
+  sigprocmask(SIG_UNBLOCK, &stops, nullptr);
+}
+
+void release_stop_handlers() {
+  for (int signal : kStopSignals) set_handler(signal, SIG_DFL);
+  if (stop_signal != 0) raise(stop_signal);
 }
 
 RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport) {
   const auto run_start = Clock::now();
   const int rank = transport.rank();
   const bool writer = rank == 0;  // rank 0 alone writes the log and prints
-  if (transport.size() > job.islands.count) {
-    throw InputError(cat("mpirun: ", transport.size(), " ranks for ", job.islands.count,
-                         " island(s) (islands.count); use at most one rank per island"));
-  }
   const std::string resolved = resolved_toml(job);
   const fs::path dir =
       !options.run_dir.empty()
@@ -148,27 +279,21 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   RunSummary summary;
   summary.path = (dir / "run.h5").string();
 
-  std::int64_t resume_from = 0;  // complete generations to keep from an interrupted run
-  if (fs::exists(summary.path)) {
-    const RunInfo info = read_run_info(summary.path);
-    if (info.job_text != resolved) {
-      throw InputError(cat(summary.path, ": holds a run of a different job (keys that differ: ",
-                           differing_keys(info.job_text, resolved),
-                           "); choose another run.name or --out, or remove the old run"));
-    }
-    if (info.status == "complete" && !options.restart) {
-      summary.status = RunStatus::kComplete;
-      summary.already_complete = true;
-      summary.generations = info.generations;
-      summary.best_fitness = info.best_fitness;
-      summary.evaluations = info.evaluations;
-      return summary;
-    }
-    if (!options.restart) resume_from = info.generations;
+  // Held by rank 0 until the run returns: nobody else may read the log to resume it meanwhile.
+  const std::optional<DirectoryLock> lock = take_run_directory(dir, options, transport);
+  const Start start = decide_start(job, resolved, summary.path, options.restart);
+  if (start.already_complete) {
+    summary.status = RunStatus::kComplete;
+    summary.already_complete = true;
+    summary.generations = start.info.generations;
+    summary.best_fitness = start.info.best_fitness;
+    summary.evaluations = start.info.evaluations;
+    return summary;
   }
-  if (writer) fs::create_directories(dir);
+  const std::int64_t resume_from = start.resume_from;
+  if (resume_from > 0) summary.evaluations_before = start.info.evaluations;
 
-  const int threads = job.parallel.threads > 0 ? job.parallel.threads : omp_get_max_threads();
+  const int threads = job.parallel.threads > 0 ? job.parallel.threads : default_threads(transport);
   const GeneSpec& genes = job.eval.genes;
   const int n = job.ga.population;
   const int islands = job.islands.count;
@@ -194,11 +319,26 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     // Continue from the last complete generation, migrants included: the next populations are a
     // pure function of it and of the stream keys, so the resumed run is the same bits as an
     // uninterrupted one.
-    const GenerationRecord last = read_generation(summary.path, resume_from - 1);
-    best_so_far = find_best(summary.path, std::nullopt, std::nullopt).fitness;
-    // Every rank has read the old log before rank 0 rewrites it.
+    GenerationRecord last;
+    try {
+      last = read_generation(summary.path, resume_from - 1);
+      best_so_far = find_best(summary.path, std::nullopt, std::nullopt).fitness;
+    } catch (const InputError& e) {
+      refuse_damaged(summary.path, e.what());
+    }
+    // Every rank has read the old log before rank 0 rewrites it, and they agree on the outcome.
     transport.barrier();
-    if (writer) log.emplace(RunLog::resume(summary.path, header, resume_from));
+    std::string failure;
+    if (writer) {
+      try {
+        log.emplace(RunLog::resume(summary.path, header, resume_from));
+      } catch (const InputError& e) {
+        failure = e.what();
+      }
+    }
+    if (transport.any(!failure.empty())) {
+      refuse_damaged(summary.path, writer ? failure : "rank 0 cannot read the log");
+    }
     previous.assign(ui, std::vector<EvalResult>(un));
     for (int i = 0; i < islands; ++i) {
       auto& pop = pops[static_cast<std::size_t>(i)];
@@ -227,17 +367,12 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     }
     first = static_cast<int>(resume_from);
     if (!options.quiet && writer) {
-      std::fprintf(stderr, "evowalk: resuming %s after generation %lld\n", summary.path.c_str(),
+      std::fprintf(stderr, "evowalk: resuming %s after generation %lld (%lld complete)\n",
+                   summary.path.c_str(), static_cast<long long>(resume_from - 1),
                    static_cast<long long>(resume_from));
     }
   } else {
-    // Built beside its final name and moved into place with its header complete, so a kill at
-    // any moment leaves either no log or a readable one.
-    if (writer) {
-      const std::string part = summary.path + ".part";
-      log.emplace(RunLog::create(part, header));
-      fs::rename(part, summary.path);
-    }
+    if (writer) log.emplace(RunLog::create(summary.path, header));
     for (int i = 0; i < islands; ++i) {
       pops[static_cast<std::size_t>(i)] =
           random_population(genes, n, seed, static_cast<std::uint64_t>(i));
@@ -364,9 +499,9 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
         const double remaining = elapsed / (g + 1 - first) * (job.run.generations - g - 1);
         std::fprintf(
             stderr,
-            "gen %d/%d  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
+            "gen %d [%d/%d]  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
             "%.1f evals/s  elapsed %s  remaining <= %s  rss %.0f MB%s\n",
-            g + 1, job.run.generations, best, best_so_far, mean, invalid,
+            g, g + 1, job.run.generations, best, best_so_far, mean, invalid,
             static_cast<double>(todo.size()) / std::max(evaluation_seconds, 1e-9),
             clock_text(elapsed).c_str(), clock_text(remaining).c_str(), resident_mb(),
             record.migrations.empty() ? "" : cat("  migrated ", record.migrations.size()).c_str());
@@ -392,7 +527,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       lap(t.breeding, breeding_start);
     }
   } catch (...) {
-    if (log) log->set_status(RunStatus::kFailed);
+    if (log) log->mark_failed();
     throw;
   }
   if (log) log->set_status(summary.status);

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <string>
 
+#include "error.hpp"
 #include "job.hpp"
 #include "runlog.hpp"
 #include "transport.hpp"
@@ -38,18 +39,33 @@ struct RunSummary {
   bool already_complete = false;  // nothing ran: the output held this job, complete
   std::int64_t generations = 0;
   double best_fitness = 0;
-  std::int64_t generations_run = 0;  // by this call (not counting those resumed from)
-  std::int64_t evaluations = 0;
+  std::int64_t generations_run = 0;     // by this call (not counting those resumed from)
+  std::int64_t evaluations = 0;         // performed by this call
+  std::int64_t evaluations_before = 0;  // logged before this call, by the generations resumed from
   double wall_seconds = 0;
   RunTimings timings;  // of wall_seconds
   long peak_rss_kb = 0;
 };
 
-// Makes SIGTERM and SIGUSR1 request a stop: run_job finishes and logs the current generation,
-// marks the run stopped and returns, so the run can be resumed by running it again.
+// The run is being written by another process (its directory's lock is held): a sweep skips
+// such a point, a single run is refused with exit code 2.
+class RunBusy : public InputError {
+ public:
+  using InputError::InputError;
+};
+
+// Makes SIGTERM, SIGUSR1 and a first SIGINT (Ctrl-C) request a stop: run_job finishes and logs
+// the current generation, marks the run stopped and returns, so the run can be resumed by
+// running it again; a second SIGINT aborts. Also unblocks them: the `evowalk` launcher starts the
+// program with them blocked, so that a signal during start-up waits for these handlers instead
+// of killing it. Called before main (see main.cpp).
 void install_stop_handlers();
 
-// True once SIGTERM or SIGUSR1 has arrived (on this process).
+// Gives the stop signals back their default action, for the commands that do not run a job;
+// one that arrived meanwhile takes effect now.
+void release_stop_handlers();
+
+// True once a stop was requested (on this process).
 bool stop_requested();
 
 // Runs the job's genetic algorithm on one island, logging every generation to

@@ -298,7 +298,7 @@ const char* run_status_name(RunStatus status) {
 }
 
 struct RunLog::Impl {
-  explicit Impl(h5::File f) : file(std::move(f)) {}
+  Impl(h5::File f, std::string final_path) : file(std::move(f)), path(std::move(final_path)) {}
 
   // Creates (`create`) or opens every dataset but status and generations_completed.
   void bind(bool create);
@@ -310,6 +310,8 @@ struct RunLog::Impl {
 
   // Declared first, so it is closed after every dataset.
   h5::File file;
+  std::string path;     // where the log lives (the file may have been written under another name)
+  bool broken = false;  // a write failed: HDF5 can no longer be trusted to write this file
   hsize_t islands = 0, population = 0, genes = 0;
   std::int64_t generations = 0;
   hsize_t migration_rows = 0;
@@ -360,9 +362,41 @@ RunLog::RunLog(RunLog&&) noexcept = default;
 RunLog& RunLog::operator=(RunLog&&) noexcept = default;
 RunLog::~RunLog() = default;
 
+namespace {
+
+// The cause of a failed write in the words of a message: the system's or HDF5's reason, and what
+// the user can do about it.
+std::string write_failure(const h5::WriteError& e) {
+  std::string text = e.object().empty() ? e.reason() : cat(e.object(), ": ", e.reason());
+  if (e.reason().find("No space left") != std::string::npos) text += "; free some space";
+  return text;
+}
+
+}  // namespace
+
 RunLog RunLog::create(const std::string& path, const RunHeader& header) {
+  // Built beside its final name and moved into place with its header complete, so that a kill or
+  // a failure at any moment leaves either no log or a readable one.
+  const std::string part = path + ".part";
+  try {
+    RunLog log = create_at(part, path, header);
+    std::filesystem::rename(part, path);
+    return log;
+  } catch (const h5::WriteError& e) {
+    std::error_code ignored;
+    std::filesystem::remove(part, ignored);
+    throw std::runtime_error(cat(path, ": cannot create the log (", write_failure(e), ")"));
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove(part, ignored);
+    throw;
+  }
+}
+
+RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
+                         const RunHeader& header) {
   EVOWALK_CHECK(header.islands > 0 && header.population > 0 && header.genes.size() > 0);
-  auto log = std::make_unique<Impl>(h5::File::create_latest(path));
+  auto log = std::make_unique<Impl>(h5::File::create_latest(file_path), path);
   log->islands = static_cast<hsize_t>(header.islands);
   log->population = static_cast<hsize_t>(header.population);
   log->genes = static_cast<hsize_t>(header.genes.size());
@@ -419,8 +453,13 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
       throw InputError(cat(path, ": cannot resume after ", n, " generations: the log has ",
                            old.generations(), " complete generations"));
     }
-    RunLog copy = create(part, header);
-    for (std::int64_t g = 0; g < n; ++g) copy.append(read_generation(old, g));
+    RunLog copy = create_at(part, path, header);
+    for (std::int64_t g = 0; g < n; ++g) copy.write(read_generation(old, g));
+  } catch (const h5::WriteError& e) {
+    std::error_code ignored;
+    std::filesystem::remove(part, ignored);
+    throw std::runtime_error(cat(path, ": cannot rewrite the log to resume it (", write_failure(e),
+                                 "); it is unchanged"));
   } catch (...) {
     std::error_code ignored;
     std::filesystem::remove(part, ignored);
@@ -433,7 +472,7 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
         cat(path, ": cannot replace the log with its copy ", part, " (", error.message(), ")"));
   }
 
-  auto log = std::make_unique<Impl>(h5::File::open_swmr_write(path));
+  auto log = std::make_unique<Impl>(h5::File::open_swmr_write(path), path);
   log->islands = static_cast<hsize_t>(header.islands);
   log->population = static_cast<hsize_t>(header.population);
   log->genes = static_cast<hsize_t>(header.genes.size());
@@ -446,6 +485,22 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
 }
 
 void RunLog::append(const GenerationRecord& r) {
+  Impl& log = *impl_;
+  EVOWALK_CHECK(!log.broken);
+  try {
+    write(r);
+  } catch (const h5::WriteError& e) {
+    log.broken = true;
+    const std::int64_t g = log.generations;
+    throw std::runtime_error(cat(log.path, ": cannot log generation ", g, " (", write_failure(e),
+                                 "); the log keeps ",
+                                 g == 0 ? std::string("no complete generation")
+                                        : cat("generations 0 to ", g - 1, " complete"),
+                                 ": run the same command to resume"));
+  }
+}
+
+void RunLog::write(const GenerationRecord& r) {
   Impl& log = *impl_;
   const hsize_t rows = log.islands * log.population;
   EVOWALK_CHECK(r.generation == log.generations);
@@ -518,19 +573,47 @@ void RunLog::append(const GenerationRecord& r) {
 }
 
 void RunLog::set_status(RunStatus status) {
-  impl_->status.write_fixed_string(run_status_name(status));
-  impl_->file.flush();
+  Impl& log = *impl_;
+  EVOWALK_CHECK(!log.broken);
+  try {
+    log.status.write_fixed_string(run_status_name(status));
+    log.file.flush();
+  } catch (const h5::WriteError& e) {
+    log.broken = true;
+    throw std::runtime_error(cat(log.path, ": cannot mark the log ", run_status_name(status), " (",
+                                 write_failure(e), ")"));
+  }
 }
+
+void RunLog::mark_failed() noexcept {
+  if (impl_->broken) return;
+  try {
+    set_status(RunStatus::kFailed);
+  } catch (...) {
+    // The failure being reported matters more; the log still holds its complete generations.
+  }
+}
+
+bool RunLog::broken() const { return impl_->broken; }
 
 std::int64_t RunLog::generations() const { return impl_->generations; }
 
-const std::string& RunLog::path() const { return impl_->file.path(); }
+const std::string& RunLog::path() const { return impl_->path; }
 
 RunInfo read_run_info(const std::string& path) {
   LogReader log(path);
   h5::File& file = log.file();
   RunInfo info;
   info.status = file.open("status").read_string();
+  bool known = false;
+  for (RunStatus s :
+       {RunStatus::kRunning, RunStatus::kComplete, RunStatus::kStopped, RunStatus::kFailed}) {
+    known |= info.status == run_status_name(s);
+  }
+  if (!known) {
+    throw InputError(cat(path, ": status is \"", printable(info.status),
+                         "\", not running, complete, stopped or failed: the log is damaged"));
+  }
   info.generations = log.generations();
   info.job_text = file.open("job").read_string();
   info.provenance_json = file.open("provenance").read_string();
@@ -556,6 +639,7 @@ RunInfo read_run_info(const std::string& path) {
   }
   info.evaluations = std::accumulate(evaluations.begin(), evaluations.end(), std::int64_t{0});
   info.wall_seconds = std::accumulate(wall.begin(), wall.end(), 0.0);
+  info.generation_best = std::move(best);
   return info;
 }
 

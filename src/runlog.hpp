@@ -60,8 +60,9 @@ struct GenerationRecord {
 // The writer (rank 0). Every generation goes straight to disk; nothing is kept in memory.
 class RunLog {
  public:
-  // Creates (truncating) the log with every dataset, status "running" and no generation, then
-  // starts SWMR writing; throws std::runtime_error naming the file on failure.
+  // Creates (replacing) the log with every dataset, status "running" and no generation, then
+  // starts SWMR writing. It is built as `path`.part and renamed to `path` once its header is
+  // complete; on failure nothing is left and std::runtime_error names the file and the cause.
   static RunLog create(const std::string& path, const RunHeader& header);
 
   // Rewrites the log at `path` with `header` and the first `generations` complete generations of
@@ -77,10 +78,18 @@ class RunLog {
 
   // Writes generation `record.generation` (which must be generations()) to every dataset, then
   // sets status "running" and generations_completed and flushes, so a SWMR reader sees it whole.
+  // A failed write (disk full) throws std::runtime_error naming the log, the cause and what the
+  // log still holds, and leaves the log broken: no further write is attempted.
   void append(const GenerationRecord& record);
 
-  // Writes the status and flushes.
+  // Writes the status and flushes; a failure throws and leaves the log broken, as append's.
   void set_status(RunStatus status);
+
+  // Marks the log failed if it can still be written; never throws (for error paths).
+  void mark_failed() noexcept;
+
+  // Whether a write failed.
+  bool broken() const;
 
   // Complete generations in the log.
   std::int64_t generations() const;
@@ -90,6 +99,10 @@ class RunLog {
  private:
   struct Impl;
   explicit RunLog(std::unique_ptr<Impl> impl);
+  // Creates the log in `file_path`, reporting it as `path`.
+  static RunLog create_at(const std::string& file_path, const std::string& path,
+                          const RunHeader& header);
+  void write(const GenerationRecord& record);
   std::unique_ptr<Impl> impl_;
 };
 
@@ -111,6 +124,7 @@ struct RunInfo {
   double best_fitness;
   std::int64_t evaluations;
   double wall_seconds;
+  std::vector<double> generation_best;  // generation/best_fitness of every complete generation
 };
 
 // Reads a log's header and status (closed or live). Every reader throws InputError naming the

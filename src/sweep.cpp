@@ -12,9 +12,12 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <sstream>
 
 #include "error.hpp"
+#include "lock.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
 #include "text.hpp"
@@ -76,16 +79,113 @@ std::string set_text(const Job& job) {
   return text;
 }
 
-// Several processes (groups, job array tasks) rewrite the manifest; each reads every point's
-// state and writes under a lock, so the last writer has seen every point that finished before
-// it. Where the file system has no locks, best effort: the next rewrite corrects the manifest.
-void write_manifest(const fs::path& dir, const Job& job, const std::vector<SweepPoint>& points) {
-  const int lock = ::open((dir / "manifest.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (lock >= 0) ::flock(lock, LOCK_EX);
+// Several processes (groups, job array tasks, separate launches) write a sweep's files: each
+// does so holding this lock (flock on OUT/<name>/manifest.lock), so that the last writer of the
+// manifest has seen every point that finished before it, and two launches check and write the
+// sweep's job one after the other. Where the file system has no locks, best effort: the next
+// rewrite corrects the manifest.
+class ManifestLock {
+ public:
+  explicit ManifestLock(const fs::path& dir)
+      : fd_(::open((dir / "manifest.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644)) {
+    if (fd_ >= 0) ::flock(fd_, LOCK_EX);
+  }
+  ~ManifestLock() {
+    if (fd_ >= 0) ::close(fd_);  // releases the lock
+  }
+  ManifestLock(const ManifestLock&) = delete;
+  ManifestLock& operator=(const ManifestLock&) = delete;
+
+ private:
+  int fd_;
+};
+
+// Rewrites manifest.json from every point's directory; the caller holds the ManifestLock.
+void write_manifest_locked(const fs::path& dir, const Job& job,
+                           const std::vector<SweepPoint>& points) {
   std::vector<PointState> states;
   for (const auto& point : points) states.push_back(point_state((dir / point.dir).string()));
   write_atomically(dir / "manifest.json", manifest_json(job, points, states));
-  if (lock >= 0) ::close(lock);  // releases the lock
+}
+
+void write_manifest(const fs::path& dir, const Job& job, const std::vector<SweepPoint>& points) {
+  const ManifestLock lock(dir);
+  write_manifest_locked(dir, job, points);
+}
+
+// The sweep stored in `dir` (job.toml with the overrides of set.txt).
+Job stored_sweep_job(const fs::path& dir) {
+  std::vector<std::string> overrides;
+  std::istringstream set(read_text(dir / "set.txt"));
+  for (std::string line; std::getline(set, line);) {
+    if (!line.empty()) overrides.push_back(line);
+  }
+  Job job = load_job((dir / "job.toml").string(), overrides);
+  if (!job.sweep.enabled)
+    throw InputError(cat((dir / "job.toml").string(), ": has no [sweep] table"));
+  return job;
+}
+
+// How a sweep job differs from the one stored in its directory: in the keys of the job the
+// points share (compare_jobs) and in the sweep's definition (its axes and repeats, as
+// "sweep.<key>" and "sweep.repeats"; ranks_per_run only says how the points are run).
+JobDifference compare_sweeps(const Job& stored, const Job& job) {
+  JobDifference d = compare_jobs(resolved_toml(stored), resolved_toml(job));
+  std::map<std::string, std::vector<std::string>> a, b;
+  for (const auto& axis : stored.sweep.axes) a[axis.key] = axis.values;
+  for (const auto& axis : job.sweep.axes) b[axis.key] = axis.values;
+  std::vector<std::string> order_a, order_b;
+  for (const auto& axis : stored.sweep.axes) order_a.push_back(axis.key);
+  for (const auto& axis : job.sweep.axes) order_b.push_back(axis.key);
+  std::set<std::string> keys;
+  for (const auto& [key, values] : a) {
+    if (b.count(key) == 0 || b[key] != values) keys.insert(key);
+  }
+  for (const auto& [key, values] : b) {
+    if (a.count(key) == 0) keys.insert(key);
+  }
+  for (const auto& key : keys) d.other.push_back(cat("sweep.", key));
+  // The same axes in another order number the points differently.
+  if (keys.empty() && order_a != order_b) d.other.push_back("sweep (the order of its keys)");
+  if (stored.sweep.repeats != job.sweep.repeats) d.other.push_back("sweep.repeats");
+  return d;
+}
+
+// Makes OUT/<name>/ hold this sweep: writes its job on the first launch; on a later one, checks
+// that the job is the stored one, or one that only extends its runs (then stored in its place),
+// and refuses any other naming the keys that differ. Then rewrites the manifest. Returns whether
+// the runs were extended (their complete points may have more to do).
+bool claim_sweep_dir(const fs::path& dir, const Job& job, const std::vector<SweepPoint>& points) {
+  std::error_code failure;
+  fs::create_directories(dir, failure);
+  if (failure) {
+    throw InputError(cat(dir.string(), ": cannot create the sweep directory (", failure.message(),
+                         "); choose a writable directory with --out or run.output"));
+  }
+  const ManifestLock lock(dir);
+  bool write_job = !fs::exists(dir / "job.toml");
+  bool extended = false;
+  if (!write_job) {
+    const Job stored = stored_sweep_job(dir);
+    const JobDifference diff = compare_sweeps(stored, job);
+    if (!diff.other.empty()) {
+      std::vector<std::string> keys = diff.other;
+      keys.insert(keys.end(), diff.extent.begin(), diff.extent.end());
+      throw InputError(cat(dir.string(),
+                           ": holds a sweep of a different job (keys that differ: ", key_list(keys),
+                           "); only run.generations and run.fitness_threshold may change, to "
+                           "extend its runs; choose another run.name or --out (--restart does "
+                           "not replace a sweep: remove its directory to start it anew)"));
+    }
+    write_job = stored.text != job.text || stored.overrides != job.overrides;
+    extended = !diff.extent.empty();
+  }
+  if (write_job) {
+    write_atomically(dir / "job.toml", job.text);
+    write_atomically(dir / "set.txt", set_text(job));
+  }
+  write_manifest_locked(dir, job, points);
+  return extended;
 }
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -109,6 +209,8 @@ PointState point_state(const std::string& dir) {
   try {
     const RunInfo info = read_run_info(log.string());
     if (state.error.empty()) state.status = info.status;
+    // A log left "running" by a writer that was killed: nobody holds its lock.
+    if (state.status == "running" && !lock_holder(dir)) state.status = "interrupted";
     state.generations = info.generations;
     if (!std::isnan(info.best_fitness)) state.best_fitness = info.best_fitness;
     state.evaluations = info.evaluations;
@@ -159,13 +261,7 @@ StoredSweep read_sweep_dir(const std::string& dir) {
                          ": not a sweep directory (no job.toml; a sweep's directory is "
                          "OUT/<sweep name>)"));
   }
-  std::vector<std::string> overrides;
-  std::istringstream set(read_text(fs::path(dir) / "set.txt"));
-  for (std::string line; std::getline(set, line);) {
-    if (!line.empty()) overrides.push_back(line);
-  }
-  StoredSweep stored{load_job(job_file.string(), overrides), {}, {}};
-  if (!stored.job.sweep.enabled) throw InputError(cat(job_file.string(), ": has no [sweep] table"));
+  StoredSweep stored{stored_sweep_job(dir), {}, {}};
   stored.points = sweep_points(stored.job);
   for (const auto& point : stored.points) {
     stored.states.push_back(point_state((fs::path(dir) / point.dir).string()));
@@ -183,24 +279,23 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
                          " points, numbered 0 to ", n - 1));
   }
   const int group_size = options.only_point ? world.size() : job.sweep.ranks_per_run;
-  for (const auto& point : points) {
-    const int ranks = std::min(group_size, world.size());
-    if (ranks > point.job.islands.count) {
-      throw InputError(
-          cat(job.path, ": sweep point ", point.index, " (", point.dir, ") has ",
-              point.job.islands.count, " island(s) for ", ranks,
-              " ranks per run (sweep.ranks_per_run); use at most one rank per island"));
-    }
-  }
   SweepSummary summary;
   const fs::path dir = fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
   summary.dir = dir.string();
+  std::string refusal;
+  bool extended = false;
   if (world.rank() == 0) {
-    fs::create_directories(dir);
-    write_atomically(dir / "job.toml", job.text);
-    write_atomically(dir / "set.txt", set_text(job));
-    write_manifest(dir, job, points);
+    try {
+      extended = claim_sweep_dir(dir, job, points);
+    } catch (const InputError& e) {
+      refusal = e.what();
+    }
   }
+  // Every rank refuses with rank 0, before any point runs.
+  if (world.any(!refusal.empty())) {
+    throw InputError(world.rank() == 0 ? refusal : "the sweep was refused (see rank 0)");
+  }
+  extended = world.any(extended);
   world.barrier();
 
   const int color = world.rank() / group_size;
@@ -211,7 +306,8 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   // shares out only what is left, instead of the whole grid's assignment with holes in it.
   std::vector<int> todo;
   for (const auto& point : points) {
-    if (options.restart || point_state((dir / point.dir).string()).status != "complete") {
+    if (options.restart || extended ||
+        point_state((dir / point.dir).string()).status != "complete") {
       todo.push_back(point.index);
     }
   }
@@ -226,6 +322,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   int complete = 0;
   int stopped = 0;
   int failed = 0;
+  int elsewhere = 0;
   double point_seconds = 0;
   for (int k : mine) {
     // A stop that arrived between points leaves the remaining ones for the requeue.
@@ -249,6 +346,10 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
       std::snprintf(figures, sizeof figures, ", %lld generations, best %.4f, %.1f s",
                     static_cast<long long>(s.generations), s.best_fitness, s.wall_seconds);
       outcome = cat(s.already_complete ? "complete already" : run_status_name(status), figures);
+    } catch (const RunBusy& e) {
+      // Another launch sharing this sweep runs the point: it is theirs.
+      ++elsewhere;
+      outcome = cat("skipped: ", e.what());
     } catch (const std::exception& e) {
       // Seen by every rank of the group alike (the checks before a run starts); the point is
       // marked failed and the group goes on with its next point.
@@ -271,19 +372,21 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   }
 
   // Every group's counts, for the summary and the exit code.
-  const double counts[4] = {leader ? static_cast<double>(complete) : 0,
+  const double counts[5] = {leader ? static_cast<double>(complete) : 0,
                             leader ? static_cast<double>(stopped) : 0,
-                            leader ? static_cast<double>(failed) : 0, leader ? point_seconds : 0};
+                            leader ? static_cast<double>(failed) : 0, leader ? point_seconds : 0,
+                            leader ? static_cast<double>(elsewhere) : 0};
   std::vector<unsigned char> local(sizeof counts);
   std::memcpy(local.data(), counts, sizeof counts);
   const std::vector<unsigned char> all = world.allgather(local);
   for (std::size_t r = 0; r < all.size() / sizeof counts; ++r) {
-    double c[4];
+    double c[5];
     std::memcpy(c, all.data() + r * sizeof counts, sizeof counts);
     summary.complete += static_cast<int>(c[0]);
     summary.stopped += static_cast<int>(c[1]);
     summary.failed += static_cast<int>(c[2]);
     summary.point_seconds += c[3];
+    summary.elsewhere += static_cast<int>(c[4]);
   }
   summary.complete += skipped;
   summary.points = options.only_point ? 1 : n;

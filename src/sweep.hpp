@@ -20,7 +20,9 @@ struct SweepOptions {
 
 // What a point's directory holds, read from its files.
 struct PointState {
-  std::string status = "pending";  // pending, running, complete, stopped or failed
+  // pending, running, complete, stopped, failed, or interrupted (logged as running, but its
+  // writer is gone: killed; the next launch resumes it)
+  std::string status = "pending";
   std::int64_t generations = 0;
   std::optional<double> best_fitness;
   std::int64_t evaluations = 0;
@@ -34,6 +36,7 @@ struct SweepSummary {
   int complete = 0;
   int stopped = 0;
   int failed = 0;
+  int elsewhere = 0;         // skipped: another launch sharing the sweep was running them
   double wall_seconds = 0;   // of the whole sweep, from the first check to the last point
   double point_seconds = 0;  // the wall times of the points this call ran, summed
 };

@@ -33,6 +33,27 @@ std::string cat(const Args&... args) {
   return out;
 }
 
+// `s` with every control character (NUL, ESC, newline, tab, DEL, ...) written as an escape
+// (\n, \t, \x1b), so that user text quoted in a message can neither cut nor garble it.
+inline std::string printable(std::string_view s) {
+  std::string out;
+  for (char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", u);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 // `s` as a JSON string literal, quotes included.
 inline std::string json_string(std::string_view s) {
   std::string out = "\"";

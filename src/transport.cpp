@@ -22,6 +22,10 @@ MpiTransport::MpiTransport(int* argc, char*** argv) {
   MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  MPI_Comm node = MPI_COMM_NULL;
+  MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node);
+  MPI_Comm_size(node, &on_node_);
+  MPI_Comm_free(&node);
   if (provided < MPI_THREAD_FUNNELED && rank_ == 0) {
     std::fprintf(stderr, "evowalk: warning: MPI gives thread level %d, below FUNNELED\n", provided);
   }
@@ -53,12 +57,12 @@ bool any_on(MPI_Comm comm, bool flag) {
   return global != 0;
 }
 
-std::unique_ptr<Transport> split_on(MPI_Comm comm, int color);
+std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node);
 
 // The ranks of one color after a split, over a communicator of their own.
 class MpiGroup final : public Transport {
  public:
-  explicit MpiGroup(MPI_Comm comm) : comm_(comm) {
+  MpiGroup(MPI_Comm comm, int on_node) : comm_(comm), on_node_(on_node) {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
   }
@@ -67,25 +71,28 @@ class MpiGroup final : public Transport {
   MpiGroup& operator=(const MpiGroup&) = delete;
   int rank() const override { return rank_; }
   int size() const override { return size_; }
+  // The whole job's ranks on this node, not only this group's: all of them share its cores.
+  int ranks_on_node() const override { return on_node_; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return allgather_on(comm_, local);
   }
   bool any(bool flag) override { return any_on(comm_, flag); }
   void barrier() override { MPI_Barrier(comm_); }
-  std::unique_ptr<Transport> split(int color) override { return split_on(comm_, color); }
+  std::unique_ptr<Transport> split(int color) override { return split_on(comm_, color, on_node_); }
 
  private:
   MPI_Comm comm_;
+  int on_node_;
   int rank_ = 0;
   int size_ = 1;
 };
 
-std::unique_ptr<Transport> split_on(MPI_Comm comm, int color) {
+std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node) {
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm group = MPI_COMM_NULL;
   MPI_Comm_split(comm, color, rank, &group);
-  return std::make_unique<MpiGroup>(group);
+  return std::make_unique<MpiGroup>(group, on_node);
 }
 
 }  // namespace
@@ -99,7 +106,7 @@ bool MpiTransport::any(bool flag) { return any_on(MPI_COMM_WORLD, flag); }
 void MpiTransport::barrier() { MPI_Barrier(MPI_COMM_WORLD); }
 
 std::unique_ptr<Transport> MpiTransport::split(int color) {
-  return split_on(MPI_COMM_WORLD, color);
+  return split_on(MPI_COMM_WORLD, color, on_node_);
 }
 
 void MpiTransport::abort(int code) {

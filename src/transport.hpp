@@ -11,6 +11,8 @@ class Transport {
   virtual ~Transport() = default;
   virtual int rank() const = 0;
   virtual int size() const = 0;
+  // Ranks of the whole job running on this rank's node (this one included): they share its cores.
+  virtual int ranks_on_node() const = 0;
   // Every rank gives `local`; every rank gets all contributions concatenated in rank order.
   virtual std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) = 0;
   // True on every rank if `flag` is true on any rank.
@@ -26,6 +28,7 @@ class SerialTransport final : public Transport {
  public:
   int rank() const override { return 0; }
   int size() const override { return 1; }
+  int ranks_on_node() const override { return 1; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return local;
   }
@@ -47,6 +50,7 @@ class MpiTransport final : public Transport {
   MpiTransport& operator=(const MpiTransport&) = delete;
   int rank() const override { return rank_; }
   int size() const override { return size_; }
+  int ranks_on_node() const override { return on_node_; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override;
   bool any(bool flag) override;
   void barrier() override;
@@ -57,6 +61,7 @@ class MpiTransport final : public Transport {
  private:
   int rank_ = 0;
   int size_ = 1;
+  int on_node_ = 1;
 };
 
 }  // namespace evowalk

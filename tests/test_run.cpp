@@ -47,7 +47,7 @@ TEST(Run, WritesTheLogOfEveryGeneration) {
   const std::string job = dir.file("tiny.toml", kTinyJob);
   const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"));
   ASSERT_EQ(o.code, 0) << o.output;
-  EXPECT_TRUE(contains(o.output, "gen 4/4")) << o.output;
+  EXPECT_TRUE(contains(o.output, "gen 3 [4/4]")) << o.output;
   EXPECT_TRUE(contains(o.output, "log: " + dir.path("out") + "/tiny/run.h5")) << o.output;
 
   const auto log = read_all(dir.path("out/tiny/run.h5"));
@@ -185,7 +185,7 @@ TEST(Run, QuietSilencesTheProgressLines) {
   const std::string job = dir.file("tiny.toml", kTinyJob);
   const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("out"));
   ASSERT_EQ(o.code, 0) << o.output;
-  EXPECT_FALSE(contains(o.output, "gen 1/4")) << o.output;
+  EXPECT_FALSE(contains(o.output, "gen 0 [1/4]")) << o.output;
   EXPECT_TRUE(contains(o.output, "log:")) << o.output;
 }
 
@@ -305,7 +305,7 @@ TEST(Resume, RestartStartsOver) {
   const Outcome o = run_evowalk("run " + job + " --restart --out " + dir.path("s"));
   ASSERT_EQ(o.code, 0) << o.output;
   EXPECT_FALSE(contains(o.output, "resuming")) << o.output;
-  EXPECT_TRUE(contains(o.output, "gen 1/12")) << o.output;
+  EXPECT_TRUE(contains(o.output, "gen 0 [1/12]")) << o.output;
   expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
 }
 
@@ -408,13 +408,16 @@ TEST(Mpi, TheLogDoesNotDependOnRanksOrThreads) {
   }
 }
 
-TEST(Mpi, MoreRanksThanIslandsIsRefused) {
+// Evaluations are dealt out one by one, so a job may have more ranks than islands: the seed's
+// one-island job on 3 ranks gives the bits of one process.
+TEST(Mpi, MoreRanksThanIslandsGiveTheSameBits) {
   ScratchDir dir;
-  const std::string job = dir.file("isl.toml", kIslandJob);  // 3 islands
-  const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("out"), mpiexec(4));
-  EXPECT_NE(o.code, 0);
-  EXPECT_TRUE(contains(o.output, "4 ranks for 3 island(s)")) << o.output;
-  EXPECT_FALSE(std::filesystem::exists(dir.path("out/isl/run.h5")));
+  const std::string job = dir.file("tiny.toml", kTinyJob);  // one island of 8
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
+  const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("m"),
+                                "OMP_NUM_THREADS=1 " + mpiexec(3));
+  ASSERT_EQ(o.code, 0) << o.output;
+  expect_same_run(read_all(dir.path("serial/tiny/run.h5")), read_all(dir.path("m/tiny/run.h5")));
 }
 
 // SIGUSR1 to mpirun reaches every rank: they stop together after the same generation, and the
@@ -473,10 +476,11 @@ TEST(Mpi, KillNineOfAnyRankAtAnyMomentLosesNothing) {
       EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
     }
     if (std::filesystem::exists(dir.path("m/isl/run.h5"))) {
-      // The log opens, with the writer gone, at its last complete generation (maybe none yet).
+      // The log opens, with the writer gone, at its last complete generation (maybe none yet),
+      // and `info` tells that no process writes it any more.
       const Outcome info = run_evowalk("info " + dir.path("m/isl/run.h5"));
       EXPECT_EQ(info.code, 0) << info.output;
-      EXPECT_CONTAINS(info.output, "status:       running");
+      EXPECT_CONTAINS(info.output, "status:       interrupted (logged as running");
     }
   }
   EXPECT_GE(killed, 10);
@@ -504,10 +508,11 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
   EXPECT_LT(seconds, 30) << "mpirun hung after a rank died";
   const Outcome replay = run_evowalk("evaluate --from " + dir.path("m/isl/run.h5") + " --best");
   EXPECT_EQ(replay.code, 0) << replay.output;
-  // The log of the killed run says it was running: it never got to mark itself otherwise.
+  // The log of the killed run says it was running (it never got to mark itself otherwise), and
+  // `info` sees that its writer is gone.
   const Outcome info = run_evowalk("info " + dir.path("m/isl/run.h5"));
   EXPECT_EQ(info.code, 0) << info.output;
-  EXPECT_CONTAINS(info.output, "status:       running");
+  EXPECT_CONTAINS(info.output, "status:       interrupted (logged as running");
   EXPECT_CONTAINS(info.output, "islands:      2 x 8 walkers, 14 genes, seed 11");
   const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"),
                                       "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.5");

@@ -720,7 +720,9 @@ TEST_F(RunLogTest, WriteFailuresNameTheFile) {
   } catch (const InputError&) {
     ADD_FAILURE() << "a write failure is not bad input";
   } catch (const std::runtime_error& e) {
-    EXPECT_CONTAINS(std::string(e.what()), file + ": cannot create the HDF5 file");
+    EXPECT_CONTAINS(std::string(e.what()),
+                    file + ": cannot create the log (No such file or directory)");
+    EXPECT_FALSE(std::filesystem::exists(file + ".part"));
   }
 }
 

@@ -1,15 +1,24 @@
 #pragma once
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
 #include <sys/wait.h>
-
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
+#include <cerrno>
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -83,22 +92,164 @@ class ScratchDir {
   std::filesystem::path path_;
 };
 
-// Exit code and output (stdout and stderr together) of one run of the evowalk binary.
+// Exit code and output (stdout and stderr together) of one command. A command killed at its
+// deadline has code kTimedOut and says so at the end of its output.
 struct Outcome {
   int code;
   std::string output;
 };
+inline constexpr int kTimedOut = -2;
 
-// Runs `evowalk ARGS` through the shell (so ARGS may set variables or redirect) and waits.
-inline Outcome run_evowalk(const std::string& args, const std::string& env = "") {
-  const std::string command = env + " " + std::string(EVOWALK_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  EXPECT_NE(pipe, nullptr);
-  std::string output;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+// Every process of session `sid` (whatever its process group: Open MPI puts each rank in a group
+// of its own, but they stay in the launcher's session).
+inline std::vector<pid_t> session_members(pid_t sid) {
+  std::vector<pid_t> members;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(entry.path() / "stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // "pid (comm) state ppid pgrp session ...": comm may hold spaces and parentheses.
+    const std::size_t close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream fields(stat.substr(close + 1));
+    std::string state;
+    long ppid = 0, pgrp = 0, session = 0;
+    fields >> state >> ppid >> pgrp >> session;
+    if (session == sid && state != "Z") members.push_back(static_cast<pid_t>(std::stol(name)));
+  }
+  return members;
+}
+
+// SIGKILLs the whole session `sid` until nothing of it is left (a dying launcher may still start
+// a process or two).
+inline void kill_session(pid_t sid) {
+  for (int round = 0; round < 50; ++round) {
+    const std::vector<pid_t> members = session_members(sid);
+    if (members.empty()) return;
+    for (pid_t pid : members) ::kill(pid, SIGKILL);
+    ::usleep(20000);
+  }
+}
+
+// A command started in a session of its own, with stdout and stderr on one pipe. Its destructor
+// kills whatever is left of the session, so a test never leaves processes behind (nor a hung
+// mpiexec that would keep CTest waiting).
+class Process {
+ public:
+  // Runs `argv` directly (argv[0] is the program), or, with one element, that string through
+  // /bin/sh -c.
+  explicit Process(const std::vector<std::string>& argv) {
+    // Everything the child needs is ready before fork: after it, only async-signal-safe calls.
+    const std::vector<std::string> words =
+        argv.size() == 1 ? std::vector<std::string>{"/bin/sh", "-c", argv[0]} : argv;
+    std::vector<char*> args;
+    for (const auto& w : words) args.push_back(const_cast<char*>(w.c_str()));
+    args.push_back(nullptr);
+    int fds[2];
+    int exec_status[2];  // closed by a successful exec (O_CLOEXEC), else it carries errno
+    if (::pipe(fds) != 0 || ::pipe2(exec_status, O_CLOEXEC) != 0) {
+      throw std::runtime_error("pipe failed");
+    }
+    pid_ = ::fork();
+    if (pid_ < 0) throw std::runtime_error("fork failed");
+    if (pid_ == 0) {
+      ::setsid();
+      ::dup2(fds[1], 1);
+      ::dup2(fds[1], 2);
+      ::close(fds[0]);
+      ::close(fds[1]);
+      ::close(exec_status[0]);
+      ::execv(args[0], args.data());
+      const int error = errno;
+      [[maybe_unused]] const ssize_t n = ::write(exec_status[1], &error, sizeof error);
+      ::_exit(127);
+    }
+    ::close(fds[1]);
+    ::close(exec_status[1]);
+    out_ = fds[0];
+    // Returns once the program runs: timings (signals sent so many ms after launch) start here.
+    int error = 0;
+    const ssize_t failed = ::read(exec_status[0], &error, sizeof error);
+    ::close(exec_status[0]);
+    start_ = std::chrono::steady_clock::now();
+    if (failed > 0)
+      throw std::runtime_error("cannot run " + words[0] + ": " + std::strerror(error));
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+  ~Process() {
+    kill_session(pid_);
+    if (!reaped_) ::waitpid(pid_, nullptr, 0);
+    if (out_ >= 0) ::close(out_);
+  }
+
+  pid_t pid() const { return pid_; }
+
+  // Seconds since the start.
+  double elapsed() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+  void signal(int sig) const { ::kill(pid_, sig); }
+
+  // Reads the output until every process of the session has closed it, then reaps the command
+  // and kills anything of its session still running; after `timeout` seconds the session is
+  // killed instead and the outcome is kTimedOut.
+  Outcome wait(double timeout = 300) {
+    std::string output;
+    bool timed_out = false;
+    char buf[4096];
+    while (out_ >= 0) {
+      const double left = timeout - elapsed();
+      if (left <= 0) {
+        timed_out = true;
+        break;
+      }
+      pollfd p{out_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(std::min(left, 1.0) * 1000) + 1) <= 0) continue;
+      const ssize_t n = ::read(out_, buf, sizeof buf);
+      if (n <= 0) break;
+      output.append(buf, static_cast<std::size_t>(n));
+    }
+    kill_session(pid_);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    reaped_ = true;
+    ::close(out_);
+    out_ = -1;
+    if (timed_out) {
+      return {kTimedOut, output + cat_seconds("\n[timed out after ", timeout, " s: killed]")};
+    }
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  }
+
+ private:
+  static std::string cat_seconds(const char* before, double seconds, const char* after) {
+    return before + std::to_string(static_cast<int>(seconds)) + after;
+  }
+  pid_t pid_ = -1;
+  int out_ = -1;
+  bool reaped_ = false;
+  std::chrono::steady_clock::time_point start_;
+};
+
+// Runs `command` through the shell and waits for it, at most `timeout` seconds.
+inline Outcome run_command(const std::string& command, double timeout = 300) {
+  return Process({command}).wait(timeout);
+}
+
+// The shell command that runs `evowalk ARGS` with `env` before it (variables, or a launcher such
+// as mpiexec or timeout).
+inline std::string evowalk_command(const std::string& args, const std::string& env = "") {
+  return env + " " + std::string(EVOWALK_BINARY) + " " + args;
+}
+
+// Runs `evowalk ARGS` through the shell (so ARGS may set variables or redirect) and waits, at
+// most `timeout` seconds (then its whole session is killed: the outcome is kTimedOut).
+inline Outcome run_evowalk(const std::string& args, const std::string& env = "",
+                           double timeout = 300) {
+  return run_command(evowalk_command(args, env), timeout);
 }
 
 }  // namespace evowalk::testing

@@ -273,15 +273,19 @@ TEST(SweepRun, OnlyPointRunsOnePointAndChecksItsIndex) {
   EXPECT_EQ(run_evowalk("check " + job + " --count-points").output, "4\n");
 }
 
-TEST(SweepRun, MoreRanksPerRunThanIslandsIsRefusedBeforeAnythingRuns) {
+// Groups larger than a point's island count are fine: evaluations are dealt out one by one.
+TEST(SweepRun, MoreRanksPerRunThanIslandsGiveTheSameBits) {
   ScratchDir dir;
-  const std::string job = dir.file("sw.toml", kSweep) + " --set sweep.ranks_per_run=3";
-  const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"), mpiexec(3));
-  EXPECT_NE(o.code, 0);
-  EXPECT_CONTAINS(o.output,
-                  "sweep point 0 (mutation_rate=0.05,repeat=0) has 2 island(s) for 3 "
-                  "ranks per run");
-  EXPECT_FALSE(fs::exists(dir.path("out/sw")));
+  const std::string job = dir.file("sw.toml", kSweep);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const Outcome o =
+      run_evowalk("run " + job + " --quiet --set sweep.ranks_per_run=3 --out " + dir.path("out"),
+                  "OMP_NUM_THREADS=1 " + mpiexec(3));
+  ASSERT_EQ(o.code, 0) << o.output;
+  for (const auto& point : kPoints) {
+    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
+                    read_all(dir.path("out/sw/" + point + "/run.h5")));
+  }
 }
 
 TEST(SweepRun, SigtermStopsTheSweepResumably) {

@@ -1,0 +1,606 @@
+// The fault campaign's cases, end to end through the binary: concurrent launches, a sweep
+// relaunched with another job, damaged logs, a full disk, signals at awkward moments, and inputs
+// built to crash or hang the job reader. Each must end within seconds in a clear message and its
+// documented exit code, with nothing already written lost or changed.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sched.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "runlog.hpp"
+#include "test_logs.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using evowalk::testing::evowalk_command;
+using evowalk::testing::expect_same_run;
+using evowalk::testing::kTimedOut;
+using evowalk::testing::mpiexec;
+using evowalk::testing::Outcome;
+using evowalk::testing::Process;
+using evowalk::testing::read_all;
+using evowalk::testing::run_command;
+using evowalk::testing::run_evowalk;
+using evowalk::testing::ScratchDir;
+namespace fs = std::filesystem;
+
+// One island of 8 walkers, episodes of at most 2 s: a generation takes a fraction of a second.
+const std::string kJob = R"([run]
+name = "f"
+seed = 7
+generations = 6
+fitness_threshold = 2.0
+
+[ga]
+population = 8
+elitism = 2
+
+[sim]
+max_time = 2.0
+
+[parallel]
+threads = 1
+)";
+
+std::string bytes_of(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+// Complete generations in the log at `path` (0 while it does not exist yet).
+std::int64_t generations_in(const std::string& path) {
+  if (!fs::exists(path)) return 0;
+  try {
+    return evowalk::read_run_info(path).generations;
+  } catch (const evowalk::InputError&) {
+    return 0;  // being created at this very moment
+  }
+}
+
+// Waits until `done` holds, for at most `seconds`.
+bool wait_until(const std::function<bool()>& done, double seconds) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return done();
+}
+
+// `evowalk run JOB ARGS...` as a process of its own (no shell: its PID is evowalk's).
+std::vector<std::string> run_argv(const std::string& job, const std::vector<std::string>& args) {
+  std::vector<std::string> argv = {EVOWALK_BINARY, "run", job};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return argv;
+}
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// --- Two launches on one run or one sweep -------------------------------------------------
+
+TEST(Concurrent, ASecondLaunchOnARunInProgressIsRefusedNamingItsWriter) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const std::string log = dir.path("out/f/run.h5");
+  Process first(run_argv(job, {"--quiet", "--out", dir.path("out")}));
+  ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 1; }, 60));
+  const Outcome second = run_evowalk("run " + job + " --quiet --out " + dir.path("out"), "", 60);
+  EXPECT_EQ(second.code, 2) << second.output;
+  EXPECT_CONTAINS(second.output, "another evowalk is writing this run: PID " +
+                                     std::to_string(first.pid()) + " on host ");
+  // Also a second launch that would only resume it, or extend it, or restart it.
+  for (const char* more : {" --restart", " --set run.generations=9"}) {
+    const Outcome o =
+        run_evowalk("run " + job + " --quiet --out " + dir.path("out") + more, "", 60);
+    EXPECT_EQ(o.code, 2) << more << o.output;
+  }
+  const Outcome done = first.wait(120);
+  ASSERT_EQ(done.code, 0) << done.output;
+  expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));
+  EXPECT_FALSE(fs::exists(dir.path("out/f/run.lock")));
+}
+
+const std::string kSweep = R"([run]
+name = "sw"
+seed = 5
+generations = 4
+fitness_threshold = 2.0
+
+[ga]
+population = 6
+elitism = 1
+
+[sim]
+max_time = 2.0
+
+[parallel]
+threads = 1
+
+[sweep]
+ga.mutation_rate = [0.05, 0.3, 0.6]
+repeats = 2
+)";
+
+// Points run by a launch, from its lines "point K of N (DIR): complete, ..." (not "complete
+// already", not "skipped").
+std::vector<std::string> points_run(const std::string& output) {
+  std::vector<std::string> dirs;
+  std::istringstream lines(output);
+  for (std::string line; std::getline(lines, line);) {
+    const std::size_t open = line.find(" (");
+    const std::size_t close = line.find("): complete, ");
+    if (line.rfind("evowalk: point ", 0) == 0 && open != std::string::npos &&
+        close != std::string::npos) {
+      dirs.push_back(line.substr(open + 2, close - open - 2));
+    }
+  }
+  return dirs;
+}
+
+// Two launches of one sweep at once share its points: each point is run by exactly one of them,
+// and every point's log is the one a single launch makes.
+TEST(Concurrent, TwoLaunchesOfASweepShareItsPointsAndRunEachOnce) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  Process a(run_argv(job, {"--out", dir.path("out")}));
+  Process b(run_argv(job, {"--out", dir.path("out")}));
+  const Outcome oa = a.wait(300);
+  const Outcome ob = b.wait(300);
+  ASSERT_EQ(oa.code, 0) << oa.output;
+  ASSERT_EQ(ob.code, 0) << ob.output;
+  std::vector<std::string> run = points_run(oa.output);
+  const std::vector<std::string> by_b = points_run(ob.output);
+  run.insert(run.end(), by_b.begin(), by_b.end());
+  std::sort(run.begin(), run.end());
+  const std::vector<std::string> expected = {
+      "mutation_rate=0.05,repeat=0", "mutation_rate=0.05,repeat=1", "mutation_rate=0.3,repeat=0",
+      "mutation_rate=0.3,repeat=1",  "mutation_rate=0.6,repeat=0",  "mutation_rate=0.6,repeat=1"};
+  EXPECT_EQ(run, expected) << oa.output << "\n---\n" << ob.output;
+  for (const auto& point : expected) {
+    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
+                    read_all(dir.path("out/sw/" + point + "/run.h5")));
+  }
+  EXPECT_CONTAINS(bytes_of(dir.path("out/sw/manifest.json")), "\"status\": \"complete\"");
+  EXPECT_FALSE(contains(bytes_of(dir.path("out/sw/manifest.json")), "\"status\": \"running\""));
+}
+
+// --- A sweep relaunched with another job ----------------------------------------------------
+
+// Every file under `root`, with its bytes.
+std::map<std::string, std::string> snapshot(const std::string& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(root)) {
+    if (entry.is_regular_file()) files[entry.path().string()] = bytes_of(entry.path().string());
+  }
+  return files;
+}
+
+TEST(SweepChange, ARelaunchWithAnotherJobIsRefusedNamingTheKeysAndChangesNothing) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  const std::string out = " --quiet --out " + dir.path("out");
+  ASSERT_EQ(run_evowalk("run " + job + out + " --only-point 5").code, 0);
+  const auto before = snapshot(dir.path("out"));
+  ASSERT_GE(before.size(), 4u);  // job.toml, set.txt, manifest.json, a log (and manifest.lock)
+  const std::vector<std::pair<std::string, std::string>> changes = {
+      {" --set run.generations=3 --set sim.max_time=1.5", "keys that differ: sim.max_time"},
+      {" --set sweep.repeats=3", "keys that differ: sweep.repeats"},
+      {" --set 'sweep.ga.mutation_rate=[0.05, 0.3]'", "keys that differ: sweep.ga.mutation_rate"},
+      {" --set ga.elitism=2 --only-point 0", "keys that differ: ga.elitism"},
+      {" --restart --set ga.elitism=2", "--restart does not replace a sweep"},
+  };
+  for (const auto& [change, message] : changes) {
+    const Outcome o = run_evowalk("run " + job + out + change);
+    EXPECT_EQ(o.code, 2) << change << "\n" << o.output;
+    EXPECT_CONTAINS(o.output, dir.path("out/sw") + ": holds a sweep of a different job");
+    EXPECT_CONTAINS(o.output, message);
+    EXPECT_EQ(snapshot(dir.path("out")), before) << change;
+  }
+  // Extending its runs is no change of job: the complete point continues, bit for bit as if the
+  // sweep had asked for more generations from the start.
+  const Outcome more = run_evowalk("run " + job + out + " --set run.generations=6");
+  ASSERT_EQ(more.code, 0) << more.output;
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --set run.generations=6 --only-point 5 --out " +
+                        dir.path("ref"))
+                .code,
+            0);
+  expect_same_run(read_all(dir.path("ref/sw/mutation_rate=0.6,repeat=1/run.h5")),
+                  read_all(dir.path("out/sw/mutation_rate=0.6,repeat=1/run.h5")));
+  EXPECT_CONTAINS(bytes_of(dir.path("out/sw/set.txt")), "run.generations=6");
+}
+
+// --- Damaged logs ---------------------------------------------------------------------------
+
+// A log left by a writer killed (kill -9) after at least 3 complete generations: still marked
+// open for SWMR writing, which makes HDF5 retry every damaged read.
+std::string killed_log(const ScratchDir& dir, const std::string& job) {
+  const std::string log = dir.path("k/f/run.h5");
+  Process writer(
+      run_argv(job, {"--quiet", "--out", dir.path("k"), "--set", "run.generations=500"}));
+  EXPECT_TRUE(wait_until([&] { return generations_in(log) >= 3; }, 120));
+  writer.signal(SIGKILL);
+  writer.wait(30);
+  return log;
+}
+
+// info, evaluate --from and resume on a damaged copy of a log: none may hang or crash; a refusal
+// exits 2 naming the file and leaves it as it was. Returns the exit codes.
+std::vector<int> commands_on(const ScratchDir& dir, const std::string& job,
+                             const std::string& damaged) {
+  const std::string out = dir.path("d");
+  fs::remove_all(out);
+  fs::create_directories(out + "/f");
+  const std::string log = out + "/f/run.h5";
+  write_bytes(log, damaged);
+  std::vector<int> codes;
+  for (const std::string& command :
+       {"info " + log, "evaluate --from " + log + " --best",
+        "run " + job + " --quiet --out " + out + " --set run.generations=500"}) {
+    // A resume that goes ahead is stopped (gracefully) after a few seconds.
+    const bool resume = command.rfind("run ", 0) == 0;
+    const Outcome o = run_evowalk(command, resume ? "timeout --preserve-status -s TERM 3" : "", 60);
+    SCOPED_TRACE(command);
+    EXPECT_NE(o.code, kTimedOut) << "hung: " << o.output;
+    EXPECT_TRUE(o.code == 0 || o.code == 2) << o.code << " " << o.output;
+    if (o.code == 2) {
+      EXPECT_CONTAINS(o.output, log);
+      EXPECT_EQ(bytes_of(log), damaged) << "a refused log was changed";
+    }
+    codes.push_back(o.code);
+  }
+  return codes;
+}
+
+TEST(DamagedLog, ATruncatedLogIsRefusedAtOnceAndLeftAsItIs) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  const std::string bytes = bytes_of(killed_log(dir, job));
+  const std::vector<int> codes = commands_on(dir, job, bytes.substr(0, bytes.size() / 2));
+  EXPECT_EQ(codes, (std::vector<int>{2, 2, 2}));
+  const Outcome info = run_evowalk("info " + dir.path("d/f/run.h5"));
+  EXPECT_CONTAINS(info.output, "the file is truncated");
+  const Outcome resume = run_evowalk("run " + job + " --out " + dir.path("d"));
+  EXPECT_CONTAINS(resume.output, "cannot be resumed and is left as it is: --restart replaces it");
+}
+
+// A flipped bit in the object header of population/fitness (metadata with a checksum): the read
+// fails its checksum, which a SWMR reader retries; bounded, the refusal comes within seconds.
+TEST(DamagedLog, ADamagedObjectHeaderIsRefusedWithinSeconds) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  const std::string log = killed_log(dir, job);
+  haddr_t header = 0;
+  {
+    const hid_t file = H5Fopen(log.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT);
+    ASSERT_GE(file, 0);
+    H5O_info_t info{};
+    ASSERT_GE(H5Oget_info_by_name2(file, "population/fitness", &info, H5O_INFO_BASIC, H5P_DEFAULT),
+              0);
+    header = info.addr;
+    H5Fclose(file);
+  }
+  std::string bytes = bytes_of(log);
+  ASSERT_LT(header + 24, bytes.size());
+  bytes[header + 20] = static_cast<char>(bytes[header + 20] ^ 0x10);
+  const std::vector<int> codes = commands_on(dir, job, bytes);
+  EXPECT_EQ(codes, (std::vector<int>{0, 2, 2}));  // info reads no population dataset
+}
+
+// 32 and then 1 random flipped bits, at seeded positions: every command ends in time with exit
+// 0 (the damage missed what it reads) or 2, never hangs, never crashes, never changes a log it
+// refuses.
+TEST(DamagedLog, RandomFlippedBitsNeverHangOrCrash) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  const std::string clean = bytes_of(killed_log(dir, job));
+  int refused = 0;
+  for (int flips : {32, 1}) {
+    for (std::uint32_t seed = 1; seed <= 4; ++seed) {
+      SCOPED_TRACE(std::to_string(flips) + " flips, seed " + std::to_string(seed));
+      std::mt19937 random(seed);
+      std::string bytes = clean;
+      for (int k = 0; k < flips; ++k) {
+        const std::size_t bit = random() % (bytes.size() * 8);
+        bytes[bit / 8] = static_cast<char>(bytes[bit / 8] ^ (1 << (bit % 8)));
+      }
+      for (int code : commands_on(dir, job, bytes)) refused += code == 2 ? 1 : 0;
+    }
+  }
+  EXPECT_GT(refused, 0);
+}
+
+// --- A full disk ------------------------------------------------------------------------------
+
+// Runs `script` in a mount namespace of its own (so its mounts vanish with it); skips the test
+// where that is not allowed (no root, no CAP_SYS_ADMIN).
+bool private_mounts_work() {
+  return run_command("unshare -m sh -c 'mount -t tmpfs -o size=64k tmpfs /mnt'", 30).code == 0;
+}
+
+TEST(DiskFull, ARunOnAFullDiskFailsNamingTheLogAndResumesOnceThereIsSpace) {
+  if (!private_mounts_work()) GTEST_SKIP() << "needs a private tmpfs mount (root, unshare -m)";
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob) + " --set run.generations=40";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const std::string disk = dir.path("disk");
+  fs::create_directories(disk);
+  const std::string e = EVOWALK_BINARY;
+  // 40 kB hold the header and a few generations; then the disk is made larger and the same
+  // command resumes the run.
+  const std::string script =
+      "mount -t tmpfs -o size=40k tmpfs " + disk + " && " + e + " run " + job + " --quiet --out " +
+      disk + "; echo \"first exit $?\"; " + e + " info " + disk + "/f/run.h5; ls " + disk +
+      "/f; mount -o remount,size=4m " + disk + " && " + e + " run " + job + " --quiet --out " +
+      disk + "; echo \"second exit $?\"; cp " + disk + "/f/run.h5 " + dir.path("resumed.h5");
+  const Outcome o = run_command("unshare -m sh -c '" + script + "'", 300);
+  ASSERT_NE(o.code, kTimedOut) << o.output;
+  EXPECT_CONTAINS(o.output, "first exit 1");
+  EXPECT_CONTAINS(o.output, disk + "/f/run.h5: cannot log generation ");
+  EXPECT_CONTAINS(o.output, "No space left on device; free some space");
+  EXPECT_FALSE(contains(o.output, ".part")) << o.output;
+  EXPECT_CONTAINS(o.output, "status:       interrupted");  // readable, its writer gone
+  EXPECT_CONTAINS(o.output, "second exit 0");
+  expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(dir.path("resumed.h5")));
+}
+
+TEST(DiskFull, NoRoomForTheLogItselfLeavesNothingBehind) {
+  if (!private_mounts_work()) GTEST_SKIP() << "needs a private tmpfs mount (root, unshare -m)";
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  const std::string disk = dir.path("disk");
+  fs::create_directories(disk);
+  const std::string script = "mount -t tmpfs -o size=8k tmpfs " + disk + " && " +
+                             std::string(EVOWALK_BINARY) + " run " + job + " --quiet --out " +
+                             disk + "; echo \"exit $?\"; ls -A " + disk + "/f";
+  const Outcome o = run_command("unshare -m sh -c '" + script + "'", 120);
+  EXPECT_CONTAINS(o.output, disk + "/f/run.h5: cannot create the log (No space left on device");
+  EXPECT_CONTAINS(o.output, "exit 1");
+  EXPECT_FALSE(contains(o.output, "run.h5.part")) << o.output;
+}
+
+// --- Signals ------------------------------------------------------------------------------------
+
+// Ctrl-C once: the run finishes its generation, is marked stopped, exits 0 and resumes. Twice:
+// it aborts at once, and the run still resumes from its last complete generation.
+TEST(Signals, TheFirstCtrlCStopsTheRunAndTheSecondAbortsIt) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob) + " --set run.generations=30";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const std::vector<std::string> args = {"--quiet", "--set", "run.generations=30"};
+  for (int presses : {1, 2}) {
+    SCOPED_TRACE(std::to_string(presses) + " Ctrl-C");
+    const std::string out = dir.path("c" + std::to_string(presses));
+    std::vector<std::string> a = args;
+    a.insert(a.end(), {"--out", out});
+    Process run(run_argv(dir.path("f.toml"), a));
+    const std::string log = out + "/f/run.h5";
+    ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 2; }, 60));
+    run.signal(SIGINT);
+    if (presses == 2) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+      run.signal(SIGINT);
+    }
+    const Outcome o = run.wait(120);
+    EXPECT_CONTAINS(o.output, "Ctrl-C: stopping after the current generation");
+    const Outcome info = run_evowalk("info " + log);
+    if (presses == 1) {
+      EXPECT_EQ(o.code, 0) << o.output;
+      EXPECT_CONTAINS(info.output, "status:       stopped");
+    } else {
+      EXPECT_EQ(o.code, -1) << o.output;  // ended by the signal
+      EXPECT_CONTAINS(info.output, "status:       interrupted");
+    }
+    const Outcome resumed = run_evowalk("run " + job + " --quiet --out " + out);
+    ASSERT_EQ(resumed.code, 0) << resumed.output;
+    expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));
+  }
+}
+
+// Whether process `pid` has mapped a file whose path holds `name` (/proc/PID/maps).
+bool has_mapped(pid_t pid, const std::string& name) {
+  return contains(bytes_of("/proc/" + std::to_string(pid) + "/maps"), name);
+}
+
+// A stop signal at any moment after launch, even while the program is still loading its shared
+// libraries (tens of milliseconds on a busy machine), is a graceful stop: the run logs its first
+// generation, is marked stopped and exits 0. The signals are sent while the loader is mapping the
+// libraries (once HDF5's is there, the others still to come), and a little later.
+TEST(Signals, AStopSignalWhileTheProgramLoadsStopsTheRunGracefully) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  int k = 0;
+  for (int signal : {SIGUSR1, SIGTERM}) {
+    for (double delay : {0.0, 0.002, 0.01, 0.05}) {
+      SCOPED_TRACE(std::to_string(signal) + " after " + std::to_string(delay) + " s");
+      std::string name = "e";
+      name += std::to_string(k++);
+      const std::string out = dir.path(name);
+      Process run(run_argv(job, {"--out", out}));
+      const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while (!has_mapped(run.pid(), "libhdf5") && std::chrono::steady_clock::now() < end) {
+      }
+      std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+      run.signal(signal);
+      const Outcome o = run.wait(120);
+      EXPECT_EQ(o.code, 0) << o.output;
+      EXPECT_CONTAINS(o.output, "stopped after 1 generation (0)");
+      EXPECT_CONTAINS(run_evowalk("info " + out + "/f/run.h5").output, "status:       stopped");
+    }
+  }
+}
+
+// --- Inputs built to crash or hang the job reader ----------------------------------------------
+
+// `evowalk ARGS` ends within a minute with exit 2 and a message holding `message`.
+void expect_refused(const std::string& args, const std::string& message) {
+  const Outcome o = run_evowalk(args, "", 60);
+  SCOPED_TRACE(args.substr(0, 200));
+  EXPECT_NE(o.code, kTimedOut) << "hung";
+  EXPECT_EQ(o.code, 2) << o.output.substr(0, 2000);
+  EXPECT_CONTAINS(o.output, message);
+}
+
+std::string repeated(const std::string& part, int times) {
+  std::string out;
+  for (int k = 0; k < times; ++k) out += part;
+  return out;
+}
+
+TEST(HostileInput, DeepNestingIsRefusedBeforeParsing) {
+  ScratchDir dir;
+  expect_refused("check " + dir.file("key.toml", repeated("a.", 40000) + "a = 1\n"),
+                 "key.toml:1:128: a key of more than 64 dotted parts; keys nest at most 64 deep");
+  expect_refused("check " + dir.file("table.toml", "[" + repeated("a.", 40000) + "a]\n"),
+                 "table.toml:1:129: a key of more than 64 dotted parts");
+  expect_refused("check " + dir.file("array.toml", "x = " + repeated("[", 40000) + "\n"),
+                 "exceeded maximum nested value depth of 256");
+  expect_refused("check " + dir.file("inline.toml", "x = " + repeated("{a=", 40000) + "\n"),
+                 "exceeded maximum nested value depth of 256");
+  expect_refused("check " + dir.file("k.toml", "[ga]\n") + " --set " + repeated("a.", 100) + "a=1",
+                 "--set " + repeated("a.", 30));
+  // Dots in values, strings and comments are not key parts.
+  std::string rates;
+  for (int v = 1; v <= 70; ++v) rates += (v > 1 ? ", " : "") + std::to_string(v / 100.0);
+  const Outcome fine = run_evowalk(
+      "check " + dir.file("ok.toml", "[run]\nname = \"" + repeated("a.", 40) + "b\"\n# " +
+                                         repeated("x.", 100) + "\n[sweep]\nga.mutation_rate = [" +
+                                         rates + "]\n"));
+  EXPECT_EQ(fine.code, 0) << fine.output;
+}
+
+TEST(HostileInput, OversizedFilesAndEndlessDevicesAreRefused) {
+  ScratchDir dir;
+  expect_refused("check /dev/zero", "/dev/zero: larger than 1048576 bytes (1 MiB)");
+  expect_refused("check " + dir.file("big.toml", "# " + std::string(1 << 20, 'x') + "\n"),
+                 "larger than 1048576 bytes");
+}
+
+TEST(HostileInput, HugeSweepsAreCountedWithoutBuildingThem) {
+  ScratchDir dir;
+  std::string axes;
+  for (const char* key :
+       {"ga.mutation_rate", "ga.boost", "ga.boost_below", "ga.mutation_sigma", "fitness.speed_cap",
+        "fitness.target_distance", "sim.max_time", "sim.progress_min", "sim.progress_window",
+        "walker.body_mass", "walker.head_mass", "walker.upper_leg_mass", "walker.lower_leg_mass",
+        "walker.torque_limit", "walker.ground_friction", "walker.leg_friction"}) {
+    axes += std::string(key) + " = [";
+    for (int v = 0; v < 16; ++v) axes += (v > 0 ? ", " : "") + std::to_string(0.5 + v * 0.01);
+    axes += "]\n";
+  }
+  // 16 axes of 16 values: 2^64 points, which wrapped to 0.
+  const std::string huge = dir.file("huge.toml", "[sweep]\n" + axes);
+  for (const std::string& command : {"check " + huge + " --count-points", "check " + huge,
+                                     "run " + huge + " --out " + dir.path("out")}) {
+    expect_refused(command, "x 1 repeat(s) make more than 100000 points");
+  }
+  EXPECT_FALSE(fs::exists(dir.path("out")));
+  expect_refused("check " + dir.file("rep.toml", "[sweep]\nrepeats = 1000000\n"),
+                 "1000000 repeat(s) make more than 100000 points");
+  // One axis of 20,000 values is fine, and cheap to count and to list.
+  std::string values;
+  for (int v = 0; v < 20000; ++v) values += (v > 0 ? ", " : "") + std::to_string(v / 20000.0);
+  const std::string wide = dir.file("wide.toml", "[sweep]\nga.mutation_rate = [" + values + "]\n");
+  const Outcome count = run_evowalk("check " + wide + " --count-points", "", 60);
+  EXPECT_EQ(count.output, "20000\n");
+  const Outcome list = run_evowalk("check " + wide, "", 60);
+  EXPECT_EQ(list.code, 0);
+  EXPECT_CONTAINS(list.output, "point 19999: mutation_rate=0.99995,repeat=0");
+}
+
+TEST(HostileInput, SizesBeyondMemoryAreRefusedSayingWhatIsTooLarge) {
+  ScratchDir dir;
+  const std::string job = dir.file("j.toml", kJob);
+  expect_refused("check " + job + " --set ga.population=10000000",
+                 "ga.population: expected an integer in [2, 1000000], got 10000000");
+  expect_refused("check " + job + " --set ga.population=2000 --set islands.count=1000",
+                 "islands.count: 1000 islands of ga.population = 2000 make 2000000 walkers per "
+                 "generation; at most 1000000");
+}
+
+TEST(HostileInput, ControlCharactersAreRefusedInNamesAndShownEscaped) {
+  ScratchDir dir;
+  const std::vector<std::pair<std::string, std::string>> names = {
+      {"a\\u0000b", "a\\x00b"}, {"a\\u001bb", "a\\x1bb"}, {"a\\nb", "a\\nb"},
+      {"a\\tb", "a\\tb"},       {"a\\u007fb", "a\\x7fb"}, {"../up", "../up"}};
+  for (const auto& [toml, shown] : names) {
+    const std::string job = dir.file("n.toml", "[run]\nname = \"" + toml + "\"\n");
+    // The whole message arrives: a NUL no longer cuts it before the name.
+    expect_refused("check " + job, "run.name: must be a plain directory name");
+    expect_refused("run " + job + " --out " + dir.path("out"), "got \"" + shown + "\"");
+  }
+  expect_refused("check " + dir.file("o.toml", "[run]\noutput = \"x\\u001by\"\n"),
+                 "run.output: must not contain control characters, got \"x\\x1by\"");
+  EXPECT_FALSE(fs::exists(dir.path("out")));
+}
+
+TEST(HostileInput, AnEmptyOutOrAnUnwritableOneIsBadInputNamingIt) {
+  ScratchDir dir;
+  const std::string job = dir.file("j.toml", kJob);
+  expect_refused("run " + job + " --out ''", "--out: expected a directory, got an empty string");
+  // Even root cannot make a directory under a regular file.
+  expect_refused("run " + job + " --out " + job + "/below",
+                 "cannot create the run directory (Not a directory); choose a writable "
+                 "directory (--out " +
+                     job + "/below)");
+}
+
+// --- The test harness itself ---------------------------------------------------------------------
+
+// Whether any process runs with `marker` in its command line.
+bool any_process_with(const std::string& marker) {
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string cmdline = bytes_of((entry.path() / "cmdline").string());
+    if (contains(cmdline, marker)) return true;
+  }
+  return false;
+}
+
+// A command that hangs, and starts processes in other process groups (as mpiexec does with its
+// ranks), is killed with its whole session at its deadline: CTest never waits on it.
+TEST(Harness, AHungCommandIsKilledWithEverythingItStarted) {
+  const Outcome shell = run_command(
+      "sleep 301.25 & perl -e 'setpgrp(0, 0); exec @ARGV' sleep 301.5 & sleep 301.75", 1);
+  EXPECT_EQ(shell.code, kTimedOut);
+  EXPECT_CONTAINS(shell.output, "timed out after 1 s");
+  for (const char* marker : {"301.25", "301.5", "301.75"}) {
+    EXPECT_FALSE(any_process_with(marker)) << marker;
+  }
+  const Outcome mpi = run_command(mpiexec(2) + " sleep 302.5", 5);
+  EXPECT_EQ(mpi.code, kTimedOut);
+  EXPECT_TRUE(wait_until([] { return !any_process_with("302.5"); }, 5));
+}
+
+// A command that ends normally leaves nothing behind either: what it left running in the
+// background is killed when it ends.
+TEST(Harness, WhatACommandLeavesRunningIsKilledWhenItEnds) {
+  const Outcome o = run_command("(sleep 303.5 >/dev/null 2>&1 &); echo done", 30);
+  EXPECT_EQ(o.code, 0);
+  EXPECT_EQ(o.output, "done\n");
+  EXPECT_FALSE(any_process_with("303.5"));
+}
+
+}  // namespace
