@@ -17,6 +17,7 @@ from .errors import AnalysisError
 from .lock import Writer, writer_alive
 
 SCHEMA = "evowalk-run"
+ORIGIN_MIGRANT = 3  # population/origin of an immigrant
 SCHEMA_VERSION = 1
 
 GENERATION, ISLAND, INDIVIDUAL = "generation", "island", "individual"
@@ -209,7 +210,7 @@ class RunLog:
             lower=self._read("genome/lower"),
             upper=self._read("genome/upper"),
             generation=generation,
-            migrations=self._migrations(n),
+            migrations=self._migrations(n, (islands, individuals)),
             origin_names=self._names("population/origin"),
             termination_names=self._names("population/termination"),
             writer=writer,
@@ -238,14 +239,17 @@ class RunLog:
             if unit is not None:
                 run.units[name] = _text(unit)
 
-    def _migrations(self, n):
+    def _migrations(self, n, row):
         columns = {name: self._read(f"migration/{name}") for name, _ in MIGRATION_COLUMNS}
-        # Rows of a generation still being written are not part of the log yet.
-        rows = min(len(c) for c in columns.values())
-        keep = columns["generation"][:rows] < n
-        table = np.zeros(int(keep.sum()), dtype=list(MIGRATION_COLUMNS))
+        # One row per immigrant (origin 3) of the complete generations, in generation order; the
+        # rows after them belong to a generation still being written, or cut short (a full
+        # disk), and may hold anything.
+        rows = int(np.count_nonzero(self._read("population/origin", n, row) == ORIGIN_MIGRANT))
+        if min(len(c) for c in columns.values()) < rows:
+            raise AnalysisError(f"{self.path}: migration/ has fewer rows than immigrants: damaged")
+        table = np.zeros(rows, dtype=list(MIGRATION_COLUMNS))
         for name, _ in MIGRATION_COLUMNS:
-            table[name] = columns[name][:rows][keep]
+            table[name] = columns[name][:rows]
         return table
 
     def _check_schema(self):

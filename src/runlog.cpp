@@ -1,5 +1,6 @@
 #include "runlog.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -191,7 +192,29 @@ class LogReader {
 hsize_t unsigned_of(std::int64_t v) { return static_cast<hsize_t>(v); }
 hsize_t unsigned_of(int v) { return static_cast<hsize_t>(v); }
 
-GenerationRecord read_generation(LogReader& log, std::int64_t generation) {
+constexpr auto kMigrant = static_cast<std::int8_t>(Origin::kMigrant);
+
+// The immigrants of generations 0 to g - 1: the rows of the migration table before generation
+// g's. Reads their origins a block of generations at a time.
+hsize_t migrants_before(LogReader& log, std::int64_t g) {
+  const hsize_t islands = unsigned_of(log.islands), population = unsigned_of(log.population);
+  h5::Dataset origin = log.open("population/origin", {islands, population});
+  constexpr hsize_t kBlock = 64;
+  std::vector<std::int8_t> values;
+  hsize_t migrants = 0;
+  for (hsize_t start = 0; start < unsigned_of(g); start += kBlock) {
+    const hsize_t n = std::min(kBlock, unsigned_of(g) - start);
+    values.resize(n * islands * population);
+    origin.read({start, 0, 0}, {n, islands, population}, values.data());
+    migrants += static_cast<hsize_t>(std::count(values.begin(), values.end(), kMigrant));
+  }
+  return migrants;
+}
+
+// Generation `generation`; its migration rows start at `first_migration` if the caller knows
+// (reading generations in order), else they are counted.
+GenerationRecord read_generation(LogReader& log, std::int64_t generation,
+                                 std::optional<hsize_t> first_migration = std::nullopt) {
   log.check_generation(generation);
   const hsize_t g = unsigned_of(generation);
   const hsize_t islands = unsigned_of(log.islands), population = unsigned_of(log.population);
@@ -245,26 +268,19 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation) {
   log.open("generation/wall_seconds", {}).read({g}, {1}, &r.wall_seconds);
   log.open("generation/evaluation_seconds", {}).read({g}, {1}, &r.evaluation_seconds);
 
-  // Migration rows are in generation order: find this generation's by bisection, reading only
-  // the rows it probes.
-  h5::Dataset column = log.open("migration/generation", {}, false);
-  const hsize_t total = column.dims()[0];
-  auto lower_bound = [&](std::int64_t value) {
-    hsize_t lo = 0, hi = total;
-    while (lo < hi) {
-      const hsize_t mid = lo + (hi - lo) / 2;
-      std::int64_t at = 0;
-      column.read({mid}, {1}, &at);
-      if (at < value) {
-        lo = mid + 1;
-      } else {
-        hi = mid;
-      }
-    }
-    return lo;
-  };
-  const hsize_t first = lower_bound(generation), count = lower_bound(generation + 1) - first;
+  // One migration row per immigrant, in generation order, and the immigrants of a generation are
+  // its individuals of origin migrant: so generation g's rows are the next ones after those of
+  // the generations before it. Rows past the complete generations' (of a generation being
+  // written, or one a full disk cut short) may hold anything, and are never looked at.
+  const auto count = static_cast<hsize_t>(std::count(r.origin.begin(), r.origin.end(), kMigrant));
+  const hsize_t first = first_migration ? *first_migration : migrants_before(log, generation);
   if (count > 0) {
+    const hsize_t total = log.open("migration/generation", {}, false).dims()[0];
+    if (first + count > total) {
+      throw InputError(cat(log.path(), ": migration/: ", total, " rows, but generation ",
+                           generation, "'s immigrants need rows ", first, " to ", first + count - 1,
+                           ": the log is damaged"));
+    }
     std::array<std::vector<std::int64_t>, 5> ints;
     for (std::size_t c = 0; c < ints.size(); ++c) {
       ints[c].resize(count);
@@ -274,6 +290,10 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation) {
     std::vector<double> fitness(count);
     log.open("migration/fitness", {}, false).read({first}, {count}, fitness.data());
     for (hsize_t k = 0; k < count; ++k) {
+      if (ints[0][k] != generation) {
+        throw InputError(cat(log.path(), ": migration/generation: row ", first + k, " is ",
+                             ints[0][k], ", expected ", generation, ": the log is damaged"));
+      }
       r.migrations.push_back(
           {ints[0][k], ints[1][k], ints[2][k], ints[3][k], ints[4][k], fitness[k]});
     }
@@ -454,7 +474,12 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
                            old.generations(), " complete generations"));
     }
     RunLog copy = create_at(part, path, header);
-    for (std::int64_t g = 0; g < n; ++g) copy.write(read_generation(old, g));
+    hsize_t migrations = 0;
+    for (std::int64_t g = 0; g < n; ++g) {
+      const GenerationRecord record = read_generation(old, g, migrations);
+      migrations += record.migrations.size();
+      copy.write(record);
+    }
   } catch (const h5::WriteError& e) {
     std::error_code ignored;
     std::filesystem::remove(part, ignored);
@@ -509,6 +534,9 @@ void RunLog::write(const GenerationRecord& r) {
   EVOWALK_CHECK(r.results.size() == rows && r.origin.size() == rows && r.parents.size() == rows);
   EVOWALK_CHECK(r.island_best.size() == log.islands && r.island_mean.size() == log.islands);
   for (const MigrationRecord& m : r.migrations) EVOWALK_CHECK(m.generation == r.generation);
+  // Readers find a generation's migration rows by counting immigrants (read_generation).
+  EVOWALK_CHECK(r.migrations.size() ==
+                static_cast<std::size_t>(std::count(r.origin.begin(), r.origin.end(), kMigrant)));
 
   // Every dataset is extended to g + 1 rows and row g written, so a failed append can be retried.
   const auto g = static_cast<hsize_t>(log.generations);

@@ -89,7 +89,9 @@ GenerationRecord record(int g) {
     e.cost_of_transport = row == 0 ? std::numeric_limits<double>::infinity() : 1.0 / (row + g + 1);
     e.max_limit_excess = row == 5 ? -0.0 : 0.5 * row;
     r.results.push_back(e);
-    r.origin.push_back(static_cast<std::int8_t>((g + row) % 4));
+    // Every origin but migrant (3) in generation 0, which has no migrations: one row of the
+    // migration table per immigrant.
+    r.origin.push_back(static_cast<std::int8_t>(g == 0 ? row % 3 : (g + row) % 4));
     r.parents.push_back(g == 0 ? std::array<std::int64_t, 2>{-1, -1}
                                : std::array<std::int64_t, 2>{row, 100 * g + row});
   }
@@ -932,6 +934,32 @@ TEST_F(RunLogTest, ALogWhoseWriterWasKilledStaysReadableAndResumable) {
   for (int g = 0; g < kGenerations; ++g) expect_same(evowalk::read_generation(file, g), record(g));
   Raw plain(file);
   EXPECT_GE(plain.id(), 0) << "the resumed log was closed cleanly";
+  EXPECT_EQ(plain.dims("migration/generation"), std::vector<hsize_t>{3});
+}
+
+// A generation cut short (a full disk during its flush) may leave the migration table longer
+// than its complete generations, its last rows zeros: a generation's rows are found by counting
+// immigrants, so readers and resume never look at them.
+TEST_F(RunLogTest, MigrationRowsPastTheCompleteGenerationsAreNeverRead) {
+  const std::string file = path("run.h5");
+  write_log(file, 2);
+  {
+    Raw f(file, H5F_ACC_RDWR);
+    for (const char* column : {"generation", "source_island", "source_index", "target_island",
+                               "target_index", "fitness"}) {
+      const hid_t d = H5Dopen2(f.id(), (std::string("migration/") + column).c_str(), H5P_DEFAULT);
+      const hsize_t rows = 4;  // 1 written, 3 of nothing but the fill value
+      EXPECT_GE(H5Dset_extent(d, &rows), 0) << column;
+      H5Dclose(d);
+    }
+  }
+  for (int g = 0; g < 2; ++g) expect_same(evowalk::read_generation(file, g), record(g));
+  {
+    RunLog log = RunLog::resume(file, header());
+    log.append(record(2));
+  }
+  for (int g = 0; g < kGenerations; ++g) expect_same(evowalk::read_generation(file, g), record(g));
+  Raw plain(file);
   EXPECT_EQ(plain.dims("migration/generation"), std::vector<hsize_t>{3});
 }
 
