@@ -84,10 +84,17 @@ set_target_properties(evowalk PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off;${EVOWALK_WARNINGS}"
   LINK_OPTIONS "-static")
 add_dependencies(evowalk evowalk-main)
+# Where an installed launcher finds the program, from its own directory (cmake/install.cmake).
+include(GNUInstallDirs)
+file(RELATIVE_PATH evowalk_program_dir "/${CMAKE_INSTALL_BINDIR}" "/${CMAKE_INSTALL_LIBEXECDIR}/evowalk")
+target_compile_definitions(evowalk PRIVATE EVOWALK_PROGRAM_DIR="${evowalk_program_dir}")
+
+include(cmake/install.cmake)
 
 if(EVOWALK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
   include(cmake/analysis.cmake)
   include(cmake/slurm.cmake)
+  include(cmake/install_test.cmake)
 endif()

@@ -22,7 +22,8 @@ int main(int argc, char** argv) {
   sigaddset(&stops, SIGINT);
   sigprocmask(SIG_BLOCK, &stops, nullptr);
 
-  // evowalk-main lives beside this file (a build tree) or in ../libexec/evowalk (an install).
+  // evowalk-main lives beside this file (a build tree) or in EVOWALK_PROGRAM_DIR relative to it
+  // (an install: ../libexec/evowalk).
   char self[PATH_MAX];
   const ssize_t length = readlink("/proc/self/exe", self, sizeof self - 1);
   if (length <= 0) {
@@ -33,7 +34,7 @@ int main(int argc, char** argv) {
   self[length] = '\0';
   char* slash = std::strrchr(self, '/');
   if (slash != nullptr) *slash = '\0';
-  const char* const places[] = {"%s/evowalk-main", "%s/../libexec/evowalk/evowalk-main"};
+  const char* const places[] = {"%s/evowalk-main", "%s/" EVOWALK_PROGRAM_DIR "/evowalk-main"};
   char program[PATH_MAX + 64];
   int error = 0;
   for (const char* place : places) {
