@@ -182,6 +182,15 @@ TEST_F(Cli, BenchPrintsEveryFigure) {
                           "batch_1_thread", "batch_n_threads", "efficiency"}) {
     EXPECT_NE(o.output.find(key), std::string::npos) << key;
   }
+  // The text says which figures are medians of paired ratios rather than ratios of medians.
+  const Outcome text = run("bench --steps 200 --repeats 1 --batch 4 --batch-steps 100");
+  ASSERT_EQ(text.code, 0) << text.output;
+  EXPECT_NE(text.output.find("evaluation / raw"), std::string::npos) << text.output;
+  EXPECT_NE(text.output.find("(median of the ratios of each repeat's pair, not the ratio of the "
+                             "two medians)"),
+            std::string::npos)
+      << text.output;
+  EXPECT_NE(text.output.find("parallel efficiency"), std::string::npos) << text.output;
 }
 
 }  // namespace

@@ -30,6 +30,7 @@ namespace {
 
 using evowalk::testing::evowalk_command;
 using evowalk::testing::expect_same_run;
+using evowalk::testing::generations_in;
 using evowalk::testing::kTimedOut;
 using evowalk::testing::mpiexec;
 using evowalk::testing::Outcome;
@@ -38,6 +39,7 @@ using evowalk::testing::read_all;
 using evowalk::testing::run_command;
 using evowalk::testing::run_evowalk;
 using evowalk::testing::ScratchDir;
+using evowalk::testing::wait_until;
 namespace fs = std::filesystem;
 
 // One island of 8 walkers, episodes of at most 2 s: a generation takes a fraction of a second.
@@ -67,26 +69,6 @@ void write_bytes(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
 }
 
-// Complete generations in the log at `path` (0 while it does not exist yet).
-std::int64_t generations_in(const std::string& path) {
-  if (!fs::exists(path)) return 0;
-  try {
-    return evowalk::read_run_info(path).generations;
-  } catch (const evowalk::InputError&) {
-    return 0;  // being created at this very moment
-  }
-}
-
-// Waits until `done` holds, for at most `seconds`.
-bool wait_until(const std::function<bool()>& done, double seconds) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (std::chrono::steady_clock::now() < end) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return done();
-}
-
 // `evowalk run JOB ARGS...` as a process of its own (no shell: its PID is evowalk's).
 std::vector<std::string> run_argv(const std::string& job, const std::vector<std::string>& args) {
   std::vector<std::string> argv = {EVOWALK_BINARY, "run", job};
@@ -107,6 +89,8 @@ TEST(Concurrent, ASecondLaunchOnARunInProgressIsRefusedNamingItsWriter) {
   const std::string log = dir.path("out/f/run.h5");
   Process first(run_argv(job, {"--quiet", "--out", dir.path("out")}));
   ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 1; }, 60));
+  // Held still, lock and all, while the others try: however slow they are to start.
+  first.signal(SIGSTOP);
   const Outcome second = run_evowalk("run " + job + " --quiet --out " + dir.path("out"), "", 60);
   EXPECT_EQ(second.code, 2) << second.output;
   EXPECT_CONTAINS(second.output, "another evowalk is writing this run: PID " +
@@ -117,6 +101,7 @@ TEST(Concurrent, ASecondLaunchOnARunInProgressIsRefusedNamingItsWriter) {
         run_evowalk("run " + job + " --quiet --out " + dir.path("out") + more, "", 60);
     EXPECT_EQ(o.code, 2) << more << o.output;
   }
+  first.signal(SIGCONT);
   const Outcome done = first.wait(120);
   ASSERT_EQ(done.code, 0) << done.output;
   expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));

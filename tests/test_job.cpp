@@ -5,8 +5,10 @@
 #include <array>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "controller.hpp"
 #include "episode.hpp"
@@ -182,6 +184,14 @@ TEST(ParseJobErrors, UnknownKeyWithSuggestion) {
   EXPECT_CONTAINS(msg, "sim.timestpe: unknown key; did you mean 'timestep'?");
 }
 
+// The README's example, to the column: an unknown key is reported where the key is, not where
+// its value is.
+TEST(ParseJobErrors, UnknownKeyIsReportedAtTheKeysColumn) {
+  EXPECT_CONTAINS(job_error("[run]\nseed = 2\ntimestpe = 0.01\n"), "job.toml:3:1: run.timestpe");
+  EXPECT_CONTAINS(job_error("[sim]\ntimestep = 0.01\n  timestpe = 0.01\n"),
+                  "job.toml:3:3: sim.timestpe: unknown key; did you mean 'timestep'?");
+}
+
 TEST(ParseJobErrors, UnknownKeyFarFromAnyKnownKeyHasNoSuggestion) {
   const std::string msg = job_error("\n[walker]\nbody_size = [1, 1, 1]\ncolour = \"red\"\n");
   EXPECT_CONTAINS(msg, "job.toml:4:");
@@ -334,6 +344,83 @@ TEST(ParseJobErrors, MalformedToml) {
   EXPECT_CONTAINS(duplicate, "not valid TOML");
 }
 
+std::string override_error(const std::vector<std::string>& overrides) {
+  return error_of([&] { parse_job("[ga]\npopulation = 10\n", "job.toml", overrides); });
+}
+
+// --set KEY=VALUE is read as the TOML line `KEY = VALUE`: whitespace around the key is allowed,
+// parts may be quoted, and a value that is not TOML is a string.
+TEST(Overrides, AreReadAsTomlAssignments) {
+  const Job spaced = parse_job("", "job.toml", {" ga.population = 12", "\tga.elitism=3"});
+  EXPECT_EQ(spaced.ga.population, 12);
+  EXPECT_EQ(spaced.ga.elitism, 3);
+  const Job quoted = parse_job("[sweep]\nrepeats = 2\n", "job.toml",
+                               {"sweep.\"ga.population\"=[6, 8]", "\"run\".name=q"});
+  ASSERT_EQ(quoted.sweep.axes.size(), 1u);
+  EXPECT_EQ(quoted.sweep.axes[0].key, "ga.population");
+  EXPECT_EQ(quoted.sweep.axes[0].values, (std::vector<std::string>{"6", "8"}));
+  EXPECT_EQ(quoted.run.name, "q");
+  // An inline table replaces the table it names.
+  const Job ranges = parse_job("[controller.ranges]\nleg_time = [1.0, 2.0]\n", "job.toml",
+                               {"controller.ranges={shoulder_spring=[20, 30]}"});
+  EXPECT_EQ(ranges.eval.genes.genes[0].lower, 20);
+  EXPECT_EQ(ranges.eval.genes.genes[9].lower, 0.2);  // leg_time back at its default
+}
+
+// What is wrong with an override is said of the override, never of the job file.
+TEST(Overrides, ErrorsNameTheOverride) {
+  EXPECT_CONTAINS(override_error({"gaa.population=5"}),
+                  "--set gaa.population=5: gaa: unknown key; did you mean 'ga'?");
+  EXPECT_CONTAINS(override_error({"ga.populaton=5"}),
+                  "--set ga.populaton=5: ga.populaton: unknown key; did you mean 'population'?");
+  EXPECT_CONTAINS(override_error({"ga..population=5"}),
+                  "--set ga..population=5: 'ga..population' is not a key");
+  EXPECT_CONTAINS(override_error({"ga.population.x=5"}),
+                  "--set ga.population.x=5: 'ga.population' is not a table");
+  EXPECT_CONTAINS(override_error({"=5"}), "expected KEY=VALUE");
+  EXPECT_CONTAINS(override_error({"ga.population"}), "expected KEY=VALUE");
+  EXPECT_CONTAINS(override_error({"ga.population=\"x"}), "--set ga.population=\"x:");
+}
+
+TEST(RunNames, MustBePlainDirectoryNames) {
+  for (const char* name : {"seed", "mutation_population", "a.b-c+d=e,f@g", "R2D2"}) {
+    EXPECT_TRUE(plain_name(name)) << name;
+  }
+  for (const char* name : {"", ".", "..", ".hidden", "-rf", "a/b", "a\\b", "a b", "a\tb", "\x1b"}) {
+    EXPECT_FALSE(plain_name(name)) << name;
+  }
+  EXPECT_FALSE(plain_name(std::string(kMaxNameLength + 1, 'a')));
+  EXPECT_TRUE(plain_name(std::string(kMaxNameLength, 'a')));
+}
+
+TEST(SweepCount, IsArithmeticAndSaturates) {
+  SweepConfig sweep;
+  sweep.repeats = 3;
+  EXPECT_EQ(sweep_point_count(sweep), 3u);
+  sweep.axes.push_back({"ga.population", {"10", "20"}});
+  sweep.axes.push_back({"ga.elitism", {"1", "2", "3"}});
+  EXPECT_EQ(sweep_point_count(sweep), 18u);
+  sweep.axes.assign(16, {"x", std::vector<std::string>(16, "1")});  // 2^64 combinations
+  sweep.repeats = 1;
+  EXPECT_EQ(sweep_point_count(sweep), kMaxSweepPoints + 1);
+}
+
+// How a job differs from a logged one decides whether a run resumes, extends or is refused.
+TEST(CompareJobs, SortsTheKeysThatDiffer) {
+  auto resolved = [](const std::vector<std::string>& overrides) {
+    return resolved_toml(parse_job("", "job.toml", overrides));
+  };
+  const std::string base = resolved({});
+  EXPECT_TRUE(compare_jobs(base, base).none());
+  const JobDifference d = compare_jobs(
+      base, resolved({"parallel.threads=4", "run.output=elsewhere", "run.generations=500",
+                      "run.fitness_threshold=1.5", "ga.elitism=2"}));
+  EXPECT_EQ(d.neutral, (std::vector<std::string>{"parallel.threads", "run.output"}));
+  EXPECT_EQ(d.extent, (std::vector<std::string>{"run.fitness_threshold", "run.generations"}));
+  EXPECT_EQ(d.other, (std::vector<std::string>{"ga.elitism"}));
+  EXPECT_FALSE(compare_jobs(base, base + "# a comment\n").other.empty());
+}
+
 TEST(LoadJob, ReadsARealFile) {
   constexpr std::string_view kText = "[sim]\nmax_time = 30\n\n[controller]\nkind = \"sine\"\n";
   const TempFile file("evowalk_test_job_reads.toml", kText);
@@ -441,6 +528,21 @@ TEST(ShippedJobs, EveryJobAndSweepPointIsValid) {
   }
   EXPECT_GE(jobs, 8);
   EXPECT_GE(sweeps, 3);  // mutation_population, topology_study, tiny_sweep
+}
+
+// Every shipped job but the defaults names its run, so that no two share an output directory.
+TEST(ShippedJobs, EveryJobNamesItsRunAndNoTwoShareAName) {
+  std::set<std::string> names;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(EVOWALK_SOURCE_DIR) + "/jobs")) {
+    if (entry.path().extension() != ".toml" || entry.path().filename() == "defaults.toml") {
+      continue;
+    }
+    SCOPED_TRACE(entry.path().string());
+    const Job job = load_job(entry.path().string());
+    EXPECT_NE(job.run.name, RunConfig{}.name);
+    EXPECT_TRUE(names.insert(job.run.name).second) << job.run.name << " is used twice";
+  }
 }
 
 }  // namespace evowalk

@@ -1,7 +1,10 @@
 // End-to-end tests of `evowalk run`, `check` and `evaluate --from`: the real binary, the real log.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <sched.h>
+#include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -309,6 +312,75 @@ TEST(Resume, RestartStartsOver) {
   expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
 }
 
+// A complete run extended with more generations continues from its log, and ends with the bits
+// of a run that asked for them from the start (the log's job included).
+TEST(Extend, MoreGenerationsContinueACompleteRunAsIfAskedForFromTheStart) {
+  ScratchDir dir;
+  const std::string job = dir.file("r.toml", kResumeJob) + " --set run.generations=4";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("x")).code, 0);
+  const Outcome more =
+      run_evowalk("run " + job + " --set run.generations=7 --out " + dir.path("x"));
+  ASSERT_EQ(more.code, 0) << more.output;
+  EXPECT_CONTAINS(more.output,
+                  "resuming " + dir.path("x/r/run.h5") + " after generation 3 (4 complete)");
+  EXPECT_CONTAINS(more.output, "gen 4 [5/7]");
+  EXPECT_CONTAINS(more.output, "complete after 7 generations (0 to 6; 4 from the log, 3 run now)");
+  EXPECT_CONTAINS(more.output, "evaluations now (");
+  ASSERT_EQ(
+      run_evowalk("run " + job + " --quiet --set run.generations=7 --out " + dir.path("ref")).code,
+      0);
+  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("x/r/run.h5")));
+}
+
+// A run that ended at its fitness threshold continues under a higher one.
+TEST(Extend, AHigherThresholdContinuesARunThatReachedItsOwn) {
+  ScratchDir dir;
+  const std::string job = dir.file("r.toml", kResumeJob) + " --set run.generations=5";
+  const Outcome reached =
+      run_evowalk("run " + job + " --quiet --set run.fitness_threshold=0.0 --out " + dir.path("x"));
+  ASSERT_EQ(reached.code, 0) << reached.output;
+  EXPECT_CONTAINS(reached.output, "1 generation (0)");
+  const Outcome more = run_evowalk("run " + job + " --quiet --out " + dir.path("x"));
+  ASSERT_EQ(more.code, 0) << more.output;
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("x/r/run.h5")));
+}
+
+// What cannot be the beginning of the new job's run is refused, saying why, and left alone.
+TEST(Extend, ALogLongerThanTheNewRunIsRefusedAndLeftAlone) {
+  ScratchDir dir;
+  const std::string job = dir.file("r.toml", kResumeJob) + " --set run.generations=4";
+  const std::string out = " --quiet --out " + dir.path("x");
+  ASSERT_EQ(run_evowalk("run " + job + out).code, 0);
+  const auto before = read_all(dir.path("x/r/run.h5"));
+  const Outcome fewer = run_evowalk("run " + job + out + " --set run.generations=2");
+  EXPECT_EQ(fewer.code, 2);
+  EXPECT_CONTAINS(fewer.output,
+                  "cannot extend the run to this job: the log holds 4 generations, "
+                  "more than run.generations = 2");
+  const Outcome lower = run_evowalk("run " + job + out + " --set run.fitness_threshold=0.0");
+  EXPECT_EQ(lower.code, 2);
+  EXPECT_CONTAINS(lower.output,
+                  "generation 0 of the log already reaches run.fitness_threshold = 0, so this "
+                  "job's run ends there");
+  EXPECT_CONTAINS(lower.output, "--restart to replace the log");
+  const Outcome other = run_evowalk("run " + job + out + " --set ga.elitism=3");
+  EXPECT_EQ(other.code, 2);
+  EXPECT_CONTAINS(other.output,
+                  "keys that differ: ga.elitism); only run.generations and "
+                  "run.fitness_threshold may change, to extend a run");
+  expect_same_run(before, read_all(dir.path("x/r/run.h5")));
+  // --restart replaces it with a run of the new job; a thread count is no change of job.
+  ASSERT_EQ(run_evowalk("run " + job + out + " --set ga.elitism=3 --restart").code, 0);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --set ga.elitism=3 --out " + dir.path("ref")).code,
+            0);
+  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("x/r/run.h5")));
+  const Outcome threads =
+      run_evowalk("run " + job + out + " --set ga.elitism=3 --set parallel.threads=2");
+  EXPECT_EQ(threads.code, 0) << threads.output;
+  EXPECT_CONTAINS(threads.output, "is complete");
+}
+
 const std::string kIslandJob = R"([run]
 name = "isl"
 seed = 11
@@ -420,6 +492,34 @@ TEST(Mpi, MoreRanksThanIslandsGiveTheSameBits) {
   expect_same_run(read_all(dir.path("serial/tiny/run.h5")), read_all(dir.path("m/tiny/run.h5")));
 }
 
+// The CPUs this process may run on.
+int cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  sched_getaffinity(0, sizeof set, &set);
+  return CPU_COUNT(&set);
+}
+
+// Without parallel.threads or OMP_NUM_THREADS, each rank takes its share of the node's cores,
+// not all of them; OMP_NUM_THREADS, where set, is taken as it is.
+TEST(Mpi, EachRankTakesItsShareOfTheCoresByDefault) {
+  ScratchDir dir;
+  const std::string job = dir.file("isl.toml", kIslandJob) + " --set run.generations=1";
+  auto threads_of = [&](const std::string& name, const std::string& env) {
+    const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path(name), env);
+    EXPECT_EQ(o.code, 0) << o.output;
+    const auto log = read_all(dir.path(name + "/isl/run.h5"));
+    return log.count("provenance") != 0 ? log.at("provenance").text : std::string();
+  };
+  const std::string share = std::to_string(std::max(1, cpus() / 2));
+  EXPECT_CONTAINS(threads_of("two", "env -u OMP_NUM_THREADS " + mpiexec(2)),
+                  "\"ranks\":2,\"threads\":" + share + ",");
+  EXPECT_CONTAINS(threads_of("set", "OMP_NUM_THREADS=2 " + mpiexec(2)),
+                  "\"ranks\":2,\"threads\":2,");
+  EXPECT_CONTAINS(threads_of("one", "env -u OMP_NUM_THREADS"),
+                  "\"ranks\":1,\"threads\":" + std::to_string(cpus()) + ",");
+}
+
 // SIGUSR1 to mpirun reaches every rank: they stop together after the same generation, and the
 // run, resumed on another number of ranks, ends with the bits of an uninterrupted run.
 TEST(Mpi, SigusrOneThroughMpirunStopsEveryRankResumably) {
@@ -495,22 +595,28 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
   ScratchDir dir;
   const std::string job = dir.file("isl.toml", kIslandJob) +
                           " --set islands.count=2 --set run.generations=400 --set ga.population=8";
-  const std::string killer = kill_rank_script(dir);
-  std::string env = "OMP_NUM_THREADS=1 ";
-  env += mpiexec(2, "timeout -s KILL 60");
-  env += " " + killer + " 1 1.5";
+  const std::string log = dir.path("m/isl/run.h5");
+  evowalk::testing::Process run({evowalk::testing::evowalk_command(
+      "run " + job + " --quiet --out " + dir.path("m"), "OMP_NUM_THREADS=1 " + mpiexec(2))});
+  // Rank 1 dies once a generation is logged (the replay below needs one).
+  ASSERT_TRUE(evowalk::testing::wait_until(
+      [&] { return evowalk::testing::generations_in(log) >= 1; }, 120));
+  const pid_t rank1 = evowalk::testing::rank_pid(run.pid(), 1);
+  ASSERT_GT(rank1, 0);
   const auto start = std::chrono::steady_clock::now();
-  const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), env);
+  kill(rank1, SIGKILL);
+  const Outcome o = run.wait(60);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_NE(o.code, 0) << o.output;
+  EXPECT_NE(o.code, evowalk::testing::kTimedOut) << "mpirun hung after a rank died";
   EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
   EXPECT_LT(seconds, 30) << "mpirun hung after a rank died";
-  const Outcome replay = run_evowalk("evaluate --from " + dir.path("m/isl/run.h5") + " --best");
+  const Outcome replay = run_evowalk("evaluate --from " + log + " --best");
   EXPECT_EQ(replay.code, 0) << replay.output;
   // The log of the killed run says it was running (it never got to mark itself otherwise), and
   // `info` sees that its writer is gone.
-  const Outcome info = run_evowalk("info " + dir.path("m/isl/run.h5"));
+  const Outcome info = run_evowalk("info " + log);
   EXPECT_EQ(info.code, 0) << info.output;
   EXPECT_CONTAINS(info.output, "status:       interrupted (logged as running");
   EXPECT_CONTAINS(info.output, "islands:      2 x 8 walkers, 14 genes, seed 11");

@@ -25,6 +25,7 @@
 #include "error.hpp"
 #include "genome.hpp"
 #include "random.hpp"
+#include "runlog.hpp"
 
 namespace evowalk::testing {
 
@@ -233,6 +234,43 @@ class Process {
   bool reaped_ = false;
   std::chrono::steady_clock::time_point start_;
 };
+
+// The process of MPI rank `rank` among session `sid` (from OMPI_COMM_WORLD_RANK in its
+// environment), or -1.
+inline pid_t rank_pid(pid_t sid, int rank) {
+  const std::string wanted = "OMPI_COMM_WORLD_RANK=" + std::to_string(rank);
+  for (pid_t pid : session_members(sid)) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/environ", std::ios::binary);
+    const std::string environ((std::istreambuf_iterator<char>(in)),
+                              std::istreambuf_iterator<char>());
+    std::size_t start = 0;
+    for (std::size_t end; (end = environ.find('\0', start)) != std::string::npos; start = end + 1) {
+      if (environ.compare(start, end - start, wanted) == 0) return pid;
+    }
+  }
+  return -1;
+}
+
+// Waits until `done` holds, for at most `seconds`; returns whether it does.
+template <typename F>
+bool wait_until(F done, double seconds) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    if (done()) return true;
+    ::usleep(20000);
+  }
+  return done();
+}
+
+// Complete generations in the run log at `path` (0 while it does not exist or cannot be read).
+inline std::int64_t generations_in(const std::string& path) {
+  if (!std::filesystem::exists(path)) return 0;
+  try {
+    return read_run_info(path).generations;
+  } catch (const InputError&) {
+    return 0;  // being created at this very moment
+  }
+}
 
 // Runs `command` through the shell and waits for it, at most `timeout` seconds.
 inline Outcome run_command(const std::string& command, double timeout = 300) {
