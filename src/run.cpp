@@ -129,11 +129,11 @@ std::optional<DirectoryLock> take_run_directory(const fs::path& dir, const RunOp
     }
   }
   if (transport.any(busy)) {
-    throw RunBusy(transport.rank() == 0
-                      ? cat(dir.string(), ": another evowalk is writing this run: ", holder.text(),
-                            "; wait for it to end, or stop it with SIGTERM or SIGUSR1 (it "
-                            "finishes its generation first)")
-                      : std::string("another evowalk is writing this run (see rank 0)"));
+    const std::string who = transport.rank() == 0 ? holder.text() : std::string("see rank 0");
+    throw RunBusy(cat(dir.string(), ": another evowalk is writing this run: ", who,
+                      "; wait for it to end, or stop it with SIGTERM or SIGUSR1 (it finishes its "
+                      "generation first)"),
+                  who);
   }
   if (transport.any(!error.empty())) {
     throw InputError(transport.rank() == 0 ? error : "rank 0 cannot use the run directory");

@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 
 #include "error.hpp"
 #include "job.hpp"
@@ -51,7 +52,13 @@ struct RunSummary {
 // such a point, a single run is refused with exit code 2.
 class RunBusy : public InputError {
  public:
-  using InputError::InputError;
+  RunBusy(const std::string& message, std::string holder)
+      : InputError(message), holder_(std::move(holder)) {}
+  // Who writes the run, as LockHolder::text() says (on rank 0; elsewhere "see rank 0").
+  const std::string& holder() const { return holder_; }
+
+ private:
+  std::string holder_;
 };
 
 // Makes SIGTERM, SIGUSR1 and a first SIGINT (Ctrl-C) request a stop: run_job finishes and logs

@@ -349,7 +349,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
     } catch (const RunBusy& e) {
       // Another launch sharing this sweep runs the point: it is theirs.
       ++elsewhere;
-      outcome = cat("skipped: ", e.what());
+      outcome = cat("skipped: run by another launch (", e.holder(), ")");
     } catch (const std::exception& e) {
       // Seen by every rank of the group alike (the checks before a run starts); the point is
       // marked failed and the group goes on with its next point.

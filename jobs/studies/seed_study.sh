@@ -18,7 +18,7 @@ for s in "${seeds[@]}"; do
   summary=$(grep '^evowalk: complete after' <<<"$output")
   overhead=$(sed -nE 's/.*all but evaluation ([0-9.]+%).*/\1/p' <<<"$output")
   peak=$(sed -nE 's/.*peak memory ([0-9.]+) MB.*/\1/p' <<<"$output")
-  gens=$(sed -E 's/.* after ([0-9]+) generations.*/\1/' <<<"$summary")
+  gens=$(sed -E 's/.* after ([0-9]+) generations?.*/\1/' <<<"$summary")
   evals=$(sed -E 's/.*, ([0-9]+) evaluations.*/\1/' <<<"$summary")
   wall=$(sed -E 's/.* evaluations, ([0-9.]+) s;.*/\1/' <<<"$summary")
   best=$(sed -E 's/.*best fitness ([0-9.]+).*/\1/' <<<"$summary")
