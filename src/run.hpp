@@ -75,13 +75,15 @@ void release_stop_handlers();
 // True once a stop was requested (on this process).
 bool stop_requested();
 
-// Runs the job's genetic algorithm on one island, logging every generation to
-// OUT/<run name>/run.h5, and returns what happened. An incomplete log of the same job (stopped,
-// or killed at any moment) is resumed from its last complete generation, giving the same bits as
-// an uninterrupted run; a complete one is left as it is. A log of a different job in that place
-// is refused (InputError naming the keys that differ).
-// Under MPI the islands are spread over the ranks (at most one rank per island); rank 0 writes
-// the log. The log's contents do not depend on the number of ranks.
+// Runs the job's genetic algorithm on its islands, logging every generation to
+// OUT/<run name>/run.h5, and returns what happened. Rank 0 holds the run directory's lock
+// throughout (RunBusy if another process does). An incomplete log of the same job (stopped, or
+// killed at any moment) is resumed from its last complete generation, giving the same bits as an
+// uninterrupted run; a complete one is left as it is; one that only asks for more generations
+// or a higher threshold is extended. A log of another job, or a damaged one, is refused
+// (InputError naming the keys that differ, or the damage) unless options.restart.
+// Under MPI every rank breeds every island and evaluates its share of each generation; rank 0
+// writes the log. The log's contents do not depend on the number of ranks or threads.
 RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport);
 
 }  // namespace evowalk
