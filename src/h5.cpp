@@ -403,6 +403,10 @@ void File::attribute(const std::string& name, std::uint64_t value) {
   write_attribute(name, H5T_NATIVE_UINT64, &value);
 }
 
+void File::close() {
+  if (file_.close() < 0) throw WriteError(path_, "", "cannot close", reason_text());
+}
+
 void File::flush() {
   if (H5Fflush(file_.id(), H5F_SCOPE_GLOBAL) < 0) {
     throw WriteError(path_, "", "cannot flush", reason_text());

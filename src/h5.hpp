@@ -32,7 +32,7 @@ class WriteError : public std::runtime_error {
 class Handle {
  public:
   Handle() = default;
-  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  Handle(hid_t id, herr_t (*closer)(hid_t)) : id_(id), close_(closer) {}
   ~Handle() { reset(); }
   Handle(Handle&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = H5I_INVALID_HID; }
   Handle& operator=(Handle&& o) noexcept {
@@ -47,6 +47,12 @@ class Handle {
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
   hid_t id() const { return id_; }
+  // Closes the id now; the close function's result (negative on failure).
+  herr_t close() {
+    const herr_t status = id_ >= 0 && close_ != nullptr ? close_(id_) : 0;
+    id_ = H5I_INVALID_HID;
+    return status;
+  }
 
  private:
   void reset() {
@@ -189,6 +195,9 @@ class File {
   void attribute(const std::string& name, std::uint64_t value);
   // Writes everything buffered to the file (H5Fflush); throws std::runtime_error on failure.
   void flush();
+  // Closes the file now (every dataset of it must be closed already); throws WriteError if
+  // HDF5 cannot write what it still holds. Destruction closes it too, but cannot report.
+  void close();
 
   // Creates an empty dataset of shape (0, row...) whose first axis can grow without limit,
   // stored in chunks of `chunk_rows` rows, shuffled and deflated.

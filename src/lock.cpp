@@ -82,6 +82,23 @@ bool still_linked(int fd, const std::string& path) {
          open_file.st_dev == named.st_dev && open_file.st_ino == named.st_ino;
 }
 
+// Writes this process's host, PID and start time into the lock file open at `fd`; on failure
+// removes the file and throws InputError.
+void write_holder(int fd, const std::string& path) {
+  const std::string text =
+      nlohmann::json{
+          {"host", this_host()}, {"pid", static_cast<long>(getpid())}, {"since", utc_now()}}
+          .dump() +
+      "\n";
+  if (ftruncate(fd, 0) != 0 ||
+      pwrite(fd, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size())) {
+    const int error = errno;
+    ::unlink(path.c_str());
+    ::close(fd);
+    throw InputError(cat(path, ": cannot write the lock file (", std::strerror(error), ")"));
+  }
+}
+
 }  // namespace
 
 std::string LockHolder::text() const {
@@ -103,33 +120,20 @@ std::optional<DirectoryLock> DirectoryLock::try_acquire(const std::string& dir,
     struct flock request = whole_file(F_WRLCK);
     if (fcntl(fd, F_OFD_SETLK, &request) < 0) {
       const int error = errno;
-      if (no_locks_here(error)) {
-        std::fprintf(stderr,
-                     "evowalk: warning: %s: the file system offers no locks (%s); nothing stops "
-                     "a second evowalk from writing this run at the same time\n",
-                     path.c_str(), std::strerror(error));
-        return DirectoryLock(fd, path);
+      if (!no_locks_here(error)) {
+        if (holder != nullptr) *holder = read_holder(fd);
+        ::close(fd);
+        return std::nullopt;
       }
-      if (holder != nullptr) *holder = read_holder(fd);
-      ::close(fd);
-      return std::nullopt;
-    }
-    if (!still_linked(fd, path)) {
+      std::fprintf(stderr,
+                   "evowalk: warning: %s: the file system offers no locks (%s); nothing stops "
+                   "a second evowalk from writing this run at the same time\n",
+                   path.c_str(), std::strerror(error));
+    } else if (!still_linked(fd, path)) {
       ::close(fd);
       continue;
     }
-    const std::string text =
-        nlohmann::json{
-            {"host", this_host()}, {"pid", static_cast<long>(getpid())}, {"since", utc_now()}}
-            .dump() +
-        "\n";
-    if (ftruncate(fd, 0) != 0 ||
-        pwrite(fd, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size())) {
-      const int error = errno;
-      ::unlink(path.c_str());
-      ::close(fd);
-      throw InputError(cat(path, ": cannot write the lock file (", std::strerror(error), ")"));
-    }
+    write_holder(fd, path);
     return DirectoryLock(fd, path);
   }
 }

@@ -17,6 +17,7 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <optional>
@@ -249,12 +250,20 @@ extern "C" void request_stop(int signal) {
   stop_signal = signal;
 }
 
+// What each stop signal did before install_stop_handlers, for release_stop_handlers.
+struct sigaction inherited[std::size(kStopSignals)];
+
 }  // namespace
 
 bool stop_requested() { return stop_signal != 0; }
 
 void install_stop_handlers() {
-  for (int signal : kStopSignals) set_handler(signal, request_stop);
+  for (std::size_t k = 0; k < std::size(kStopSignals); ++k) {
+    sigaction(kStopSignals[k], nullptr, &inherited[k]);
+    // A signal the process was started with ignored stays ignored (as a shell does for the
+    // SIGINT of a background job): whoever started it meant that.
+    if (inherited[k].sa_handler != SIG_IGN) set_handler(kStopSignals[k], request_stop);
+  }
   // The launcher (src/launcher.cpp) started this program with them blocked.
   sigset_t stops;
   sigemptyset(&stops);
@@ -263,7 +272,9 @@ void install_stop_handlers() {
 }
 
 void release_stop_handlers() {
-  for (int signal : kStopSignals) set_handler(signal, SIG_DFL);
+  for (std::size_t k = 0; k < std::size(kStopSignals); ++k) {
+    sigaction(kStopSignals[k], &inherited[k], nullptr);
+  }
   if (stop_signal != 0) raise(stop_signal);
 }
 

@@ -68,8 +68,9 @@ class RunBusy : public InputError {
 // of killing it. Called before main (see main.cpp).
 void install_stop_handlers();
 
-// Gives the stop signals back their default action, for the commands that do not run a job;
-// one that arrived meanwhile takes effect now.
+// Gives the stop signals back the action they had when the process started, for the commands
+// that do not run a job; one that arrived meanwhile takes effect now. (A signal the process was
+// started with ignored is never taken over.)
 void release_stop_handlers();
 
 // True once a stop was requested (on this process).

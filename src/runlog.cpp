@@ -480,6 +480,8 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
       migrations += record.migrations.size();
       copy.write(record);
     }
+    // Only a copy that is whole on disk may take the old log's place.
+    copy.close();
   } catch (const h5::WriteError& e) {
     std::error_code ignored;
     std::filesystem::remove(part, ignored);
@@ -623,6 +625,25 @@ void RunLog::mark_failed() noexcept {
 }
 
 bool RunLog::broken() const { return impl_->broken; }
+
+void RunLog::close() {
+  Impl& log = *impl_;
+  // Every dataset first: HDF5 defers closing a file while objects of it are open.
+  for (h5::Dataset* d :
+       {&log.genome, &log.steps, &log.termination, &log.valid, &log.origin, &log.parents,
+        &log.best_fitness, &log.island_best, &log.island_mean, &log.evaluations, &log.wall_seconds,
+        &log.evaluation_seconds, &log.status, &log.generations_completed}) {
+    *d = h5::Dataset();
+  }
+  log.metrics.clear();
+  for (auto& column : log.migration) column = h5::Dataset();
+  try {
+    log.file.close();
+  } catch (const h5::WriteError& e) {
+    log.broken = true;
+    throw std::runtime_error(cat(log.path, ": cannot close the log (", write_failure(e), ")"));
+  }
+}
 
 std::int64_t RunLog::generations() const { return impl_->generations; }
 

@@ -91,6 +91,10 @@ class RunLog {
   // Whether a write failed.
   bool broken() const;
 
+  // Closes the log now, throwing std::runtime_error if what HDF5 still held cannot be written;
+  // the log is unusable afterwards. Destruction closes it too, silently.
+  void close();
+
   // Complete generations in the log.
   std::int64_t generations() const;
 

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -40,10 +41,16 @@ void write_atomically(const fs::path& path, const std::string& text) {
   char host[64] = {};
   gethostname(host, sizeof host - 1);
   const fs::path part = cat(path.string(), ".", host, ".", getpid(), ".part");
-  {
-    std::ofstream out(part, std::ios::binary | std::ios::trunc);
-    out << text;
-    if (!out.flush()) throw std::runtime_error(cat(part.string(), ": cannot write"));
+  std::FILE* out = std::fopen(part.c_str(), "wb");
+  int error = out == nullptr ? errno : 0;
+  if (out != nullptr) {
+    if (std::fwrite(text.data(), 1, text.size(), out) != text.size()) error = errno;
+    if (std::fclose(out) != 0 && error == 0) error = errno;
+  }
+  if (error != 0) {
+    std::error_code ignored;
+    fs::remove(part, ignored);
+    throw std::runtime_error(cat(path.string(), ": cannot write (", std::strerror(error), ")"));
   }
   fs::rename(part, path);
 }
@@ -113,6 +120,17 @@ void write_manifest(const fs::path& dir, const Job& job, const std::vector<Sweep
   write_manifest_locked(dir, job, points);
 }
 
+// Rewrites the manifest, or warns that it cannot (the disk is full): the manifest is a summary
+// of the points' directories, and the next rewrite brings it up to date.
+void write_manifest_if_possible(const fs::path& dir, const Job& job,
+                                const std::vector<SweepPoint>& points) {
+  try {
+    write_manifest(dir, job, points);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "evowalk: warning: %s\n", e.what());
+  }
+}
+
 // The sweep stored in `dir` (job.toml with the overrides of set.txt).
 Job stored_sweep_job(const fs::path& dir) {
   std::vector<std::string> overrides;
@@ -153,9 +171,8 @@ JobDifference compare_sweeps(const Job& stored, const Job& job) {
 
 // Makes OUT/<name>/ hold this sweep: writes its job on the first launch; on a later one, checks
 // that the job is the stored one, or one that only extends its runs (then stored in its place),
-// and refuses any other naming the keys that differ. Then rewrites the manifest. Returns whether
-// the runs were extended (their complete points may have more to do).
-bool claim_sweep_dir(const fs::path& dir, const Job& job, const std::vector<SweepPoint>& points) {
+// and refuses any other naming the keys that differ. Then rewrites the manifest.
+void claim_sweep_dir(const fs::path& dir, const Job& job, const std::vector<SweepPoint>& points) {
   std::error_code failure;
   fs::create_directories(dir, failure);
   if (failure) {
@@ -164,7 +181,6 @@ bool claim_sweep_dir(const fs::path& dir, const Job& job, const std::vector<Swee
   }
   const ManifestLock lock(dir);
   bool write_job = !fs::exists(dir / "job.toml");
-  bool extended = false;
   if (!write_job) {
     const Job stored = stored_sweep_job(dir);
     const JobDifference diff = compare_sweeps(stored, job);
@@ -178,14 +194,44 @@ bool claim_sweep_dir(const fs::path& dir, const Job& job, const std::vector<Swee
                            "not replace a sweep: remove its directory to start it anew)"));
     }
     write_job = stored.text != job.text || stored.overrides != job.overrides;
-    extended = !diff.extent.empty();
   }
   if (write_job) {
     write_atomically(dir / "job.toml", job.text);
     write_atomically(dir / "set.txt", set_text(job));
   }
   write_manifest_locked(dir, job, points);
-  return extended;
+}
+
+// Whether the point's directory holds its run, complete: its log complete, of this very job (a
+// sweep whose runs were extended has complete logs that are only the beginning of theirs).
+bool point_done(const fs::path& dir, const SweepPoint& point) {
+  const PointState state = point_state((dir / point.dir).string());
+  return state.status == "complete" &&
+         compare_jobs(state.job_text, resolved_toml(point.job)).extent.empty();
+}
+
+// `values` as rank 0 has them, on every rank.
+std::vector<int> from_rank_zero(Transport& world, const std::vector<int>& values) {
+  std::vector<unsigned char> local;
+  if (world.rank() == 0) {
+    local.resize(values.size() * sizeof(int));
+    std::memcpy(local.data(), values.data(), local.size());
+  }
+  const std::vector<unsigned char> all = world.allgather(local);
+  std::vector<int> out(all.size() / sizeof(int));
+  std::memcpy(out.data(), all.data(), out.size() * sizeof(int));
+  return out;
+}
+
+// Records a point's failure in its error.txt, as well as the disk allows: the failure itself
+// (say, no space left) may keep even this from being written, and must not be hidden by it.
+void note_failure(const fs::path& point_dir, const std::string& error) {
+  try {
+    fs::create_directories(point_dir);
+    write_atomically(point_dir / "error.txt", cat(error, "\n"));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "evowalk: warning: %s\n", e.what());
+  }
 }
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -215,6 +261,7 @@ PointState point_state(const std::string& dir) {
     if (!std::isnan(info.best_fitness)) state.best_fitness = info.best_fitness;
     state.evaluations = info.evaluations;
     state.wall_seconds = info.wall_seconds;
+    state.job_text = info.job_text;
   } catch (const std::exception& e) {
     state.status = "failed";
     if (state.error.empty()) state.error = e.what();
@@ -283,10 +330,16 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   const fs::path dir = fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
   summary.dir = dir.string();
   std::string refusal;
-  bool extended = false;
+  // The points still to run, as rank 0 reads them from disk: a relaunch shares out only what is
+  // left, instead of the whole grid's assignment with holes in it. Read once, on rank 0, and
+  // shared: another launch may finish a point while the ranks of this one would read it.
+  std::vector<int> todo;
   if (world.rank() == 0) {
     try {
-      extended = claim_sweep_dir(dir, job, points);
+      claim_sweep_dir(dir, job, points);
+      for (const auto& point : points) {
+        if (options.restart || !point_done(dir, point)) todo.push_back(point.index);
+      }
     } catch (const InputError& e) {
       refusal = e.what();
     }
@@ -295,22 +348,12 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   if (world.any(!refusal.empty())) {
     throw InputError(world.rank() == 0 ? refusal : "the sweep was refused (see rank 0)");
   }
-  extended = world.any(extended);
-  world.barrier();
+  todo = from_rank_zero(world, todo);
 
   const int color = world.rank() / group_size;
   const int groups = (world.size() + group_size - 1) / group_size;
   const std::unique_ptr<Transport> group = world.split(color);
   const bool leader = group->rank() == 0;
-  // The points still to run, as every rank reads them from disk after the barrier: a relaunch
-  // shares out only what is left, instead of the whole grid's assignment with holes in it.
-  std::vector<int> todo;
-  for (const auto& point : points) {
-    if (options.restart || extended ||
-        point_state((dir / point.dir).string()).status != "complete") {
-      todo.push_back(point.index);
-    }
-  }
   const int skipped = options.only_point ? 0 : n - static_cast<int>(todo.size());
   if (world.rank() == 0 && skipped > 0 && !options.quiet) {
     std::fprintf(stderr, "evowalk: %d point(s) complete already, skipped\n", skipped);
@@ -350,20 +393,26 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
       // Another launch sharing this sweep runs the point: it is theirs.
       ++elsewhere;
       outcome = cat("skipped: run by another launch (", e.holder(), ")");
-    } catch (const std::exception& e) {
-      // Seen by every rank of the group alike (the checks before a run starts); the point is
-      // marked failed and the group goes on with its next point.
+    } catch (const InputError& e) {
+      // Bad input is seen by every rank of the group alike (the checks before a run starts): the
+      // point is marked failed and the group goes on with its next point.
       ++failed;
       outcome = cat("failed: ", e.what());
-      if (leader) {
-        fs::create_directories(point_dir);
-        write_atomically(point_dir / "error.txt", cat(e.what(), "\n"));
-      }
+      if (leader) note_failure(point_dir, e.what());
+    } catch (const std::exception& e) {
+      // Any other failure (a write of the log: a full disk) may be this rank's alone, while the
+      // others of its group wait in a collective of the point: the launch ends (main aborts).
+      if (group->size() > 1) throw;
+      ++failed;
+      outcome = cat("failed: ", e.what());
+      note_failure(point_dir, e.what());
     }
     if (leader) {
-      write_manifest(dir, job, points);
+      // As well as the disk allows: a point that failed for want of space must still be told.
+      write_manifest_if_possible(dir, job, points);
       point_seconds += seconds_since(point_start);
-      if (!options.quiet) {
+      // A failure is said even with --quiet.
+      if (!options.quiet || outcome.rfind("failed", 0) == 0) {
         std::fprintf(stderr, "evowalk: point %d of %d (%s): %s\n", point.index, n,
                      point.dir.c_str(), outcome.c_str());
       }
@@ -390,7 +439,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   }
   summary.complete += skipped;
   summary.points = options.only_point ? 1 : n;
-  if (world.rank() == 0) write_manifest(dir, job, points);
+  if (world.rank() == 0) write_manifest_if_possible(dir, job, points);
   summary.wall_seconds = seconds_since(start);
   return summary;
 }

@@ -27,7 +27,8 @@ struct PointState {
   std::optional<double> best_fitness;
   std::int64_t evaluations = 0;
   double wall_seconds = 0;
-  std::string error;  // for a failed point
+  std::string error;     // for a failed point
+  std::string job_text;  // the resolved job its log holds, if it has one
 };
 
 struct SweepSummary {

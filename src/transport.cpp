@@ -1,11 +1,13 @@
 #include "transport.hpp"
 
 #include <mpi.h>
+#include <sched.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <numeric>
 #include <stdexcept>
+#include <vector>
 
 namespace evowalk {
 
@@ -22,10 +24,24 @@ MpiTransport::MpiTransport(int* argc, char*** argv) {
   MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  // The ranks on this node whose CPUs overlap this rank's share them (all of them when nothing
+  // is bound; only the socket's when Open MPI binds ranks to sockets).
   MPI_Comm node = MPI_COMM_NULL;
   MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node);
-  MPI_Comm_size(node, &on_node_);
+  int local = 0;
+  MPI_Comm_size(node, &local);
+  cpu_set_t mine;
+  CPU_ZERO(&mine);
+  sched_getaffinity(0, sizeof mine, &mine);
+  std::vector<cpu_set_t> all(static_cast<std::size_t>(local));
+  MPI_Allgather(&mine, sizeof mine, MPI_BYTE, all.data(), sizeof mine, MPI_BYTE, node);
   MPI_Comm_free(&node);
+  on_node_ = 0;
+  for (cpu_set_t& other : all) {
+    cpu_set_t both;
+    CPU_AND(&both, &mine, &other);
+    on_node_ += CPU_COUNT(&both) > 0 ? 1 : 0;
+  }
   if (provided < MPI_THREAD_FUNNELED && rank_ == 0) {
     std::fprintf(stderr, "evowalk: warning: MPI gives thread level %d, below FUNNELED\n", provided);
   }

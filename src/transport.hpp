@@ -11,7 +11,8 @@ class Transport {
   virtual ~Transport() = default;
   virtual int rank() const = 0;
   virtual int size() const = 0;
-  // Ranks of the whole job running on this rank's node (this one included): they share its cores.
+  // Ranks of the whole job on this rank's node whose CPUs overlap this rank's (this one
+  // included): they share its cores.
   virtual int ranks_on_node() const = 0;
   // Every rank gives `local`; every rank gets all contributions concatenated in rank order.
   virtual std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) = 0;

@@ -84,10 +84,12 @@ bool contains(const std::string& text, const std::string& part) {
 
 TEST(Concurrent, ASecondLaunchOnARunInProgressIsRefusedNamingItsWriter) {
   ScratchDir dir;
-  const std::string job = dir.file("f.toml", kJob);
+  // Long enough that the writer is still at it when it is held still.
+  const std::string job = dir.file("f.toml", kJob) + " --set run.generations=30";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
   const std::string log = dir.path("out/f/run.h5");
-  Process first(run_argv(job, {"--quiet", "--out", dir.path("out")}));
+  Process first(run_argv(dir.path("f.toml"),
+                         {"--quiet", "--out", dir.path("out"), "--set", "run.generations=30"}));
   ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 1; }, 60));
   // Held still, lock and all, while the others try: however slow they are to start.
   first.signal(SIGSTOP);
@@ -216,6 +218,26 @@ TEST(SweepChange, ARelaunchWithAnotherJobIsRefusedNamingTheKeysAndChangesNothing
   expect_same_run(read_all(dir.path("ref/sw/mutation_rate=0.6,repeat=1/run.h5")),
                   read_all(dir.path("out/sw/mutation_rate=0.6,repeat=1/run.h5")));
   EXPECT_CONTAINS(bytes_of(dir.path("out/sw/set.txt")), "run.generations=6");
+}
+
+// An extension is decided point by point against each point's own log: a launch that extended
+// only some points (stopped, or one --only-point) leaves the others to the next one.
+TEST(SweepChange, AnExtensionLeftHalfwayGoesOnAtTheNextLaunch) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  const std::string out = " --quiet --out " + dir.path("out");
+  ASSERT_EQ(run_evowalk("run " + job + out).code, 0);
+  const std::string more = " --set run.generations=6";
+  ASSERT_EQ(run_evowalk("run " + job + out + more + " --only-point 0").code, 0);
+  const Outcome rest = run_evowalk("run " + job + more + " --out " + dir.path("out"));
+  ASSERT_EQ(rest.code, 0) << rest.output;
+  EXPECT_CONTAINS(rest.output, "1 point(s) complete already, skipped");
+  ASSERT_EQ(run_evowalk("run " + job + more + " --quiet --out " + dir.path("ref")).code, 0);
+  for (const char* point : {"mutation_rate=0.05,repeat=0", "mutation_rate=0.3,repeat=1",
+                            "mutation_rate=0.6,repeat=1"}) {
+    expect_same_run(read_all(dir.path("ref/sw/") + point + "/run.h5"),
+                    read_all(dir.path("out/sw/") + point + "/run.h5"));
+  }
 }
 
 // --- Damaged logs ---------------------------------------------------------------------------
@@ -367,15 +389,47 @@ TEST(DiskFull, NoRoomForTheLogItselfLeavesNothingBehind) {
   EXPECT_FALSE(contains(o.output, "run.h5.part")) << o.output;
 }
 
+// A sweep on a full disk: the point fails for want of space, and says so (the bookkeeping that
+// cannot be written either must not hide it), leaving no half-written file; in a group of ranks
+// the failure, seen by the writer alone, ends the whole launch at once instead of hanging it.
+TEST(DiskFull, ASweepOnAFullDiskSaysSoAloneOrInAGroupOfRanks) {
+  if (!private_mounts_work()) GTEST_SKIP() << "needs a private tmpfs mount (root, unshare -m)";
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep) + " --set run.generations=60";
+  for (int ranks : {1, 2}) {
+    SCOPED_TRACE(std::to_string(ranks) + " rank(s) per run");
+    const std::string disk = dir.path("disk" + std::to_string(ranks));
+    fs::create_directories(disk);
+    const std::string launch =
+        ranks == 1 ? std::string(EVOWALK_BINARY) : mpiexec(2) + " " + std::string(EVOWALK_BINARY);
+    const std::string script =
+        "mount -t tmpfs -o size=96k tmpfs " + disk + " && OMP_NUM_THREADS=1 " + launch + " run " +
+        job + " --quiet --set sweep.ranks_per_run=" + std::to_string(ranks) + " --out " + disk +
+        "; echo \"exit $?\"; find " + disk + " -name \"*.part\"";
+    const Outcome o = run_command("unshare -m sh -c '" + script + "'", 240);
+    ASSERT_NE(o.code, kTimedOut) << o.output;
+    EXPECT_CONTAINS(o.output, "No space left on device");
+    EXPECT_CONTAINS(o.output, "/run.h5: cannot ");
+    EXPECT_CONTAINS(o.output, ranks == 1 ? "exit 1" : "exit ");
+    EXPECT_FALSE(contains(o.output, "exit 0")) << o.output;
+    EXPECT_FALSE(contains(o.output, ".part\n")) << o.output;
+  }
+}
+
 // --- Signals ------------------------------------------------------------------------------------
 
 // Ctrl-C once: the run finishes its generation, is marked stopped, exits 0 and resumes. Twice:
 // it aborts at once, and the run still resumes from its last complete generation.
 TEST(Signals, TheFirstCtrlCStopsTheRunAndTheSecondAbortsIt) {
   ScratchDir dir;
-  const std::string job = dir.file("f.toml", kJob) + " --set run.generations=30";
+  // Every episode runs its full 20 s (no progress rule), so a generation takes most of a second:
+  // the second Ctrl-C, sent once the first has been handled, comes while it is in progress.
+  const std::vector<std::string> args = {
+      "--quiet",         "--set", "run.generations=5",    "--set",
+      "sim.max_time=20", "--set", "sim.progress_window=0"};
+  std::string job = dir.file("f.toml", kJob);
+  for (std::size_t k = 1; k < args.size(); k += 2) job += " --set " + args[k + 1];
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  const std::vector<std::string> args = {"--quiet", "--set", "run.generations=30"};
   for (int presses : {1, 2}) {
     SCOPED_TRACE(std::to_string(presses) + " Ctrl-C");
     const std::string out = dir.path("c" + std::to_string(presses));
@@ -385,12 +439,10 @@ TEST(Signals, TheFirstCtrlCStopsTheRunAndTheSecondAbortsIt) {
     const std::string log = out + "/f/run.h5";
     ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 2; }, 60));
     run.signal(SIGINT);
-    if (presses == 2) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(30));
-      run.signal(SIGINT);
-    }
+    // Two signals sent before the first is handled would count as one.
+    EXPECT_TRUE(run.wait_for_output("Ctrl-C: stopping after the current generation", 30));
+    if (presses == 2) run.signal(SIGINT);
     const Outcome o = run.wait(120);
-    EXPECT_CONTAINS(o.output, "Ctrl-C: stopping after the current generation");
     const Outcome info = run_evowalk("info " + log);
     if (presses == 1) {
       EXPECT_EQ(o.code, 0) << o.output;
@@ -436,6 +488,21 @@ TEST(Signals, AStopSignalWhileTheProgramLoadsStopsTheRunGracefully) {
       EXPECT_CONTAINS(run_evowalk("info " + out + "/f/run.h5").output, "status:       stopped");
     }
   }
+}
+
+// A run started with SIGINT ignored (as a shell starts a background job) keeps ignoring it.
+TEST(Signals, ASigintIgnoredAtLaunchStaysIgnored) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  const std::string log = dir.path("out/f/run.h5");
+  Process run(
+      {"trap '' INT; exec " + evowalk_command("run " + job + " --quiet --out " + dir.path("out"))});
+  ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 1; }, 60));
+  run.signal(SIGINT);
+  const Outcome o = run.wait(120);
+  EXPECT_EQ(o.code, 0) << o.output;
+  EXPECT_FALSE(contains(o.output, "Ctrl-C")) << o.output;
+  EXPECT_CONTAINS(run_evowalk("info " + log).output, "status:       complete");
 }
 
 // --- Inputs built to crash or hang the job reader ----------------------------------------------

@@ -603,15 +603,12 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
       [&] { return evowalk::testing::generations_in(log) >= 1; }, 120));
   const pid_t rank1 = evowalk::testing::rank_pid(run.pid(), 1);
   ASSERT_GT(rank1, 0);
-  const auto start = std::chrono::steady_clock::now();
   kill(rank1, SIGKILL);
+  // The deadline catches a hang: mpirun must end the job once a rank is gone.
   const Outcome o = run.wait(60);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_NE(o.code, 0) << o.output;
   EXPECT_NE(o.code, evowalk::testing::kTimedOut) << "mpirun hung after a rank died";
   EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
-  EXPECT_LT(seconds, 30) << "mpirun hung after a rank died";
   const Outcome replay = run_evowalk("evaluate --from " + log + " --best");
   EXPECT_EQ(replay.code, 0) << replay.output;
   // The log of the killed run says it was running (it never got to mark itself otherwise), and

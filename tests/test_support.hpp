@@ -194,25 +194,29 @@ class Process {
 
   void signal(int sig) const { ::kill(pid_, sig); }
 
+  // Reads the output until it holds `text` (true), or until it ends or `timeout` seconds have
+  // passed (false). What was read is kept for wait().
+  bool wait_for_output(const std::string& text, double timeout) {
+    const double end = elapsed() + timeout;
+    while (output_.find(text) == std::string::npos) {
+      if (!read_some(end)) return false;
+    }
+    return true;
+  }
+
   // Reads the output until every process of the session has closed it, then reaps the command
-  // and kills anything of its session still running; after `timeout` seconds the session is
-  // killed instead and the outcome is kTimedOut.
+  // and kills anything of its session still running; after `timeout` seconds from the start the
+  // session is killed instead and the outcome is kTimedOut.
   Outcome wait(double timeout = 300) {
-    std::string output;
     bool timed_out = false;
-    char buf[4096];
-    while (out_ >= 0) {
-      const double left = timeout - elapsed();
-      if (left <= 0) {
+    while (out_ >= 0 && !eof_) {
+      if (elapsed() >= timeout) {
         timed_out = true;
         break;
       }
-      pollfd p{out_, POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(std::min(left, 1.0) * 1000) + 1) <= 0) continue;
-      const ssize_t n = ::read(out_, buf, sizeof buf);
-      if (n <= 0) break;
-      output.append(buf, static_cast<std::size_t>(n));
+      read_some(timeout);
     }
+    std::string output = std::move(output_);
     kill_session(pid_);
     int status = 0;
     ::waitpid(pid_, &status, 0);
@@ -226,11 +230,30 @@ class Process {
   }
 
  private:
+  // Reads what is there within a second (or until `deadline`, in seconds from the start);
+  // false once the output has ended or the deadline has passed.
+  bool read_some(double deadline) {
+    const double left = deadline - elapsed();
+    if (eof_ || left <= 0) return false;
+    pollfd p{out_, POLLIN, 0};
+    if (::poll(&p, 1, static_cast<int>(std::min(left, 1.0) * 1000) + 1) <= 0) return true;
+    char buf[4096];
+    const ssize_t n = ::read(out_, buf, sizeof buf);
+    if (n <= 0) {
+      eof_ = true;
+      return false;
+    }
+    output_.append(buf, static_cast<std::size_t>(n));
+    return true;
+  }
+
   static std::string cat_seconds(const char* before, double seconds, const char* after) {
     return before + std::to_string(static_cast<int>(seconds)) + after;
   }
   pid_t pid_ = -1;
   int out_ = -1;
+  bool eof_ = false;
+  std::string output_;  // read so far
   bool reaped_ = false;
   std::chrono::steady_clock::time_point start_;
 };
