@@ -72,6 +72,22 @@ Handle fixed_string_type(std::size_t size) {
   return type;
 }
 
+// Strings as evowalk writes them: fixed-length UTF-8, NUL-padded to the longest (never
+// variable-length: those live in HDF5's global heap, which has no checksum, and a damaged heap
+// crashes the library as it reads). Returns the type and the packed elements.
+std::pair<Handle, std::vector<char>> packed_strings(const std::vector<std::string>& strings) {
+  std::size_t size = 1;
+  for (const auto& s : strings) size = std::max(size, s.size() + 1);
+  Handle type = fixed_string_type(size);
+  check(H5Tset_cset(type.id(), H5T_CSET_UTF8), "set the string character set");
+  std::vector<char> packed(strings.size() * size, '\0');
+  for (std::size_t k = 0; k < strings.size(); ++k) {
+    std::copy(strings[k].begin(), strings[k].end(),
+              packed.begin() + static_cast<std::ptrdiff_t>(k * size));
+  }
+  return {std::move(type), std::move(packed)};
+}
+
 Handle link_creation_plist(const std::string& what) {
   Handle lcpl = checked(H5Pcreate(H5P_LINK_CREATE), H5Pclose, what);
   check(H5Pset_create_intermediate_group(lcpl.id(), 1), what);
@@ -226,25 +242,22 @@ std::vector<std::string> Dataset::read_strings() {
 }
 
 void Dataset::attribute(const std::string& name, const std::string& value) {
-  const char* pointer = value.c_str();
-  Handle type = variable_string_type();
+  const auto [type, packed] = packed_strings({value});
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   Handle attr(H5Acreate2(dset_.id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT),
               H5Aclose);
-  if (attr.id() < 0 || H5Awrite(attr.id(), type.id(), &pointer) < 0) {
+  if (attr.id() < 0 || H5Awrite(attr.id(), type.id(), packed.data()) < 0) {
     fail_write(cat("cannot write attribute ", name));
   }
 }
 
 void Dataset::attribute(const std::string& name, const std::vector<std::string>& values) {
-  std::vector<const char*> pointers;
-  for (const auto& s : values) pointers.push_back(s.c_str());
+  const auto [type, packed] = packed_strings(values);
   const hsize_t size = values.size();
-  Handle type = variable_string_type();
   Handle space(H5Screate_simple(1, &size, nullptr), H5Sclose);
   Handle attr(H5Acreate2(dset_.id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT),
               H5Aclose);
-  if (attr.id() < 0 || H5Awrite(attr.id(), type.id(), pointers.data()) < 0) {
+  if (attr.id() < 0 || H5Awrite(attr.id(), type.id(), packed.data()) < 0) {
     fail_write(cat("cannot write attribute ", name));
   }
 }
@@ -364,16 +377,13 @@ void File::write(const std::string& name, const std::vector<std::int8_t>& data,
 }
 
 void File::write_strings(const std::string& name, const std::vector<std::string>& strings) {
-  std::vector<const char*> pointers;
-  for (const auto& s : strings) pointers.push_back(s.c_str());
-  Handle type = variable_string_type();
-  write_raw(name, type.id(), pointers.data(), {strings.size()});
+  const auto [type, packed] = packed_strings(strings);
+  write_raw(name, type.id(), packed.data(), {strings.size()});
 }
 
 void File::write_string(const std::string& name, const std::string& text) {
-  const char* pointer = text.c_str();
-  Handle type = variable_string_type();
-  write_raw(name, type.id(), &pointer, {});
+  const auto [type, packed] = packed_strings({text});
+  write_raw(name, type.id(), packed.data(), {});
 }
 
 void File::write_attribute(const std::string& name, hid_t type, const void* data) {
@@ -386,9 +396,8 @@ void File::write_attribute(const std::string& name, hid_t type, const void* data
 }
 
 void File::attribute(const std::string& name, const std::string& value) {
-  const char* pointer = value.c_str();
-  Handle type = variable_string_type();
-  write_attribute(name, type.id(), &pointer);
+  const auto [type, packed] = packed_strings({value});
+  write_attribute(name, type.id(), packed.data());
 }
 
 void File::attribute(const std::string& name, double value) {

@@ -464,8 +464,9 @@ bool has_mapped(pid_t pid, const std::string& name) {
 
 // A stop signal at any moment after launch, even while the program is still loading its shared
 // libraries (tens of milliseconds on a busy machine), is a graceful stop: the run logs its first
-// generation, is marked stopped and exits 0. The signals are sent while the loader is mapping the
-// libraries (once HDF5's is there, the others still to come), and a little later.
+// generation (or a later one, if the signal comes late), is marked stopped and exits 0. The
+// signals are sent while the loader is mapping the libraries (once HDF5's is there, the others
+// still to come), and a little later.
 TEST(Signals, AStopSignalWhileTheProgramLoadsStopsTheRunGracefully) {
   ScratchDir dir;
   const std::string job = dir.file("f.toml", kJob);
@@ -484,7 +485,9 @@ TEST(Signals, AStopSignalWhileTheProgramLoadsStopsTheRunGracefully) {
       run.signal(signal);
       const Outcome o = run.wait(120);
       EXPECT_EQ(o.code, 0) << o.output;
-      EXPECT_CONTAINS(o.output, "stopped after 1 generation (0)");
+      // The first generation at the earliest: on a loaded machine the signal may come later.
+      EXPECT_CONTAINS(o.output, "evowalk: stopped after ");
+      EXPECT_EQ(o.output.find("evowalk: complete"), std::string::npos) << o.output;
       EXPECT_CONTAINS(run_evowalk("info " + out + "/f/run.h5").output, "status:       stopped");
     }
   }

@@ -17,7 +17,7 @@ struct Dataset {
   std::vector<hsize_t> dims;
   std::vector<unsigned char> bytes;
   bool variable_string = false;
-  std::string text;  // for variable-length string scalars
+  std::string text;  // for string datasets: every element followed by a newline
 };
 
 inline std::map<std::string, Dataset> read_all(const std::string& path) {
@@ -54,6 +54,14 @@ inline std::map<std::string, Dataset> read_all(const std::string& path) {
       d.bytes.resize(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)) *
                      H5Tget_size(type));
       H5Dread(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.bytes.data());
+      if (H5Tget_class(type) == H5T_STRING) {
+        // Fixed-length strings: each element up to its first NUL, as variable ones are read.
+        const std::size_t size = H5Tget_size(type);
+        for (std::size_t at = 0; at + size <= d.bytes.size(); at += size) {
+          const char* element = reinterpret_cast<const char*>(d.bytes.data() + at);
+          d.text += std::string(element, strnlen(element, size)) + '\n';
+        }
+      }
     }
     H5Tclose(type);
     H5Sclose(space);

@@ -420,11 +420,13 @@ TEST_F(RunLogTest, EveryDatasetHasItsShapeTypeAndChunking) {
       EXPECT_EQ(s.chunk[0], 1u) << e.name;
     }
   }
-  // Strings: job and provenance variable-length scalars, status a fixed-length scalar.
-  for (const char* name : {"job", "provenance"}) {
-    EXPECT_TRUE(type_of(f.id(), name).variable_string) << name;
-    EXPECT_TRUE(f.dims(name).empty()) << name;
+  // Strings: fixed-length scalars (no variable-length ones: HDF5 keeps those in its global
+  // heap, which has no checksum, and crashes on a damaged one), the names arrays likewise.
+  for (const char* name : {"job", "provenance", "genome/name", "genome/unit"}) {
+    EXPECT_EQ(type_of(f.id(), name).cls, H5T_STRING) << name;
+    EXPECT_FALSE(type_of(f.id(), name).variable_string) << name;
   }
+  for (const char* name : {"job", "provenance"}) EXPECT_TRUE(f.dims(name).empty()) << name;
   EXPECT_EQ(type_of(f.id(), "status").cls, H5T_STRING);
   EXPECT_FALSE(type_of(f.id(), "status").variable_string);
   EXPECT_TRUE(f.dims("status").empty());
