@@ -213,13 +213,14 @@ bool point_done(const fs::path& dir, const SweepPoint& point) {
 // `values` as rank 0 has them, on every rank.
 std::vector<int> from_rank_zero(Transport& world, const std::vector<int>& values) {
   std::vector<unsigned char> local;
-  if (world.rank() == 0) {
+  // memcpy of nothing still wants valid pointers, which empty vectors need not have.
+  if (world.rank() == 0 && !values.empty()) {
     local.resize(values.size() * sizeof(int));
     std::memcpy(local.data(), values.data(), local.size());
   }
   const std::vector<unsigned char> all = world.allgather(local);
   std::vector<int> out(all.size() / sizeof(int));
-  std::memcpy(out.data(), all.data(), out.size() * sizeof(int));
+  if (!out.empty()) std::memcpy(out.data(), all.data(), out.size() * sizeof(int));
   return out;
 }
 
