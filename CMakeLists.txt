@@ -58,7 +58,9 @@ add_library(evowalk_core STATIC
   src/lock.cpp
   src/run.cpp
   src/runlog.cpp
+  src/scenario.cpp
   src/sweep.cpp
+  src/terrain.cpp
   src/trajectory.cpp
   src/transport.cpp
   src/walker.cpp

@@ -1,4 +1,5 @@
-"""Analysis of evowalk run logs and sweeps: loading, plots, animations, live watching, reports.
+"""Analysis of evowalk run logs and sweeps: loading, plots, animations, live watching, reports and
+statistical comparisons.
 
 `python3 -m analysis --help` lists the commands. The library entry points are `load_run`,
 `load_sweep` and `writer_alive`. They are imported on first use, so that `python3 -m analysis`

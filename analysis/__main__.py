@@ -1,5 +1,6 @@
-"""python3 -m analysis: runs under the system interpreter, which has Debian's numpy, h5py and
-matplotlib; another python3 (pyenv, a venv) switches to it before importing anything else.
+"""python3 -m analysis: runs under the system interpreter, which has Debian's numpy, h5py,
+matplotlib, Pillow and SciPy; another python3 (pyenv, a venv) switches to it before importing
+anything else.
 
 The package may be installed under another name (evowalk_analysis): it re-executes itself under
 the name it was started with."""

@@ -39,6 +39,9 @@ SIZE = (6.4, 4.8)  # inches
 MAX_FRAMES = 300  # the default --every speeds up long episodes to stay within this
 VIEW = 1.2  # m: the camera shows this far around the walker horizontally
 GRID = 0.5  # m between the lines on the ground
+GROUND_STEP = 0.1  # m: pieces of a ground line over terrain
+PUSH_SHOWN = 0.3  # s a push's arrow stays
+PUSH_SCALE = 0.1  # m of arrow per N s of impulse
 LIGHT = np.array([0.4, -0.5, 0.77])  # direction towards the light, plot coordinates (z up)
 
 BOX, CAPSULE = 0, 1  # shapes/kind in a trajectory file
@@ -63,6 +66,49 @@ class Trajectory:
     shape_offset: np.ndarray  # [shape, 3] centre in the body frame
     shape_size: np.ndarray  # [shape, 3] box half extents; capsule radius, half length
     result: dict  # fitness and metrics of the episode
+    ground: "Ground" = None  # the scenario's terrain; None: the plane y = 0
+    push_time: np.ndarray = None  # [push] s
+    push_impulse: np.ndarray = None  # [push, 3] N s
+
+
+@dataclass
+class Ground:
+    """A scenario's terrain: a height grid (empty for the plane y = 0) and static boxes."""
+
+    heights: np.ndarray  # [z, x] m
+    origin: tuple  # (x, z) of heights[0, 0]
+    cell: float  # m between grid points
+    box_centre: np.ndarray  # [box, 3]
+    box_half: np.ndarray  # [box, 3]
+
+    def height(self, x, z):
+        """Ground height at evowalk coordinates (x, z), bilinear in the grid (0 off it)."""
+        x, z = np.asarray(x, float), np.asarray(z, float)
+        if self.heights.size == 0:
+            return np.zeros(np.broadcast(x, z).shape)
+        nz, nx = self.heights.shape
+        u, w = (x - self.origin[0]) / self.cell, (z - self.origin[1]) / self.cell
+        inside = (u >= 0) & (w >= 0) & (u <= nx - 1) & (w <= nz - 1)
+        i = np.clip(np.floor(u).astype(int), 0, nx - 2)
+        k = np.clip(np.floor(w).astype(int), 0, nz - 2)
+        fu, fw = np.clip(u - i, 0, 1), np.clip(w - k, 0, 1)
+        h = self.heights
+        a = h[k, i] + (h[k, i + 1] - h[k, i]) * fu
+        b = h[k + 1, i] + (h[k + 1, i + 1] - h[k + 1, i]) * fu
+        return np.where(inside, a + (b - a) * fw, 0.0)
+
+
+def _ground(f):
+    """The terrain of a trajectory file (schema version 2), None for the plane or older files."""
+    if "terrain" not in f:
+        return None
+    heights = f["terrain/heights"][()]
+    boxes = f["terrain/box_centre"][()]
+    if heights.size == 0 and len(boxes) == 0:
+        return None
+    origin = f["terrain/origin"][()]
+    return Ground(heights, (float(origin[0]), float(origin[1])), float(f["terrain/cell"][0]),
+                  boxes, f["terrain/box_half"][()])
 
 
 def find_evowalk(explicit=None):
@@ -156,6 +202,11 @@ def load_trajectory(path):
             shape_offset=f["shapes/offset"][()],
             shape_size=f["shapes/size"][()],
             result=json.loads(f.attrs["result"]),
+            ground=_ground(f),
+            push_time=f["pushes/step"][()] * float(f.attrs["timestep"])
+            if "pushes" in f
+            else np.zeros(0),
+            push_impulse=f["pushes/impulse"][()] if "pushes" in f else np.zeros((0, 3)),
         )
 
 
@@ -235,8 +286,13 @@ class _Scene:
         self.ax = ax
         self.ground = Line3DCollection([], colors="0.65", linewidths=0.6, zorder=1)
         ax.add_collection3d(self.ground)
+        # Steps and obstacles; matplotlib clips nothing in 3D, so only those in view are drawn.
+        self.boxes = Poly3DCollection([], edgecolors="0.4", linewidths=0.3, zorder=1)
+        ax.add_collection3d(self.boxes)
         self.walker = Poly3DCollection([], edgecolors="0.2", linewidths=0.3, zorder=2)
         ax.add_collection3d(self.walker)
+        self.push = Line3DCollection([], colors="red", linewidths=2.5, zorder=3)
+        ax.add_collection3d(self.push)
         self.hud = self.figure.text(0.02, 0.97, "", va="top", family="monospace", fontsize=9)
         self.start = trajectory.position[0, 0]
 
@@ -249,10 +305,29 @@ class _Scene:
         self.walker.set_verts(list(polygons))
         self.walker.set_facecolor(_shade(polygons, self.colors[frame]))
         centre = _to_plot(t.position[frame, 0])
-        self.ground.set_segments(_grid(centre))
+        self.ground.set_segments(_grid(centre, t.ground))
+        # A push shows as an arrow at the body for PUSH_SHOWN seconds, PUSH_SCALE m per N s.
+        recent = (t.push_time <= t.time[frame]) & (t.push_time > t.time[frame] - PUSH_SHOWN)
+        body = t.position[frame, 0]
+        self.push.set_segments(
+            [_to_plot(np.stack([body - PUSH_SCALE * p, body])) for p in t.push_impulse[recent]]
+        )
+        floor = 0.0 if t.ground is None else float(t.ground.height(body[0], body[2]))
+        if t.ground is not None and len(t.ground.box_centre) > 0:
+            near = np.all(np.abs(t.ground.box_centre[:, [0, 2]] - body[[0, 2]]) < VIEW, axis=1)
+            centres, halves = t.ground.box_centre[near], t.ground.box_half[near]
+            # Slabs across the whole width are cut to the view.
+            halves = halves.copy()
+            halves[:, 2] = np.minimum(halves[:, 2], VIEW)
+            centres = centres.copy()
+            centres[:, 2] = np.where(halves[:, 2] >= VIEW, body[2], centres[:, 2])
+            faces = [_to_plot(c + _box(h)) for c, h in zip(centres, halves)]
+            faces = np.concatenate(faces) if faces else np.zeros((0, 4, 3))
+            self.boxes.set_verts(list(faces))
+            self.boxes.set_facecolor(_shade(faces, np.tile([0.75, 0.7, 0.6], (len(faces), 1))))
         self.ax.set_xlim(centre[0] - VIEW, centre[0] + VIEW)
         self.ax.set_ylim(centre[1] - VIEW, centre[1] + VIEW)
-        self.ax.set_zlim(0, VIEW)
+        self.ax.set_zlim(floor, floor + VIEW)
         distance = t.position[frame, 0, 0] - self.start[0]
         time = t.time[frame]
         speed = max(distance, 0.0) / time if time > 0 else 0.0
@@ -347,16 +422,26 @@ def _shade(polygons, colors):
     return np.clip(colors * (0.45 + 0.55 * light), 0, 1)
 
 
-def _grid(centre):
-    """Ground lines every GRID metres around the camera's centre, plot coordinates."""
+def _grid(centre, ground=None):
+    """Ground lines every GRID metres around the camera's centre, plot coordinates; on terrain
+    they follow its heights, in pieces of GROUND_STEP metres."""
     reach = VIEW
     segments = []
     for axis in (0, 1):
         first = math.ceil((centre[axis] - reach) / GRID) * GRID
         for value in np.arange(first, centre[axis] + reach, GRID):
-            start, end = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-            start[axis] = end[axis] = value
-            other = 1 - axis
-            start[other], end[other] = centre[other] - reach, centre[other] + reach
-            segments.append((start, end))
+            if ground is None or ground.heights.size == 0:
+                start, end = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+                start[axis] = end[axis] = value
+                other = 1 - axis
+                start[other], end[other] = centre[other] - reach, centre[other] + reach
+                segments.append((start, end))
+                continue
+            along = np.arange(centre[1 - axis] - reach, centre[1 - axis] + reach, GROUND_STEP)
+            points = np.zeros((len(along), 3))
+            points[:, axis] = value
+            points[:, 1 - axis] = along
+            # Plot (x, y) is evowalk's (x, -z).
+            points[:, 2] = ground.height(points[:, 0], -points[:, 1])
+            segments.extend(zip(points[:-1], points[1:]))
     return segments

@@ -1,14 +1,14 @@
-"""The command line: python3 -m analysis {plot, sweep, animate, watch, report} ..."""
+"""The command line: python3 -m analysis {plot, sweep, animate, watch, report, compare} ..."""
 
 import argparse
 import sys
 import tempfile
 from pathlib import Path
 
-from . import animate, plot, report, stats, watch
+from . import animate, compare, plot, report, stats, watch
 from .errors import AnalysisError
 from .load import load_run
-from .sweep import load_sweep, write_csv
+from .sweep import load_sweep, write_cell_csv, write_csv
 
 # The package's own name: analysis in a checkout, evowalk_analysis once installed.
 PROG = __package__
@@ -47,13 +47,17 @@ def _plot(args):
 def _sweep(args):
     sweep = load_sweep(args.sweep)
     out = _output(args.output or sweep.path / "sweep.png")
-    csv_path = _output(args.csv or sweep.path / "sweep.csv")
+    tables = [
+        (_output(args.csv or sweep.path / "sweep.csv"), write_csv),
+        (_output(args.cells or sweep.path / "sweep_cells.csv"), write_cell_csv),
+    ]
     plot.save(plot.sweep_figure(sweep, args.x, args.y), out, args.dpi)
-    try:
-        write_csv(sweep, csv_path)
-    except OSError as error:
-        raise AnalysisError(f"{csv_path}: cannot write the table ({error.strerror})") from None
-    print(f"wrote {out}\nwrote {csv_path}")
+    for path, write in tables:
+        try:
+            write(sweep, path)
+        except OSError as error:
+            raise AnalysisError(f"{path}: cannot write the table ({error.strerror})") from None
+    print("\n".join(f"wrote {path}" for path in [out, *(path for path, _ in tables)]))
 
 
 def _animate(args):
@@ -123,6 +127,24 @@ def _best_gif(run, args):
         return None, note
 
 
+def _compare(args):
+    runtime = args.metric == "evaluations_to_threshold"
+    if args.threshold is not None and not runtime:
+        raise AnalysisError("--threshold applies to --metric evaluations_to_threshold only")
+    out = _output(args.output or "compare.png")
+    groups, notes = compare.gather(args.targets, args.label)
+    for note in notes:
+        print(f"{PROG}: note: {note}", file=sys.stderr)
+    threshold = compare.threshold(groups, args.threshold) if runtime else None
+    values = {name: compare.metric_values(runs, args.metric, threshold)
+              for name, runs in groups.items()}  # fmt: skip
+    lines = compare.table(values, args.metric, threshold)
+    label = f"evaluations to fitness {threshold:g}" if runtime else "final best fitness"
+    plot.save(plot.compare_figure(values, label, runtime), out, args.dpi)
+    print("\n".join(lines))
+    print(f"wrote {out}")
+
+
 def _positive(kind):
     """An argparse type: a positive int or float."""
 
@@ -153,10 +175,10 @@ def _parser():
     )
     verbs = parser.add_subparsers(required=True, metavar="COMMAND")
 
-    def verb(name, function, summary, target, target_help):
+    def verb(name, function, summary, target, target_help, nargs=None):
         sub = verbs.add_parser(name, help=summary, description=summary)
         sub.set_defaults(command=function)
-        sub.add_argument(target, metavar=target_help)
+        sub.add_argument(target, metavar=target_help, nargs=nargs)
         return sub
 
     def dpi_option(sub, default=plot.DPI):
@@ -194,6 +216,11 @@ def _parser():
     sub.add_argument(
         "--csv", metavar="FILE", help="one row per point (default: SWEEP_DIR/sweep.csv)"
     )
+    sub.add_argument(
+        "--cells", metavar="FILE",
+        help="one row per set of parameters: medians, bootstrap 95%% confidence intervals, "
+        "p-values against the best (default: SWEEP_DIR/sweep_cells.csv)",
+    )  # fmt: skip
     sub.add_argument("--x", metavar="KEY", help="swept key along x (default: ga.mutation_rate)")
     sub.add_argument("--y", metavar="KEY", help="swept key along y (default: ga.population)")
     dpi_option(sub)
@@ -244,5 +271,35 @@ def _parser():
         "--no-animation", action="store_true", help="leave out the animation of the best walker"
     )
     animation_options(sub)
+    dpi_option(sub)
+
+    summary = (
+        "Compare groups of runs: medians, quartiles and bootstrap confidence intervals, and "
+        "Mann-Whitney U tests, Holm-corrected, with the A12 effect size of every pair."
+    )
+    sub = verb("compare", _compare, summary, "targets", "TARGET", nargs="+")
+    sub.epilog = (
+        "A TARGET is a run log (a group of one run), a directory of run logs (run.h5 at any "
+        "depth: one group) or a sweep directory (one group per set of parameters). Groups with "
+        "the same name are pooled."
+    )
+    sub.add_argument(
+        "--metric", choices=tuple(compare.METRICS), default="final_best",
+        help="what to compare: each run's final best fitness (the default) or its evaluations "
+        "to the fitness threshold",
+    )  # fmt: skip
+    sub.add_argument(
+        "--threshold", type=float, metavar="F",
+        help="with --metric evaluations_to_threshold: count evaluations to fitness F (default: "
+        "the runs' run.fitness_threshold, which must be the same for all)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--label", action="append", default=[], metavar="NAME",
+        help="the name of the group of the first TARGET, then of the second... (a sweep's: the "
+        "prefix of its cells' names); default: the TARGET as given, or the sweep's name",
+    )  # fmt: skip
+    sub.add_argument(
+        "-o", "--output", metavar="FILE", help="the plot (default: compare.png here)"
+    )
     dpi_option(sub)
     return parser

@@ -8,7 +8,7 @@ import sys
 SYSTEM_PYTHON = "/usr/bin/python3"
 # Module -> the Debian package that gives it to SYSTEM_PYTHON.
 PACKAGES = {"numpy": "python3-numpy", "h5py": "python3-h5py", "matplotlib": "python3-matplotlib",
-            "PIL": "python3-pil"}  # fmt: skip
+            "PIL": "python3-pil", "scipy": "python3-scipy"}  # fmt: skip
 
 
 class MissingModulesError(ImportError):

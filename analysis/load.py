@@ -18,11 +18,17 @@ from .lock import Writer, writer_alive
 
 SCHEMA = "evowalk-run"
 ORIGIN_MIGRANT = 3  # population/origin of an immigrant
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # the newest this analysis reads
+# Version 2 added the scenario/ group, present when every evaluation runs several scenarios.
+OLDEST_SCHEMA_VERSION = 1
 
 GENERATION, ISLAND, INDIVIDUAL = "generation", "island", "individual"
 GENE, PARENT = "gene", "parent"
 POPULATION_AXES = (GENERATION, ISLAND, INDIVIDUAL)
+SCENARIO = "scenario"
+SCENARIO_AXES = POPULATION_AXES + (SCENARIO,)
+# The per-scenario datasets that describe a scenario, not an individual in it.
+_SCENARIO_SETTINGS = ("seed", "friction_scale", "mass_scale")
 
 MIGRATION_COLUMNS = (
     ("generation", np.int64),
@@ -91,6 +97,7 @@ class Run:
     seed: int
     islands: int
     population: int  # individuals per island
+    scenarios: int  # scenarios per evaluation (1 in logs of schema version 1)
     status: str  # running, complete, stopped or failed
     generations: int  # complete generations: the length of every generation axis
     job_text: str  # the resolved job, TOML
@@ -111,6 +118,11 @@ class Run:
     metrics: dict | None = None  # population/<metric> [generation, island, individual]
     origin: NamedArray | None = None  # codes into origin_names
     parents: NamedArray | None = None  # [generation, island, individual, parent]: rows or -1
+    # With several scenarios: scenario/<metric> [generation, island, individual, scenario], the
+    # fitness among them; and scenario/seed, friction_scale, mass_scale [generation, scenario].
+    # With one, the population's own metrics with a scenario axis of length 1, and no settings.
+    scenario_metrics: dict | None = None
+    scenario_settings: dict | None = None
     # The process writing the log when it was read (writer_alive), None if there was none.
     writer: Writer | None = None
 
@@ -200,6 +212,7 @@ class RunLog:
             seed=int(attrs.get("seed", 0)),
             islands=islands,
             population=individuals,
+            scenarios=int(attrs.get("scenarios", 1)),
             status=status,
             generations=n,
             job_text=job_text,
@@ -238,6 +251,19 @@ class RunLog:
             unit = self._dataset(f"population/{name}").attrs.get("unit")
             if unit is not None:
                 run.units[name] = _text(unit)
+        run.scenario_metrics, run.scenario_settings = {}, {}
+        if run.scenarios == 1:
+            for name, values in [("fitness", run.fitness)] + list(run.metrics.items()):
+                run.scenario_metrics[name] = NamedArray(values.values[..., None], SCENARIO_AXES)
+            return
+        k = run.scenarios
+        for name in [m for m in self._dataset("scenario") if m not in _SCENARIO_SETTINGS]:
+            values = self._read(f"scenario/{name}", n, row + (k,))
+            run.scenario_metrics[name] = NamedArray(values, SCENARIO_AXES)
+        for name in _SCENARIO_SETTINGS:
+            run.scenario_settings[name] = NamedArray(
+                self._read(f"scenario/{name}", n, (k,)), (GENERATION, SCENARIO)
+            )
 
     def _migrations(self, n, row):
         columns = {name: self._read(f"migration/{name}") for name, _ in MIGRATION_COLUMNS}
@@ -264,10 +290,10 @@ class RunLog:
         if "schema_version" not in attrs:
             raise AnalysisError(f"{self.path}: no schema_version attribute")
         version = int(attrs["schema_version"])
-        if version != SCHEMA_VERSION:
+        if not OLDEST_SCHEMA_VERSION <= version <= SCHEMA_VERSION:
             raise AnalysisError(
                 f"{self.path}: unsupported schema_version {version} "
-                f"(this analysis reads version {SCHEMA_VERSION})"
+                f"(this analysis reads {OLDEST_SCHEMA_VERSION} to {SCHEMA_VERSION})"
             )
         for name in ("islands", "population"):
             if name not in attrs or int(attrs[name]) < 1:

@@ -11,25 +11,31 @@ try:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
     from matplotlib.ticker import MaxNLocator
 except ImportError as error:
     raise missing_modules(__name__, error) from None
 
-from . import stats
+from . import significance, stats
 from .errors import AnalysisError
-from .sweep import facets, heatmap_axes, median_and_range
+from .sweep import facets, heatmap_axes, median_and_range, versus_best_cell
 
 DPI = 100
-# Figure sizes in inches: the run figure, its three parts on their own, one sweep heatmap.
+# Figure sizes in inches: the run figure, its three parts on their own, one sweep heatmap, ...
 RUN_SIZE = (12.0, 16.0)
 FITNESS_SIZE = (12.0, 5.0)
 DIVERSITY_SIZE = (12.0, 3.5)
 METRICS_SIZE = (12.0, 10.0)
 HEATMAP_SIZE = (6.5, 4.5)
 CURVES_SIZE = (12.0, 5.0)
+COMPARE_SIZE = (7.0, 5.0)  # one panel of compare_figure
 
 BAND = (10, 90)  # percentiles of the population's fitness shaded behind the curves
 MAX_ISLAND_LEGEND = 8  # islands beyond this are drawn but not named in the legend
+# The heatmaps' explanation of their marks (see _marks).
+MARKS_NOTE = (
+    f"\nred outline: best cell; *: p < {significance.ALPHA} against it (Mann-Whitney, Holm)"
+)
 
 # The gait panels: title, unit and the metrics drawn in each.
 METRIC_PANELS = (
@@ -205,24 +211,36 @@ def _generation_axis(ax, run):
 
 def sweep_figure(sweep, x=None, y=None):
     """Heatmaps over two swept keys (x, y) of the median final best fitness and the median
-    evaluations to the threshold over the repeats; one row of two per value of the other keys."""
+    evaluations to the threshold over the repeats; one row of two per value of the other keys.
+    The best cell of the sweep is outlined, and an asterisk marks each cell that differs from it
+    significantly (see _marks)."""
     x, y = heatmap_axes(sweep, x, y)
     groups = facets(sweep, x, y)
+    best_marks = _marks(sweep, "final_best")
+    evaluations_marks = _marks(sweep, "evaluations_to_threshold")
     width, height = HEATMAP_SIZE
     figure = new_figure((2 * width, height * len(groups)))
     for row, facet in enumerate(groups):
         where = "".join(f"\n{k} = {_value(v)}" for k, v in facet.fixed.items())
         best_ax = figure.add_subplot(len(groups), 2, 2 * row + 1)
         evals_ax = figure.add_subplot(len(groups), 2, 2 * row + 2)
-        title = "median final best fitness" + where
-        _heatmap(best_ax, sweep, facet, x, y, _best_cell, "viridis", title)
-        title = f"median evaluations to fitness {_threshold(sweep)}" + where
-        _heatmap(evals_ax, sweep, facet, x, y, _evaluations_cell, "viridis_r", title)
+        title = "median final best fitness" + where + MARKS_NOTE
+        _heatmap(best_ax, sweep, facet, x, y, _best_cell, "viridis", title, best_marks)
+        title = f"median evaluations to fitness {_threshold(sweep)}" + where + MARKS_NOTE
+        _heatmap(evals_ax, sweep, facet, x, y, _evaluations_cell, "viridis_r", title,
+                 evaluations_marks)  # fmt: skip
     title = f"sweep {sweep.name}: {len(sweep.points)} points, {sweep.repeats} repeats each"
     if sweep.overrides:
         title += "\n--set " + ", ".join(sweep.overrides)
     figure.suptitle(title)
     return figure
+
+
+def _marks(sweep, metric):
+    """The best cell of the sweep for `metric` and the cells that differ from it significantly
+    (Holm-corrected Mann-Whitney p < significance.ALPHA), as parameter tuples: (best, {cells})."""
+    best, p_values = versus_best_cell(sweep, metric)
+    return best, {cell for cell, p in p_values.items() if p < significance.ALPHA}
 
 
 def _threshold(sweep):
@@ -253,14 +271,22 @@ def _evaluations_cell(points):
     return (median if math.isfinite(median) else math.nan), "\n".join(lines)
 
 
-def _heatmap(ax, sweep, facet, x, y, cell_value, cmap_name, title):
+def _heatmap(ax, sweep, facet, x, y, cell_value, cmap_name, title, marks):
     xs = sweep.values(x) if x else [None]
     ys = sweep.values(y) if y else [None]
     grid = np.full((len(ys), len(xs)), np.nan)
     texts = {}
+    best, different = marks
     for (xv, yv), points in facet.cells.items():
         cell = (ys.index(yv), xs.index(xv))
         grid[cell], texts[cell] = cell_value(points)
+        parameters = tuple(points[0].parameters.values())
+        if parameters in different:
+            lines = texts[cell].split("\n")
+            texts[cell] = "\n".join([lines[0] + " *"] + lines[1:])
+        if parameters == best:
+            ax.add_patch(Rectangle((cell[1] - 0.5, cell[0] - 0.5), 1, 1, fill=False,
+                                   edgecolor="red", lw=2.5, zorder=3))  # fmt: skip
     cmap = colormaps[cmap_name].copy()
     cmap.set_bad("0.85")
     finite = grid[np.isfinite(grid)]
@@ -307,6 +333,71 @@ def sweep_curves_figure(sweep):
     if labelled:
         ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
     return figure
+
+
+def compare_figure(values, label, runtime=False):
+    """Each group's values (name -> [value, or None where the threshold was not reached]) over a
+    box from its quartiles to its median (as significance.median_iqr: the compare table's) and
+    whiskers to its extremes, `label` along y; runs that did not reach the threshold sit on a
+    line above the others. With `runtime`, beside it the runtime distribution of each group (see
+    _draw_runtime)."""
+    width, height = COMPARE_SIZE
+    figure = new_figure((width * (1 + runtime), height))
+    ax = figure.add_subplot(1, 1 + runtime, 1)
+    finite = [v for vs in values.values() for v in vs if v is not None]
+    low, high = (min(finite), max(finite)) if finite else (0.0, 1.0)
+    never = high + 0.1 * max(high - low, abs(high), 1.0)  # where the runs that did not reach sit
+    jitter = np.random.default_rng(0)
+    boxes = []
+    for k, vs in enumerate(values.values(), start=1):
+        sample = np.array([math.inf if v is None else v for v in vs], dtype=float)
+        median, q25, q75 = np.minimum(significance.median_iqr(sample), never)
+        drawn = np.minimum(sample, never)
+        boxes.append({"med": median, "q1": q25, "q3": q75, "whislo": drawn.min(),
+                      "whishi": drawn.max(), "fliers": []})  # fmt: skip
+        ax.scatter(k + jitter.uniform(-0.15, 0.15, drawn.size), drawn, s=16, color="tab:blue",
+                   alpha=0.7, zorder=3)  # fmt: skip
+    ax.bxp(boxes, widths=0.5)
+    if any(v is None for vs in values.values() for v in vs):
+        ax.axhline(never, color="tab:red", lw=0.8, ls=":")
+        ax.text(0.5, never, "not reached", color="tab:red", va="bottom", fontsize="small")
+    names = [
+        f"{name}\n{sum(v is not None for v in vs)}/{len(vs)} reached" if runtime else name
+        for name, vs in values.items()
+    ]
+    ax.set_xticks(range(1, len(names) + 1), names, rotation=20, ha="right",
+                  rotation_mode="anchor", fontsize="small")  # fmt: skip
+    ax.set_ylabel(label)
+    ax.set_title("each run, over its group's quartiles and extremes", fontsize="medium")
+    ax.grid(alpha=0.3, axis="y")
+    if runtime:
+        _draw_runtime(figure.add_subplot(1, 2, 2), values)
+    return figure
+
+
+def _draw_runtime(ax, values):
+    """The runtime distribution of each group (significance.runtime_ecdf): the fraction of all
+    its runs that had reached the threshold against evaluations (a logarithmic axis when they
+    span more than a factor of 10), drawn up to the largest count."""
+    curves = {name: significance.runtime_ecdf(vs) for name, vs in values.items()}
+    reached = np.concatenate([x for x, _ in curves.values()])
+    styles = ("-", "--", "-.", ":")
+    for k, (name, (x, y)) in enumerate(curves.items()):
+        if x.size:
+            ax.step(np.r_[x[0], x, reached.max()], np.r_[0, y, y[-1]], where="post", lw=1.5,
+                    ls=styles[k % len(styles)], label=name)  # fmt: skip
+    if reached.size:
+        ax.legend(fontsize="small")
+        if reached.max() > 10 * max(reached.min(), 1):
+            ax.set_xscale("log")
+    else:
+        ax.text(0.5, 0.5, "no run reached the threshold", ha="center", transform=ax.transAxes)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("fraction of the runs that reached the threshold")
+    ax.set_title("runtime distribution (the gap below 1: runs that never reached it)",
+                 fontsize="medium")  # fmt: skip
+    ax.grid(alpha=0.3)
 
 
 def _value(v):

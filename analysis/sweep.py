@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,7 +13,7 @@ try:
 except ImportError as error:
     raise missing_modules(__name__, error) from None
 
-from . import stats
+from . import significance, stats
 from .errors import AnalysisError
 from .load import Run, load_run
 
@@ -21,6 +22,8 @@ SCHEMA_VERSION = 1
 
 # The sweep the heatmaps show by default, when it sweeps both keys.
 DEFAULT_AXES = ("ga.mutation_rate", "ga.population")
+# The per-cell metrics: name -> whether larger is better.
+CELL_METRICS = {"final_best": True, "evaluations_to_threshold": False}
 
 
 @dataclass
@@ -215,7 +218,15 @@ def table(sweep):
 
 def write_csv(sweep, path):
     """Writes table(sweep) as CSV; an empty field is a missing value."""
-    header, rows = table(sweep)
+    _write_table(path, *table(sweep))
+
+
+def write_cell_csv(sweep, path):
+    """Writes cell_table(sweep) as CSV; an empty field is a missing value."""
+    _write_table(path, *cell_table(sweep))
+
+
+def _write_table(path, header, rows):
     with open(path, "w", newline="") as out:
         writer = csv.writer(out)
         writer.writerow(header)
@@ -228,3 +239,56 @@ def median_and_range(values):
     if finite.size == 0:
         return np.nan, np.nan, np.nan
     return float(np.median(finite)), float(finite.min()), float(finite.max())
+
+
+def cells(sweep):
+    """The sweep's points grouped by their parameters (all but the repeat): a tuple of the swept
+    keys' values -> [SweepPoint], in manifest order."""
+    groups = {}
+    for point in sweep.points:
+        groups.setdefault(tuple(point.parameters.values()), []).append(point)
+    return groups
+
+
+def cell_values(points, metric):
+    """A cell's sample of a CELL_METRICS metric: the final best fitness of each point that has one,
+    or the evaluations to the threshold of each point with a complete generation, infinite where
+    the threshold was not reached."""
+    if metric == "final_best":
+        return [p.final_best for p in points if p.final_best is not None]
+    logged = [p for p in points if p.run is not None and p.run.generations > 0]
+    return [math.inf if p.evaluations_to_threshold is None else p.evaluations_to_threshold
+            for p in logged]  # fmt: skip
+
+
+def versus_best_cell(sweep, metric):
+    """The cell (its tuple of parameters) with the best median of `metric` among the cells of 2
+    values or more, and the Holm-adjusted Mann-Whitney p-value of each other such cell against it,
+    the correction over all of them: (best, {cell: p}); (None, {}) if no cell has 2 values, or
+    none of them a finite median."""
+    samples = {key: cell_values(points, metric) for key, points in cells(sweep).items()}
+    return significance.versus_best(samples, larger_is_better=CELL_METRICS[metric])
+
+
+def cell_table(sweep):
+    """The sweep as a table of cells, one row per set of parameters: (header, rows). For each
+    metric of CELL_METRICS: the number of values, their median, its bootstrap 95% confidence
+    interval (from 2 values) and the Holm-adjusted p-value against the best cell (see
+    versus_best_cell; None for the best cell and for cells of fewer than 2 values); then how many
+    points reached the threshold."""
+    header = list(sweep.keys)
+    for metric in CELL_METRICS:
+        header += [f"{metric}_{column}" for column in ("n", "median", "ci_low", "ci_high", "p")]
+    header.append("evaluations_to_threshold_reached")
+    tests = {metric: versus_best_cell(sweep, metric)[1] for metric in CELL_METRICS}
+    rows = []
+    for key, points in cells(sweep).items():
+        row = list(key)
+        for metric in CELL_METRICS:
+            values = cell_values(points, metric)
+            median = float(np.median(values)) if values else None
+            ci = significance.bootstrap_median_ci(values) if len(values) > 1 else (None, None)
+            row += [len(values), median, *ci, tests[metric].get(key)]
+        row.append(sum(p.evaluations_to_threshold is not None for p in points))
+        rows.append(row)
+    return header, rows

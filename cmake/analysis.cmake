@@ -1,5 +1,5 @@
 # The Python analysis tests (analysis/tests), run by the system interpreter, which has Debian's
-# numpy, h5py, matplotlib, Pillow and pytest, against the evowalk binary built here.
+# numpy, h5py, matplotlib, Pillow, scipy and pytest, against the evowalk binary built here.
 
 find_program(EVOWALK_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT EVOWALK_PYTHON)
@@ -7,7 +7,7 @@ if(NOT EVOWALK_PYTHON)
 endif()
 
 execute_process(
-  COMMAND ${EVOWALK_PYTHON} -c "import h5py, numpy, matplotlib, PIL, pytest"
+  COMMAND ${EVOWALK_PYTHON} -c "import h5py, numpy, matplotlib, PIL, pytest, scipy"
   RESULT_VARIABLE evowalk_python_modules
   ERROR_VARIABLE evowalk_python_error
   OUTPUT_QUIET)
@@ -15,7 +15,7 @@ if(NOT evowalk_python_modules EQUAL 0)
   string(REGEX MATCH "No module named [^\n]+" evowalk_python_error "${evowalk_python_error}")
   message(FATAL_ERROR
     "${EVOWALK_PYTHON} lacks a module the analysis tests need (${evowalk_python_error}): "
-    "apt-get install python3-h5py python3-numpy python3-matplotlib python3-pil python3-pytest")
+    "apt-get install python3-h5py python3-numpy python3-matplotlib python3-pil python3-pytest python3-scipy")
 endif()
 
 add_test(NAME analysis

@@ -66,12 +66,14 @@ install(FILES
   analysis/__main__.py
   analysis/animate.py
   analysis/cli.py
+  analysis/compare.py
   analysis/dependencies.py
   analysis/errors.py
   analysis/load.py
   analysis/lock.py
   analysis/plot.py
   analysis/report.py
+  analysis/significance.py
   analysis/stats.py
   analysis/sweep.py
   analysis/watch.py

@@ -16,6 +16,12 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+std::string fmt_fixed(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%10.3f", v);
+  return buf;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
@@ -40,10 +46,18 @@ double raw_rate(const EvalSettings& s, int steps) {
   return steps / seconds_since(start);
 }
 
-double eval_rate(const EvalSettings& s, const Genome& genome) {
+double eval_rate(const EvalSettings& s, const Genome& genome, const Scenario& scenario) {
   const auto start = std::chrono::steady_clock::now();
-  const EvalResult r = evaluate(s, genome);
+  const EvalResult r = evaluate(s, genome, scenario);
   return static_cast<double>(r.steps) / seconds_since(start);
+}
+
+// The settings on the plane, unperturbed, with one scenario.
+EvalSettings on_flat_ground(EvalSettings s) {
+  s.terrain = TerrainConfig{};
+  s.perturbation = PerturbationConfig{};
+  s.scenarios = ScenarioConfig{};
+  return s;
 }
 
 double batch_rate(const EvalSettings& s, const std::vector<Genome>& genomes, int threads) {
@@ -61,15 +75,22 @@ BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
   BenchReport report;
   report.steps = options.steps;
   report.threads = options.threads > 0 ? options.threads : omp_get_max_threads();
-  const EvalSettings single = fixed_length(settings, options.steps);
+  const EvalSettings single = fixed_length(on_flat_ground(settings), options.steps);
+  const Scenario flat = scenario_of(single, 0, 0, 0);
+  // The job's own first scenario (its terrain built once, as a run builds it once per set).
+  const EvalSettings job = fixed_length(settings, options.steps);
+  const Scenario own = scenario_of(job, 0, 0, 0);
+  report.scenario = !settings.terrain.plain() || !settings.perturbation.none();
+  report.terrain = terrain_kind_name(settings.terrain.kind);
 
   // Raw and evaluated stepping alternate, so drifting machine load hits both alike.
-  std::vector<double> raw, eval, ratio, build;
-  eval_rate(single, genome);  // warm-up
+  std::vector<double> raw, eval, ratio, build, cost;
+  eval_rate(single, genome, flat);  // warm-up
   for (int r = 0; r < options.repeats; ++r) {
     raw.push_back(raw_rate(single, options.steps));
-    eval.push_back(eval_rate(single, genome));
+    eval.push_back(eval_rate(single, genome, flat));
     ratio.push_back(eval.back() / raw.back());
+    if (report.scenario) cost.push_back(eval.back() / eval_rate(job, genome, own));
     constexpr int kWorlds = 200;
     const auto start = std::chrono::steady_clock::now();
     for (int w = 0; w < kWorlds; ++w) {
@@ -81,10 +102,11 @@ BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
   report.eval_steps_per_s = median(eval);
   report.eval_over_raw = median(ratio);
   report.construction_us = median(build);
+  if (report.scenario) report.scenario_step_cost = median(cost);
   const double episode_us = 5.0 / settings.sim.timestep / report.eval_steps_per_s * 1e6;
   report.construction_share = report.construction_us / episode_us;
 
-  const EvalSettings batch = fixed_length(settings, options.batch_steps);
+  const EvalSettings batch = fixed_length(on_flat_ground(settings), options.batch_steps);
   std::vector<Genome> genomes;
   for (int k = 0; k < options.batch; ++k) {
     RandomStream stream(0, 0, 0, static_cast<std::uint64_t>(k), Purpose::kTest);
@@ -110,7 +132,11 @@ std::string format_bench(const BenchReport& r, bool json) {
         ",\"raw_steps_per_s\":", r.raw_steps_per_s, ",\"eval_steps_per_s\":", r.eval_steps_per_s,
         ",\"eval_over_raw\":", r.eval_over_raw, ",\"construction_us\":", r.construction_us,
         ",\"construction_share\":", r.construction_share, ",\"batch_1_thread\":", r.batch_1_thread,
-        ",\"batch_n_threads\":", r.batch_n_threads, ",\"efficiency\":", r.efficiency, "}\n");
+        ",\"batch_n_threads\":", r.batch_n_threads, ",\"efficiency\":", r.efficiency,
+        r.scenario
+            ? cat(",\"terrain\":\"", r.terrain, "\",\"scenario_step_cost\":", r.scenario_step_cost)
+            : std::string(),
+        "}\n");
   }
   char buf[1024];
   std::snprintf(buf, sizeof buf,
@@ -126,7 +152,14 @@ std::string format_bench(const BenchReport& r, bool json) {
                 r.steps, r.raw_steps_per_s, r.eval_steps_per_s, r.eval_over_raw, r.construction_us,
                 100 * r.construction_share, r.batch_1_thread, r.threads, r.batch_n_threads,
                 r.efficiency);
-  return buf;
+  std::string text = buf;
+  if (r.scenario) {
+    text += cat("  the job's scenario 0 / flat   ", fmt_fixed(r.scenario_step_cost),
+                "  (cost of a step on its ", r.terrain,
+                " ground with its perturbations, against the flat, unperturbed world above;"
+                " median of paired ratios)\n");
+  }
+  return text;
 }
 
 }  // namespace evowalk

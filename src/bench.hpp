@@ -26,9 +26,15 @@ struct BenchReport {
   double batch_1_thread = 0;      // steps/s evaluating a batch with one thread
   double batch_n_threads = 0;     // ... and with `threads` threads
   double efficiency = 0;          // median of paired n_threads / (threads * 1_thread)
+  // A job with terrain or perturbations: the cost of one of its steps (in its scenario 0) over
+  // that of a step on flat ground, the median of paired ratios.
+  bool scenario = false;
+  std::string terrain;
+  double scenario_step_cost = 0;
 };
 
-// Measures the figures above for `genome` in the world of `settings`.
+// Measures the figures above for `genome` in the world of `settings` on flat ground, and in the
+// job's own scenario 0 if it has terrain or perturbations.
 BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
                       const BenchOptions& options);
 

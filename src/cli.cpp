@@ -39,6 +39,7 @@ struct EvaluateArgs {
   bool json = false;
   std::string trajectory;
   std::int64_t every = 1;
+  int scenario = -1;  // -1: every scenario
 };
 
 struct RunArgs {
@@ -106,6 +107,10 @@ void print_result(const EvalResult& r) {
   std::printf("leg_activity       %.3f %.3f %.3f %.3f rad/s (%s, %s, %s, %s)\n", r.leg_activity[0],
               r.leg_activity[1], r.leg_activity[2], r.leg_activity[3], kLegNames[0], kLegNames[1],
               kLegNames[2], kLegNames[3]);
+  std::printf("duty_factor        %.3f %.3f %.3f %.3f (fraction of the time each foot is down)\n",
+              r.duty_factor[0], r.duty_factor[1], r.duty_factor[2], r.duty_factor[3]);
+  std::printf("stride             %.1f %.1f %.1f %.1f deg (shoulder, 10th to 90th percentile)\n",
+              r.stride[0], r.stride[1], r.stride[2], r.stride[3]);
   std::printf("height             mean %.4f m, min %.4f m\n", r.mean_height, r.min_height);
   std::printf("tilt               mean %.2f deg, max %.2f deg\n", r.mean_tilt, r.max_tilt);
   std::printf("energy             %.2f J\n", r.energy);
@@ -118,11 +123,13 @@ struct LoggedIndividual {
   Job job;
   Genome genome;
   Location where;
+  std::uint64_t seed = 0;
+  std::vector<double> scenario_fitness;  // as logged, one per scenario
 };
 
 LoggedIndividual from_log(const EvaluateArgs& args) {
   const RunInfo info = read_run_info(args.from);
-  LoggedIndividual out{parse_job(info.job_text, args.from + " (job)"), {}, {}};
+  LoggedIndividual out{parse_job(info.job_text, args.from + " (job)"), {}, {}, info.seed, {}};
   const std::optional<std::int64_t> generation =
       args.generation >= 0 ? std::optional(args.generation) : std::nullopt;
   const std::optional<int> island = args.island >= 0 ? std::optional(args.island) : std::nullopt;
@@ -135,7 +142,23 @@ LoggedIndividual from_log(const EvaluateArgs& args) {
     out.where = find_best(args.from, generation, island);
   }
   out.genome = read_genome(args.from, out.where.generation, out.where.island, out.where.index);
+  if (info.scenarios == 1) {
+    out.scenario_fitness = {out.where.fitness};
+  } else {
+    const GenerationRecord record = read_generation(args.from, out.where.generation);
+    const auto row =
+        static_cast<std::size_t>(out.where.island) * static_cast<std::size_t>(info.population) +
+        static_cast<std::size_t>(out.where.index);
+    const auto k = static_cast<std::size_t>(info.scenarios);
+    for (std::size_t s = 0; s < k; ++s) {
+      out.scenario_fitness.push_back(record.scenario_results[row * k + s].fitness);
+    }
+  }
   return out;
+}
+
+bool same_bits(double a, double b) {
+  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
 }
 
 int run_evaluate(const EvaluateArgs& args) {
@@ -151,11 +174,15 @@ int run_evaluate(const EvaluateArgs& args) {
   Job job;
   Genome genome;
   std::optional<Location> logged;
+  std::uint64_t from_log_seed = 0;
+  std::vector<double> logged_scenarios;
   if (!args.from.empty()) {
     LoggedIndividual individual = from_log(args);
     job = std::move(individual.job);
     genome = std::move(individual.genome);
     logged = individual.where;
+    from_log_seed = individual.seed;
+    logged_scenarios = std::move(individual.scenario_fitness);
   } else {
     job = job_or_defaults(args.job);
     genome = parse_genome(args.genome, job.eval.genes, "--genome");
@@ -171,29 +198,93 @@ int run_evaluate(const EvaluateArgs& args) {
       throw InputError(cat("--trajectory: directory '", dir.string(), "' does not exist"));
     }
   }
+  const int count = job.eval.scenarios.count;
+  if (args.scenario >= count) {
+    throw InputError(cat("--scenario: ", args.scenario,
+                         " is out of range: the job has scenarios 0 to ", count - 1));
+  }
+  // The scenarios of the individual's generation (the set every generation shares, if fixed).
+  const std::uint64_t seed = logged ? from_log_seed : job.run.seed;
+  const std::int64_t generation =
+      logged ? logged->generation : std::max<std::int64_t>(0, args.generation);
+  std::vector<Scenario> scenarios = scenario_set(job.eval, seed, generation);
+  std::vector<int> chosen;
+  for (int k = 0; k < count; ++k) {
+    if (args.scenario < 0 || args.scenario == k) chosen.push_back(k);
+  }
   TrajectoryRecorder recorder(args.every);
   const bool record = !args.trajectory.empty();
-  const EvalResult r = evaluate(job.eval, genome, record ? &recorder : nullptr);
-  if (record) recorder.write(args.trajectory, job.eval, resolved_toml(job), genome, r);
-  const bool reproduced = logged && std::bit_cast<std::uint64_t>(logged->fitness) ==
-                                        std::bit_cast<std::uint64_t>(r.fitness);
+  const int recorded = chosen.front();  // the scenario a trajectory shows
+  std::vector<EvalResult> results;
+  for (int k : chosen) {
+    const bool observe = record && k == recorded;
+    results.push_back(evaluate(job.eval, genome, scenarios[static_cast<std::size_t>(k)],
+                               observe ? &recorder : nullptr));
+  }
+  // Every scenario evaluated: their aggregate is the individual's result; one: its own.
+  const EvalResult r =
+      args.scenario < 0 ? aggregate_results(job.eval.scenarios, results) : results.front();
+  if (record) {
+    recorder.write(args.trajectory, job.eval, resolved_toml(job), genome,
+                   scenarios[static_cast<std::size_t>(recorded)], results.front());
+  }
+  const double expected = !logged ? 0
+                          : args.scenario < 0
+                              ? logged->fitness
+                              : logged_scenarios[static_cast<std::size_t>(args.scenario)];
+  bool reproduced = logged && same_bits(expected, r.fitness);
+  std::vector<bool> scenario_reproduced;
+  for (std::size_t j = 0; j < results.size(); ++j) {
+    const auto k = static_cast<std::size_t>(chosen[j]);
+    scenario_reproduced.push_back(logged && same_bits(logged_scenarios[k], results[j].fitness));
+    reproduced = reproduced && scenario_reproduced.back();
+  }
   if (args.json) {
     std::string json = to_json(r);
-    if (logged) {
-      json.pop_back();
-      json += cat(",\"logged_fitness\":", to_text(logged->fitness), ",\"reproduced\":", reproduced,
-                  "}");
+    json.pop_back();
+    if (count > 1) {
+      std::string list;
+      for (std::size_t j = 0; j < results.size(); ++j) {
+        list += cat(j > 0 ? "," : "", "{\"scenario\":", chosen[j],
+                    ",\"fitness\":", to_text(results[j].fitness));
+        if (logged) {
+          list += cat(",\"logged_fitness\":",
+                      to_text(logged_scenarios[static_cast<std::size_t>(chosen[j])]),
+                      ",\"reproduced\":", static_cast<bool>(scenario_reproduced[j]));
+        }
+        list += "}";
+      }
+      json += cat(",\"scenarios\":[", list, "]");
     }
-    std::printf("%s\n", json.c_str());
+    if (logged) {
+      json += cat(",\"logged_fitness\":", to_text(expected), ",\"reproduced\":", reproduced);
+    }
+    std::printf("%s}\n", json.c_str());
   } else {
+    if (count > 1) {
+      for (std::size_t j = 0; j < results.size(); ++j) {
+        const Scenario& scenario = scenarios[static_cast<std::size_t>(chosen[j])];
+        std::printf("scenario %-9d fitness %.6f  (friction x%.3f, mass x%.3f)%s\n", chosen[j],
+                    results[j].fitness, scenario.friction_scale, scenario.mass_scale,
+                    !logged                  ? ""
+                    : scenario_reproduced[j] ? "  reproduced"
+                                             : "  NOT reproduced");
+      }
+      std::printf("%s\n", args.scenario < 0 ? cat("aggregate          ",
+                                                  aggregate_name(job.eval.scenarios.aggregate),
+                                                  " over ", count, " scenarios:")
+                                                  .c_str()
+                                            : cat("scenario ", args.scenario, " alone:").c_str());
+    }
     print_result(r);
     if (logged) {
-      std::printf("logged fitness     %.17g (%s)\n", logged->fitness,
+      std::printf("logged fitness     %.17g (%s)\n", expected,
                   reproduced ? "reproduced bit for bit" : "NOT reproduced");
     }
     if (record) {
-      std::printf("trajectory         %s (%lld frames)\n", args.trajectory.c_str(),
-                  static_cast<long long>(recorder.frames()));
+      std::printf("trajectory         %s (%lld frames%s)\n", args.trajectory.c_str(),
+                  static_cast<long long>(recorder.frames()),
+                  count > 1 ? cat(", scenario ", recorded).c_str() : "");
     }
   }
   return logged && !reproduced ? 1 : 0;
@@ -385,7 +476,8 @@ int run_cli(int argc, char** argv) {
                            "A run.h5: evaluate a logged individual with the logged job");
   evaluate_cmd
       ->add_option("--generation", eval_args.generation,
-                   "With --from: the generation (default: the last; with --best: all)")
+                   "With --from: the generation (default: the last; with --best: all); with "
+                   "--genome: the generation whose scenarios to use (default 0)")
       ->check(CLI::NonNegativeNumber);
   evaluate_cmd->add_option("--island", eval_args.island, "With --from: the island")
       ->check(CLI::NonNegativeNumber);
@@ -396,6 +488,11 @@ int run_cli(int argc, char** argv) {
   evaluate_cmd->add_flag("--json", eval_args.json, "Print the result as one JSON object");
   evaluate_cmd->add_option("--trajectory", eval_args.trajectory,
                            "Write the pose of every body to this HDF5 file");
+  evaluate_cmd
+      ->add_option("--scenario", eval_args.scenario,
+                   "Evaluate this scenario of the job's set alone (default: all, aggregated; a "
+                   "trajectory records the first evaluated)")
+      ->check(CLI::NonNegativeNumber);
   evaluate_cmd
       ->add_option("--trajectory-every", eval_args.every, "Record every n-th step (default 1)")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));

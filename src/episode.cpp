@@ -7,6 +7,8 @@
 #include <limits>
 #include <numbers>
 
+#include "check.hpp"
+#include "random.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -21,10 +23,50 @@ double max_spread(const WalkerSpec& s) {
               s.lower_leg_length);
 }
 
-double fitness_of(const FitnessConfig& f, double distance, double speed) {
-  const double d = std::clamp(distance, 0.0, f.target_distance);
-  const double v = std::clamp(speed, 0.0, f.speed_cap);
-  return f.distance_weight * d / f.target_distance + f.speed_weight * v / f.speed_cap;
+// Cost of transport as the weighted fitness counts it: a walker that goes nowhere costs this.
+constexpr double kMaxCostOfTransport = 100.0;
+
+double raw_fitness(const FitnessConfig& f, const WalkerSpec& walker, const EvalResult& r) {
+  switch (f.kind) {
+    case FitnessKind::kSeed: {
+      const double d = std::clamp(r.distance, 0.0, f.target_distance);
+      const double v = std::clamp(r.speed, 0.0, f.speed_cap);
+      return f.distance_weight * d / f.target_distance + f.speed_weight * v / f.speed_cap;
+    }
+    case FitnessKind::kDistance:
+      return r.distance;
+    case FitnessKind::kSpeed:
+      return r.speed / walker.body_size[0];
+    case FitnessKind::kCostOfTransport:
+      if (r.speed < f.min_speed) return std::max(0.0, r.speed) / f.min_speed;
+      return 1 + 1 / (1 + r.cost_of_transport);
+    case FitnessKind::kWeighted:
+      return f.distance_weight * r.distance + f.speed_weight * r.speed / walker.body_size[0] -
+             f.cost_weight * std::min(r.cost_of_transport, kMaxCostOfTransport);
+  }
+  return 0;
+}
+
+double fitness_of(const FitnessConfig& f, const WalkerSpec& walker, const EvalResult& r) {
+  const double raw = raw_fitness(f, walker, r);
+  if (f.gate_stride <= 0) return raw;
+  double gate = 1;
+  // No credit below half the gate, where a frozen leg shakes as it is dragged; full from the gate.
+  for (double stride : r.stride) gate = std::min(gate, 2 * stride / f.gate_stride - 1);
+  return raw - (1 - std::max(0.0, gate)) * std::abs(raw);
+}
+
+// Degrees between the 10th and the 90th percentile of `angles` (rad); 0 for none. Percentiles,
+// not the extremes: a single stumble is no stride.
+double percentile_range(std::vector<double> angles) {
+  if (angles.empty()) return 0;
+  const auto at = [&](double q) {
+    const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(angles.size() - 1));
+    std::nth_element(angles.begin(), angles.begin() + k, angles.end());
+    return angles[static_cast<std::size_t>(k)];
+  };
+  const double low = at(0.1);
+  return (at(0.9) - low) * kRadToDeg;
 }
 
 bool exploded(const WalkerWorld& world, double blowup_speed, double spread) {
@@ -63,11 +105,63 @@ EvalSettings default_settings() {
   return s;
 }
 
+const char* fitness_kind_name(FitnessKind kind) {
+  switch (kind) {
+    case FitnessKind::kSeed:
+      return "seed";
+    case FitnessKind::kDistance:
+      return "distance";
+    case FitnessKind::kSpeed:
+      return "speed";
+    case FitnessKind::kCostOfTransport:
+      return "cost_of_transport";
+    case FitnessKind::kWeighted:
+      return "weighted";
+  }
+  return "unknown";
+}
+
+Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k,
+                     std::int64_t generation) {
+  const std::uint64_t base = settings.scenarios.seed != 0 ? settings.scenarios.seed : run_seed;
+  return make_scenario(settings.terrain, settings.perturbation, settings.scenarios, base, k,
+                       generation);
+}
+
+std::vector<Scenario> scenario_set(const EvalSettings& settings, std::uint64_t run_seed,
+                                   std::int64_t generation) {
+  std::vector<Scenario> set;
+  for (int k = 0; k < settings.scenarios.count; ++k) {
+    set.push_back(scenario_of(settings, run_seed, k, generation));
+  }
+  return set;
+}
+
 EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObserver* observer) {
+  return evaluate(settings, genome, scenario_of(settings, 0, 0, 0), observer);
+}
+
+EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Scenario& scenario,
+                    StepObserver* observer) {
   const SimConfig& sim = settings.sim;
+  const PerturbationConfig& perturbation = settings.perturbation;
   const double dt = sim.timestep;
-  WalkerWorld world(settings.walker, sim.solver_iterations);
+  WalkerSpec walker = settings.walker;
+  walker.ground_friction *= scenario.friction_scale;
+  walker.body_mass *= scenario.mass_scale;
+  walker.head_mass *= scenario.mass_scale;
+  WalkerWorld world(walker, sim.solver_iterations, DriveMode::kSpringDamper,
+                    scenario.terrain.get());
   const auto controller = make_controller(settings.controller, genome);
+  const bool seed_fitness = settings.fitness.kind == FitnessKind::kSeed;
+  const std::int64_t push_steps =
+      perturbation.push_impulse > 0
+          ? std::max<std::int64_t>(1, std::llround(perturbation.push_interval / dt))
+          : 0;
+  const double noise = perturbation.target_noise * std::numbers::pi / 180.0;
+  RandomStream push_random(scenario.seed, 0, 0, 0, Purpose::kPush);
+  RandomStream noise_random(scenario.seed, 0, 0, 0, Purpose::kNoise);
+  std::array<double, 3> push{};
 
   const std::int64_t max_steps = std::llround(sim.max_time / dt);
   const std::int64_t window_steps =
@@ -83,6 +177,9 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
   std::array<double, kJoints> torques{};
   std::array<JointDrive, kJoints> drives{};
   std::array<double, kLegs> travel{};
+  std::array<std::int64_t, kLegs> down{};           // steps each foot ended on the ground
+  std::array<std::vector<double>, kLegs> shoulder;  // each leg's shoulder angle after every step
+  for (auto& a : shoulder) a.reserve(static_cast<std::size_t>(max_steps));
   for (int j = 0; j < kJoints; ++j) angles[static_cast<std::size_t>(j)] = world.joint_angle(j);
 
   const double start_x = world.body(0).getCenterOfMassPosition().x();
@@ -94,13 +191,23 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
   r.min_height = std::numeric_limits<double>::infinity();
 
   if (observer != nullptr) {
-    observer->on_step({0, 0.0, world, *controller, angles, torques, drives});
+    observer->on_step({0, 0.0, world, *controller, angles, torques, drives, push});
   }
   std::int64_t step = 0;
   while (true) {
     const double t = static_cast<double>(step) * dt;
     controller->update(t, angles, drives);
+    if (noise > 0) {
+      for (JointDrive& drive : drives) drive.target += noise * noise_random.normal();
+    }
     for (int j = 0; j < kJoints; ++j) world.set_drive(j, drives[static_cast<std::size_t>(j)], dt);
+    push = {0, 0, 0};
+    if (push_steps > 0 && step > 0 && step % push_steps == 0) {
+      const double heading = 2 * std::numbers::pi * push_random.uniform();
+      push = {perturbation.push_impulse * std::cos(heading), 0,
+              perturbation.push_impulse * std::sin(heading)};
+      world.body_to_push().applyCentralImpulse(btVector3(push[0], push[1], push[2]));
+    }
     world.step(dt);
     ++step;
     for (int j = 0; j < kJoints; ++j)
@@ -121,6 +228,11 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
       r.max_limit_excess = std::max(r.max_limit_excess, excess);
       angles[uj] = angle;
     }
+    const std::array<bool, kLegs> feet = world.feet_on_ground();
+    for (std::size_t l = 0; l < feet.size(); ++l) {
+      down[l] += feet[l] ? 1 : 0;
+      shoulder[l].push_back(angles[2 * l]);
+    }
     const btRigidBody& body = world.body(0);
     x = body.getCenterOfMassPosition().x();
     const double height = body.getCenterOfMassPosition().y();
@@ -131,11 +243,11 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
     r.min_height = std::min(r.min_height, height);
     r.max_tilt = std::max(r.max_tilt, tilt);
     if (observer != nullptr) {
-      observer->on_step(
-          {step, static_cast<double>(step) * dt, world, *controller, angles, torques, drives});
+      observer->on_step({step, static_cast<double>(step) * dt, world, *controller, angles, torques,
+                         drives, push});
     }
 
-    if (x - start_x >= settings.fitness.target_distance) {
+    if (seed_fitness && x - start_x >= settings.fitness.target_distance) {
       r.termination = Termination::kTargetReached;
       break;
     }
@@ -162,6 +274,9 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
   r.max_limit_excess = std::max(0.0, r.max_limit_excess) * kRadToDeg;
   for (int l = 0; l < kLegs; ++l) {
     r.leg_activity[static_cast<std::size_t>(l)] = travel[static_cast<std::size_t>(l)] / r.sim_time;
+    r.duty_factor[static_cast<std::size_t>(l)] =
+        samples > 0 ? static_cast<double>(down[static_cast<std::size_t>(l)]) / samples : 0;
+    r.stride[static_cast<std::size_t>(l)] = percentile_range(shoulder[static_cast<std::size_t>(l)]);
   }
   if (!r.valid) {
     // The state after a blow-up is meaningless: keep only what describes the episode.
@@ -173,37 +288,82 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
   }
   r.distance = x - start_x;
   r.speed = r.distance / r.sim_time;
-  r.fitness = fitness_of(settings.fitness, r.distance, r.speed);
-  r.cost_of_transport = r.distance > 0
-                            ? r.energy / (settings.walker.total_mass() * kGravity * r.distance)
-                            : std::numeric_limits<double>::infinity();
+  r.cost_of_transport = r.distance > 0 ? r.energy / (walker.total_mass() * kGravity * r.distance)
+                                       : std::numeric_limits<double>::infinity();
+  r.fitness = fitness_of(settings.fitness, walker, r);
   return r;
 }
 
 std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
-                                       const std::vector<Genome>& genomes, int threads) {
-  std::vector<EvalResult> results(genomes.size());
-  const auto n = static_cast<std::int64_t>(genomes.size());
+                                       const std::vector<WorkItem>& items, int threads) {
+  std::vector<EvalResult> results(items.size());
+  const auto n = static_cast<std::int64_t>(items.size());
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (std::int64_t k = 0; k < n; ++k) {
-    results[static_cast<std::size_t>(k)] = evaluate(settings, genomes[static_cast<std::size_t>(k)]);
+    const WorkItem& item = items[static_cast<std::size_t>(k)];
+    results[static_cast<std::size_t>(k)] = evaluate(settings, *item.genome, *item.scenario);
   }
   return results;
 }
 
+std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
+                                       const std::vector<Genome>& genomes, int threads) {
+  const Scenario scenario = scenario_of(settings, 0, 0, 0);
+  std::vector<WorkItem> items;
+  for (const Genome& genome : genomes) items.push_back({&genome, &scenario});
+  return evaluate_batch(settings, items, threads);
+}
+
+EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const EvalResult> results) {
+  EVOWALK_CHECK(!results.empty());
+  if (results.size() == 1) return results[0];
+  const auto n = static_cast<double>(results.size());
+  std::vector<double> fitness;
+  EvalResult a;
+  a.min_height = std::numeric_limits<double>::infinity();
+  std::size_t worst = 0;
+  for (std::size_t s = 0; s < results.size(); ++s) {
+    const EvalResult& r = results[s];
+    fitness.push_back(r.fitness);
+    if (r.fitness < results[worst].fitness) worst = s;
+    a.valid = a.valid && r.valid;
+    a.distance += r.distance / n;
+    a.speed += r.speed / n;
+    a.sim_time += r.sim_time / n;
+    a.steps += r.steps;
+    for (std::size_t l = 0; l < a.leg_activity.size(); ++l) {
+      a.leg_activity[l] += r.leg_activity[l] / n;
+      a.duty_factor[l] += r.duty_factor[l] / n;
+      a.stride[l] += r.stride[l] / n;
+    }
+    a.mean_height += r.mean_height / n;
+    a.min_height = std::min(a.min_height, r.min_height);
+    a.mean_tilt += r.mean_tilt / n;
+    a.max_tilt = std::max(a.max_tilt, r.max_tilt);
+    a.energy += r.energy / n;
+    a.cost_of_transport += r.cost_of_transport / n;
+    a.max_limit_excess = std::max(a.max_limit_excess, r.max_limit_excess);
+  }
+  a.termination = results[worst].termination;
+  a.fitness = aggregate(scenarios, fitness);
+  return a;
+}
+
 std::string to_json(const EvalResult& r) {
   auto num = [](double v) { return std::isfinite(v) ? to_text(v) : std::string("null"); };
-  std::string activity;
+  std::string activity, duty, stride;
   for (int l = 0; l < kLegs; ++l) {
     activity += cat(l > 0 ? "," : "", num(r.leg_activity[static_cast<std::size_t>(l)]));
+    duty += cat(l > 0 ? "," : "", num(r.duty_factor[static_cast<std::size_t>(l)]));
+    stride += cat(l > 0 ? "," : "", num(r.stride[static_cast<std::size_t>(l)]));
   }
   return cat("{\"fitness\":", num(r.fitness), ",\"valid\":", r.valid, ",\"termination\":\"",
              termination_name(r.termination), "\",\"distance\":", num(r.distance),
              ",\"speed\":", num(r.speed), ",\"sim_time\":", num(r.sim_time), ",\"steps\":", r.steps,
-             ",\"leg_activity\":[", activity, "],\"mean_height\":", num(r.mean_height),
-             ",\"min_height\":", num(r.min_height), ",\"mean_tilt\":", num(r.mean_tilt),
-             ",\"max_tilt\":", num(r.max_tilt), ",\"energy\":", num(r.energy),
-             ",\"cost_of_transport\":", num(r.cost_of_transport),
+             ",\"leg_activity\":[", activity, "],\"duty_factor\":[", duty, "],\"stride\":[", stride,
+             "],\"mean_height\":", num(r.mean_height), ",\"min_height\":", num(r.min_height),
+             ",\"mean_tilt\":", num(r.mean_tilt), ",\"max_tilt\":", num(r.max_tilt),
+             ",\"energy\":", num(r.energy), ",\"cost_of_transport\":", num(r.cost_of_transport),
              ",\"max_limit_excess\":", num(r.max_limit_excess), "}");
 }
 

@@ -2,11 +2,13 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "controller.hpp"
 #include "genome.hpp"
+#include "scenario.hpp"
 #include "walker.hpp"
 
 namespace evowalk {
@@ -21,13 +23,34 @@ struct SimConfig {
   double blowup_speed = 100.0;   // m/s; any body faster than this has exploded
 };
 
-// The `[fitness]` table: the seed's formula
+enum class FitnessKind : std::int8_t {
+  kSeed = 0,             // the thesis' capped formula (below); reaching the target ends the episode
+  kDistance = 1,         // m along +x in the episode's time
+  kSpeed = 2,            // body lengths per second, uncapped
+  kCostOfTransport = 3,  // a minimum speed first, then as little energy per metre as possible
+  kWeighted = 4,         // a weighted sum of distance, speed and cost of transport
+};
+const char* fitness_kind_name(FitnessKind kind);
+
+// The `[fitness]` table. kind = seed is the seed's formula
 // fitness = w_d min(d, target) / target + w_v min(v, cap) / cap, with d and v clamped at 0.
+// kind = cost_of_transport scores v / min_speed below the minimum speed and
+// 1 + 1 / (1 + cost_of_transport) at or above it. kind = weighted scores
+// w_d d + w_v v / body length - cost_weight min(cost_of_transport, 100).
+// The gait gate (gate_stride > 0) asks every leg to swing: with g the smallest over the legs of
+// clamp(2 stride / gate_stride - 1, 0, 1) (nothing for half the gate or less, all from the gate
+// on), a positive fitness f becomes g f and a negative one f - (1 - g) |f|. A frozen leg only
+// shakes as it is dragged (a stride of a few degrees), so a walker sliding on frozen legs scores
+// nothing.
 struct FitnessConfig {
-  double target_distance = 50.0;  // m; reaching it ends the episode
+  FitnessKind kind = FitnessKind::kSeed;
+  double target_distance = 50.0;  // m; reaching it ends the episode (kind = seed only)
   double speed_cap = 0.3;         // m/s
   double distance_weight = 0.85;
   double speed_weight = 0.15;
+  double min_speed = 0.3;    // m/s, for kind = cost_of_transport
+  double cost_weight = 0.0;  // for kind = weighted
+  double gate_stride = 0.0;  // deg of stride every leg needs for the full score; 0: no gate
 };
 
 // Everything one evaluation depends on: read-only, shared by all threads.
@@ -37,6 +60,9 @@ struct EvalSettings {
   FitnessConfig fitness;
   ControllerConfig controller;
   GeneSpec genes;  // resolved from controller and walker
+  TerrainConfig terrain;
+  PerturbationConfig perturbation;
+  ScenarioConfig scenarios;
 };
 
 // Default settings (the seed controller, every table at its defaults).
@@ -60,7 +86,10 @@ struct EvalResult {
   double sim_time = 0;  // s
   std::int64_t steps = 0;
   std::array<double, kLegs> leg_activity{};  // mean |angular velocity| of a leg's joints, rad/s
-  double mean_height = 0;                    // m, body centre of mass
+  std::array<double, kLegs> duty_factor{};   // fraction of the steps a leg's foot is on the ground
+  // deg between the 10th and 90th percentile of a leg\'s shoulder angle over the episode
+  std::array<double, kLegs> stride{};
+  double mean_height = 0;  // m, body centre of mass
   double min_height = 0;
   double mean_tilt = 0;  // deg between the body's up axis and the vertical
   double max_tilt = 0;
@@ -78,6 +107,7 @@ struct StepView {
   const std::array<double, kJoints>& angles;
   const std::array<double, kJoints>& torques;  // applied during the last step
   const std::array<JointDrive, kJoints>& drives;
+  const std::array<double, 3>& push;  // impulse (N s) given to the body before the last step
 };
 
 class StepObserver {
@@ -86,14 +116,43 @@ class StepObserver {
   virtual void on_step(const StepView& view) = 0;
 };
 
-// Evaluates one genome (already validated) in a fresh world.
+// Scenario k of the set that generation `generation` of a run seeded `run_seed` evaluates in.
+Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k,
+                     std::int64_t generation);
+
+// The scenario set of `generation`, in order.
+std::vector<Scenario> scenario_set(const EvalSettings& settings, std::uint64_t run_seed,
+                                   std::int64_t generation);
+
+// Evaluates one genome (already validated) in a fresh world of `scenario`.
+EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Scenario& scenario,
+                    StepObserver* observer = nullptr);
+
+// Evaluates one genome in scenario 0 of a run seeded 0 (for plain jobs: flat ground, nothing
+// perturbed, the scenario every run evaluates in).
 EvalResult evaluate(const EvalSettings& settings, const Genome& genome,
                     StepObserver* observer = nullptr);
 
-// Evaluates many genomes with `threads` OpenMP threads (dynamic schedule); result k belongs to
-// genome k and does not depend on the thread count or scheduling.
+// One scenario's share of an individual's evaluation: what the evaluation works over.
+struct WorkItem {
+  const Genome* genome;
+  const Scenario* scenario;
+};
+
+// Evaluates every item with `threads` OpenMP threads (dynamic schedule); result k belongs to
+// item k and does not depend on the thread count or scheduling.
+std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
+                                       const std::vector<WorkItem>& items, int threads);
+
+// Evaluates many genomes in scenario 0 of a run seeded 0, as evaluate(settings, genome).
 std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
                                        const std::vector<Genome>& genomes, int threads);
+
+// An individual's result over its scenarios (one result per scenario, in order): the fitness
+// aggregated as the job says; valid only if every scenario is; the termination of the scenario
+// of lowest fitness (the first of equals); steps summed; max_tilt, max_limit_excess the largest
+// and min_height the smallest; every other metric the mean. One scenario is its own aggregate.
+EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const EvalResult> results);
 
 // The result as a JSON object (non-finite numbers as null).
 std::string to_json(const EvalResult& result);

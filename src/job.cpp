@@ -246,16 +246,100 @@ SimConfig read_sim(TableReader r) {
 
 FitnessConfig read_fitness(TableReader r) {
   FitnessConfig f;
+  const std::string kind =
+      r.choice("kind", "seed", {"seed", "distance", "speed", "cost_of_transport", "weighted"});
+  for (auto k : {FitnessKind::kSeed, FitnessKind::kDistance, FitnessKind::kSpeed,
+                 FitnessKind::kCostOfTransport, FitnessKind::kWeighted}) {
+    if (kind == fitness_kind_name(k)) f.kind = k;
+  }
+  f.min_speed = r.number("min_speed", f.min_speed, 1e-6, 1e3);
+  f.cost_weight = r.number("cost_weight", f.cost_weight, 0, 1e6);
+  f.gate_stride = r.number("gate_stride", f.gate_stride, 0, 360);
   f.target_distance = r.number("target_distance", f.target_distance, 1e-3, 1e6);
   f.speed_cap = r.number("speed_cap", f.speed_cap, 1e-6, 1e3);
   f.distance_weight = r.number("distance_weight", f.distance_weight, 0, 1e3);
   f.speed_weight = r.number("speed_weight", f.speed_weight, 0, 1e3);
-  if (f.distance_weight + f.speed_weight <= 0) {
+  if (f.distance_weight + f.speed_weight + f.cost_weight <= 0) {
     r.fail(r.get("speed_weight"), "speed_weight",
-           "distance_weight and speed_weight must not both be 0");
+           "distance_weight, speed_weight and cost_weight must not all be 0");
   }
   r.finish();
   return f;
+}
+
+TerrainConfig read_terrain(TableReader r) {
+  TerrainConfig t;
+  const std::string kind = r.choice("kind", "flat", {"flat", "rough", "slope", "steps"});
+  for (auto k :
+       {TerrainKind::kFlat, TerrainKind::kRough, TerrainKind::kSlope, TerrainKind::kSteps}) {
+    if (kind == terrain_kind_name(k)) t.kind = k;
+  }
+  t.length = r.number("length", t.length, 1, 10'000);
+  t.width = r.number("width", t.width, 1, 1'000);
+  t.start = r.number("start", t.start, 0, 1'000);
+  t.resolution = r.number("resolution", t.resolution, 0.01, 10);
+  t.amplitude = r.number("amplitude", t.amplitude, 0, 10);
+  t.wavelength = r.number("wavelength", t.wavelength, 0.05, 1'000);
+  t.octaves = r.integer("octaves", t.octaves, 1, 8);
+  t.angle = r.number("angle", t.angle, -45, 45);
+  t.step_height = r.number("step_height", t.step_height, 0.001, 10);
+  t.step_depth = r.number("step_depth", t.step_depth, 0.01, 1'000);
+  t.step_spacing = r.number("step_spacing", t.step_spacing, 0.02, 1'000);
+  t.obstacles = r.integer("obstacles", t.obstacles, 0, 100'000);
+  t.obstacle_size = r.number("obstacle_size", t.obstacle_size, 0.01, 100);
+  t.obstacle_height = r.number("obstacle_height", t.obstacle_height, 0.001, 100);
+  if (t.step_depth >= t.step_spacing) {
+    r.fail(r.get("step_depth"), "step_depth",
+           cat("must be smaller than terrain.step_spacing (", t.step_spacing, " m), got ",
+               t.step_depth));
+  }
+  // A grid point is 8 bytes, and each scenario holds its own grid.
+  const double points = (t.length + t.start + 5) / t.resolution * (t.width / t.resolution);
+  if ((t.kind == TerrainKind::kRough || t.kind == TerrainKind::kSlope) && points > 2e7) {
+    r.fail(r.get("resolution"), "resolution",
+           cat("makes a grid of ", std::llround(points),
+               " points; at most 20,000,000 are allowed (coarsen the resolution or shrink "
+               "terrain.length or terrain.width)"));
+  }
+  if (t.obstacle_size >= t.width) {
+    r.fail(r.get("obstacle_size"), "obstacle_size",
+           cat("must be smaller than terrain.width (", t.width, " m), got ", t.obstacle_size));
+  }
+  r.finish();
+  return t;
+}
+
+PerturbationConfig read_perturbation(TableReader r) {
+  PerturbationConfig p;
+  p.push_impulse = r.number("push_impulse", p.push_impulse, 0, 1e4);
+  p.push_interval = r.number("push_interval", p.push_interval, 1e-3, 1e6);
+  p.target_noise = r.number("target_noise", p.target_noise, 0, 90);
+  p.friction = r.numbers<2>("friction", p.friction, 0, 100);
+  p.mass = r.numbers<2>("mass", p.mass, 0.01, 100);
+  for (const char* key : {"friction", "mass"}) {
+    const auto& range = std::string_view(key) == "friction" ? p.friction : p.mass;
+    if (range[0] > range[1]) {
+      r.fail(r.get(key), key,
+             cat("expected [low, high] with low <= high, got [", range[0], ", ", range[1], "]"));
+    }
+  }
+  r.finish();
+  return p;
+}
+
+ScenarioConfig read_scenarios(TableReader r) {
+  ScenarioConfig c;
+  c.count = r.integer("count", c.count, 1, 10'000);
+  c.mode = r.choice("mode", "fixed", {"fixed", "redrawn"}) == "fixed" ? ScenarioMode::kFixed
+                                                                      : ScenarioMode::kRedrawn;
+  const std::string aggregate = r.choice("aggregate", "mean", {"mean", "min", "quantile"});
+  c.aggregate = aggregate == "mean"  ? Aggregate::kMean
+                : aggregate == "min" ? Aggregate::kMin
+                                     : Aggregate::kQuantile;
+  c.quantile = r.number("quantile", c.quantile, 0, 1);
+  c.seed = static_cast<std::uint64_t>(r.integer64("seed", 0, 0, std::int64_t{1} << 62));
+  r.finish();
+  return c;
 }
 
 WalkerSpec read_walker(TableReader r) {
@@ -599,6 +683,18 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.eval.fitness = read_fitness(TableReader(top.table("fitness"), "fitness.", source));
   job.eval.controller = read_controller(TableReader(top.table("controller"), "controller.", source),
                                         job.eval.walker, source);
+  job.eval.terrain = read_terrain(TableReader(top.table("terrain"), "terrain.", source));
+  job.eval.perturbation =
+      read_perturbation(TableReader(top.table("perturbation"), "perturbation.", source));
+  job.eval.scenarios = read_scenarios(TableReader(top.table("scenarios"), "scenarios.", source));
+  if (static_cast<long long>(job.eval.scenarios.count) * job.islands.count * job.ga.population >
+      static_cast<long long>(kMaxWalkers) * 10) {
+    TableReader(top.table("scenarios"), "scenarios.", source)
+        .fail(top.table("scenarios")->get("count"), "count",
+              cat(job.eval.scenarios.count, " scenarios of ", job.islands.count * job.ga.population,
+                  " walkers are too many evaluations per generation; at most ",
+                  static_cast<long long>(kMaxWalkers) * 10, " are allowed"));
+  }
   top.table("sweep");  // known; read by read_sweep
   top.finish();
   job.eval.genes = gene_spec(job.eval.controller, job.eval.walker);
@@ -902,6 +998,15 @@ std::string resolved_toml(const Job& job) {
            "\nspeed_cap = ", toml_float(f.speed_cap),
            "\ndistance_weight = ", toml_float(f.distance_weight),
            "\nspeed_weight = ", toml_float(f.speed_weight), "\n");
+  // Keys added after the first logs are written only where they differ from their defaults, so
+  // a job that leaves them alone resolves, and is logged, as it was before they existed.
+  const FitnessConfig fd;
+  if (f.kind != fd.kind || f.min_speed != fd.min_speed || f.cost_weight != fd.cost_weight ||
+      f.gate_stride != fd.gate_stride) {
+    t += cat("kind = \"", fitness_kind_name(f.kind), "\"\nmin_speed = ", toml_float(f.min_speed),
+             "\ncost_weight = ", toml_float(f.cost_weight),
+             "\ngate_stride = ", toml_float(f.gate_stride), "\n");
+  }
   t += cat("\n[walker]\nbody_size = ", toml_floats(w.body_size),
            "\nbody_mass = ", toml_float(w.body_mass), "\nhead_radius = ", toml_float(w.head_radius),
            "\nhead_length = ", toml_float(w.head_length), "\nhead_mass = ", toml_float(w.head_mass),
@@ -918,6 +1023,34 @@ std::string resolved_toml(const Job& job) {
            "\nground_friction = ", toml_float(w.ground_friction),
            "\nleg_friction = ", toml_float(w.leg_friction),
            "\nbody_friction = ", toml_float(w.body_friction), "\n");
+  const auto& te = job.eval.terrain;
+  if (te.kind != TerrainKind::kFlat || te.obstacles > 0) {
+    t += cat("\n[terrain]\nkind = \"", terrain_kind_name(te.kind),
+             "\"\nlength = ", toml_float(te.length), "\nwidth = ", toml_float(te.width),
+             "\nstart = ", toml_float(te.start), "\nresolution = ", toml_float(te.resolution),
+             "\namplitude = ", toml_float(te.amplitude),
+             "\nwavelength = ", toml_float(te.wavelength), "\noctaves = ", te.octaves,
+             "\nangle = ", toml_float(te.angle), "\nstep_height = ", toml_float(te.step_height),
+             "\nstep_depth = ", toml_float(te.step_depth),
+             "\nstep_spacing = ", toml_float(te.step_spacing), "\nobstacles = ", te.obstacles,
+             "\nobstacle_size = ", toml_float(te.obstacle_size),
+             "\nobstacle_height = ", toml_float(te.obstacle_height), "\n");
+  }
+  const auto& p = job.eval.perturbation;
+  if (!p.none() || p.push_interval != PerturbationConfig{}.push_interval) {
+    t += cat("\n[perturbation]\npush_impulse = ", toml_float(p.push_impulse),
+             "\npush_interval = ", toml_float(p.push_interval),
+             "\ntarget_noise = ", toml_float(p.target_noise),
+             "\nfriction = ", toml_floats(p.friction), "\nmass = ", toml_floats(p.mass), "\n");
+  }
+  const auto& sc = job.eval.scenarios;
+  const ScenarioConfig sd;
+  if (sc.count != sd.count || sc.mode != sd.mode || sc.aggregate != sd.aggregate ||
+      sc.quantile != sd.quantile || sc.seed != sd.seed) {
+    t += cat("\n[scenarios]\ncount = ", sc.count, "\nmode = \"", scenario_mode_name(sc.mode),
+             "\"\naggregate = \"", aggregate_name(sc.aggregate),
+             "\"\nquantile = ", toml_float(sc.quantile), "\nseed = ", sc.seed, "\n");
+  }
   t += cat("\n[controller]\nkind = \"", controller_kind_name(c.kind),
            "\"\nreach_tolerance = ", toml_float(c.reach_tolerance),
            "\nsine_spring = ", toml_float(c.sine_spring),

@@ -15,6 +15,11 @@ enum class Purpose : std::uint64_t {
   kCrossover = 3,
   kMutation = 4,
   kMigration = 5,
+  kScenario = 6,   // a scenario's seed and randomized physics
+  kTerrain = 7,    // the noise of rough ground
+  kObstacles = 8,  // where obstacles lie
+  kPush = 9,       // when and where pushes go
+  kNoise = 10,     // noise on joint targets
   kTest = 100,
 };
 

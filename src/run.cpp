@@ -80,28 +80,25 @@ std::string clock_text(double seconds) {
 }
 
 // Sends the results this rank evaluated to every rank and receives theirs: afterwards every
-// rank holds every result. Rank r evaluated entries r, r + R, r + 2R, ... of `evaluated` (the
-// same list on every rank), in that order; `mine` holds them. Returns the bytes received.
-std::int64_t share_results(Transport& transport, const std::vector<std::pair<int, int>>& evaluated,
-                           const std::vector<EvalResult>& mine,
-                           std::vector<std::vector<EvalResult>>& results) {
+// rank holds every result. Rank r evaluated entries r, r + R, r + 2R, ... of `all` (the same
+// length on every rank), in that order; `mine` holds them. Returns the bytes received.
+std::int64_t share_results(Transport& transport, const std::vector<EvalResult>& mine,
+                           std::vector<EvalResult>& all) {
   static_assert(std::is_trivially_copyable_v<EvalResult>);
   std::vector<unsigned char> local(mine.size() * sizeof(EvalResult));
-  std::memcpy(local.data(), mine.data(), local.size());
-  const std::vector<unsigned char> all = transport.allgather(local);
-  EVOWALK_CHECK(all.size() == evaluated.size() * sizeof(EvalResult));
+  if (!mine.empty()) std::memcpy(local.data(), mine.data(), local.size());
+  const std::vector<unsigned char> received = transport.allgather(local);
+  EVOWALK_CHECK(received.size() == all.size() * sizeof(EvalResult));
   // The contributions arrive in rank order: rank r's j-th result is entry r + j R.
   const auto ranks = static_cast<std::size_t>(transport.size());
   std::size_t offset = 0;
   for (std::size_t r = 0; r < ranks; ++r) {
-    for (std::size_t k = r; k < evaluated.size(); k += ranks) {
-      const auto [i, p] = evaluated[k];
-      std::memcpy(&results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)],
-                  all.data() + offset, sizeof(EvalResult));
+    for (std::size_t k = r; k < all.size(); k += ranks) {
+      std::memcpy(&all[k], received.data() + offset, sizeof(EvalResult));
       offset += sizeof(EvalResult);
     }
   }
-  return static_cast<std::int64_t>(all.size() - local.size());
+  return static_cast<std::int64_t>(received.size() - local.size());
 }
 
 // Rank 0 makes the run's directory and takes its lock; the ranks agree on the outcome before
@@ -316,13 +313,20 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   header.seed = seed;
   header.islands = islands;
   header.population = n;
+  header.scenarios = job.eval.scenarios.count;
   header.genes = genes;
+  const auto scenario_count = static_cast<std::size_t>(job.eval.scenarios.count);
+  const bool redrawn = job.eval.scenarios.mode == ScenarioMode::kRedrawn;
 
   const auto ui = static_cast<std::size_t>(islands);
   const auto un = static_cast<std::size_t>(n);
   std::vector<Population> pops(ui);
   std::vector<std::vector<EvalResult>> results(ui, std::vector<EvalResult>(un));
   std::vector<std::vector<EvalResult>> previous;
+  // Each individual's per-scenario results (several scenarios only), as `results` and `previous`.
+  std::vector<std::vector<std::vector<EvalResult>>> per_scenario(
+      ui, std::vector<std::vector<EvalResult>>(un));
+  std::vector<std::vector<std::vector<EvalResult>>> previous_per_scenario;
   double best_so_far = -std::numeric_limits<double>::infinity();
   int first = 0;
   std::optional<RunLog> log;
@@ -351,6 +355,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       refuse_damaged(summary.path, writer ? failure : "rank 0 cannot read the log");
     }
     previous.assign(ui, std::vector<EvalResult>(un));
+    previous_per_scenario = per_scenario;
     for (int i = 0; i < islands; ++i) {
       auto& pop = pops[static_cast<std::size_t>(i)];
       pop = make_population(n, genes.size());
@@ -362,6 +367,12 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
         pop.origin[up] = static_cast<Origin>(last.origin[row]);
         pop.parents[up] = last.parents[row];
         previous[static_cast<std::size_t>(i)][up] = last.results[row];
+        if (scenario_count > 1) {
+          const auto first_cell =
+              last.scenario_results.begin() + static_cast<std::ptrdiff_t>(row * scenario_count);
+          previous_per_scenario[static_cast<std::size_t>(i)][up].assign(
+              first_cell, first_cell + static_cast<std::ptrdiff_t>(scenario_count));
+        }
       }
     }
     summary.generations = resume_from;
@@ -404,27 +415,42 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   // results are all that travels between ranks.
   const auto ranks = static_cast<std::size_t>(transport.size());
 
+  std::vector<Scenario> scenarios;  // of the generation being evaluated
   try {
     for (int g = first; g < job.run.generations; ++g) {
       const auto generation_start = Clock::now();
-      // Every island's individuals in one loop. Elites keep their results (their episodes would
-      // repeat bit for bit) unless asked.
-      std::vector<std::pair<int, int>> todo;  // this rank's evaluations
-      std::vector<std::pair<int, int>> evaluated_anywhere;
-      std::vector<Genome> batch;
+      if (redrawn || g == first) scenarios = scenario_set(job.eval, seed, g);
+      // Every island's individuals in one loop, one work unit per (individual, scenario). Elites
+      // keep their results (their episodes would repeat bit for bit) unless asked, or unless the
+      // scenarios are new.
+      struct Unit {
+        int island, individual, scenario;
+      };
+      std::vector<Unit> units;  // every evaluation of the generation, on every rank
+      std::vector<std::pair<int, int>> evaluated_anywhere;  // the individuals they evaluate
+      std::vector<Genome> genomes;                          // this rank's individuals' genomes
+      genomes.reserve(ui * un);
+      std::vector<WorkItem> batch;  // this rank's units
       for (int i = 0; i < islands; ++i) {
         const auto& pop = pops[static_cast<std::size_t>(i)];
         for (int p = 0; p < n; ++p) {
           const auto up = static_cast<std::size_t>(p);
-          if (g > 0 && !job.ga.reevaluate_elites && pop.origin[up] == Origin::kElite) {
-            results[static_cast<std::size_t>(i)][up] =
-                previous[static_cast<std::size_t>(i)][static_cast<std::size_t>(pop.parents[up][0])];
-          } else {
-            if (evaluated_anywhere.size() % ranks == static_cast<std::size_t>(rank)) {
-              todo.emplace_back(i, p);
-              batch.push_back(pop.genome(p));
+          const auto ii = static_cast<std::size_t>(i);
+          if (g > 0 && !job.ga.reevaluate_elites && !redrawn && pop.origin[up] == Origin::kElite) {
+            const auto parent = static_cast<std::size_t>(pop.parents[up][0]);
+            results[ii][up] = previous[ii][parent];
+            if (scenario_count > 1) per_scenario[ii][up] = previous_per_scenario[ii][parent];
+            continue;
+          }
+          evaluated_anywhere.emplace_back(i, p);
+          bool mine = false;
+          for (std::size_t k = 0; k < scenario_count; ++k) {
+            if (units.size() % ranks == static_cast<std::size_t>(rank)) {
+              if (!mine) genomes.push_back(pop.genome(p));
+              mine = true;
+              batch.push_back({&genomes.back(), &scenarios[k]});
             }
-            evaluated_anywhere.emplace_back(i, p);
+            units.push_back({i, p, static_cast<int>(k)});
           }
         }
       }
@@ -432,9 +458,9 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       const std::vector<EvalResult> evaluated = evaluate_batch(job.eval, batch, threads);
       const double evaluation_seconds = seconds_between(evaluation_start, Clock::now());
       t.evaluation += evaluation_seconds;
-      for (std::size_t k = 0; k < todo.size(); ++k) {
-        const auto [i, p] = todo[k];
-        results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)] = evaluated[k];
+      std::vector<EvalResult> unit_results(units.size());
+      for (std::size_t j = 0; j < evaluated.size(); ++j) {
+        unit_results[static_cast<std::size_t>(rank) + j * ranks] = evaluated[j];
       }
       if (transport.size() > 1) {
         // The barrier separates waiting for the slowest rank (episodes of uneven cost) from the
@@ -442,9 +468,17 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
         const auto wait_start = Clock::now();
         transport.barrier();
         const auto gather_start = lap(t.waiting, wait_start);
-        t.gathered_bytes += share_results(transport, evaluated_anywhere, evaluated, results);
+        t.gathered_bytes += share_results(transport, evaluated, unit_results);
         t.collectives += 3;  // the barrier, the counts, the results
         lap(t.gather, gather_start);
+      }
+      // An individual's units are consecutive, in scenario order.
+      for (std::size_t u = 0; u < units.size(); u += scenario_count) {
+        const auto ii = static_cast<std::size_t>(units[u].island);
+        const auto up = static_cast<std::size_t>(units[u].individual);
+        const std::span<const EvalResult> mine(unit_results.data() + u, scenario_count);
+        results[ii][up] = aggregate_results(job.eval.scenarios, mine);
+        if (scenario_count > 1) per_scenario[ii][up].assign(mine.begin(), mine.end());
       }
       for (int i = 0; i < islands; ++i) {
         for (int p = 0; p < n; ++p) {
@@ -453,9 +487,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
         }
       }
 
-      for (const auto& [i, p] : evaluated_anywhere) {
-        t.steps += results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)].steps;
-      }
+      for (const EvalResult& r : unit_results) t.steps += r.steps;
 
       GenerationRecord record;
       record.generation = g;
@@ -464,6 +496,16 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       if (is_migration_generation(job.islands, g)) {
         const auto migration_start = Clock::now();
         record.migrations = migrate(pops, &results, job.islands, job.ga.elitism, seed, g);
+        if (scenario_count > 1) {
+          // Emigrants are chosen from the islands as they were before anyone arrived.
+          const auto before = per_scenario;
+          for (const MigrationRecord& m : record.migrations) {
+            per_scenario[static_cast<std::size_t>(m.target_island)]
+                        [static_cast<std::size_t>(m.target_index)] =
+                            before[static_cast<std::size_t>(m.source_island)]
+                                  [static_cast<std::size_t>(m.source_index)];
+          }
+        }
         lap(t.migration, migration_start);
       }
       record.genomes.resize(static_cast<Eigen::Index>(islands) * n, genes.size());
@@ -479,6 +521,11 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
           const auto up = static_cast<std::size_t>(p);
           const EvalResult& r = results[static_cast<std::size_t>(i)][up];
           record.results.push_back(r);
+          if (scenario_count > 1) {
+            const auto& cells = per_scenario[static_cast<std::size_t>(i)][up];
+            record.scenario_results.insert(record.scenario_results.end(), cells.begin(),
+                                           cells.end());
+          }
           record.origin.push_back(static_cast<std::int8_t>(pop.origin[up]));
           record.parents.push_back(pop.parents[up]);
           island_sum += r.fitness;
@@ -492,7 +539,15 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       }
       const double mean = total / (static_cast<double>(islands) * n);
       record.best_fitness = best;
-      record.evaluations = static_cast<std::int64_t>(evaluated_anywhere.size());
+      if (scenario_count > 1) {
+        for (const Scenario& scenario : scenarios) {
+          record.scenario_seed.push_back(scenario.seed);
+          record.scenario_friction.push_back(scenario.friction_scale);
+          record.scenario_mass.push_back(scenario.mass_scale);
+        }
+      }
+      // Each scenario of each individual is one episode: K scenarios cost K evaluations.
+      record.evaluations = static_cast<std::int64_t>(units.size());
       record.evaluation_seconds = evaluation_seconds;
       record.wall_seconds = seconds_between(generation_start, Clock::now());
       if (writer) {
@@ -513,7 +568,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
             "gen %d [%d/%d]  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
             "%.1f evals/s  elapsed %s  remaining <= %s  rss %.0f MB%s\n",
             g, g + 1, job.run.generations, best, best_so_far, mean, invalid,
-            static_cast<double>(todo.size()) / std::max(evaluation_seconds, 1e-9),
+            static_cast<double>(batch.size()) / std::max(evaluation_seconds, 1e-9),
             clock_text(elapsed).c_str(), clock_text(remaining).c_str(), resident_mb(),
             record.migrations.empty() ? "" : cat("  migrated ", record.migrations.size()).c_str());
       }
@@ -530,6 +585,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       }
       const auto breeding_start = Clock::now();
       previous = results;
+      previous_per_scenario = per_scenario;
       for (int i = 0; i < islands; ++i) {
         auto& pop = pops[static_cast<std::size_t>(i)];
         pop = next_generation(pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),

@@ -28,7 +28,8 @@ struct RealMetric {
   std::string name;
   const char* unit;
   double EvalResult::*member;
-  int leg;  // >= 0: leg_activity[leg], and `member` is unused
+  int leg = -1;  // >= 0: (r.*legs)[leg], and `member` is unused
+  std::array<double, kLegs> EvalResult::*legs = nullptr;
 };
 
 const std::vector<RealMetric>& real_metrics() {
@@ -38,8 +39,16 @@ const std::vector<RealMetric>& real_metrics() {
                                  {"speed", "m/s", &EvalResult::speed, -1},
                                  {"sim_time", "s", &EvalResult::sim_time, -1}};
     for (int leg = 0; leg < kLegs; ++leg) {
-      m.push_back(
-          {cat("leg_activity_", kLegNames[static_cast<std::size_t>(leg)]), "rad/s", nullptr, leg});
+      m.push_back({cat("leg_activity_", kLegNames[static_cast<std::size_t>(leg)]), "rad/s", nullptr,
+                   leg, &EvalResult::leg_activity});
+    }
+    for (int leg = 0; leg < kLegs; ++leg) {
+      m.push_back({cat("duty_factor_", kLegNames[static_cast<std::size_t>(leg)]), "1", nullptr, leg,
+                   &EvalResult::duty_factor});
+    }
+    for (int leg = 0; leg < kLegs; ++leg) {
+      m.push_back({cat("stride_", kLegNames[static_cast<std::size_t>(leg)]), "deg", nullptr, leg,
+                   &EvalResult::stride});
     }
     m.push_back({"mean_height", "m", &EvalResult::mean_height, -1});
     m.push_back({"min_height", "m", &EvalResult::min_height, -1});
@@ -54,11 +63,11 @@ const std::vector<RealMetric>& real_metrics() {
 }
 
 double value_of(const RealMetric& m, const EvalResult& r) {
-  return m.leg >= 0 ? r.leg_activity[static_cast<std::size_t>(m.leg)] : r.*m.member;
+  return m.leg >= 0 ? (r.*m.legs)[static_cast<std::size_t>(m.leg)] : r.*m.member;
 }
 
 double& value_of(const RealMetric& m, EvalResult& r) {
-  return m.leg >= 0 ? r.leg_activity[static_cast<std::size_t>(m.leg)] : r.*m.member;
+  return m.leg >= 0 ? (r.*m.legs)[static_cast<std::size_t>(m.leg)] : r.*m.member;
 }
 
 constexpr int kTerminations = static_cast<int>(Termination::kBlowUp) + 1;
@@ -97,13 +106,14 @@ class LogReader {
                            "\", expected \"", kSchema, "\")"));
     }
     const std::int64_t version = file_.int_attribute("schema_version");
-    if (version != kRunLogSchemaVersion) {
-      throw InputError(cat(path, ": unsupported schema_version ", version,
-                           " (this evowalk reads version ", kRunLogSchemaVersion, ")"));
+    if (version < kOldestRunLogSchemaVersion || version > kRunLogSchemaVersion) {
+      throw InputError(cat(path, ": unsupported schema_version ", version, " (this evowalk reads ",
+                           kOldestRunLogSchemaVersion, " to ", kRunLogSchemaVersion, ")"));
     }
     islands = count_attribute("islands");
     population = count_attribute("population");
     genes = count_attribute("genes");
+    scenarios = file_.has_attribute("scenarios") ? count_attribute("scenarios") : 1;
     generations_ = file_.open("generations_completed").read_scalar<std::int64_t>();
     if (generations_ < 0) {
       throw InputError(cat(path, ": generations_completed is negative (", generations_, ")"));
@@ -167,6 +177,7 @@ class LogReader {
   int islands = 0;
   int population = 0;
   int genes = 0;
+  int scenarios = 1;
 
  private:
   static h5::File open_checked(const std::string& path) {
@@ -211,6 +222,43 @@ hsize_t migrants_before(LogReader& log, std::int64_t g) {
   return migrants;
 }
 
+// The scenario/ datasets of generation g (a log with several scenarios).
+void read_scenarios(LogReader& log, hsize_t g, GenerationRecord& r) {
+  const hsize_t islands = unsigned_of(log.islands), population = unsigned_of(log.population);
+  const hsize_t k = unsigned_of(log.scenarios), cells = islands * population * k;
+  r.scenario_results.resize(cells);
+  std::vector<double> reals(cells);
+  for (const RealMetric& m : real_metrics()) {
+    log.open(cat("scenario/", m.name), {islands, population, k})
+        .read({g, 0, 0, 0}, {1, islands, population, k}, reals.data());
+    for (hsize_t j = 0; j < cells; ++j) value_of(m, r.scenario_results[j]) = reals[j];
+  }
+  std::vector<std::int64_t> steps(cells);
+  log.open("scenario/steps", {islands, population, k})
+      .read({g, 0, 0, 0}, {1, islands, population, k}, steps.data());
+  std::vector<std::int8_t> termination(cells), valid(cells);
+  log.open("scenario/termination", {islands, population, k})
+      .read({g, 0, 0, 0}, {1, islands, population, k}, termination.data());
+  log.open("scenario/valid", {islands, population, k})
+      .read({g, 0, 0, 0}, {1, islands, population, k}, valid.data());
+  for (hsize_t j = 0; j < cells; ++j) {
+    if (termination[j] < 0 || termination[j] >= kTerminations) {
+      throw InputError(cat(log.path(), ": scenario/termination: value ",
+                           static_cast<int>(termination[j]), " (generation ", g, ", cell ", j,
+                           ") is not a termination reason"));
+    }
+    r.scenario_results[j].steps = steps[j];
+    r.scenario_results[j].termination = Termination(termination[j]);
+    r.scenario_results[j].valid = valid[j] != 0;
+  }
+  r.scenario_seed.resize(k);
+  r.scenario_friction.resize(k);
+  r.scenario_mass.resize(k);
+  log.open("scenario/seed", {k}).read({g, 0}, {1, k}, r.scenario_seed.data());
+  log.open("scenario/friction_scale", {k}).read({g, 0}, {1, k}, r.scenario_friction.data());
+  log.open("scenario/mass_scale", {k}).read({g, 0}, {1, k}, r.scenario_mass.data());
+}
+
 // Generation `generation`; its migration rows start at `first_migration` if the caller knows
 // (reading generations in order), else they are counted.
 GenerationRecord read_generation(LogReader& log, std::int64_t generation,
@@ -250,6 +298,7 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation,
     r.results[j].termination = Termination(termination[j]);
     r.results[j].valid = valid[j] != 0;
   }
+  if (log.scenarios > 1) read_scenarios(log, g, r);
   r.origin.resize(rows);
   log.open("population/origin", {islands, population})
       .read({g, 0, 0}, {1, islands, population}, r.origin.data());
@@ -340,6 +389,10 @@ struct RunLog::Impl {
   h5::Dataset best_fitness, island_best, island_mean, evaluations, wall_seconds, evaluation_seconds;
   std::array<h5::Dataset, kMigrationColumns.size()> migration;
   h5::Dataset status, generations_completed;
+  hsize_t scenarios = 1;
+  std::vector<h5::Dataset> scenario_metrics;  // in real_metrics() order; none for one scenario
+  h5::Dataset scenario_steps, scenario_termination, scenario_valid;
+  h5::Dataset scenario_seed, scenario_friction, scenario_mass;
   // Buffers for one generation, reused.
   std::vector<double> reals;
   std::vector<std::int64_t> ints;
@@ -362,6 +415,21 @@ void RunLog::Impl::bind(bool create) {
   if (create) {
     termination.attribute("names", termination_names());
     origin.attribute("names", origin_names());
+  }
+  scenario_metrics.clear();
+  if (scenarios > 1) {
+    const hsize_t k = scenarios;
+    for (const RealMetric& m : real_metrics()) {
+      scenario_metrics.push_back(dataset<double>(create, cat("scenario/", m.name), {i, p, k}));
+      if (create) scenario_metrics.back().attribute("unit", std::string(m.unit));
+    }
+    scenario_steps = dataset<std::int64_t>(create, "scenario/steps", {i, p, k});
+    scenario_termination = dataset<std::int8_t>(create, "scenario/termination", {i, p, k});
+    scenario_valid = dataset<std::int8_t>(create, "scenario/valid", {i, p, k});
+    if (create) scenario_termination.attribute("names", termination_names());
+    scenario_seed = dataset<std::uint64_t>(create, "scenario/seed", {k});
+    scenario_friction = dataset<double>(create, "scenario/friction_scale", {k});
+    scenario_mass = dataset<double>(create, "scenario/mass_scale", {k});
   }
   best_fitness = dataset<double>(create, "generation/best_fitness", {});
   island_best = dataset<double>(create, "generation/island_best", {i});
@@ -420,6 +488,7 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   log->islands = static_cast<hsize_t>(header.islands);
   log->population = static_cast<hsize_t>(header.population);
   log->genes = static_cast<hsize_t>(header.genes.size());
+  log->scenarios = static_cast<hsize_t>(header.scenarios);
   h5::File& file = log->file;
   file.attribute("schema", std::string(kSchema));
   file.attribute("schema_version", kRunLogSchemaVersion);
@@ -429,6 +498,8 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   file.attribute("islands", std::int64_t{header.islands});
   file.attribute("population", std::int64_t{header.population});
   file.attribute("genes", static_cast<std::int64_t>(header.genes.size()));
+  // Only where there is a scenario axis, so that a one-scenario log is laid out as before it.
+  if (header.scenarios > 1) file.attribute("scenarios", std::int64_t{header.scenarios});
   file.write_string("job", header.job_text);
   file.write_string("provenance", header.provenance_json);
 
@@ -468,6 +539,10 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
                            " individuals x ", old.genes, " genes, the run has ", header.islands,
                            " x ", header.population, " x ", header.genes.size()));
     }
+    if (old.scenarios != header.scenarios) {
+      throw InputError(cat(path, ": the log holds ", old.scenarios,
+                           " scenarios per evaluation, the run has ", header.scenarios));
+    }
     const std::int64_t n = generations.value_or(old.generations());
     if (n < 0 || n > old.generations()) {
       throw InputError(cat(path, ": cannot resume after ", n, " generations: the log has ",
@@ -503,6 +578,7 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
   log->islands = static_cast<hsize_t>(header.islands);
   log->population = static_cast<hsize_t>(header.population);
   log->genes = static_cast<hsize_t>(header.genes.size());
+  log->scenarios = static_cast<hsize_t>(header.scenarios);
   log->bind(false);
   log->status = log->file.open("status");
   log->generations_completed = log->file.open("generations_completed");
@@ -552,6 +628,33 @@ void RunLog::write(const GenerationRecord& r) {
     for (hsize_t j = 0; j < rows; ++j) log.reals[j] = value_of(real_metrics()[k], r.results[j]);
     put(log.metrics[k], log.reals.data());
   }
+  if (log.scenarios > 1) {
+    const hsize_t cells = rows * log.scenarios;
+    EVOWALK_CHECK(r.scenario_results.size() == cells && r.scenario_seed.size() == log.scenarios &&
+                  r.scenario_friction.size() == log.scenarios &&
+                  r.scenario_mass.size() == log.scenarios);
+    log.reals.resize(cells);
+    for (std::size_t k = 0; k < log.scenario_metrics.size(); ++k) {
+      for (hsize_t j = 0; j < cells; ++j) {
+        log.reals[j] = value_of(real_metrics()[k], r.scenario_results[j]);
+      }
+      put(log.scenario_metrics[k], log.reals.data());
+    }
+    log.ints.resize(cells);
+    for (hsize_t j = 0; j < cells; ++j) log.ints[j] = r.scenario_results[j].steps;
+    put(log.scenario_steps, log.ints.data());
+    log.bytes.resize(cells);
+    for (hsize_t j = 0; j < cells; ++j) {
+      log.bytes[j] = static_cast<std::int8_t>(r.scenario_results[j].termination);
+    }
+    put(log.scenario_termination, log.bytes.data());
+    for (hsize_t j = 0; j < cells; ++j) log.bytes[j] = r.scenario_results[j].valid ? 1 : 0;
+    put(log.scenario_valid, log.bytes.data());
+    put(log.scenario_seed, r.scenario_seed.data());
+    put(log.scenario_friction, r.scenario_friction.data());
+    put(log.scenario_mass, r.scenario_mass.data());
+  }
+
   log.ints.resize(2 * rows);
   for (hsize_t j = 0; j < rows; ++j) log.ints[j] = r.results[j].steps;
   put(log.steps, log.ints.data());
@@ -629,13 +732,30 @@ bool RunLog::broken() const { return impl_->broken; }
 void RunLog::close() {
   Impl& log = *impl_;
   // Every dataset first: HDF5 defers closing a file while objects of it are open.
-  for (h5::Dataset* d :
-       {&log.genome, &log.steps, &log.termination, &log.valid, &log.origin, &log.parents,
-        &log.best_fitness, &log.island_best, &log.island_mean, &log.evaluations, &log.wall_seconds,
-        &log.evaluation_seconds, &log.status, &log.generations_completed}) {
+  for (h5::Dataset* d : {&log.genome,
+                         &log.steps,
+                         &log.termination,
+                         &log.valid,
+                         &log.origin,
+                         &log.parents,
+                         &log.best_fitness,
+                         &log.island_best,
+                         &log.island_mean,
+                         &log.evaluations,
+                         &log.wall_seconds,
+                         &log.evaluation_seconds,
+                         &log.status,
+                         &log.generations_completed,
+                         &log.scenario_steps,
+                         &log.scenario_termination,
+                         &log.scenario_valid,
+                         &log.scenario_seed,
+                         &log.scenario_friction,
+                         &log.scenario_mass}) {
     *d = h5::Dataset();
   }
   log.metrics.clear();
+  log.scenario_metrics.clear();
   for (auto& column : log.migration) column = h5::Dataset();
   try {
     log.file.close();
@@ -671,6 +791,7 @@ RunInfo read_run_info(const std::string& path) {
   info.islands = log.islands;
   info.population = log.population;
   info.genes = log.genes;
+  info.scenarios = log.scenarios;
   info.seed = file.uint_attribute("seed");
   info.gene_names = file.open("genome/name").read_strings();
   const auto g = unsigned_of(info.generations);

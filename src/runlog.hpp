@@ -15,8 +15,10 @@
 // can follow a live run; read back by `evaluate --from`, `info`, resume and the analysis.
 namespace evowalk {
 
-// The log's format version, root attribute `schema_version`; readers refuse any other.
-inline constexpr std::int64_t kRunLogSchemaVersion = 1;
+// The log's format version, root attribute `schema_version`. Version 2 added the scenario/
+// group (present only with more than one scenario); readers take versions 1 and 2.
+inline constexpr std::int64_t kRunLogSchemaVersion = 2;
+inline constexpr std::int64_t kOldestRunLogSchemaVersion = 1;
 
 enum class RunStatus { kRunning, kComplete, kStopped, kFailed };
 
@@ -30,6 +32,7 @@ struct RunHeader {
   std::uint64_t seed = 0;
   int islands = 1;
   int population = 1;  // per island
+  int scenarios = 1;   // per evaluation; above 1, each scenario's results are logged too
   GeneSpec genes;      // names, units, lower, upper
 };
 
@@ -45,8 +48,13 @@ struct MigrationRecord {
 struct GenerationRecord {
   using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   std::int64_t generation = 0;
-  Matrix genomes;                                    // (islands * population) x genes
-  std::vector<EvalResult> results;                   // fitness and every metric, one per row
+  Matrix genomes;                   // (islands * population) x genes
+  std::vector<EvalResult> results;  // fitness and every metric, one per row
+  // With several scenarios: every scenario's result, row-major (row * scenarios + k), and what
+  // each scenario of the generation was. Empty with one scenario.
+  std::vector<EvalResult> scenario_results;
+  std::vector<std::uint64_t> scenario_seed;
+  std::vector<double> scenario_friction, scenario_mass;
   std::vector<std::int8_t> origin;                   // Origin (ga.hpp) values, one per row
   std::vector<std::array<std::int64_t, 2>> parents;  // rows of the previous generation, or -1
   std::vector<double> island_best, island_mean;      // per island
@@ -121,6 +129,7 @@ struct RunInfo {
   int islands;
   int population;
   int genes;
+  int scenarios;
   std::uint64_t seed;
   std::vector<std::string> gene_names;
   // Over the complete generations: the best fitness logged (NaN if there is none), the

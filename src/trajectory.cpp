@@ -9,6 +9,10 @@
 namespace evowalk {
 
 void TrajectoryRecorder::on_step(const StepView& view) {
+  if (view.push != std::array<double, 3>{}) {
+    push_step_.push_back(view.step - 1);  // the push came before this step: at (step - 1) dt
+    push_impulse_.insert(push_impulse_.end(), view.push.begin(), view.push.end());
+  }
   if (view.step % every_ != 0) return;
   step_.push_back(view.step);
   time_.push_back(view.time);
@@ -26,10 +30,10 @@ void TrajectoryRecorder::on_step(const StepView& view) {
 
 void TrajectoryRecorder::write(const std::string& path, const EvalSettings& settings,
                                const std::string& job_text, const Genome& genome,
-                               const EvalResult& result) const {
+                               const Scenario& scenario, const EvalResult& result) const {
   // Written beside the target and renamed into place, so a failed write never leaves a torn file.
   const std::string part = path + ".part";
-  write_file(part, settings, job_text, genome, result);
+  write_file(part, settings, job_text, genome, scenario, result);
   if (std::rename(part.c_str(), path.c_str()) != 0) {
     std::remove(part.c_str());
     throw std::runtime_error(cat(path, ": cannot move the trajectory into place"));
@@ -38,11 +42,12 @@ void TrajectoryRecorder::write(const std::string& path, const EvalSettings& sett
 
 void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings& settings,
                                     const std::string& job_text, const Genome& genome,
-                                    const EvalResult& result) const {
+                                    const Scenario& scenario, const EvalResult& result) const {
   h5::File file = h5::File::create(path);
   const auto frames = static_cast<hsize_t>(time_.size());
   file.attribute("schema", std::string("evowalk-trajectory"));
-  file.attribute("schema_version", std::int64_t{1});
+  // Version 2 added the scenario, its ground (terrain/) and its pushes (pushes/).
+  file.attribute("schema_version", std::int64_t{2});
   file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
   file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
   file.attribute("controller", std::string(controller_kind_name(settings.controller.kind)));
@@ -50,6 +55,10 @@ void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings&
   file.attribute("every", every_);
   file.attribute("result", to_json(result));
   file.write_string("job", job_text);
+  file.attribute("scenario", std::int64_t{scenario.index});
+  file.attribute("scenario_seed", scenario.seed);
+  file.attribute("friction_scale", scenario.friction_scale);
+  file.attribute("mass_scale", scenario.mass_scale);
 
   std::vector<std::string> gene_names;
   for (const auto& g : settings.genes.genes) gene_names.push_back(g.name);
@@ -84,6 +93,24 @@ void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings&
   file.write("joint_angle", joint_angle_, {frames, kJoints});
   file.write("joint_torque", joint_torque_, {frames, kJoints});
   file.write("active_leg", active_leg_, {frames});
+
+  // The ground: a height grid (none: the plane y = 0) and boxes, in world coordinates.
+  const Terrain flat;
+  const Terrain& terrain = scenario.terrain ? *scenario.terrain : flat;
+  file.attribute("terrain", std::string(terrain_kind_name(settings.terrain.kind)));
+  const auto nz = static_cast<hsize_t>(terrain.nz), nx = static_cast<hsize_t>(terrain.nx);
+  file.write("terrain/heights", terrain.heights, {nz, nx});
+  file.write("terrain/origin", std::vector<double>{terrain.x0, terrain.z0}, {2});
+  file.write("terrain/cell", std::vector<double>{terrain.cell}, {1});
+  std::vector<double> centres, halves;
+  for (const TerrainBox& box : terrain.boxes) {
+    centres.insert(centres.end(), box.centre.begin(), box.centre.end());
+    halves.insert(halves.end(), box.half.begin(), box.half.end());
+  }
+  file.write("terrain/box_centre", centres, {terrain.boxes.size(), 3});
+  file.write("terrain/box_half", halves, {terrain.boxes.size(), 3});
+  file.write("pushes/step", push_step_, {push_step_.size()});
+  file.write("pushes/impulse", push_impulse_, {push_step_.size(), 3});
   file.flush();
 }
 

@@ -23,13 +23,14 @@ class TrajectoryRecorder final : public StepObserver {
   const std::vector<double>& joint_torque() const { return joint_torque_; }
   const std::vector<std::int64_t>& active_leg() const { return active_leg_; }
 
-  // Writes the trajectory with everything needed to replay it to an HDF5 file.
+  // Writes the trajectory with everything needed to replay and draw it (the scenario's ground
+  // and pushes included) to an HDF5 file.
   void write(const std::string& path, const EvalSettings& settings, const std::string& job_text,
-             const Genome& genome, const EvalResult& result) const;
+             const Genome& genome, const Scenario& scenario, const EvalResult& result) const;
 
  private:
   void write_file(const std::string& path, const EvalSettings& settings,
-                  const std::string& job_text, const Genome& genome,
+                  const std::string& job_text, const Genome& genome, const Scenario& scenario,
                   const EvalResult& result) const;
   std::int64_t every_;
   std::vector<std::int64_t> step_;
@@ -39,6 +40,8 @@ class TrajectoryRecorder final : public StepObserver {
   std::vector<double> joint_angle_;
   std::vector<double> joint_torque_;
   std::vector<std::int64_t> active_leg_;
+  std::vector<std::int64_t> push_step_;  // every push (at time step x dt), recorded or not
+  std::vector<double> push_impulse_;     // [push, 3] N s
 };
 
 }  // namespace evowalk

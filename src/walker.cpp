@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
+
 #include "check.hpp"
 
 namespace evowalk {
@@ -152,7 +154,8 @@ std::vector<Primitive> walker_primitives(const WalkerSpec& s) {
   return prims;
 }
 
-WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMode mode)
+WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMode mode,
+                         const Terrain* terrain)
     : spec_(spec) {
   // Small pools: a walker has a handful of contact pairs, and the default pools of 4096 entries
   // would dominate the cost of building a world for every evaluation.
@@ -168,12 +171,7 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
   world_->setGravity(btVector3(0, -9.81, 0));
   world_->getSolverInfo().m_numIterations = solver_iterations;
 
-  auto* ground_shape = new btStaticPlaneShape(btVector3(0, 1, 0), 0);
-  shapes_.emplace_back(ground_shape);
-  ground_ = std::make_unique<btRigidBody>(
-      btRigidBody::btRigidBodyConstructionInfo(0, nullptr, ground_shape, btVector3(0, 0, 0)));
-  ground_->setFriction(spec.ground_friction);
-  world_->addRigidBody(ground_.get(), kGroundGroup, kBodyGroup | kLegGroup);
+  add_ground(terrain);
 
   const btVector3 body_half(spec.body_size[0] / 2, spec.body_size[1] / 2, spec.body_size[2] / 2);
   const double c = body_com_offset(spec);
@@ -267,10 +265,59 @@ WalkerWorld::~WalkerWorld() {
   }
   for (auto& hinge : hinges_) world_->removeConstraint(hinge.get());
   for (auto& body : bodies_) world_->removeRigidBody(body.get());
-  world_->removeRigidBody(ground_.get());
+  for (auto& ground : ground_) world_->removeRigidBody(ground.get());
+}
+
+void WalkerWorld::add_ground(const Terrain* terrain) {
+  auto add = [&](btCollisionShape* shape, const btVector3& position) {
+    shapes_.emplace_back(shape);
+    btRigidBody::btRigidBodyConstructionInfo ci(0, nullptr, shape, btVector3(0, 0, 0));
+    ci.m_startWorldTransform = btTransform(btQuaternion::getIdentity(), position);
+    ci.m_friction = spec_.ground_friction;
+    ground_.push_back(std::make_unique<btRigidBody>(ci));
+    world_->addRigidBody(ground_.back().get(), kGroundGroup, kBodyGroup | kLegGroup);
+  };
+  if (terrain == nullptr || !terrain->has_grid()) {
+    add(new btStaticPlaneShape(btVector3(0, 1, 0), 0), btVector3(0, 0, 0));
+  } else {
+    const Terrain& t = *terrain;
+    // Bullet centres the grid on its bounding box: the shape's origin sits at the middle of the
+    // grid and halfway between its lowest and highest point. A flat grid gets some thickness.
+    const double lo = t.min_height - 0.01;
+    const double hi = t.max_height + 0.01;
+    auto* grid = new btHeightfieldTerrainShape(t.nx, t.nz, t.heights.data(), lo, hi, 1, false);
+    grid->setLocalScaling(btVector3(t.cell, 1, t.cell));
+    add(grid,
+        btVector3(t.x0 + (t.nx - 1) * t.cell / 2, (lo + hi) / 2, t.z0 + (t.nz - 1) * t.cell / 2));
+  }
+  if (terrain == nullptr) return;
+  for (const TerrainBox& box : terrain->boxes) {
+    add(new btBoxShape(btVector3(box.half[0], box.half[1], box.half[2])),
+        btVector3(box.centre[0], box.centre[1], box.centre[2]));
+  }
 }
 
 void WalkerWorld::step(double dt) { world_->stepSimulation(dt, 0); }
+
+std::array<bool, kLegs> WalkerWorld::feet_on_ground() const {
+  std::array<bool, kLegs> on{};
+  for (int m = 0; m < dispatcher_->getNumManifolds(); ++m) {
+    const btPersistentManifold* manifold = dispatcher_->getManifoldByIndexInternal(m);
+    bool touching = false;
+    for (int c = 0; c < manifold->getNumContacts() && !touching; ++c) {
+      touching = manifold->getContactPoint(c).getDistance() <= 1e-3;
+    }
+    if (!touching) continue;
+    // Legs touch nothing but the ground, so a lower segment in a touching pair is on it.
+    for (int leg = 0; leg < kLegs; ++leg) {
+      const btCollisionObject* foot = bodies_[static_cast<std::size_t>(2 + 2 * leg)].get();
+      if (manifold->getBody0() == foot || manifold->getBody1() == foot) {
+        on[static_cast<std::size_t>(leg)] = true;
+      }
+    }
+  }
+  return on;
+}
 
 double WalkerWorld::joint_angle(int joint) const {
   return -hinges_[static_cast<std::size_t>(joint)]->getHingeAngle();

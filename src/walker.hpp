@@ -6,6 +6,8 @@
 #include <memory>
 #include <vector>
 
+#include "terrain.hpp"
+
 namespace evowalk {
 
 inline constexpr int kLegs = 4;
@@ -77,12 +79,14 @@ class DriveConstraint;
 // baseline of `evowalk bench`) by Bullet's own hinge motors.
 enum class DriveMode { kSpringDamper, kBulletMotor };
 
-// A fresh, self-contained Bullet world holding one walker on a ground plane. It owns every Bullet
-// object it uses; nothing is shared with other worlds, so each thread may own one.
+// A fresh, self-contained Bullet world holding one walker on the ground: the plane y = 0, or
+// `terrain` (which must outlive the world; its heights are read, never written, so many worlds
+// on many threads may share one). It owns every Bullet object it uses; nothing mutable is shared
+// with other worlds, so each thread may own one.
 class WalkerWorld {
  public:
   WalkerWorld(const WalkerSpec& spec, int solver_iterations,
-              DriveMode mode = DriveMode::kSpringDamper);
+              DriveMode mode = DriveMode::kSpringDamper, const Terrain* terrain = nullptr);
   ~WalkerWorld();
   WalkerWorld(const WalkerWorld&) = delete;
   WalkerWorld& operator=(const WalkerWorld&) = delete;
@@ -107,10 +111,16 @@ class WalkerWorld {
   void set_bullet_motor_target(int joint, double angle, double dt);
 
   const btRigidBody& body(int b) const { return *bodies_[static_cast<std::size_t>(b)]; }
+  // Whether each leg's lower segment touches the ground (or a terrain box) after the last step.
+  std::array<bool, kLegs> feet_on_ground() const;
+
+  // The walker's body, to push it.
+  btRigidBody& body_to_push() { return *bodies_[0]; }
   const WalkerSpec& spec() const { return spec_; }
 
  private:
   double effective_inertia(int joint) const;
+  void add_ground(const Terrain* terrain);
 
   WalkerSpec spec_;
   std::unique_ptr<btDefaultCollisionConfiguration> collision_config_;
@@ -119,7 +129,7 @@ class WalkerWorld {
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver_;
   std::unique_ptr<btDiscreteDynamicsWorld> world_;
   std::vector<std::unique_ptr<btCollisionShape>> shapes_;
-  std::unique_ptr<btRigidBody> ground_;
+  std::vector<std::unique_ptr<btRigidBody>> ground_;  // the plane or height grid, then boxes
   std::array<std::unique_ptr<btRigidBody>, kBodies> bodies_;
   std::array<std::unique_ptr<btHingeConstraint>, kJoints> hinges_;
   std::array<std::unique_ptr<DriveConstraint>, kJoints> drives_;

@@ -624,3 +624,124 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
 }
 
 }  // namespace
+
+// Three scenarios on rough ground with pushes and randomized friction, two islands.
+const std::string kScenarioJob = R"([run]
+name = "sc"
+seed = 5
+generations = 4
+fitness_threshold = 1e9
+
+[ga]
+population = 6
+elitism = 1
+
+[islands]
+count = 2
+interval = 2
+migrants = 1
+
+[sim]
+max_time = 2.0
+
+[fitness]
+kind = "distance"
+
+[terrain]
+kind = "rough"
+amplitude = 0.08
+length = 10.0
+width = 4.0
+start = 0.5
+
+[perturbation]
+push_impulse = 3.0
+push_interval = 0.5
+friction = [0.6, 1.4]
+
+[scenarios]
+count = 3
+)";
+
+// Every scenario of every individual is logged; the individual's fitness is their mean; the log
+// is the same bits on 1 or 3 ranks, with 1 or 2 threads, resumed or not.
+TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResumes) {
+  ScratchDir dir;
+  const std::string job = dir.file("sc.toml", kScenarioJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const auto a = read_all(dir.path("a/sc/run.h5"));
+  ASSERT_TRUE(a.count("scenario/fitness"));
+  EXPECT_EQ(a.at("scenario/fitness").dims, (std::vector<hsize_t>{4, 2, 6, 3}));
+  EXPECT_EQ(a.at("scenario/friction_scale").dims, (std::vector<hsize_t>{4, 3}));
+  const auto fitness = values<double>(a.at("population/fitness"));
+  const auto per_scenario = values<double>(a.at("scenario/fitness"));
+  for (std::size_t row = 0; row < fitness.size(); ++row) {
+    const double mean =
+        (per_scenario[3 * row] + per_scenario[3 * row + 1] + per_scenario[3 * row + 2]) / 3;
+    EXPECT_EQ(fitness[row], mean) << row;
+  }
+  // Three episodes per individual evaluated: elites keep theirs in a fixed set.
+  const auto evaluations = values<std::int64_t>(a.at("generation/evaluations"));
+  EXPECT_EQ(evaluations[0], 2 * 6 * 3);
+  EXPECT_EQ(evaluations[1], 2 * 5 * 3);
+
+  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
+                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
+  ASSERT_EQ(mpi.code, 0) << mpi.output;
+  expect_same_run(a, read_all(dir.path("b/sc/run.h5")));
+
+  run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
+              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM 1.5");
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
+            0);
+  expect_same_run(a, read_all(dir.path("c/sc/run.h5")));
+}
+
+// evaluate --from replays every scenario of a logged individual, or one, bit for bit.
+TEST(Scenarios, EvaluateFromReplaysEachScenarioBitForBit) {
+  ScratchDir dir;
+  const std::string job = dir.file("sc.toml", kScenarioJob);
+  ASSERT_EQ(
+      run_evowalk("run " + job + " --quiet --set run.generations=2 --out " + dir.path("a")).code,
+      0);
+  const std::string log = dir.path("a/sc/run.h5");
+  const Outcome all = run_evowalk("evaluate --from " + log + " --best");
+  ASSERT_EQ(all.code, 0) << all.output;
+  for (const char* line : {"scenario 0 ", "scenario 1 ", "scenario 2 "}) {
+    EXPECT_TRUE(contains(all.output, line)) << all.output;
+  }
+  EXPECT_FALSE(contains(all.output, "NOT reproduced")) << all.output;
+  EXPECT_TRUE(contains(all.output, "reproduced bit for bit")) << all.output;
+  const Outcome one = run_evowalk("evaluate --from " + log +
+                                  " --generation 1 --index 4 "
+                                  "--scenario 2 --trajectory " +
+                                  dir.path("t.h5"));
+  ASSERT_EQ(one.code, 0) << one.output;
+  EXPECT_TRUE(contains(one.output, "reproduced bit for bit")) << one.output;
+  const auto trajectory = read_all(dir.path("t.h5"));
+  ASSERT_TRUE(trajectory.count("terrain/heights"));
+  EXPECT_EQ(trajectory.at("terrain/heights").dims.size(), 2u);
+  EXPECT_EQ(trajectory.at("pushes/step").dims, std::vector<hsize_t>{3});  // at 0.5, 1, 1.5 s
+  const Outcome bad = run_evowalk("evaluate --from " + log + " --best --scenario 3");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_TRUE(contains(bad.output, "--scenario: 3 is out of range")) << bad.output;
+}
+
+// A redrawn set is new every generation (logged), and elites are evaluated again in it.
+TEST(Scenarios, ARedrawnSetChangesEveryGenerationAndElitesAreEvaluatedAgain) {
+  ScratchDir dir;
+  const std::string job = dir.file("sc.toml", kScenarioJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --set scenarios.mode=\\\"redrawn\\\" --out " +
+                        dir.path("a"))
+                .code,
+            0);
+  const auto log = read_all(dir.path("a/sc/run.h5"));
+  const auto seeds = values<std::uint64_t>(log.at("scenario/seed"));
+  ASSERT_EQ(seeds.size(), 12u);
+  EXPECT_NE(seeds[0], seeds[3]);
+  EXPECT_NE(seeds[3], seeds[6]);
+  for (std::int64_t e : values<std::int64_t>(log.at("generation/evaluations"))) {
+    EXPECT_EQ(e, 2 * 6 * 3);
+  }
+}

@@ -530,7 +530,7 @@ TEST_F(RunLogTest, RootAttributes) {
   write_log(file);
   Raw f(file);
   EXPECT_EQ(f.strings("schema", true), std::vector<std::string>{"evowalk-run"});
-  EXPECT_EQ(f.attribute<std::int64_t>("schema_version", H5T_NATIVE_INT64), 1);
+  EXPECT_EQ(f.attribute<std::int64_t>("schema_version", H5T_NATIVE_INT64), 2);
   EXPECT_EQ(f.strings("evowalk_version", true), std::vector<std::string>{EVOWALK_VERSION});
   EXPECT_EQ(f.strings("git_commit", true), std::vector<std::string>{EVOWALK_GIT_COMMIT});
   EXPECT_EQ(f.attribute<std::uint64_t>("seed", H5T_NATIVE_UINT64), kSeed);
@@ -689,7 +689,7 @@ TEST_F(RunLogTest, BadFilesAreInputErrorsNamingTheProblem) {
       {text, "not an HDF5 file"},
       {bare, "not an evowalk run log (no schema attribute)"},
       {trajectory, "schema is \"evowalk-trajectory\", expected \"evowalk-run\""},
-      {future, "unsupported schema_version 99 (this evowalk reads version 1)"},
+      {future, "unsupported schema_version 99 (this evowalk reads 1 to 2)"},
   };
   for (const auto& [file, problem] : cases) {
     for (const std::string& e :

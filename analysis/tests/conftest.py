@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import threading
+import tomllib
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,8 @@ from analysis.cli import main  # noqa: E402
 
 QUICKSTART = REPOSITORY / "jobs" / "quickstart.toml"
 TINY_SWEEP = REPOSITORY / "jobs" / "tiny_sweep.toml"
+# The tiny sweep's --set overrides in sweep_dir: shorter episodes (a quicker sweep), a second elite.
+TINY_SWEEP_OVERRIDES = ["sim.max_time=2.5", "ga.elitism=2"]
 # Two islands of 8, migrating every generation, 5 s episodes; the threshold is above the highest
 # fitness (1), so the run goes through all its generations.
 SMALL = {
@@ -65,6 +68,15 @@ def small_run(evowalk, tmp_path_factory):
         "--set", f"run.generations={SMALL_GENERATIONS}", *settings(),
     )  # fmt: skip
     return out / "small" / "run.h5"
+
+
+@pytest.fixture(scope="session")
+def sweep_dir(evowalk, tmp_path_factory):
+    """The tiny sweep, run with TINY_SWEEP_OVERRIDES: its directory (do not modify its points)."""
+    out = tmp_path_factory.mktemp("sweep")
+    overrides = [arg for assignment in TINY_SWEEP_OVERRIDES for arg in ("--set", assignment)]
+    run_evowalk(evowalk, "run", TINY_SWEEP, "--out", out, "--quiet", *overrides)
+    return out / tomllib.loads(TINY_SWEEP.read_text())["run"]["name"]
 
 
 def run_evowalk(evowalk, *args):

@@ -67,3 +67,35 @@ def test_out_of_range_individual_is_a_clear_error(cli, small_run, tmp_path):
     result = cli("animate", small_run, "--index", 8, "-o", tmp_path / "w.gif")
     assert result.code == 2
     assert "index 8 is out of range: each island has individuals 0 to 7" in result.err
+
+
+def test_a_trajectory_on_terrain_carries_its_ground_and_pushes(evowalk, tmp_path):
+    """A trajectory of rough ground with obstacles and pushes: the ground lines follow the
+    heights, boxes near the walker are drawn, and each push shows for a moment."""
+    import subprocess
+
+    import numpy as np
+
+    job = tmp_path / "rough.toml"
+    job.write_text(
+        '[terrain]\nkind = "rough"\namplitude = 0.2\nstart = 0.0\nobstacles = 400\nlength = 6.0\n'
+        "width = 3.0\n[perturbation]\npush_impulse = 4.0\npush_interval = 0.5\n"
+        "[sim]\nmax_time = 1.2\n"
+    )
+    trajectory = tmp_path / "t.h5"
+    genome = "500,80,-30,40,0,500,25,-80,1,1.2,2,3,0,1"
+    subprocess.run([str(evowalk), "evaluate", "--job", str(job), "--genome", genome,
+                    "--trajectory", str(trajectory)], check=True, capture_output=True)  # fmt: skip
+    t = animate.load_trajectory(trajectory)
+    assert t.ground is not None and t.ground.heights.ndim == 2
+    assert len(t.ground.box_centre) == 400
+    np.testing.assert_allclose(t.push_time, [0.5, 1.0])
+    np.testing.assert_allclose(np.linalg.norm(t.push_impulse, axis=1), [4.0, 4.0])
+    # The grid's lines lie on the ground: heights vary along them, as the terrain does.
+    segments = np.array(animate._grid(np.array([3.0, 0.0, 0.0]), t.ground))
+    assert np.ptp(segments[:, :, 2]) > 0.05
+    x, z = segments[:, 0, 0], -segments[:, 0, 1]
+    np.testing.assert_allclose(segments[:, 0, 2], t.ground.height(x, z))
+    out = tmp_path / "rough.gif"
+    animate.render(t, "rough", out, dpi=DPI)
+    assert frames_of(out)[1] == len(t.time)

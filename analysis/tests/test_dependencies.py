@@ -54,6 +54,6 @@ def test_the_library_without_h5py_and_numpy_says_what_to_do():
         assert kind == "MissingModulesError", f"{entry}: {kind}: {message}"
         assert f"{report['executable']} (Python " in message
         assert f"run it under {SYSTEM_PYTHON}" in message
-        packages = "python3-numpy python3-h5py python3-matplotlib python3-pil"
+        packages = "python3-numpy python3-h5py python3-matplotlib python3-pil python3-scipy"
         assert f"apt-get install {packages}" in message
     assert "analysis.load cannot import" in report["raised"]["from analysis import load_run"][1]

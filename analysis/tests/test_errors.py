@@ -9,7 +9,7 @@ import pytest
 from analysis.cli import main
 from conftest import analysis_process
 
-RUN_COMMANDS = [("plot",), ("animate",), ("report",), ("watch", "--text")]
+RUN_COMMANDS = [("plot",), ("animate",), ("report",), ("watch", "--text"), ("compare",)]
 
 
 def copy_of(small_run, tmp_path, change):
@@ -43,7 +43,7 @@ BAD_LOGS = {
     ),
     "schema version": (
         lambda run, tmp: copy_of(run, tmp, lambda f: f.attrs.modify("schema_version", 99)),
-        "unsupported schema_version 99 (this analysis reads version 1)",
+        "unsupported schema_version 99 (this analysis reads 1 to 2)",
     ),
 }
 
@@ -68,7 +68,7 @@ def no_generations(f):
     f["status"][()] = b"running"
 
 
-@pytest.mark.parametrize("command", ["plot", "animate", "report"])
+@pytest.mark.parametrize("command", ["plot", "animate", "report", "compare"])
 def test_a_run_with_no_generations_yet(cli, small_run, tmp_path, command):
     path = copy_of(small_run, tmp_path, no_generations)
     result = cli(command, path)

@@ -18,8 +18,9 @@ def test_without_any_interpreter_that_has_them_the_error_names_the_packages(tmp_
     done = analysis_process_with(SYSTEM_PYTHON, "-S", "plot", tmp_path / "none.h5",
                                  env={"EVOWALK_ANALYSIS_REEXEC": "1"})
     assert done.returncode == 2
-    assert "cannot import numpy, h5py, matplotlib, PIL" in done.stderr
-    assert "apt-get install python3 python3-numpy python3-h5py python3-matplotlib" in done.stderr
+    assert "cannot import numpy, h5py, matplotlib, PIL, scipy;" in done.stderr
+    packages = "python3 python3-numpy python3-h5py python3-matplotlib python3-pil python3-scipy"
+    assert f"apt-get install {packages}\n" in done.stderr
 
 
 def analysis_process_with(python, flag, *args, env=None):

@@ -1,5 +1,5 @@
-"""load_sweep, the `sweep` heatmaps and CSV, and a sweep's report, on jobs/tiny_sweep.toml run
-with --set overrides."""
+"""load_sweep, the `sweep` heatmaps (and their marks of significant differences) and CSVs, and a
+sweep's report, on jobs/tiny_sweep.toml run with --set overrides."""
 
 import csv
 import itertools
@@ -8,26 +8,18 @@ import shutil
 import tomllib
 
 import h5py
+import numpy as np
 import pytest
+from scipy import stats as scipy_stats
 
-from analysis import load_sweep, plot
-from conftest import TINY_SWEEP, png_size, run_process
+from analysis import Sweep, SweepPoint, load_sweep, plot
+from analysis.significance import holm
+from conftest import TINY_SWEEP, TINY_SWEEP_OVERRIDES as OVERRIDES, png_size
 from test_report import embedded
 
 JOB = tomllib.loads(TINY_SWEEP.read_text())
 SWEPT = {f"ga.{key}": values for key, values in JOB["sweep"]["ga"].items()}
 REPEATS = JOB["sweep"]["repeats"]
-# Shorter episodes (a quicker sweep) and a second elite.
-OVERRIDES = ["sim.max_time=2.5", "ga.elitism=2"]
-
-
-@pytest.fixture(scope="module")
-def sweep_dir(evowalk, tmp_path_factory):
-    out = tmp_path_factory.mktemp("sweep")
-    overrides = [arg for assignment in OVERRIDES for arg in ("--set", assignment)]
-    done = run_process([evowalk, "run", TINY_SWEEP, "--out", out, "--quiet", *overrides])
-    assert done.returncode == 0, done.stderr
-    return out / JOB["run"]["name"]
 
 
 def test_load_sweep_gives_one_row_per_point(sweep_dir):
@@ -110,3 +102,87 @@ def test_overrides_come_from_set_txt_when_the_manifest_lacks_them(sweep_dir, tmp
     del manifest["overrides"]
     (copy / "manifest.json").write_text(json.dumps(manifest))
     assert load_sweep(copy).overrides == OVERRIDES
+
+
+def test_sweep_writes_the_cells_table(cli, sweep_dir, tmp_path):
+    out, table, cells = tmp_path / "sweep.png", tmp_path / "sweep.csv", tmp_path / "cells.csv"
+    result = cli("sweep", sweep_dir, "-o", out, "--csv", table, "--cells", cells, "--dpi", 20)
+    assert result.code == 0, result.err
+    assert result.out == f"wrote {out}\nwrote {table}\nwrote {cells}\n"
+    sweep = load_sweep(sweep_dir)
+    logged = {}
+    for point in sweep.points:
+        with h5py.File(point.path / "run.h5", "r") as f:
+            best = f["generation/best_fitness"][()].max()
+        logged.setdefault(tuple(point.parameters.values()), []).append(best)
+    with open(cells, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [tuple(type(v)(row[k]) for k, v in zip(sweep.keys, key)) for row, key in
+            zip(rows, logged)] == list(logged)  # fmt: skip
+    best = max(logged, key=lambda key: np.median(logged[key]))
+    others = [key for key in logged if key != best]
+    raw = [scipy_stats.mannwhitneyu(logged[key], logged[best]).pvalue for key in others]
+    p_values = dict(zip(others, holm(raw)))
+    for row, (key, values) in zip(rows, logged.items()):
+        assert int(row["final_best_n"]) == REPEATS
+        assert float(row["final_best_median"]) == np.median(values)
+        ci = scipy_stats.bootstrap(
+            (values,), np.median, n_resamples=10000, method="percentile",
+            random_state=np.random.default_rng(0),
+        ).confidence_interval  # fmt: skip
+        assert (float(row["final_best_ci_low"]), float(row["final_best_ci_high"])) == (
+            pytest.approx((ci.low, ci.high)))  # fmt: skip
+        assert row["final_best_p"] == ("" if key == best else str(p_values[key]))
+        # The threshold is out of reach: every median is infinite, and there is no best cell.
+        assert int(row["evaluations_to_threshold_n"]) == REPEATS
+        assert row["evaluations_to_threshold_median"] == row["evaluations_to_threshold_ci_high"]
+        assert row["evaluations_to_threshold_median"] == "inf"
+        assert row["evaluations_to_threshold_p"] == ""
+        assert row["evaluations_to_threshold_reached"] == "0"
+
+
+def made_up_sweep(tmp_path, cells):
+    """A sweep of ga.mutation_rate x ga.population without logs: (rate, population) -> the final
+    best fitness of each repeat."""
+    keys = ["ga.mutation_rate", "ga.population"]
+    points = []
+    for key, values in cells.items():
+        for repeat, value in enumerate(values):
+            points.append(SweepPoint(
+                index=len(points), path=tmp_path / str(len(points)),
+                parameters=dict(zip(keys, key)), repeat=repeat, seed=repeat, status="complete",
+                generations=3, final_best=value, evaluations=None, evaluations_to_threshold=None,
+                wall_seconds=None, error="", run=None,
+            ))  # fmt: skip
+    return Sweep(tmp_path, "made_up", keys, max(map(len, cells.values())), "", points)
+
+
+def first_lines(ax):
+    """The first line of each cell's annotation: (column, row) -> text."""
+    return {tuple(map(round, t.get_position())): t.get_text().split("\n")[0] for t in ax.texts}
+
+
+def test_heatmap_marks_the_cells_that_differ_from_the_best(tmp_path):
+    sweep = made_up_sweep(tmp_path, {
+        (0.05, 6): [0.9, 0.8, 0.85, 0.95, 0.88],  # the best
+        (0.2, 6): [0.1, 0.2, 0.3, 0.15, 0.25],  # below every value of the best: p = 2/252 x 2
+        (0.05, 8): [0.7, 0.9, 0.82, 0.86, 0.93],  # overlaps the best: no mark
+        (0.2, 8): [0.0],  # far below, but a single repeat: no mark
+    })  # fmt: skip
+    figure = plot.sweep_figure(sweep)
+    fitness, evaluations = figure.axes[:2]
+    assert first_lines(fitness) == {(0, 0): "0.880", (1, 0): "0.200 *", (0, 1): "0.860",
+                                    (1, 1): "0.000"}  # fmt: skip
+    [outline] = fitness.patches
+    assert outline.get_xy() == (-0.5, -0.5) and outline.get_width() == 1
+    assert plot.MARKS_NOTE in fitness.get_title()
+    assert not evaluations.patches and "*" not in "".join(first_lines(evaluations).values())
+
+
+def test_the_tiny_sweep_outlines_its_best_cell_only_where_there_is_one(sweep_dir):
+    # Two repeats a cell can never differ at p < 0.05, and no point reaches the threshold.
+    figure = plot.sweep_figure(load_sweep(sweep_dir))
+    fitness, evaluations = figure.axes[:2]
+    assert len(fitness.patches) == 1 and not evaluations.patches
+    assert not any(line.endswith("*") for ax in (fitness, evaluations)
+                   for line in first_lines(ax).values())  # fmt: skip

@@ -1,0 +1,69 @@
+#include "scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "check.hpp"
+#include "random.hpp"
+
+namespace evowalk {
+
+const char* scenario_mode_name(ScenarioMode mode) {
+  return mode == ScenarioMode::kFixed ? "fixed" : "redrawn";
+}
+
+const char* aggregate_name(Aggregate aggregate) {
+  switch (aggregate) {
+    case Aggregate::kMean:
+      return "mean";
+    case Aggregate::kMin:
+      return "min";
+    case Aggregate::kQuantile:
+      return "quantile";
+  }
+  return "unknown";
+}
+
+Scenario make_scenario(const TerrainConfig& terrain, const PerturbationConfig& perturbation,
+                       const ScenarioConfig& scenarios, std::uint64_t base_seed, int k,
+                       std::int64_t generation) {
+  const auto g = scenarios.mode == ScenarioMode::kRedrawn ? static_cast<std::uint64_t>(generation)
+                                                          : std::uint64_t{0};
+  RandomStream random(base_seed, static_cast<std::uint64_t>(k), g, 0, Purpose::kScenario);
+  Scenario s;
+  s.index = k;
+  s.seed = random.next_u64();
+  s.friction_scale = random.uniform(perturbation.friction[0], perturbation.friction[1]);
+  s.mass_scale = random.uniform(perturbation.mass[0], perturbation.mass[1]);
+  if (!terrain.plain()) {
+    s.terrain = std::make_shared<const Terrain>(make_terrain(terrain, s.seed));
+  }
+  return s;
+}
+
+double aggregate(const ScenarioConfig& scenarios, std::span<const double> values) {
+  EVOWALK_CHECK(!values.empty());
+  if (values.size() == 1) return values[0];
+  switch (scenarios.aggregate) {
+    case Aggregate::kMean: {
+      double sum = 0;
+      for (double v : values) sum += v;
+      return sum / static_cast<double>(values.size());
+    }
+    case Aggregate::kMin:
+      return *std::min_element(values.begin(), values.end());
+    case Aggregate::kQuantile: {
+      std::vector<double> sorted(values.begin(), values.end());
+      std::sort(sorted.begin(), sorted.end());
+      const double position = scenarios.quantile * static_cast<double>(sorted.size() - 1);
+      const auto below = static_cast<std::size_t>(std::floor(position));
+      const std::size_t above = std::min(below + 1, sorted.size() - 1);
+      const double fraction = position - static_cast<double>(below);
+      return sorted[below] + (sorted[above] - sorted[below]) * fraction;
+    }
+  }
+  return values[0];
+}
+
+}  // namespace evowalk

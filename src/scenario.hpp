@@ -1,0 +1,59 @@
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+
+#include "terrain.hpp"
+
+namespace evowalk {
+
+// The `[perturbation]` table: what disturbs a walker, drawn per scenario from its seed.
+struct PerturbationConfig {
+  double push_impulse = 0.0;   // N s of each push to the body, horizontal; 0: no pushes
+  double push_interval = 2.0;  // s between pushes, the first after one interval
+  double target_noise = 0.0;   // deg, standard deviation of noise on every joint target, each step
+  std::array<double, 2> friction{1.0, 1.0};  // range of the factor on the ground's friction
+  std::array<double, 2> mass{1.0, 1.0};      // range of the factor on the body's mass (with head)
+
+  bool none() const {
+    return push_impulse == 0 && target_noise == 0 && friction == std::array{1.0, 1.0} &&
+           mass == std::array{1.0, 1.0};
+  }
+};
+
+enum class ScenarioMode : std::int8_t { kFixed = 0, kRedrawn = 1 };
+enum class Aggregate : std::int8_t { kMean = 0, kMin = 1, kQuantile = 2 };
+
+const char* scenario_mode_name(ScenarioMode mode);  // "fixed" or "redrawn"
+const char* aggregate_name(Aggregate aggregate);    // "mean", "min" or "quantile"
+
+// The `[scenarios]` table: every evaluation runs `count` scenarios (terrain seed, pushes,
+// randomized friction and mass) and its fitness aggregates theirs.
+struct ScenarioConfig {
+  int count = 1;
+  ScenarioMode mode = ScenarioMode::kFixed;  // the same set all run, or a new set each generation
+  Aggregate aggregate = Aggregate::kMean;
+  double quantile = 0.25;  // for kQuantile: linear between order statistics, as numpy's default
+  std::uint64_t seed = 0;  // keys every scenario; 0: the run's seed
+};
+
+// One scenario, as evaluated: everything random in it comes from `seed`.
+struct Scenario {
+  int index = 0;           // in its set
+  std::uint64_t seed = 0;  // keys its terrain, pushes and target noise
+  double friction_scale = 1.0;
+  double mass_scale = 1.0;
+  std::shared_ptr<const Terrain> terrain;  // null: the plane y = 0
+};
+
+// Scenario k of the set of `generation` (ignored for fixed sets) under `base_seed`.
+Scenario make_scenario(const TerrainConfig& terrain, const PerturbationConfig& perturbation,
+                       const ScenarioConfig& scenarios, std::uint64_t base_seed, int k,
+                       std::int64_t generation);
+
+// The aggregate of `values` (one per scenario, in scenario order; not empty).
+double aggregate(const ScenarioConfig& scenarios, std::span<const double> values);
+
+}  // namespace evowalk
