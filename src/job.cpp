@@ -327,9 +327,17 @@ PerturbationConfig read_perturbation(TableReader r) {
   return p;
 }
 
-ScenarioConfig read_scenarios(TableReader r) {
+// `walkers`: individuals per generation over all islands.
+ScenarioConfig read_scenarios(TableReader r, long long walkers) {
   ScenarioConfig c;
   c.count = r.integer("count", c.count, 1, 10'000);
+  constexpr long long kMaxEpisodes = static_cast<long long>(kMaxWalkers) * 10;
+  if (c.count * walkers > kMaxEpisodes) {
+    r.fail(r.get("count"), "count",
+           cat(c.count, " scenarios of ", walkers,
+               " walkers are too many evaluations per generation; at most ", kMaxEpisodes,
+               " are allowed"));
+  }
   c.mode = r.choice("mode", "fixed", {"fixed", "redrawn"}) == "fixed" ? ScenarioMode::kFixed
                                                                       : ScenarioMode::kRedrawn;
   const std::string aggregate = r.choice("aggregate", "mean", {"mean", "min", "quantile"});
@@ -686,15 +694,9 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.eval.terrain = read_terrain(TableReader(top.table("terrain"), "terrain.", source));
   job.eval.perturbation =
       read_perturbation(TableReader(top.table("perturbation"), "perturbation.", source));
-  job.eval.scenarios = read_scenarios(TableReader(top.table("scenarios"), "scenarios.", source));
-  if (static_cast<long long>(job.eval.scenarios.count) * job.islands.count * job.ga.population >
-      static_cast<long long>(kMaxWalkers) * 10) {
-    TableReader(top.table("scenarios"), "scenarios.", source)
-        .fail(top.table("scenarios")->get("count"), "count",
-              cat(job.eval.scenarios.count, " scenarios of ", job.islands.count * job.ga.population,
-                  " walkers are too many evaluations per generation; at most ",
-                  static_cast<long long>(kMaxWalkers) * 10, " are allowed"));
-  }
+  job.eval.scenarios =
+      read_scenarios(TableReader(top.table("scenarios"), "scenarios.", source),
+                     static_cast<long long>(job.islands.count) * job.ga.population);
   top.table("sweep");  // known; read by read_sweep
   top.finish();
   job.eval.genes = gene_spec(job.eval.controller, job.eval.walker);

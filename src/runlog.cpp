@@ -222,35 +222,44 @@ hsize_t migrants_before(LogReader& log, std::int64_t g) {
   return migrants;
 }
 
-// The scenario/ datasets of generation g (a log with several scenarios).
-void read_scenarios(LogReader& log, hsize_t g, GenerationRecord& r) {
-  const hsize_t islands = unsigned_of(log.islands), population = unsigned_of(log.population);
-  const hsize_t k = unsigned_of(log.scenarios), cells = islands * population * k;
-  r.scenario_results.resize(cells);
+// Every result of generation g in `group`/ (population/, or scenario/ with its scenario axis):
+// one dataset per metric of shape (g, row...), entries in row-major order.
+std::vector<EvalResult> read_results(LogReader& log, const std::string& group,
+                                     const std::vector<hsize_t>& row, hsize_t g) {
+  hsize_t cells = 1;
+  for (hsize_t extent : row) cells *= extent;
+  std::vector<hsize_t> offset(row.size() + 1, 0), count = row;
+  offset[0] = g;
+  count.insert(count.begin(), 1);
+  std::vector<EvalResult> results(cells);
   std::vector<double> reals(cells);
   for (const RealMetric& m : real_metrics()) {
-    log.open(cat("scenario/", m.name), {islands, population, k})
-        .read({g, 0, 0, 0}, {1, islands, population, k}, reals.data());
-    for (hsize_t j = 0; j < cells; ++j) value_of(m, r.scenario_results[j]) = reals[j];
+    log.open(cat(group, "/", m.name), row).read(offset, count, reals.data());
+    for (hsize_t j = 0; j < cells; ++j) value_of(m, results[j]) = reals[j];
   }
   std::vector<std::int64_t> steps(cells);
-  log.open("scenario/steps", {islands, population, k})
-      .read({g, 0, 0, 0}, {1, islands, population, k}, steps.data());
+  log.open(group + "/steps", row).read(offset, count, steps.data());
   std::vector<std::int8_t> termination(cells), valid(cells);
-  log.open("scenario/termination", {islands, population, k})
-      .read({g, 0, 0, 0}, {1, islands, population, k}, termination.data());
-  log.open("scenario/valid", {islands, population, k})
-      .read({g, 0, 0, 0}, {1, islands, population, k}, valid.data());
+  log.open(group + "/termination", row).read(offset, count, termination.data());
+  log.open(group + "/valid", row).read(offset, count, valid.data());
   for (hsize_t j = 0; j < cells; ++j) {
     if (termination[j] < 0 || termination[j] >= kTerminations) {
-      throw InputError(cat(log.path(), ": scenario/termination: value ",
-                           static_cast<int>(termination[j]), " (generation ", g, ", cell ", j,
+      throw InputError(cat(log.path(), ": ", group, "/termination: value ",
+                           static_cast<int>(termination[j]), " (generation ", g, ", entry ", j,
                            ") is not a termination reason"));
     }
-    r.scenario_results[j].steps = steps[j];
-    r.scenario_results[j].termination = Termination(termination[j]);
-    r.scenario_results[j].valid = valid[j] != 0;
+    results[j].steps = steps[j];
+    results[j].termination = Termination(termination[j]);
+    results[j].valid = valid[j] != 0;
   }
+  return results;
+}
+
+// The scenario/ datasets of generation g (a log with several scenarios).
+void read_scenarios(LogReader& log, hsize_t g, GenerationRecord& r) {
+  const hsize_t k = unsigned_of(log.scenarios);
+  r.scenario_results =
+      read_results(log, "scenario", {unsigned_of(log.islands), unsigned_of(log.population), k}, g);
   r.scenario_seed.resize(k);
   r.scenario_friction.resize(k);
   r.scenario_mass.resize(k);
@@ -273,31 +282,7 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation,
   log.open("population/genome", {islands, population, genes})
       .read({g, 0, 0, 0}, {1, islands, population, genes}, r.genomes.data());
 
-  r.results.resize(rows);
-  std::vector<double> reals(rows);
-  for (const RealMetric& m : real_metrics()) {
-    log.open(cat("population/", m.name), {islands, population})
-        .read({g, 0, 0}, {1, islands, population}, reals.data());
-    for (hsize_t j = 0; j < rows; ++j) value_of(m, r.results[j]) = reals[j];
-  }
-  std::vector<std::int64_t> steps(rows);
-  log.open("population/steps", {islands, population})
-      .read({g, 0, 0}, {1, islands, population}, steps.data());
-  std::vector<std::int8_t> termination(rows), valid(rows);
-  log.open("population/termination", {islands, population})
-      .read({g, 0, 0}, {1, islands, population}, termination.data());
-  log.open("population/valid", {islands, population})
-      .read({g, 0, 0}, {1, islands, population}, valid.data());
-  for (hsize_t j = 0; j < rows; ++j) {
-    if (termination[j] < 0 || termination[j] >= kTerminations) {
-      throw InputError(cat(log.path(), ": population/termination: value ",
-                           static_cast<int>(termination[j]), " (generation ", generation, ", row ",
-                           j, ") is not a termination reason"));
-    }
-    r.results[j].steps = steps[j];
-    r.results[j].termination = Termination(termination[j]);
-    r.results[j].valid = valid[j] != 0;
-  }
+  r.results = read_results(log, "population", {islands, population}, g);
   if (log.scenarios > 1) read_scenarios(log, g, r);
   r.origin.resize(rows);
   log.open("population/origin", {islands, population})
@@ -623,48 +608,39 @@ void RunLog::write(const GenerationRecord& r) {
     d.write_rows(g, 1, data);
   };
   put(log.genome, r.genomes.data());
-  log.reals.resize(rows);
-  for (std::size_t k = 0; k < log.metrics.size(); ++k) {
-    for (hsize_t j = 0; j < rows; ++j) log.reals[j] = value_of(real_metrics()[k], r.results[j]);
-    put(log.metrics[k], log.reals.data());
-  }
+  // Every metric of `results`, row-major, to one dataset each.
+  auto put_results = [&](const std::vector<EvalResult>& results, std::vector<h5::Dataset>& metrics,
+                         h5::Dataset& steps, h5::Dataset& termination, h5::Dataset& valid) {
+    const std::size_t n = results.size();
+    log.reals.resize(n);
+    for (std::size_t k = 0; k < metrics.size(); ++k) {
+      for (std::size_t j = 0; j < n; ++j) log.reals[j] = value_of(real_metrics()[k], results[j]);
+      put(metrics[k], log.reals.data());
+    }
+    log.ints.resize(n);
+    for (std::size_t j = 0; j < n; ++j) log.ints[j] = results[j].steps;
+    put(steps, log.ints.data());
+    log.bytes.resize(n);
+    for (std::size_t j = 0; j < n; ++j)
+      log.bytes[j] = static_cast<std::int8_t>(results[j].termination);
+    put(termination, log.bytes.data());
+    for (std::size_t j = 0; j < n; ++j) log.bytes[j] = results[j].valid ? 1 : 0;
+    put(valid, log.bytes.data());
+  };
+  put_results(r.results, log.metrics, log.steps, log.termination, log.valid);
   if (log.scenarios > 1) {
-    const hsize_t cells = rows * log.scenarios;
-    EVOWALK_CHECK(r.scenario_results.size() == cells && r.scenario_seed.size() == log.scenarios &&
+    EVOWALK_CHECK(r.scenario_results.size() == rows * log.scenarios &&
+                  r.scenario_seed.size() == log.scenarios &&
                   r.scenario_friction.size() == log.scenarios &&
                   r.scenario_mass.size() == log.scenarios);
-    log.reals.resize(cells);
-    for (std::size_t k = 0; k < log.scenario_metrics.size(); ++k) {
-      for (hsize_t j = 0; j < cells; ++j) {
-        log.reals[j] = value_of(real_metrics()[k], r.scenario_results[j]);
-      }
-      put(log.scenario_metrics[k], log.reals.data());
-    }
-    log.ints.resize(cells);
-    for (hsize_t j = 0; j < cells; ++j) log.ints[j] = r.scenario_results[j].steps;
-    put(log.scenario_steps, log.ints.data());
-    log.bytes.resize(cells);
-    for (hsize_t j = 0; j < cells; ++j) {
-      log.bytes[j] = static_cast<std::int8_t>(r.scenario_results[j].termination);
-    }
-    put(log.scenario_termination, log.bytes.data());
-    for (hsize_t j = 0; j < cells; ++j) log.bytes[j] = r.scenario_results[j].valid ? 1 : 0;
-    put(log.scenario_valid, log.bytes.data());
+    put_results(r.scenario_results, log.scenario_metrics, log.scenario_steps,
+                log.scenario_termination, log.scenario_valid);
     put(log.scenario_seed, r.scenario_seed.data());
     put(log.scenario_friction, r.scenario_friction.data());
     put(log.scenario_mass, r.scenario_mass.data());
   }
-
-  log.ints.resize(2 * rows);
-  for (hsize_t j = 0; j < rows; ++j) log.ints[j] = r.results[j].steps;
-  put(log.steps, log.ints.data());
-  log.bytes.resize(rows);
-  for (hsize_t j = 0; j < rows; ++j)
-    log.bytes[j] = static_cast<std::int8_t>(r.results[j].termination);
-  put(log.termination, log.bytes.data());
-  for (hsize_t j = 0; j < rows; ++j) log.bytes[j] = r.results[j].valid ? 1 : 0;
-  put(log.valid, log.bytes.data());
   put(log.origin, r.origin.data());
+  log.ints.resize(2 * rows);
   for (hsize_t j = 0; j < rows; ++j) {
     log.ints[2 * j] = r.parents[j][0];
     log.ints[2 * j + 1] = r.parents[j][1];
