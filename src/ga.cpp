@@ -46,6 +46,26 @@ double gaussian_step(double value, const Gene& gene, double sigma, RandomStream&
   return std::clamp(x, gene.lower, gene.upper);
 }
 
+// A population of config.population whose first config.elitism rows are prev's fittest, copied
+// bit for bit with their fitness (parents {index, -1}); the other rows are make_population's.
+Population with_elites(const Population& prev, const GeneSpec& spec, const GaConfig& config) {
+  check_ga_config(config);
+  EVOWALK_CHECK(prev.size() >= 1 && prev.size() >= config.elitism);
+  EVOWALK_CHECK(prev.genomes.cols() == spec.size());
+  EVOWALK_CHECK(prev.fitness.size() == prev.size());
+  Population next = make_population(config.population, spec.size());
+  const std::vector<int> elites = elite_indices(prev.fitness, config.elitism);
+  for (int e = 0; e < config.elitism; ++e) {
+    const auto ue = static_cast<std::size_t>(e);
+    const int from = elites[ue];
+    next.genomes.row(e) = prev.genomes.row(from);
+    next.fitness[e] = prev.fitness[from];
+    next.origin[ue] = Origin::kElite;
+    next.parents[ue] = {from, -1};
+  }
+  return next;
+}
+
 }  // namespace
 
 Genome Population::genome(int p) const {
@@ -168,22 +188,8 @@ std::vector<int> elite_indices(const Eigen::VectorXd& fitness, int count) {
 
 Population next_generation(const Population& prev, const GeneSpec& spec, const GaConfig& config,
                            std::uint64_t seed, std::uint64_t island, std::uint64_t generation) {
-  check_ga_config(config);
   EVOWALK_CHECK(generation >= 1);
-  EVOWALK_CHECK(prev.size() >= 1 && prev.size() >= config.elitism);
-  EVOWALK_CHECK(prev.genomes.cols() == spec.size());
-  EVOWALK_CHECK(prev.fitness.size() == prev.size());
-
-  Population next = make_population(config.population, spec.size());
-  const std::vector<int> elites = elite_indices(prev.fitness, config.elitism);
-  for (int e = 0; e < config.elitism; ++e) {
-    const auto ue = static_cast<std::size_t>(e);
-    const int from = elites[ue];
-    next.genomes.row(e) = prev.genomes.row(from);
-    next.fitness[e] = prev.fitness[from];
-    next.origin[ue] = Origin::kElite;
-    next.parents[ue] = {from, -1};
-  }
+  Population next = with_elites(prev, spec, config);
 
   double best = kMinusInf;
   for (Eigen::Index p = 0; p < prev.fitness.size(); ++p)
@@ -211,6 +217,31 @@ Population next_generation(const Population& prev, const GeneSpec& spec, const G
     next.parents[static_cast<std::size_t>(p)] = {a, second};
   }
   return next;
+}
+
+Population random_search_generation(const Population& prev, const GeneSpec& spec,
+                                    const GaConfig& config, std::uint64_t seed,
+                                    std::uint64_t island, std::uint64_t generation) {
+  EVOWALK_CHECK(generation >= 1);
+  Population next = with_elites(prev, spec, config);
+  for (int p = config.elitism; p < config.population; ++p) {
+    RandomStream stream(seed, island, generation, static_cast<std::uint64_t>(p), Purpose::kInitial);
+    next.set_genome(p, random_genome(spec, stream));
+  }
+  return next;
+}
+
+Population breed(AlgorithmKind kind, const Population& prev, const GeneSpec& spec,
+                 const GaConfig& config, std::uint64_t seed, std::uint64_t island,
+                 std::uint64_t generation) {
+  if (kind == AlgorithmKind::kRandomSearch) {
+    return random_search_generation(prev, spec, config, seed, island, generation);
+  }
+  return next_generation(prev, spec, config, seed, island, generation);
+}
+
+const char* algorithm_kind_name(AlgorithmKind kind) {
+  return kind == AlgorithmKind::kRandomSearch ? "random_search" : "ga";
 }
 
 }  // namespace evowalk

@@ -511,6 +511,14 @@ IslandConfig read_islands(TableReader r, const GaConfig& ga) {
   return c;
 }
 
+AlgorithmConfig read_algorithm(TableReader r) {
+  AlgorithmConfig c;
+  c.kind = r.choice("kind", "ga", {"ga", "random_search"}) == "ga" ? AlgorithmKind::kGa
+                                                                   : AlgorithmKind::kRandomSearch;
+  r.finish();
+  return c;
+}
+
 ParallelConfig read_parallel(TableReader r) {
   ParallelConfig c;
   c.threads = r.integer("threads", c.threads, 0, 4096);
@@ -682,6 +690,7 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.overrides = overrides;
   TableReader top(&root, "", source);
   job.run = read_run(TableReader(top.table("run"), "run.", source));
+  job.algorithm = read_algorithm(TableReader(top.table("algorithm"), "algorithm.", source));
   job.ga = read_ga(TableReader(top.table("ga"), "ga.", source));
   job.islands = read_islands(TableReader(top.table("islands"), "islands.", source), job.ga);
   job.parallel = read_parallel(TableReader(top.table("parallel"), "parallel.", source));
@@ -976,6 +985,10 @@ std::string resolved_toml(const Job& job) {
            "\ngenerations = ", r.generations,
            "\nfitness_threshold = ", toml_float(r.fitness_threshold),
            "\noutput = ", toml_string(r.output), "\n");
+  // Written only for another algorithm than the GA, so GA jobs resolve as before it existed.
+  if (job.algorithm.kind != AlgorithmKind::kGa) {
+    t += cat("\n[algorithm]\nkind = \"", algorithm_kind_name(job.algorithm.kind), "\"\n");
+  }
   t += cat("\n[ga]\npopulation = ", g.population, "\nelitism = ", g.elitism,
            "\ntournament_size = ", g.tournament_size, "\ncrossover = \"",
            g.crossover == CrossoverKind::kUniform ? "uniform" : "none", "\"\nmutation = \"",

@@ -28,6 +28,11 @@ struct ParallelConfig {
   int threads = 0;  // OpenMP threads per rank; 0: OMP_NUM_THREADS or all cores
 };
 
+// The `[algorithm]` table: which search method breeds each generation.
+struct AlgorithmConfig {
+  AlgorithmKind kind = AlgorithmKind::kGa;
+};
+
 // Limits on what a job may ask for, each refused with a message that names it.
 inline constexpr std::size_t kMaxJobBytes = std::size_t{1} << 20;  // size of a job file
 inline constexpr int kMaxKeyParts = 64;                  // dotted parts of one key (a.b.c is 3)
@@ -56,6 +61,7 @@ struct Job {
   std::string text;                    // as given
   std::vector<std::string> overrides;  // the --set assignments applied to it
   RunConfig run;
+  AlgorithmConfig algorithm;
   GaConfig ga;
   IslandConfig islands;
   ParallelConfig parallel;

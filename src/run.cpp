@@ -384,8 +384,8 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     }
     for (int i = 0; i < islands; ++i) {
       auto& pop = pops[static_cast<std::size_t>(i)];
-      pop = next_generation(pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
-                            static_cast<std::uint64_t>(resume_from));
+      pop = breed(job.algorithm.kind, pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
+                  static_cast<std::uint64_t>(resume_from));
     }
     first = static_cast<int>(resume_from);
     if (!options.quiet && writer) {
@@ -588,8 +588,8 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       previous_per_scenario = per_scenario;
       for (int i = 0; i < islands; ++i) {
         auto& pop = pops[static_cast<std::size_t>(i)];
-        pop = next_generation(pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
-                              static_cast<std::uint64_t>(g) + 1);
+        pop = breed(job.algorithm.kind, pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
+                    static_cast<std::uint64_t>(g) + 1);
       }
       lap(t.breeding, breeding_start);
     }

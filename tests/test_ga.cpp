@@ -586,6 +586,39 @@ TEST(NextGeneration, NoElitesAndAllElites) {
   }
 }
 
+// Random search keeps the elites as the GA does and draws every other individual afresh from the
+// initial streams of its generation: no parents, nothing inherited, a new draw each generation.
+TEST(RandomSearch, KeepsTheElitesAndDrawsTheRestFromItsGenerationsStreams) {
+  const GeneSpec spec = mixed_spec();
+  GaConfig config;
+  Population prev = random_population(spec, config.population, 24, 2);
+  set_test_fitness(prev, 25);
+  const Population next = random_search_generation(prev, spec, config, 24, 2, 7);
+  const Population ga = next_generation(prev, spec, config, 24, 2, 7);
+  ASSERT_EQ(next.size(), config.population);
+  for (int e = 0; e < config.elitism; ++e) {
+    const auto ue = static_cast<std::size_t>(e);
+    EXPECT_TRUE(same_bits(next.genome(e), ga.genome(e))) << "elite " << e;
+    EXPECT_EQ(bits(next.fitness[e]), bits(ga.fitness[e])) << "elite " << e;
+    EXPECT_EQ(next.origin[ue], Origin::kElite);
+    EXPECT_EQ(next.parents[ue], ga.parents[ue]);
+  }
+  for (int p = config.elitism; p < next.size(); ++p) {
+    const auto up = static_cast<std::size_t>(p);
+    RandomStream stream(24, 2, 7, static_cast<std::uint64_t>(p), Purpose::kInitial);
+    EXPECT_TRUE(same_bits(next.genome(p), random_genome(spec, stream))) << p;
+    EXPECT_TRUE(std::isnan(next.fitness[p]));
+    EXPECT_EQ(next.origin[up], Origin::kRandom);
+    EXPECT_EQ(next.parents[up], (std::array<std::int64_t, 2>{-1, -1}));
+    // Drawn anew: neither the same walker as in generation 0 nor the next generation's.
+    EXPECT_FALSE(same_bits(next.genome(p), prev.genome(p))) << p;
+    const Population later = random_search_generation(prev, spec, config, 24, 2, 8);
+    EXPECT_FALSE(same_bits(next.genome(p), later.genome(p))) << p;
+  }
+  EXPECT_TRUE(same_bits(breed(AlgorithmKind::kRandomSearch, prev, spec, config, 24, 2, 7), next));
+  EXPECT_TRUE(same_bits(breed(AlgorithmKind::kGa, prev, spec, config, 24, 2, 7), ga));
+}
+
 TEST(NextGeneration, OffspringComeFromTheirRecordedParents) {
   const GeneSpec spec = walker_spec();
   GaConfig config;

@@ -260,6 +260,21 @@ TEST(ParseJobErrors, UnknownControllerKind) {
   EXPECT_CONTAINS(number, "controller.kind: expected one of 'seed', 'sine', got 1");
 }
 
+TEST(ParseJob, AlgorithmKindIsReadAndResolvedOnlyWhenNotTheGa) {
+  const Job ga = parse_job("", "job.toml");
+  EXPECT_EQ(ga.algorithm.kind, AlgorithmKind::kGa);
+  EXPECT_EQ(resolved_toml(ga).find("[algorithm]"), std::string::npos);
+  const Job rs = parse_job("[algorithm]\nkind = \"random_search\"\n", "job.toml");
+  EXPECT_EQ(rs.algorithm.kind, AlgorithmKind::kRandomSearch);
+  EXPECT_CONTAINS(resolved_toml(rs), "\n[algorithm]\nkind = \"random_search\"\n");
+  EXPECT_EQ(parse_job(resolved_toml(rs), "resolved.toml").algorithm.kind,
+            AlgorithmKind::kRandomSearch);
+  EXPECT_EQ(compare_jobs(resolved_toml(ga), resolved_toml(rs)).other,
+            (std::vector<std::string>{"algorithm.kind"}));
+  EXPECT_CONTAINS(job_error("[algorithm]\nkind = \"cma\"\n"),
+                  "algorithm.kind: expected one of 'ga', 'random_search', got the string \"cma\"");
+}
+
 TEST(ParseJobErrors, WrongArrayLength) {
   const std::string msg = job_error("[walker]\nbody_size = [1, 2]\n");
   EXPECT_CONTAINS(msg, "job.toml:2:");

@@ -745,3 +745,57 @@ TEST(Scenarios, ARedrawnSetChangesEveryGenerationAndElitesAreEvaluatedAgain) {
     EXPECT_EQ(e, 2 * 6 * 3);
   }
 }
+
+// Random search logs like the GA: the same layout, generation 0 the GA's own, every other walker
+// drawn afresh (origin "random", no parents) but the elites and the migrants; the same bits on 1
+// or 3 ranks, with 1 or 2 threads, resumed or not; every logged walker replays.
+TEST(RandomSearch, LogsLikeTheGaAndDoesNotDependOnRanksThreadsOrResumes) {
+  ScratchDir dir;
+  const std::string job =
+      dir.file("isl.toml", kIslandJob) + " --set algorithm.kind=\\\"random_search\\\"";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const auto a = read_all(dir.path("a/isl/run.h5"));
+  ASSERT_EQ(run_evowalk("run " + dir.path("isl.toml") + " --quiet --out " + dir.path("ga")).code,
+            0);
+  const auto ga = read_all(dir.path("ga/isl/run.h5"));
+  EXPECT_EQ(a.at("population/genome").dims, ga.at("population/genome").dims);
+  const auto genomes = values<double>(a.at("population/genome"));
+  const auto ga_genomes = values<double>(ga.at("population/genome"));
+  const std::size_t first_generation = 3 * 6 * 14;  // islands x population x genes
+  EXPECT_EQ(std::memcmp(genomes.data(), ga_genomes.data(), first_generation * sizeof(double)), 0);
+  EXPECT_NE(std::memcmp(genomes.data(), ga_genomes.data(), genomes.size() * sizeof(double)), 0);
+
+  const auto origin = values<std::int8_t>(a.at("population/origin"));
+  const auto parents = values<std::int64_t>(a.at("population/parents"));
+  int drawn = 0;
+  for (std::size_t row = 3 * 6; row < origin.size(); ++row) {
+    const bool elite = row % 6 == 0;
+    if (elite) {
+      EXPECT_EQ(origin[row], 1) << row;  // elite
+    } else if (origin[row] != 3) {       // not a migrant
+      EXPECT_EQ(origin[row], 0) << row;  // random
+      EXPECT_EQ(parents[2 * row], -1) << row;
+      EXPECT_EQ(parents[2 * row + 1], -1) << row;
+      ++drawn;
+    }
+  }
+  // 6 generations x 3 islands x 5, less 2 immigrants per island at generations 2, 4 and 6.
+  EXPECT_EQ(drawn, 6 * 3 * 5 - 3 * 3 * 2);
+
+  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
+                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
+  ASSERT_EQ(mpi.code, 0) << mpi.output;
+  expect_same_run(a, read_all(dir.path("b/isl/run.h5")));
+
+  run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
+              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM 0.5");
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
+            0);
+  expect_same_run(a, read_all(dir.path("c/isl/run.h5")));
+
+  const Outcome replay = run_evowalk("evaluate --from " + dir.path("a/isl/run.h5") +
+                                     " --generation 5 --island 1 --index 4");
+  ASSERT_EQ(replay.code, 0) << replay.output;
+  EXPECT_TRUE(contains(replay.output, "reproduced bit for bit")) << replay.output;
+}
