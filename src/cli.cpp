@@ -396,7 +396,7 @@ int run_check(const CheckArgs& args) {
                   static_cast<unsigned long long>(point.job.run.seed));
     }
   }
-  std::printf("%s", resolved_toml(job).c_str());
+  std::printf("%s", resolved_toml(job, ResolvedKeys::kEveryKey).c_str());
   return 0;
 }
 

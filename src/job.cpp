@@ -784,7 +784,7 @@ SweepConfig read_sweep(const toml::table& sweep, const Job& base, std::string_vi
     return a.position.line != b.position.line ? a.position.line < b.position.line
                                               : a.position.column < b.position.column;
   });
-  const auto keys = job_keys(resolved_toml(base));
+  const auto keys = job_keys(resolved_toml(base, ResolvedKeys::kEveryKey));
   std::vector<std::string> known;
   for (const auto& entry : keys) known.push_back(entry.first);
   for (auto& f : found) {
@@ -973,7 +973,8 @@ Job load_job(const std::string& path, const std::vector<std::string>& overrides)
 
 namespace evowalk {
 
-std::string resolved_toml(const Job& job) {
+std::string resolved_toml(const Job& job, ResolvedKeys keys) {
+  const bool every = keys == ResolvedKeys::kEveryKey;
   const auto& r = job.run;
   const auto& g = job.ga;
   const auto& s = job.eval.sim;
@@ -985,8 +986,7 @@ std::string resolved_toml(const Job& job) {
            "\ngenerations = ", r.generations,
            "\nfitness_threshold = ", toml_float(r.fitness_threshold),
            "\noutput = ", toml_string(r.output), "\n");
-  // Written only for another algorithm than the GA, so GA jobs resolve as before it existed.
-  if (job.algorithm.kind != AlgorithmKind::kGa) {
+  if (every || job.algorithm.kind != AlgorithmKind::kGa) {
     t += cat("\n[algorithm]\nkind = \"", algorithm_kind_name(job.algorithm.kind), "\"\n");
   }
   t += cat("\n[ga]\npopulation = ", g.population, "\nelitism = ", g.elitism,
@@ -1013,11 +1013,10 @@ std::string resolved_toml(const Job& job) {
            "\nspeed_cap = ", toml_float(f.speed_cap),
            "\ndistance_weight = ", toml_float(f.distance_weight),
            "\nspeed_weight = ", toml_float(f.speed_weight), "\n");
-  // Keys added after the first logs are written only where they differ from their defaults, so
-  // a job that leaves them alone resolves, and is logged, as it was before they existed.
+  // Keys added after the first logs: see ResolvedKeys.
   const FitnessConfig fd;
-  if (f.kind != fd.kind || f.min_speed != fd.min_speed || f.cost_weight != fd.cost_weight ||
-      f.gate_stride != fd.gate_stride) {
+  if (every || f.kind != fd.kind || f.min_speed != fd.min_speed ||
+      f.cost_weight != fd.cost_weight || f.gate_stride != fd.gate_stride) {
     t += cat("kind = \"", fitness_kind_name(f.kind), "\"\nmin_speed = ", toml_float(f.min_speed),
              "\ncost_weight = ", toml_float(f.cost_weight),
              "\ngate_stride = ", toml_float(f.gate_stride), "\n");
@@ -1039,7 +1038,7 @@ std::string resolved_toml(const Job& job) {
            "\nleg_friction = ", toml_float(w.leg_friction),
            "\nbody_friction = ", toml_float(w.body_friction), "\n");
   const auto& te = job.eval.terrain;
-  if (te.kind != TerrainKind::kFlat || te.obstacles > 0) {
+  if (every || !te.plain()) {
     t += cat("\n[terrain]\nkind = \"", terrain_kind_name(te.kind),
              "\"\nlength = ", toml_float(te.length), "\nwidth = ", toml_float(te.width),
              "\nstart = ", toml_float(te.start), "\nresolution = ", toml_float(te.resolution),
@@ -1052,7 +1051,7 @@ std::string resolved_toml(const Job& job) {
              "\nobstacle_height = ", toml_float(te.obstacle_height), "\n");
   }
   const auto& p = job.eval.perturbation;
-  if (!p.none() || p.push_interval != PerturbationConfig{}.push_interval) {
+  if (every || !p.none() || p.push_interval != PerturbationConfig{}.push_interval) {
     t += cat("\n[perturbation]\npush_impulse = ", toml_float(p.push_impulse),
              "\npush_interval = ", toml_float(p.push_interval),
              "\ntarget_noise = ", toml_float(p.target_noise),
@@ -1060,7 +1059,7 @@ std::string resolved_toml(const Job& job) {
   }
   const auto& sc = job.eval.scenarios;
   const ScenarioConfig sd;
-  if (sc.count != sd.count || sc.mode != sd.mode || sc.aggregate != sd.aggregate ||
+  if (every || sc.count != sd.count || sc.mode != sd.mode || sc.aggregate != sd.aggregate ||
       sc.quantile != sd.quantile || sc.seed != sd.seed) {
     t += cat("\n[scenarios]\ncount = ", sc.count, "\nmode = \"", scenario_mode_name(sc.mode),
              "\"\naggregate = \"", aggregate_name(sc.aggregate),

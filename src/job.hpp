@@ -118,7 +118,12 @@ Job load_job(const std::string& path, const std::vector<std::string>& overrides 
 Job parse_job(std::string_view text, std::string_view source,
               const std::vector<std::string>& overrides = {});
 
+// Which keys resolved_toml writes. kLogged leaves out the tables and keys added after the first
+// logs were written while they hold their defaults, so that a job that leaves them alone
+// resolves, and is logged, as it did before they existed; kEveryKey writes them all.
+enum class ResolvedKeys { kLogged, kEveryKey };
+
 // The job with every key resolved, as TOML that parse_job reads back to the same job.
-std::string resolved_toml(const Job& job);
+std::string resolved_toml(const Job& job, ResolvedKeys keys = ResolvedKeys::kLogged);
 
 }  // namespace evowalk

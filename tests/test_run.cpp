@@ -202,6 +202,10 @@ TEST(Check, PrintsTheResolvedJobAndRunsNothing) {
   EXPECT_TRUE(contains(o.output, "name = \"x\"")) << o.output;
   EXPECT_TRUE(contains(o.output, "[walker]")) << o.output;
   EXPECT_TRUE(contains(o.output, "shoulder_spring = [10.0, 1000.0]")) << o.output;
+  // Every key, those at their defaults too.
+  for (const char* table : {"[algorithm]", "[terrain]", "[perturbation]", "[scenarios]"}) {
+    EXPECT_TRUE(contains(o.output, table)) << table << o.output;
+  }
 }
 
 TEST(Check, BadJobsAndOverridesExitTwoBeforeAnythingIsWritten) {

@@ -85,6 +85,20 @@ TEST(SweepGrid, RepeatsAloneAndOverridesOfTheSweep) {
   EXPECT_EQ(p[3].job.ga.elitism, 1);
 }
 
+// Any key may be swept, also one whose table a job at its defaults leaves out of its log.
+TEST(SweepGrid, KeysAtTheirDefaultsCanBeSwept) {
+  const Job job = parse_job(
+      "[sweep]\n\"algorithm.kind\" = [\"ga\", \"random_search\"]\n"
+      "\"terrain.kind\" = [\"flat\", \"rough\"]\n",
+      "s.toml");
+  const auto p = sweep_points(job);
+  ASSERT_EQ(p.size(), 4u);
+  EXPECT_EQ(p[0].job.algorithm.kind, evowalk::AlgorithmKind::kGa);
+  EXPECT_EQ(p[3].dir, "algorithm.kind=random_search,terrain.kind=rough,repeat=0");
+  EXPECT_EQ(p[3].job.algorithm.kind, evowalk::AlgorithmKind::kRandomSearch);
+  EXPECT_EQ(p[3].job.eval.terrain.kind, evowalk::TerrainKind::kRough);
+}
+
 TEST(SweepGrid, AxesSharingALastNameAreNamedInFull) {
   const Job job = parse_job(
       "[islands]\ncount = 2\n[sweep]\nga.tournament_size = [2, 3]\nislands.tournament_size = [2]\n",
