@@ -531,7 +531,7 @@ TEST(ShippedJobs, EveryJobAndSweepPointIsValid) {
   int jobs = 0;
   int sweeps = 0;
   for (const auto& entry :
-       std::filesystem::directory_iterator(std::string(EVOWALK_SOURCE_DIR) + "/jobs")) {
+       std::filesystem::recursive_directory_iterator(std::string(EVOWALK_SOURCE_DIR) + "/jobs")) {
     if (entry.path().extension() != ".toml") continue;
     SCOPED_TRACE(entry.path().string());
     const Job job = load_job(entry.path().string());
@@ -541,15 +541,39 @@ TEST(ShippedJobs, EveryJobAndSweepPointIsValid) {
       EXPECT_GT(sweep_points(job).size(), 1u);
     }
   }
-  EXPECT_GE(jobs, 8);
+  EXPECT_GE(jobs, 12);
   EXPECT_GE(sweeps, 3);  // mutation_population, topology_study, tiny_sweep
+}
+
+// Every task of the suite states its evaluation budget, and states it right: islands x (population
+// + (generations - 1) x (population - elitism)) evaluations, each of scenarios.count episodes.
+TEST(ShippedJobs, EveryTaskStatesItsBudget) {
+  const std::vector<std::string> tasks = {"flat_speed", "rough_speed", "push_recovery",
+                                          "efficient"};
+  for (const std::string& name : tasks) {
+    SCOPED_TRACE(name);
+    const Job job = load_job(std::string(EVOWALK_SOURCE_DIR) + "/jobs/tasks/" + name + ".toml");
+    EXPECT_EQ(job.run.name, name);
+    const long long evaluations =
+        static_cast<long long>(job.islands.count) *
+        (job.ga.population +
+         static_cast<long long>(job.run.generations - 1) * (job.ga.population - job.ga.elitism));
+    std::string budget = " = " + std::to_string(evaluations) + " evaluations";
+    if (job.eval.scenarios.count > 1) {
+      budget += " (" + std::to_string(evaluations * job.eval.scenarios.count) + " episodes";
+    }
+    EXPECT_CONTAINS(job.text, "# Budget: ");
+    EXPECT_CONTAINS(job.text, budget);
+    // No threshold ends a task early: every run spends its whole budget.
+    EXPECT_GE(job.run.fitness_threshold, 1e9);
+  }
 }
 
 // Every shipped job but the defaults names its run, so that no two share an output directory.
 TEST(ShippedJobs, EveryJobNamesItsRunAndNoTwoShareAName) {
   std::set<std::string> names;
   for (const auto& entry :
-       std::filesystem::directory_iterator(std::string(EVOWALK_SOURCE_DIR) + "/jobs")) {
+       std::filesystem::recursive_directory_iterator(std::string(EVOWALK_SOURCE_DIR) + "/jobs")) {
     if (entry.path().extension() != ".toml" || entry.path().filename() == "defaults.toml") {
       continue;
     }
