@@ -31,7 +31,14 @@ install(PROGRAMS
   jobs/studies/scaling.sh
   jobs/studies/seed_study.sh
   jobs/studies/sweep_balance.sh
+  jobs/studies/task_study.sh
   DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/studies)
+install(FILES
+  jobs/tasks/efficient.toml
+  jobs/tasks/flat_speed.toml
+  jobs/tasks/push_recovery.toml
+  jobs/tasks/rough_speed.toml
+  DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/tasks)
 
 # jobs/README.md goes to jobs/ beside README.md, where README.md's references to it point.
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -49,7 +49,7 @@ declare -A expected=(["$bin/evowalk"]=built ["$program"]=built ["$package/_insta
                      ["$doc/README.md"]=$source/README.md
                      ["$doc/jobs/README.md"]=$source/jobs/README.md)
 for file in "$source"/jobs/*.toml "$source"/jobs/README.md "$source"/jobs/slurm/* \
-            "$source"/jobs/studies/*; do
+            "$source"/jobs/studies/* "$source"/jobs/tasks/*; do
   expected["$jobs/${file#"$source"/jobs/}"]=$file
 done
 for file in "$source"/analysis/*.py; do
