@@ -667,6 +667,22 @@ friction = [0.6, 1.4]
 count = 3
 )";
 
+// Runs `job` on 3 ranks of 2 threads, and stopped by SIGTERM after `stop_after` seconds then
+// resumed, into dir/b and dir/c; both logs (`name`/run.h5) must be the bits of `reference`.
+void expect_same_bits_on_ranks_and_resumed(
+    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
+    const ScratchDir& dir, const std::string& name, const std::string& stop_after) {
+  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
+                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
+  ASSERT_EQ(mpi.code, 0) << mpi.output;
+  expect_same_run(reference, read_all(dir.path("b/" + name + "/run.h5")));
+  run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
+              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM " + stop_after);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
+            0);
+  expect_same_run(reference, read_all(dir.path("c/" + name + "/run.h5")));
+}
+
 // Every scenario of every individual is logged; the individual's fitness is their mean; the log
 // is the same bits on 1 or 3 ranks, with 1 or 2 threads, resumed or not.
 TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResumes) {
@@ -690,16 +706,7 @@ TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResum
   EXPECT_EQ(evaluations[0], 2 * 6 * 3);
   EXPECT_EQ(evaluations[1], 2 * 5 * 3);
 
-  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
-                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
-  ASSERT_EQ(mpi.code, 0) << mpi.output;
-  expect_same_run(a, read_all(dir.path("b/sc/run.h5")));
-
-  run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
-              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM 1.5");
-  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
-            0);
-  expect_same_run(a, read_all(dir.path("c/sc/run.h5")));
+  expect_same_bits_on_ranks_and_resumed(a, job, dir, "sc", "1.5");
 }
 
 // evaluate --from replays every scenario of a logged individual, or one, bit for bit.
@@ -787,16 +794,7 @@ TEST(RandomSearch, LogsLikeTheGaAndDoesNotDependOnRanksThreadsOrResumes) {
   // 6 generations x 3 islands x 5, less 2 immigrants per island at generations 2, 4 and 6.
   EXPECT_EQ(drawn, 6 * 3 * 5 - 3 * 3 * 2);
 
-  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
-                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
-  ASSERT_EQ(mpi.code, 0) << mpi.output;
-  expect_same_run(a, read_all(dir.path("b/isl/run.h5")));
-
-  run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
-              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM 0.5");
-  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
-            0);
-  expect_same_run(a, read_all(dir.path("c/isl/run.h5")));
+  expect_same_bits_on_ranks_and_resumed(a, job, dir, "isl", "0.5");
 
   const Outcome replay = run_evowalk("evaluate --from " + dir.path("a/isl/run.h5") +
                                      " --generation 5 --island 1 --index 4");
