@@ -28,6 +28,7 @@ evowalk_test(test_island)
 evowalk_test(test_sweep)
 evowalk_test(test_lock)
 evowalk_test(test_faults)
+evowalk_test(test_reference)
 
 # The end-to-end tests read the HDF5 files the binary writes.
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -36,7 +37,9 @@ target_link_libraries(test_runlog PRIVATE hdf5::hdf5)
 target_link_libraries(test_run PRIVATE hdf5::hdf5)
 target_link_libraries(test_sweep PRIVATE hdf5::hdf5)
 target_link_libraries(test_faults PRIVATE hdf5::hdf5)
+target_link_libraries(test_reference PRIVATE hdf5::hdf5)
 # The MPI tests launch the binary with the mpiexec that belongs to the MPI evowalk links.
 target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_faults PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+target_compile_definitions(test_reference PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")

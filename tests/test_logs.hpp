@@ -72,6 +72,54 @@ inline std::map<std::string, Dataset> read_all(const std::string& path) {
   return out;
 }
 
+// Every attribute of an HDF5 file, by "object path@attribute name", as raw bytes (variable-length
+// strings as their text).
+inline std::map<std::string, std::vector<unsigned char>> read_attributes(const std::string& path) {
+  std::map<std::string, std::vector<unsigned char>> out;
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_GE(file, 0) << path;
+  if (file < 0) return out;
+  struct Visit {
+    hid_t file;
+    std::map<std::string, std::vector<unsigned char>>* out;
+  } visit{file, &out};
+  H5Ovisit2(
+      file, H5_INDEX_NAME, H5_ITER_NATIVE,
+      [](hid_t, const char* name, const H5O_info_t*, void* data) -> herr_t {
+        auto* v = static_cast<Visit*>(data);
+        hid_t object = H5Oopen(v->file, name, H5P_DEFAULT);
+        const hsize_t count = static_cast<hsize_t>(H5Aget_num_attrs(object));
+        for (hsize_t k = 0; k < count; ++k) {
+          hid_t attr =
+              H5Aopen_by_idx(object, ".", H5_INDEX_NAME, H5_ITER_INC, k, H5P_DEFAULT, H5P_DEFAULT);
+          char attr_name[256] = {};
+          H5Aget_name(attr, sizeof attr_name - 1, attr_name);
+          hid_t type = H5Aget_type(attr);
+          hid_t space = H5Aget_space(attr);
+          const auto n = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
+          std::vector<unsigned char> bytes;
+          if (H5Tis_variable_str(type) > 0) {
+            std::vector<char*> strings(n);
+            H5Aread(attr, type, strings.data());
+            for (char* s : strings) bytes.insert(bytes.end(), s, s + std::strlen(s) + 1);
+            H5Dvlen_reclaim(type, space, H5P_DEFAULT, strings.data());
+          } else {
+            bytes.resize(n * H5Tget_size(type));
+            H5Aread(attr, type, bytes.data());
+          }
+          (*v->out)[std::string(name) + "@" + attr_name] = std::move(bytes);
+          H5Sclose(space);
+          H5Tclose(type);
+          H5Aclose(attr);
+        }
+        H5Oclose(object);
+        return 0;
+      },
+      &visit, H5O_INFO_BASIC);
+  H5Fclose(file);
+  return out;
+}
+
 template <typename T>
 std::vector<T> values(const Dataset& d) {
   std::vector<T> v(d.bytes.size() / sizeof(T));
