@@ -48,14 +48,19 @@ endif()
 add_library(evowalk_core STATIC
   src/bench.cpp
   src/cli.cpp
+  src/cmaes.cpp
   src/controller.cpp
+  src/algorithm.cpp
   src/episode.cpp
+  src/evaluator.cpp
+  src/functions.cpp
   src/ga.cpp
   src/genome.cpp
   src/h5.cpp
   src/island.cpp
   src/job.cpp
   src/lock.cpp
+  src/recorder.cpp
   src/run.cpp
   src/runlog.cpp
   src/scenario.cpp
@@ -67,6 +72,8 @@ add_library(evowalk_core STATIC
 )
 target_include_directories(evowalk_core PUBLIC src)
 target_compile_options(evowalk_core PRIVATE ${EVOWALK_WARNINGS})
+# Eigen never threads its products, so results never depend on OpenMP threads.
+target_compile_definitions(evowalk_core PUBLIC EIGEN_DONT_PARALLELIZE)
 target_compile_definitions(evowalk_core PUBLIC
   EVOWALK_VERSION="${PROJECT_VERSION}" EVOWALK_GIT_COMMIT="${EVOWALK_GIT_COMMIT}")
 # Bullet's headers are part of walker.hpp; the double-precision define must reach every user.
@@ -92,6 +99,17 @@ file(RELATIVE_PATH evowalk_program_dir "/${CMAKE_INSTALL_BINDIR}" "/${CMAKE_INST
 target_compile_definitions(evowalk PRIVATE EVOWALK_PROGRAM_DIR="${evowalk_program_dir}")
 
 include(cmake/install.cmake)
+
+# The peer check of our CMA-ES against pagmo2's (bench/peer_cmaes.cpp): built where Debian's
+# libpagmo-dev is installed, a benchmark dependency only; evowalk itself never links pagmo.
+find_package(Pagmo CONFIG QUIET)
+if(Pagmo_FOUND)
+  add_executable(evowalk-peer-cmaes bench/peer_cmaes.cpp)
+  target_compile_options(evowalk-peer-cmaes PRIVATE ${EVOWALK_WARNINGS})
+  target_link_libraries(evowalk-peer-cmaes PRIVATE evowalk_core Pagmo::pagmo)
+else()
+  message(STATUS "pagmo2 not found: evowalk-peer-cmaes (the CMA-ES peer check) is not built")
+endif()
 
 if(EVOWALK_BUILD_TESTS)
   enable_testing()

@@ -18,7 +18,7 @@ from .lock import Writer, writer_alive
 
 SCHEMA = "evowalk-run"
 ORIGIN_MIGRANT = 3  # population/origin of an immigrant
-SCHEMA_VERSION = 2  # the newest this analysis reads
+SCHEMA_VERSION = 3  # the newest this analysis reads (3 added algorithm/)
 # Version 2 added the scenario/ group, present when every evaluation runs several scenarios.
 OLDEST_SCHEMA_VERSION = 1
 

@@ -192,6 +192,11 @@ int run_evaluate(const EvaluateArgs& args) {
                 static_cast<long long>(logged->generation), logged->island, logged->index);
     std::printf("genome             %s\n", format_genome(genome).c_str());
   }
+  if (!args.trajectory.empty() && job.eval.task.function) {
+    throw InputError(cat("--trajectory: the job's task is the function ",
+                         function_kind_name(*job.eval.task.function),
+                         ", which has no physics to record"));
+  }
   if (!args.trajectory.empty()) {
     const auto dir = std::filesystem::absolute(args.trajectory).parent_path();
     if (!std::filesystem::is_directory(dir)) {

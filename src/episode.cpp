@@ -141,8 +141,22 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, StepObse
   return evaluate(settings, genome, scenario_of(settings, 0, 0, 0), observer);
 }
 
+GeneSpec function_gene_spec(const TaskConfig& task) {
+  EVOWALK_CHECK(task.function && task.dimension >= function_min_dimension(*task.function));
+  const auto [lower, upper] = function_bounds(*task.function);
+  GeneSpec spec;
+  for (int k = 0; k < task.dimension; ++k) spec.genes.push_back({cat("x", k), "1", lower, upper});
+  return spec;
+}
+
 EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Scenario& scenario,
                     StepObserver* observer) {
+  if (settings.task.function) {
+    // No physics: the episode's metrics stay at zero.
+    EvalResult result;
+    result.fitness = -function_value(*settings.task.function, genome);
+    return result;
+  }
   const SimConfig& sim = settings.sim;
   const PerturbationConfig& perturbation = settings.perturbation;
   const double dt = sim.timestep;

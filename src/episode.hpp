@@ -2,11 +2,13 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "controller.hpp"
+#include "functions.hpp"
 #include "genome.hpp"
 #include "scenario.hpp"
 #include "walker.hpp"
@@ -53,8 +55,21 @@ struct FitnessConfig {
   double gate_stride = 0.0;  // deg of stride every leg needs for the full score; 0: no gate
 };
 
+// The `[task]` table: what an individual is evaluated on. kind = "walker" (the default) is the
+// quadruped in its physics; a benchmark function's name (functions.hpp) makes the genome a point
+// x of that function's box in `dimension` dimensions, scored without physics: fitness = -f(x),
+// so the optimum scores 0 and run.fitness_threshold = -1e-8 ends a run at f <= 1e-8.
+struct TaskConfig {
+  std::optional<FunctionKind> function;  // nullopt: the walker
+  int dimension = 10;                    // of a function task
+};
+
+// The genes of a function task: x0 .. x{dimension-1}, each in the function's box.
+GeneSpec function_gene_spec(const TaskConfig& task);
+
 // Everything one evaluation depends on: read-only, shared by all threads.
 struct EvalSettings {
+  TaskConfig task;
   WalkerSpec walker;
   SimConfig sim;
   FitnessConfig fitness;

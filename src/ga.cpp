@@ -231,17 +231,4 @@ Population random_search_generation(const Population& prev, const GeneSpec& spec
   return next;
 }
 
-Population breed(AlgorithmKind kind, const Population& prev, const GeneSpec& spec,
-                 const GaConfig& config, std::uint64_t seed, std::uint64_t island,
-                 std::uint64_t generation) {
-  if (kind == AlgorithmKind::kRandomSearch) {
-    return random_search_generation(prev, spec, config, seed, island, generation);
-  }
-  return next_generation(prev, spec, config, seed, island, generation);
-}
-
-const char* algorithm_kind_name(AlgorithmKind kind) {
-  return kind == AlgorithmKind::kRandomSearch ? "random_search" : "ga";
-}
-
 }  // namespace evowalk

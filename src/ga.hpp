@@ -15,13 +15,6 @@ enum class CrossoverKind { kUniform, kNone };
 // How a mutated real gene changes: a fresh uniform draw or a normal step.
 enum class MutationKind { kReset, kGaussian };
 
-// The search method that makes each generation from the one before (`[algorithm] kind`).
-// kRandomSearch keeps the ga.elitism best found so far and draws every other individual afresh,
-// the same number of evaluations per generation as the GA, so it is the GA's baseline.
-enum class AlgorithmKind { kGa, kRandomSearch };
-// "ga" or "random_search", as job files spell them.
-const char* algorithm_kind_name(AlgorithmKind kind);
-
 // How an individual came into its generation; stored as one byte per individual in the log.
 enum class Origin : std::int8_t { kRandom = 0, kElite = 1, kOffspring = 2, kMigrant = 3 };
 
@@ -109,10 +102,5 @@ Population next_generation(const Population& prev, const GeneSpec& spec, const G
 Population random_search_generation(const Population& prev, const GeneSpec& spec,
                                     const GaConfig& config, std::uint64_t seed,
                                     std::uint64_t island, std::uint64_t generation);
-
-// The next generation by `kind`: next_generation or random_search_generation.
-Population breed(AlgorithmKind kind, const Population& prev, const GeneSpec& spec,
-                 const GaConfig& config, std::uint64_t seed, std::uint64_t island,
-                 std::uint64_t generation);
 
 }  // namespace evowalk

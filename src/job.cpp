@@ -139,8 +139,34 @@ class TableReader {
 
   std::string choice(std::string_view key, std::string fallback,
                      std::initializer_list<std::string_view> allowed) {
+    return choice(key, std::move(fallback), std::vector<std::string_view>(allowed));
+  }
+
+  std::string choice(std::string_view key, std::string fallback,
+                     const std::vector<std::string_view>& allowed) {
     const toml::node* node = get(key);
     if (node == nullptr) return fallback;
+    return checked_choice(node, key, allowed);
+  }
+
+  // An array of `size` entries, each one of `allowed`; empty if the key is absent.
+  std::vector<std::string> choices(std::string_view key, std::size_t size,
+                                   const std::vector<std::string_view>& allowed) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return {};
+    const toml::array* array = node->as_array();
+    if (array == nullptr || array->size() != size) {
+      fail(node, key, cat("expected an array of ", size, " names, got ", describe(*node)));
+    }
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < size; ++i) {
+      out.push_back(checked_choice(array->get(i), cat(key, "[", i, "]"), allowed));
+    }
+    return out;
+  }
+
+  std::string checked_choice(const toml::node* node, std::string_view key,
+                             const std::vector<std::string_view>& allowed) const {
     std::string options;
     for (auto a : allowed) options += cat(options.empty() ? "" : ", ", "'", a, "'");
     const auto value = node->value_exact<std::string>();
@@ -438,7 +464,7 @@ RunConfig read_run(TableReader r) {
   c.seed = static_cast<std::uint64_t>(
       r.integer64("seed", static_cast<std::int64_t>(c.seed), 0, std::int64_t{1} << 62));
   c.generations = r.integer("generations", c.generations, 1, 10'000'000);
-  c.fitness_threshold = r.number("fitness_threshold", c.fitness_threshold, 0, 1e12);
+  c.fitness_threshold = r.number("fitness_threshold", c.fitness_threshold, -1e12, 1e12);
   c.output = r.string("output", c.output);
   if (std::any_of(c.output.begin(), c.output.end(),
                   [](char ch) { return static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f; })) {
@@ -511,10 +537,33 @@ IslandConfig read_islands(TableReader r, const GaConfig& ga) {
   return c;
 }
 
-AlgorithmConfig read_algorithm(TableReader r) {
+AlgorithmConfig read_algorithm(TableReader r, int islands) {
   AlgorithmConfig c;
-  c.kind = r.choice("kind", "ga", {"ga", "random_search"}) == "ga" ? AlgorithmKind::kGa
-                                                                   : AlgorithmKind::kRandomSearch;
+  const std::vector<std::string_view> names = algorithm_kind_names();
+  c.kind = *parse_algorithm_kind(r.choice("kind", "ga", names));
+  for (const std::string& name : r.choices("islands", static_cast<std::size_t>(islands), names)) {
+    c.islands.push_back(*parse_algorithm_kind(name));
+  }
+  r.finish();
+  return c;
+}
+
+TaskConfig read_task(TableReader r) {
+  TaskConfig c;
+  std::vector<std::string_view> kinds = {"walker"};
+  for (FunctionKind f : kFunctionKinds) kinds.emplace_back(function_kind_name(f));
+  const std::string kind = r.choice("kind", "walker", kinds);
+  if (kind != "walker") c.function = parse_function_kind(kind);
+  const int least = c.function ? function_min_dimension(*c.function) : 1;
+  c.dimension = r.integer("dimension", c.dimension, least, 100'000);
+  r.finish();
+  return c;
+}
+
+CmaesConfig read_cmaes(TableReader r) {
+  CmaesConfig c;
+  c.sigma0 = r.number("sigma0", c.sigma0, 1e-6, 10);
+  c.separable = r.boolean("separable", c.separable);
   r.finish();
   return c;
 }
@@ -690,9 +739,11 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.overrides = overrides;
   TableReader top(&root, "", source);
   job.run = read_run(TableReader(top.table("run"), "run.", source));
-  job.algorithm = read_algorithm(TableReader(top.table("algorithm"), "algorithm.", source));
   job.ga = read_ga(TableReader(top.table("ga"), "ga.", source));
   job.islands = read_islands(TableReader(top.table("islands"), "islands.", source), job.ga);
+  job.algorithm =
+      read_algorithm(TableReader(top.table("algorithm"), "algorithm.", source), job.islands.count);
+  job.cmaes = read_cmaes(TableReader(top.table("cmaes"), "cmaes.", source));
   job.parallel = read_parallel(TableReader(top.table("parallel"), "parallel.", source));
   // The walker comes first: the controller's admissible gene ranges depend on its joint limits.
   job.eval.walker = read_walker(TableReader(top.table("walker"), "walker.", source));
@@ -706,9 +757,16 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.eval.scenarios =
       read_scenarios(TableReader(top.table("scenarios"), "scenarios.", source),
                      static_cast<long long>(job.islands.count) * job.ga.population);
+  job.eval.task = read_task(TableReader(top.table("task"), "task.", source));
+  if (job.eval.task.function && job.eval.scenarios.count > 1) {
+    top.fail(root.at_path("scenarios.count").node(), "scenarios.count",
+             cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
+                 "\") has no physics to vary: it must be 1, got ", job.eval.scenarios.count));
+  }
   top.table("sweep");  // known; read by read_sweep
   top.finish();
-  job.eval.genes = gene_spec(job.eval.controller, job.eval.walker);
+  job.eval.genes = job.eval.task.function ? function_gene_spec(job.eval.task)
+                                          : gene_spec(job.eval.controller, job.eval.walker);
   return job;
 }
 
@@ -986,8 +1044,25 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
            "\ngenerations = ", r.generations,
            "\nfitness_threshold = ", toml_float(r.fitness_threshold),
            "\noutput = ", toml_string(r.output), "\n");
-  if (every || job.algorithm.kind != AlgorithmKind::kGa) {
-    t += cat("\n[algorithm]\nkind = \"", algorithm_kind_name(job.algorithm.kind), "\"\n");
+  const auto& task = job.eval.task;
+  if (every || task.function) {
+    t += cat("\n[task]\nkind = \"", task.function ? function_kind_name(*task.function) : "walker",
+             "\"\ndimension = ", task.dimension, "\n");
+  }
+  const auto& a = job.algorithm;
+  if (every || a.kind != AlgorithmKind::kGa || !a.islands.empty()) {
+    t += cat("\n[algorithm]\nkind = \"", algorithm_kind_name(a.kind), "\"\n");
+    if (!a.islands.empty()) {
+      std::string names;
+      for (AlgorithmKind kind : a.islands) {
+        names += cat(names.empty() ? "" : ", ", "\"", algorithm_kind_name(kind), "\"");
+      }
+      t += cat("islands = [", names, "]\n");
+    }
+  }
+  if (every || job.algorithm.uses(AlgorithmKind::kCmaes)) {
+    t += cat("\n[cmaes]\nsigma0 = ", toml_float(job.cmaes.sigma0),
+             "\nseparable = ", job.cmaes.separable, "\n");
   }
   t += cat("\n[ga]\npopulation = ", g.population, "\nelitism = ", g.elitism,
            "\ntournament_size = ", g.tournament_size, "\ncrossover = \"",
@@ -1069,7 +1144,8 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
            "\"\nreach_tolerance = ", toml_float(c.reach_tolerance),
            "\nsine_spring = ", toml_float(c.sine_spring),
            "\nsine_damper = ", toml_float(c.sine_damper), "\n\n[controller.ranges]\n");
-  const GeneSpec& genes = job.eval.genes;
+  // The controller's genes, even where a function task evaluates others.
+  const GeneSpec genes = gene_spec(c, job.eval.walker);
   for (int k = 0; k < genes.size(); ++k) {
     if (genes.block_of(k) != nullptr) continue;
     const Gene& gene = genes.genes[static_cast<std::size_t>(k)];

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -8,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "algorithm.hpp"
 #include "episode.hpp"
 #include "ga.hpp"
 #include "island.hpp"
@@ -28,9 +30,20 @@ struct ParallelConfig {
   int threads = 0;  // OpenMP threads per rank; 0: OMP_NUM_THREADS or all cores
 };
 
-// The `[algorithm]` table: which search method breeds each generation.
+// The `[algorithm]` table: which search method makes each generation of each island.
 struct AlgorithmConfig {
   AlgorithmKind kind = AlgorithmKind::kGa;
+  std::vector<AlgorithmKind> islands;  // one per island, or empty: every island runs `kind`
+
+  // The algorithm of island i.
+  AlgorithmKind of_island(int i) const {
+    return islands.empty() ? kind : islands[static_cast<std::size_t>(i)];
+  }
+  // Whether any island runs `algorithm`.
+  bool uses(AlgorithmKind algorithm) const {
+    return islands.empty() ? kind == algorithm
+                           : std::find(islands.begin(), islands.end(), algorithm) != islands.end();
+  }
 };
 
 // Limits on what a job may ask for, each refused with a message that names it.
@@ -63,6 +76,7 @@ struct Job {
   RunConfig run;
   AlgorithmConfig algorithm;
   GaConfig ga;
+  CmaesConfig cmaes;  // lambda unused: an island of ga.population is one generation
   IslandConfig islands;
   ParallelConfig parallel;
   EvalSettings eval;

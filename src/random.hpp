@@ -20,6 +20,7 @@ enum class Purpose : std::uint64_t {
   kObstacles = 8,  // where obstacles lie
   kPush = 9,       // when and where pushes go
   kNoise = 10,     // noise on joint targets
+  kSample = 11,    // CMA-ES samples
   kTest = 100,
 };
 

@@ -24,10 +24,13 @@
 #include <sstream>
 #include <type_traits>
 
+#include "algorithm.hpp"
 #include "check.hpp"
 #include "error.hpp"
+#include "evaluator.hpp"
 #include "island.hpp"
 #include "lock.hpp"
+#include "recorder.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -58,47 +61,6 @@ std::string provenance_json(const RunOptions& options, int threads, int ranks) {
       ",\"hdf5\":", json_string(H5_VERS_INFO), ",\"eigen\":\"", EIGEN_WORLD_VERSION, ".",
       EIGEN_MAJOR_VERSION, ".", EIGEN_MINOR_VERSION, "\",\"tomlplusplus\":\"", TOML_LIB_MAJOR, ".",
       TOML_LIB_MINOR, ".", TOML_LIB_PATCH, "\",\"openmp\":", _OPENMP, "}}");
-}
-
-// Resident memory of this process now, in MB (0 where /proc is not available).
-double resident_mb() {
-  long pages = 0;
-  long resident = 0;
-  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
-    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
-    std::fclose(f);
-  }
-  return static_cast<double>(resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / 1048576.0;
-}
-
-std::string clock_text(double seconds) {
-  if (!std::isfinite(seconds) || seconds < 0) return "--:--:--";
-  const auto s = static_cast<long long>(seconds + 0.5);
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%02lld:%02lld:%02lld", s / 3600, s / 60 % 60, s % 60);
-  return buf;
-}
-
-// Sends the results this rank evaluated to every rank and receives theirs: afterwards every
-// rank holds every result. Rank r evaluated entries r, r + R, r + 2R, ... of `all` (the same
-// length on every rank), in that order; `mine` holds them. Returns the bytes received.
-std::int64_t share_results(Transport& transport, const std::vector<EvalResult>& mine,
-                           std::vector<EvalResult>& all) {
-  static_assert(std::is_trivially_copyable_v<EvalResult>);
-  std::vector<unsigned char> local(mine.size() * sizeof(EvalResult));
-  if (!mine.empty()) std::memcpy(local.data(), mine.data(), local.size());
-  const std::vector<unsigned char> received = transport.allgather(local);
-  EVOWALK_CHECK(received.size() == all.size() * sizeof(EvalResult));
-  // The contributions arrive in rank order: rank r's j-th result is entry r + j R.
-  const auto ranks = static_cast<std::size_t>(transport.size());
-  std::size_t offset = 0;
-  for (std::size_t r = 0; r < ranks; ++r) {
-    for (std::size_t k = r; k < all.size(); k += ranks) {
-      std::memcpy(&all[k], received.data() + offset, sizeof(EvalResult));
-      offset += sizeof(EvalResult);
-    }
-  }
-  return static_cast<std::int64_t>(received.size() - local.size());
 }
 
 // Rank 0 makes the run's directory and takes its lock; the ranks agree on the outcome before
@@ -275,304 +237,312 @@ void release_stop_handlers() {
   if (stop_signal != 0) raise(stop_signal);
 }
 
-RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport) {
-  const auto run_start = Clock::now();
-  const int rank = transport.rank();
-  const bool writer = rank == 0;  // rank 0 alone writes the log and prints
-  const std::string resolved = resolved_toml(job);
-  const fs::path dir =
-      !options.run_dir.empty()
-          ? fs::path(options.run_dir)
-          : fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
-  RunSummary summary;
-  summary.path = (dir / "run.h5").string();
+namespace {
 
-  // Held by rank 0 until the run returns: nobody else may read the log to resume it meanwhile.
-  const std::optional<DirectoryLock> lock = take_run_directory(dir, options, transport);
-  const Start start = decide_start(job, resolved, summary.path, options.restart);
-  if (start.already_complete) {
-    summary.status = RunStatus::kComplete;
-    summary.already_complete = true;
-    summary.generations = start.info.generations;
-    summary.best_fitness = start.info.best_fitness;
-    summary.evaluations = start.info.evaluations;
-    return summary;
+using Algorithms = std::vector<std::unique_ptr<Algorithm>>;
+
+fs::path run_directory(const Job& job, const RunOptions& options) {
+  if (!options.run_dir.empty()) return options.run_dir;
+  return fs::path(options.out.empty() ? job.run.output : options.out) / job.run.name;
+}
+
+Algorithms make_algorithms(const Job& job) {
+  Algorithms algorithms;
+  for (int i = 0; i < job.islands.count; ++i) {
+    const AlgorithmContext context{job.eval.genes, job.ga, job.cmaes, job.run.seed,
+                                   static_cast<std::uint64_t>(i)};
+    algorithms.push_back(make_algorithm(job.algorithm.of_island(i), context));
   }
-  const std::int64_t resume_from = start.resume_from;
-  if (resume_from > 0) summary.evaluations_before = start.info.evaluations;
+  return algorithms;
+}
 
-  const int threads = job.parallel.threads > 0 ? job.parallel.threads : default_threads(transport);
-  const GeneSpec& genes = job.eval.genes;
-  const int n = job.ga.population;
-  const int islands = job.islands.count;
-  const std::uint64_t seed = job.run.seed;
-
+RunHeader make_header(const Job& job, const std::string& resolved, const RunOptions& options,
+                      int threads, int ranks, const Algorithms& algorithms) {
   RunHeader header;
   header.job_text = resolved;
-  header.provenance_json = provenance_json(options, threads, transport.size());
-  header.seed = seed;
-  header.islands = islands;
-  header.population = n;
+  header.provenance_json = provenance_json(options, threads, ranks);
+  header.seed = job.run.seed;
+  header.islands = job.islands.count;
+  header.population = job.ga.population;
   header.scenarios = job.eval.scenarios.count;
-  header.genes = genes;
-  const auto scenario_count = static_cast<std::size_t>(job.eval.scenarios.count);
-  const bool redrawn = job.eval.scenarios.mode == ScenarioMode::kRedrawn;
+  header.genes = job.eval.genes;
+  for (int i = 0; i < job.islands.count; ++i) {
+    header.algorithms.emplace_back(algorithm_kind_name(job.algorithm.of_island(i)));
+    header.state_sizes.push_back(algorithms[static_cast<std::size_t>(i)]->state_size());
+  }
+  return header;
+}
 
-  const auto ui = static_cast<std::size_t>(islands);
-  const auto un = static_cast<std::size_t>(n);
-  std::vector<Population> pops(ui);
-  std::vector<std::vector<EvalResult>> results(ui, std::vector<EvalResult>(un));
-  std::vector<std::vector<EvalResult>> previous;
-  // Each individual's per-scenario results (several scenarios only), as `results` and `previous`.
-  std::vector<std::vector<std::vector<EvalResult>>> per_scenario(
-      ui, std::vector<std::vector<EvalResult>>(un));
-  std::vector<std::vector<std::vector<EvalResult>>> previous_per_scenario;
+// Where the loop starts: the generation to evaluate first and what it needs of the one before.
+struct RunState {
+  std::vector<Population> islands;  // generation `first`, not evaluated yet
+  GenerationResults previous;       // of generation first - 1 (its elites' results)
   double best_so_far = -std::numeric_limits<double>::infinity();
   int first = 0;
-  std::optional<RunLog> log;
-  if (resume_from > 0) {
-    // Continue from the last complete generation, migrants included: the next populations are a
-    // pure function of it and of the stream keys, so the resumed run is the same bits as an
-    // uninterrupted one.
-    GenerationRecord last;
+  std::optional<RunLog> log;  // rank 0's
+  bool complete = false;      // the resumed log already holds the whole run
+};
+
+// Generation `generation` of every island, from the evaluated one before it.
+void breed(std::vector<Population>& islands, Algorithms& algorithms, std::int64_t generation) {
+  for (std::size_t i = 0; i < islands.size(); ++i) {
+    islands[i] = algorithms[i]->next(islands[i], generation);
+  }
+}
+
+// A new run: its log, and every island's generation 0.
+RunState begin_run(const RunHeader& header, const std::string& path, const Transport& transport,
+                   Algorithms& algorithms) {
+  RunState state;
+  if (transport.rank() == 0) state.log.emplace(RunLog::create(path, header));
+  for (auto& algorithm : algorithms) state.islands.push_back(algorithm->initial());
+  return state;
+}
+
+// Continues from the log's last complete generation, migrants and algorithm states included:
+// the next populations are a pure function of it and of the stream keys, so the resumed run is
+// the same bits as an uninterrupted one.
+RunState resume_run(const Job& job, const RunHeader& header, const std::string& path,
+                    std::int64_t resume_from, Transport& transport, Algorithms& algorithms) {
+  RunState state;
+  GenerationRecord last;
+  try {
+    last = read_generation(path, resume_from - 1);
+    state.best_so_far = find_best(path, std::nullopt, std::nullopt).fitness;
+  } catch (const InputError& e) {
+    refuse_damaged(path, e.what());
+  }
+  // Every rank has read the old log before rank 0 rewrites it, and they agree on the outcome.
+  transport.barrier();
+  std::string failure;
+  if (transport.rank() == 0) {
     try {
-      last = read_generation(summary.path, resume_from - 1);
-      best_so_far = find_best(summary.path, std::nullopt, std::nullopt).fitness;
+      state.log.emplace(RunLog::resume(path, header, resume_from));
     } catch (const InputError& e) {
-      refuse_damaged(summary.path, e.what());
-    }
-    // Every rank has read the old log before rank 0 rewrites it, and they agree on the outcome.
-    transport.barrier();
-    std::string failure;
-    if (writer) {
-      try {
-        log.emplace(RunLog::resume(summary.path, header, resume_from));
-      } catch (const InputError& e) {
-        failure = e.what();
-      }
-    }
-    if (transport.any(!failure.empty())) {
-      refuse_damaged(summary.path, writer ? failure : "rank 0 cannot read the log");
-    }
-    previous.assign(ui, std::vector<EvalResult>(un));
-    previous_per_scenario = per_scenario;
-    for (int i = 0; i < islands; ++i) {
-      auto& pop = pops[static_cast<std::size_t>(i)];
-      pop = make_population(n, genes.size());
-      pop.genomes = last.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n);
-      for (int p = 0; p < n; ++p) {
-        const auto up = static_cast<std::size_t>(p);
-        const auto row = static_cast<std::size_t>(i) * un + up;
-        pop.fitness[p] = last.results[row].fitness;
-        pop.origin[up] = static_cast<Origin>(last.origin[row]);
-        pop.parents[up] = last.parents[row];
-        previous[static_cast<std::size_t>(i)][up] = last.results[row];
-        if (scenario_count > 1) {
-          const auto first_cell =
-              last.scenario_results.begin() + static_cast<std::ptrdiff_t>(row * scenario_count);
-          previous_per_scenario[static_cast<std::size_t>(i)][up].assign(
-              first_cell, first_cell + static_cast<std::ptrdiff_t>(scenario_count));
-        }
-      }
-    }
-    summary.generations = resume_from;
-    if (last.best_fitness >= job.run.fitness_threshold || resume_from >= job.run.generations) {
-      if (writer) log->set_status(RunStatus::kComplete);
-      summary.status = RunStatus::kComplete;
-      summary.best_fitness = best_so_far;
-      return summary;
-    }
-    for (int i = 0; i < islands; ++i) {
-      auto& pop = pops[static_cast<std::size_t>(i)];
-      pop = breed(job.algorithm.kind, pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
-                  static_cast<std::uint64_t>(resume_from));
-    }
-    first = static_cast<int>(resume_from);
-    if (!options.quiet && writer) {
-      std::fprintf(stderr, "evowalk: resuming %s after generation %lld (%lld complete)\n",
-                   summary.path.c_str(), static_cast<long long>(resume_from - 1),
-                   static_cast<long long>(resume_from));
-    }
-  } else {
-    if (writer) log.emplace(RunLog::create(summary.path, header));
-    for (int i = 0; i < islands; ++i) {
-      pops[static_cast<std::size_t>(i)] =
-          random_population(genes, n, seed, static_cast<std::uint64_t>(i));
+      failure = e.what();
     }
   }
+  if (transport.any(!failure.empty())) {
+    refuse_damaged(path, transport.rank() == 0 ? failure : "rank 0 cannot read the log");
+  }
+  const int n = job.ga.population;
+  const auto k_count = static_cast<std::size_t>(job.eval.scenarios.count);
+  state.previous.results.resize(algorithms.size());
+  state.previous.scenarios.resize(algorithms.size());
+  for (std::size_t i = 0; i < algorithms.size(); ++i) {
+    Population pop = make_population(n, job.eval.genes.size());
+    pop.genomes = last.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n);
+    for (std::size_t p = 0; p < static_cast<std::size_t>(n); ++p) {
+      const std::size_t row = i * static_cast<std::size_t>(n) + p;
+      pop.fitness[static_cast<Eigen::Index>(p)] = last.results[row].fitness;
+      pop.origin[p] = static_cast<Origin>(last.origin[row]);
+      pop.parents[p] = last.parents[row];
+      state.previous.results[i].push_back(last.results[row]);
+      if (k_count > 1) {
+        const auto cells =
+            last.scenario_results.begin() + static_cast<std::ptrdiff_t>(row * k_count);
+        state.previous.scenarios[i].emplace_back(cells,
+                                                 cells + static_cast<std::ptrdiff_t>(k_count));
+      }
+    }
+    algorithms[i]->restore(last.algorithm_state[i]);
+    state.islands.push_back(std::move(pop));
+  }
+  state.complete =
+      last.best_fitness >= job.run.fitness_threshold || resume_from >= job.run.generations;
+  if (!state.complete) breed(state.islands, algorithms, resume_from);
+  state.first = static_cast<int>(resume_from);
+  return state;
+}
 
-  RunTimings& t = summary.timings;
-  // Adds the seconds since `since` to `total` and returns now.
-  auto lap = [](double& total, Clock::time_point since) {
-    const auto now = Clock::now();
-    total += seconds_between(since, now);
-    return now;
-  };
+// The migration into generation g, after its evaluation: migrants take their results along, each
+// scenario's too. Emigrants are chosen from the islands as they were before anyone arrived.
+std::vector<MigrationRecord> migrate_generation(std::vector<Population>& islands,
+                                                GenerationResults& results, const Job& job,
+                                                std::int64_t g) {
+  if (!is_migration_generation(job.islands, g)) return {};
+  const auto before = results.scenarios;
+  std::vector<MigrationRecord> moves =
+      migrate(islands, &results.results, job.islands, job.ga.elitism, job.run.seed, g);
+  if (job.eval.scenarios.count > 1) {
+    for (const MigrationRecord& m : moves) {
+      results.scenarios[static_cast<std::size_t>(m.target_island)]
+                       [static_cast<std::size_t>(m.target_index)] =
+          before[static_cast<std::size_t>(m.source_island)]
+                [static_cast<std::size_t>(m.source_index)];
+    }
+  }
+  return moves;
+}
+
+// Generation g as the log records it, with the mean fitness and the invalid individuals.
+struct Assembled {
+  GenerationRecord record;
+  double mean = 0;
+  int invalid = 0;
+};
+
+Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
+                   const GenerationResults& results, const std::vector<Scenario>& scenarios,
+                   const Algorithms& algorithms, std::vector<MigrationRecord> migrations,
+                   const EvaluationCost& cost, Clock::time_point generation_start) {
+  Assembled a;
+  GenerationRecord& record = a.record;
+  record.generation = g;
+  record.migrations = std::move(migrations);
+  // Each scenario of each individual is one episode: K scenarios cost K evaluations.
+  record.evaluations = cost.units;
+  record.evaluation_seconds = cost.evaluation;
+  const auto n = islands[0].size();
+  record.genomes.resize(static_cast<Eigen::Index>(islands.size()) * n, islands[0].genomes.cols());
+  double best = -std::numeric_limits<double>::infinity();
+  double total = 0;
+  for (std::size_t i = 0; i < islands.size(); ++i) {
+    const Population& pop = islands[i];
+    record.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n) = pop.genomes;
+    double island_sum = 0;
+    double island_best = -std::numeric_limits<double>::infinity();
+    for (std::size_t p = 0; p < static_cast<std::size_t>(n); ++p) {
+      const EvalResult& r = results.results[i][p];
+      record.results.push_back(r);
+      if (scenarios.size() > 1) {
+        const auto& cells = results.scenarios[i][p];
+        record.scenario_results.insert(record.scenario_results.end(), cells.begin(), cells.end());
+      }
+      record.origin.push_back(static_cast<std::int8_t>(pop.origin[p]));
+      record.parents.push_back(pop.parents[p]);
+      island_sum += r.fitness;
+      island_best = std::max(island_best, r.fitness);
+      a.invalid += r.valid ? 0 : 1;
+    }
+    record.island_best.push_back(island_best);
+    record.island_mean.push_back(island_sum / n);
+    record.algorithm_state.push_back(algorithms[i]->state());
+    best = std::max(best, island_best);
+    total += island_sum;
+  }
+  a.mean = total / (static_cast<double>(islands.size()) * n);
+  record.best_fitness = best;
+  if (scenarios.size() > 1) {
+    for (const Scenario& scenario : scenarios) {
+      record.scenario_seed.push_back(scenario.seed);
+      record.scenario_friction.push_back(scenario.friction_scale);
+      record.scenario_mass.push_back(scenario.mass_scale);
+    }
+  }
+  record.wall_seconds = seconds_between(generation_start, Clock::now());
+  return a;
+}
+
+// The summary of a run the log holds complete already: nothing runs.
+RunSummary already_complete(RunSummary summary, const RunInfo& log) {
   summary.status = RunStatus::kComplete;
-  // Every rank breeds every island (cheap, and the same bits everywhere) and evaluates every
-  // R-th of the generation's evaluations, taken across all islands: the islands' different
-  // costs are shared out instead of one rank waiting for the island of another. The evaluation
-  // results are all that travels between ranks.
-  const auto ranks = static_cast<std::size_t>(transport.size());
+  summary.already_complete = true;
+  summary.generations = log.generations;
+  summary.best_fitness = log.best_fitness;
+  summary.evaluations = log.evaluations;
+  return summary;
+}
 
+RunSummary finish_summary(RunSummary summary, double best_so_far, Clock::time_point run_start) {
+  summary.best_fitness = best_so_far;
+  summary.wall_seconds = seconds_between(run_start, Clock::now());
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  summary.peak_rss_kb = usage.ru_maxrss;
+  return summary;
+}
+
+using Recorders = std::vector<std::unique_ptr<Recorder>>;
+
+// Rank 0's: the log, and unless quiet the progress lines.
+Recorders make_recorders(RunState& state, const RunOptions& options, const Transport& transport,
+                         const std::string& path) {
+  Recorders recorders;
+  if (transport.rank() != 0) return recorders;
+  recorders.push_back(std::make_unique<LogRecorder>(std::move(*state.log)));
+  if (state.complete || options.quiet) return recorders;
+  if (state.first > 0) {
+    std::fprintf(stderr, "evowalk: resuming %s after generation %d (%d complete)\n", path.c_str(),
+                 state.first - 1, state.first);
+  }
+  recorders.push_back(std::make_unique<ProgressRecorder>());
+  return recorders;
+}
+
+void add_cost(RunTimings& t, const EvaluationCost& cost) {
+  t.evaluation += cost.evaluation;
+  t.waiting += cost.waiting;
+  t.gather += cost.gather;
+  t.steps += cost.steps;
+  t.gathered_bytes += cost.gathered_bytes;
+  t.collectives += cost.collectives;
+}
+
+// Adds the seconds since `since` to `total` and returns now.
+Clock::time_point lap(double& total, Clock::time_point since) {
+  const auto now = Clock::now();
+  total += seconds_between(since, now);
+  return now;
+}
+
+}  // namespace
+
+RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport) {
+  const auto run_start = Clock::now();
+  const std::string resolved = resolved_toml(job);
+  RunSummary summary;
+  summary.path = (run_directory(job, options) / "run.h5").string();
+  // Held by rank 0 until the run returns: nobody else may read the log to resume it meanwhile.
+  const std::optional<DirectoryLock> lock =
+      take_run_directory(run_directory(job, options), options, transport);
+  const Start start = decide_start(job, resolved, summary.path, options.restart);
+  if (start.already_complete) return already_complete(summary, start.info);
+  const int threads = job.parallel.threads > 0 ? job.parallel.threads : default_threads(transport);
+  Algorithms algorithms = make_algorithms(job);
+  const RunHeader header =
+      make_header(job, resolved, options, threads, transport.size(), algorithms);
+  RunState state = start.resume_from > 0 ? resume_run(job, header, summary.path, start.resume_from,
+                                                      transport, algorithms)
+                                         : begin_run(header, summary.path, transport, algorithms);
+  if (start.resume_from > 0) {
+    summary.generations = start.resume_from;
+    summary.evaluations_before = start.info.evaluations;
+  }
+  Recorders recorders = make_recorders(state, options, transport, summary.path);
+  Evaluator evaluator(job.eval, job.ga.reevaluate_elites, threads, transport);
+  RunTimings& t = summary.timings;
+  summary.status = RunStatus::kComplete;
   std::vector<Scenario> scenarios;  // of the generation being evaluated
   try {
-    for (int g = first; g < job.run.generations; ++g) {
+    for (int g = state.first; !state.complete && g < job.run.generations; ++g) {
       const auto generation_start = Clock::now();
-      if (redrawn || g == first) scenarios = scenario_set(job.eval, seed, g);
-      // Every island's individuals in one loop, one work unit per (individual, scenario). Elites
-      // keep their results (their episodes would repeat bit for bit) unless asked, or unless the
-      // scenarios are new.
-      struct Unit {
-        int island, individual, scenario;
-      };
-      std::vector<Unit> units;  // every evaluation of the generation, on every rank
-      std::vector<std::pair<int, int>> evaluated_anywhere;  // the individuals they evaluate
-      std::vector<Genome> genomes;                          // this rank's individuals' genomes
-      genomes.reserve(ui * un);
-      std::vector<WorkItem> batch;  // this rank's units
-      for (int i = 0; i < islands; ++i) {
-        const auto& pop = pops[static_cast<std::size_t>(i)];
-        for (int p = 0; p < n; ++p) {
-          const auto up = static_cast<std::size_t>(p);
-          const auto ii = static_cast<std::size_t>(i);
-          if (g > 0 && !job.ga.reevaluate_elites && !redrawn && pop.origin[up] == Origin::kElite) {
-            const auto parent = static_cast<std::size_t>(pop.parents[up][0]);
-            results[ii][up] = previous[ii][parent];
-            if (scenario_count > 1) per_scenario[ii][up] = previous_per_scenario[ii][parent];
-            continue;
-          }
-          evaluated_anywhere.emplace_back(i, p);
-          bool mine = false;
-          for (std::size_t k = 0; k < scenario_count; ++k) {
-            if (units.size() % ranks == static_cast<std::size_t>(rank)) {
-              if (!mine) genomes.push_back(pop.genome(p));
-              mine = true;
-              batch.push_back({&genomes.back(), &scenarios[k]});
-            }
-            units.push_back({i, p, static_cast<int>(k)});
-          }
-        }
+      if (g == state.first || job.eval.scenarios.mode == ScenarioMode::kRedrawn) {
+        scenarios = scenario_set(job.eval, job.run.seed, g);
       }
-      const auto evaluation_start = Clock::now();
-      const std::vector<EvalResult> evaluated = evaluate_batch(job.eval, batch, threads);
-      const double evaluation_seconds = seconds_between(evaluation_start, Clock::now());
-      t.evaluation += evaluation_seconds;
-      std::vector<EvalResult> unit_results(units.size());
-      for (std::size_t j = 0; j < evaluated.size(); ++j) {
-        unit_results[static_cast<std::size_t>(rank) + j * ranks] = evaluated[j];
-      }
-      if (transport.size() > 1) {
-        // The barrier separates waiting for the slowest rank (episodes of uneven cost) from the
-        // cost of the gather itself.
-        const auto wait_start = Clock::now();
-        transport.barrier();
-        const auto gather_start = lap(t.waiting, wait_start);
-        t.gathered_bytes += share_results(transport, evaluated, unit_results);
-        t.collectives += 3;  // the barrier, the counts, the results
-        lap(t.gather, gather_start);
-      }
-      // An individual's units are consecutive, in scenario order.
-      for (std::size_t u = 0; u < units.size(); u += scenario_count) {
-        const auto ii = static_cast<std::size_t>(units[u].island);
-        const auto up = static_cast<std::size_t>(units[u].individual);
-        const std::span<const EvalResult> mine(unit_results.data() + u, scenario_count);
-        results[ii][up] = aggregate_results(job.eval.scenarios, mine);
-        if (scenario_count > 1) per_scenario[ii][up].assign(mine.begin(), mine.end());
-      }
-      for (int i = 0; i < islands; ++i) {
-        for (int p = 0; p < n; ++p) {
-          pops[static_cast<std::size_t>(i)].fitness[p] =
-              results[static_cast<std::size_t>(i)][static_cast<std::size_t>(p)].fitness;
-        }
-      }
-
-      for (const EvalResult& r : unit_results) t.steps += r.steps;
-
-      GenerationRecord record;
-      record.generation = g;
+      EvaluationCost cost;
+      GenerationResults results =
+          evaluator.evaluate(g, state.islands, state.previous, scenarios, cost);
+      add_cost(t, cost);
       // Migrants arrive after evaluation and before the log: they are part of this generation's
-      // state, and the next generation is bred from it.
-      if (is_migration_generation(job.islands, g)) {
-        const auto migration_start = Clock::now();
-        record.migrations = migrate(pops, &results, job.islands, job.ga.elitism, seed, g);
-        if (scenario_count > 1) {
-          // Emigrants are chosen from the islands as they were before anyone arrived.
-          const auto before = per_scenario;
-          for (const MigrationRecord& m : record.migrations) {
-            per_scenario[static_cast<std::size_t>(m.target_island)]
-                        [static_cast<std::size_t>(m.target_index)] =
-                            before[static_cast<std::size_t>(m.source_island)]
-                                  [static_cast<std::size_t>(m.source_index)];
-          }
-        }
-        lap(t.migration, migration_start);
-      }
-      record.genomes.resize(static_cast<Eigen::Index>(islands) * n, genes.size());
-      double best = -std::numeric_limits<double>::infinity();
-      double total = 0;
-      int invalid = 0;
-      for (int i = 0; i < islands; ++i) {
-        const auto& pop = pops[static_cast<std::size_t>(i)];
-        record.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n) = pop.genomes;
-        double island_sum = 0;
-        double island_best = -std::numeric_limits<double>::infinity();
-        for (int p = 0; p < n; ++p) {
-          const auto up = static_cast<std::size_t>(p);
-          const EvalResult& r = results[static_cast<std::size_t>(i)][up];
-          record.results.push_back(r);
-          if (scenario_count > 1) {
-            const auto& cells = per_scenario[static_cast<std::size_t>(i)][up];
-            record.scenario_results.insert(record.scenario_results.end(), cells.begin(),
-                                           cells.end());
-          }
-          record.origin.push_back(static_cast<std::int8_t>(pop.origin[up]));
-          record.parents.push_back(pop.parents[up]);
-          island_sum += r.fitness;
-          island_best = std::max(island_best, r.fitness);
-          invalid += r.valid ? 0 : 1;
-        }
-        record.island_best.push_back(island_best);
-        record.island_mean.push_back(island_sum / n);
-        best = std::max(best, island_best);
-        total += island_sum;
-      }
-      const double mean = total / (static_cast<double>(islands) * n);
-      record.best_fitness = best;
-      if (scenario_count > 1) {
-        for (const Scenario& scenario : scenarios) {
-          record.scenario_seed.push_back(scenario.seed);
-          record.scenario_friction.push_back(scenario.friction_scale);
-          record.scenario_mass.push_back(scenario.mass_scale);
-        }
-      }
-      // Each scenario of each individual is one episode: K scenarios cost K evaluations.
-      record.evaluations = static_cast<std::int64_t>(units.size());
-      record.evaluation_seconds = evaluation_seconds;
-      record.wall_seconds = seconds_between(generation_start, Clock::now());
-      if (writer) {
-        const auto write_start = Clock::now();
-        log->append(record);
-        lap(t.write, write_start);
-      }
-
-      best_so_far = std::max(best_so_far, best);
-      summary.evaluations += record.evaluations;
+      // state, and the next generation is made from it.
+      const auto migration_start = Clock::now();
+      auto migrations = migrate_generation(state.islands, results, job, g);
+      lap(t.migration, migration_start);
+      const Assembled a = assemble(g, state.islands, results, scenarios, algorithms,
+                                   std::move(migrations), cost, generation_start);
+      state.best_so_far = std::max(state.best_so_far, a.record.best_fitness);
+      const GenerationReport report{a.record,          cost,
+                                    state.best_so_far, a.mean,
+                                    a.invalid,         job.run.generations,
+                                    state.first,       seconds_between(run_start, Clock::now())};
+      const auto write_start = Clock::now();
+      for (auto& recorder : recorders) recorder->generation(report);
+      lap(t.write, write_start);
+      summary.evaluations += a.record.evaluations;
       summary.generations = g + 1;
       ++summary.generations_run;
-      if (!options.quiet && writer) {
-        const double elapsed = seconds_between(run_start, Clock::now());
-        const double remaining = elapsed / (g + 1 - first) * (job.run.generations - g - 1);
-        std::fprintf(
-            stderr,
-            "gen %d [%d/%d]  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
-            "%.1f evals/s  elapsed %s  remaining <= %s  rss %.0f MB%s\n",
-            g, g + 1, job.run.generations, best, best_so_far, mean, invalid,
-            static_cast<double>(batch.size()) / std::max(evaluation_seconds, 1e-9),
-            clock_text(elapsed).c_str(), clock_text(remaining).c_str(), resident_mb(),
-            record.migrations.empty() ? "" : cat("  migrated ", record.migrations.size()).c_str());
-      }
-      if (best >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
+      if (a.record.best_fitness >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
       const auto stop_check_start = Clock::now();
       const bool stop = transport.any(stop_requested());
       lap(t.stop_check, stop_check_start);
@@ -584,27 +554,16 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
         break;
       }
       const auto breeding_start = Clock::now();
-      previous = results;
-      previous_per_scenario = per_scenario;
-      for (int i = 0; i < islands; ++i) {
-        auto& pop = pops[static_cast<std::size_t>(i)];
-        pop = breed(job.algorithm.kind, pop, genes, job.ga, seed, static_cast<std::uint64_t>(i),
-                    static_cast<std::uint64_t>(g) + 1);
-      }
+      state.previous = std::move(results);
+      breed(state.islands, algorithms, g + 1);
       lap(t.breeding, breeding_start);
     }
   } catch (...) {
-    if (log) log->mark_failed();
+    for (auto& recorder : recorders) recorder->fail();
     throw;
   }
-  if (log) log->set_status(summary.status);
-
-  summary.best_fitness = best_so_far;
-  summary.wall_seconds = seconds_between(run_start, Clock::now());
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  summary.peak_rss_kb = usage.ru_maxrss;
-  return summary;
+  for (auto& recorder : recorders) recorder->finish(summary.status);
+  return finish_summary(summary, state.best_so_far, run_start);
 }
 
 }  // namespace evowalk

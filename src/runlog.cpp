@@ -114,6 +114,21 @@ class LogReader {
     population = count_attribute("population");
     genes = count_attribute("genes");
     scenarios = file_.has_attribute("scenarios") ? count_attribute("scenarios") : 1;
+    if (version >= 3 && file_.exists("algorithm/state_size")) {
+      const auto n = static_cast<hsize_t>(islands);
+      h5::Dataset sizes = file_.open("algorithm/state_size");
+      if (sizes.dims() != std::vector<hsize_t>{n}) {
+        throw InputError(cat(path, ": algorithm/state_size: shape ", shape_text(sizes.dims()),
+                             ", expected (", n, ")"));
+      }
+      state_sizes.resize(n);
+      sizes.read({0}, {n}, state_sizes.data());
+      state_width = 0;
+      for (std::int64_t size : state_sizes) {
+        if (size < 0) throw InputError(cat(path, ": algorithm/state_size is negative"));
+        state_width = std::max(state_width, static_cast<hsize_t>(size));
+      }
+    }
     generations_ = file_.open("generations_completed").read_scalar<std::int64_t>();
     if (generations_ < 0) {
       throw InputError(cat(path, ": generations_completed is negative (", generations_, ")"));
@@ -178,6 +193,8 @@ class LogReader {
   int population = 0;
   int genes = 0;
   int scenarios = 1;
+  std::vector<std::int64_t> state_sizes;  // per island; empty: no algorithm/ group
+  hsize_t state_width = 0;                // the largest of them
 
  private:
   static h5::File open_checked(const std::string& path) {
@@ -284,6 +301,16 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation,
 
   r.results = read_results(log, "population", {islands, population}, g);
   if (log.scenarios > 1) read_scenarios(log, g, r);
+  r.algorithm_state.assign(islands, {});
+  if (log.state_width > 0) {
+    const hsize_t w = log.state_width;
+    std::vector<double> state(islands * w);
+    log.open("algorithm/state", {islands, w}).read({g, 0, 0}, {1, islands, w}, state.data());
+    for (hsize_t i = 0; i < islands; ++i) {
+      const auto first = state.begin() + static_cast<std::ptrdiff_t>(i * w);
+      r.algorithm_state[i].assign(first, first + log.state_sizes[i]);
+    }
+  }
   r.origin.resize(rows);
   log.open("population/origin", {islands, population})
       .read({g, 0, 0}, {1, islands, population}, r.origin.data());
@@ -356,6 +383,12 @@ struct RunLog::Impl {
 
   // Creates (`create`) or opens every dataset but status and generations_completed.
   void bind(bool create);
+  void set_state_sizes(const RunHeader& header) {
+    state_sizes = header.state_sizes;
+    state_sizes.resize(static_cast<std::size_t>(header.islands), 0);
+    state_width = 0;
+    for (int size : state_sizes) state_width = std::max(state_width, static_cast<hsize_t>(size));
+  }
   template <typename T>
   h5::Dataset dataset(bool create, const std::string& name, const std::vector<hsize_t>& row,
                       hsize_t chunk_rows = 1) {
@@ -378,6 +411,9 @@ struct RunLog::Impl {
   std::vector<h5::Dataset> scenario_metrics;  // in real_metrics() order; none for one scenario
   h5::Dataset scenario_steps, scenario_termination, scenario_valid;
   h5::Dataset scenario_seed, scenario_friction, scenario_mass;
+  std::vector<int> state_sizes;  // per island; all 0: no algorithm/ group
+  hsize_t state_width = 0;       // the largest of them
+  h5::Dataset algorithm_state;
   // Buffers for one generation, reused.
   std::vector<double> reals;
   std::vector<std::int64_t> ints;
@@ -415,6 +451,9 @@ void RunLog::Impl::bind(bool create) {
     scenario_seed = dataset<std::uint64_t>(create, "scenario/seed", {k});
     scenario_friction = dataset<double>(create, "scenario/friction_scale", {k});
     scenario_mass = dataset<double>(create, "scenario/mass_scale", {k});
+  }
+  if (state_width > 0) {
+    algorithm_state = dataset<double>(create, "algorithm/state", {i, state_width});
   }
   best_fitness = dataset<double>(create, "generation/best_fitness", {});
   island_best = dataset<double>(create, "generation/island_best", {i});
@@ -474,9 +513,11 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   log->population = static_cast<hsize_t>(header.population);
   log->genes = static_cast<hsize_t>(header.genes.size());
   log->scenarios = static_cast<hsize_t>(header.scenarios);
+  log->set_state_sizes(header);
   h5::File& file = log->file;
   file.attribute("schema", std::string(kSchema));
-  file.attribute("schema_version", kRunLogSchemaVersion);
+  // Version 2 where nothing of version 3 is present, so such logs are laid out as before it.
+  file.attribute("schema_version", log->state_width > 0 ? kRunLogSchemaVersion : std::int64_t{2});
   file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
   file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
   file.attribute("seed", header.seed);
@@ -500,6 +541,11 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   file.write_strings("genome/unit", units);
   file.write("genome/lower", lower, {lower.size()});
   file.write("genome/upper", upper, {upper.size()});
+  if (log->state_width > 0) {
+    file.write_strings("algorithm/name", header.algorithms);
+    const std::vector<std::int64_t> sizes(header.state_sizes.begin(), header.state_sizes.end());
+    file.write("algorithm/state_size", sizes, {sizes.size()});
+  }
 
   log->bind(true);
   log->status =
@@ -527,6 +573,12 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
     if (old.scenarios != header.scenarios) {
       throw InputError(cat(path, ": the log holds ", old.scenarios,
                            " scenarios per evaluation, the run has ", header.scenarios));
+    }
+    const std::vector<std::int64_t> sizes(header.state_sizes.begin(), header.state_sizes.end());
+    const bool stateless =
+        std::all_of(sizes.begin(), sizes.end(), [](std::int64_t size) { return size == 0; });
+    if (old.state_sizes != sizes && !(old.state_sizes.empty() && stateless)) {
+      throw InputError(cat(path, ": the log's algorithm states do not fit the run's algorithms"));
     }
     const std::int64_t n = generations.value_or(old.generations());
     if (n < 0 || n > old.generations()) {
@@ -564,6 +616,7 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
   log->population = static_cast<hsize_t>(header.population);
   log->genes = static_cast<hsize_t>(header.genes.size());
   log->scenarios = static_cast<hsize_t>(header.scenarios);
+  log->set_state_sizes(header);
   log->bind(false);
   log->status = log->file.open("status");
   log->generations_completed = log->file.open("generations_completed");
@@ -647,6 +700,17 @@ void RunLog::write(const GenerationRecord& r) {
   }
   put(log.parents, log.ints.data());
 
+  if (log.state_width > 0) {
+    // Each island's state, padded with NaN to the widest.
+    EVOWALK_CHECK(r.algorithm_state.size() == log.islands);
+    log.reals.assign(log.islands * log.state_width, std::numeric_limits<double>::quiet_NaN());
+    for (hsize_t i = 0; i < log.islands; ++i) {
+      EVOWALK_CHECK(r.algorithm_state[i].size() == static_cast<std::size_t>(log.state_sizes[i]));
+      std::copy(r.algorithm_state[i].begin(), r.algorithm_state[i].end(),
+                log.reals.begin() + static_cast<std::ptrdiff_t>(i * log.state_width));
+    }
+    put(log.algorithm_state, log.reals.data());
+  }
   put(log.best_fitness, &r.best_fitness);
   put(log.island_best, r.island_best.data());
   put(log.island_mean, r.island_mean.data());
@@ -727,7 +791,8 @@ void RunLog::close() {
                          &log.scenario_valid,
                          &log.scenario_seed,
                          &log.scenario_friction,
-                         &log.scenario_mass}) {
+                         &log.scenario_mass,
+                         &log.algorithm_state}) {
     *d = h5::Dataset();
   }
   log.metrics.clear();

@@ -16,8 +16,10 @@
 namespace evowalk {
 
 // The log's format version, root attribute `schema_version`. Version 2 added the scenario/
-// group (present only with more than one scenario); readers take versions 1 and 2.
-inline constexpr std::int64_t kRunLogSchemaVersion = 2;
+// group (present only with more than one scenario), version 3 the algorithm/ group (present only
+// where an island's algorithm has state, such as CMA-ES; a log without it is written as version
+// 2, so the GA's logs are what they were); readers take versions 1 to 3.
+inline constexpr std::int64_t kRunLogSchemaVersion = 3;
 inline constexpr std::int64_t kOldestRunLogSchemaVersion = 1;
 
 enum class RunStatus { kRunning, kComplete, kStopped, kFailed };
@@ -34,6 +36,9 @@ struct RunHeader {
   int population = 1;  // per island
   int scenarios = 1;   // per evaluation; above 1, each scenario's results are logged too
   GeneSpec genes;      // names, units, lower, upper
+  // Per island: its algorithm's name and the doubles of state it logs each generation.
+  std::vector<std::string> algorithms;
+  std::vector<int> state_sizes;
 };
 
 // One migrant: who left which island for which slot of which island.
@@ -63,6 +68,9 @@ struct GenerationRecord {
   double wall_seconds = 0;                           // wall time of this generation
   double evaluation_seconds = 0;                     // the part of it spent evaluating
   std::vector<MigrationRecord> migrations;           // migrations into this generation
+  // Per island, the state its algorithm makes the next generation from (Algorithm::state());
+  // empty for an algorithm without state.
+  std::vector<std::vector<double>> algorithm_state;
 };
 
 // The writer (rank 0). Every generation goes straight to disk; nothing is kept in memory.

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "algorithm.hpp"
 #include "controller.hpp"
 #include "genome.hpp"
 #include "random.hpp"
@@ -615,8 +616,17 @@ TEST(RandomSearch, KeepsTheElitesAndDrawsTheRestFromItsGenerationsStreams) {
     const Population later = random_search_generation(prev, spec, config, 24, 2, 8);
     EXPECT_FALSE(same_bits(next.genome(p), later.genome(p))) << p;
   }
-  EXPECT_TRUE(same_bits(breed(AlgorithmKind::kRandomSearch, prev, spec, config, 24, 2, 7), next));
-  EXPECT_TRUE(same_bits(breed(AlgorithmKind::kGa, prev, spec, config, 24, 2, 7), ga));
+  // Behind the algorithm seam, each is its island's algorithm, without state of its own.
+  const CmaesConfig cmaes;
+  const AlgorithmContext context{spec, config, cmaes, 24, 2};
+  const auto search = make_algorithm(AlgorithmKind::kRandomSearch, context);
+  const auto genetic = make_algorithm(AlgorithmKind::kGa, context);
+  EXPECT_TRUE(same_bits(search->next(prev, 7), next));
+  EXPECT_TRUE(same_bits(genetic->next(prev, 7), ga));
+  EXPECT_TRUE(same_bits(search->initial(), random_population(spec, config.population, 24, 2)));
+  EXPECT_TRUE(same_bits(genetic->initial(), random_population(spec, config.population, 24, 2)));
+  EXPECT_EQ(search->state_size(), 0);
+  EXPECT_TRUE(genetic->state().empty());
 }
 
 TEST(NextGeneration, OffspringComeFromTheirRecordedParents) {

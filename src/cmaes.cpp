@@ -1,0 +1,417 @@
+// Eigen never runs threads here (EIGEN_DONT_PARALLELIZE, set for the whole library by the
+// build), so that results cannot depend on the thread count.
+#include "cmaes.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <numeric>
+
+#include "algorithm.hpp"
+#include "check.hpp"
+#include "random.hpp"
+
+namespace evowalk {
+namespace {
+
+// Eigenvalues of C below this fraction of the largest are raised to it: smaller ones are rounding
+// noise of the decomposition (and may be zero or negative), and 1e14 is the largest condition
+// number of C that pycma lets a run reach by default.
+constexpr double kMinEigenvalueRatio = 1e-14;
+
+// The strategy parameters of the tutorial's Table 1 for n genes and config.lambda samples, with
+// the sep-CMA-ES learning rates if config.separable.
+struct Parameters {
+  std::vector<double> weights;  // recombination weights of the mu best, positive, sum 1
+  double mu_eff;                // variance effective selection mass 1 / sum w_i^2
+  double c_sigma;               // learning rate of p_sigma
+  double d_sigma;               // damping of the step-size update
+  double c_c;                   // learning rate of p_c
+  double c_1;                   // rank-one learning rate of C
+  double c_mu;                  // rank-mu learning rate of C
+  double chi_n;                 // E||N(0, I)||
+  double max_injected_length;   // Mahalanobis length an injected step is clipped to
+};
+
+Parameters parameters(int n, const CmaesConfig& config) {
+  const auto dim = static_cast<double>(n);
+  const int mu = config.lambda / 2;
+  Parameters p;
+  p.weights.resize(static_cast<std::size_t>(mu));
+  const double log_half = std::log((static_cast<double>(config.lambda) + 1.0) / 2.0);
+  for (int i = 0; i < mu; ++i) {
+    p.weights[static_cast<std::size_t>(i)] = log_half - std::log(static_cast<double>(i + 1));
+  }
+  const double sum = std::accumulate(p.weights.begin(), p.weights.end(), 0.0);
+  double sum_squares = 0.0;
+  for (double& w : p.weights) {
+    w /= sum;
+    sum_squares += w * w;
+  }
+  p.mu_eff = 1.0 / sum_squares;
+  p.c_sigma = (p.mu_eff + 2.0) / (dim + p.mu_eff + 5.0);
+  p.d_sigma =
+      1.0 + 2.0 * std::max(0.0, std::sqrt((p.mu_eff - 1.0) / (dim + 1.0)) - 1.0) + p.c_sigma;
+  p.c_c = (4.0 + p.mu_eff / dim) / (dim + 4.0 + 2.0 * p.mu_eff / dim);
+  constexpr double kAlphaCov = 2.0;
+  p.c_1 = kAlphaCov / ((dim + 1.3) * (dim + 1.3) + p.mu_eff);
+  double c_mu = kAlphaCov * (p.mu_eff - 2.0 + 1.0 / p.mu_eff) /
+                ((dim + 2.0) * (dim + 2.0) + kAlphaCov * p.mu_eff / 2.0);
+  if (config.separable) {
+    // Ros & Hansen (2008): a diagonal C has n instead of n^2 / 2 free parameters and is learned
+    // (n + 2) / 3 times faster.
+    const double speedup = (dim + 2.0) / 3.0;
+    p.c_1 *= speedup;
+    c_mu *= speedup;
+  }
+  p.c_mu = std::min(1.0 - p.c_1, c_mu);
+  p.chi_n = std::sqrt(dim) * (1.0 - 1.0 / (4.0 * dim) + 1.0 / (21.0 * dim * dim));
+  p.max_injected_length = std::sqrt(dim) + 2.0 * dim / (dim + 2.0);
+  return p;
+}
+
+// The value a fitness is ranked by: NaN ranks below every other.
+double rank_key(double fitness) {
+  return std::isnan(fitness) ? -std::numeric_limits<double>::infinity() : fitness;
+}
+
+}  // namespace
+
+int cmaes_default_lambda(int n) {
+  EVOWALK_CHECK(n >= 1);
+  return 4 + static_cast<int>(std::floor(3.0 * std::log(static_cast<double>(n))));
+}
+
+bool repair_into_unit_box(Eigen::VectorXd& y) {
+  bool repaired = false;
+  for (Eigen::Index k = 0; k < y.size(); ++k) {
+    EVOWALK_CHECK(std::isfinite(y(k)));
+    const double inside = std::clamp(y(k), 0.0, 1.0);
+    repaired |= inside != y(k);
+    y(k) = inside;
+  }
+  return repaired;
+}
+
+Cmaes::Cmaes(int n, const CmaesConfig& config, const Eigen::VectorXd& mean)
+    : config_(config), mean_(mean), sigma_(config.sigma0) {
+  EVOWALK_CHECK(n >= 1);
+  EVOWALK_CHECK(config.lambda >= 2);
+  EVOWALK_CHECK(std::isfinite(config.sigma0) && config.sigma0 > 0.0);
+  EVOWALK_CHECK(mean.size() == n && mean.allFinite());
+  if (config.separable) {
+    c_ = Eigen::MatrixXd::Ones(n, 1);
+  } else {
+    c_ = Eigen::MatrixXd::Identity(n, n);
+  }
+  p_c_ = Eigen::VectorXd::Zero(n);
+  p_sigma_ = Eigen::VectorXd::Zero(n);
+  decompose();
+}
+
+Cmaes Cmaes::from_state(int n, const CmaesConfig& config, std::span<const double> state) {
+  EVOWALK_CHECK(n >= 1);
+  EVOWALK_CHECK(state.size() == state_size(n, config));
+  std::size_t at = 0;
+  const auto next = [&] { return state[at++]; };
+  Eigen::VectorXd mean(n);
+  for (int i = 0; i < n; ++i) mean(i) = next();
+  Cmaes cmaes(n, config, mean);
+  cmaes.sigma_ = next();
+  for (int i = 0; i < n; ++i) cmaes.p_sigma_(i) = next();
+  for (int i = 0; i < n; ++i) cmaes.p_c_(i) = next();
+  if (config.separable) {
+    for (int i = 0; i < n; ++i) cmaes.c_(i, 0) = next();
+  } else {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i <= j; ++i) cmaes.c_(i, j) = cmaes.c_(j, i) = next();
+    }
+  }
+  const double updates = next();
+  EVOWALK_CHECK(std::isfinite(cmaes.sigma_) && cmaes.sigma_ > 0.0);
+  EVOWALK_CHECK(cmaes.c_.allFinite() && cmaes.p_c_.allFinite() && cmaes.p_sigma_.allFinite());
+  EVOWALK_CHECK(updates >= 0.0 && updates <= 0x1.0p53 && updates == std::floor(updates));
+  cmaes.updates_ = static_cast<std::int64_t>(updates);
+  cmaes.decompose();
+  return cmaes;
+}
+
+Eigen::VectorXd Cmaes::sample(std::uint64_t seed, std::uint64_t island, std::uint64_t generation,
+                              std::uint64_t individual) const {
+  const int n = dimension();
+  RandomStream stream(seed, island, generation, individual, Purpose::kSample);
+  Eigen::VectorXd scaled(n);  // D z
+  for (int i = 0; i < n; ++i) scaled(i) = d_(i) * stream.normal();
+  if (config_.separable) return mean_ + sigma_ * scaled;
+  const Eigen::VectorXd step = b_ * scaled;
+  return mean_ + sigma_ * step;
+}
+
+void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
+                   const std::vector<double>& fitness, const std::vector<bool>& injected) {
+  const int n = dimension();
+  const auto lambda = static_cast<std::size_t>(config_.lambda);
+  EVOWALK_CHECK(genotypes.size() == lambda);
+  EVOWALK_CHECK(fitness.size() == lambda);
+  EVOWALK_CHECK(injected.size() == lambda);
+  const Parameters p = parameters(n, config_);
+  const auto mu = static_cast<int>(p.weights.size());
+
+  // The mu fittest first; stable, so ties keep the order of their indices.
+  std::vector<std::size_t> order(lambda);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return rank_key(fitness[a]) > rank_key(fitness[b]);
+  });
+
+  // Their steps y = (x - mean) / sigma, in ranking order; injected ones clipped.
+  Eigen::MatrixXd y(n, mu);
+  for (int k = 0; k < mu; ++k) {
+    const std::size_t from = order[static_cast<std::size_t>(k)];
+    EVOWALK_CHECK(genotypes[from].size() == n && genotypes[from].allFinite());
+    y.col(k) = (genotypes[from] - mean_) / sigma_;
+    if (injected[from]) {
+      const Eigen::VectorXd whitened =
+          config_.separable ? Eigen::VectorXd(inv_sqrt_c_.col(0).cwiseProduct(y.col(k)))
+                            : Eigen::VectorXd(inv_sqrt_c_ * y.col(k));
+      const double length = whitened.norm();
+      if (length > p.max_injected_length) y.col(k) *= p.max_injected_length / length;
+    }
+  }
+  Eigen::VectorXd y_w = Eigen::VectorXd::Zero(n);
+  for (int k = 0; k < mu; ++k) y_w += p.weights[static_cast<std::size_t>(k)] * y.col(k);
+
+  // Mean (learning rate c_m = 1).
+  mean_ += sigma_ * y_w;
+
+  // Step size by cumulative step-size adaptation.
+  const Eigen::VectorXd whitened_w = config_.separable
+                                         ? Eigen::VectorXd(inv_sqrt_c_.col(0).cwiseProduct(y_w))
+                                         : Eigen::VectorXd(inv_sqrt_c_ * y_w);
+  p_sigma_ = (1.0 - p.c_sigma) * p_sigma_ +
+             std::sqrt(p.c_sigma * (2.0 - p.c_sigma) * p.mu_eff) * whitened_w;
+  ++updates_;
+  const double p_sigma_norm = p_sigma_.norm();
+  sigma_ *= std::exp(p.c_sigma / p.d_sigma * (p_sigma_norm / p.chi_n - 1.0));
+
+  // h_sigma stalls p_c while p_sigma is long, i.e. while sigma is still increasing fast.
+  const double bias =
+      std::sqrt(1.0 - std::pow(1.0 - p.c_sigma, 2.0 * static_cast<double>(updates_)));
+  const bool h_sigma = p_sigma_norm / bias < (1.4 + 2.0 / (static_cast<double>(n) + 1.0)) * p.chi_n;
+  p_c_ = (1.0 - p.c_c) * p_c_ + (h_sigma ? std::sqrt(p.c_c * (2.0 - p.c_c) * p.mu_eff) : 0.0) * y_w;
+
+  // Covariance: rank-one update from p_c, rank-mu update from the selected steps; the weights
+  // sum to 1, and a stalled p_c's missing variance is made up by delta. Computed on the upper
+  // triangle and mirrored, so C stays exactly symmetric.
+  const double delta = h_sigma ? 0.0 : p.c_c * (2.0 - p.c_c);
+  const double keep = 1.0 + p.c_1 * delta - p.c_1 - p.c_mu;
+  const auto rank_mu = [&](int i, int j) {
+    double sum = 0.0;
+    for (int k = 0; k < mu; ++k) sum += p.weights[static_cast<std::size_t>(k)] * y(i, k) * y(j, k);
+    return sum;
+  };
+  if (config_.separable) {
+    for (int i = 0; i < n; ++i) {
+      c_(i, 0) = keep * c_(i, 0) + p.c_1 * p_c_(i) * p_c_(i) + p.c_mu * rank_mu(i, i);
+    }
+  } else {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i <= j; ++i) {
+        c_(i, j) = keep * c_(i, j) + p.c_1 * p_c_(i) * p_c_(j) + p.c_mu * rank_mu(i, j);
+        c_(j, i) = c_(i, j);
+      }
+    }
+  }
+  EVOWALK_CHECK(std::isfinite(sigma_) && sigma_ > 0.0);
+  EVOWALK_CHECK(c_.allFinite());
+  EVOWALK_CHECK(mean_.allFinite());
+  decompose();
+}
+
+std::vector<double> Cmaes::state() const {
+  const int n = dimension();
+  std::vector<double> out;
+  out.reserve(state_size(n, config_));
+  for (int i = 0; i < n; ++i) out.push_back(mean_(i));
+  out.push_back(sigma_);
+  for (int i = 0; i < n; ++i) out.push_back(p_sigma_(i));
+  for (int i = 0; i < n; ++i) out.push_back(p_c_(i));
+  if (config_.separable) {
+    for (int i = 0; i < n; ++i) out.push_back(c_(i, 0));
+  } else {
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i <= j; ++i) out.push_back(c_(i, j));
+    }
+  }
+  out.push_back(static_cast<double>(updates_));
+  return out;
+}
+
+std::size_t Cmaes::state_size(int n, const CmaesConfig& config) {
+  EVOWALK_CHECK(n >= 1);
+  const auto un = static_cast<std::size_t>(n);
+  return 3 * un + 2 + (config.separable ? un : un * (un + 1) / 2);
+}
+
+void Cmaes::decompose() {
+  const int n = dimension();
+  Eigen::VectorXd eigenvalues;
+  if (config_.separable) {
+    eigenvalues = c_.col(0);
+  } else {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(c_);
+    EVOWALK_CHECK(solver.info() == Eigen::Success);
+    b_ = solver.eigenvectors();
+    eigenvalues = solver.eigenvalues();
+  }
+  const double largest = eigenvalues.maxCoeff();
+  EVOWALK_CHECK(std::isfinite(largest) && largest > 0.0);
+  const double floor = kMinEigenvalueRatio * largest;
+  d_.resize(n);
+  for (int i = 0; i < n; ++i) d_(i) = std::sqrt(std::max(eigenvalues(i), floor));
+  if (config_.separable) {
+    inv_sqrt_c_ = d_.cwiseInverse();
+    return;
+  }
+  // C^{-1/2} = B D^{-1} B^T by explicit sums (no threaded matrix product) over the contiguous
+  // columns of B^T, mirrored to be exactly symmetric.
+  const Eigen::MatrixXd bt = b_.transpose();
+  inv_sqrt_c_.resize(n, n);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i <= j; ++i) {
+      double sum = 0.0;
+      for (int k = 0; k < n; ++k) sum += bt(k, i) * bt(k, j) / d_(k);
+      inv_sqrt_c_(i, j) = inv_sqrt_c_(j, i) = sum;
+    }
+  }
+}
+
+Genome decode_genotype(const Eigen::VectorXd& genotype, const GeneSpec& spec) {
+  EVOWALK_CHECK(genotype.size() == spec.size());
+  EVOWALK_CHECK((genotype.array() >= 0).all() && (genotype.array() <= 1).all());
+  Genome genome(static_cast<std::size_t>(spec.size()));
+  for (int k = 0; k < spec.size();) {
+    const auto uk = static_cast<std::size_t>(k);
+    if (const PermutationBlock* block = spec.block_of(k)) {
+      EVOWALK_CHECK(block->first == k);
+      std::vector<double> keys(static_cast<std::size_t>(block->size));
+      for (std::size_t j = 0; j < keys.size(); ++j) {
+        keys[j] = genotype(k + static_cast<Eigen::Index>(j));
+      }
+      std::vector<int> order(keys.size());
+      std::iota(order.begin(), order.end(), 0);
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+        return keys[static_cast<std::size_t>(a)] < keys[static_cast<std::size_t>(b)];
+      });
+      for (std::size_t r = 0; r < order.size(); ++r) genome[uk + r] = order[r];
+      k += block->size;
+      continue;
+    }
+    const Gene& gene = spec.genes[uk];
+    genome[uk] = gene.lower + genotype(k) * (gene.upper - gene.lower);
+    ++k;
+  }
+  return genome;
+}
+
+Eigen::VectorXd encode_genome(const Genome& genome, const GeneSpec& spec) {
+  EVOWALK_CHECK(genome.size() == static_cast<std::size_t>(spec.size()));
+  Eigen::VectorXd genotype(spec.size());
+  for (int k = 0; k < spec.size();) {
+    const auto uk = static_cast<std::size_t>(k);
+    if (const PermutationBlock* block = spec.block_of(k)) {
+      for (int r = 0; r < block->size; ++r) {
+        const auto at = static_cast<int>(genome[uk + static_cast<std::size_t>(r)]);
+        EVOWALK_CHECK(at >= 0 && at < block->size);
+        genotype(k + at) = (r + 0.5) / block->size;
+      }
+      k += block->size;
+      continue;
+    }
+    const Gene& gene = spec.genes[uk];
+    const double range = gene.upper - gene.lower;
+    genotype(k) = range > 0 ? (genome[uk] - gene.lower) / range : 0.5;
+    ++k;
+  }
+  return genotype;
+}
+
+namespace {
+
+class CmaesAlgorithm final : public Algorithm {
+ public:
+  explicit CmaesAlgorithm(const AlgorithmContext& c)
+      : genes_(c.genes),
+        config_{c.ga.population, c.cmaes.sigma0, c.cmaes.separable},
+        seed_(c.seed),
+        island_(c.island),
+        search_(genes_.size(), config_, initial_mean()) {}
+
+  Population initial() override { return draw(0); }
+
+  Population next(const Population& evaluated, std::int64_t generation) override {
+    EVOWALK_CHECK(generation >= 1 && evaluated.size() == config_.lambda);
+    const auto lambda = static_cast<std::size_t>(config_.lambda);
+    std::vector<Eigen::VectorXd> genotypes(lambda);
+    std::vector<double> fitness(lambda);
+    std::vector<bool> injected(lambda);
+    for (std::size_t p = 0; p < lambda; ++p) {
+      const int row = static_cast<int>(p);
+      if (evaluated.origin[p] == Origin::kMigrant) {
+        genotypes[p] = encode_genome(evaluated.genome(row), genes_);
+        injected[p] = true;
+      } else {
+        genotypes[p] =
+            search_.sample(seed_, island_, static_cast<std::uint64_t>(generation - 1), p);
+        injected[p] = repair_into_unit_box(genotypes[p]);
+      }
+      fitness[p] = evaluated.fitness[row];
+    }
+    search_.update(genotypes, fitness, injected);
+    return draw(generation);
+  }
+
+  int state_size() const override {
+    return static_cast<int>(Cmaes::state_size(genes_.size(), config_));
+  }
+  std::vector<double> state() const override { return search_.state(); }
+  void restore(std::span<const double> state) override {
+    search_ = Cmaes::from_state(genes_.size(), config_, state);
+  }
+
+ private:
+  Eigen::VectorXd initial_mean() const {
+    RandomStream stream(seed_, island_, 0, 0, Purpose::kInitial);
+    Eigen::VectorXd mean(genes_.size());
+    for (Eigen::Index k = 0; k < mean.size(); ++k) mean(k) = stream.uniform();
+    return mean;
+  }
+
+  // Generation g: lambda samples of the current distribution, decoded.
+  Population draw(std::int64_t generation) const {
+    Population pop = make_population(config_.lambda, genes_.size());
+    for (int p = 0; p < config_.lambda; ++p) {
+      Eigen::VectorXd y = search_.sample(seed_, island_, static_cast<std::uint64_t>(generation),
+                                         static_cast<std::uint64_t>(p));
+      repair_into_unit_box(y);
+      pop.set_genome(p, decode_genotype(y, genes_));
+      pop.origin[static_cast<std::size_t>(p)] = Origin::kOffspring;
+    }
+    return pop;
+  }
+
+  GeneSpec genes_;
+  CmaesConfig config_;
+  std::uint64_t seed_, island_;
+  Cmaes search_;
+};
+
+}  // namespace
+
+std::unique_ptr<Algorithm> make_cmaes(const AlgorithmContext& context) {
+  return std::make_unique<CmaesAlgorithm>(context);
+}
+
+}  // namespace evowalk

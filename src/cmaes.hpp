@@ -1,0 +1,125 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "genome.hpp"
+
+namespace evowalk {
+
+// The settings of a CMA-ES; every other strategy parameter is the default of Hansen, "The CMA
+// Evolution Strategy: A Tutorial" (2016), computed from n and lambda.
+struct CmaesConfig {
+  // Samples per generation (the number of genotypes passed to update); at least 2.
+  int lambda = 0;
+  // Initial step size in the normalized space, i.e. as a fraction of every gene's range.
+  double sigma0 = 0.3;
+  // sep-CMA-ES (Ros & Hansen 2008): a diagonal covariance matrix, learned (n+2)/3 times faster,
+  // at O(n) per sample and per update instead of O(n^2) and an O(n^3) eigendecomposition.
+  bool separable = false;
+};
+
+// The tutorial's default population size for dimension n: 4 + floor(3 ln n).
+int cmaes_default_lambda(int n);
+
+// Repairs a sample that left the unit box by clamping each coordinate into [0, 1]; returns
+// whether any coordinate changed. The caller evaluates the repaired point and passes it, not the
+// sample, to update, marked injected if it was repaired: Hansen ("Injecting External Solutions
+// Into CMA-ES", 2011) treats a repaired solution as an injected one, whose step is clipped.
+// Clamping keeps the search in the box and finds optima on its boundary, where evolved gaits
+// often sit; mirror reflection (tried first) makes the landscape periodic and, with a few genes
+// that do not matter, lost whole runs. Aborts if a coordinate is not finite.
+bool repair_into_unit_box(Eigen::VectorXd& y);
+
+// A (mu/mu_w, lambda)-CMA-ES with the tutorial's defaults: positive recombination weights
+// log((lambda+1)/2) - log(i) for the best mu = floor(lambda/2), cumulative step-size adaptation
+// with the h_sigma stall rule, rank-one and rank-mu covariance updates. It searches a
+// normalized space in which the caller maps each gene's range to [0, 1]; samples may leave the
+// unit box (see repair_into_unit_box).
+//
+// Determinism: the state is mean, sigma, C, p_c, p_sigma and the update count; the
+// eigendecomposition C = B D^2 B^T is recomputed from C after every update, so sample and update
+// are functions of the state and their arguments alone (no lazy updates, no threads).
+class Cmaes {
+ public:
+  // The initial distribution N(mean, sigma0^2 I) on n >= 1 genes; mean has n finite entries.
+  Cmaes(int n, const CmaesConfig& config, const Eigen::VectorXd& mean);
+
+  // The object whose state() is `state`, from the n and config it was made with; it samples and
+  // updates bit for bit like the original. Aborts if the vector does not fit n and config.
+  static Cmaes from_state(int n, const CmaesConfig& config, std::span<const double> state);
+
+  int dimension() const { return static_cast<int>(mean_.size()); }
+  const CmaesConfig& config() const { return config_; }
+  const Eigen::VectorXd& mean() const { return mean_; }
+  double sigma() const { return sigma_; }
+  // Number of update calls so far (the generation counter of the tutorial).
+  std::int64_t updates() const { return updates_; }
+
+  // Sample `individual` of a generation: mean + sigma * B * D * z with z ~ N(0, I) the first n
+  // normals of RandomStream(seed, island, generation, individual, Purpose::kSample).
+  Eigen::VectorXd sample(std::uint64_t seed, std::uint64_t island, std::uint64_t generation,
+                         std::uint64_t individual) const;
+
+  // One generation's update from the lambda evaluated genotypes and their fitness, which is
+  // maximized (NaN ranks worst; ties go to the lower index). injected[k] marks genotype k as not
+  // drawn by sample() from this state (an immigrant, say): by Hansen's injection rule ("Injecting
+  // External Solutions Into CMA-ES", 2011) its step y = (x - mean) / sigma is shortened, if
+  // need be, to the Mahalanobis length ||C^{-1/2} y|| = sqrt(n) + 2n / (n + 2) before it enters
+  // the mean, path and covariance updates, so a far-away solution cannot blow up sigma or C.
+  // Aborts if sigma or C stop being finite.
+  void update(const std::vector<Eigen::VectorXd>& genotypes, const std::vector<double>& fitness,
+              const std::vector<bool>& injected);
+
+  // The state as one vector: mean (n), sigma, p_sigma (n), p_c (n), C (its diagonal if
+  // separable, else its upper triangle column by column: n(n+1)/2) and the update count.
+  std::vector<double> state() const;
+  // The size of state() for n genes: 3n + 2 + n if config.separable, else 3n + 2 + n(n+1)/2.
+  static std::size_t state_size(int n, const CmaesConfig& config);
+
+ private:
+  // Recomputes b_, d_ and inv_sqrt_c_ from c_ (b_ stays unused if separable).
+  void decompose();
+
+  CmaesConfig config_;
+  // State.
+  Eigen::VectorXd mean_;
+  double sigma_;
+  Eigen::MatrixXd c_;  // n x n, or n x 1 (the diagonal) if separable
+  Eigen::VectorXd p_c_;
+  Eigen::VectorXd p_sigma_;
+  std::int64_t updates_ = 0;
+  // Derived from C: eigenvectors (columns of b_), standard deviations d_ (square roots of the
+  // eigenvalues) and C^{-1/2} = B D^{-1} B^T (n x n, or its diagonal if separable).
+  Eigen::MatrixXd b_;
+  Eigen::VectorXd d_;
+  Eigen::MatrixXd inv_sqrt_c_;
+};
+
+// The genome a genotype of the unit box stands for: each real gene scaled from [0, 1] to its
+// range; each permutation block decoded from random keys (Bean 1994): its genes' coordinates are
+// keys, and the block holds their indices in order of increasing key (ties by index), so any
+// vector of the box decodes to a valid permutation. Aborts outside the box.
+Genome decode_genotype(const Eigen::VectorXd& genotype, const GeneSpec& spec);
+
+// A genotype that decodes to `genome`: each real gene mapped linearly from its range onto
+// [0, 1]; each permutation block as keys (r + 1/2) / size for the gene at place r of the block.
+Eigen::VectorXd encode_genome(const Genome& genome, const GeneSpec& spec);
+
+class Algorithm;
+struct AlgorithmContext;
+
+// CMA-ES as an island's algorithm (the registry's "cmaes"). lambda is ga.population; the search
+// starts from a mean drawn uniformly in the unit box from stream (seed, island, 0, 0, kInitial)
+// with step size cmaes.sigma0. Generation g is samples p = 0..lambda-1 drawn with key
+// (seed, island, g, p), repaired into the box and decoded (origin kOffspring, no parents). Each
+// generation's update takes the evaluated samples as repaired (injected where repaired) and
+// immigrants (origin kMigrant) by encode_genome of their genome, as injected solutions. The
+// state (Cmaes::state()) is logged every generation.
+std::unique_ptr<Algorithm> make_cmaes(const AlgorithmContext& context);
+
+}  // namespace evowalk

@@ -1,0 +1,56 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "episode.hpp"
+#include "ga.hpp"
+#include "transport.hpp"
+
+namespace evowalk {
+
+// The results of one generation of every island: rows [island][individual].
+struct GenerationResults {
+  std::vector<std::vector<EvalResult>> results;  // aggregated over the individual's scenarios
+  // With several scenarios, every scenario's own result: [island][individual][scenario].
+  std::vector<std::vector<std::vector<EvalResult>>> scenarios;
+};
+
+// What one generation's evaluation cost on this rank.
+struct EvaluationCost {
+  double evaluation = 0;            // s, evaluating this rank's share
+  double waiting = 0;               // s, waiting for the slowest rank
+  double gather = 0;                // s, sharing the results
+  std::int64_t units = 0;           // (individual, scenario) episodes, on every rank together
+  std::int64_t mine = 0;            // of them, evaluated by this rank
+  std::int64_t steps = 0;           // simulated by every rank together
+  std::int64_t gathered_bytes = 0;  // received by this rank
+  std::int64_t collectives = 0;     // MPI collectives called
+};
+
+// Deals a generation's (individual, scenario) episodes over the ranks and their threads and
+// shares the results, so that every rank ends with every result, the same bits whatever the
+// number of ranks and threads. Every island's individuals go into one deal: unit u (in island,
+// individual, scenario order) goes to rank u mod R, so the islands' different costs are shared
+// out instead of one rank waiting for another's island.
+class Evaluator {
+ public:
+  Evaluator(const EvalSettings& settings, bool reevaluate_elites, int threads,
+            Transport& transport);
+
+  // Evaluates generation `generation` of `islands` in `scenarios` and sets each individual's
+  // fitness. An elite (origin kElite) keeps its parent's results from `previous` (the generation
+  // before) unless the job asks to evaluate elites again or the scenarios are redrawn every
+  // generation; generation 0 has no elites.
+  GenerationResults evaluate(std::int64_t generation, std::vector<Population>& islands,
+                             const GenerationResults& previous,
+                             const std::vector<Scenario>& scenarios, EvaluationCost& cost);
+
+ private:
+  const EvalSettings& settings_;
+  bool reuse_elites_;
+  int threads_;
+  Transport& transport_;
+};
+
+}  // namespace evowalk

@@ -1,0 +1,120 @@
+#include "functions.hpp"
+
+#include <cmath>
+#include <cstddef>
+#include <numbers>
+
+#include "check.hpp"
+
+namespace evowalk {
+namespace {
+
+double sphere(std::span<const double> x) {
+  double sum = 0.0;
+  for (double v : x) sum += v * v;
+  return sum;
+}
+
+double rosenbrock(std::span<const double> x) {
+  double sum = 0.0;
+  for (std::size_t i = 0; i + 1 < x.size(); ++i) {
+    const double valley = x[i + 1] - x[i] * x[i];
+    const double along = 1.0 - x[i];
+    sum += 100.0 * valley * valley + along * along;
+  }
+  return sum;
+}
+
+// Written as a sum of non-negative terms so that the optimum is exactly 0.
+double rastrigin(std::span<const double> x) {
+  double sum = 0.0;
+  for (double v : x) sum += v * v + 10.0 * (1.0 - std::cos(2.0 * std::numbers::pi * v));
+  return sum;
+}
+
+// Grouped as two non-negative terms so that the optimum is exactly 0.
+double ackley(std::span<const double> x) {
+  const auto n = static_cast<double>(x.size());
+  double squares = 0.0;
+  double cosines = 0.0;
+  for (double v : x) {
+    squares += v * v;
+    cosines += std::cos(2.0 * std::numbers::pi * v);
+  }
+  return 20.0 * (1.0 - std::exp(-0.2 * std::sqrt(squares / n))) +
+         (std::numbers::e - std::exp(cosines / n));
+}
+
+double ellipsoid(std::span<const double> x) {
+  const std::size_t n = x.size();
+  double sum = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double exponent = n == 1 ? 0.0 : static_cast<double>(i) / static_cast<double>(n - 1);
+    sum += std::pow(1e6, exponent) * x[i] * x[i];
+  }
+  return sum;
+}
+
+}  // namespace
+
+const char* function_kind_name(FunctionKind kind) {
+  switch (kind) {
+    case FunctionKind::kSphere:
+      return "sphere";
+    case FunctionKind::kRosenbrock:
+      return "rosenbrock";
+    case FunctionKind::kRastrigin:
+      return "rastrigin";
+    case FunctionKind::kAckley:
+      return "ackley";
+    case FunctionKind::kEllipsoid:
+      return "ellipsoid";
+  }
+  return "?";
+}
+
+std::optional<FunctionKind> parse_function_kind(std::string_view name) {
+  for (FunctionKind kind : kFunctionKinds) {
+    if (name == function_kind_name(kind)) return kind;
+  }
+  return std::nullopt;
+}
+
+int function_min_dimension(FunctionKind kind) { return kind == FunctionKind::kRosenbrock ? 2 : 1; }
+
+std::pair<double, double> function_bounds(FunctionKind kind) {
+  switch (kind) {
+    case FunctionKind::kSphere:
+    case FunctionKind::kEllipsoid:
+      return {-5.0, 5.0};
+    case FunctionKind::kRosenbrock:
+      return {-5.0, 10.0};
+    case FunctionKind::kRastrigin:
+      return {-5.12, 5.12};
+    case FunctionKind::kAckley:
+      return {-32.768, 32.768};
+  }
+  EVOWALK_CHECK(false);
+  return {0.0, 0.0};
+}
+
+double function_value(FunctionKind kind, std::span<const double> x) {
+  EVOWALK_CHECK(x.size() >= static_cast<std::size_t>(function_min_dimension(kind)));
+  for (double v : x) EVOWALK_CHECK(std::isfinite(v));
+  switch (kind) {
+    case FunctionKind::kSphere:
+      return sphere(x);
+    case FunctionKind::kRosenbrock:
+      return rosenbrock(x);
+    case FunctionKind::kRastrigin:
+      return rastrigin(x);
+    case FunctionKind::kAckley:
+      return ackley(x);
+    case FunctionKind::kEllipsoid:
+      return ellipsoid(x);
+  }
+  EVOWALK_CHECK(false);
+  return 0.0;
+}
+
+}  // namespace evowalk

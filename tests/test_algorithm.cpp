@@ -1,0 +1,265 @@
+// The algorithm seam: the registry, CMA-ES as an island's algorithm (random keys for the leg
+// order, immigrants injected, its state resumed bit for bit), and the function tasks.
+#include "algorithm.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cmaes.hpp"
+#include "controller.hpp"
+#include "episode.hpp"
+#include "functions.hpp"
+#include "job.hpp"
+#include "test_support.hpp"
+#include "walker.hpp"
+
+namespace evowalk {
+namespace {
+
+using testing::bits;
+
+// The seed controller's genes: real genes and the leg-order permutation block.
+GeneSpec walker_spec() { return gene_spec(ControllerConfig{}, WalkerSpec{}); }
+
+bool same_bits(const Population& a, const Population& b) {
+  if (a.size() != b.size() || a.genomes.cols() != b.genomes.cols()) return false;
+  for (int p = 0; p < a.size(); ++p) {
+    for (Eigen::Index k = 0; k < a.genomes.cols(); ++k) {
+      if (bits(a.genomes(p, k)) != bits(b.genomes(p, k))) return false;
+    }
+  }
+  return a.origin == b.origin && a.parents == b.parents;
+}
+
+// A fitness for tests without physics: minus the squared distance of the real genes, scaled to
+// the unit box, from the box's centre.
+void score(Population& pop, const GeneSpec& spec) {
+  for (int p = 0; p < pop.size(); ++p) {
+    double sum = 0;
+    for (int k = 0; k < spec.size(); ++k) {
+      if (spec.block_of(k) != nullptr) continue;
+      const Gene& g = spec.genes[static_cast<std::size_t>(k)];
+      const double u = (pop.genomes(p, k) - g.lower) / (g.upper - g.lower) - 0.5;
+      sum += u * u;
+    }
+    pop.fitness[p] = -sum;
+  }
+}
+
+TEST(Registry, NamesEveryAlgorithmAndParsesThemBack) {
+  const std::vector<std::string_view> names = algorithm_kind_names();
+  EXPECT_EQ(names, (std::vector<std::string_view>{"ga", "random_search", "cmaes"}));
+  for (std::string_view name : names) {
+    const auto kind = parse_algorithm_kind(name);
+    ASSERT_TRUE(kind) << name;
+    EXPECT_EQ(algorithm_kind_name(*kind), name);
+  }
+  EXPECT_FALSE(parse_algorithm_kind("cma"));
+}
+
+TEST(RandomKeys, AnyGenotypeDecodesToAValidGenomeAndAGenomeEncodesToItself) {
+  const GeneSpec spec = walker_spec();
+  ASSERT_FALSE(spec.blocks.empty());
+  for (std::uint64_t seed = 0; seed < 50; ++seed) {
+    RandomStream stream(seed, 0, 0, 0, Purpose::kTest);
+    Eigen::VectorXd y(spec.size());
+    for (Eigen::Index k = 0; k < y.size(); ++k) y(k) = 0.5 + stream.normal();  // often outside
+    repair_into_unit_box(y);
+    const Genome genome = decode_genotype(y, spec);
+    EXPECT_NO_THROW(validate_genome(genome, spec, "decoded"));
+    // Encoding goes back to a genotype inside the unit box that decodes to the same genome: the
+    // permutation exactly, the real genes to within rounding.
+    const Eigen::VectorXd back = encode_genome(genome, spec);
+    EXPECT_TRUE((back.array() >= 0).all() && (back.array() <= 1).all());
+    const Genome again = decode_genotype(back, spec);
+    for (std::size_t k = 0; k < genome.size(); ++k) {
+      if (spec.block_of(static_cast<int>(k)) != nullptr) {
+        EXPECT_EQ(again[k], genome[k]) << k;
+      } else {
+        EXPECT_NEAR(again[k], genome[k], 1e-12 * (1 + std::fabs(genome[k]))) << k;
+      }
+    }
+  }
+  // Keys decode in increasing order: the block holds the gene indices sorted by key.
+  const PermutationBlock& block = spec.blocks[0];
+  Eigen::VectorXd y = Eigen::VectorXd::Constant(spec.size(), 0.5);
+  const double keys[] = {0.9, 0.1, 0.5, 0.3};
+  ASSERT_EQ(block.size, 4);
+  for (int j = 0; j < 4; ++j) y(block.first + j) = keys[j];
+  const Genome g = decode_genotype(y, spec);
+  const auto first = static_cast<std::size_t>(block.first);
+  EXPECT_EQ((std::vector<double>(g.begin() + static_cast<std::ptrdiff_t>(first),
+                                 g.begin() + static_cast<std::ptrdiff_t>(first) + 4)),
+            (std::vector<double>{1, 3, 2, 0}));
+}
+
+class CmaesIsland : public ::testing::Test {
+ protected:
+  GeneSpec spec = walker_spec();
+  GaConfig ga = [] {
+    GaConfig c;
+    c.population = 12;
+    c.elitism = 0;
+    return c;
+  }();
+  CmaesConfig cmaes;
+  std::unique_ptr<Algorithm> make(std::uint64_t island = 1) const {
+    return make_algorithm(AlgorithmKind::kCmaes, {spec, ga, cmaes, 7, island});
+  }
+};
+
+TEST_F(CmaesIsland, SamplesAreItsStreamsDecodedAndDependOnTheIsland) {
+  const auto a = make();
+  const Population first = a->initial();
+  ASSERT_EQ(first.size(), 12);
+  EXPECT_EQ(a->state_size(), static_cast<int>(Cmaes::state_size(spec.size(), {12, 0.3, false})));
+  EXPECT_EQ(static_cast<int>(a->state().size()), a->state_size());
+  for (int p = 0; p < first.size(); ++p) {
+    EXPECT_NO_THROW(validate_genome(first.genome(p), spec, "sample"));
+    EXPECT_EQ(first.origin[static_cast<std::size_t>(p)], Origin::kOffspring);
+    EXPECT_EQ(first.parents[static_cast<std::size_t>(p)], (std::array<std::int64_t, 2>{-1, -1}));
+  }
+  EXPECT_TRUE(same_bits(make()->initial(), first));
+  EXPECT_FALSE(same_bits(make(2)->initial(), first));
+}
+
+TEST_F(CmaesIsland, ImprovesOnASmoothProblem) {
+  const auto a = make();
+  Population pop = a->initial();
+  score(pop, spec);
+  const double start = pop.fitness.maxCoeff();
+  for (int g = 1; g <= 60; ++g) {
+    pop = a->next(pop, g);
+    score(pop, spec);
+  }
+  // The real genes converge on the centre (the permutation's keys are free to go anywhere).
+  EXPECT_GT(pop.fitness.maxCoeff(), start);
+  EXPECT_GT(pop.fitness.maxCoeff(), -1e-3);
+}
+
+TEST_F(CmaesIsland, ResumesFromItsLoggedStateBitForBit) {
+  const auto a = make();
+  Population pop = a->initial();
+  std::vector<double> logged;
+  Population at_logged;
+  for (int g = 1; g <= 8; ++g) {
+    score(pop, spec);
+    if (g == 5) {
+      logged = a->state();
+      at_logged = pop;
+    }
+    pop = a->next(pop, g);
+  }
+  // A fresh island restored from the state logged with generation 4 continues the same.
+  const auto b = make();
+  b->restore(logged);
+  Population again = b->next(at_logged, 5);
+  for (int g = 6; g <= 8; ++g) {
+    score(again, spec);
+    again = b->next(again, g);
+  }
+  EXPECT_TRUE(same_bits(again, pop));
+  EXPECT_EQ(a->state(), b->state());
+}
+
+TEST_F(CmaesIsland, AnImmigrantIsInjectedAndCannotBlowTheDistributionUp) {
+  const auto a = make();
+  const auto b = make();
+  Population pop = a->initial();
+  b->initial();
+  score(pop, spec);
+  // The same generation with an immigrant in slot 3: the best fitness, far from the mean.
+  Population with = pop;
+  Genome far = with.genome(3);
+  for (int k = 0; k < spec.size(); ++k) {
+    if (spec.block_of(k) == nullptr)
+      far[static_cast<std::size_t>(k)] = spec.genes[static_cast<std::size_t>(k)].upper;
+  }
+  with.set_genome(3, far);
+  with.origin[3] = Origin::kMigrant;
+  with.fitness[3] = 10;
+  const Population next_a = a->next(pop, 1);
+  const Population next_b = b->next(with, 1);
+  EXPECT_FALSE(same_bits(next_a, next_b));
+  const std::vector<double> state = b->state();
+  for (double v : state) EXPECT_TRUE(std::isfinite(v));
+  // sigma follows the mean in the state; the clipped step keeps it within a factor of the start.
+  const double sigma = state[static_cast<std::size_t>(spec.size())];
+  EXPECT_LT(sigma, 3 * cmaes.sigma0);
+}
+
+TEST(FunctionTask, GenesAreTheBoxAndFitnessIsMinusTheValue) {
+  const Job job = parse_job("[task]\nkind = \"rosenbrock\"\ndimension = 5\n", "f.toml");
+  ASSERT_TRUE(job.eval.task.function);
+  EXPECT_EQ(job.eval.genes.size(), 5);
+  EXPECT_EQ(job.eval.genes.genes[4].name, "x4");
+  EXPECT_EQ(job.eval.genes.genes[0].lower, -5);
+  EXPECT_EQ(job.eval.genes.genes[0].upper, 10);
+  EXPECT_TRUE(job.eval.genes.blocks.empty());
+  const EvalResult optimum = evaluate(job.eval, Genome(5, 1.0));
+  EXPECT_EQ(optimum.fitness, 0.0);
+  EXPECT_EQ(optimum.steps, 0);
+  const Genome x = {0, 0, 0, 0, 0};
+  EXPECT_EQ(evaluate(job.eval, x).fitness, -function_value(FunctionKind::kRosenbrock, x));
+  EXPECT_EQ(parse_job(resolved_toml(job), "resolved").eval.genes.size(), 5);
+  EXPECT_NE(resolved_toml(job).find("[task]\nkind = \"rosenbrock\"\ndimension = 5\n"),
+            std::string::npos);
+  // A walker job resolves as it did before tasks existed.
+  EXPECT_EQ(resolved_toml(parse_job("", "w.toml")).find("[task]"), std::string::npos);
+}
+
+TEST(FunctionTask, BadTasksAreRefusedByName) {
+  using testing::error_of;
+  EXPECT_NE(error_of([] {
+              parse_job("[task]\nkind = \"sphere\"\ndimension = 0\n", "f.toml");
+            }).find("task.dimension: expected an integer in [1, 100000], got 0"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              parse_job("[task]\nkind = \"rosenbrock\"\ndimension = 1\n", "f.toml");
+            }).find("task.dimension: expected an integer in [2, 100000]"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              parse_job("[task]\nkind = \"sphre\"\n", "f.toml");
+            }).find("task.kind: expected one of 'walker', 'sphere'"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              parse_job("[task]\nkind = \"sphere\"\n[scenarios]\ncount = 2\n", "f.toml");
+            }).find("scenarios.count: a function task (task.kind = \"sphere\") has no physics"),
+            std::string::npos);
+}
+
+TEST(PerIslandAlgorithms, AreReadCheckedAndResolved) {
+  const Job job = parse_job(
+      "[islands]\ncount = 3\n[algorithm]\nislands = [\"cmaes\", \"ga\", \"random_search\"]\n",
+      "i.toml");
+  EXPECT_EQ(job.algorithm.of_island(0), AlgorithmKind::kCmaes);
+  EXPECT_EQ(job.algorithm.of_island(2), AlgorithmKind::kRandomSearch);
+  EXPECT_TRUE(job.algorithm.uses(AlgorithmKind::kCmaes));
+  const std::string resolved = resolved_toml(job);
+  EXPECT_NE(resolved.find("islands = [\"cmaes\", \"ga\", \"random_search\"]"), std::string::npos);
+  EXPECT_NE(resolved.find("[cmaes]\nsigma0 = 0.3\nseparable = false"), std::string::npos);
+  EXPECT_EQ(parse_job(resolved, "r").algorithm.islands, job.algorithm.islands);
+  using testing::error_of;
+  EXPECT_NE(error_of([] {
+              parse_job("[islands]\ncount = 3\n[algorithm]\nislands = [\"cmaes\", \"ga\"]\n",
+                        "i.toml");
+            }).find("algorithm.islands: expected an array of 3 names, got an array of 2"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              parse_job("[islands]\ncount = 2\n[algorithm]\nislands = [\"cmaes\", \"de\"]\n",
+                        "i.toml");
+            }).find("algorithm.islands[1]: expected one of 'ga', 'random_search', 'cmaes'"),
+            std::string::npos);
+  EXPECT_NE(error_of([] {
+              parse_job("[cmaes]\nsigma0 = 0\n", "c.toml");
+            }).find("cmaes.sigma0: expected a number in"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace evowalk
