@@ -149,12 +149,13 @@ class TableReader {
     return checked_choice(node, key, allowed);
   }
 
-  // An array of `size` entries, each one of `allowed`; empty if the key is absent.
+  // An array of `size` entries, each one of `allowed`; empty if the key is absent or empty.
   std::vector<std::string> choices(std::string_view key, std::size_t size,
                                    const std::vector<std::string_view>& allowed) {
     const toml::node* node = get(key);
     if (node == nullptr) return {};
     const toml::array* array = node->as_array();
+    if (array != nullptr && array->empty()) return {};
     if (array == nullptr || array->size() != size) {
       fail(node, key, cat("expected an array of ", size, " names, got ", describe(*node)));
     }
@@ -1052,7 +1053,7 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
   const auto& a = job.algorithm;
   if (every || a.kind != AlgorithmKind::kGa || !a.islands.empty()) {
     t += cat("\n[algorithm]\nkind = \"", algorithm_kind_name(a.kind), "\"\n");
-    if (!a.islands.empty()) {
+    if (every || !a.islands.empty()) {
       std::string names;
       for (AlgorithmKind kind : a.islands) {
         names += cat(names.empty() ? "" : ", ", "\"", algorithm_kind_name(kind), "\"");

@@ -5,6 +5,7 @@
 #include <array>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <string>
 #include <string_view>
@@ -469,6 +470,17 @@ TEST(LoadJob, DirectoryIsNotAJobFile) {
 }
 
 }  // namespace
+// jobs/defaults.toml names every key there is, no more and no less.
+TEST(ShippedJobs, DefaultsFileNamesEveryKey) {
+  std::ifstream in(std::string(EVOWALK_SOURCE_DIR) + "/jobs/defaults.toml");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::string> documented, known;
+  for (const auto& [key, value] : job_keys(text)) documented.push_back(key);
+  const std::string every = resolved_toml(parse_job("", "empty.toml"), ResolvedKeys::kEveryKey);
+  for (const auto& [key, value] : job_keys(every)) known.push_back(key);
+  EXPECT_EQ(documented, known);
+}
+
 // The shipped jobs/defaults.toml documents every key at its default: it must stay true.
 TEST(ShippedJobs, DefaultsFileResolvesToTheBuiltInDefaults) {
   const Job job = load_job(std::string(EVOWALK_SOURCE_DIR) + "/jobs/defaults.toml");

@@ -600,6 +600,7 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
   const std::string job = dir.file("isl.toml", kIslandJob) +
                           " --set islands.count=2 --set run.generations=400 --set ga.population=8";
   const std::string log = dir.path("m/isl/run.h5");
+  // exec: the signal goes to evowalk itself, not to a shell.
   evowalk::testing::Process run({evowalk::testing::evowalk_command(
       "run " + job + " --quiet --out " + dir.path("m"), "OMP_NUM_THREADS=1 " + mpiexec(2))});
   // Rank 1 dies once a generation is logged (the replay below needs one).
@@ -801,3 +802,156 @@ TEST(RandomSearch, LogsLikeTheGaAndDoesNotDependOnRanksThreadsOrResumes) {
   ASSERT_EQ(replay.code, 0) << replay.output;
   EXPECT_TRUE(contains(replay.output, "reproduced bit for bit")) << replay.output;
 }
+
+namespace {
+
+// CMA-ES on the 10-D sphere, a function task: no physics, to f <= 1e-8.
+const std::string kSphereJob = R"([run]
+name = "sphere"
+seed = 3
+generations = 400
+fitness_threshold = -1e-8
+
+[task]
+kind = "sphere"
+dimension = 10
+
+[algorithm]
+kind = "cmaes"
+
+[ga]
+population = 10
+elitism = 0
+)";
+
+// Three islands running three algorithms on the walker, exchanging migrants every 2 generations.
+const std::string kMixedJob = R"([run]
+name = "mixed"
+seed = 5
+generations = 6
+fitness_threshold = 1e9
+
+[algorithm]
+islands = ["cmaes", "ga", "random_search"]
+
+[ga]
+population = 6
+elitism = 1
+
+[islands]
+count = 3
+interval = 2
+migrants = 1
+
+[sim]
+max_time = 1.5
+)";
+
+std::int64_t schema_version(const std::string& log) {
+  const auto attributes = evowalk::testing::read_attributes(log);
+  std::int64_t version = 0;
+  const auto& bytes = attributes.at(".@schema_version");
+  EXPECT_EQ(bytes.size(), sizeof version);
+  std::memcpy(&version, bytes.data(), sizeof version);
+  return version;
+}
+
+// Runs `job` on 3 ranks of 2 threads into dir/b, and stopped by SIGTERM once `stop_at`
+// generations are logged then resumed into dir/c; both logs (`name`/run.h5) must be the bits of
+// `reference`, and the stop must really have come before the end.
+void expect_same_bits_on_ranks_and_after_a_stop(
+    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
+    const ScratchDir& dir, const std::string& name, std::int64_t stop_at) {
+  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
+                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
+  ASSERT_EQ(mpi.code, 0) << mpi.output;
+  expect_same_run(reference, read_all(dir.path("b/" + name + "/run.h5")));
+  const std::string log = dir.path("c/" + name + "/run.h5");
+  // exec: the signal goes to evowalk itself, not to a shell.
+  evowalk::testing::Process run({evowalk::testing::evowalk_command(
+      "run " + job + " --quiet --out " + dir.path("c"), "exec env OMP_NUM_THREADS=2")});
+  ASSERT_TRUE(evowalk::testing::wait_until(
+      [&] { return evowalk::testing::generations_in(log) >= stop_at; }, 120));
+  ::kill(run.pid(), SIGTERM);
+  const Outcome stopped = run.wait(120);
+  ASSERT_EQ(stopped.code, 0) << stopped.output;
+  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
+  const Outcome resumed =
+      run_evowalk("run " + job + " --out " + dir.path("c"), "OMP_NUM_THREADS=2");
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
+  expect_same_run(reference, read_all(log));
+}
+
+// CMA-ES reaches the threshold on a function task; its state is logged every generation (schema
+// 3), and the log is the same bits on 1 or 3 ranks, with 1 or 2 threads, resumed or not, which
+// only holds if the logged state restores the search exactly.
+TEST(Cmaes, ReachesTheThresholdOnAFunctionTaskWithTheSameBitsOnRanksAndResumes) {
+  ScratchDir dir;
+  const std::string job = dir.file("sphere.toml", kSphereJob);
+  const Outcome o =
+      run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1");
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_TRUE(contains(o.output, "threshold reached")) << o.output;
+  const std::string log = dir.path("a/sphere/run.h5");
+  EXPECT_EQ(schema_version(log), 3);
+  const auto a = read_all(log);
+  const auto best = values<double>(a.at("generation/best_fitness"));
+  ASSERT_GT(best.size(), 20u);
+  ASSERT_LT(best.size(), 400u);
+  EXPECT_GE(best.back(), -1e-8);
+  EXPECT_EQ(a.at("algorithm/state").dims, (std::vector<hsize_t>{best.size(), 1, 3 * 10 + 2 + 55}));
+  EXPECT_EQ(a.at("algorithm/name").text, "cmaes\n");
+  for (std::int64_t steps : values<std::int64_t>(a.at("population/steps"))) EXPECT_EQ(steps, 0);
+  // sigma (after the mean in the state) shrinks as the search closes in.
+  const auto state = values<double>(a.at("algorithm/state"));
+  const std::size_t width = 87;
+  EXPECT_EQ(state[10], 0.3);
+  EXPECT_LT(state[(best.size() - 1) * width + 10], 0.01);
+
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "sphere", 20);
+}
+
+// Islands of different algorithms exchange migrants: a CMA-ES island takes immigrants as
+// injected solutions and sends its samples out; the log records every island's algorithm, is
+// the same bits on any ranks and after a resume, and every logged walker replays.
+TEST(Cmaes, MixedIslandsExchangeMigrantsAndEveryLoggedIndividualReplays) {
+  ScratchDir dir;
+  const std::string job = dir.file("mixed.toml", kMixedJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const std::string log = dir.path("a/mixed/run.h5");
+  const auto a = read_all(log);
+  EXPECT_EQ(a.at("algorithm/name").text, "cmaes\nga\nrandom_search\n");
+  EXPECT_EQ(values<std::int64_t>(a.at("algorithm/state_size")),
+            (std::vector<std::int64_t>{3 * 14 + 2 + 105, 0, 0}));
+  const auto origin = values<std::int8_t>(a.at("population/origin"));
+  const auto parents = values<std::int64_t>(a.at("population/parents"));
+  int immigrants = 0;
+  for (std::size_t g = 0; g < 6; ++g) {
+    for (std::size_t p = 0; p < 6; ++p) {
+      const std::size_t row = g * 18 + p;  // island 0, the CMA-ES
+      if (origin[row] == 3) {
+        ++immigrants;
+        continue;
+      }
+      EXPECT_EQ(origin[row], 2) << row;  // a sample: offspring of the distribution
+      EXPECT_EQ(parents[2 * row], -1) << row;
+    }
+  }
+  EXPECT_EQ(immigrants, 2);  // at generations 2 and 4, from island 2
+  const auto source = values<std::int64_t>(a.at("migration/source_island"));
+  EXPECT_NE(std::find(source.begin(), source.end(), 0), source.end());  // CMA-ES emigrants
+
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "mixed", 2);
+
+  for (const char* which :
+       {"--generation 5 --island 0 --index 2", "--generation 4 --island 0 --index 0",
+        "--generation 5 --island 2 --index 3"}) {
+    const Outcome replay = run_evowalk("evaluate --from " + log + " " + which);
+    ASSERT_EQ(replay.code, 0) << replay.output;
+    EXPECT_TRUE(contains(replay.output, "reproduced bit for bit")) << which << replay.output;
+  }
+}
+
+}  // namespace
