@@ -26,6 +26,7 @@ install(PROGRAMS
   jobs/slurm/sweep-array.sbatch
   DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/slurm)
 install(PROGRAMS
+  jobs/studies/cmaes_study.sh
   jobs/studies/fault_campaign.py
   jobs/studies/islands_study.sh
   jobs/studies/scaling.sh
