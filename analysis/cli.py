@@ -62,6 +62,9 @@ def _sweep(args):
 
 def _animate(args):
     run = load_run(args.run)
+    if run.is_function:
+        raise AnalysisError(f"{run.path}: the task is the function {run.task}: there is no walker "
+                            "to animate")  # fmt: skip
     where = _individual(run, args)
     name = f"walker_g{where.generation}_i{where.island}_p{where.index}.gif"
     out = _output(args.output or run.path.parent / name)
@@ -98,9 +101,15 @@ def _report(args):
         run = load_run(target)
         stats.require_generations(run)
         out = _output(args.output or run.path.with_name("report.html"))
-        gif, note = (None, None) if args.no_animation else _best_gif(run, args)
-        if note:
-            print(f"{PROG}: note: {note}", file=sys.stderr)
+        if args.no_animation:
+            gif, note = None, None
+        elif run.is_function:
+            # Nothing to replay: a note in the page (not on stderr: nothing went wrong).
+            gif, note = None, report.function_note(run)
+        else:
+            gif, note = _best_gif(run, args)
+            if note:
+                print(f"{PROG}: note: {note}", file=sys.stderr)
         page = report.run_report(run, gif, args.dpi, animation_note=note)
     try:
         Path(out).write_text(page)
@@ -140,7 +149,11 @@ def _compare(args):
               for name, runs in groups.items()}  # fmt: skip
     lines = compare.table(values, args.metric, threshold)
     label = f"evaluations to fitness {threshold:g}" if runtime else "final best fitness"
-    plot.save(plot.compare_figure(values, label, runtime), out, args.dpi)
+    # Function tasks' final best fitness is -f <= 0, over orders of magnitude: f on a log axis.
+    log_f = not runtime and all(run.is_function for runs in groups.values() for run in runs)
+    if log_f:
+        label = f"final best f = -fitness (log; clipped at {plot.F_FLOOR:g})"
+    plot.save(plot.compare_figure(values, label, runtime, log_f), out, args.dpi)
     print("\n".join(lines))
     print(f"wrote {out}")
 

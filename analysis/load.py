@@ -24,6 +24,7 @@ OLDEST_SCHEMA_VERSION = 1
 
 GENERATION, ISLAND, INDIVIDUAL = "generation", "island", "individual"
 GENE, PARENT = "gene", "parent"
+STATE = "state"  # the axis of algorithm/state: an island's state, NaN-padded to the widest
 POPULATION_AXES = (GENERATION, ISLAND, INDIVIDUAL)
 SCENARIO = "scenario"
 SCENARIO_AXES = POPULATION_AXES + (SCENARIO,)
@@ -51,6 +52,98 @@ GENERATION_DATASETS = {
     "wall_seconds": (GENERATION,),
     "evaluation_seconds": (GENERATION,),
 }
+
+
+# The algorithms an island can run ([algorithm] kind, or an entry of algorithm.islands); the
+# default when the job has no [algorithm] table.
+ALGORITHMS = ("ga", "random_search", "cmaes")
+DEFAULT_ALGORITHM = "ga"
+CMAES = "cmaes"
+# The tasks of [task] kind: the walker (the default when the job has no [task] table), or a
+# benchmark function of x0..x{dimension-1}, of which the fitness is -f(x).
+WALKER = "walker"
+FUNCTIONS = ("sphere", "rosenbrock", "rastrigin", "ackley", "ellipsoid")
+
+
+@dataclass(frozen=True)
+class Task:
+    """What a run evaluates: the walker, or a benchmark function f of `dimension` variables
+    (fitness = -f(x), 0 at the optimum, f >= 0; every physics metric is 0)."""
+
+    kind: str  # WALKER or one of FUNCTIONS
+    dimension: int | None = None  # the function's variables; None for the walker
+
+    @property
+    def is_function(self):
+        return self.kind != WALKER
+
+    def __str__(self):
+        return f"{self.kind} ({self.dimension}-D)" if self.is_function else self.kind
+
+
+def task_of(job):
+    """The task of a parsed job: its [task] table, or the walker when it has none."""
+    table = job.get("task", {})
+    kind = str(table.get("kind", WALKER))
+    if kind == WALKER:
+        return Task(WALKER)
+    return Task(kind, int(table["dimension"]) if "dimension" in table else None)
+
+
+def algorithms_of(job, islands):
+    """Each island's algorithm by the job text: algorithm.islands if the job lists them, else
+    [algorithm] kind (default "ga") on every island."""
+    table = job.get("algorithm", {})
+    names = table.get("islands")
+    if names is None:
+        return [str(table.get("kind", DEFAULT_ALGORITHM))] * islands
+    return [str(name) for name in names]
+
+
+@dataclass(frozen=True)
+class CmaesState:
+    """One CMA-ES island's logged state over the generations: row g is the state that sampled
+    generation g (after g updates). Coordinates are those of the unit box, gene k normalised as
+    (x - lower) / (upper - lower); a permutation gene (the walker's leg_order_*) is a random key
+    there."""
+
+    mean: np.ndarray  # [generation, gene], in the unit box
+    sigma: np.ndarray  # [generation], a fraction of each gene's range
+    p_sigma: np.ndarray  # [generation, gene]
+    p_c: np.ndarray  # [generation, gene]
+    covariance: np.ndarray  # [generation, gene, gene]; for sep-CMA its diagonal [generation, gene]
+    updates: np.ndarray  # [generation], int64
+    separable: bool
+
+
+def decode_cmaes(rows, n):
+    """The CmaesState of logged state rows [generation, value] of an n-gene CMA-ES: mean (n),
+    sigma, p_sigma (n), p_c (n), C (the upper triangle column by column, n (n + 1) / 2 values,
+    or for sep-CMA its diagonal, n values), update count. Which C it is follows from the row's
+    size (for n = 1 both are one value); raises ValueError if it fits neither."""
+    rows = np.asarray(rows, dtype=float)
+    width = rows.shape[1]
+    full, separable = 3 * n + 2 + n * (n + 1) // 2, 4 * n + 2
+    if width not in (full, separable):
+        raise ValueError(f"a CMA-ES state of {n} genes has {full} values (or {separable} if "
+                         f"separable), not {width}")  # fmt: skip
+    sep = width == separable and width != full
+    g = len(rows)
+    mean, sigma = rows[:, :n], rows[:, n]
+    p_sigma, p_c = rows[:, n + 1 : 2 * n + 1], rows[:, 2 * n + 1 : 3 * n + 1]
+    packed = rows[:, 3 * n + 1 : width - 1]
+    if sep:
+        covariance = packed.copy()
+    else:
+        covariance = np.zeros((g, n, n))
+        upper_i, upper_j = [], []
+        for j in range(n):  # column by column, rows 0..j of column j
+            upper_i += range(j + 1)
+            upper_j += [j] * (j + 1)
+        covariance[:, upper_i, upper_j] = packed
+        covariance[:, upper_j, upper_i] = packed
+    updates = rows[:, width - 1].astype(np.int64)
+    return CmaesState(mean, sigma, p_sigma, p_c, covariance, updates, sep)
 
 
 @dataclass(frozen=True)
@@ -111,6 +204,12 @@ class Run:
     migrations: np.ndarray  # one record per migrant, fields MIGRATION_COLUMNS
     origin_names: list  # origin code -> name: random, elite, offspring, migrant
     termination_names: list  # termination code -> name
+    task: Task = Task(WALKER)  # from the job text
+    # Each island's algorithm ("ga", "random_search", "cmaes"): algorithm/name where the log has
+    # it (schema 3), else from the job text (algorithm.islands, else [algorithm] kind).
+    algorithms: list = field(default_factory=list)
+    # algorithm/state_size [island] (0: no state, as a GA's); zeros when there is no algorithm/.
+    algorithm_state_size: np.ndarray | None = None
     units: dict = field(default_factory=dict)  # metric -> unit
     # Per individual; None when loaded with population=False.
     genome: NamedArray | None = None  # [generation, island, individual, gene]
@@ -123,6 +222,9 @@ class Run:
     # With one, the population's own metrics with a scenario axis of length 1, and no settings.
     scenario_metrics: dict | None = None
     scenario_settings: dict | None = None
+    # algorithm/state [generation, island, state], NaN-padded to the widest island's state; None
+    # when the log has no algorithm/ group (no island's algorithm has state) or population=False.
+    algorithm_state: NamedArray | None = None
     # The process writing the log when it was read (writer_alive), None if there was none.
     writer: Writer | None = None
 
@@ -142,6 +244,60 @@ class Run:
     @property
     def max_generations(self):
         return int(self.job["run"]["generations"])
+
+    @property
+    def is_function(self):
+        """The task is a benchmark function (fitness = -f), not the walker."""
+        return self.task.is_function
+
+    @property
+    def cmaes_islands(self):
+        """The islands that run CMA-ES, in order."""
+        return [i for i, name in enumerate(self.algorithms) if name == CMAES]
+
+    @property
+    def mixed_algorithms(self):
+        """Whether the islands run different algorithms."""
+        return len(set(self.algorithms)) > 1
+
+    def island_label(self, island):
+        """"island 2", or "island 2 (cmaes)" when the islands run different algorithms."""
+        if self.mixed_algorithms:
+            return f"island {island} ({self.algorithms[island]})"
+        return f"island {island}"
+
+    def cmaes_state(self, island):
+        """The CmaesState of a CMA-ES island over the complete generations (see decode_cmaes)."""
+        if not 0 <= island < self.islands:
+            raise AnalysisError(f"{self.path}: island {island} is out of range: the log has "
+                                f"islands 0 to {self.islands - 1}")  # fmt: skip
+        if self.algorithms[island] != CMAES:
+            raise AnalysisError(f"{self.path}: island {island} runs {self.algorithms[island]}, "
+                                "not cmaes: it has no CMA-ES state")  # fmt: skip
+        if self.algorithm_state is None:
+            raise AnalysisError(f"{self.path}: no algorithm state was read (load_run with "
+                                "population=True reads it)")  # fmt: skip
+        size = int(self.algorithm_state_size[island])
+        rows = self.algorithm_state.values[:, island, :size]
+        try:
+            return decode_cmaes(rows, len(self.gene_names))
+        except ValueError as error:
+            message = f"{self.path}: algorithm/state of island {island}: {error}"
+            raise AnalysisError(message) from None
+
+    def cmaes_sigma(self, island):
+        """A CMA-ES island's step size sigma over the generations [generation], as a fraction of
+        each gene's range."""
+        return NamedArray(self.cmaes_state(island).sigma, (GENERATION,))
+
+    def cmaes_mean(self, island, unit_box=True):
+        """A CMA-ES island's mean over the generations [generation, gene]: in the unit box as
+        logged, or with unit_box=False scaled to each gene's range (lower + mean (upper -
+        lower); for a permutation gene, whose coordinate is a random key, that means nothing)."""
+        mean = self.cmaes_state(island).mean
+        if not unit_box:
+            mean = self.lower + mean * (self.upper - self.lower)
+        return NamedArray(mean, (GENERATION, GENE))
 
 
 def load_run(path, population=True):
@@ -226,11 +382,47 @@ class RunLog:
             migrations=self._migrations(n, (islands, individuals)),
             origin_names=self._names("population/origin"),
             termination_names=self._names("population/termination"),
+            task=self._task(job),
             writer=writer,
         )
+        self._read_algorithms(run)
         if population:
             self._read_population(run)
+            self._read_algorithm_state(run)
         return run
+
+    def _task(self, job):
+        try:
+            return task_of(job)
+        except (TypeError, ValueError) as error:
+            raise AnalysisError(f"{self.path}: the job's [task] is unreadable ({error})") from None
+
+    def _read_algorithms(self, run):
+        """Each island's algorithm and state size: algorithm/ if the log has it, else the job's."""
+        if "algorithm" not in self._file:
+            run.algorithms = algorithms_of(run.job, run.islands)
+            run.algorithm_state_size = np.zeros(run.islands, dtype=np.int64)
+            if len(run.algorithms) != run.islands:
+                raise AnalysisError(f"{self.path}: the job's algorithm.islands names "
+                                    f"{len(run.algorithms)} algorithms for {run.islands} "
+                                    "islands")  # fmt: skip
+            return
+        run.algorithms = self._strings("algorithm/name")
+        run.algorithm_state_size = np.asarray(self._read("algorithm/state_size"), dtype=np.int64)
+        for name, values in (("name", run.algorithms), ("state_size", run.algorithm_state_size)):
+            if len(values) != run.islands:
+                raise AnalysisError(f"{self.path}: algorithm/{name} has {len(values)} entries "
+                                    f"for {run.islands} islands")  # fmt: skip
+
+    def _read_algorithm_state(self, run):
+        if "algorithm" not in self._file:
+            return
+        width = self._dataset("algorithm/state").shape[-1]
+        if run.algorithm_state_size.max(initial=0) > width or run.algorithm_state_size.min() < 0:
+            raise AnalysisError(f"{self.path}: algorithm/state_size does not fit algorithm/state "
+                                f"({width} values an island)")  # fmt: skip
+        values = self._read("algorithm/state", run.generations, (run.islands, width))
+        run.algorithm_state = NamedArray(values, (GENERATION, ISLAND, STATE))
 
     def _read_population(self, run):
         n, row = run.generations, (run.islands, run.population)

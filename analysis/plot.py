@@ -1,4 +1,5 @@
-"""Figures of a run (fitness, diversity, gait metrics) and of a sweep (heatmaps, curves)."""
+"""Figures of a run (fitness, or f = -fitness of a function task; diversity; CMA-ES step sizes;
+gait metrics) and of a sweep (heatmaps, curves)."""
 
 import io
 import math
@@ -9,10 +10,10 @@ try:
     import numpy as np
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.colors import Normalize
+    from matplotlib.colors import LogNorm, Normalize
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, MaxNLocator
 except ImportError as error:
     raise missing_modules(__name__, error) from None
 
@@ -21,16 +22,22 @@ from .errors import AnalysisError
 from .sweep import facets, heatmap_axes, median_and_range, versus_best_cell
 
 DPI = 100
-# Figure sizes in inches: the run figure, its three parts on their own, one sweep heatmap, ...
-RUN_SIZE = (12.0, 16.0)
+# Figure sizes in inches: the run figure, its parts on their own, one sweep heatmap, ...
+RUN_SIZE = (12.0, 16.0)  # a walker's run
+FUNCTION_RUN_SIZE = (12.0, 7.0)  # a function task's run: no gait panels
+SIGMA_HEIGHT = RUN_SIZE[1] / 6.6  # added to either for the CMA-ES step-size panel (one row)
 FITNESS_SIZE = (12.0, 5.0)
 DIVERSITY_SIZE = (12.0, 3.5)
+SIGMA_SIZE = (12.0, 3.5)
 METRICS_SIZE = (12.0, 10.0)
 HEATMAP_SIZE = (6.5, 4.5)
 CURVES_SIZE = (12.0, 5.0)
 COMPARE_SIZE = (7.0, 5.0)  # one panel of compare_figure
 
 BAND = (10, 90)  # percentiles of the population's fitness shaded behind the curves
+# A function task's f = -fitness is drawn on a logarithmic axis, clipped from below at this (an
+# exact optimum is f = 0).
+F_FLOOR = 1e-16
 MAX_ISLAND_LEGEND = 8  # islands beyond this are drawn but not named in the legend
 # The heatmaps' explanation of their marks (see _marks).
 MARKS_NOTE = (
@@ -81,15 +88,32 @@ def png_bytes(figure, dpi=DPI):
     return buffer.getvalue()
 
 
+def run_figure_size(run):
+    """The run figure's size in inches: RUN_SIZE for the walker, FUNCTION_RUN_SIZE for a function
+    task, either SIGMA_HEIGHT taller when an island runs CMA-ES."""
+    width, height = FUNCTION_RUN_SIZE if run.is_function else RUN_SIZE
+    return width, height + SIGMA_HEIGHT * bool(run.cmaes_islands)
+
+
 def run_figure(run):
-    """Fitness, diversity and the best individual's gait metrics over the generations."""
+    """Fitness (for a function task: f = -fitness on a log scale), diversity, the step size of
+    each CMA-ES island (if any) and, for the walker, the best individual's gait metrics over the
+    generations. A function task has no gait: its physics metrics are all 0, and not drawn."""
     stats.require_generations(run)
-    figure = new_figure(RUN_SIZE)
-    grid = figure.add_gridspec(6, 2, height_ratios=(1.6, 1, 1, 1, 1, 1))
+    figure = new_figure(run_figure_size(run))
+    sigma = bool(run.cmaes_islands)
+    gait_rows = 0 if run.is_function else math.ceil(len(METRIC_PANELS) / 2)
+    ratios = (1.6, 1) + (1,) * sigma + (1,) * gait_rows
+    grid = figure.add_gridspec(len(ratios), 2, height_ratios=ratios)
     draw_fitness(figure.add_subplot(grid[0, :]), run)
     draw_diversity(figure.add_subplot(grid[1, :]), run)
-    metric_axes = [figure.add_subplot(grid[2 + k // 2, k % 2]) for k in range(len(METRIC_PANELS))]
-    draw_metrics(metric_axes, run)
+    if sigma:
+        draw_sigma(figure.add_subplot(grid[2, :]), run)
+    if gait_rows:
+        first = 2 + sigma
+        metric_axes = [figure.add_subplot(grid[first + k // 2, k % 2])
+                       for k in range(len(METRIC_PANELS))]  # fmt: skip
+        draw_metrics(metric_axes, run)
     figure.suptitle(_run_title(run))
     return figure
 
@@ -102,6 +126,13 @@ def fitness_figure(run):
 def diversity_figure(run):
     """The diversity curves alone."""
     return _single(DIVERSITY_SIZE, draw_diversity, run)
+
+
+def sigma_figure(run):
+    """The step size of each CMA-ES island alone (the run must have one)."""
+    if not run.cmaes_islands:
+        raise AnalysisError(f"{run.path}: no island runs CMA-ES: there is no step size to draw")
+    return _single(SIGMA_SIZE, draw_sigma, run)
 
 
 def metrics_figure(run):
@@ -121,10 +152,35 @@ def _single(size, draw, run):
 
 
 def _run_title(run):
+    """"name: 2 islands x 12, 15 generations, complete" for the GA on the walker (as before
+    algorithms and tasks had names); otherwise the algorithm and the task come first, e.g.
+    "sphere: cmaes on sphere (10-D), 1 island x 10, ..." (each island's algorithm in parentheses
+    when they differ: "3 islands (cmaes, ga, random_search) x 6")."""
+    names = [_algorithm_name(run, name) for name in run.algorithms]
+    islands = f"{run.islands} island{'s' * (run.islands > 1)}"
+    if run.mixed_algorithms:
+        islands += f" ({', '.join(names)})"
+    algorithm = names[0] if names and not run.mixed_algorithms else ""
+    if algorithm == "ga" and not run.is_function:
+        algorithm = ""
+    task = str(run.task) if run.is_function else ""
+    what = f"{algorithm} on {task}" if algorithm and task else algorithm or task
     return (
-        f"{run.name}: {run.islands} island{'s' * (run.islands > 1)} x {run.population}, "
+        f"{run.name}: {what + ', ' if what else ''}{islands} x {run.population}, "
         f"{run.generations} generation{'s' * (run.generations > 1)}, {run.status}"
     )
+
+
+def _algorithm_name(run, name):
+    """An algorithm as the title names it: "sep-cmaes" for CMA-ES with cmaes.separable."""
+    if name == "cmaes" and run.job.get("cmaes", {}).get("separable", False):
+        return "sep-cmaes"
+    return name
+
+
+def _f(fitness):
+    """f = -fitness of a function task, clipped at F_FLOOR for a logarithmic axis."""
+    return np.maximum(-np.asarray(fitness, dtype=float), F_FLOOR)
 
 
 def _island_colors(count):
@@ -133,7 +189,11 @@ def _island_colors(count):
 
 
 def draw_fitness(ax, run):
-    """Best and mean fitness per island and overall, a percentile band, migrations marked."""
+    """Best and mean fitness per island and overall, a percentile band, migrations marked; for a
+    function task, the same of f = -fitness on a logarithmic axis (draw_function_value)."""
+    if run.is_function:
+        draw_function_value(ax, run)
+        return
     g = np.arange(run.generations)
     low, high = stats.fitness_percentiles(run, BAND)
     band = f"population {BAND[0]}-{BAND[1]}th percentile"
@@ -144,20 +204,15 @@ def draw_fitness(ax, run):
         island_best = run.generation["island_best"].values
         island_mean = run.generation["island_mean"].values
         for i, color in enumerate(colors):
-            best, mean = (f"island {i} best", f"island {i} mean") if named else (None, None)
+            label = run.island_label(i)
+            best, mean = (f"{label} best", f"{label} mean") if named else (None, None)
             ax.plot(g, island_best[:, i], color=color, lw=1, label=best)
             ax.plot(g, island_mean[:, i], color=color, lw=1, ls="--", label=mean)
     mean = np.nanmean(run.fitness.values.reshape(run.generations, -1), axis=1)
     ax.plot(g, run.generation["best_fitness"].values, color="black", lw=2, marker=".", label="best")
     ax.plot(g, mean, color="black", lw=1.5, ls="--", label="mean")
     ax.plot(g, stats.best_so_far(run), color="black", lw=1, ls=":", label="best so far")
-    migrations = run.migrations
-    if len(migrations):
-        for generation in np.unique(migrations["generation"]):
-            ax.axvline(generation, color="0.6", lw=0.6, ls=":", zorder=0)
-        ax.scatter(migrations["generation"], migrations["fitness"], marker="x", s=25, zorder=3,
-                   color=[colors[t] for t in migrations["target_island"]],
-                   label="migrant (colour: target island)")
+    _draw_migrations(ax, run, colors, lambda fitness: fitness)
     # The job is resolved: every key is there.
     highest = run.job["fitness"]["distance_weight"] + run.job["fitness"]["speed_weight"]
     if run.fitness_threshold <= highest:
@@ -168,20 +223,96 @@ def draw_fitness(ax, run):
     ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
 
 
+def draw_function_value(ax, run):
+    """A function task's f = -fitness (0 at the optimum), the lower the better, on a logarithmic
+    axis clipped at F_FLOOR: best and mean per island and overall, best so far, the population's
+    BAND percentile band, migrants, and the threshold (f = -run.fitness_threshold) if above 0."""
+    g = np.arange(run.generations)
+    low, high = stats.fitness_percentiles(run, BAND)  # of fitness: f's high and low
+    band = f"population {BAND[0]}-{BAND[1]}th percentile"
+    ax.fill_between(g, _f(high), _f(low), color="0.85", label=band)
+    colors = _island_colors(run.islands)
+    named = run.islands <= MAX_ISLAND_LEGEND
+    if run.islands > 1:
+        island_best = run.generation["island_best"].values
+        island_mean = run.generation["island_mean"].values
+        for i, color in enumerate(colors):
+            label = run.island_label(i)
+            best, mean = (f"{label} best", f"{label} mean") if named else (None, None)
+            ax.plot(g, _f(island_best[:, i]), color=color, lw=1, label=best)
+            ax.plot(g, _f(island_mean[:, i]), color=color, lw=1, ls="--", label=mean)
+    mean = np.nanmean(run.fitness.values.reshape(run.generations, -1), axis=1)
+    ax.plot(g, _f(run.generation["best_fitness"].values), color="black", lw=2, marker=".",
+            markersize=_marker_size(run), label="best")  # fmt: skip
+    ax.plot(g, _f(mean), color="black", lw=1.5, ls="--", label="mean")
+    ax.plot(g, _f(stats.best_so_far(run)), color="black", lw=1, ls=":", label="best so far")
+    _draw_migrations(ax, run, colors, _f)
+    drawn = [_f(run.generation["best_fitness"].values), _f(high), _f(low)]
+    if -run.fitness_threshold > F_FLOOR:
+        ax.axhline(-run.fitness_threshold, color="tab:red", lw=1, ls="-.",
+                   label=f"threshold (f = {-run.fitness_threshold:g})")  # fmt: skip
+        drawn.append([-run.fitness_threshold])
+    _log_axis(ax, drawn)
+    ax.set_ylabel("f = -fitness (log)")
+    ax.set_title(f"{run.task}: f = -fitness, the lower the better (0 at the optimum; drawn "
+                 f"clipped at {F_FLOOR:g})")  # fmt: skip
+    _generation_axis(ax, run)
+    ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
+
+
+def _draw_migrations(ax, run, colors, value):
+    """A dotted line at each generation with migrants, a cross per migrant at value(fitness)."""
+    migrations = run.migrations
+    if len(migrations):
+        for generation in np.unique(migrations["generation"]):
+            ax.axvline(generation, color="0.6", lw=0.6, ls=":", zorder=0)
+        ax.scatter(migrations["generation"], value(migrations["fitness"]), marker="x", s=25,
+                   zorder=3, color=[colors[t] for t in migrations["target_island"]],
+                   label="migrant (colour: target island)")  # fmt: skip
+
+
+def draw_sigma(ax, run):
+    """The step size sigma of each CMA-ES island over the generations (a fraction of each gene's
+    range: the unit box's), on a logarithmic axis, in the island's colour."""
+    g = np.arange(run.generations)
+    colors = _island_colors(run.islands)
+    for i in run.cmaes_islands:
+        label = run.island_label(i) if run.islands <= MAX_ISLAND_LEGEND else None
+        ax.plot(g, run.cmaes_sigma(i).values, color=colors[i], lw=1.5, marker=".",
+                markersize=_marker_size(run), label=label)  # fmt: skip
+    _log_axis(ax, [run.cmaes_sigma(i).values for i in run.cmaes_islands])
+    ax.set_ylabel("sigma (log)")
+    ax.set_title("CMA-ES step size sigma, as a fraction of each gene's range")
+    _generation_axis(ax, run)
+    ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
+
+
 def draw_diversity(ax, run):
-    """Mean normalised distance between genomes, per island and pooled over the islands."""
+    """Mean normalised distance between genomes, per island and pooled over the islands; for a
+    function task on a logarithmic axis (clipped at F_FLOOR), since a search that converges
+    there, as CMA-ES does, shrinks it by orders of magnitude."""
     g = np.arange(run.generations)
     per_island, pooled = stats.diversity(run)
+    per_island, pooled = per_island.values, pooled.values
+    if run.is_function:
+        per_island, pooled = np.maximum(per_island, F_FLOOR), np.maximum(pooled, F_FLOOR)
     if run.islands > 1:
         named = run.islands <= MAX_ISLAND_LEGEND
         for i, color in enumerate(_island_colors(run.islands)):
-            label = f"island {i}" if named else None
-            ax.plot(g, per_island.values[:, i], color=color, lw=1, label=label)
-    ax.plot(g, pooled.values, color="black", lw=2, marker=".",
-            label="all islands" if run.islands > 1 else "population")
-    ax.set_ylabel("mean distance")
-    ax.set_title("diversity: mean distance between genomes, genes scaled to their ranges")
-    ax.set_ylim(bottom=0)
+            label = run.island_label(i) if named else None
+            ax.plot(g, per_island[:, i], color=color, lw=1, label=label)
+    ax.plot(g, pooled, color="black", lw=2, marker=".",
+            markersize=_marker_size(run) if run.is_function else None,
+            label="all islands" if run.islands > 1 else "population")  # fmt: skip
+    title = "diversity: mean distance between genomes, genes scaled to their ranges"
+    if run.is_function:
+        _log_axis(ax, [per_island, pooled])
+        ax.set_ylabel("mean distance (log)")
+        ax.set_title(f"{title} (log scale)")
+    else:
+        ax.set_ylabel("mean distance")
+        ax.set_title(title)
+        ax.set_ylim(bottom=0)
     _generation_axis(ax, run)
     ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
 
@@ -202,6 +333,31 @@ def draw_metrics(axes, run):
             ax.legend(fontsize="x-small", ncol=2)
 
 
+def _marker_size(run):
+    """Smaller markers on the new (function, sigma) curves of a long run, where they crowd."""
+    return 4 if run.generations > 100 else 6
+
+
+def _log_axis(ax, values):
+    """A logarithmic y axis for `values` (arrays); where they span less than a factor of 10
+    (where matplotlib would label the minor ticks as 2.9x10^-1), plain labels (0.29); up to two
+    decades, labels at 2 and 5 x 10^k too."""
+    ax.set_yscale("log")
+    finite = np.concatenate([np.ravel(v) for v in values]) if values else np.array([])
+    finite = finite[np.isfinite(finite) & (finite > 0)]
+    if finite.size and finite.max() < 10 * finite.min():
+        plain = FuncFormatter(lambda v, _: f"{v:.3g}")
+        ax.yaxis.set_major_formatter(plain)
+        ax.yaxis.set_minor_formatter(plain)
+    else:
+        ax.yaxis.set_minor_formatter(_minor_log_labels())
+
+
+def _minor_log_labels():
+    """Labels of a log axis's minor ticks (2 and 5 x 10^k) where it spans at most two decades."""
+    return LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(2, 0.5))
+
+
 def _generation_axis(ax, run):
     ax.set_xlabel("generation")
     ax.set_xlim(-0.5, max(run.generations - 0.5, 0.5))
@@ -216,6 +372,10 @@ def sweep_figure(sweep, x=None, y=None):
     significantly (see _marks)."""
     x, y = heatmap_axes(sweep, x, y)
     groups = facets(sweep, x, y)
+    function = sweep.is_function
+    best_cell = _function_best_cell if function else _best_cell
+    best_title = ("median final best f = -fitness (log colour, lower is better)" if function
+                  else "median final best fitness")  # fmt: skip
     best_marks = _marks(sweep, "final_best")
     evaluations_marks = _marks(sweep, "evaluations_to_threshold")
     width, height = HEATMAP_SIZE
@@ -224,8 +384,9 @@ def sweep_figure(sweep, x=None, y=None):
         where = "".join(f"\n{k} = {_value(v)}" for k, v in facet.fixed.items())
         best_ax = figure.add_subplot(len(groups), 2, 2 * row + 1)
         evals_ax = figure.add_subplot(len(groups), 2, 2 * row + 2)
-        title = "median final best fitness" + where + MARKS_NOTE
-        _heatmap(best_ax, sweep, facet, x, y, _best_cell, "viridis", title, best_marks)
+        title = best_title + where + MARKS_NOTE
+        _heatmap(best_ax, sweep, facet, x, y, best_cell, "viridis_r" if function else "viridis",
+                 title, best_marks, log=function)  # fmt: skip
         title = f"median evaluations to fitness {_threshold(sweep)}" + where + MARKS_NOTE
         _heatmap(evals_ax, sweep, facet, x, y, _evaluations_cell, "viridis_r", title,
                  evaluations_marks)  # fmt: skip
@@ -257,6 +418,17 @@ def _best_cell(points):
     return median, f"{median:.3f}\n{low:.3f}-{high:.3f}\n(n={counted})"
 
 
+def _function_best_cell(points):
+    """A function task's cell: the median final best f = -fitness (clipped at F_FLOOR, for the
+    logarithmic colours), and its annotation: the median, the range over the repeats."""
+    median, low, high = median_and_range([p.final_best for p in points])
+    if math.isnan(median):
+        return median, "no data"
+    counted = sum(p.final_best is not None for p in points)
+    # An en dash between the extremes: a hyphen would read as the sign of an exponent's.
+    return max(-median, F_FLOOR), f"{-median:.3g}\n{-high:.3g}\u2013{-low:.3g}\n(n={counted})"
+
+
 def _evaluations_cell(points):
     """Median evaluations to the threshold; a repeat that did not reach it counts as infinite."""
     logged = [p for p in points if p.run is not None and p.run.generations > 0]
@@ -271,7 +443,7 @@ def _evaluations_cell(points):
     return (median if math.isfinite(median) else math.nan), "\n".join(lines)
 
 
-def _heatmap(ax, sweep, facet, x, y, cell_value, cmap_name, title, marks):
+def _heatmap(ax, sweep, facet, x, y, cell_value, cmap_name, title, marks, log=False):
     xs = sweep.values(x) if x else [None]
     ys = sweep.values(y) if y else [None]
     grid = np.full((len(ys), len(xs)), np.nan)
@@ -290,10 +462,16 @@ def _heatmap(ax, sweep, facet, x, y, cell_value, cmap_name, title, marks):
     cmap = colormaps[cmap_name].copy()
     cmap.set_bad("0.85")
     finite = grid[np.isfinite(grid)]
-    norm = Normalize(*((finite.min(), finite.max()) if finite.size else (0.0, 1.0)))
+    if log and finite.size:
+        low, high = finite.min(), finite.max()
+        norm = LogNorm(low, high if high > low else low * 10)
+    else:
+        norm = Normalize(*((finite.min(), finite.max()) if finite.size else (0.0, 1.0)))
     image = ax.imshow(grid, origin="lower", cmap=cmap, norm=norm, aspect="auto")
     if finite.size:
-        ax.figure.colorbar(image, ax=ax)
+        bar = ax.figure.colorbar(image, ax=ax)
+        if log:
+            bar.ax.yaxis.set_minor_formatter(_minor_log_labels())
     for (row, col), text in texts.items():
         value = grid[row, col]
         red, green, blue, _ = cmap(norm(value)) if math.isfinite(value) else (1, 1, 1, 1)
@@ -308,7 +486,9 @@ def _heatmap(ax, sweep, facet, x, y, cell_value, cmap_name, title, marks):
 
 
 def sweep_curves_figure(sweep):
-    """Best fitness so far against evaluations for every point, one colour per parameter set."""
+    """Best fitness so far against evaluations for every point, one colour per parameter set;
+    for a sweep of a function task, the best f = -fitness so far on a logarithmic axis."""
+    function = sweep.is_function
     figure = new_figure(CURVES_SIZE)
     ax = figure.add_subplot()
     combos = list(dict.fromkeys(tuple(p.parameters.values()) for p in sweep.points))
@@ -324,10 +504,15 @@ def sweep_curves_figure(sweep):
             label = ", ".join(f"{k.split('.')[-1]}={_value(v)}" for k, v in parameters)
             labelled.add(combo)
         evaluations = np.cumsum(point.run.generation["evaluations"].values)
-        ax.plot(evaluations, stats.best_so_far(point.run), marker=".",
+        best = stats.best_so_far(point.run)
+        ax.plot(evaluations, _f(best) if function else best, marker=".",
                 color=colors[combos.index(combo)], lw=1.2, label=label)
     ax.set_xlabel("evaluations")
-    ax.set_ylabel("best fitness so far")
+    if function:
+        _log_axis(ax, [line.get_ydata() for line in ax.get_lines()])
+        ax.set_ylabel(f"best f = -fitness so far (log; clipped at {F_FLOOR:g})")
+    else:
+        ax.set_ylabel("best fitness so far")
     ax.set_title("every point of the sweep (one line per repeat)")
     ax.grid(alpha=0.3)
     if labelled:
@@ -335,12 +520,17 @@ def sweep_curves_figure(sweep):
     return figure
 
 
-def compare_figure(values, label, runtime=False):
+def compare_figure(values, label, runtime=False, log_f=False):
     """Each group's values (name -> [value, or None where the threshold was not reached]) over a
     box from its quartiles to its median (as significance.median_iqr: the compare table's) and
     whiskers to its extremes, `label` along y; runs that did not reach the threshold sit on a
     line above the others. With `runtime`, beside it the runtime distribution of each group (see
-    _draw_runtime)."""
+    _draw_runtime). With `log_f` (final best fitness of function tasks, all <= 0), it draws
+    f = -fitness instead, clipped at F_FLOOR, on a logarithmic axis (the quartiles of f are those
+    of the fitness, negated)."""
+    if log_f:
+        values = {name: [None if v is None else float(_f(v)) for v in vs]
+                  for name, vs in values.items()}  # fmt: skip
     width, height = COMPARE_SIZE
     figure = new_figure((width * (1 + runtime), height))
     ax = figure.add_subplot(1, 1 + runtime, 1)
@@ -370,6 +560,8 @@ def compare_figure(values, label, runtime=False):
     ax.set_ylabel(label)
     ax.set_title("each run, over its group's quartiles and extremes", fontsize="medium")
     ax.grid(alpha=0.3, axis="y")
+    if log_f:
+        _log_axis(ax, [[v for vs in values.values() for v in vs if v is not None]])
     if runtime:
         _draw_runtime(figure.add_subplot(1, 2, 2), values)
     return figure

@@ -14,6 +14,8 @@ except ImportError as error:
 from . import plot, stats
 from .sweep import table
 
+BEST_X_SHOWN = 12  # a function task's best x: its first coordinates in the key figures
+
 STYLE = """
 body { font-family: sans-serif; max-width: 1250px; margin: 2em auto; color: #222; }
 table { border-collapse: collapse; margin: 1em 0; }
@@ -26,26 +28,42 @@ pre { background: #f6f6f6; padding: 1em; overflow-x: auto; }
 
 
 def run_report(run, animation_gif=None, dpi=plot.DPI, animation_note=None):
-    """The page of a run: key figures, the fitness, diversity and gait-metric plots, and the
-    animation of the best walker (GIF data) if given, or else `animation_note` (why there is
-    none, and how to get it) if given."""
+    """The page of a run: key figures, the fitness (for a function task: f = -fitness) and
+    diversity plots, the step size of each CMA-ES island if any, the gait-metric plots (the
+    walker's only), and the animation of the best walker (GIF data) if given, or else
+    `animation_note` (why there is none, and how to get it) if given."""
     stats.require_generations(run)
     sections = [
         "<h2>Key figures</h2>",
         _table(run_figures(run)),
-        "<h2>Fitness</h2>",
+        "<h2>Function value f = -fitness</h2>" if run.is_function else "<h2>Fitness</h2>",
         _image("fitness", "png", plot.png_bytes(plot.fitness_figure(run), dpi)),
         "<h2>Diversity</h2>",
         _image("diversity", "png", plot.png_bytes(plot.diversity_figure(run), dpi)),
-        "<h2>Gait of the best individual of each generation</h2>",
-        _image("metrics", "png", plot.png_bytes(plot.metrics_figure(run), dpi)),
     ]
+    if run.cmaes_islands:
+        sections += [
+            "<h2>CMA-ES step size</h2>",
+            _image("sigma", "png", plot.png_bytes(plot.sigma_figure(run), dpi)),
+        ]
+    if not run.is_function:
+        sections += [
+            "<h2>Gait of the best individual of each generation</h2>",
+            _image("metrics", "png", plot.png_bytes(plot.metrics_figure(run), dpi)),
+        ]
+    heading = "<h2>Animation</h2>" if run.is_function else "<h2>The best walker</h2>"
     if animation_gif is not None:
-        sections += ["<h2>The best walker</h2>", _image("animation", "gif", animation_gif)]
+        sections += [heading, _image("animation", "gif", animation_gif)]
     elif animation_note is not None:
-        sections += ["<h2>The best walker</h2>", _note("animation-note", animation_note)]
+        sections += [heading, _note("animation-note", animation_note)]
     sections += ["<h2>Job</h2>", f"<pre>{html.escape(run.job_text)}</pre>"]
     return _page(f"evowalk run {run.name}", sections)
+
+
+def function_note(run):
+    """The one-line note in place of the animation for a function task."""
+    return (f"no animation: the task is the function {run.task}, which has no walker to "
+            "animate")  # fmt: skip
 
 
 def run_figures(run):
@@ -57,18 +75,35 @@ def run_figures(run):
     wall = run.generation["wall_seconds"].values.sum()
     evaluating = run.generation["evaluation_seconds"].values.sum()
     provenance = run.provenance
+    at = f"(generation {best.generation}, island {best.island}, individual {best.index})"
+    if run.is_function:
+        x = run.genome.values[where]
+        genome = ", ".join(f"{v:.6g}" for v in x[:BEST_X_SHOWN])
+        if len(x) > BEST_X_SHOWN:
+            genome += f", ... (the first {BEST_X_SHOWN}; all in population/genome)"
+        best_rows = [
+            ("best fitness", f"{best.fitness:.6g} {at}"),
+            ("best: f = -fitness", f"{-best.fitness:.6g}"),
+            (f"best: x ({len(run.gene_names)} variables)", genome),
+        ]
+    else:
+        best_rows = [
+            ("best fitness", f"{best.fitness:.6f} {at}"),
+            ("best: distance, speed, time", f"{run.metrics['distance'].values[where]:.2f} m, "
+                                            f"{run.metrics['speed'].values[where]:.3f} m/s, "
+                                            f"{run.metrics['sim_time'].values[where]:.1f} s"),
+            ("best: episode ended by", _name(run.termination_names, termination)),
+        ]  # fmt: skip
     return [
         ("log", str(run.path)),
         ("status", _status(run)),
+        ("task", f"the function {run.task}: fitness = -f(x)" if run.is_function else "walker"),
+        ("algorithm", _algorithms(run)),
         ("generations", f"{run.generations} of at most {run.max_generations}"),
         ("islands x individuals", f"{run.islands} x {run.population}, {len(run.gene_names)} genes"),
         ("evaluations", f"{int(run.generation['evaluations'].values.sum())}"),
-        ("best fitness", f"{best.fitness:.6f} (generation {best.generation}, island "
-                         f"{best.island}, individual {best.index})"),
-        ("best: distance, speed, time", f"{run.metrics['distance'].values[where]:.2f} m, "
-                                        f"{run.metrics['speed'].values[where]:.3f} m/s, "
-                                        f"{run.metrics['sim_time'].values[where]:.1f} s"),
-        ("best: episode ended by", _name(run.termination_names, termination)),
+        *best_rows,
+        *_sigma_rows(run),
         (f"fitness threshold {run.fitness_threshold:g}",
          "not reached" if reached is None else f"reached after {reached} evaluations"),
         ("migrations", str(len(run.migrations))),
@@ -81,6 +116,27 @@ def run_figures(run):
         ("command", str(provenance.get("command_line", ""))),
         ("evowalk", f"{run.evowalk_version} ({run.git_commit})"),
     ]  # fmt: skip
+
+
+def _algorithms(run):
+    """ "ga on every island", or each island's: "island 0 cmaes, island 1 ga"; "cmaes
+    (separable)" for sep-CMA."""
+    separable = run.job.get("cmaes", {}).get("separable", False)
+    names = [f"{n} (separable)" if n == "cmaes" and separable else n for n in run.algorithms]
+    if not run.mixed_algorithms:
+        return f"{names[0]} on every island" if run.islands > 1 else names[0]
+    return ", ".join(f"island {i} {name}" for i, name in enumerate(names))
+
+
+def _sigma_rows(run):
+    """The last step size of each CMA-ES island."""
+    rows = []
+    for i in run.cmaes_islands:
+        sigma = run.cmaes_sigma(i).values
+        where = f"island {i} " if run.islands > 1 else ""
+        rows.append((f"CMA-ES {where}sigma, last generation", f"{sigma[-1]:.4g} (from "
+                     f"{sigma[0]:.4g}; a fraction of each gene's range)"))  # fmt: skip
+    return rows
 
 
 def _status(run):
@@ -134,7 +190,8 @@ def sweep_figures(sweep):
     if scored:
         best = max(scored, key=lambda p: p.final_best)
         where = ", ".join(f"{k} = {_cell(v)}" for k, v in best.parameters.items())
-        rows.append(("best point", f"{best.final_best:.6f} ({where}, repeat {best.repeat})"))
+        value = f"{best.final_best:.6g}" if sweep.is_function else f"{best.final_best:.6f}"
+        rows.append(("best point", f"{value} ({where}, repeat {best.repeat})"))
     evaluations = [p.evaluations for p in sweep.points if p.evaluations is not None]
     wall = [p.wall_seconds for p in sweep.points if p.wall_seconds is not None]
     rows.append(("evaluations", str(int(np.sum(evaluations)))))

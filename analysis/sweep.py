@@ -57,6 +57,12 @@ class Sweep:
     points: list
     overrides: list = field(default_factory=list)  # the job's --set assignments, "key=value"
 
+    @property
+    def is_function(self):
+        """Every point with a log is of a function task (fitness = -f <= 0), and some have one."""
+        runs = [p.run for p in self.points if p.run is not None]
+        return bool(runs) and all(run.is_function for run in runs)
+
     def values(self, key):
         """The distinct values of a swept key, in the order the manifest first lists them."""
         seen = []

@@ -17,6 +17,16 @@ from .lock import lock_path
 COLUMNS = (("generation", 12), ("best", 8), ("best so far", 11), ("mean", 8), ("evaluations", 11),
            ("wall s", 8))  # fmt: skip
 HEADER = "  ".join(f"{name:>{width}}" for name, width in COLUMNS)
+# A function task's fitness (-f, over orders of magnitude) in scientific notation, which needs
+# wider columns: -1.234e-08.
+FUNCTION_COLUMNS = (("generation", 12), ("best", 10), ("best so far", 11), ("mean", 10),
+                    ("evaluations", 11), ("wall s", 8))  # fmt: skip
+
+
+def header(run):
+    """The table's header line for the run's rows (see _row)."""
+    columns = FUNCTION_COLUMNS if run.is_function else COLUMNS
+    return "  ".join(f"{name:>{width}}" for name, width in columns)
 
 
 def watch(path, out=None, text=False, interval=1.0, timeout=None, dpi=plot.DPI, echo=print):
@@ -35,7 +45,7 @@ def watch(path, out=None, text=False, interval=1.0, timeout=None, dpi=plot.DPI, 
             f"{run.max_generations} generations logged"
         )
         if text:
-            echo(HEADER)
+            echo(header(run))
         shown = 0
         while True:
             shown = _show(run, shown, text, out, dpi, echo)
@@ -78,14 +88,16 @@ def _show(run, shown, text, out, dpi, echo):
 
 
 def _row(run, g):
-    """One table row: generation g of the run."""
+    """One table row: generation g of the run (a function task's fitness as -1.234e-08)."""
     best = run.generation["best_fitness"].values
+    fitness = "{:.3e}" if run.is_function else "{:.4f}"
     values = (
         str(g),
-        f"{best[g]:.4f}",
-        f"{np.nanmax(best[: g + 1]):.4f}",
-        f"{np.mean(run.generation['island_mean'].values[g]):.4f}",
+        fitness.format(best[g]),
+        fitness.format(np.nanmax(best[: g + 1])),
+        fitness.format(np.mean(run.generation["island_mean"].values[g])),
         str(int(run.generation["evaluations"].values[: g + 1].sum())),
         f"{run.generation['wall_seconds'].values[: g + 1].sum():.1f}",
     )
-    return "  ".join(f"{value:>{width}}" for value, (_, width) in zip(values, COLUMNS))
+    columns = FUNCTION_COLUMNS if run.is_function else COLUMNS
+    return "  ".join(f"{value:>{width}}" for value, (_, width) in zip(values, columns))

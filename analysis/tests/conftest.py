@@ -79,6 +79,110 @@ def sweep_dir(evowalk, tmp_path_factory):
     return out / tomllib.loads(TINY_SWEEP.read_text())["run"]["name"]
 
 
+# Function tasks ([task] kind = "sphere", ...) and algorithms with state (CMA-ES): jobs of a
+# fraction of a second each. FUNCTION_JOB is a job file's text; the fixtures below change it with
+# --set. Its threshold (fitness -1e-300: f <= 1e-300) is all but the exact optimum: never reached,
+# unless a fixture sets another.
+FUNCTION_JOB = """
+[run]
+name = "function"
+seed = 3
+generations = 40
+fitness_threshold = -1e-300
+
+[task]
+kind = "sphere"
+dimension = 6
+
+[algorithm]
+kind = "cmaes"
+
+[ga]
+population = 8
+elitism = 0
+
+[islands]
+count = 1
+"""
+FUNCTION_DIMENSION = 6
+CMAES_GENERATIONS = 40
+# The walker with a CMA-ES, a GA and a random-search island (3 x 6, 1.5 s episodes).
+MIXED_ALGORITHMS = ["cmaes", "ga", "random_search"]
+MIXED_GENERATIONS = 3
+
+
+def function_run(evowalk, out, name, *overrides):
+    """A run of FUNCTION_JOB named `name` under `out` with the --set `overrides`: its run.h5."""
+    job = out / "function.toml"
+    job.write_text(FUNCTION_JOB)
+    sets = [arg for assignment in (f"run.name={name}", *overrides) for arg in ("--set", assignment)]
+    run_evowalk(evowalk, "run", job, "--out", out, "--quiet", *sets)
+    return out / name / "run.h5"
+
+
+@pytest.fixture(scope="session")
+def cmaes_run(evowalk, tmp_path_factory):
+    """CMA-ES (full covariance) on the 6-D sphere, 1 island of 8, CMAES_GENERATIONS generations:
+    a schema-3 log with an algorithm/ group."""
+    return function_run(evowalk, tmp_path_factory.mktemp("cmaes"), "cmaes")
+
+
+@pytest.fixture(scope="session")
+def sep_cmaes_run(evowalk, tmp_path_factory):
+    """As cmaes_run with sep-CMA (cmaes.separable = true): C logged as its diagonal."""
+    return function_run(evowalk, tmp_path_factory.mktemp("sep"), "sep", "cmaes.separable=true")
+
+
+@pytest.fixture(scope="session")
+def ga_function_run(evowalk, tmp_path_factory):
+    """The GA on the 3-D Rastrigin function, 2 islands of 8 migrating every 2 generations, 6
+    generations: a function task without algorithm state (schema 2, no algorithm/ group)."""
+    return function_run(
+        evowalk, tmp_path_factory.mktemp("ga_function"), "ga_function", "algorithm.kind=ga",
+        "task.kind=rastrigin", "task.dimension=3", "islands.count=2", "islands.interval=2",
+        "ga.elitism=1", "run.generations=6",
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def ga_random_function_run(evowalk, tmp_path_factory):
+    """A GA island and a random-search island (algorithm.islands) on the sphere, 3 generations:
+    no algorithm/ group, so the names come from the job text."""
+    return function_run(
+        evowalk, tmp_path_factory.mktemp("ga_random"), "ga_random",
+        'algorithm.islands=["ga","random_search"]', "islands.count=2", "ga.elitism=1",
+        "run.generations=3",
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def mixed_run(evowalk, tmp_path_factory):
+    """The walker on 3 islands of 6 running MIXED_ALGORITHMS, migrating every 2 generations,
+    1.5 s episodes, MIXED_GENERATIONS generations."""
+    out = tmp_path_factory.mktemp("mixed")
+    islands = ",".join(f'"{name}"' for name in MIXED_ALGORITHMS)
+    run_evowalk(
+        evowalk, "run", QUICKSTART, "--out", out, "--quiet", "--set", "run.name=mixed",
+        "--set", f"run.generations={MIXED_GENERATIONS}", "--set", f"algorithm.islands=[{islands}]",
+        *settings(islands__count=3, islands__interval=2, ga__population=6, sim__max_time=1.5),
+    )  # fmt: skip
+    return out / "mixed" / "run.h5"
+
+
+@pytest.fixture(scope="session")
+def function_sweep_dir(evowalk, tmp_path_factory):
+    """A sweep of CMA-ES on the 3-D sphere over cmaes.sigma0 x ga.population, 2 repeats of 25
+    generations, threshold f = 1e-3 (some points reach it, not all): its directory."""
+    out = tmp_path_factory.mktemp("function_sweep")
+    job = out / "function_sweep.toml"
+    job.write_text(FUNCTION_JOB.replace('name = "function"', 'name = "function_sweep"')
+                   + "\n[sweep]\ncmaes.sigma0 = [0.1, 0.3]\nga.population = [6, 10]\n"
+                   "repeats = 2\n")  # fmt: skip
+    run_evowalk(evowalk, "run", job, "--out", out, "--quiet", "--set", "task.dimension=3",
+                "--set", "run.generations=25", "--set", "run.fitness_threshold=-1e-3")  # fmt: skip
+    return out / "function_sweep"
+
+
 def run_evowalk(evowalk, *args):
     done = run_process([evowalk, *args])
     assert done.returncode == 0, f"evowalk {' '.join(map(str, args))}: {done.stderr}"

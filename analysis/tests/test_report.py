@@ -68,3 +68,51 @@ def test_run_report_without_animation_says_why(cli, small_run, tmp_path, binary,
     assert set(embedded(page)) == {"fitness", "diversity", "metrics"}
     note = result.err.removeprefix("analysis: note: ").rstrip("\n")
     assert f'<p class="note" id="animation-note">{html.escape(note)}</p>' in page
+
+
+def test_a_function_task_report_has_no_gait_and_no_animation_but_a_note(cli, cmaes_run, tmp_path):
+    out = tmp_path / "report.html"
+    # A binary that fails: the report must not even try to replay a function task.
+    result = cli("report", cmaes_run, "-o", out, "--evowalk", "/bin/false", "--dpi", 30)
+    assert result.code == 0, result.err
+    assert result.err == ""  # nothing went wrong: the note is in the page only
+    page = out.read_text()
+    assert set(embedded(page)) == {"fitness", "diversity", "sigma"}
+    note = "no animation: the task is the function sphere (6-D), which has no walker to animate"
+    assert f'<p class="note" id="animation-note">{note}</p>' in page
+    run = load_run(cmaes_run)
+    best = np.nanmax(run.fitness.values)
+    assert f"<td>best: f = -fitness</td><td>{-best:.6g}</td>" in page
+    assert "<td>task</td><td>the function sphere (6-D): fitness = -f(x)</td>" in page
+    assert "<td>algorithm</td><td>cmaes</td>" in page
+    sigma = run.cmaes_sigma(0).values
+    assert f"{sigma[-1]:.4g} (from {sigma[0]:.4g}" in page
+    assert "distance, speed" not in page and "episode ended by" not in page
+    # --no-animation: not even the note.
+    result = cli("report", cmaes_run, "-o", out, "--no-animation", "--dpi", 30)
+    assert result.code == 0, result.err
+    assert "animation-note" not in out.read_text()
+
+
+def test_a_function_task_without_cmaes_has_no_sigma_plot(cli, ga_function_run, tmp_path):
+    out = tmp_path / "report.html"
+    result = cli("report", ga_function_run, "-o", out, "--dpi", 30)
+    assert result.code == 0, result.err
+    page = out.read_text()
+    assert set(embedded(page)) == {"fitness", "diversity"}
+    assert "<td>algorithm</td><td>ga on every island</td>" in page
+
+
+def test_a_walker_report_with_a_cmaes_island_adds_the_sigma_plot(cli, mixed_run, tmp_path):
+    out = tmp_path / "report.html"
+    result = cli("report", mixed_run, "-o", out, "--every", 120, "--dpi", 30)
+    assert result.code == 0, result.err
+    page = out.read_text()
+    images = embedded(page)
+    assert {name: kind for name, (kind, _) in images.items()} == {
+        "fitness": "png", "diversity": "png", "sigma": "png", "metrics": "png",
+        "animation": "gif"}  # fmt: skip
+    assert images["animation"][1].n_frames > 1
+    assert ("<td>algorithm</td><td>island 0 cmaes, island 1 ga, island 2 random_search</td>"
+            in page)  # fmt: skip
+    assert "<td>CMA-ES island 0 sigma, last generation</td>" in page
