@@ -194,25 +194,7 @@ def draw_fitness(ax, run):
     if run.is_function:
         draw_function_value(ax, run)
         return
-    g = np.arange(run.generations)
-    low, high = stats.fitness_percentiles(run, BAND)
-    band = f"population {BAND[0]}-{BAND[1]}th percentile"
-    ax.fill_between(g, low, high, color="0.85", label=band)
-    colors = _island_colors(run.islands)
-    named = run.islands <= MAX_ISLAND_LEGEND
-    if run.islands > 1:
-        island_best = run.generation["island_best"].values
-        island_mean = run.generation["island_mean"].values
-        for i, color in enumerate(colors):
-            label = run.island_label(i)
-            best, mean = (f"{label} best", f"{label} mean") if named else (None, None)
-            ax.plot(g, island_best[:, i], color=color, lw=1, label=best)
-            ax.plot(g, island_mean[:, i], color=color, lw=1, ls="--", label=mean)
-    mean = np.nanmean(run.fitness.values.reshape(run.generations, -1), axis=1)
-    ax.plot(g, run.generation["best_fitness"].values, color="black", lw=2, marker=".", label="best")
-    ax.plot(g, mean, color="black", lw=1.5, ls="--", label="mean")
-    ax.plot(g, stats.best_so_far(run), color="black", lw=1, ls=":", label="best so far")
-    _draw_migrations(ax, run, colors, lambda fitness: fitness)
+    _draw_fitness_lines(ax, run, lambda fitness: fitness, marker_size=None)
     # The job is resolved: every key is there.
     highest = run.job["fitness"]["distance_weight"] + run.job["fitness"]["speed_weight"]
     if run.fitness_threshold <= highest:
@@ -227,26 +209,8 @@ def draw_function_value(ax, run):
     """A function task's f = -fitness (0 at the optimum), the lower the better, on a logarithmic
     axis clipped at F_FLOOR: best and mean per island and overall, best so far, the population's
     BAND percentile band, migrants, and the threshold (f = -run.fitness_threshold) if above 0."""
-    g = np.arange(run.generations)
+    _draw_fitness_lines(ax, run, _f, marker_size=_marker_size(run))
     low, high = stats.fitness_percentiles(run, BAND)  # of fitness: f's high and low
-    band = f"population {BAND[0]}-{BAND[1]}th percentile"
-    ax.fill_between(g, _f(high), _f(low), color="0.85", label=band)
-    colors = _island_colors(run.islands)
-    named = run.islands <= MAX_ISLAND_LEGEND
-    if run.islands > 1:
-        island_best = run.generation["island_best"].values
-        island_mean = run.generation["island_mean"].values
-        for i, color in enumerate(colors):
-            label = run.island_label(i)
-            best, mean = (f"{label} best", f"{label} mean") if named else (None, None)
-            ax.plot(g, _f(island_best[:, i]), color=color, lw=1, label=best)
-            ax.plot(g, _f(island_mean[:, i]), color=color, lw=1, ls="--", label=mean)
-    mean = np.nanmean(run.fitness.values.reshape(run.generations, -1), axis=1)
-    ax.plot(g, _f(run.generation["best_fitness"].values), color="black", lw=2, marker=".",
-            markersize=_marker_size(run), label="best")  # fmt: skip
-    ax.plot(g, _f(mean), color="black", lw=1.5, ls="--", label="mean")
-    ax.plot(g, _f(stats.best_so_far(run)), color="black", lw=1, ls=":", label="best so far")
-    _draw_migrations(ax, run, colors, _f)
     drawn = [_f(run.generation["best_fitness"].values), _f(high), _f(low)]
     if -run.fitness_threshold > F_FLOOR:
         ax.axhline(-run.fitness_threshold, color="tab:red", lw=1, ls="-.",
@@ -258,6 +222,31 @@ def draw_function_value(ax, run):
                  f"clipped at {F_FLOOR:g})")  # fmt: skip
     _generation_axis(ax, run)
     ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
+
+
+def _draw_fitness_lines(ax, run, value, marker_size):
+    """value(fitness) over the generations: the population's BAND percentile band, each island's
+    best and mean (several islands), the best, the mean and the best so far, and the migrants."""
+    g = np.arange(run.generations)
+    low, high = stats.fitness_percentiles(run, BAND)
+    band = f"population {BAND[0]}-{BAND[1]}th percentile"
+    ax.fill_between(g, value(low), value(high), color="0.85", label=band)
+    colors = _island_colors(run.islands)
+    named = run.islands <= MAX_ISLAND_LEGEND
+    if run.islands > 1:
+        island_best = run.generation["island_best"].values
+        island_mean = run.generation["island_mean"].values
+        for i, color in enumerate(colors):
+            label = run.island_label(i)
+            best, mean = (f"{label} best", f"{label} mean") if named else (None, None)
+            ax.plot(g, value(island_best[:, i]), color=color, lw=1, label=best)
+            ax.plot(g, value(island_mean[:, i]), color=color, lw=1, ls="--", label=mean)
+    mean = np.nanmean(run.fitness.values.reshape(run.generations, -1), axis=1)
+    ax.plot(g, value(run.generation["best_fitness"].values), color="black", lw=2, marker=".",
+            markersize=marker_size, label="best")  # fmt: skip
+    ax.plot(g, value(mean), color="black", lw=1.5, ls="--", label="mean")
+    ax.plot(g, value(stats.best_so_far(run)), color="black", lw=1, ls=":", label="best so far")
+    _draw_migrations(ax, run, colors, value)
 
 
 def _draw_migrations(ax, run, colors, value):

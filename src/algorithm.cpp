@@ -7,43 +7,32 @@
 namespace evowalk {
 namespace {
 
+// An algorithm whose next generation is a function of the population alone (no state): its
+// generation 0 is random_population's, each next one `breed`'s.
+using Breed = Population (*)(const Population&, const GeneSpec&, const GaConfig&, std::uint64_t,
+                             std::uint64_t, std::uint64_t);
+template <Breed breed>
+class Stateless final : public Algorithm {
+ public:
+  explicit Stateless(const AlgorithmContext& c)
+      : genes_(c.genes), config_(c.ga), seed_(c.seed), island_(c.island) {}
+  Population initial() override {
+    return random_population(genes_, config_.population, seed_, island_);
+  }
+  Population next(const Population& evaluated, std::int64_t generation) override {
+    return breed(evaluated, genes_, config_, seed_, island_,
+                 static_cast<std::uint64_t>(generation));
+  }
+
+ private:
+  GeneSpec genes_;
+  GaConfig config_;
+  std::uint64_t seed_, island_;
+};
 // The seed's GA (ga.hpp): elitism, tournaments, crossover and mutation.
-class GeneticAlgorithm final : public Algorithm {
- public:
-  explicit GeneticAlgorithm(const AlgorithmContext& c)
-      : genes_(c.genes), config_(c.ga), seed_(c.seed), island_(c.island) {}
-  Population initial() override {
-    return random_population(genes_, config_.population, seed_, island_);
-  }
-  Population next(const Population& evaluated, std::int64_t generation) override {
-    return next_generation(evaluated, genes_, config_, seed_, island_,
-                           static_cast<std::uint64_t>(generation));
-  }
-
- private:
-  GeneSpec genes_;
-  GaConfig config_;
-  std::uint64_t seed_, island_;
-};
-
+using GeneticAlgorithm = Stateless<next_generation>;
 // The GA's baseline: its elites kept, every other individual drawn afresh.
-class RandomSearch final : public Algorithm {
- public:
-  explicit RandomSearch(const AlgorithmContext& c)
-      : genes_(c.genes), config_(c.ga), seed_(c.seed), island_(c.island) {}
-  Population initial() override {
-    return random_population(genes_, config_.population, seed_, island_);
-  }
-  Population next(const Population& evaluated, std::int64_t generation) override {
-    return random_search_generation(evaluated, genes_, config_, seed_, island_,
-                                    static_cast<std::uint64_t>(generation));
-  }
-
- private:
-  GeneSpec genes_;
-  GaConfig config_;
-  std::uint64_t seed_, island_;
-};
+using RandomSearch = Stateless<random_search_generation>;
 
 template <typename T>
 std::unique_ptr<Algorithm> make(const AlgorithmContext& context) {

@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -364,21 +366,31 @@ EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const Ev
 }
 
 std::string to_json(const EvalResult& r) {
-  auto num = [](double v) { return std::isfinite(v) ? to_text(v) : std::string("null"); };
-  std::string activity, duty, stride;
-  for (int l = 0; l < kLegs; ++l) {
-    activity += cat(l > 0 ? "," : "", num(r.leg_activity[static_cast<std::size_t>(l)]));
-    duty += cat(l > 0 ? "," : "", num(r.duty_factor[static_cast<std::size_t>(l)]));
-    stride += cat(l > 0 ? "," : "", num(r.stride[static_cast<std::size_t>(l)]));
-  }
-  return cat("{\"fitness\":", num(r.fitness), ",\"valid\":", r.valid, ",\"termination\":\"",
-             termination_name(r.termination), "\",\"distance\":", num(r.distance),
-             ",\"speed\":", num(r.speed), ",\"sim_time\":", num(r.sim_time), ",\"steps\":", r.steps,
-             ",\"leg_activity\":[", activity, "],\"duty_factor\":[", duty, "],\"stride\":[", stride,
-             "],\"mean_height\":", num(r.mean_height), ",\"min_height\":", num(r.min_height),
-             ",\"mean_tilt\":", num(r.mean_tilt), ",\"max_tilt\":", num(r.max_tilt),
-             ",\"energy\":", num(r.energy), ",\"cost_of_transport\":", num(r.cost_of_transport),
-             ",\"max_limit_excess\":", num(r.max_limit_excess), "}");
+  // JSON has no infinities or NaN: those are null.
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  const auto legs = [&](const std::array<double, kLegs>& values) {
+    nlohmann::json out = nlohmann::json::array();
+    for (double v : values) out.push_back(num(v));
+    return out;
+  };
+  const nlohmann::ordered_json json = {{"fitness", num(r.fitness)},
+                                       {"valid", r.valid},
+                                       {"termination", termination_name(r.termination)},
+                                       {"distance", num(r.distance)},
+                                       {"speed", num(r.speed)},
+                                       {"sim_time", num(r.sim_time)},
+                                       {"steps", r.steps},
+                                       {"leg_activity", legs(r.leg_activity)},
+                                       {"duty_factor", legs(r.duty_factor)},
+                                       {"stride", legs(r.stride)},
+                                       {"mean_height", num(r.mean_height)},
+                                       {"min_height", num(r.min_height)},
+                                       {"mean_tilt", num(r.mean_tilt)},
+                                       {"max_tilt", num(r.max_tilt)},
+                                       {"energy", num(r.energy)},
+                                       {"cost_of_transport", num(r.cost_of_transport)},
+                                       {"max_limit_excess", num(r.max_limit_excess)}};
+  return json.dump();
 }
 
 }  // namespace evowalk

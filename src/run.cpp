@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <LinearMath/btScalar.h>
+#include <fmt/format.h>
 #include <toml++/toml.h>
 #include <Eigen/Core>
 #include <algorithm>
@@ -20,6 +21,7 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <type_traits>
@@ -51,16 +53,23 @@ std::string provenance_json(const RunOptions& options, int threads, int ranks) {
   std::tm utc{};
   gmtime_r(&now, &utc);
   std::strftime(start, sizeof start, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return cat(
-      "{\"hosts\":[", json_string(host), "],\"ranks\":", ranks, ",\"threads\":", threads,
-      ",\"command_line\":", json_string(options.command_line),
-      ",\"start_time\":", json_string(start), ",\"evowalk_version\":", json_string(EVOWALK_VERSION),
-      ",\"git_commit\":", json_string(EVOWALK_GIT_COMMIT),
-      ",\"libraries\":{\"bullet\":", btGetVersion(),
-      ",\"bullet_double_precision\":", btIsDoublePrecision(),
-      ",\"hdf5\":", json_string(H5_VERS_INFO), ",\"eigen\":\"", EIGEN_WORLD_VERSION, ".",
-      EIGEN_MAJOR_VERSION, ".", EIGEN_MINOR_VERSION, "\",\"tomlplusplus\":\"", TOML_LIB_MAJOR, ".",
-      TOML_LIB_MINOR, ".", TOML_LIB_PATCH, "\",\"openmp\":", _OPENMP, "}}");
+  const nlohmann::ordered_json libraries = {
+      {"bullet", btGetVersion()},
+      {"bullet_double_precision", btIsDoublePrecision()},
+      {"hdf5", H5_VERS_INFO},
+      {"eigen",
+       fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
+      {"tomlplusplus", fmt::format("{}.{}.{}", TOML_LIB_MAJOR, TOML_LIB_MINOR, TOML_LIB_PATCH)},
+      {"openmp", _OPENMP}};
+  const nlohmann::ordered_json provenance = {{"hosts", nlohmann::json::array({host})},
+                                             {"ranks", ranks},
+                                             {"threads", threads},
+                                             {"command_line", options.command_line},
+                                             {"start_time", start},
+                                             {"evowalk_version", EVOWALK_VERSION},
+                                             {"git_commit", EVOWALK_GIT_COMMIT},
+                                             {"libraries", libraries}};
+  return provenance.dump();
 }
 
 // Rank 0 makes the run's directory and takes its lock; the ranks agree on the outcome before
