@@ -11,6 +11,7 @@ install(TARGETS evowalk-main RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/evo
 set(EVOWALK_INSTALL_JOBSDIR ${CMAKE_INSTALL_DATADIR}/evowalk/jobs)
 install(FILES
   jobs/README.md
+  jobs/cmaes_sphere.toml
   jobs/defaults.toml
   jobs/islands_study.toml
   jobs/mutation_population.toml
