@@ -1,5 +1,6 @@
 #include "cli.hpp"
 
+#include <fmt/format.h>
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
@@ -357,9 +358,12 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
                                       : cat(s.evaluations, " evaluations");
   const double wall = std::max(s.wall_seconds, 1e-9);
   auto ms = [&](double seconds) { return 1000 * seconds / ran; };
+  // A function task's fitness, -f, is small near the optimum: significant digits, not decimals.
+  const std::string best = job.eval.task.function ? fmt::format("{:.6g}", s.best_fitness)
+                                                  : fmt::format("{:.6f}", s.best_fitness);
   std::fprintf(
       stderr,
-      "evowalk: %s after %s, %s, %.1f s; best fitness %.6f%s\n"
+      "evowalk: %s after %s, %s, %.1f s; best fitness %s%s\n"
       "evowalk: %lld steps simulated, %.0f steps/s\n"
       "evowalk: per generation on rank 0: evaluation %.1f ms, waiting for other ranks "
       "%.2f ms, gather %.3f ms (%.1f kB in), migration %.3f ms, log write %.2f ms, "
@@ -368,7 +372,7 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
       "%.2f%%; peak memory %.1f MB\n"
       "evowalk: log: %s%s\n",
       run_status_name(s.status), generations.c_str(), evaluations.c_str(), s.wall_seconds,
-      s.best_fitness, s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
+      best.c_str(), s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
       static_cast<long long>(t.steps), static_cast<double>(t.steps) / wall, ms(t.evaluation),
       ms(t.waiting), ms(t.gather), static_cast<double>(t.gathered_bytes) / ran / 1000,
       ms(t.migration), ms(t.write), ms(t.breeding), ms(t.stop_check),
