@@ -120,7 +120,6 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   }
   cost.units = static_cast<std::int64_t>(units.size());
   cost.mine = static_cast<std::int64_t>(batch.size());
-  cost.steps = 0;
   for (const EvalResult& r : all) cost.steps += r.steps;
   return out;
 }

@@ -1,6 +1,6 @@
 #pragma once
 
-#include <optional>
+#include <utility>
 
 #include "evaluator.hpp"
 #include "runlog.hpp"

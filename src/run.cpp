@@ -11,23 +11,17 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <iterator>
 #include <limits>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <sstream>
-#include <type_traits>
 
 #include "algorithm.hpp"
-#include "check.hpp"
 #include "error.hpp"
 #include "evaluator.hpp"
 #include "island.hpp"
@@ -500,11 +494,11 @@ Clock::time_point lap(double& total, Clock::time_point since) {
 RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport) {
   const auto run_start = Clock::now();
   const std::string resolved = resolved_toml(job);
+  const fs::path dir = run_directory(job, options);
   RunSummary summary;
-  summary.path = (run_directory(job, options) / "run.h5").string();
+  summary.path = (dir / "run.h5").string();
   // Held by rank 0 until the run returns: nobody else may read the log to resume it meanwhile.
-  const std::optional<DirectoryLock> lock =
-      take_run_directory(run_directory(job, options), options, transport);
+  const std::optional<DirectoryLock> lock = take_run_directory(dir, options, transport);
   const Start start = decide_start(job, resolved, summary.path, options.restart);
   if (start.already_complete) return already_complete(summary, start.info);
   const int threads = job.parallel.threads > 0 ? job.parallel.threads : default_threads(transport);
