@@ -336,6 +336,16 @@ bool File::is_hdf5(const std::string& path) {
   return H5Fis_hdf5(path.c_str()) > 0;
 }
 
+bool File::marked_open(const std::string& path) {
+  quiet();
+  // HDF5 1.10 refuses a plain read-only open of a file whose superblock marks it open for
+  // writing, and has no call that reads the mark itself.
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (id < 0) return true;
+  H5Fclose(id);
+  return false;
+}
+
 void File::write_raw(const std::string& name, hid_t type, const void* data,
                      const std::vector<hsize_t>& dims) {
   const std::string what = cat("write ", name, " to ", path_);

@@ -178,6 +178,10 @@ class File {
   // Whether `path` exists and is an HDF5 file.
   static bool is_hdf5(const std::string& path);
 
+  // Whether the readable HDF5 file `path` is marked open by a writer: a live one, or one killed
+  // before it closed the file. Readers that do not use SWMR (h5py's default) refuse such a file.
+  static bool marked_open(const std::string& path);
+
   // Writes a whole dataset of shape `dims` (scalar if empty); large ones chunked and deflated.
   void write(const std::string& name, const std::vector<double>& data,
              const std::vector<hsize_t>& dims);

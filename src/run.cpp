@@ -157,7 +157,10 @@ Start decide_start(const Job& job, const std::string& resolved, const std::strin
             "another run.name or --out, or --restart to replace the log with a new run"));
   }
   const bool extended = !diff.extent.empty();
-  if (!extended && log.status == "complete") {
+  // A writer killed after it wrote "complete" but before it closed the file left the log marked
+  // open (h5py's default reader refuses it): the run is resumed after its last generation, which
+  // rewrites the log and closes it.
+  if (!extended && log.status == "complete" && !log.left_open) {
     start.already_complete = true;
     return start;
   }

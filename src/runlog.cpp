@@ -810,7 +810,9 @@ std::int64_t RunLog::generations() const { return impl_->generations; }
 
 const std::string& RunLog::path() const { return impl_->path; }
 
-RunInfo read_run_info(const std::string& path) {
+namespace {
+
+RunInfo read_logged_info(const std::string& path) {
   LogReader log(path);
   h5::File& file = log.file();
   RunInfo info;
@@ -851,6 +853,16 @@ RunInfo read_run_info(const std::string& path) {
   info.evaluations = std::accumulate(evaluations.begin(), evaluations.end(), std::int64_t{0});
   info.wall_seconds = std::accumulate(wall.begin(), wall.end(), 0.0);
   info.generation_best = std::move(best);
+  return info;
+}
+
+}  // namespace
+
+RunInfo read_run_info(const std::string& path) {
+  RunInfo info = read_logged_info(path);
+  // Asked once the reader above has closed the file: HDF5 refuses to open a file twice in one
+  // process with different flags.
+  info.left_open = h5::File::marked_open(path);
   return info;
 }
 

@@ -146,6 +146,9 @@ struct RunInfo {
   std::int64_t evaluations;
   double wall_seconds;
   std::vector<double> generation_best;  // generation/best_fitness of every complete generation
+  // The file is still marked open by its writer: a live run, or one killed before it closed the
+  // log (even after it wrote status "complete"), which the run directory's free lock tells.
+  bool left_open = false;
 };
 
 // Reads a log's header and status (closed or live). Every reader throws InputError naming the

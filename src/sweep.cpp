@@ -258,6 +258,10 @@ PointState point_state(const std::string& dir) {
     if (state.error.empty()) state.status = info.status;
     // A log left "running" by a writer that was killed: nobody holds its lock.
     if (state.status == "running" && !lock_holder(dir)) state.status = "interrupted";
+    // Likewise one killed after it wrote "complete" but before it closed the log.
+    if (state.status == "complete" && info.left_open && !lock_holder(dir)) {
+      state.status = "interrupted";
+    }
     state.generations = info.generations;
     if (!std::isnan(info.best_fitness)) state.best_fitness = info.best_fitness;
     state.evaluations = info.evaluations;

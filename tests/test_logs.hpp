@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <csignal>
 #include <cstring>
 #include <map>
 #include <string>
@@ -142,6 +145,22 @@ inline void expect_same_run(const std::map<std::string, Dataset>& a,
     EXPECT_EQ(data.bytes, b.at(name).bytes) << name;
     EXPECT_EQ(data.text, b.at(name).text) << name;
   }
+}
+
+// Leaves `path` as a writer killed between its last write and its close leaves it: marked open.
+inline void open_for_writing_and_die(const std::string& path) {
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+    H5Pset_libver_bounds(fapl, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+    const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR | H5F_ACC_SWMR_WRITE, fapl);
+    if (file < 0) _exit(1);
+    std::raise(SIGKILL);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
 }
 
 // mpiexec as root on a machine with fewer cores than ranks, OpenMP threads free to spread.

@@ -20,6 +20,7 @@ namespace {
 
 using evowalk::testing::expect_same_run;
 using evowalk::testing::mpiexec;
+using evowalk::testing::open_for_writing_and_die;
 using evowalk::testing::Outcome;
 using evowalk::testing::read_all;
 using evowalk::testing::run_evowalk;
@@ -279,6 +280,30 @@ TEST(Resume, KillNineAtAnyMomentLosesNothing) {
   ASSERT_EQ(last.code, 0) << last.output;
   EXPECT_FALSE(std::filesystem::exists(dir.path("k/r/run.h5.part")));
   expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("k/r/run.h5")));
+}
+
+// A kill after the last generation's status "complete" but before the file was closed leaves a
+// log that h5py's default reader (and HDF5's plain one) refuse: the next run closes it properly
+// instead of calling it complete, and its contents stay those of the uninterrupted run.
+TEST(Resume, ACompleteLogLeftOpenByAKilledWriterIsClosedByTheNextRun) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  const std::string out = " --quiet --out " + dir.path("out");
+  const std::string log = dir.path("out/tiny/run.h5");
+  ASSERT_EQ(run_evowalk("run " + job + out).code, 0);
+  const auto before = read_all(log);
+  open_for_writing_and_die(log);
+  ASSERT_LT(H5Fopen(log.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), 0);
+  const evowalk::RunInfo info = evowalk::read_run_info(log);
+  EXPECT_EQ(info.status, "complete");
+  EXPECT_TRUE(info.left_open);
+
+  const Outcome again = run_evowalk("run " + job + out);
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_FALSE(evowalk::read_run_info(log).left_open);
+  expect_same_run(before, read_all(log));
+  // Closed now, it is complete for good.
+  EXPECT_TRUE(contains(run_evowalk("run " + job + out).output, "is complete"));
 }
 
 // SIGTERM finishes the current generation, marks the run stopped and exits 0; running the same

@@ -22,6 +22,7 @@ using evowalk::SweepPoint;
 using evowalk::testing::error_of;
 using evowalk::testing::expect_same_run;
 using evowalk::testing::mpiexec;
+using evowalk::testing::open_for_writing_and_die;
 using evowalk::testing::Outcome;
 using evowalk::testing::read_all;
 using evowalk::testing::run_evowalk;
@@ -248,6 +249,25 @@ TEST(SweepRun, AKilledSweepResumesItsPartialPointsAndSkipsCompleteOnes) {
     expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
                     read_all(dir.path("k/sw/" + point + "/run.h5")));
   }
+}
+
+// A point killed after its log said "complete" but before the file was closed is not complete:
+// `info` calls it interrupted and the next launch closes its log, which h5py could not open.
+TEST(SweepRun, APointLogLeftOpenByAKilledWriterIsClosedByTheNextLaunch) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("out")).code, 0);
+  const std::string log = dir.path("out/sw/" + kPoints[2] + "/run.h5");
+  const auto before = read_all(log);
+  open_for_writing_and_die(log);
+  const Outcome info = run_evowalk("info " + dir.path("out/sw"));
+  EXPECT_EQ(info.code, 0) << info.output;
+  EXPECT_CONTAINS(info.output, "3 complete");
+  EXPECT_CONTAINS(info.output, "1 interrupted");
+  const Outcome again = run_evowalk("run " + job + " --out " + dir.path("out"));
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_CONTAINS(again.output, "3 point(s) complete already");
+  expect_same_run(before, read_all(log));
 }
 
 TEST(SweepRun, AFailingPointIsMarkedFailedAndTheOthersGoOn) {
