@@ -49,6 +49,7 @@ add_library(evowalk_core STATIC
   src/bench.cpp
   src/cli.cpp
   src/cmaes.cpp
+  src/map_elites.cpp
   src/controller.cpp
   src/algorithm.cpp
   src/episode.cpp

@@ -50,6 +50,7 @@ constexpr Entry kRegistry[] = {
     {AlgorithmKind::kGa, "ga", make<GeneticAlgorithm>},
     {AlgorithmKind::kRandomSearch, "random_search", make<RandomSearch>},
     {AlgorithmKind::kCmaes, "cmaes", make_cmaes},
+    {AlgorithmKind::kMapElites, "map_elites", make_map_elites},
 };
 
 const Entry& entry(AlgorithmKind kind) {

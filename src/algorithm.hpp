@@ -8,19 +8,23 @@
 #include <vector>
 
 #include "cmaes.hpp"
+#include "episode.hpp"
 #include "ga.hpp"
 #include "genome.hpp"
+#include "map_elites.hpp"
 
-// The seam between the run loop and the search methods. Each island runs one Algorithm: it
-// makes generation 0, then each generation from the evaluated one before it (migrants
-// included), and everything it carries from one generation to the next besides that population
-// is its state, which the log stores every generation so that a run resumes bit for bit.
+// The seam between the run loop and the search methods. Each island runs one Algorithm, asked
+// and told in turn: it makes generation 0; told each evaluated generation (migrants included),
+// it absorbs it into its state; asked for the next generation, it makes it from that state and
+// the evaluated population. Everything it carries from one generation to the next besides that
+// population is its state, which the log stores with every generation (after the tell), so that
+// a run resumes bit for bit.
 namespace evowalk {
 
 // The search method of an island (`[algorithm] kind`, or one entry of `algorithm.islands`).
-enum class AlgorithmKind { kGa, kRandomSearch, kCmaes };
+enum class AlgorithmKind { kGa, kRandomSearch, kCmaes, kMapElites };
 
-// Its name as job files spell it: "ga", "random_search" or "cmaes".
+// Its name as job files spell it: "ga", "random_search", "cmaes" or "map_elites".
 const char* algorithm_kind_name(AlgorithmKind kind);
 // The kind called `name`, or nullopt.
 std::optional<AlgorithmKind> parse_algorithm_kind(std::string_view name);
@@ -33,6 +37,7 @@ struct AlgorithmContext {
   const GeneSpec& genes;
   const GaConfig& ga;        // population, elitism and the GA's operators
   const CmaesConfig& cmaes;  // the `[cmaes]` table; lambda is ga.population
+  const MapElitesConfig& map_elites;
   std::uint64_t seed;
   std::uint64_t island;
 };
@@ -44,20 +49,27 @@ class Algorithm {
   // Generation 0: ga.population individuals, fitness NaN.
   virtual Population initial() = 0;
 
-  // Generation `generation` (>= 1) from the evaluated generation before it, as logged (migrants
-  // included, origin kMigrant). Elites (origin kElite, parents {row, -1}) are evaluated again only
-  // if the evaluator decides so; they carry their fitness.
+  // Absorbs evaluated generation `generation` into the state: `evaluated` as logged (migrants
+  // included, origin kMigrant; elites, origin kElite, carry their fitness) and each individual's
+  // result over its scenarios. The GA and random search keep nothing.
+  virtual void tell(const Population& evaluated, std::span<const EvalResult> results,
+                    std::int64_t generation) {
+    (void)evaluated, (void)results, (void)generation;
+  }
+
+  // Generation `generation` (>= 1) from the state and the evaluated generation before it, which
+  // was told (or whose logged state was restored).
   virtual Population next(const Population& evaluated, std::int64_t generation) = 0;
 
   // Doubles of state the log stores with each generation, a fixed number per algorithm and job
   // (0: none, as for the GA, whose next generation depends on the population alone).
   virtual int state_size() const { return 0; }
 
-  // The state next() will start from for the generation last made: logged with that generation,
-  // it is what restore() needs to continue from it.
+  // The state after the last tell: logged with that generation, it is what restore() needs to
+  // continue from it.
   virtual std::vector<double> state() const { return {}; }
 
-  // Continues from a logged state (state_size() values): next() on the generation it was logged
+  // Continues from a logged state (state_size() values): next() from the generation it was logged
   // with then gives the bits an uninterrupted run gives.
   virtual void restore(std::span<const double> state) { (void)state; }
 };

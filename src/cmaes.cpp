@@ -351,8 +351,12 @@ class CmaesAlgorithm final : public Algorithm {
 
   Population initial() override { return draw(0); }
 
-  Population next(const Population& evaluated, std::int64_t generation) override {
-    EVOWALK_CHECK(generation >= 1 && evaluated.size() == config_.lambda);
+  // The update from generation `generation`: its own samples as drawn (repaired ones, and
+  // immigrants encoded, enter as injected solutions).
+  void tell(const Population& evaluated, std::span<const EvalResult> results,
+            std::int64_t generation) override {
+    (void)results;
+    EVOWALK_CHECK(generation >= 0 && evaluated.size() == config_.lambda);
     const auto lambda = static_cast<std::size_t>(config_.lambda);
     std::vector<Eigen::VectorXd> genotypes(lambda);
     std::vector<double> fitness(lambda);
@@ -363,13 +367,16 @@ class CmaesAlgorithm final : public Algorithm {
         genotypes[p] = encode_genome(evaluated.genome(row), genes_);
         injected[p] = true;
       } else {
-        genotypes[p] =
-            search_.sample(seed_, island_, static_cast<std::uint64_t>(generation - 1), p);
+        genotypes[p] = search_.sample(seed_, island_, static_cast<std::uint64_t>(generation), p);
         injected[p] = repair_into_unit_box(genotypes[p]);
       }
       fitness[p] = evaluated.fitness[row];
     }
     search_.update(genotypes, fitness, injected);
+  }
+
+  Population next(const Population& evaluated, std::int64_t generation) override {
+    EVOWALK_CHECK(generation >= 1 && evaluated.size() == config_.lambda);
     return draw(generation);
   }
 

@@ -13,6 +13,7 @@
 
 #include "check.hpp"
 #include "error.hpp"
+#include "map_elites.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -162,6 +163,29 @@ class TableReader {
     std::vector<std::string> out;
     for (std::size_t i = 0; i < size; ++i) {
       out.push_back(checked_choice(array->get(i), cat(key, "[", i, "]"), allowed));
+    }
+    return out;
+  }
+
+  // An array of 1 to `most` entries, each read by `element(node, key)` (which refuses what it
+  // cannot take); `fallback` if the key is absent. `size`, if given, is the length it must have.
+  template <typename T, typename Element>
+  std::vector<T> array(std::string_view key, std::vector<T> fallback, std::size_t most,
+                       std::optional<std::size_t> size, Element element) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return fallback;
+    const toml::array* array = node->as_array();
+    const bool fits = array != nullptr && !array->empty() && array->size() <= most &&
+                      (!size || array->size() == *size);
+    if (!fits) {
+      fail(node, key,
+           size
+               ? cat("expected an array of ", *size, " (one per descriptor), got ", describe(*node))
+               : cat("expected an array of 1 to ", most, ", got ", describe(*node)));
+    }
+    std::vector<T> out;
+    for (std::size_t i = 0; i < array->size(); ++i) {
+      out.push_back(element(array->get(i), cat(key, "[", i, "]")));
     }
     return out;
   }
@@ -569,6 +593,79 @@ CmaesConfig read_cmaes(TableReader r) {
   return c;
 }
 
+// The names of the first `n` genes (all of them if there are fewer).
+std::vector<std::string> first_genes(const GeneSpec& genes, std::size_t n) {
+  std::vector<std::string> names;
+  for (std::size_t k = 0; k < std::min(n, genes.genes.size()); ++k) {
+    names.push_back(genes.genes[k].name);
+  }
+  return names;
+}
+
+// Descriptors name gait descriptors or genes of `genes`; ranges default to theirs.
+MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes, bool walker) {
+  MapElitesConfig c;
+  std::string known;
+  if (walker) {
+    for (const GaitDescriptor& d : map_elites_descriptors()) {
+      known += cat(known.empty() ? "" : ", ", d.name);
+    }
+  }
+  const std::string expected =
+      walker ? cat("a gait descriptor (", known, ") or a gene name") : "a gene name (x0, x1, ...)";
+  c.descriptors = r.array<std::string>(
+      "descriptors", walker ? c.descriptors : first_genes(genes, 2), 3, {},
+      [&](const toml::node* node, const std::string& key) {
+        const auto name = node->value_exact<std::string>();
+        if (!name || !descriptor_range(*name, genes, walker)) {
+          r.fail(node, key, cat("expected ", expected, ", got ", TableReader::describe(*node)));
+        }
+        return *name;
+      });
+  const std::size_t d = c.descriptors.size();
+  for (std::size_t k = 0; k < d; ++k) {
+    if (std::count(c.descriptors.begin(), c.descriptors.end(), c.descriptors[k]) > 1) {
+      r.fail(r.get("descriptors"), "descriptors",
+             cat("names \"", c.descriptors[k], "\" twice: descriptors must differ"));
+    }
+  }
+  const int per_descriptor = d == 1 ? 1000 : d == 2 ? 100 : 20;
+  c.bins = r.array<int>(
+      "bins", std::vector<int>(d, std::min(10, per_descriptor)), 3, d,
+      [&](const toml::node* node, const std::string& key) {
+        const auto bins = node->value_exact<std::int64_t>();
+        if (!bins || *bins < 1 || *bins > per_descriptor) {
+          r.fail(node, key,
+                 cat("expected an integer in [1, ", per_descriptor, "] (at most ",
+                     kMaxMapElitesCells, " cells in all), got ", TableReader::describe(*node)));
+        }
+        return static_cast<int>(*bins);
+      });
+  std::vector<double> lower, upper;
+  for (const std::string& name : c.descriptors) {
+    const auto range = *descriptor_range(name, genes, walker);
+    lower.push_back(range.first);
+    upper.push_back(range.second);
+  }
+  auto number = [&](const toml::node* node, const std::string& key) {
+    return r.checked_number(node, key, -1e12, 1e12);
+  };
+  c.lower = r.array<double>("lower", lower, 3, d, number);
+  c.upper = r.array<double>("upper", upper, 3, d, number);
+  for (std::size_t k = 0; k < d; ++k) {
+    if (!(c.lower[k] < c.upper[k])) {
+      r.fail(r.get("upper"), "upper",
+             cat("descriptor ", c.descriptors[k], ": its range [", c.lower[k], ", ", c.upper[k],
+                 "] is empty; lower must be below upper"));
+    }
+  }
+  c.iso_sigma = r.number("iso_sigma", c.iso_sigma, 0, 1);
+  c.line_sigma = r.number("line_sigma", c.line_sigma, 0, 10);
+  c.qd_offset = r.number("qd_offset", c.qd_offset, -1e12, 1e12);
+  r.finish();
+  return c;
+}
+
 ParallelConfig read_parallel(TableReader r) {
   ParallelConfig c;
   c.threads = r.integer("threads", c.threads, 0, 4096);
@@ -764,10 +861,12 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
              cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
                  "\") has no physics to vary: it must be 1, got ", job.eval.scenarios.count));
   }
-  top.table("sweep");  // known; read by read_sweep
-  top.finish();
   job.eval.genes = job.eval.task.function ? function_gene_spec(job.eval.task)
                                           : gene_spec(job.eval.controller, job.eval.walker);
+  job.map_elites = read_map_elites(TableReader(top.table("map_elites"), "map_elites.", source),
+                                   job.eval.genes, !job.eval.task.function);
+  top.table("sweep");  // known; read by read_sweep
+  top.finish();
   return job;
 }
 
@@ -1064,6 +1163,21 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
   if (every || job.algorithm.uses(AlgorithmKind::kCmaes)) {
     t += cat("\n[cmaes]\nsigma0 = ", toml_float(job.cmaes.sigma0),
              "\nseparable = ", job.cmaes.separable, "\n");
+  }
+  if (every || job.algorithm.uses(AlgorithmKind::kMapElites)) {
+    const auto& m = job.map_elites;
+    std::string names, bins, lower, upper;
+    for (std::size_t k = 0; k < m.descriptors.size(); ++k) {
+      const char* comma = k > 0 ? ", " : "";
+      names += cat(comma, toml_string(m.descriptors[k]));
+      bins += cat(comma, m.bins[k]);
+      lower += cat(comma, toml_float(m.lower[k]));
+      upper += cat(comma, toml_float(m.upper[k]));
+    }
+    t += cat("\n[map_elites]\ndescriptors = [", names, "]\nbins = [", bins, "]\nlower = [", lower,
+             "]\nupper = [", upper, "]\niso_sigma = ", toml_float(m.iso_sigma),
+             "\nline_sigma = ", toml_float(m.line_sigma), "\nqd_offset = ", toml_float(m.qd_offset),
+             "\n");
   }
   t += cat("\n[ga]\npopulation = ", g.population, "\nelitism = ", g.elitism,
            "\ntournament_size = ", g.tournament_size, "\ncrossover = \"",

@@ -77,6 +77,7 @@ struct Job {
   AlgorithmConfig algorithm;
   GaConfig ga;
   CmaesConfig cmaes;  // lambda unused: an island of ga.population is one generation
+  MapElitesConfig map_elites;
   IslandConfig islands;
   ParallelConfig parallel;
   EvalSettings eval;

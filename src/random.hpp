@@ -21,6 +21,7 @@ enum class Purpose : std::uint64_t {
   kPush = 9,       // when and where pushes go
   kNoise = 10,     // noise on joint targets
   kSample = 11,    // CMA-ES samples
+  kArchive = 12,   // MAP-Elites: the elites drawn and their variation
   kTest = 100,
 };
 

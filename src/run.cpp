@@ -255,8 +255,8 @@ fs::path run_directory(const Job& job, const RunOptions& options) {
 Algorithms make_algorithms(const Job& job) {
   Algorithms algorithms;
   for (int i = 0; i < job.islands.count; ++i) {
-    const AlgorithmContext context{job.eval.genes, job.ga, job.cmaes, job.run.seed,
-                                   static_cast<std::uint64_t>(i)};
+    const AlgorithmContext context{job.eval.genes, job.ga,       job.cmaes,
+                                   job.map_elites, job.run.seed, static_cast<std::uint64_t>(i)};
     algorithms.push_back(make_algorithm(job.algorithm.of_island(i), context));
   }
   return algorithms;
@@ -535,6 +535,11 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       const auto migration_start = Clock::now();
       auto migrations = migrate_generation(state.islands, results, job, g);
       lap(t.migration, migration_start);
+      const auto tell_start = Clock::now();
+      for (std::size_t i = 0; i < algorithms.size(); ++i) {
+        algorithms[i]->tell(state.islands[i], results.results[i], g);
+      }
+      lap(t.breeding, tell_start);
       const Assembled a = assemble(g, state.islands, results, scenarios, algorithms,
                                    std::move(migrations), cost, generation_start);
       state.best_so_far = std::max(state.best_so_far, a.record.best_fitness);

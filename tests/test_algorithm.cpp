@@ -53,7 +53,7 @@ void score(Population& pop, const GeneSpec& spec) {
 
 TEST(Registry, NamesEveryAlgorithmAndParsesThemBack) {
   const std::vector<std::string_view> names = algorithm_kind_names();
-  EXPECT_EQ(names, (std::vector<std::string_view>{"ga", "random_search", "cmaes"}));
+  EXPECT_EQ(names, (std::vector<std::string_view>{"ga", "random_search", "cmaes", "map_elites"}));
   for (std::string_view name : names) {
     const auto kind = parse_algorithm_kind(name);
     ASSERT_TRUE(kind) << name;
@@ -98,6 +98,17 @@ TEST(RandomKeys, AnyGenotypeDecodesToAValidGenomeAndAGenomeEncodesToItself) {
             (std::vector<double>{1, 3, 2, 0}));
 }
 
+// Results for the individuals of `pop` (what CMA-ES and the GA ignore: they read the fitness).
+std::vector<EvalResult> no_results(const Population& pop) {
+  return std::vector<EvalResult>(static_cast<std::size_t>(pop.size()));
+}
+
+// Tells `a` evaluated generation g - 1 and asks it for generation g.
+Population advance(Algorithm& a, const Population& evaluated, std::int64_t g) {
+  a.tell(evaluated, no_results(evaluated), g - 1);
+  return a.next(evaluated, g);
+}
+
 class CmaesIsland : public ::testing::Test {
  protected:
   GeneSpec spec = walker_spec();
@@ -108,8 +119,9 @@ class CmaesIsland : public ::testing::Test {
     return c;
   }();
   CmaesConfig cmaes;
+  MapElitesConfig map_elites;
   std::unique_ptr<Algorithm> make(std::uint64_t island = 1) const {
-    return make_algorithm(AlgorithmKind::kCmaes, {spec, ga, cmaes, 7, island});
+    return make_algorithm(AlgorithmKind::kCmaes, {spec, ga, cmaes, map_elites, 7, island});
   }
 };
 
@@ -134,7 +146,7 @@ TEST_F(CmaesIsland, ImprovesOnASmoothProblem) {
   score(pop, spec);
   const double start = pop.fitness.maxCoeff();
   for (int g = 1; g <= 60; ++g) {
-    pop = a->next(pop, g);
+    pop = advance(*a, pop, g);
     score(pop, spec);
   }
   // The real genes converge on the centre (the permutation's keys are free to go anywhere).
@@ -149,6 +161,7 @@ TEST_F(CmaesIsland, ResumesFromItsLoggedStateBitForBit) {
   Population at_logged;
   for (int g = 1; g <= 8; ++g) {
     score(pop, spec);
+    a->tell(pop, no_results(pop), g - 1);
     if (g == 5) {
       logged = a->state();
       at_logged = pop;
@@ -161,7 +174,7 @@ TEST_F(CmaesIsland, ResumesFromItsLoggedStateBitForBit) {
   Population again = b->next(at_logged, 5);
   for (int g = 6; g <= 8; ++g) {
     score(again, spec);
-    again = b->next(again, g);
+    again = advance(*b, again, g);
   }
   EXPECT_TRUE(same_bits(again, pop));
   EXPECT_EQ(a->state(), b->state());
@@ -183,8 +196,8 @@ TEST_F(CmaesIsland, AnImmigrantIsInjectedAndCannotBlowTheDistributionUp) {
   with.set_genome(3, far);
   with.origin[3] = Origin::kMigrant;
   with.fitness[3] = 10;
-  const Population next_a = a->next(pop, 1);
-  const Population next_b = b->next(with, 1);
+  const Population next_a = advance(*a, pop, 1);
+  const Population next_b = advance(*b, with, 1);
   EXPECT_FALSE(same_bits(next_a, next_b));
   const std::vector<double> state = b->state();
   for (double v : state) EXPECT_TRUE(std::isfinite(v));

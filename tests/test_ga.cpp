@@ -618,7 +618,8 @@ TEST(RandomSearch, KeepsTheElitesAndDrawsTheRestFromItsGenerationsStreams) {
   }
   // Behind the algorithm seam, each is its island's algorithm, without state of its own.
   const CmaesConfig cmaes;
-  const AlgorithmContext context{spec, config, cmaes, 24, 2};
+  const MapElitesConfig map_elites;
+  const AlgorithmContext context{spec, config, cmaes, map_elites, 24, 2};
   const auto search = make_algorithm(AlgorithmKind::kRandomSearch, context);
   const auto genetic = make_algorithm(AlgorithmKind::kGa, context);
   EXPECT_TRUE(same_bits(search->next(prev, 7), next));

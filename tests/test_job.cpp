@@ -272,9 +272,9 @@ TEST(ParseJob, AlgorithmKindIsReadAndResolvedOnlyWhenNotTheGa) {
             AlgorithmKind::kRandomSearch);
   EXPECT_EQ(compare_jobs(resolved_toml(ga), resolved_toml(rs)).other,
             (std::vector<std::string>{"algorithm.kind"}));
-  EXPECT_CONTAINS(
-      job_error("[algorithm]\nkind = \"cma\"\n"),
-      "algorithm.kind: expected one of 'ga', 'random_search', 'cmaes', got the string \"cma\"");
+  EXPECT_CONTAINS(job_error("[algorithm]\nkind = \"cma\"\n"),
+                  "algorithm.kind: expected one of 'ga', 'random_search', 'cmaes', 'map_elites', "
+                  "got the string \"cma\"");
 }
 
 TEST(ParseJobErrors, WrongArrayLength) {

@@ -933,10 +933,13 @@ TEST(Cmaes, ReachesTheThresholdOnAFunctionTaskWithTheSameBitsOnRanksAndResumes) 
   EXPECT_EQ(a.at("algorithm/state").dims, (std::vector<hsize_t>{best.size(), 1, 3 * 10 + 2 + 55}));
   EXPECT_EQ(a.at("algorithm/name").text, "cmaes\n");
   for (std::int64_t steps : values<std::int64_t>(a.at("population/steps"))) EXPECT_EQ(steps, 0);
-  // sigma (after the mean in the state) shrinks as the search closes in.
+  // Row g is the state after generation g's update (the last value counts them); sigma, after
+  // the mean, shrinks as the search closes in.
   const auto state = values<double>(a.at("algorithm/state"));
   const std::size_t width = 87;
-  EXPECT_EQ(state[10], 0.3);
+  EXPECT_EQ(state[width - 1], 1);
+  EXPECT_EQ(state[(best.size() - 1) * width + width - 1], static_cast<double>(best.size()));
+  EXPECT_GT(state[10], 0.1);
   EXPECT_LT(state[(best.size() - 1) * width + 10], 0.01);
 
   expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "sphere", 20);
@@ -982,6 +985,157 @@ TEST(Cmaes, MixedIslandsExchangeMigrantsAndEveryLoggedIndividualReplays) {
     ASSERT_EQ(replay.code, 0) << replay.output;
     EXPECT_TRUE(contains(replay.output, "reproduced bit for bit")) << which << replay.output;
   }
+}
+
+// Two MAP-Elites islands on Rastrigin, spanned by x0 and x1, exchanging migrants.
+const std::string kMapElitesJob = R"([run]
+name = "qd"
+seed = 4
+generations = 30
+fitness_threshold = 1e9
+
+[task]
+kind = "rastrigin"
+dimension = 4
+
+[algorithm]
+kind = "map_elites"
+
+[map_elites]
+bins = [8, 8]
+
+[ga]
+population = 12
+
+[islands]
+count = 2
+interval = 5
+migrants = 2
+)";
+
+// Checks every filled cell of every island's archive in every generation of `log` (whose
+// islands all run MAP-Elites, D descriptors that are the first D genes over [lower, upper]): the
+// elite is the logged individual it names, lies in its cell, and no individual of that
+// generation in the cell is fitter. Returns the filled cells of each island's last archive.
+std::vector<int> check_archives(const std::map<std::string, evowalk::testing::Dataset>& a, int bins,
+                                double lower, double upper) {
+  const auto dims = a.at("algorithm/state").dims;
+  const auto state = values<double>(a.at("algorithm/state"));
+  const auto genome = values<double>(a.at("population/genome"));
+  const auto fitness = values<double>(a.at("population/fitness"));
+  const auto gdims = a.at("population/genome").dims;  // generation, island, individual, gene
+  const std::size_t islands = gdims[1], n = gdims[2], genes = gdims[3];
+  const std::size_t width = 3 + 2 + genes, cells = static_cast<std::size_t>(bins * bins);
+  EXPECT_EQ(dims[2], cells * width);
+  std::vector<int> filled(islands, 0);
+  for (std::size_t g = 0; g < dims[0]; ++g) {
+    for (std::size_t i = 0; i < islands; ++i) {
+      int count = 0;
+      for (std::size_t c = 0; c < cells; ++c) {
+        const double* cell = &state[(g * islands + i) * dims[2] + c * width];
+        if (std::isnan(cell[0])) continue;
+        ++count;
+        const auto from = static_cast<std::size_t>(cell[1]);
+        const auto index = static_cast<std::size_t>(cell[2]);
+        EXPECT_LE(from, g);
+        const std::size_t row = (from * islands + i) * n + index;
+        EXPECT_EQ(cell[0], fitness[row]);
+        for (std::size_t k = 0; k < genes; ++k) EXPECT_EQ(cell[5 + k], genome[row * genes + k]);
+        for (std::size_t k = 0; k < 2; ++k) EXPECT_EQ(cell[3 + k], cell[5 + k]);
+        auto bin = [&](double x) {
+          return std::clamp(static_cast<int>(std::floor((x - lower) / (upper - lower) * bins)), 0,
+                            bins - 1);
+        };
+        EXPECT_EQ(static_cast<std::size_t>(bin(cell[3]) * bins + bin(cell[4])), c);
+        for (std::size_t p = 0; p < n; ++p) {
+          const std::size_t r = (g * islands + i) * n + p;
+          if (static_cast<std::size_t>(bin(genome[r * genes]) * bins +
+                                       bin(genome[r * genes + 1])) == c) {
+            EXPECT_GE(cell[0], fitness[r]) << g << " " << i << " " << c;
+          }
+        }
+      }
+      if (g > 0) {
+        EXPECT_GE(count, filled[i]);  // an archive only grows
+      }
+      filled[i] = count;
+    }
+  }
+  return filled;
+}
+
+// MAP-Elites logs its archive every generation (the elites are logged individuals, in the cells
+// of their descriptors), fills most of it, and the log is the same bits on any ranks and threads
+// and after a stop and resume, which only holds if the logged archive restores the search.
+TEST(MapElites, FillsAnArchiveOfLoggedIndividualsWithTheSameBitsOnRanksAndResumes) {
+  ScratchDir dir;
+  const std::string job = dir.file("qd.toml", kMapElitesJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const std::string log = dir.path("a/qd/run.h5");
+  EXPECT_EQ(schema_version(log), 3);
+  const auto a = read_all(log);
+  EXPECT_EQ(a.at("algorithm/name").text, "map_elites\nmap_elites\n");
+  const std::vector<int> filled = check_archives(a, 8, -5.12, 5.12);
+  for (int f : filled) EXPECT_GE(f, 32);  // of 64 cells
+  EXPECT_FALSE(values<std::int64_t>(a.at("migration/generation")).empty());
+
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "qd", 12);
+}
+
+// On the walker, a MAP-Elites island spanned by the duty factors of the front and hind legs next
+// to a GA island: its archive's elites replay bit for bit from the log.
+TEST(MapElites, ArchiveElitesOfTheWalkerReplayFromTheLog) {
+  ScratchDir dir;
+  const std::string job = dir.file("w.toml", R"([run]
+name = "w"
+seed = 2
+generations = 4
+fitness_threshold = 1e9
+
+[algorithm]
+islands = ["map_elites", "ga"]
+
+[map_elites]
+bins = [4, 4]
+
+[ga]
+population = 6
+elitism = 1
+
+[islands]
+count = 2
+interval = 2
+migrants = 1
+
+[sim]
+max_time = 1.5
+)");
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a")).code, 0);
+  const std::string log = dir.path("a/w/run.h5");
+  const auto a = read_all(log);
+  const auto dims = a.at("algorithm/state").dims;
+  const auto state = values<double>(a.at("algorithm/state"));
+  const std::size_t width = 3 + 2 + a.at("population/genome").dims[3];
+  ASSERT_EQ(dims[2], 16 * width);
+  const auto front = values<double>(a.at("population/duty_factor_front_left"));
+  const auto front_right = values<double>(a.at("population/duty_factor_front_right"));
+  int replayed = 0;
+  const double* last = &state[(dims[0] - 1) * 2 * dims[2]];  // island 0 of the last generation
+  for (std::size_t c = 0; c < 16; ++c) {
+    const double* cell = last + c * width;
+    if (std::isnan(cell[0])) continue;
+    const auto g = static_cast<std::size_t>(cell[1]), p = static_cast<std::size_t>(cell[2]);
+    const std::size_t row = g * 12 + p;  // 2 islands x 6, island 0
+    EXPECT_EQ(cell[3], (front[row] + front_right[row]) / 2);
+    const Outcome replay =
+        run_evowalk("evaluate --from " + log + " --generation " + std::to_string(g) +
+                    " --island 0 --index " + std::to_string(p));
+    ASSERT_EQ(replay.code, 0) << replay.output;
+    EXPECT_TRUE(contains(replay.output, "reproduced bit for bit")) << replay.output;
+    if (++replayed == 3) break;
+  }
+  EXPECT_GE(replayed, 2);
 }
 
 }  // namespace

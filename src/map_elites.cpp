@@ -1,0 +1,196 @@
+#include "map_elites.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+
+#include "algorithm.hpp"
+#include "check.hpp"
+#include "cmaes.hpp"
+#include "random.hpp"
+
+namespace evowalk {
+namespace {
+
+constexpr GaitDescriptor kGait[] = {
+    {"front_duty", "1", 0, 1,
+     "mean duty factor of the front legs (fraction of steps on the ground)"},
+    {"hind_duty", "1", 0, 1, "mean duty factor of the hind legs"},
+    {"speed", "m/s", -0.5, 2.0, "mean forward speed"},
+    {"height", "m", 0, 1.0, "mean height of the body's centre of mass"},
+    {"tilt", "deg", 0, 180, "mean angle between the body's up axis and the vertical"},
+};
+
+double gait_value(std::size_t descriptor, const EvalResult& r) {
+  switch (descriptor) {
+    case 0:
+      return (r.duty_factor[0] + r.duty_factor[1]) / 2;
+    case 1:
+      return (r.duty_factor[2] + r.duty_factor[3]) / 2;
+    case 2:
+      return r.speed;
+    case 3:
+      return r.mean_height;
+    case 4:
+      return r.mean_tilt;
+    default:
+      EVOWALK_CHECK(false);
+      return 0;
+  }
+}
+
+// The cell of the archive within a descriptor's bins: value outside the range go to the edge.
+int bin_of(double value, double lower, double upper, int bins) {
+  const double at = std::floor((value - lower) / (upper - lower) * bins);
+  return static_cast<int>(std::clamp(at, 0.0, static_cast<double>(bins - 1)));
+}
+
+// One island's archive, stored as the log stores it: per cell (row-major over the descriptors,
+// the first slowest) fitness, the generation and index of the individual that is the elite, its
+// descriptor values and its genome; every value of an empty cell NaN.
+class MapElites final : public Algorithm {
+ public:
+  explicit MapElites(const AlgorithmContext& c)
+      : genes_(c.genes),
+        config_(c.map_elites),
+        population_(c.ga.population),
+        seed_(c.seed),
+        island_(c.island),
+        width_(3 + static_cast<int>(config_.descriptors.size()) + genes_.size()),
+        archive_(
+            static_cast<std::size_t>(map_elites_cells(config_)) * static_cast<std::size_t>(width_),
+            std::numeric_limits<double>::quiet_NaN()) {
+    for (const std::string& name : config_.descriptors) {
+      int source = genes_.find(name);
+      if (source < 0) {
+        const auto gait = std::find_if(std::begin(kGait), std::end(kGait),
+                                       [&](const GaitDescriptor& d) { return name == d.name; });
+        EVOWALK_CHECK(gait != std::end(kGait));
+        source = -1 - static_cast<int>(gait - std::begin(kGait));
+      }
+      sources_.push_back(source);
+    }
+  }
+
+  Population initial() override { return random_population(genes_, population_, seed_, island_); }
+
+  // Each individual with a valid result goes to the cell of its descriptors if that is empty or
+  // holds a lower fitness (equal fitness keeps the elite already there), in index order.
+  void tell(const Population& evaluated, std::span<const EvalResult> results,
+            std::int64_t generation) override {
+    EVOWALK_CHECK(results.size() == static_cast<std::size_t>(evaluated.size()));
+    const std::size_t d_count = sources_.size();
+    std::vector<double> d(d_count);
+    for (int p = 0; p < evaluated.size(); ++p) {
+      const EvalResult& r = results[static_cast<std::size_t>(p)];
+      const double fitness = evaluated.fitness[p];
+      if (!r.valid || !std::isfinite(fitness)) continue;
+      const Genome genome = evaluated.genome(p);
+      int cell = 0;
+      bool finite = true;
+      for (std::size_t k = 0; k < d_count; ++k) {
+        const int source = sources_[k];
+        d[k] = source >= 0 ? genome[static_cast<std::size_t>(source)]
+                           : gait_value(static_cast<std::size_t>(-1 - source), r);
+        finite = finite && std::isfinite(d[k]);
+        cell = cell * config_.bins[k] +
+               bin_of(d[k], config_.lower[k], config_.upper[k], config_.bins[k]);
+      }
+      if (!finite) continue;
+      double* block = archive_.data() + static_cast<std::ptrdiff_t>(cell) * width_;
+      if (!std::isnan(block[0]) && !(fitness > block[0])) continue;
+      block[0] = fitness;
+      block[1] = static_cast<double>(generation);
+      block[2] = p;
+      std::copy(d.begin(), d.end(), block + 3);
+      std::copy(genome.begin(), genome.end(), block + 3 + d_count);
+    }
+  }
+
+  // Individual p: a variation of two elites drawn uniformly from the filled cells with
+  // RandomStream(seed, island, generation, p, kArchive); a random genome while the archive is
+  // empty (no valid evaluation yet).
+  Population next(const Population& evaluated, std::int64_t generation) override {
+    (void)evaluated;
+    std::vector<std::size_t> filled;
+    for (std::size_t c = 0; c * static_cast<std::size_t>(width_) < archive_.size(); ++c) {
+      if (!std::isnan(archive_[c * static_cast<std::size_t>(width_)])) filled.push_back(c);
+    }
+    Population pop = make_population(population_, genes_.size());
+    for (int p = 0; p < population_; ++p) {
+      RandomStream stream(seed_, island_, static_cast<std::uint64_t>(generation),
+                          static_cast<std::uint64_t>(p), Purpose::kArchive);
+      if (filled.empty()) {
+        pop.set_genome(p, random_genome(genes_, stream));
+        continue;
+      }
+      const Eigen::VectorXd x = elite(filled, stream);
+      const Eigen::VectorXd y = elite(filled, stream);
+      const double line = config_.line_sigma * stream.normal();
+      Eigen::VectorXd child(x.size());
+      for (Eigen::Index k = 0; k < x.size(); ++k) {
+        child(k) = x(k) + config_.iso_sigma * stream.normal() + line * (y(k) - x(k));
+      }
+      repair_into_unit_box(child);
+      pop.set_genome(p, decode_genotype(child, genes_));
+      pop.origin[static_cast<std::size_t>(p)] = Origin::kOffspring;
+    }
+    return pop;
+  }
+
+  int state_size() const override { return static_cast<int>(archive_.size()); }
+  std::vector<double> state() const override { return archive_; }
+  void restore(std::span<const double> state) override {
+    EVOWALK_CHECK(state.size() == archive_.size());
+    archive_.assign(state.begin(), state.end());
+  }
+
+ private:
+  // The genotype (unit box, random keys) of an elite drawn uniformly from the filled cells.
+  Eigen::VectorXd elite(const std::vector<std::size_t>& filled, RandomStream& stream) const {
+    const auto pick =
+        std::min(filled.size() - 1,
+                 static_cast<std::size_t>(stream.uniform() * static_cast<double>(filled.size())));
+    const double* genes =
+        archive_.data() + filled[pick] * static_cast<std::size_t>(width_) + 3 + sources_.size();
+    return encode_genome(Genome(genes, genes + genes_.size()), genes_);
+  }
+
+  GeneSpec genes_;
+  MapElitesConfig config_;
+  int population_;
+  std::uint64_t seed_, island_;
+  int width_;                 // doubles per cell
+  std::vector<int> sources_;  // per descriptor: a gene index, or -1 - the gait descriptor's
+  std::vector<double> archive_;
+};
+
+}  // namespace
+
+std::span<const GaitDescriptor> map_elites_descriptors() { return kGait; }
+
+std::optional<std::pair<double, double>> descriptor_range(std::string_view name,
+                                                          const GeneSpec& genes, bool walker) {
+  if (const int k = genes.find(name); k >= 0) {
+    const Gene& gene = genes.genes[static_cast<std::size_t>(k)];
+    return std::pair{gene.lower, gene.upper};
+  }
+  if (!walker) return std::nullopt;
+  for (const GaitDescriptor& d : kGait) {
+    if (name == d.name) return std::pair{d.lower, d.upper};
+  }
+  return std::nullopt;
+}
+
+int map_elites_cells(const MapElitesConfig& config) {
+  int cells = 1;
+  for (int b : config.bins) cells *= b;
+  return cells;
+}
+
+std::unique_ptr<Algorithm> make_map_elites(const AlgorithmContext& context) {
+  return std::make_unique<MapElites>(context);
+}
+
+}  // namespace evowalk
