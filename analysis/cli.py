@@ -1,11 +1,12 @@
-"""The command line: python3 -m analysis {plot, sweep, animate, watch, report, compare} ..."""
+"""The command line: python3 -m analysis {plot, archive, sweep, animate, watch, report, compare}
+..."""
 
 import argparse
 import sys
 import tempfile
 from pathlib import Path
 
-from . import animate, compare, plot, report, stats, watch
+from . import animate, archive, compare, plot, report, stats, watch
 from .errors import AnalysisError
 from .load import load_run
 from .sweep import load_sweep, write_cell_csv, write_csv
@@ -44,6 +45,19 @@ def _plot(args):
     print(f"wrote {out}")
 
 
+def _archive(args):
+    run = load_run(args.run)
+    island = archive.island_of(run, args.island)
+    generation = stats.checked_generation(run, args.generation)
+    if args.text:
+        print("\n".join(archive.table(run, island, generation, COMMAND)))
+        return
+    name = f"{run.path.stem}_archive_island{island}.png"
+    out = _output(args.output or run.path.with_name(name))
+    plot.save(plot.archive_figure(run, island, generation), out, args.dpi)
+    print(f"wrote {out}")
+
+
 def _sweep(args):
     sweep = load_sweep(args.sweep)
     out = _output(args.output or sweep.path / "sweep.png")
@@ -75,7 +89,12 @@ def _animate(args):
 
 
 def _individual(run, args):
-    """The individual named by --index (with --generation, --island), else the best."""
+    """The individual named by --index (with --generation, --island), or the elite of --cell in
+    the archive of --island (default: the first MAP-Elites island) after --generation (default:
+    the last), else the best."""
+    if args.cell is not None:
+        island = archive.island_of(run, args.island)
+        return archive.cell_location(run, island, args.cell, args.generation)
     if args.index is not None:
         generation = run.generations - 1 if args.generation is None else args.generation
         return stats.location(run, generation, args.island or 0, args.index)
@@ -145,12 +164,21 @@ def _compare(args):
     for note in notes:
         print(f"{PROG}: note: {note}", file=sys.stderr)
     threshold = compare.threshold(groups, args.threshold) if runtime else None
-    values = {name: compare.metric_values(runs, args.metric, threshold)
+    on_grid = args.metric in compare.GRID_METRICS
+    if args.grid is not None and not on_grid:
+        raise AnalysisError("--grid applies to --metric coverage and qd_score only")
+    grid = compare.grid_of(groups, args.grid) if on_grid else None
+    values = {name: compare.metric_values(runs, args.metric, threshold, grid)
               for name, runs in groups.items()}  # fmt: skip
-    lines = compare.table(values, args.metric, threshold)
-    label = f"evaluations to fitness {threshold:g}" if runtime else "final best fitness"
+    lines = compare.table(values, args.metric, threshold, grid)
+    labels = {"coverage": "coverage (fraction of the cells)", "qd_score": "QD-score"}
+    label = labels.get(args.metric, "final best fitness")
+    if runtime:
+        label = f"evaluations to fitness {threshold:g}"
     # Function tasks' final best fitness is -f <= 0, over orders of magnitude: f on a log axis.
-    log_f = not runtime and all(run.is_function for runs in groups.values() for run in runs)
+    log_f = args.metric == "final_best" and all(
+        run.is_function for runs in groups.values() for run in runs
+    )
     if log_f:
         label = f"final best f = -fitness (log; clipped at {plot.F_FLOOR:g})"
     plot.save(plot.compare_figure(values, label, runtime, log_f), out, args.dpi)
@@ -178,6 +206,15 @@ def _index(text):
     if not text.isdigit():
         raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
     return int(text)
+
+
+def _cell(text):
+    """An argparse type: a cell of a MAP-Elites archive, its indices separated by commas."""
+    parts = text.split(",")
+    if not all(part.strip().isdigit() for part in parts):
+        raise argparse.ArgumentTypeError(f"expected cell indices separated by commas (3,4), got "
+                                         f"{text!r}")  # fmt: skip
+    return tuple(int(part) for part in parts)
 
 
 def _parser():
@@ -221,6 +258,29 @@ def _parser():
     dpi_option(sub)
 
     summary = (
+        "A MAP-Elites island's archive: a heatmap of each cell's fitness, or with --text its "
+        "coverage, QD-score and every filled cell."
+    )
+    sub = verb("archive", _archive, summary, "run", "RUN.h5")
+    sub.add_argument(
+        "--island", type=_index, metavar="I",
+        help="a MAP-Elites island (default: the first)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--generation", type=_index, metavar="G",
+        help="the archive after generation G (default: the last)",
+    )  # fmt: skip
+    sub.add_argument(
+        "-o", "--output", metavar="FILE",
+        help="image (default: RUN_archive_islandI.png beside the log)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--text", action="store_true",
+        help="print the coverage, QD-score, best cell and a row per filled cell, no image",
+    )  # fmt: skip
+    dpi_option(sub)
+
+    summary = (
         "Heatmaps of a sweep's final best fitness and evaluations to the threshold (medians "
         "over the repeats), and its table as CSV."
     )
@@ -249,7 +309,15 @@ def _parser():
         "--index", type=_index, metavar="K",
         help="individual K of --island (default 0) in --generation (default: the last)",
     )  # fmt: skip
-    sub.add_argument("--generation", type=_index, metavar="G", help="a generation of the log")
+    which.add_argument(
+        "--cell", type=_cell, metavar="i,j",
+        help="the elite of this cell (an index per descriptor) of the MAP-Elites archive of "
+        "--island (default: the first MAP-Elites island) after --generation (default: the last)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--generation", type=_index, metavar="G",
+        help="a generation of the log (with --cell: the archive after it)",
+    )  # fmt: skip
     sub.add_argument("--island", type=_index, metavar="I", help="an island of the log")
     sub.add_argument(
         "-o", "--output", metavar="FILE.gif|FILE.mp4",
@@ -298,8 +366,14 @@ def _parser():
     )
     sub.add_argument(
         "--metric", choices=tuple(compare.METRICS), default="final_best",
-        help="what to compare: each run's final best fitness (the default) or its evaluations "
-        "to the fitness threshold",
+        help="what to compare: each run's final best fitness (the default), its evaluations "
+        "to the fitness threshold, or the coverage or QD-score its walkers reach on a MAP-Elites "
+        "grid (of any algorithm: a GA run's walkers fill the grid too)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--grid", metavar="RUN",
+        help="with --metric coverage or qd_score: the run log whose [map_elites] grid to measure "
+        "on (default: the first run given with a MAP-Elites island)",
     )  # fmt: skip
     sub.add_argument(
         "--threshold", type=float, metavar="F",

@@ -4,17 +4,25 @@ metric of each run, and the table of per-group statistics and pairwise tests."""
 import math
 from pathlib import Path
 
+import numpy as np
+
 from . import significance, stats
 from .errors import AnalysisError
 from .load import load_run
 from .sweep import cells, load_sweep
 
-# The metrics compare knows: name -> what the table calls it ({threshold} filled in).
+# The metrics compare knows: name -> what the table calls it ({threshold}, {grid} filled in).
 METRICS = {
     "final_best": "final best fitness (the best of the whole run; larger is better)",
     "evaluations_to_threshold": "evaluations until the best fitness reached {threshold} (fewer "
     "is better; inf: not reached)",
+    "coverage": "coverage: the fraction of the cells of {grid} that the run's valid walkers "
+    "reached (a MAP-Elites run: its archives merged; larger is better)",
+    "qd_score": "QD-score: over the cells of {grid}, the sum of (best fitness of the run's valid "
+    "walkers in the cell - qd_offset) (a MAP-Elites run: its archives merged; larger is better)",
 }
+# The metrics measured over a MAP-Elites grid.
+GRID_METRICS = ("coverage", "qd_score")
 
 
 def gather(targets, labels=()):
@@ -85,15 +93,80 @@ def threshold(groups, given=None):
     return found[0]
 
 
-def metric_values(runs, metric, fitness_threshold=None):
-    """The metric of each run: its final best fitness (the best so far at its last generation), or
-    the evaluations until its best fitness reached `fitness_threshold` (None if it never did)."""
+def grid_of(groups, given=None):
+    """The MapElitesGrid the grid metrics are measured over: that of the run log `given`, else of
+    the first run whose job has a [map_elites] table (a run with a MAP-Elites island)."""
+    runs = [load_run(given, population=False)] if given is not None else []
+    runs += [run for group in groups.values() for run in group]
+    for run in runs:
+        if "map_elites" in run.job:
+            return run.map_elites_grid
+    raise AnalysisError("no run has a MAP-Elites island to take the grid from: name a run log "
+                        "whose job has a [map_elites] table with --grid")  # fmt: skip
+
+
+def grid_text(grid):
+    """The grid as the compare table names it, such as front_duty [0, 1] x hind_duty [0, 1]
+    (10 x 10 cells)."""
+    axes = " x ".join(f"{name} [{low:g}, {high:g}]"
+                      for name, low, high in zip(grid.names, grid.lower, grid.upper))  # fmt: skip
+    return f"{axes} ({' x '.join(map(str, grid.bins))} cells)"
+
+
+def illumination(run, grid):
+    """The archive the logged walkers of `run` (read with its population) fill in `grid`,
+    whatever its algorithm: per cell (an array of shape grid.bins) the best fitness of the valid
+    walkers of any generation and island whose descriptors fall in it, NaN where none did. The
+    cells are found as a MAP-Elites island finds them (the same arithmetic, so a MAP-Elites
+    run's is its islands' archives merged)."""
+    fitness = np.asarray(run.fitness.values, dtype=float)
+    keep = (np.asarray(run.metrics["valid"].values) != 0) & np.isfinite(fitness)
+    cell = np.zeros(fitness.shape, dtype=np.int64)
+    for name, bins, low, high in zip(grid.names, grid.bins, grid.lower, grid.upper):
+        values = _descriptor(run, name)
+        keep &= np.isfinite(values)
+        at = np.clip(np.floor((values - low) / (high - low) * bins), 0, bins - 1)
+        cell = cell * bins + np.where(np.isfinite(at), at, 0).astype(np.int64)
+    best = np.full(grid.cells, -np.inf)
+    np.maximum.at(best, cell[keep], fitness[keep])
+    best[np.isneginf(best)] = np.nan
+    return best.reshape(grid.bins)
+
+
+def _descriptor(run, name):
+    """Descriptor `name` of every logged walker [generation, island, individual]: a gait
+    descriptor from the metrics as a MAP-Elites island computes it, or a gene."""
+    metric = {"speed": "speed", "height": "mean_height", "tilt": "mean_tilt"}
+    legs = {"front_duty": ("front_left", "front_right"), "hind_duty": ("hind_left", "hind_right")}
+    if name in legs:
+        a, b = (np.asarray(run.metrics[f"duty_factor_{leg}"].values) for leg in legs[name])
+        return (a + b) / 2
+    if name in metric:
+        return np.asarray(run.metrics[metric[name]].values, dtype=float)
+    if name in run.gene_names:
+        return np.asarray(run.genome.values[..., run.gene_names.index(name)], dtype=float)
+    raise AnalysisError(f"{run.path}: has no descriptor {name!r} (neither a gait descriptor nor "
+                        "one of its genes)")  # fmt: skip
+
+
+def metric_values(runs, metric, fitness_threshold=None, grid=None):
+    """The metric of each run: its final best fitness (the best so far at its last generation),
+    the evaluations until its best fitness reached `fitness_threshold` (None if it never did), or
+    its illumination's coverage or QD-score over `grid`."""
     if metric == "final_best":
         return [float(stats.best_so_far(run)[-1]) for run in runs]
+    if metric in GRID_METRICS:
+        values = []
+        for run in runs:
+            cells = illumination(load_run(run.path), grid)
+            filled = ~np.isnan(cells)
+            values.append(float(filled.mean()) if metric == "coverage"
+                          else float(np.sum(cells[filled] - grid.qd_offset)))  # fmt: skip
+        return values
     return [stats.evaluations_to_threshold(run, fitness_threshold) for run in runs]
 
 
-def table(values, metric, fitness_threshold=None):
+def table(values, metric, fitness_threshold=None, grid=None):
     """The compare table as lines of text, from each group's metric (name -> [value or None]):
     what the metric is; each group's n (and, for evaluations, how many reached the threshold),
     median, interquartile range and bootstrap 95% confidence interval of the median; then every
@@ -111,7 +184,9 @@ def table(values, metric, fitness_threshold=None):
         rows.append([name, str(len(sample)), *count, _number(median),
                      f"[{_number(q25)}, {_number(q75)}]", f"[{_number(low)}, {_number(high)}]"])
     pairs = len(comparisons)
-    lines = [METRICS[metric].format(threshold=f"{fitness_threshold:g}" if reached else ""), "",
+    what = METRICS[metric].format(threshold=f"{fitness_threshold:g}" if reached else "",
+                                  grid=grid_text(grid) if grid is not None else "")
+    lines = [what, "",
              *_columns(header, rows, names=1), "",
              f"Mann-Whitney U test (two-sided) of each pair, p Holm-corrected over the {pairs} "
              f"pair{'s' * (pairs > 1)};",

@@ -1,6 +1,7 @@
 """Reading a run log (run.h5), finished or still being written, into arrays with named axes."""
 
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,9 +57,15 @@ GENERATION_DATASETS = {
 
 # The algorithms an island can run ([algorithm] kind, or an entry of algorithm.islands); the
 # default when the job has no [algorithm] table.
-ALGORITHMS = ("ga", "random_search", "cmaes")
+ALGORITHMS = ("ga", "random_search", "cmaes", "map_elites")
 DEFAULT_ALGORITHM = "ga"
 CMAES = "cmaes"
+MAP_ELITES = "map_elites"
+# The walker's gait descriptors a MAP-Elites archive can be laid over (besides genes), and their
+# units: the mean duty factor of the two front legs and of the two hind legs, the speed, the mean
+# body height and the mean tilt.
+GAIT_DESCRIPTORS = {"front_duty": "", "hind_duty": "", "speed": "m/s", "height": "m",
+                    "tilt": "deg"}  # fmt: skip
 # The tasks of [task] kind: the walker (the default when the job has no [task] table), or a
 # benchmark function of x0..x{dimension-1}, of which the fitness is -f(x).
 WALKER = "walker"
@@ -102,10 +109,11 @@ def algorithms_of(job, islands):
 
 @dataclass(frozen=True)
 class CmaesState:
-    """One CMA-ES island's logged state over the generations: row g is the state that sampled
-    generation g (after g updates). Coordinates are those of the unit box, gene k normalised as
-    (x - lower) / (upper - lower); a permutation gene (the walker's leg_order_*) is a random key
-    there."""
+    """One CMA-ES island's logged state over the generations: row g is the state after it
+    absorbed generation g (after g + 1 updates in a run that never restarted its search), the
+    one that samples generation g + 1. Coordinates are those of the unit box, gene k normalised
+    as (x - lower) / (upper - lower); a permutation gene (the walker's leg_order_*) is a random
+    key there."""
 
     mean: np.ndarray  # [generation, gene], in the unit box
     sigma: np.ndarray  # [generation], a fraction of each gene's range
@@ -144,6 +152,180 @@ def decode_cmaes(rows, n):
         covariance[:, upper_j, upper_i] = packed
     updates = rows[:, width - 1].astype(np.int64)
     return CmaesState(mean, sigma, p_sigma, p_c, covariance, updates, sep)
+
+
+@dataclass(frozen=True)
+class MapElitesGrid:
+    """The cells of a MAP-Elites archive, from the job's [map_elites] table: descriptor k's range
+    [lower[k], upper[k]] cut into bins[k] equal cells (a value outside the range counts in the
+    edge cell), prod(bins) cells in all, in row-major order (the first descriptor varies
+    slowest: numpy's C order of an array of shape bins)."""
+
+    names: tuple  # each descriptor: a gait descriptor (GAIT_DESCRIPTORS) or a gene's name
+    units: tuple  # each descriptor's unit, "" if it has none
+    bins: tuple  # cells along each descriptor
+    lower: tuple
+    upper: tuple
+    qd_offset: float  # QD-score = sum over the filled cells of (fitness - qd_offset)
+
+    @property
+    def cells(self):
+        return math.prod(self.bins)
+
+    def cell_size(self, genes):
+        """The values of one cell in algorithm/state: fitness, generation, index, the descriptors
+        and the genome."""
+        return 3 + len(self.names) + genes
+
+
+def map_elites_grid(job, gene_names, gene_units):
+    """The MapElitesGrid of a parsed job's [map_elites] table (as the resolved job writes it,
+    every key given); raises ValueError if the table is missing or does not hold together."""
+    table = job.get("map_elites")
+    if not isinstance(table, dict):
+        raise ValueError("the job has no [map_elites] table")
+    missing = [k for k in ("descriptors", "bins", "lower", "upper") if k not in table]
+    if missing:
+        raise ValueError(f"[map_elites] has no {', '.join(missing)}")
+    names = tuple(str(name) for name in table["descriptors"])
+    if not 1 <= len(names) <= 3:
+        raise ValueError(f"map_elites.descriptors names {len(names)} descriptors, not 1 to 3")
+    columns = {key: table[key] for key in ("bins", "lower", "upper")}
+    for key, values in columns.items():
+        if len(values) != len(names):
+            raise ValueError(f"map_elites.{key} has {len(values)} entries for {len(names)} "
+                             "descriptors")  # fmt: skip
+    bins = tuple(int(b) for b in columns["bins"])
+    lower, upper = tuple(map(float, columns["lower"])), tuple(map(float, columns["upper"]))
+    if min(bins) < 1 or any(not low < high for low, high in zip(lower, upper)):
+        raise ValueError("every descriptor needs at least one bin and lower below upper")
+    # A gene's unit as genome/unit writes it: "1" for none.
+    units = {name: "" if unit == "1" else unit for name, unit in zip(gene_names, gene_units)}
+    return MapElitesGrid(
+        names=names,
+        units=tuple(GAIT_DESCRIPTORS.get(name, units.get(name, "")) for name in names),
+        bins=bins,
+        lower=lower,
+        upper=upper,
+        qd_offset=float(table.get("qd_offset", 0.0)),
+    )
+
+
+@dataclass(frozen=True)
+class Elite:
+    """The elite of one cell of a MAP-Elites archive: logged individual `index` of generation
+    `generation` of the island (population/genome[generation, island, index])."""
+
+    cell: tuple  # its indices, one per descriptor
+    fitness: float
+    generation: int
+    index: int
+    descriptors: np.ndarray  # [descriptor]: its values, before clamping into the range
+    genome: np.ndarray  # [gene]
+
+
+@dataclass(frozen=True)
+class MapElitesArchive:
+    """One MAP-Elites island's archive over the generations: row g is the archive after
+    generation g was inserted into it (the last row is the final archive). Each cell holds the
+    fittest individual so far whose descriptors fell in it, or nothing: NaN, and -1 for its
+    generation and index."""
+
+    grid: MapElitesGrid
+    fitness: np.ndarray  # [generation, *bins]
+    source_generation: np.ndarray  # [generation, *bins] int64: the generation the elite was in
+    source_index: np.ndarray  # [generation, *bins] int64: its index in that generation
+    descriptors: np.ndarray  # [generation, *bins, descriptor], before clamping into the ranges
+    genomes: np.ndarray  # [generation, *bins, gene]
+
+    @property
+    def filled(self):
+        """Whether each cell holds an elite: [generation, *bins]."""
+        return ~np.isnan(self.fitness)
+
+    @property
+    def coverage(self):
+        """The fraction of the cells filled: [generation]."""
+        return self.filled.reshape(len(self.fitness), -1).mean(axis=1)
+
+    @property
+    def qd_score(self):
+        """The sum over the filled cells of (fitness - qd_offset): [generation], 0 when empty."""
+        score = np.where(self.filled, self.fitness - self.grid.qd_offset, 0.0)
+        return score.reshape(len(self.fitness), -1).sum(axis=1)
+
+    def elite(self, generation, cell):
+        """The Elite of `cell` (one index per descriptor) after generation `generation` (a row),
+        or None if the cell is empty; ValueError if the cell is not one of the grid's."""
+        grid = self.grid
+        cell = tuple(int(k) for k in cell)
+        if len(cell) != len(grid.bins):
+            raise ValueError(f"cell {cell_text(cell)} has {len(cell)} "
+                             f"ind{'ex' if len(cell) == 1 else 'ices'}, but the archive has "
+                             f"{len(grid.bins)} descriptors ({', '.join(grid.names)}): one index "
+                             "each")  # fmt: skip
+        if not all(0 <= k < b for k, b in zip(cell, grid.bins)):
+            ranges = ", ".join(f"0 to {b - 1} along {name}"
+                               for name, b in zip(grid.names, grid.bins))  # fmt: skip
+            raise ValueError(f"cell {cell_text(cell)} is out of range: the archive has cells "
+                             f"{ranges}")  # fmt: skip
+        where = (generation, *cell)
+        if np.isnan(self.fitness[where]):
+            return None
+        return Elite(cell, float(self.fitness[where]), int(self.source_generation[where]),
+                     int(self.source_index[where]), self.descriptors[where],
+                     self.genomes[where])  # fmt: skip
+
+    def elites(self, generation):
+        """Every Elite after generation `generation` (a row), in row-major order of the cells."""
+        cells = np.argwhere(self.filled[generation])
+        return [self.elite(generation, cell) for cell in cells]
+
+    def best(self, generation):
+        """The fittest Elite after generation `generation` (the first of equals in row-major
+        order), or None if the archive is empty."""
+        return max(self.elites(generation), key=lambda elite: elite.fitness, default=None)
+
+
+def cell_text(cell):
+    """A cell's indices as messages and tables write them: (3, 4), or (3) for one."""
+    return f"({', '.join(str(int(k)) for k in cell)})"
+
+
+def decode_map_elites(rows, grid, genes):
+    """The MapElitesArchive of logged state rows [generation, value] of a MAP-Elites island
+    over `grid` with `genes` genes: grid.cells blocks in row-major order, each [fitness,
+    generation, index, descriptors, genome], every value of an empty cell NaN. Raises ValueError
+    if the rows are not that wide or a filled cell names no logged individual of its past."""
+    rows = np.asarray(rows, dtype=float)
+    width = grid.cell_size(genes)
+    if rows.shape[1] != grid.cells * width:
+        raise ValueError(f"a MAP-Elites archive of {grid.cells} cells "
+                         f"({' x '.join(map(str, grid.bins))}) with {len(grid.names)} "
+                         f"descriptors and {genes} genes has {grid.cells * width} values "
+                         f"({grid.cells} x {width}), not {rows.shape[1]}")  # fmt: skip
+    cells = rows.reshape(len(rows), *grid.bins, width)
+    fitness = cells[..., 0]
+    filled = ~np.isnan(fitness)
+    sources = cells[filled][:, 1:3]
+    valid = np.all((sources >= 0) & (sources == np.round(sources)), axis=1)
+    valid &= sources[:, 0] <= np.nonzero(filled)[0]  # an elite of generation g or before
+    if not valid.all():
+        where = np.argwhere(filled)[np.argmin(valid)]
+        generation, index = sources[np.argmin(valid)]
+        raise ValueError(f"cell {cell_text(where[1:])} after generation {where[0]} names "
+                         f"generation {generation:g}, index {index:g}: no individual logged by "
+                         "then")  # fmt: skip
+    source = np.where(filled[..., None], cells[..., 1:3], -1).astype(np.int64)
+    d = len(grid.names)
+    return MapElitesArchive(
+        grid=grid,
+        fitness=fitness.copy(),
+        source_generation=source[..., 0],
+        source_index=source[..., 1],
+        descriptors=cells[..., 3 : 3 + d].copy(),
+        genomes=cells[..., 3 + d :].copy(),
+    )
 
 
 @dataclass(frozen=True)
@@ -205,8 +387,8 @@ class Run:
     origin_names: list  # origin code -> name: random, elite, offspring, migrant
     termination_names: list  # termination code -> name
     task: Task = Task(WALKER)  # from the job text
-    # Each island's algorithm ("ga", "random_search", "cmaes"): algorithm/name where the log has
-    # it (schema 3), else from the job text (algorithm.islands, else [algorithm] kind).
+    # Each island's algorithm (one of ALGORITHMS): algorithm/name where the log has it (schema
+    # 3), else from the job text (algorithm.islands, else [algorithm] kind).
     algorithms: list = field(default_factory=list)
     # algorithm/state_size [island] (0: no state, as a GA's); zeros when there is no algorithm/.
     algorithm_state_size: np.ndarray | None = None
@@ -256,6 +438,20 @@ class Run:
         return [i for i, name in enumerate(self.algorithms) if name == CMAES]
 
     @property
+    def map_elites_islands(self):
+        """The islands that run MAP-Elites, in order."""
+        return [i for i, name in enumerate(self.algorithms) if name == MAP_ELITES]
+
+    @property
+    def map_elites_grid(self):
+        """The MapElitesGrid of the job's [map_elites] table (see map_elites_grid)."""
+        try:
+            return map_elites_grid(self.job, self.gene_names, self.gene_units)
+        except (TypeError, ValueError) as error:
+            raise AnalysisError(f"{self.path}: the job's [map_elites] is unreadable "
+                                f"({error})") from None  # fmt: skip
+
+    @property
     def mixed_algorithms(self):
         """Whether the islands run different algorithms."""
         return len(set(self.algorithms)) > 1
@@ -266,19 +462,24 @@ class Run:
             return f"island {island} ({self.algorithms[island]})"
         return f"island {island}"
 
-    def cmaes_state(self, island):
-        """The CmaesState of a CMA-ES island over the complete generations (see decode_cmaes)."""
+    def _state_rows(self, island, algorithm, what):
+        """The logged state rows [generation, value] of an island that runs `algorithm` (else an
+        AnalysisError saying it has no `what`)."""
         if not 0 <= island < self.islands:
             raise AnalysisError(f"{self.path}: island {island} is out of range: the log has "
                                 f"islands 0 to {self.islands - 1}")  # fmt: skip
-        if self.algorithms[island] != CMAES:
+        if self.algorithms[island] != algorithm:
             raise AnalysisError(f"{self.path}: island {island} runs {self.algorithms[island]}, "
-                                "not cmaes: it has no CMA-ES state")  # fmt: skip
+                                f"not {algorithm}: it has no {what}")  # fmt: skip
         if self.algorithm_state is None:
             raise AnalysisError(f"{self.path}: no algorithm state was read (load_run with "
                                 "population=True reads it)")  # fmt: skip
         size = int(self.algorithm_state_size[island])
-        rows = self.algorithm_state.values[:, island, :size]
+        return self.algorithm_state.values[:, island, :size]
+
+    def cmaes_state(self, island):
+        """The CmaesState of a CMA-ES island over the complete generations (see decode_cmaes)."""
+        rows = self._state_rows(island, CMAES, "CMA-ES state")
         try:
             return decode_cmaes(rows, len(self.gene_names))
         except ValueError as error:
@@ -298,6 +499,27 @@ class Run:
         if not unit_box:
             mean = self.lower + mean * (self.upper - self.lower)
         return NamedArray(mean, (GENERATION, GENE))
+
+    def map_elites_archive(self, island):
+        """The MapElitesArchive of a MAP-Elites island over the complete generations (see
+        decode_map_elites), over the job's map_elites_grid."""
+        rows = self._state_rows(island, MAP_ELITES, "MAP-Elites archive")
+        grid = self.map_elites_grid
+        try:
+            return decode_map_elites(rows, grid, len(self.gene_names))
+        except ValueError as error:
+            message = f"{self.path}: algorithm/state of island {island}: {error}"
+            raise AnalysisError(message) from None
+
+    def coverage(self, island):
+        """The fraction of a MAP-Elites island's cells filled, after each generation
+        [generation]."""
+        return NamedArray(self.map_elites_archive(island).coverage, (GENERATION,))
+
+    def qd_score(self, island):
+        """A MAP-Elites island's QD-score, the sum over its filled cells of (fitness -
+        map_elites.qd_offset), after each generation [generation]."""
+        return NamedArray(self.map_elites_archive(island).qd_score, (GENERATION,))
 
 
 def load_run(path, population=True):

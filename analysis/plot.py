@@ -1,5 +1,5 @@
 """Figures of a run (fitness, or f = -fitness of a function task; diversity; CMA-ES step sizes;
-gait metrics) and of a sweep (heatmaps, curves)."""
+MAP-Elites coverage, QD-score and archives; gait metrics) and of a sweep (heatmaps, curves)."""
 
 import io
 import math
@@ -13,7 +13,8 @@ try:
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
-    from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, MaxNLocator
+    from matplotlib.ticker import (FuncFormatter, LogFormatterSciNotation, MaxNLocator,
+                                   PercentFormatter)  # fmt: skip
 except ImportError as error:
     raise missing_modules(__name__, error) from None
 
@@ -26,9 +27,15 @@ DPI = 100
 RUN_SIZE = (12.0, 16.0)  # a walker's run
 FUNCTION_RUN_SIZE = (12.0, 7.0)  # a function task's run: no gait panels
 SIGMA_HEIGHT = RUN_SIZE[1] / 6.6  # added to either for the CMA-ES step-size panel (one row)
+QD_HEIGHT = SIGMA_HEIGHT  # added for MAP-Elites' coverage and QD-score panels (one row)
+ARCHIVE_RATIO = 1.6  # a row of MAP-Elites archives is this many rows of the step-size panel
+ARCHIVE_HEIGHT = ARCHIVE_RATIO * SIGMA_HEIGHT  # added per row of (two) archives
+MAX_RUN_ARCHIVES = 4  # the run figure draws the archives of the first 4 MAP-Elites islands
 FITNESS_SIZE = (12.0, 5.0)
 DIVERSITY_SIZE = (12.0, 3.5)
 SIGMA_SIZE = (12.0, 3.5)
+QD_SIZE = (12.0, 3.5)
+ARCHIVE_SIZE = (7.0, 5.5)
 METRICS_SIZE = (12.0, 10.0)
 HEATMAP_SIZE = (6.5, 4.5)
 CURVES_SIZE = (12.0, 5.0)
@@ -90,31 +97,57 @@ def png_bytes(figure, dpi=DPI):
 
 def run_figure_size(run):
     """The run figure's size in inches: RUN_SIZE for the walker, FUNCTION_RUN_SIZE for a function
-    task, either SIGMA_HEIGHT taller when an island runs CMA-ES."""
+    task, either SIGMA_HEIGHT taller when an island runs CMA-ES, and QD_HEIGHT and ARCHIVE_HEIGHT
+    per row of archives taller when islands run MAP-Elites."""
     width, height = FUNCTION_RUN_SIZE if run.is_function else RUN_SIZE
-    return width, height + SIGMA_HEIGHT * bool(run.cmaes_islands)
+    height += SIGMA_HEIGHT * bool(run.cmaes_islands) + QD_HEIGHT * bool(run.map_elites_islands)
+    return width, height + ARCHIVE_HEIGHT * math.ceil(len(_run_archives(run)) / 2)
+
+
+def _run_archives(run):
+    """The MAP-Elites islands whose archives the run figure draws: the first MAX_RUN_ARCHIVES."""
+    return run.map_elites_islands[:MAX_RUN_ARCHIVES]
 
 
 def run_figure(run):
     """Fitness (for a function task: f = -fitness on a log scale), diversity, the step size of
-    each CMA-ES island (if any) and, for the walker, the best individual's gait metrics over the
-    generations. A function task has no gait: its physics metrics are all 0, and not drawn."""
+    each CMA-ES island (if any), the coverage and QD-score of each MAP-Elites island and the
+    archives of the first MAX_RUN_ARCHIVES after the last generation, two a row (if any) and,
+    for the walker, the best individual's gait metrics over the generations. A function task has
+    no gait: its physics metrics are all 0, and not drawn."""
     stats.require_generations(run)
     figure = new_figure(run_figure_size(run))
-    sigma = bool(run.cmaes_islands)
+    sigma, qd = bool(run.cmaes_islands), bool(run.map_elites_islands)
+    archives = _run_archives(run)
+    archive_rows = math.ceil(len(archives) / 2)
     gait_rows = 0 if run.is_function else math.ceil(len(METRIC_PANELS) / 2)
-    ratios = (1.6, 1) + (1,) * sigma + (1,) * gait_rows
+    ratios = (1.6, 1) + (1,) * (sigma + qd) + (ARCHIVE_RATIO,) * archive_rows + (1,) * gait_rows
     grid = figure.add_gridspec(len(ratios), 2, height_ratios=ratios)
     draw_fitness(figure.add_subplot(grid[0, :]), run)
     draw_diversity(figure.add_subplot(grid[1, :]), run)
+    row = 2
     if sigma:
-        draw_sigma(figure.add_subplot(grid[2, :]), run)
+        draw_sigma(figure.add_subplot(grid[row, :]), run)
+        row += 1
+    if qd:
+        draw_coverage(figure.add_subplot(grid[row, 0]), run)
+        draw_qd_score(figure.add_subplot(grid[row, 1]), run)
+        row += 1
+    if archives:
+        # A grid of their own: the colour bars leave the other panels' margins alone.
+        cells = grid[row : row + archive_rows, :].subgridspec(archive_rows, 2)
+        for k, island in enumerate(archives):
+            draw_archive(figure.add_subplot(cells[k // 2, k % 2]), run, island)
+    row += archive_rows
     if gait_rows:
-        first = 2 + sigma
-        metric_axes = [figure.add_subplot(grid[first + k // 2, k % 2])
+        metric_axes = [figure.add_subplot(grid[row + k // 2, k % 2])
                        for k in range(len(METRIC_PANELS))]  # fmt: skip
         draw_metrics(metric_axes, run)
-    figure.suptitle(_run_title(run))
+    title = _run_title(run)
+    if len(run.map_elites_islands) > len(archives):
+        title += (f"\narchives of the first {len(archives)} MAP-Elites islands only; the archive "
+                  "command draws any island's")  # fmt: skip
+    figure.suptitle(title)
     return figure
 
 
@@ -133,6 +166,26 @@ def sigma_figure(run):
     if not run.cmaes_islands:
         raise AnalysisError(f"{run.path}: no island runs CMA-ES: there is no step size to draw")
     return _single(SIGMA_SIZE, draw_sigma, run)
+
+
+def qd_figure(run):
+    """The coverage and QD-score of each MAP-Elites island alone (the run must have one)."""
+    if not run.map_elites_islands:
+        raise AnalysisError(f"{run.path}: no island runs MAP-Elites: there is no coverage or "
+                            "QD-score to draw")  # fmt: skip
+    stats.require_generations(run)
+    figure = new_figure(QD_SIZE)
+    draw_coverage(figure.add_subplot(1, 2, 1), run)
+    draw_qd_score(figure.add_subplot(1, 2, 2), run)
+    return figure
+
+
+def archive_figure(run, island, generation=None):
+    """The archive of a MAP-Elites island after `generation` (default: the last) alone."""
+    stats.require_generations(run)
+    figure = new_figure(ARCHIVE_SIZE)
+    draw_archive(figure.add_subplot(), run, island, generation)
+    return figure
 
 
 def metrics_figure(run):
@@ -261,8 +314,8 @@ def _draw_migrations(ax, run, colors, value):
 
 
 def draw_sigma(ax, run):
-    """The step size sigma of each CMA-ES island over the generations (a fraction of each gene's
-    range: the unit box's), on a logarithmic axis, in the island's colour."""
+    """The step size sigma of each CMA-ES island after each generation's update (a fraction of
+    each gene's range: the unit box's), on a logarithmic axis, in the island's colour."""
     g = np.arange(run.generations)
     colors = _island_colors(run.islands)
     for i in run.cmaes_islands:
@@ -274,6 +327,126 @@ def draw_sigma(ax, run):
     ax.set_title("CMA-ES step size sigma, as a fraction of each gene's range")
     _generation_axis(ax, run)
     ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
+
+
+def draw_coverage(ax, run):
+    """The share of the archive's cells filled of each MAP-Elites island over the generations,
+    in the island's colour."""
+    g = np.arange(run.generations)
+    colors = _island_colors(run.islands)
+    for i in run.map_elites_islands:
+        label = run.island_label(i) if run.islands <= MAX_ISLAND_LEGEND else None
+        ax.plot(g, run.coverage(i).values, color=colors[i], lw=1.5, marker=".",
+                markersize=_marker_size(run), label=label)  # fmt: skip
+    ax.set_ylim(bottom=0)
+    ax.yaxis.set_major_formatter(PercentFormatter(1.0))
+    ax.set_ylabel("cells filled")
+    ax.set_title(f"MAP-Elites coverage: the share of the {run.map_elites_grid.cells} cells "
+                 "filled", fontsize="medium")  # fmt: skip
+    _generation_axis(ax, run)
+    ax.legend(fontsize="small")
+
+
+def draw_qd_score(ax, run):
+    """The QD-score of each MAP-Elites island over the generations, in the island's colour."""
+    g = np.arange(run.generations)
+    colors = _island_colors(run.islands)
+    for i in run.map_elites_islands:
+        label = run.island_label(i) if run.islands <= MAX_ISLAND_LEGEND else None
+        ax.plot(g, run.qd_score(i).values, color=colors[i], lw=1.5, marker=".",
+                markersize=_marker_size(run), label=label)  # fmt: skip
+    ax.set_ylabel("QD-score")
+    ax.set_title(f"MAP-Elites QD-score: the sum over the filled cells of "
+                 f"{_less_offset(run.map_elites_grid.qd_offset)}", fontsize="medium")  # fmt: skip
+    _generation_axis(ax, run)
+    ax.legend(fontsize="small")
+
+
+def _less_offset(qd_offset):
+    """ "fitness - 2", "fitness + 1" (for qd_offset = -1) or "fitness" (0)."""
+    if qd_offset == 0:
+        return "fitness"
+    return f"fitness {'-' if qd_offset > 0 else '+'} {abs(qd_offset):g}"
+
+
+def draw_archive(ax, run, island, generation=None):
+    """The archive of a MAP-Elites island after `generation` (default: the last) as a heatmap of
+    each cell's fitness (for a function task: f = -fitness in logarithmic colours, lower is
+    better) over the descriptors' ranges, empty cells blank and the best cell outlined in red.
+    The first descriptor runs along x, the second along y (one descriptor: a strip; three: each
+    cell of the first two shows the best over the third); the top and right axes count cells."""
+    generation = stats.checked_generation(run, generation)
+    archive = run.map_elites_archive(island)
+    grid = archive.grid
+    fitness = archive.fitness[generation]
+    if len(grid.bins) == 3:
+        fitness = np.fmax.reduce(fitness, axis=2)  # NaN only where all three are empty
+    image = fitness[None, :] if len(grid.bins) == 1 else fitness.T  # [y, x]
+    function = run.is_function
+    if function:
+        image = _f(image)  # NaN stays NaN
+    cmap = colormaps["viridis_r" if function else "viridis"].copy()
+    cmap.set_bad("white")
+    finite = image[np.isfinite(image)]
+    low, high = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+    if function:
+        norm = LogNorm(low, high if high > low else low * 10)
+    else:
+        norm = Normalize(low, high)
+    x_range = (grid.lower[0], grid.upper[0])
+    y_range = (grid.lower[1], grid.upper[1]) if len(grid.bins) > 1 else (0.0, 1.0)
+    shown = ax.imshow(image, origin="lower", extent=x_range + y_range, aspect="auto", cmap=cmap,
+                      norm=norm, interpolation="nearest")  # fmt: skip
+    if finite.size:
+        bar = ax.figure.colorbar(shown, ax=ax, pad=0.02)
+        bar.set_label("f = -fitness (log)" if function else "fitness")
+        if function:
+            bar.ax.yaxis.set_minor_formatter(_minor_log_labels())
+    best = archive.best(generation)
+    if best is not None:
+        width = (x_range[1] - x_range[0]) / grid.bins[0]
+        height = (y_range[1] - y_range[0]) / (grid.bins[1] if len(grid.bins) > 1 else 1)
+        row = best.cell[1] if len(grid.bins) > 1 else 0
+        ax.add_patch(Rectangle((x_range[0] + best.cell[0] * width, y_range[0] + row * height),
+                               width, height, fill=False, edgecolor="red", lw=2,
+                               zorder=3))  # fmt: skip
+    ax.set_xlabel(_descriptor_label(grid, 0))
+    _cell_axis(ax, "x", x_range, grid.bins[0])
+    if len(grid.bins) > 1:
+        ax.set_ylabel(_descriptor_label(grid, 1))
+        _cell_axis(ax, "y", y_range, grid.bins[1])
+    else:
+        ax.set_yticks([])
+    filled = int(archive.filled[generation].sum())
+    title = (f"{run.island_label(island)}: archive after generation {generation}\n{filled} of "
+             f"{grid.cells} cells filled ({100 * filled / grid.cells:.1f}%), QD-score "
+             f"{archive.qd_score[generation]:.4g}; red outline: the best cell")  # fmt: skip
+    if len(grid.bins) == 3:
+        title += f"\ncolour: the best over {_descriptor_label(grid, 2)}"
+    ax.set_title(title, fontsize="medium")
+
+
+def _descriptor_label(grid, k):
+    """ "speed (m/s): 10 cells over [-0.5, 2]"."""
+    unit = f" ({grid.units[k]})" if grid.units[k] else ""
+    return (f"{grid.names[k]}{unit}: {grid.bins[k]} cells over [{grid.lower[k]:g}, "
+            f"{grid.upper[k]:g}]")  # fmt: skip
+
+
+def _cell_axis(ax, axis, value_range, bins):
+    """A secondary axis on top (x) or on the right (y) numbering the cells along a descriptor,
+    at their centres: the indices of `animate --cell`."""
+    low, high = value_range
+    width = (high - low) / bins
+    functions = (lambda v: (v - low) / width - 0.5, lambda k: low + (k + 0.5) * width)
+    if axis == "x":
+        cells = ax.secondary_xaxis("top", functions=functions)
+        cells.xaxis.set_major_locator(MaxNLocator(integer=True))
+        cells.set_xlabel("cell index", fontsize="small")
+    else:
+        cells = ax.secondary_yaxis("right", functions=functions)
+        cells.yaxis.set_major_locator(MaxNLocator(integer=True))
+        cells.set_ylabel("cell index", fontsize="small")
 
 
 def draw_diversity(ax, run):

@@ -12,6 +12,7 @@ except ImportError as error:
     raise missing_modules(__name__, error) from None
 
 from . import plot, stats
+from .load import cell_text
 from .sweep import table
 
 BEST_X_SHOWN = 12  # a function task's best x: its first coordinates in the key figures
@@ -29,7 +30,8 @@ pre { background: #f6f6f6; padding: 1em; overflow-x: auto; }
 
 def run_report(run, animation_gif=None, dpi=plot.DPI, animation_note=None):
     """The page of a run: key figures, the fitness (for a function task: f = -fitness) and
-    diversity plots, the step size of each CMA-ES island if any, the gait-metric plots (the
+    diversity plots, the step size of each CMA-ES island if any, the coverage and QD-score of
+    the MAP-Elites islands and each one's final archive if any, the gait-metric plots (the
     walker's only), and the animation of the best walker (GIF data) if given, or else
     `animation_note` (why there is none, and how to get it) if given."""
     stats.require_generations(run)
@@ -46,6 +48,15 @@ def run_report(run, animation_gif=None, dpi=plot.DPI, animation_note=None):
             "<h2>CMA-ES step size</h2>",
             _image("sigma", "png", plot.png_bytes(plot.sigma_figure(run), dpi)),
         ]
+    if run.map_elites_islands:
+        sections += [
+            "<h2>MAP-Elites coverage and QD-score</h2>",
+            _image("qd", "png", plot.png_bytes(plot.qd_figure(run), dpi)),
+            "<h2>MAP-Elites archives after the last generation</h2>",
+        ]
+        for i in run.map_elites_islands:
+            figure = plot.archive_figure(run, i)
+            sections.append(_image(f"archive{i}", "png", plot.png_bytes(figure, dpi)))
     if not run.is_function:
         sections += [
             "<h2>Gait of the best individual of each generation</h2>",
@@ -104,6 +115,7 @@ def run_figures(run):
         ("evaluations", f"{int(run.generation['evaluations'].values.sum())}"),
         *best_rows,
         *_sigma_rows(run),
+        *_map_elites_rows(run),
         (f"fitness threshold {run.fitness_threshold:g}",
          "not reached" if reached is None else f"reached after {reached} evaluations"),
         ("migrations", str(len(run.migrations))),
@@ -134,8 +146,35 @@ def _sigma_rows(run):
     for i in run.cmaes_islands:
         sigma = run.cmaes_sigma(i).values
         where = f"island {i} " if run.islands > 1 else ""
-        rows.append((f"CMA-ES {where}sigma, last generation", f"{sigma[-1]:.4g} (from "
-                     f"{sigma[0]:.4g}; a fraction of each gene's range)"))  # fmt: skip
+        rows.append((f"CMA-ES {where}sigma, last generation", f"{sigma[-1]:.4g} after the last "
+                     f"update (from sigma0 = {run.job['cmaes']['sigma0']:.4g}; a fraction of "
+                     "each gene's range)"))  # fmt: skip
+    return rows
+
+
+def _map_elites_rows(run):
+    """The descriptors of the MAP-Elites archives, and each island's final coverage, QD-score
+    and best cell."""
+    if not run.map_elites_islands:
+        return []
+    grid = run.map_elites_grid
+    descriptors = ", ".join(f"{name} [{low:g}, {high:g}] in {bins} cells"
+                            for name, bins, low, high in zip(grid.names, grid.bins, grid.lower,
+                                                             grid.upper))  # fmt: skip
+    rows = [("MAP-Elites descriptors", f"{descriptors}: {grid.cells} cells; QD-score offset "
+                                       f"{grid.qd_offset:g}")]  # fmt: skip
+    for i in run.map_elites_islands:
+        archive = run.map_elites_archive(i)
+        filled = int(archive.filled[-1].sum())
+        best = archive.best(run.generations - 1)
+        where = f"island {i} " if run.islands > 1 else ""
+        value = (f"{filled} of {grid.cells} cells filled ({100 * filled / grid.cells:.1f}%), "
+                 f"QD-score {archive.qd_score[-1]:.6g}")  # fmt: skip
+        if best is not None:
+            value += (f"; best cell {cell_text(best.cell)}: fitness "
+                      f"{best.fitness:.6g} (generation {best.generation}, individual "
+                      f"{best.index})")  # fmt: skip
+        rows.append((f"MAP-Elites {where}archive, last generation", value))
     return rows
 
 

@@ -61,6 +61,14 @@ def location(run, generation, island, index):
     return Location(g, i, p, float(run.fitness.values[g, i, p]))
 
 
+def checked_generation(run, generation=None):
+    """`generation`, checked against the log, or the last complete one if None."""
+    require_generations(run)
+    if generation is None:
+        return run.generations - 1
+    return _checked(generation, run.generations, "generation", run)
+
+
 _RANGES = {
     "generation": "the log has generations",
     "island": "the log has islands",

@@ -109,6 +109,7 @@ CMAES_GENERATIONS = 40
 # The walker with a CMA-ES, a GA and a random-search island (3 x 6, 1.5 s episodes).
 MIXED_ALGORITHMS = ["cmaes", "ga", "random_search"]
 MIXED_GENERATIONS = 3
+MAP_ELITES_GENERATIONS = 12
 
 
 def function_run(evowalk, out, name, *overrides):
@@ -167,6 +168,30 @@ def mixed_run(evowalk, tmp_path_factory):
         *settings(islands__count=3, islands__interval=2, ga__population=6, sim__max_time=1.5),
     )  # fmt: skip
     return out / "mixed" / "run.h5"
+
+
+@pytest.fixture(scope="session")
+def map_elites_run(evowalk, tmp_path_factory):
+    """MAP-Elites on the 4-D sphere over x0 x x1 in 8 x 8 cells, 1 island of 8,
+    MAP_ELITES_GENERATIONS generations."""
+    return function_run(
+        evowalk, tmp_path_factory.mktemp("map_elites"), "map_elites", "algorithm.kind=map_elites",
+        'map_elites.descriptors=["x0","x1"]', "map_elites.bins=[8,8]", "task.dimension=4",
+        f"run.generations={MAP_ELITES_GENERATIONS}",
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def map_elites_walker_run(evowalk, tmp_path_factory):
+    """The walker on a MAP-Elites island (front_duty x hind_duty, 10 x 10 cells: the defaults)
+    and a GA island, 6 each, 1.5 s episodes, 2 generations."""
+    out = tmp_path_factory.mktemp("map_elites_walker")
+    run_evowalk(
+        evowalk, "run", QUICKSTART, "--out", out, "--quiet", "--set", "run.name=elites",
+        "--set", "run.generations=2", "--set", 'algorithm.islands=["map_elites","ga"]',
+        *settings(islands__interval=2, ga__population=6, sim__max_time=1.5),
+    )  # fmt: skip
+    return out / "elites" / "run.h5"
 
 
 @pytest.fixture(scope="session")

@@ -99,10 +99,8 @@ def test_cmaes_state_is_the_logged_row_decoded(cmaes_run):
     assert np.array_equal(cmaes.mean, row[:, :N]) and np.array_equal(cmaes.sigma, row[:, N])
     assert np.array_equal(cmaes.p_sigma, row[:, N + 1 : 2 * N + 1])
     assert np.array_equal(cmaes.p_c, row[:, 2 * N + 1 : 3 * N + 1])
-    # Row g is the state that sampled generation g: after g updates; it starts at C = I.
-    assert list(cmaes.updates) == list(range(CMAES_GENERATIONS))
-    assert np.array_equal(cmaes.covariance[0], np.eye(N))
-    assert cmaes.sigma[0] == run.job["cmaes"]["sigma0"]
+    # Row g is the state after generation g: g + 1 updates, the state that samples g + 1.
+    assert list(cmaes.updates) == list(range(1, CMAES_GENERATIONS + 1))
     for g in range(CMAES_GENERATIONS):
         c = cmaes.covariance[g]
         # C's upper triangle, column by column, as logged.
@@ -123,8 +121,8 @@ def test_sep_cmaes_logs_the_diagonal_of_c(sep_cmaes_run):
     cmaes = run.cmaes_state(0)
     assert cmaes.separable and cmaes.covariance.shape == (CMAES_GENERATIONS, N)
     assert np.array_equal(cmaes.covariance, state[:, 0, 3 * N + 1 : 4 * N + 1])
-    assert np.array_equal(cmaes.covariance[0], np.ones(N))
-    assert list(cmaes.updates) == list(range(CMAES_GENERATIONS))
+    assert np.all(cmaes.covariance > 0)
+    assert list(cmaes.updates) == list(range(1, CMAES_GENERATIONS + 1))
 
 
 def test_islands_without_state_are_nan_and_refused(mixed_run):

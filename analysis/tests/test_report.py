@@ -86,7 +86,8 @@ def test_a_function_task_report_has_no_gait_and_no_animation_but_a_note(cli, cma
     assert "<td>task</td><td>the function sphere (6-D): fitness = -f(x)</td>" in page
     assert "<td>algorithm</td><td>cmaes</td>" in page
     sigma = run.cmaes_sigma(0).values
-    assert f"{sigma[-1]:.4g} (from {sigma[0]:.4g}" in page
+    assert (f"{sigma[-1]:.4g} after the last update (from sigma0 = "
+            f"{run.job['cmaes']['sigma0']:.4g};") in page  # fmt: skip
     assert "distance, speed" not in page and "episode ended by" not in page
     # --no-animation: not even the note.
     result = cli("report", cmaes_run, "-o", out, "--no-animation", "--dpi", 30)
