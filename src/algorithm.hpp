@@ -70,7 +70,8 @@ class Algorithm {
   virtual std::vector<double> state() const { return {}; }
 
   // Continues from a logged state (state_size() values): next() from the generation it was logged
-  // with then gives the bits an uninterrupted run gives.
+  // with then gives the bits an uninterrupted run gives. Throws InputError, saying what is wrong,
+  // if the values cannot be a state of this algorithm (a damaged log).
   virtual void restore(std::span<const double> state) { (void)state; }
 };
 

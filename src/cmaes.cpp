@@ -11,7 +11,9 @@
 
 #include "algorithm.hpp"
 #include "check.hpp"
+#include "error.hpp"
 #include "random.hpp"
+#include "text.hpp"
 
 namespace evowalk {
 namespace {
@@ -130,9 +132,23 @@ Cmaes Cmaes::from_state(int n, const CmaesConfig& config, std::span<const double
     }
   }
   const double updates = next();
-  EVOWALK_CHECK(std::isfinite(cmaes.sigma_) && cmaes.sigma_ > 0.0);
-  EVOWALK_CHECK(cmaes.c_.allFinite() && cmaes.p_c_.allFinite() && cmaes.p_sigma_.allFinite());
-  EVOWALK_CHECK(updates >= 0.0 && updates <= 0x1.0p53 && updates == std::floor(updates));
+  std::string damaged;
+  if (!mean.allFinite()) damaged = "its mean is not finite";
+  if (!(std::isfinite(cmaes.sigma_) && cmaes.sigma_ > 0.0)) {
+    damaged = cat("its step size is ", cmaes.sigma_, ", not a positive number");
+  }
+  if (!(cmaes.c_.allFinite() && cmaes.p_c_.allFinite() && cmaes.p_sigma_.allFinite())) {
+    damaged = "its covariance or evolution paths are not finite";
+  } else if (const Eigen::VectorXd variances =
+                 config.separable ? Eigen::VectorXd(cmaes.c_.col(0)) : cmaes.c_.diagonal();
+             !(variances.array() > 0).all()) {
+    // The largest eigenvalue is at least the largest diagonal entry, so decompose() can go on.
+    damaged = "its covariance has a variance that is not positive";
+  }
+  if (!(updates >= 0.0 && updates <= 0x1.0p53 && updates == std::floor(updates))) {
+    damaged = cat("its update count is ", updates, ", not a count");
+  }
+  if (!damaged.empty()) throw InputError(cat("not a CMA-ES state: ", damaged));
   cmaes.updates_ = static_cast<std::int64_t>(updates);
   cmaes.decompose();
   return cmaes;

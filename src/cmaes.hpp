@@ -50,7 +50,8 @@ class Cmaes {
   Cmaes(int n, const CmaesConfig& config, const Eigen::VectorXd& mean);
 
   // The object whose state() is `state`, from the n and config it was made with; it samples and
-  // updates bit for bit like the original. Aborts if the vector does not fit n and config.
+  // updates bit for bit like the original. Aborts if the vector does not fit n and config;
+  // throws InputError if its values cannot be a state (a damaged log).
   static Cmaes from_state(int n, const CmaesConfig& config, std::span<const double> state);
 
   int dimension() const { return static_cast<int>(mean_.size()); }

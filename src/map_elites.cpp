@@ -8,7 +8,9 @@
 #include "algorithm.hpp"
 #include "check.hpp"
 #include "cmaes.hpp"
+#include "error.hpp"
 #include "random.hpp"
+#include "text.hpp"
 
 namespace evowalk {
 namespace {
@@ -143,6 +145,26 @@ class MapElites final : public Algorithm {
   std::vector<double> state() const override { return archive_; }
   void restore(std::span<const double> state) override {
     EVOWALK_CHECK(state.size() == archive_.size());
+    const std::size_t d_count = sources_.size();
+    for (std::size_t c = 0; c * static_cast<std::size_t>(width_) < state.size(); ++c) {
+      const std::span<const double> cell =
+          state.subspan(c * static_cast<std::size_t>(width_), static_cast<std::size_t>(width_));
+      if (std::all_of(cell.begin(), cell.end(), [](double v) { return std::isnan(v); })) continue;
+      const auto count = [](double v, double below) {
+        return v >= 0 && v < below && v == std::floor(v);
+      };
+      const bool fits =
+          std::isfinite(cell[0]) && count(cell[1], 0x1.0p53) && count(cell[2], population_) &&
+          std::all_of(cell.begin() + 3, cell.begin() + 3 + static_cast<std::ptrdiff_t>(d_count),
+                      [](double v) { return std::isfinite(v); });
+      if (!fits) {
+        throw InputError(cat("not a MAP-Elites archive: cell ", c,
+                             " is neither empty nor a fitness, a generation, an index below ",
+                             population_, " and finite descriptors"));
+      }
+      const Genome genome(cell.begin() + 3 + static_cast<std::ptrdiff_t>(d_count), cell.end());
+      validate_genome(genome, genes_, cat("the elite of cell ", c));
+    }
     archive_.assign(state.begin(), state.end());
   }
 

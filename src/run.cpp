@@ -315,6 +315,14 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
   try {
     last = read_generation(path, resume_from - 1);
     state.best_so_far = find_best(path, std::nullopt, std::nullopt).fitness;
+    for (std::size_t i = 0; i < algorithms.size(); ++i) {
+      try {
+        algorithms[i]->restore(last.algorithm_state[i]);
+      } catch (const InputError& e) {
+        throw InputError(cat(path, ": algorithm/state of island ", i, " in generation ",
+                             resume_from - 1, ": ", e.what()));
+      }
+    }
   } catch (const InputError& e) {
     refuse_damaged(path, e.what());
   }
@@ -351,7 +359,6 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
                                                  cells + static_cast<std::ptrdiff_t>(k_count));
       }
     }
-    algorithms[i]->restore(last.algorithm_state[i]);
     state.islands.push_back(std::move(pop));
   }
   state.complete =

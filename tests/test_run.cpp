@@ -1138,4 +1138,49 @@ max_time = 1.5
   EXPECT_GE(replayed, 2);
 }
 
+// Writes `value` over element `at` of the row of generation g, island 0 of algorithm/state.
+void damage_state(const std::string& log, hsize_t g, hsize_t at, double value) {
+  const hid_t file = H5Fopen(log.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  const hid_t dset = H5Dopen2(file, "algorithm/state", H5P_DEFAULT);
+  const hid_t space = H5Dget_space(dset);
+  const hsize_t start[3] = {g, 0, at}, count[3] = {1, 1, 1};
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  const hid_t memory = H5Screate_simple(3, count, nullptr);
+  EXPECT_GE(H5Dwrite(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, &value), 0);
+  H5Sclose(memory);
+  H5Sclose(space);
+  H5Dclose(dset);
+  H5Fclose(file);
+}
+
+// A logged algorithm state that no algorithm could have written (a damaged log) is refused when
+// the run would resume from it, naming the island and generation, and the log is left as it is.
+TEST(DamagedState, IsRefusedNamingTheIslandAndGenerationAndTheLogIsKept) {
+  ScratchDir dir;
+  const std::string qd = dir.file("qd.toml", kMapElitesJob) + " --set run.generations=3";
+  const std::string sphere = dir.file("sphere.toml", kSphereJob) + " --set run.generations=3";
+  struct Case {
+    std::string job, name;
+    hsize_t at;
+    double value;
+    std::string problem;
+  };
+  for (const Case& c : {Case{qd, "qd", 2, 0.5, "not a MAP-Elites archive: cell 0"},
+                        Case{sphere, "sphere", 10, -1.0, "not a CMA-ES state: its step size"}}) {
+    SCOPED_TRACE(c.name);
+    const std::string out = " --quiet --out " + dir.path("out");
+    ASSERT_EQ(run_evowalk("run " + c.job + out).code, 0);
+    const std::string log = dir.path("out/" + c.name + "/run.h5");
+    damage_state(log, 2, c.at, c.value);
+    const auto before = read_all(log);
+    const Outcome o = run_evowalk("run " + c.job + out + " --set run.generations=5");
+    EXPECT_EQ(o.code, 2) << o.output;
+    EXPECT_TRUE(contains(o.output, "algorithm/state of island 0 in generation 2")) << o.output;
+    EXPECT_TRUE(contains(o.output, c.problem)) << o.output;
+    EXPECT_TRUE(contains(o.output, "cannot be resumed and is left as it is")) << o.output;
+    expect_same_run(before, read_all(log));
+  }
+}
+
 }  // namespace
