@@ -313,15 +313,21 @@ def _draw_migrations(ax, run, colors, value):
                    label="migrant (colour: target island)")  # fmt: skip
 
 
+def _draw_islands(ax, run, islands, values_of):
+    """values_of(i) [generation] of each of `islands` over the generations, in the island's
+    colour, labelled with its algorithm where the legend has room."""
+    g = np.arange(run.generations)
+    colors = _island_colors(run.islands)
+    for i in islands:
+        label = run.island_label(i) if run.islands <= MAX_ISLAND_LEGEND else None
+        ax.plot(g, values_of(i), color=colors[i], lw=1.5, marker=".",
+                markersize=_marker_size(run), label=label)  # fmt: skip
+
+
 def draw_sigma(ax, run):
     """The step size sigma of each CMA-ES island after each generation's update (a fraction of
     each gene's range: the unit box's), on a logarithmic axis, in the island's colour."""
-    g = np.arange(run.generations)
-    colors = _island_colors(run.islands)
-    for i in run.cmaes_islands:
-        label = run.island_label(i) if run.islands <= MAX_ISLAND_LEGEND else None
-        ax.plot(g, run.cmaes_sigma(i).values, color=colors[i], lw=1.5, marker=".",
-                markersize=_marker_size(run), label=label)  # fmt: skip
+    _draw_islands(ax, run, run.cmaes_islands, lambda i: run.cmaes_sigma(i).values)
     _log_axis(ax, [run.cmaes_sigma(i).values for i in run.cmaes_islands])
     ax.set_ylabel("sigma (log)")
     ax.set_title("CMA-ES step size sigma, as a fraction of each gene's range")
@@ -332,12 +338,7 @@ def draw_sigma(ax, run):
 def draw_coverage(ax, run):
     """The share of the archive's cells filled of each MAP-Elites island over the generations,
     in the island's colour."""
-    g = np.arange(run.generations)
-    colors = _island_colors(run.islands)
-    for i in run.map_elites_islands:
-        label = run.island_label(i) if run.islands <= MAX_ISLAND_LEGEND else None
-        ax.plot(g, run.coverage(i).values, color=colors[i], lw=1.5, marker=".",
-                markersize=_marker_size(run), label=label)  # fmt: skip
+    _draw_islands(ax, run, run.map_elites_islands, lambda i: run.coverage(i).values)
     ax.set_ylim(bottom=0)
     ax.yaxis.set_major_formatter(PercentFormatter(1.0))
     ax.set_ylabel("cells filled")
@@ -349,12 +350,7 @@ def draw_coverage(ax, run):
 
 def draw_qd_score(ax, run):
     """The QD-score of each MAP-Elites island over the generations, in the island's colour."""
-    g = np.arange(run.generations)
-    colors = _island_colors(run.islands)
-    for i in run.map_elites_islands:
-        label = run.island_label(i) if run.islands <= MAX_ISLAND_LEGEND else None
-        ax.plot(g, run.qd_score(i).values, color=colors[i], lw=1.5, marker=".",
-                markersize=_marker_size(run), label=label)  # fmt: skip
+    _draw_islands(ax, run, run.map_elites_islands, lambda i: run.qd_score(i).values)
     ax.set_ylabel("QD-score")
     ax.set_title(f"MAP-Elites QD-score: the sum over the filled cells of "
                  f"{_less_offset(run.map_elites_grid.qd_offset)}", fontsize="medium")  # fmt: skip

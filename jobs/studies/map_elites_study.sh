@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# MAP-Elites on the walker: the flat_speed task with the sine controller, its archive spanned by
-# the mean duty factors of the front and hind legs (10 x 10 cells), 40 generations of 24 (960
-# evaluations), SEEDS seeds (run.seed FIRST ..). The GA runs the same task at the same budget
-# (40 x 24, elitism 4) for comparison. Each runs as a sweep of repeats, so a stopped study
-# resumes when run again; `python3 -m analysis compare` then prints, for both, the coverage of
-# the 10 x 10 grid by the walkers they evaluated (MAP-Elites: its archive; the GA's walkers fill
-# the same grid) and the QD-score, then the final best fitness, each with medians, IQRs,
-# bootstrap 95% CIs, the Mann-Whitney U p-value and the A12 (a = MAP-Elites).
+# MAP-Elites, the GA and CMA-ES on the walker at the same budget of about 960 evaluations: the
+# flat_speed task with the sine controller (25 real genes), SEEDS seeds each (run.seed FIRST ..).
+# MAP-Elites runs 40 generations of 24 (960 evaluations, no elites), its archive spanned by the
+# mean duty factors of the front and hind legs (10 x 10 cells: the defaults); the GA 48 of 24
+# with elitism 4 (964); CMA-ES 74 of 13, the tutorial's population for 25 genes (962). Each runs
+# as a sweep of repeats, so a stopped study resumes when run again. `python3 -m analysis compare`
+# then prints, for the three, the coverage of MAP-Elites' grid by the walkers each evaluated
+# (MAP-Elites: its archive; the others' walkers fall in the same grid), the QD-score and the final
+# best fitness, with medians, IQRs, bootstrap 95% CIs, and Holm-corrected Mann-Whitney U p-values
+# and the A12 of each pair.
 # Usage: jobs/studies/map_elites_study.sh [EVOWALK] [OUT] [FIRST] [SEEDS] [RANKS]
 #   (defaults: build/release/evowalk, out/map_elites_study, 1, 10, 2)
 set -euo pipefail
@@ -24,14 +26,16 @@ run() {  # NAME --set...
   echo "== $name, seeds $first-$((first + seeds - 1)), $ranks ranks =="
   mpirun -n "$ranks" --oversubscribe --bind-to none "$evowalk" run "$here/../tasks/flat_speed.toml" \
     --quiet --out "$out" --set run.name="\"$name\"" --set run.seed="$first" \
-    --set sweep.repeats="$seeds" --set controller.kind='"sine"' --set run.generations=40 "$@"
+    --set sweep.repeats="$seeds" --set controller.kind='"sine"' "$@"
 }
 start=$SECONDS
-run map_elites --set algorithm.kind='"map_elites"' --set ga.elitism=0
-run ga
+run map_elites --set algorithm.kind='"map_elites"' --set ga.elitism=0 --set run.generations=40
+run ga --set run.generations=48
+run cmaes --set algorithm.kind='"cmaes"' --set ga.population=13 --set ga.elitism=0 \
+  --set run.generations=74
 echo "($((SECONDS - start)) s)"
-labels=(--label "MAP-Elites (40 x 24)" --label "GA (40 x 24, elitism 4)")
+groups=("$out/map_elites" "$out/ga" "$out/cmaes" --label "MAP-Elites (40 x 24)"
+  --label "GA (48 x 24, elitism 4)" --label "CMA-ES (74 x 13)")
 for metric in coverage qd_score final_best; do
-  python3 -m analysis compare "$out/map_elites" "$out/ga" "${labels[@]}" --metric "$metric" \
-    -o "$out/$metric.png"
+  python3 -m analysis compare "${groups[@]}" --metric "$metric" -o "$out/$metric.png"
 done
