@@ -2,6 +2,7 @@
 ..."""
 
 import argparse
+import dataclasses
 import sys
 import tempfile
 from pathlib import Path
@@ -167,7 +168,11 @@ def _compare(args):
     on_grid = args.metric in compare.GRID_METRICS
     if args.grid is not None and not on_grid:
         raise AnalysisError("--grid applies to --metric coverage and qd_score only")
+    if args.qd_offset is not None and args.metric != "qd_score":
+        raise AnalysisError("--qd-offset applies to --metric qd_score only")
     grid = compare.grid_of(groups, args.grid) if on_grid else None
+    if args.qd_offset is not None:
+        grid = dataclasses.replace(grid, qd_offset=args.qd_offset)
     values = {name: compare.metric_values(runs, args.metric, threshold, grid)
               for name, runs in groups.items()}  # fmt: skip
     lines = compare.table(values, args.metric, threshold, grid)
@@ -374,6 +379,11 @@ def _parser():
         "--grid", metavar="RUN",
         help="with --metric coverage or qd_score: the run log whose [map_elites] grid to measure "
         "on (default: the first run given with a MAP-Elites island)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--qd-offset", type=float, metavar="F",
+        help="with --metric qd_score: the QD-score's offset, at or below the worst fitness, so "
+        "that every cell reached adds (default: the grid's map_elites.qd_offset)",
     )  # fmt: skip
     sub.add_argument(
         "--threshold", type=float, metavar="F",

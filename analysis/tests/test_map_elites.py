@@ -660,3 +660,11 @@ def test_compare_coverage_and_qd_score_on_a_grid(cli, map_elites_walker_run, sma
     assert re.search(rf"^a +2 +{np.mean(~np.isnan(ga)):.6g} ", result.out, re.M), result.out
     result = cli("compare", *two_groups(small_run), "--grid", small_run, "-o", tmp_path / "x.png")
     assert result.code == 2 and "--grid applies to --metric coverage and qd_score" in result.err
+    # The QD-score's offset may be chosen when comparing: each filled cell adds 2 more at -2.
+    result = cli("compare", *two_groups(map_elites_walker_run), "--metric", "qd_score",
+                 "--qd-offset", -2, "-o", tmp_path / "qd.png")  # fmt: skip
+    assert result.code == 0, result.err
+    shifted = np.nansum(cells) + 2 * np.sum(~np.isnan(cells))
+    assert re.search(rf"^a +2 +{shifted:.6g} ", result.out, re.M), result.out
+    result = cli("compare", *two_groups(small_run), "--qd-offset", 1, "-o", tmp_path / "x.png")
+    assert result.code == 2 and "--qd-offset applies to --metric qd_score only" in result.err

@@ -36,6 +36,8 @@ run cmaes --set algorithm.kind='"cmaes"' --set ga.population=13 --set ga.elitism
 echo "($((SECONDS - start)) s)"
 groups=("$out/map_elites" "$out/ga" "$out/cmaes" --label "MAP-Elites (40 x 24)"
   --label "GA (48 x 24, elitism 4)" --label "CMA-ES (74 x 13)")
-for metric in coverage qd_score final_best; do
-  python3 -m analysis compare "${groups[@]}" --metric "$metric" -o "$out/$metric.png"
-done
+python3 -m analysis compare "${groups[@]}" --metric coverage -o "$out/coverage.png"
+# Walking backwards scores down to about -2.3 body lengths per second: with an offset of -2.5
+# every cell reached adds to the QD-score.
+python3 -m analysis compare "${groups[@]}" --metric qd_score --qd-offset -2.5 -o "$out/qd_score.png"
+python3 -m analysis compare "${groups[@]}" -o "$out/final_best.png"
