@@ -14,6 +14,7 @@ install(FILES
   jobs/cmaes_sphere.toml
   jobs/defaults.toml
   jobs/islands_study.toml
+  jobs/map_elites.toml
   jobs/mutation_population.toml
   jobs/quickstart.toml
   jobs/seed.toml
@@ -30,6 +31,7 @@ install(PROGRAMS
   jobs/studies/cmaes_study.sh
   jobs/studies/fault_campaign.py
   jobs/studies/islands_study.sh
+  jobs/studies/map_elites_study.sh
   jobs/studies/scaling.sh
   jobs/studies/seed_study.sh
   jobs/studies/sweep_balance.sh
