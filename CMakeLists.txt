@@ -45,51 +45,75 @@ if(EVOWALK_WERROR)
   list(APPEND EVOWALK_WARNINGS -Werror)
 endif()
 
-add_library(evowalk_core STATIC
-  src/bench.cpp
-  src/cli.cpp
-  src/cmaes.cpp
-  src/map_elites.cpp
-  src/controller.cpp
-  src/algorithm.cpp
-  src/episode.cpp
-  src/evaluator.cpp
-  src/functions.cpp
-  src/ga.cpp
-  src/genome.cpp
-  src/h5.cpp
-  src/island.cpp
-  src/job.cpp
-  src/lock.cpp
-  src/recorder.cpp
-  src/run.cpp
-  src/runlog.cpp
-  src/scenario.cpp
-  src/sweep.cpp
-  src/terrain.cpp
-  src/trajectory.cpp
-  src/transport.cpp
-  src/walker.cpp
-)
-target_include_directories(evowalk_core PUBLIC src)
-target_compile_options(evowalk_core PRIVATE ${EVOWALK_WARNINGS})
+# The code in layers, each a library in its own directory of src/: base (genomes, random
+# streams, benchmark functions), physics (the walker in Bullet, controllers, terrain, episodes),
+# evolution (the algorithms and the island model), io (job files, run logs, trajectories),
+# parallel (MPI transport, the evaluator) and app (the run loop, sweeps, the command line). A
+# layer sees the headers of the layers below it alone, and each third-party library is private
+# to the layer that uses it, so an upward include, or Bullet, HDF5 or MPI outside its layer, is
+# a build error.
+function(evowalk_layer name)
+  add_library(evowalk_${name} STATIC ${ARGN})
+  target_include_directories(evowalk_${name} PUBLIC src/${name})
+  target_compile_options(evowalk_${name} PRIVATE ${EVOWALK_WARNINGS})
+endfunction()
+
+evowalk_layer(base src/base/functions.cpp src/base/genome.cpp)
 # Eigen never threads its products, so results never depend on OpenMP threads.
-target_compile_definitions(evowalk_core PUBLIC EIGEN_DONT_PARALLELIZE)
-target_compile_definitions(evowalk_core PUBLIC
+target_compile_definitions(evowalk_base PUBLIC EIGEN_DONT_PARALLELIZE
   EVOWALK_VERSION="${PROJECT_VERSION}" EVOWALK_GIT_COMMIT="${EVOWALK_GIT_COMMIT}")
-# Bullet's headers are part of walker.hpp; the double-precision define must reach every user.
-target_link_libraries(evowalk_core
-  PUBLIC PkgConfig::BULLET Eigen3::Eigen OpenMP::OpenMP_CXX
-  PRIVATE MPI::MPI_CXX tomlplusplus::tomlplusplus hdf5::hdf5 CLI11::CLI11
-          nlohmann_json::nlohmann_json fmt::fmt)
-target_include_directories(evowalk_core SYSTEM PUBLIC ${RANDOM123_INCLUDE_DIR})
+target_include_directories(evowalk_base SYSTEM PUBLIC ${RANDOM123_INCLUDE_DIR})
+target_link_libraries(evowalk_base PUBLIC Eigen3::Eigen)
+
+evowalk_layer(physics
+  src/physics/bench.cpp
+  src/physics/controller.cpp
+  src/physics/episode.cpp
+  src/physics/scenario.cpp
+  src/physics/terrain.cpp
+  src/physics/walker.cpp)
+# Bullet (double precision: its define comes with the package) is the physics layer's alone.
+target_link_libraries(evowalk_physics PUBLIC evowalk_base OpenMP::OpenMP_CXX
+  PRIVATE PkgConfig::BULLET nlohmann_json::nlohmann_json)
+
+evowalk_layer(evolution
+  src/evolution/algorithm.cpp
+  src/evolution/cmaes.cpp
+  src/evolution/ga.cpp
+  src/evolution/island.cpp
+  src/evolution/map_elites.cpp)
+target_link_libraries(evowalk_evolution PUBLIC evowalk_physics)
+
+evowalk_layer(io
+  src/io/h5.cpp
+  src/io/job.cpp
+  src/io/lock.cpp
+  src/io/runlog.cpp
+  src/io/trajectory.cpp)
+target_link_libraries(evowalk_io PUBLIC evowalk_evolution
+  PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+
+evowalk_layer(parallel src/parallel/evaluator.cpp src/parallel/transport.cpp)
+target_link_libraries(evowalk_parallel PUBLIC evowalk_evolution PRIVATE MPI::MPI_CXX)
+
+evowalk_layer(app
+  src/app/cli.cpp
+  src/app/recorder.cpp
+  src/app/run.cpp
+  src/app/sweep.cpp)
+target_link_libraries(evowalk_app PUBLIC evowalk_io evowalk_parallel
+  PRIVATE tomlplusplus::tomlplusplus CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+
+# Everything, for the program, the tests and the benchmarks.
+add_library(evowalk_core INTERFACE)
+target_link_libraries(evowalk_core INTERFACE evowalk_app)
 
 # The program, and the `evowalk` command that starts it with the stop signals blocked while its
-# shared libraries load (src/launcher.cpp): static, and never instrumented by the sanitizers.
-add_executable(evowalk-main src/main.cpp)
+# shared libraries load (src/app/launcher.cpp): static, and never instrumented by the sanitizers.
+add_executable(evowalk-main src/app/main.cpp)
 target_compile_options(evowalk-main PRIVATE ${EVOWALK_WARNINGS})
 target_link_libraries(evowalk-main PRIVATE evowalk_core)
-add_executable(evowalk src/launcher.cpp)
+add_executable(evowalk src/app/launcher.cpp)
 set_target_properties(evowalk PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off;${EVOWALK_WARNINGS}"
   LINK_OPTIONS "-static")

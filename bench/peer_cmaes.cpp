@@ -1,5 +1,5 @@
-// Peer check of evowalk's CMA-ES (src/cmaes.hpp) against pagmo2's cmaes: the number of function
-// evaluations until the best value found so far is at most 1e-8, on 10-D sphere and 10-D
+// Peer check of evowalk's CMA-ES (src/evolution/cmaes.hpp) against pagmo2's cmaes: the number of
+// function evaluations until the best value found so far is at most 1e-8, on 10-D sphere and 10-D
 // Rosenbrock, seeds 1..10, lambda = 4 + floor(3 ln n) = 10 for both, at most 200000 evaluations.
 //
 // Both start from the same distribution:

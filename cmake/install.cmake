@@ -5,7 +5,7 @@
 include(GNUInstallDirs)
 
 install(TARGETS evowalk RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# The launcher finds the program in ../libexec/evowalk (src/launcher.cpp).
+# The launcher finds the program in ../libexec/evowalk (src/app/launcher.cpp).
 install(TARGETS evowalk-main RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/evowalk)
 
 set(EVOWALK_INSTALL_JOBSDIR ${CMAKE_INSTALL_DATADIR}/evowalk/jobs)

@@ -46,3 +46,4 @@ target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABL
 target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_faults PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_reference PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+target_link_libraries(test_walker PRIVATE PkgConfig::BULLET)

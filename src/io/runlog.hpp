@@ -10,6 +10,7 @@
 
 #include "episode.hpp"
 #include "genome.hpp"
+#include "island.hpp"
 
 // The run log, run.h5: written by rank 0 one generation at a time in HDF5 SWMR mode, so a reader
 // can follow a live run; read back by `evaluate --from`, `info`, resume and the analysis.
@@ -39,14 +40,6 @@ struct RunHeader {
   // Per island: its algorithm's name and the doubles of state it logs each generation.
   std::vector<std::string> algorithms;
   std::vector<int> state_sizes;
-};
-
-// One migrant: who left which island for which slot of which island.
-struct MigrationRecord {
-  std::int64_t generation;
-  std::int64_t source_island, source_index;
-  std::int64_t target_island, target_index;
-  double fitness;
 };
 
 // One generation of every island, rows island-major: row = island * population + individual.
@@ -125,6 +118,9 @@ class RunLog {
   void write(const GenerationRecord& record);
   std::unique_ptr<Impl> impl_;
 };
+
+// The HDF5 library evowalk writes its logs with, such as "HDF5 library version: 1.10.8".
+const char* hdf5_version();
 
 // What `info` shows about a log.
 struct RunInfo {

@@ -1,11 +1,9 @@
 #include "run.hpp"
 
-#include <H5public.h>
 #include <omp.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <LinearMath/btScalar.h>
 #include <fmt/format.h>
 #include <toml++/toml.h>
 #include <Eigen/Core>
@@ -48,9 +46,9 @@ std::string provenance_json(const RunOptions& options, int threads, int ranks) {
   gmtime_r(&now, &utc);
   std::strftime(start, sizeof start, "%Y-%m-%dT%H:%M:%SZ", &utc);
   const nlohmann::ordered_json libraries = {
-      {"bullet", btGetVersion()},
-      {"bullet_double_precision", btIsDoublePrecision()},
-      {"hdf5", H5_VERS_INFO},
+      {"bullet", bullet_version()},
+      {"bullet_double_precision", bullet_double_precision()},
+      {"hdf5", hdf5_version()},
       {"eigen",
        fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
       {"tomlplusplus", fmt::format("{}.{}.{}", TOML_LIB_MAJOR, TOML_LIB_MINOR, TOML_LIB_PATCH)},
@@ -229,7 +227,7 @@ void install_stop_handlers() {
     // SIGINT of a background job): whoever started it meant that.
     if (inherited[k].sa_handler != SIG_IGN) set_handler(kStopSignals[k], request_stop);
   }
-  // The launcher (src/launcher.cpp) started this program with them blocked.
+  // The launcher (src/app/launcher.cpp) started this program with them blocked.
   sigset_t stops;
   sigemptyset(&stops);
   for (int signal : kStopSignals) sigaddset(&stops, signal);

@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <btBulletDynamicsCommon.h>
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>

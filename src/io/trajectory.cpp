@@ -17,11 +17,10 @@ void TrajectoryRecorder::on_step(const StepView& view) {
   step_.push_back(view.step);
   time_.push_back(view.time);
   for (int b = 0; b < kBodies; ++b) {
-    const btTransform& t = view.world.body(b).getWorldTransform();
-    const btVector3& p = t.getOrigin();
-    const btQuaternion q = t.getRotation();
-    position_.insert(position_.end(), {p.x(), p.y(), p.z()});
-    orientation_.insert(orientation_.end(), {q.x(), q.y(), q.z(), q.w()});
+    const std::array<double, 3> p = view.world.position(b);
+    const std::array<double, 4> q = view.world.orientation(b);
+    position_.insert(position_.end(), p.begin(), p.end());
+    orientation_.insert(orientation_.end(), q.begin(), q.end());
   }
   joint_angle_.insert(joint_angle_.end(), view.angles.begin(), view.angles.end());
   joint_torque_.insert(joint_torque_.end(), view.torques.begin(), view.torques.end());

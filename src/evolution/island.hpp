@@ -8,12 +8,19 @@
 
 #include "episode.hpp"
 #include "ga.hpp"
-#include "runlog.hpp"
 
 // The island model without transport: which islands exchange migrants when, who leaves, whose
 // slot they take, and which rank owns which island. Pure and deterministic: every random choice
 // comes from a RandomStream keyed by (seed, island, generation, individual, kMigration).
 namespace evowalk {
+
+// One migrant: who left which island for which slot of which island.
+struct MigrationRecord {
+  std::int64_t generation;
+  std::int64_t source_island, source_index;
+  std::int64_t target_island, target_index;
+  double fitness;
+};
 
 // Who sends migrants to whom at a migration.
 enum class Topology { kOneWayRing, kTwoWayRing, kFull, kRandom, kNone };

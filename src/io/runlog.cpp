@@ -858,6 +858,8 @@ RunInfo read_logged_info(const std::string& path) {
 
 }  // namespace
 
+const char* hdf5_version() { return H5_VERS_INFO; }
+
 RunInfo read_run_info(const std::string& path) {
   RunInfo info = read_logged_info(path);
   // Asked once the reader above has closed the file: HDF5 refuses to open a file twice in one

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
+#include <btBulletDynamicsCommon.h>
 
 #include "check.hpp"
 
@@ -257,6 +258,20 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
     hinges_[static_cast<std::size_t>(2 * leg)] = std::move(shoulder_hinge);
     hinges_[static_cast<std::size_t>(2 * leg + 1)] = std::move(elbow_hinge);
   }
+}
+
+int bullet_version() { return btGetVersion(); }
+
+bool bullet_double_precision() { return btIsDoublePrecision(); }
+
+std::array<double, 3> WalkerWorld::position(int b) const {
+  const btVector3& p = body(b).getWorldTransform().getOrigin();
+  return {p.x(), p.y(), p.z()};
+}
+
+std::array<double, 4> WalkerWorld::orientation(int b) const {
+  const btQuaternion q = body(b).getWorldTransform().getRotation();
+  return {q.x(), q.y(), q.z(), q.w()};
 }
 
 WalkerWorld::~WalkerWorld() {

@@ -1,14 +1,28 @@
 #pragma once
 
-#include <btBulletDynamicsCommon.h>
-
 #include <array>
 #include <memory>
 #include <vector>
 
 #include "terrain.hpp"
 
+// Bullet is the physics library's own: its headers are included by the physics sources alone
+// (and by tests that look inside a world), so no other part of evowalk can depend on it.
+class btBroadphaseInterface;
+class btCollisionDispatcher;
+class btCollisionShape;
+class btDefaultCollisionConfiguration;
+class btDiscreteDynamicsWorld;
+class btHingeConstraint;
+class btRigidBody;
+class btSequentialImpulseConstraintSolver;
+
 namespace evowalk {
+
+// The Bullet evowalk was built with, as its version number (such as 325 for 3.25), and whether
+// it computes in double precision (it must: evowalk's results are those of double precision).
+int bullet_version();
+bool bullet_double_precision();
 
 inline constexpr int kLegs = 4;
 inline constexpr int kJoints = 2 * kLegs;  // joint 2*leg is the shoulder, 2*leg+1 the elbow
@@ -111,6 +125,10 @@ class WalkerWorld {
   void set_bullet_motor_target(int joint, double angle, double dt);
 
   const btRigidBody& body(int b) const { return *bodies_[static_cast<std::size_t>(b)]; }
+  // The origin of body b's frame, its centre of mass (m), and its orientation (quaternion x, y,
+  // z, w), in the world frame.
+  std::array<double, 3> position(int b) const;
+  std::array<double, 4> orientation(int b) const;
   // Whether each leg's lower segment touches the ground (or a terrain box) after the last step.
   std::array<bool, kLegs> feet_on_ground() const;
 
