@@ -47,3 +47,27 @@ target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTA
 target_compile_definitions(test_faults PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_reference PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_link_libraries(test_walker PRIVATE PkgConfig::BULLET)
+
+# The walls between the layers (CMakeLists.txt): each case is a source that sees what one layer
+# sees and includes what that layer must not; building it must fail for want of the header. The
+# first case must build, so that a failure of the others means the wall and not a broken check.
+function(layer_wall name header must_fail)
+  set(source ${CMAKE_CURRENT_BINARY_DIR}/wall_${name}.cpp)
+  file(WRITE ${source} "#include <${header}>\n")
+  add_library(wall_${name} OBJECT EXCLUDE_FROM_ALL ${source})
+  target_link_libraries(wall_${name} PRIVATE ${ARGN})
+  add_test(NAME layers.${name}
+           COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target wall_${name})
+  set_tests_properties(layers.${name} PROPERTIES LABELS layers RESOURCE_LOCK build_tree)
+  if(must_fail)
+    set_tests_properties(layers.${name} PROPERTIES
+                         PASS_REGULAR_EXPRESSION "${header}: No such file or directory")
+  endif()
+endfunction()
+layer_wall(physics_sees_base_and_bullet genome.hpp FALSE evowalk_physics PkgConfig::BULLET)
+layer_wall(physics_does_not_see_evolution ga.hpp TRUE evowalk_physics PkgConfig::BULLET)
+layer_wall(evolution_does_not_see_bullet btBulletDynamicsCommon.h TRUE evowalk_evolution)
+layer_wall(evolution_does_not_see_io runlog.hpp TRUE evowalk_evolution)
+layer_wall(io_does_not_see_parallel transport.hpp TRUE evowalk_io)
+layer_wall(parallel_does_not_see_hdf5 hdf5.h TRUE evowalk_parallel)
+layer_wall(app_does_not_see_mpi mpi.h TRUE evowalk_app)
