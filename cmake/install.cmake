@@ -76,6 +76,7 @@ install(FILES
   analysis/__init__.py
   analysis/__main__.py
   analysis/animate.py
+  analysis/archive.py
   analysis/cli.py
   analysis/compare.py
   analysis/dependencies.py
