@@ -2,6 +2,8 @@
 // layout, groups of ranks, skip and resume, a failing point, --only-point, `info`).
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -17,6 +19,7 @@ namespace {
 using evowalk::InputError;
 using evowalk::Job;
 using evowalk::parse_job;
+using evowalk::read_run_info;
 using evowalk::sweep_points;
 using evowalk::SweepPoint;
 using evowalk::testing::error_of;
@@ -179,9 +182,18 @@ TEST(SweepRun, WritesTheJobTheManifestAndOneRunPerPoint) {
     EXPECT_TRUE(fs::exists(dir.path("out/sw/" + point + "/run.h5"))) << point;
     EXPECT_CONTAINS(manifest, "\"path\": \"" + point + "\"");
   }
-  EXPECT_CONTAINS(manifest,
-                  "\"parameters\": {\"ga.mutation_rate\": 0.3}, \"repeat\": 1, "
-                  "\"seed\": 6, \"status\": \"complete\", \"generations\": 3");
+  const nlohmann::json parsed = nlohmann::json::parse(manifest);
+  ASSERT_EQ(parsed["points"].size(), 4u);
+  const nlohmann::json& last = parsed["points"][3];
+  EXPECT_EQ(last["path"], kPoints[3]);
+  EXPECT_EQ(last["parameters"], nlohmann::json({{"ga.mutation_rate", 0.3}}));
+  EXPECT_EQ(last["repeat"], 1);
+  EXPECT_EQ(last["seed"], 6);
+  EXPECT_EQ(last["status"], "complete");
+  EXPECT_EQ(last["generations"], 3);
+  EXPECT_EQ(last["evaluations"],
+            read_run_info(dir.path("out/sw/" + kPoints[3] + "/run.h5")).evaluations);
+  EXPECT_EQ(parsed["keys"], nlohmann::json({"ga.mutation_rate"}));
   const Outcome info = run_evowalk("info " + dir.path("out/sw"));
   ASSERT_EQ(info.code, 0) << info.output;
   EXPECT_CONTAINS(info.output, "sweep sw: 4 points");

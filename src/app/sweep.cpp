@@ -17,6 +17,10 @@
 #include <set>
 #include <sstream>
 
+#include <toml++/toml.h>
+#include <nlohmann/json.hpp>
+
+#include "check.hpp"
 #include "error.hpp"
 #include "lock.hpp"
 #include "run.hpp"
@@ -239,7 +243,32 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-std::string json_number(double v) { return std::isfinite(v) ? to_text(v) : "null"; }
+// A number of the manifest: null if it is not finite (JSON has no infinities).
+nlohmann::ordered_json json_number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
+}
+
+// A swept value, given as TOML text (a number, a boolean, a string or an array of numbers), as
+// JSON.
+nlohmann::ordered_json json_of_toml(const std::string& text) {
+  const toml::table table = toml::parse("v = " + text);
+  nlohmann::ordered_json out;
+  auto value = [](const toml::node& node) -> nlohmann::ordered_json {
+    if (const auto i = node.value_exact<std::int64_t>()) return *i;
+    if (const auto d = node.value_exact<double>()) return *d;
+    if (const auto b = node.value_exact<bool>()) return *b;
+    if (const auto str = node.value_exact<std::string>()) return *str;
+    EVOWALK_CHECK(false);  // sweep_value_text writes nothing else
+    return {};
+  };
+  const toml::node& node = *table.get("v");
+  if (const toml::array* array = node.as_array()) {
+    out = nlohmann::ordered_json::array();
+    for (const toml::node& element : *array) out.push_back(value(element));
+    return out;
+  }
+  return value(node);
+}
 
 }  // namespace
 
@@ -276,34 +305,33 @@ PointState point_state(const std::string& dir) {
 
 std::string manifest_json(const Job& job, const std::vector<SweepPoint>& points,
                           const std::vector<PointState>& states) {
-  std::string keys;
-  for (const auto& axis : job.sweep.axes)
-    keys += cat(keys.empty() ? "" : ", ", json_string(axis.key));
-  std::string overrides;
-  for (const auto& o : job.overrides)
-    overrides += cat(overrides.empty() ? "" : ", ", json_string(o));
-  std::string out =
-      cat("{\"schema\": \"evowalk-sweep\", \"schema_version\": 1, \"name\": ",
-          json_string(job.run.name), ",\n \"keys\": [", keys, "], \"repeats\": ", job.sweep.repeats,
-          ", \"ranks_per_run\": ", job.sweep.ranks_per_run, ", \"overrides\": [", overrides,
-          "],\n \"points\": [");
+  nlohmann::ordered_json keys = nlohmann::ordered_json::array();
+  for (const auto& axis : job.sweep.axes) keys.push_back(axis.key);
+  nlohmann::ordered_json manifest = {
+      {"schema", "evowalk-sweep"},    {"schema_version", 1},
+      {"name", job.run.name},         {"keys", keys},
+      {"repeats", job.sweep.repeats}, {"ranks_per_run", job.sweep.ranks_per_run},
+      {"overrides", job.overrides},   {"points", nlohmann::ordered_json::array()}};
   for (std::size_t k = 0; k < points.size(); ++k) {
     const SweepPoint& p = points[k];
     const PointState& s = states[k];
-    std::string parameters;
-    for (const auto& [key, value] : p.parameters) {
-      parameters += cat(parameters.empty() ? "" : ", ", json_string(key), ": ", value);
-    }
-    out += cat(k > 0 ? ",\n  " : "\n  ", "{\"index\": ", p.index,
-               ", \"path\": ", json_string(p.dir), ", \"parameters\": {", parameters,
-               "}, \"repeat\": ", p.repeat, ", \"seed\": ", p.job.run.seed,
-               ", \"status\": ", json_string(s.status), ", \"generations\": ", s.generations,
-               ", \"best_fitness\": ", s.best_fitness ? json_number(*s.best_fitness) : "null",
-               ", \"evaluations\": ", s.evaluations,
-               ", \"wall_seconds\": ", json_number(s.wall_seconds),
-               ", \"error\": ", json_string(s.error), "}");
+    nlohmann::ordered_json parameters = nlohmann::ordered_json::object();
+    for (const auto& [key, value] : p.parameters) parameters[key] = json_of_toml(value);
+    manifest["points"].push_back(
+        {{"index", p.index},
+         {"path", p.dir},
+         {"parameters", parameters},
+         {"repeat", p.repeat},
+         {"seed", p.job.run.seed},
+         {"status", s.status},
+         {"generations", s.generations},
+         {"best_fitness", s.best_fitness ? json_number(*s.best_fitness) : nlohmann::ordered_json()},
+         {"evaluations", s.evaluations},
+         {"wall_seconds", json_number(s.wall_seconds)},
+         {"error", s.error}});
   }
-  return out + "\n ]}\n";
+  // Bytes that are not UTF-8 (an error message quoting a damaged file) become U+FFFD.
+  return manifest.dump(1, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
 }
 
 StoredSweep read_sweep_dir(const std::string& dir) {
