@@ -36,6 +36,7 @@ using evowalk::testing::mpiexec;
 using evowalk::testing::Outcome;
 using evowalk::testing::Process;
 using evowalk::testing::read_all;
+using evowalk::testing::read_proc_file;
 using evowalk::testing::run_command;
 using evowalk::testing::run_evowalk;
 using evowalk::testing::ScratchDir;
@@ -459,7 +460,7 @@ TEST(Signals, TheFirstCtrlCStopsTheRunAndTheSecondAbortsIt) {
 
 // Whether process `pid` has mapped a file whose path holds `name` (/proc/PID/maps).
 bool has_mapped(pid_t pid, const std::string& name) {
-  return contains(bytes_of("/proc/" + std::to_string(pid) + "/maps"), name);
+  return contains(read_proc_file("/proc/" + std::to_string(pid) + "/maps"), name);
 }
 
 // A stop signal at any moment after launch, even while the program is still loading its shared
@@ -628,7 +629,7 @@ TEST(HostileInput, AnEmptyOutOrAnUnwritableOneIsBadInputNamingIt) {
 // Whether any process runs with `marker` in its command line.
 bool any_process_with(const std::string& marker) {
   for (const auto& entry : fs::directory_iterator("/proc")) {
-    const std::string cmdline = bytes_of((entry.path() / "cmdline").string());
+    const std::string cmdline = read_proc_file((entry.path() / "cmdline").string());
     if (contains(cmdline, marker)) return true;
   }
   return false;

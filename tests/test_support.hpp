@@ -16,7 +16,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -101,6 +100,19 @@ struct Outcome {
 };
 inline constexpr int kTimedOut = -2;
 
+// The contents of a file under /proc, or "" if it cannot be read: the process may end between
+// finding it and reading it (the read then fails with ESRCH, which an ifstream would throw).
+inline std::string read_proc_file(const std::string& path) {
+  std::string contents;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return contents;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(fd, buf, sizeof buf)) > 0) contents.append(buf, static_cast<std::size_t>(n));
+  ::close(fd);
+  return n < 0 ? std::string() : contents;
+}
+
 // Every process of session `sid` (whatever its process group: Open MPI puts each rank in a group
 // of its own, but they stay in the launcher's session).
 inline std::vector<pid_t> session_members(pid_t sid) {
@@ -108,8 +120,7 @@ inline std::vector<pid_t> session_members(pid_t sid) {
   for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
     const std::string name = entry.path().filename().string();
     if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream in(entry.path() / "stat");
-    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string stat = read_proc_file((entry.path() / "stat").string());
     // "pid (comm) state ppid pgrp session ...": comm may hold spaces and parentheses.
     const std::size_t close = stat.rfind(')');
     if (close == std::string::npos) continue;
@@ -263,9 +274,7 @@ class Process {
 inline pid_t rank_pid(pid_t sid, int rank) {
   const std::string wanted = "OMPI_COMM_WORLD_RANK=" + std::to_string(rank);
   for (pid_t pid : session_members(sid)) {
-    std::ifstream in("/proc/" + std::to_string(pid) + "/environ", std::ios::binary);
-    const std::string environ((std::istreambuf_iterator<char>(in)),
-                              std::istreambuf_iterator<char>());
+    const std::string environ = read_proc_file("/proc/" + std::to_string(pid) + "/environ");
     std::size_t start = 0;
     for (std::size_t end; (end = environ.find('\0', start)) != std::string::npos; start = end + 1) {
       if (environ.compare(start, end - start, wanted) == 0) return pid;
