@@ -1,19 +1,23 @@
 #!/usr/bin/env bash
-# CMA-ES against the GA on the walker at the same budget: the flat_speed task with the sine
-# controller (25 real genes), SEEDS seeds each (run.seed FIRST ..). The GA runs the task as it
-# is (20 generations of 24, elitism 4: 404 evaluations); CMA-ES runs 31 generations of 13, the
-# tutorial's default population for 25 genes (403 evaluations, no elites), with its default step
-# size. Each runs as a sweep of repeats, so a stopped study resumes when run again;
+# CMA-ES against the GA on the walker at the same budget of about EVALS evaluations: the
+# flat_speed task with the sine controller (25 real genes), SEEDS seeds each (run.seed FIRST ..).
+# The GA runs the task's population (24, elitism 4: 24 + 20 per generation after the first);
+# CMA-ES the tutorial's default population for 25 genes (13, no elites), with its default step
+# size. At the default EVALS = 404 the GA runs the task as it is (20 generations, 404
+# evaluations) and CMA-ES 31 generations (403). Each runs as a sweep of repeats, so a stopped study resumes when run again;
 # `python3 -m analysis compare` then prints both medians, IQRs and bootstrap 95% CIs of the
 # final best fitness, the Mann-Whitney U p-value and the A12 (a = CMA-ES), and draws compare.png.
-# Usage: jobs/studies/cmaes_study.sh [EVOWALK] [OUT] [FIRST] [SEEDS] [RANKS]
-#   (defaults: build/release/evowalk, out/cmaes_study, 1, 10, 2)
+# Usage: jobs/studies/cmaes_study.sh [EVOWALK] [OUT] [FIRST] [SEEDS] [RANKS] [EVALS]
+#   (defaults: build/release/evowalk, out/cmaes_study, 1, 10, 2, 404)
 set -euo pipefail
 evowalk=${1:-build/release/evowalk}
 out=${2:-out/cmaes_study}
 first=${3:-1}
 seeds=${4:-10}
 ranks=${5:-2}
+evals=${6:-404}
+cmaes_generations=$(((evals + 6) / 13))  # the nearest whole number of generations of 13
+ga_generations=$((1 + (evals - 24 + 10) / 20))
 here=$(cd "$(dirname "$0")" && pwd)
 
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
@@ -27,8 +31,9 @@ run() {  # NAME --set...
 }
 start=$SECONDS
 run cmaes --set algorithm.kind='"cmaes"' --set ga.population=13 --set ga.elitism=0 \
-  --set run.generations=31
-run ga
+  --set run.generations="$cmaes_generations"
+run ga --set run.generations="$ga_generations"
 echo "($((SECONDS - start)) s)"
 python3 -m analysis compare "$out/cmaes" "$out/ga" \
-  --label "CMA-ES (31 x 13)" --label "GA (20 x 24, elitism 4)" -o "$out/compare.png"
+  --label "CMA-ES ($cmaes_generations x 13)" --label "GA ($ga_generations x 24, elitism 4)" \
+  -o "$out/compare.png"

@@ -11,6 +11,10 @@
 
 namespace evowalk {
 
+// The most IPOP restarts a job may ask for: the last search samples 2^6 = 64 times lambda per
+// update, and an island logs the unfinished update's samples with its state.
+inline constexpr int kMaxCmaesRestarts = 6;
+
 // The settings of a CMA-ES; every other strategy parameter is the default of Hansen, "The CMA
 // Evolution Strategy: A Tutorial" (2016), computed from n and lambda.
 struct CmaesConfig {
@@ -21,6 +25,9 @@ struct CmaesConfig {
   // sep-CMA-ES (Ros & Hansen 2008): a diagonal covariance matrix, learned (n+2)/3 times faster,
   // at O(n) per sample and per update instead of O(n^2) and an O(n^3) eigendecomposition.
   bool separable = false;
+  // IPOP-CMA-ES (Auger & Hansen 2005): at most this many restarts, each from a fresh uniform
+  // mean with lambda doubled, once a search stalls; 0: one search, no restarts.
+  int restarts = 0;
 };
 
 // The tutorial's default population size for dimension n: 4 + floor(3 ln n).

@@ -589,6 +589,7 @@ CmaesConfig read_cmaes(TableReader r) {
   CmaesConfig c;
   c.sigma0 = r.number("sigma0", c.sigma0, 1e-6, 10);
   c.separable = r.boolean("separable", c.separable);
+  c.restarts = r.integer("restarts", c.restarts, 0, kMaxCmaesRestarts);
   r.finish();
   return c;
 }
@@ -1163,6 +1164,10 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
   if (every || job.algorithm.uses(AlgorithmKind::kCmaes)) {
     t += cat("\n[cmaes]\nsigma0 = ", toml_float(job.cmaes.sigma0),
              "\nseparable = ", job.cmaes.separable, "\n");
+    // Added after the first CMA-ES logs: written where it is not the default (see ResolvedKeys).
+    if (every || job.cmaes.restarts != CmaesConfig{}.restarts) {
+      t += cat("restarts = ", job.cmaes.restarts, "\n");
+    }
   }
   if (every || job.algorithm.uses(AlgorithmKind::kMapElites)) {
     const auto& m = job.map_elites;
