@@ -8,6 +8,8 @@
 #include <iostream>
 #include <new>
 #include <string>
+#include <string_view>
+#include <utility>
 
 #include <bit>
 #include <cmath>
@@ -19,6 +21,7 @@
 #include "error.hpp"
 #include "job.hpp"
 #include "lock.hpp"
+#include "metrics.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
 #include "sweep.hpp"
@@ -98,25 +101,22 @@ Genome default_genome(const EvalSettings& s) {
   return g;
 }
 
+// The result as `evowalk evaluate` prints it: the verdict, then a line per metric (kMetrics).
 void print_result(const EvalResult& r) {
-  std::printf("fitness            %.6f%s\n", r.fitness, r.valid ? "" : "  (invalid: blow-up)");
-  std::printf("termination        %s\n", termination_name(r.termination));
-  std::printf("distance           %.4f m\n", r.distance);
-  std::printf("speed              %.4f m/s\n", r.speed);
-  std::printf("sim_time           %.4f s (%lld steps)\n", r.sim_time,
-              static_cast<long long>(r.steps));
-  std::printf("leg_activity       %.3f %.3f %.3f %.3f rad/s (%s, %s, %s, %s)\n", r.leg_activity[0],
-              r.leg_activity[1], r.leg_activity[2], r.leg_activity[3], kLegNames[0], kLegNames[1],
-              kLegNames[2], kLegNames[3]);
-  std::printf("duty_factor        %.3f %.3f %.3f %.3f (fraction of the time each foot is down)\n",
-              r.duty_factor[0], r.duty_factor[1], r.duty_factor[2], r.duty_factor[3]);
-  std::printf("stride             %.1f %.1f %.1f %.1f deg (shoulder, 10th to 90th percentile)\n",
-              r.stride[0], r.stride[1], r.stride[2], r.stride[3]);
-  std::printf("height             mean %.4f m, min %.4f m\n", r.mean_height, r.min_height);
-  std::printf("tilt               mean %.2f deg, max %.2f deg\n", r.mean_tilt, r.max_tilt);
-  std::printf("energy             %.2f J\n", r.energy);
-  std::printf("cost_of_transport  %.4f\n", r.cost_of_transport);
-  std::printf("max_limit_excess   %.3f deg\n", r.max_limit_excess);
+  std::printf("%-19s%.6f%s\n", "fitness", r.fitness, r.valid ? "" : "  (invalid: blow-up)");
+  std::printf("%-19s%s\n", "termination", termination_name(r.termination));
+  bool legend = true;  // the leg names, after the first per-leg metric
+  for (const Metric& m : kMetrics) {
+    std::string line;
+    if (m.real != nullptr) line = fmt::format("{:.{}f}", r.*m.real, m.digits);
+    if (m.count != nullptr) line = fmt::format("{}", r.*m.count);
+    if (m.legs != nullptr) line = fmt::format("{:.{}f}", fmt::join(r.*m.legs, " "), m.digits);
+    if (std::string_view(m.unit) != "1") line += cat(" ", m.unit);
+    if (m.legs != nullptr && std::exchange(legend, false)) {
+      line += fmt::format(" ({})", fmt::join(kLegNames, ", "));
+    }
+    std::printf("%-19s%s\n", m.name, line.c_str());
+  }
 }
 
 // The individual `evaluate --from` names: --index K, or --best (of a generation, island or run).

@@ -57,27 +57,10 @@ double ellipsoid(std::span<const double> x) {
 
 }  // namespace
 
-const char* function_kind_name(FunctionKind kind) {
-  switch (kind) {
-    case FunctionKind::kSphere:
-      return "sphere";
-    case FunctionKind::kRosenbrock:
-      return "rosenbrock";
-    case FunctionKind::kRastrigin:
-      return "rastrigin";
-    case FunctionKind::kAckley:
-      return "ackley";
-    case FunctionKind::kEllipsoid:
-      return "ellipsoid";
-  }
-  return "?";
-}
+const char* function_kind_name(FunctionKind kind) { return name_of(kFunctionKindNames, kind); }
 
 std::optional<FunctionKind> parse_function_kind(std::string_view name) {
-  for (FunctionKind kind : kFunctionKinds) {
-    if (name == function_kind_name(kind)) return kind;
-  }
-  return std::nullopt;
+  return parse_name(kFunctionKindNames, name);
 }
 
 int function_min_dimension(FunctionKind kind) { return kind == FunctionKind::kRosenbrock ? 2 : 1; }

@@ -8,6 +8,8 @@
 #include <string_view>
 #include <utility>
 
+#include "names.hpp"
+
 namespace evowalk {
 
 // Benchmark functions for testing optimizers without physics. Each is to be minimized, has the
@@ -20,10 +22,15 @@ enum class FunctionKind {
   kEllipsoid,   // sum 10^(6 i / (n - 1)) x_i^2 (condition number 1e6); optimum at 0
 };
 
+inline constexpr std::array<Named<FunctionKind>, 5> kFunctionKindNames = {{
+    {FunctionKind::kSphere, "sphere"},
+    {FunctionKind::kRosenbrock, "rosenbrock"},
+    {FunctionKind::kRastrigin, "rastrigin"},
+    {FunctionKind::kAckley, "ackley"},
+    {FunctionKind::kEllipsoid, "ellipsoid"},
+}};
 // Every kind, in declaration order.
-inline constexpr std::array<FunctionKind, 5> kFunctionKinds = {
-    FunctionKind::kSphere, FunctionKind::kRosenbrock, FunctionKind::kRastrigin,
-    FunctionKind::kAckley, FunctionKind::kEllipsoid};
+inline constexpr std::array<FunctionKind, 5> kFunctionKinds = values_of(kFunctionKindNames);
 
 // "sphere", "rosenbrock", "rastrigin", "ackley" or "ellipsoid", as job files spell them.
 const char* function_kind_name(FunctionKind kind);

@@ -3,6 +3,7 @@
 #include <iterator>
 
 #include "check.hpp"
+#include "names.hpp"
 
 namespace evowalk {
 namespace {
@@ -39,8 +40,9 @@ std::unique_ptr<Algorithm> make(const AlgorithmContext& context) {
   return std::make_unique<T>(context);
 }
 
+// A name table (names.hpp) whose entries also make the algorithm.
 struct Entry {
-  AlgorithmKind kind;
+  AlgorithmKind value;
   const char* name;
   std::unique_ptr<Algorithm> (*make)(const AlgorithmContext&);
 };
@@ -55,7 +57,7 @@ constexpr Entry kRegistry[] = {
 
 const Entry& entry(AlgorithmKind kind) {
   for (const Entry& e : kRegistry) {
-    if (e.kind == kind) return e;
+    if (e.value == kind) return e;
   }
   EVOWALK_CHECK(false);
   return kRegistry[0];
@@ -66,17 +68,10 @@ const Entry& entry(AlgorithmKind kind) {
 const char* algorithm_kind_name(AlgorithmKind kind) { return entry(kind).name; }
 
 std::optional<AlgorithmKind> parse_algorithm_kind(std::string_view name) {
-  for (const Entry& e : kRegistry) {
-    if (name == e.name) return e.kind;
-  }
-  return std::nullopt;
+  return parse_name(kRegistry, name);
 }
 
-std::vector<std::string_view> algorithm_kind_names() {
-  std::vector<std::string_view> names;
-  for (const Entry& e : kRegistry) names.emplace_back(e.name);
-  return names;
-}
+std::vector<std::string_view> algorithm_kind_names() { return names_of(kRegistry); }
 
 std::unique_ptr<Algorithm> make_algorithm(AlgorithmKind kind, const AlgorithmContext& context) {
   return entry(kind).make(context);

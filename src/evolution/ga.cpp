@@ -68,6 +68,20 @@ Population with_elites(const Population& prev, const GeneSpec& spec, const GaCon
 
 }  // namespace
 
+const char* crossover_kind_name(CrossoverKind kind) { return name_of(kCrossoverKindNames, kind); }
+
+std::optional<CrossoverKind> parse_crossover_kind(std::string_view name) {
+  return parse_name(kCrossoverKindNames, name);
+}
+
+const char* mutation_kind_name(MutationKind kind) { return name_of(kMutationKindNames, kind); }
+
+std::optional<MutationKind> parse_mutation_kind(std::string_view name) {
+  return parse_name(kMutationKindNames, name);
+}
+
+const char* origin_name(Origin origin) { return name_of(kOriginNames, origin); }
+
 Genome Population::genome(int p) const {
   EVOWALK_CHECK(p >= 0 && p < size());
   Genome g(static_cast<std::size_t>(genomes.cols()));

@@ -3,20 +3,47 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 #include "genome.hpp"
+#include "names.hpp"
 #include "random.hpp"
 
 namespace evowalk {
 
 // How an offspring combines its two parents (kNone: a copy of the first).
 enum class CrossoverKind { kUniform, kNone };
+inline constexpr std::array<Named<CrossoverKind>, 2> kCrossoverKindNames = {{
+    {CrossoverKind::kUniform, "uniform"},
+    {CrossoverKind::kNone, "none"},
+}};
+// Its name as job files spell it, and the kind of a name (nullopt if none).
+const char* crossover_kind_name(CrossoverKind kind);
+std::optional<CrossoverKind> parse_crossover_kind(std::string_view name);
+
 // How a mutated real gene changes: a fresh uniform draw or a normal step.
 enum class MutationKind { kReset, kGaussian };
+inline constexpr std::array<Named<MutationKind>, 2> kMutationKindNames = {{
+    {MutationKind::kReset, "reset"},
+    {MutationKind::kGaussian, "gaussian"},
+}};
+// Its name as job files spell it, and the kind of a name (nullopt if none).
+const char* mutation_kind_name(MutationKind kind);
+std::optional<MutationKind> parse_mutation_kind(std::string_view name);
 
 // How an individual came into its generation; stored as one byte per individual in the log.
 enum class Origin : std::int8_t { kRandom = 0, kElite = 1, kOffspring = 2, kMigrant = 3 };
+// In value order: the log lists them by value (population/origin's names).
+inline constexpr std::array<Named<Origin>, 4> kOriginNames = {{
+    {Origin::kRandom, "random"},
+    {Origin::kElite, "elite"},
+    {Origin::kOffspring, "offspring"},
+    {Origin::kMigrant, "migrant"},
+}};
+static_assert(in_value_order(kOriginNames));
+const char* origin_name(Origin origin);
 
 // The `[ga]` table; the defaults are the seed's.
 struct GaConfig {

@@ -93,65 +93,26 @@ struct Move {
 
 }  // namespace
 
-const char* topology_name(Topology topology) {
-  switch (topology) {
-    case Topology::kOneWayRing:
-      return "one_way_ring";
-    case Topology::kTwoWayRing:
-      return "two_way_ring";
-    case Topology::kFull:
-      return "full";
-    case Topology::kRandom:
-      return "random";
-    case Topology::kNone:
-      return "none";
-  }
-  return "?";
-}
+const char* topology_name(Topology topology) { return name_of(kTopologyNames, topology); }
 
 const char* migrant_select_name(MigrantSelect select) {
-  switch (select) {
-    case MigrantSelect::kBest:
-      return "best";
-    case MigrantSelect::kRandom:
-      return "random";
-    case MigrantSelect::kTournament:
-      return "tournament";
-  }
-  return "?";
+  return name_of(kMigrantSelectNames, select);
 }
 
 const char* migrant_replace_name(MigrantReplace replace) {
-  switch (replace) {
-    case MigrantReplace::kWorst:
-      return "worst";
-    case MigrantReplace::kRandom:
-      return "random";
-  }
-  return "?";
+  return name_of(kMigrantReplaceNames, replace);
 }
 
 std::optional<Topology> parse_topology(std::string_view name) {
-  for (Topology t : {Topology::kOneWayRing, Topology::kTwoWayRing, Topology::kFull,
-                     Topology::kRandom, Topology::kNone}) {
-    if (name == topology_name(t)) return t;
-  }
-  return std::nullopt;
+  return parse_name(kTopologyNames, name);
 }
 
 std::optional<MigrantSelect> parse_migrant_select(std::string_view name) {
-  for (MigrantSelect s :
-       {MigrantSelect::kBest, MigrantSelect::kRandom, MigrantSelect::kTournament}) {
-    if (name == migrant_select_name(s)) return s;
-  }
-  return std::nullopt;
+  return parse_name(kMigrantSelectNames, name);
 }
 
 std::optional<MigrantReplace> parse_migrant_replace(std::string_view name) {
-  for (MigrantReplace r : {MigrantReplace::kWorst, MigrantReplace::kRandom}) {
-    if (name == migrant_replace_name(r)) return r;
-  }
-  return std::nullopt;
+  return parse_name(kMigrantReplaceNames, name);
 }
 
 void check_island_config(const IslandConfig& config) {

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -8,6 +9,7 @@
 
 #include "episode.hpp"
 #include "ga.hpp"
+#include "names.hpp"
 
 // The island model without transport: which islands exchange migrants when, who leaves, whose
 // slot they take, and which rank owns which island. Pure and deterministic: every random choice
@@ -42,6 +44,23 @@ struct IslandConfig {
   // probability random_degree / (count - 1), capped at 1.
   double random_degree = 2;
 };
+
+inline constexpr std::array<Named<Topology>, 5> kTopologyNames = {{
+    {Topology::kOneWayRing, "one_way_ring"},
+    {Topology::kTwoWayRing, "two_way_ring"},
+    {Topology::kFull, "full"},
+    {Topology::kRandom, "random"},
+    {Topology::kNone, "none"},
+}};
+inline constexpr std::array<Named<MigrantSelect>, 3> kMigrantSelectNames = {{
+    {MigrantSelect::kBest, "best"},
+    {MigrantSelect::kRandom, "random"},
+    {MigrantSelect::kTournament, "tournament"},
+}};
+inline constexpr std::array<Named<MigrantReplace>, 2> kMigrantReplaceNames = {{
+    {MigrantReplace::kWorst, "worst"},
+    {MigrantReplace::kRandom, "random"},
+}};
 
 // "one_way_ring", "two_way_ring", "full", "random" or "none".
 const char* topology_name(Topology topology);

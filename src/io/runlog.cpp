@@ -1,17 +1,21 @@
 #include "runlog.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <string_view>
 #include <system_error>
 
 #include "check.hpp"
 #include "error.hpp"
 #include "ga.hpp"
 #include "h5.hpp"
+#include "metrics.hpp"
+#include "names.hpp"
 #include "text.hpp"
 #include "walker.hpp"
 
@@ -22,8 +26,15 @@ constexpr const char* kSchema = "evowalk-run";
 constexpr std::size_t kStatusBytes = 16;      // fixed length of the status string, NUL included
 constexpr hsize_t kMigrationChunkRows = 256;  // migrations have no fixed count per generation
 
-// A real-valued per-individual dataset population/<name>: a member of EvalResult, or the
-// activity of one leg.
+constexpr std::array<Named<RunStatus>, 4> kRunStatusNames = {{
+    {RunStatus::kRunning, "running"},
+    {RunStatus::kComplete, "complete"},
+    {RunStatus::kStopped, "stopped"},
+    {RunStatus::kFailed, "failed"},
+}};
+
+// A real-valued per-individual dataset population/<name>: the fitness, a real metric, or one
+// leg's value of a per-leg metric (metrics.hpp).
 struct RealMetric {
   std::string name;
   const char* unit;
@@ -32,32 +43,19 @@ struct RealMetric {
   std::array<double, kLegs> EvalResult::*legs = nullptr;
 };
 
+// In the order the datasets are created: the fitness, then kMetrics' reals (the counts are
+// datasets of their own).
 const std::vector<RealMetric>& real_metrics() {
   static const std::vector<RealMetric> metrics = [] {
-    std::vector<RealMetric> m = {{"fitness", "1", &EvalResult::fitness, -1},
-                                 {"distance", "m", &EvalResult::distance, -1},
-                                 {"speed", "m/s", &EvalResult::speed, -1},
-                                 {"sim_time", "s", &EvalResult::sim_time, -1}};
-    for (int leg = 0; leg < kLegs; ++leg) {
-      m.push_back({cat("leg_activity_", kLegNames[static_cast<std::size_t>(leg)]), "rad/s", nullptr,
-                   leg, &EvalResult::leg_activity});
+    std::vector<RealMetric> out = {{"fitness", "1", &EvalResult::fitness}};
+    for (const Metric& m : kMetrics) {
+      if (m.real != nullptr) out.push_back({m.name, m.unit, m.real});
+      for (int leg = 0; m.legs != nullptr && leg < kLegs; ++leg) {
+        out.push_back({cat(m.name, "_", kLegNames[static_cast<std::size_t>(leg)]), m.unit, nullptr,
+                       leg, m.legs});
+      }
     }
-    for (int leg = 0; leg < kLegs; ++leg) {
-      m.push_back({cat("duty_factor_", kLegNames[static_cast<std::size_t>(leg)]), "1", nullptr, leg,
-                   &EvalResult::duty_factor});
-    }
-    for (int leg = 0; leg < kLegs; ++leg) {
-      m.push_back({cat("stride_", kLegNames[static_cast<std::size_t>(leg)]), "deg", nullptr, leg,
-                   &EvalResult::stride});
-    }
-    m.push_back({"mean_height", "m", &EvalResult::mean_height, -1});
-    m.push_back({"min_height", "m", &EvalResult::min_height, -1});
-    m.push_back({"mean_tilt", "deg", &EvalResult::mean_tilt, -1});
-    m.push_back({"max_tilt", "deg", &EvalResult::max_tilt, -1});
-    m.push_back({"energy", "J", &EvalResult::energy, -1});
-    m.push_back({"cost_of_transport", "1", &EvalResult::cost_of_transport, -1});
-    m.push_back({"max_limit_excess", "deg", &EvalResult::max_limit_excess, -1});
-    return m;
+    return out;
   }();
   return metrics;
 }
@@ -70,18 +68,15 @@ double& value_of(const RealMetric& m, EvalResult& r) {
   return m.leg >= 0 ? (r.*m.legs)[static_cast<std::size_t>(m.leg)] : r.*m.member;
 }
 
-constexpr int kTerminations = static_cast<int>(Termination::kBlowUp) + 1;
-constexpr int kOrigins = static_cast<int>(Origin::kMigrant) + 1;
+constexpr int kTerminations = static_cast<int>(kTerminationNames.size());
 
-std::vector<std::string> termination_names() {
+// The names of a logged enum's values 0, 1, ... (its table is in value order).
+template <typename Table>
+std::vector<std::string> value_names(const Table& table) {
   std::vector<std::string> names;
-  for (int t = 0; t < kTerminations; ++t) names.emplace_back(termination_name(Termination(t)));
+  for (std::string_view name : names_of(table)) names.emplace_back(name);
   return names;
 }
-
-// The names of the Origin values 0, 1, ...
-std::vector<std::string> origin_names() { return {"random", "elite", "offspring", "migrant"}; }
-static_assert(kOrigins == 4, "origin_names() must name every Origin");
 
 // The migration/ columns; all but the last (fitness) are int64.
 constexpr std::array<const char*, 6> kMigrationColumns = {
@@ -364,19 +359,7 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation,
 
 }  // namespace
 
-const char* run_status_name(RunStatus status) {
-  switch (status) {
-    case RunStatus::kRunning:
-      return "running";
-    case RunStatus::kComplete:
-      return "complete";
-    case RunStatus::kStopped:
-      return "stopped";
-    case RunStatus::kFailed:
-      return "failed";
-  }
-  return "unknown";
-}
+const char* run_status_name(RunStatus status) { return name_of(kRunStatusNames, status); }
 
 struct RunLog::Impl {
   Impl(h5::File f, std::string final_path) : file(std::move(f)), path(std::move(final_path)) {}
@@ -434,8 +417,8 @@ void RunLog::Impl::bind(bool create) {
   origin = dataset<std::int8_t>(create, "population/origin", {i, p});
   parents = dataset<std::int64_t>(create, "population/parents", {i, p, 2});
   if (create) {
-    termination.attribute("names", termination_names());
-    origin.attribute("names", origin_names());
+    termination.attribute("names", value_names(kTerminationNames));
+    origin.attribute("names", value_names(kOriginNames));
   }
   scenario_metrics.clear();
   if (scenarios > 1) {
@@ -447,7 +430,7 @@ void RunLog::Impl::bind(bool create) {
     scenario_steps = dataset<std::int64_t>(create, "scenario/steps", {i, p, k});
     scenario_termination = dataset<std::int8_t>(create, "scenario/termination", {i, p, k});
     scenario_valid = dataset<std::int8_t>(create, "scenario/valid", {i, p, k});
-    if (create) scenario_termination.attribute("names", termination_names());
+    if (create) scenario_termination.attribute("names", value_names(kTerminationNames));
     scenario_seed = dataset<std::uint64_t>(create, "scenario/seed", {k});
     scenario_friction = dataset<double>(create, "scenario/friction_scale", {k});
     scenario_mass = dataset<double>(create, "scenario/mass_scale", {k});
@@ -817,12 +800,7 @@ RunInfo read_logged_info(const std::string& path) {
   h5::File& file = log.file();
   RunInfo info;
   info.status = file.open("status").read_string();
-  bool known = false;
-  for (RunStatus s :
-       {RunStatus::kRunning, RunStatus::kComplete, RunStatus::kStopped, RunStatus::kFailed}) {
-    known |= info.status == run_status_name(s);
-  }
-  if (!known) {
+  if (!parse_name(kRunStatusNames, info.status)) {
     throw InputError(cat(path, ": status is \"", printable(info.status),
                          "\", not running, complete, stopped or failed: the log is damaged"));
   }

@@ -165,7 +165,11 @@ class SineController final : public Controller {
 }  // namespace
 
 const char* controller_kind_name(ControllerKind kind) {
-  return kind == ControllerKind::kSeed ? "seed" : "sine";
+  return name_of(kControllerKindNames, kind);
+}
+
+std::optional<ControllerKind> parse_controller_kind(std::string_view name) {
+  return parse_name(kControllerKindNames, name);
 }
 
 GeneSpec default_gene_spec(ControllerKind kind, const WalkerSpec& walker,

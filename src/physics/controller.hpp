@@ -3,9 +3,12 @@
 #include <array>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include "genome.hpp"
+#include "names.hpp"
 #include "walker.hpp"
 
 namespace evowalk {
@@ -24,7 +27,13 @@ struct ControllerConfig {
   std::map<std::string, std::array<double, 2>> ranges;
 };
 
+inline constexpr std::array<Named<ControllerKind>, 2> kControllerKindNames = {{
+    {ControllerKind::kSeed, "seed"},
+    {ControllerKind::kSine, "sine"},
+}};
 const char* controller_kind_name(ControllerKind kind);
+// The kind called `name`, or nullopt.
+std::optional<ControllerKind> parse_controller_kind(std::string_view name);
 
 // The genes of a controller kind with their default ranges. `admissible`, if given, receives for
 // each gene the widest range a job file may set (joint limits for angles, positive gains).

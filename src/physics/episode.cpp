@@ -12,6 +12,7 @@
 #include <numbers>
 
 #include "check.hpp"
+#include "metrics.hpp"
 #include "random.hpp"
 #include "text.hpp"
 
@@ -87,21 +88,27 @@ bool exploded(const WalkerWorld& world, double blowup_speed, double spread) {
   return false;
 }
 
+// Folds one scenario's value into the individual's (of n scenarios).
+void fold(OverScenarios over, double& into, double value, double n) {
+  switch (over) {
+    case OverScenarios::kMean:
+      into += value / n;
+      return;
+    case OverScenarios::kMin:
+      into = std::min(into, value);
+      return;
+    case OverScenarios::kMax:
+      into = std::max(into, value);
+      return;
+    case OverScenarios::kSum:
+      into += value;
+      return;
+  }
+}
+
 }  // namespace
 
-const char* termination_name(Termination t) {
-  switch (t) {
-    case Termination::kTargetReached:
-      return "target_reached";
-    case Termination::kNoProgress:
-      return "no_progress";
-    case Termination::kMaxTime:
-      return "max_time";
-    case Termination::kBlowUp:
-      return "blow_up";
-  }
-  return "unknown";
-}
+const char* termination_name(Termination t) { return name_of(kTerminationNames, t); }
 
 EvalSettings default_settings() {
   EvalSettings s;
@@ -109,20 +116,10 @@ EvalSettings default_settings() {
   return s;
 }
 
-const char* fitness_kind_name(FitnessKind kind) {
-  switch (kind) {
-    case FitnessKind::kSeed:
-      return "seed";
-    case FitnessKind::kDistance:
-      return "distance";
-    case FitnessKind::kSpeed:
-      return "speed";
-    case FitnessKind::kCostOfTransport:
-      return "cost_of_transport";
-    case FitnessKind::kWeighted:
-      return "weighted";
-  }
-  return "unknown";
+const char* fitness_kind_name(FitnessKind kind) { return name_of(kFitnessKindNames, kind); }
+
+std::optional<FitnessKind> parse_fitness_kind(std::string_view name) {
+  return parse_name(kFitnessKindNames, name);
 }
 
 Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k,
@@ -336,31 +333,28 @@ EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const Ev
   EVOWALK_CHECK(!results.empty());
   if (results.size() == 1) return results[0];
   const auto n = static_cast<double>(results.size());
-  std::vector<double> fitness;
   EvalResult a;
-  a.min_height = std::numeric_limits<double>::infinity();
+  for (const Metric& m : kMetrics) {
+    if (m.over != OverScenarios::kMin) continue;
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    if (m.real != nullptr) a.*m.real = kInf;
+    if (m.legs != nullptr) (a.*m.legs).fill(kInf);
+  }
+  std::vector<double> fitness;
   std::size_t worst = 0;
   for (std::size_t s = 0; s < results.size(); ++s) {
     const EvalResult& r = results[s];
     fitness.push_back(r.fitness);
     if (r.fitness < results[worst].fitness) worst = s;
     a.valid = a.valid && r.valid;
-    a.distance += r.distance / n;
-    a.speed += r.speed / n;
-    a.sim_time += r.sim_time / n;
-    a.steps += r.steps;
-    for (std::size_t l = 0; l < a.leg_activity.size(); ++l) {
-      a.leg_activity[l] += r.leg_activity[l] / n;
-      a.duty_factor[l] += r.duty_factor[l] / n;
-      a.stride[l] += r.stride[l] / n;
+    for (const Metric& m : kMetrics) {
+      if (m.real != nullptr) fold(m.over, a.*m.real, r.*m.real, n);
+      if (m.count != nullptr) a.*m.count += r.*m.count;
+      if (m.legs != nullptr) {
+        std::array<double, kLegs>& into = a.*m.legs;
+        for (std::size_t l = 0; l < into.size(); ++l) fold(m.over, into[l], (r.*m.legs)[l], n);
+      }
     }
-    a.mean_height += r.mean_height / n;
-    a.min_height = std::min(a.min_height, r.min_height);
-    a.mean_tilt += r.mean_tilt / n;
-    a.max_tilt = std::max(a.max_tilt, r.max_tilt);
-    a.energy += r.energy / n;
-    a.cost_of_transport += r.cost_of_transport / n;
-    a.max_limit_excess = std::max(a.max_limit_excess, r.max_limit_excess);
   }
   a.termination = results[worst].termination;
   a.fitness = aggregate(scenarios, fitness);
@@ -369,29 +363,20 @@ EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const Ev
 
 std::string to_json(const EvalResult& r) {
   // JSON has no infinities or NaN: those are null.
-  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  const auto legs = [&](const std::array<double, kLegs>& values) {
-    nlohmann::json out = nlohmann::json::array();
-    for (double v : values) out.push_back(num(v));
-    return out;
+  const auto num = [](double v) {
+    return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
   };
-  const nlohmann::ordered_json json = {{"fitness", num(r.fitness)},
-                                       {"valid", r.valid},
-                                       {"termination", termination_name(r.termination)},
-                                       {"distance", num(r.distance)},
-                                       {"speed", num(r.speed)},
-                                       {"sim_time", num(r.sim_time)},
-                                       {"steps", r.steps},
-                                       {"leg_activity", legs(r.leg_activity)},
-                                       {"duty_factor", legs(r.duty_factor)},
-                                       {"stride", legs(r.stride)},
-                                       {"mean_height", num(r.mean_height)},
-                                       {"min_height", num(r.min_height)},
-                                       {"mean_tilt", num(r.mean_tilt)},
-                                       {"max_tilt", num(r.max_tilt)},
-                                       {"energy", num(r.energy)},
-                                       {"cost_of_transport", num(r.cost_of_transport)},
-                                       {"max_limit_excess", num(r.max_limit_excess)}};
+  nlohmann::ordered_json json = {{"fitness", num(r.fitness)},
+                                 {"valid", r.valid},
+                                 {"termination", termination_name(r.termination)}};
+  for (const Metric& m : kMetrics) {
+    if (m.real != nullptr) json[m.name] = num(r.*m.real);
+    if (m.count != nullptr) json[m.name] = r.*m.count;
+    if (m.legs != nullptr) {
+      nlohmann::ordered_json& legs = json[m.name] = nlohmann::ordered_json::array();
+      for (double v : r.*m.legs) legs.push_back(num(v));
+    }
+  }
   return json.dump();
 }
 

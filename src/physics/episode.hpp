@@ -5,11 +5,13 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "controller.hpp"
 #include "functions.hpp"
 #include "genome.hpp"
+#include "names.hpp"
 #include "scenario.hpp"
 #include "walker.hpp"
 
@@ -32,7 +34,16 @@ enum class FitnessKind : std::int8_t {
   kCostOfTransport = 3,  // a minimum speed first, then as little energy per metre as possible
   kWeighted = 4,         // a weighted sum of distance, speed and cost of transport
 };
+inline constexpr std::array<Named<FitnessKind>, 5> kFitnessKindNames = {{
+    {FitnessKind::kSeed, "seed"},
+    {FitnessKind::kDistance, "distance"},
+    {FitnessKind::kSpeed, "speed"},
+    {FitnessKind::kCostOfTransport, "cost_of_transport"},
+    {FitnessKind::kWeighted, "weighted"},
+}};
 const char* fitness_kind_name(FitnessKind kind);
+// The kind called `name` (as job files spell it), or nullopt.
+std::optional<FitnessKind> parse_fitness_kind(std::string_view name);
 
 // The `[fitness]` table. kind = seed is the seed's formula
 // fitness = w_d min(d, target) / target + w_v min(v, cap) / cap, with d and v clamped at 0.
@@ -89,9 +100,19 @@ enum class Termination : std::int8_t {
   kMaxTime = 2,
   kBlowUp = 3,
 };
+// In value order: the log lists them by value (population/termination's names).
+inline constexpr std::array<Named<Termination>, 4> kTerminationNames = {{
+    {Termination::kTargetReached, "target_reached"},
+    {Termination::kNoProgress, "no_progress"},
+    {Termination::kMaxTime, "max_time"},
+    {Termination::kBlowUp, "blow_up"},
+}};
+static_assert(in_value_order(kTerminationNames));
 const char* termination_name(Termination t);
 
-// The outcome of one evaluation: fitness and every metric.
+// The outcome of one evaluation: its verdict (fitness, valid, termination) and every metric.
+// Each metric is listed in kMetrics (metrics.hpp) too, which the JSON, the log and the text
+// expand.
 struct EvalResult {
   double fitness = 0;
   bool valid = true;  // false after a physics blow-up; fitness is then 0
@@ -165,8 +186,9 @@ std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
 
 // An individual's result over its scenarios (one result per scenario, in order): the fitness
 // aggregated as the job says; valid only if every scenario is; the termination of the scenario
-// of lowest fitness (the first of equals); steps summed; max_tilt, max_limit_excess the largest
-// and min_height the smallest; every other metric the mean. One scenario is its own aggregate.
+// of lowest fitness (the first of equals); each metric as kMetrics says (steps summed; max_tilt,
+// max_limit_excess the largest and min_height the smallest; every other metric the mean). One
+// scenario is its own aggregate.
 EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const EvalResult> results);
 
 // The result as a JSON object (non-finite numbers as null).

@@ -9,20 +9,16 @@
 
 namespace evowalk {
 
-const char* scenario_mode_name(ScenarioMode mode) {
-  return mode == ScenarioMode::kFixed ? "fixed" : "redrawn";
+const char* scenario_mode_name(ScenarioMode mode) { return name_of(kScenarioModeNames, mode); }
+
+const char* aggregate_name(Aggregate aggregate) { return name_of(kAggregateNames, aggregate); }
+
+std::optional<ScenarioMode> parse_scenario_mode(std::string_view name) {
+  return parse_name(kScenarioModeNames, name);
 }
 
-const char* aggregate_name(Aggregate aggregate) {
-  switch (aggregate) {
-    case Aggregate::kMean:
-      return "mean";
-    case Aggregate::kMin:
-      return "min";
-    case Aggregate::kQuantile:
-      return "quantile";
-  }
-  return "unknown";
+std::optional<Aggregate> parse_aggregate(std::string_view name) {
+  return parse_name(kAggregateNames, name);
 }
 
 Scenario make_scenario(const TerrainConfig& terrain, const PerturbationConfig& perturbation,

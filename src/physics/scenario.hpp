@@ -3,8 +3,11 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
+#include <string_view>
 
+#include "names.hpp"
 #include "terrain.hpp"
 
 namespace evowalk {
@@ -26,8 +29,21 @@ struct PerturbationConfig {
 enum class ScenarioMode : std::int8_t { kFixed = 0, kRedrawn = 1 };
 enum class Aggregate : std::int8_t { kMean = 0, kMin = 1, kQuantile = 2 };
 
+inline constexpr std::array<Named<ScenarioMode>, 2> kScenarioModeNames = {{
+    {ScenarioMode::kFixed, "fixed"},
+    {ScenarioMode::kRedrawn, "redrawn"},
+}};
+inline constexpr std::array<Named<Aggregate>, 3> kAggregateNames = {{
+    {Aggregate::kMean, "mean"},
+    {Aggregate::kMin, "min"},
+    {Aggregate::kQuantile, "quantile"},
+}};
+
 const char* scenario_mode_name(ScenarioMode mode);  // "fixed" or "redrawn"
 const char* aggregate_name(Aggregate aggregate);    // "mean", "min" or "quantile"
+// The mode, or the aggregate, called `name`; nullopt if there is none.
+std::optional<ScenarioMode> parse_scenario_mode(std::string_view name);
+std::optional<Aggregate> parse_aggregate(std::string_view name);
 
 // The `[scenarios]` table: every evaluation runs `count` scenarios (terrain seed, pushes,
 // randomized friction and mass) and its fitness aggregates theirs.

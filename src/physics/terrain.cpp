@@ -98,18 +98,10 @@ void fill_grid(Terrain& t, const TerrainConfig& c, std::uint64_t seed) {
 
 }  // namespace
 
-const char* terrain_kind_name(TerrainKind kind) {
-  switch (kind) {
-    case TerrainKind::kFlat:
-      return "flat";
-    case TerrainKind::kRough:
-      return "rough";
-    case TerrainKind::kSlope:
-      return "slope";
-    case TerrainKind::kSteps:
-      return "steps";
-  }
-  return "unknown";
+const char* terrain_kind_name(TerrainKind kind) { return name_of(kTerrainKindNames, kind); }
+
+std::optional<TerrainKind> parse_terrain_kind(std::string_view name) {
+  return parse_name(kTerrainKindNames, name);
 }
 
 double Terrain::grid_height(double x, double z) const {

@@ -2,14 +2,26 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
+#include <string_view>
 #include <vector>
+
+#include "names.hpp"
 
 namespace evowalk {
 
 enum class TerrainKind : std::int8_t { kFlat = 0, kRough = 1, kSlope = 2, kSteps = 3 };
 
+inline constexpr std::array<Named<TerrainKind>, 4> kTerrainKindNames = {{
+    {TerrainKind::kFlat, "flat"},
+    {TerrainKind::kRough, "rough"},
+    {TerrainKind::kSlope, "slope"},
+    {TerrainKind::kSteps, "steps"},
+}};
 // "flat", "rough", "slope" or "steps".
 const char* terrain_kind_name(TerrainKind kind);
+// The kind called `name`, or nullopt.
+std::optional<TerrainKind> parse_terrain_kind(std::string_view name);
 
 // The `[terrain]` table. Lengths in m, angles in degrees. The walker starts at x = 0 facing +x
 // on flat ground; every kind leaves the ground flat (y = 0) for x < start, then:
