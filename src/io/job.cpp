@@ -2,11 +2,15 @@
 
 #include <toml++/toml.h>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <concepts>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <initializer_list>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -24,13 +28,6 @@ std::string toml_float(double v) {
   std::string t = to_text(v);
   if (t.find_first_of(".eE") == std::string::npos) t += ".0";
   return t;
-}
-
-template <std::size_t N>
-std::string toml_floats(const std::array<double, N>& values) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < N; ++i) out += cat(i > 0 ? ", " : "", toml_float(values[i]));
-  return out + "]";
 }
 
 std::string toml_string(const std::string& s) {
@@ -80,6 +77,34 @@ std::string suggestion(std::string_view key, const std::vector<std::string>& kno
   return best.empty() ? "" : cat("; did you mean '", best, "'?");
 }
 
+// Keys added after the first logs were written are resolved only where one of them differs from
+// its default, or where every key is asked for (see ResolvedKeys).
+constexpr bool kAddedLater = true;
+
+// A key of a table; a name alone is a key there from the first logs on.
+struct Key {
+  Key(const char* key_name, bool later = false) : name(key_name), added_later(later) {}
+  const char* name;
+  bool added_later;
+};
+
+// An enum value and its name in job files.
+template <typename E>
+struct Choice {
+  E value;
+  std::string_view name;
+};
+// The values an enum key may take, in the order error messages list them.
+template <typename E>
+using Choices = std::vector<Choice<E>>;
+
+template <typename E, std::size_t N>
+Choices<E> choices(const std::array<E, N>& values, const char* (*name)(E)) {
+  Choices<E> out;
+  for (E value : values) out.push_back({value, name(value)});
+  return out;
+}
+
 // Reads one TOML table, key by key, and reports every key it was not asked for as unknown.
 class TableReader {
  public:
@@ -109,46 +134,42 @@ class TableReader {
     return table_ == nullptr ? nullptr : table_->get(key);
   }
 
-  double number(std::string_view key, double fallback, double lo, double hi) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return fallback;
-    return checked_number(node, key, lo, hi);
+  // Reads `key` into `v`, which keeps its value if the key is absent: a number, an integer or an
+  // array of N numbers in [lo, hi], a boolean, a non-empty string, or one of `choices`.
+  void read(std::string_view key, double& v, double lo, double hi) {
+    if (const toml::node* node = get(key)) v = checked_number(node, key, lo, hi);
   }
-
-  int integer(std::string_view key, int fallback, int lo, int hi) {
-    return static_cast<int>(integer64(key, fallback, lo, hi));
+  template <std::integral Int>  // int, std::uint64_t
+  void read(std::string_view key, Int& v, std::int64_t lo, std::int64_t hi) {
+    auto wide = static_cast<std::int64_t>(v);
+    read_exact(key, wide, cat("an integer in [", lo, ", ", hi, "]"),
+               [&](std::int64_t i) { return lo <= i && i <= hi; });
+    v = static_cast<Int>(wide);
   }
-
-  std::int64_t integer64(std::string_view key, std::int64_t fallback, std::int64_t lo,
-                         std::int64_t hi) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return fallback;
-    const auto value = node->value_exact<std::int64_t>();
-    if (!value || *value < lo || *value > hi) {
-      fail(node, key, cat("expected an integer in [", lo, ", ", hi, "], got ", describe(*node)));
-    }
-    return *value;
-  }
-
   template <std::size_t N>
-  std::array<double, N> numbers(std::string_view key, std::array<double, N> fallback, double lo,
-                                double hi) {
+  void read(std::string_view key, std::array<double, N>& v, double lo, double hi) {
+    if (const toml::node* node = get(key)) v = checked_numbers<N>(node, key, lo, hi);
+  }
+  void read(std::string_view key, bool& v) {
+    read_exact(key, v, "true or false", [](bool) { return true; });
+  }
+  void read(std::string_view key, std::string& v) {
+    read_exact(key, v, "a non-empty string", [](const std::string& s) { return !s.empty(); });
+  }
+  template <typename E>
+  void read(std::string_view key, E& v, const Choices<E>& choices) {
     const toml::node* node = get(key);
-    if (node == nullptr) return fallback;
-    return checked_numbers<N>(node, key, lo, hi);
+    if (node == nullptr) return;
+    std::vector<std::string_view> names;
+    for (const auto& c : choices) names.push_back(c.name);
+    const std::string name = checked_choice(node, key, names);
+    for (const auto& c : choices) {
+      if (c.name == name) v = c.value;
+    }
   }
-
-  std::string choice(std::string_view key, std::string fallback,
-                     std::initializer_list<std::string_view> allowed) {
-    return choice(key, std::move(fallback), std::vector<std::string_view>(allowed));
-  }
-
-  std::string choice(std::string_view key, std::string fallback,
-                     const std::vector<std::string_view>& allowed) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return fallback;
-    return checked_choice(node, key, allowed);
-  }
+  // Arrays of any length are read by their table's read function, with array or choices.
+  template <typename T, typename... Spec>
+  void read(std::string_view, std::vector<T>&, const Spec&...) {}
 
   // An array of `size` entries, each one of `allowed`; empty if the key is absent or empty.
   std::vector<std::string> choices(std::string_view key, std::size_t size,
@@ -198,24 +219,6 @@ class TableReader {
     if (!value || std::find(allowed.begin(), allowed.end(), *value) == allowed.end()) {
       fail(node, key, cat("expected one of ", options, ", got ", describe(*node)));
     }
-    return *value;
-  }
-
-  std::string string(std::string_view key, std::string fallback) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return fallback;
-    const auto value = node->value_exact<std::string>();
-    if (!value || value->empty()) {
-      fail(node, key, cat("expected a non-empty string, got ", describe(*node)));
-    }
-    return *value;
-  }
-
-  bool boolean(std::string_view key, bool fallback) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return fallback;
-    const auto value = node->value_exact<bool>();
-    if (!value) fail(node, key, cat("expected true or false, got ", describe(*node)));
     return *value;
   }
 
@@ -273,20 +276,279 @@ class TableReader {
   }
 
  private:
+  // Reads `key` into `v` if it is there, as exactly a T that `ok` accepts.
+  template <typename T, typename Ok>
+  void read_exact(std::string_view key, T& v, std::string_view expected, Ok ok) {
+    const toml::node* node = get(key);
+    if (node == nullptr) return;
+    const auto value = node->value_exact<T>();
+    if (!value || !ok(*value)) {
+      fail(node, key, cat("expected ", expected, ", got ", describe(*node)));
+    }
+    v = *value;
+  }
+
   const toml::table* table_;
   std::string prefix_;
   std::string_view source_;
   std::vector<std::string> known_;
 };
 
+// The keys of each table, in the order they are read, and resolved but for the keys added later,
+// which are resolved after the others. visit(key, member, spec) for each: the spec is the range
+// lo, hi of a number, an integer or each number of an array; the choices of an enum; or nothing,
+// for a boolean, a string or an array read by hand. A range may depend on the keys before it in
+// `c`, the table as read so far.
+void fields(const RunConfig&, auto&& visit) {
+  visit("name", &RunConfig::name);
+  visit("seed", &RunConfig::seed, 0, std::int64_t{1} << 62);
+  visit("generations", &RunConfig::generations, 1, 10'000'000);
+  visit("fitness_threshold", &RunConfig::fitness_threshold, -1e12, 1e12);
+  visit("output", &RunConfig::output);
+}
+
+void fields(const TaskConfig& c, auto&& visit) {
+  Choices<std::optional<FunctionKind>> kinds = {{std::nullopt, "walker"}};
+  for (FunctionKind f : kFunctionKinds) kinds.push_back({f, function_kind_name(f)});
+  visit("kind", &TaskConfig::function, kinds);
+  visit("dimension", &TaskConfig::dimension, c.function ? function_min_dimension(*c.function) : 1,
+        100'000);
+}
+
+void fields(const AlgorithmConfig&, auto&& visit) {
+  Choices<AlgorithmKind> kinds;
+  for (std::string_view name : algorithm_kind_names()) {
+    kinds.push_back({*parse_algorithm_kind(name), name});
+  }
+  visit("kind", &AlgorithmConfig::kind, kinds);
+  visit({"islands", kAddedLater}, &AlgorithmConfig::islands, kinds);
+}
+
+void fields(const CmaesConfig&, auto&& visit) {
+  visit("sigma0", &CmaesConfig::sigma0, 1e-6, 10);
+  visit("separable", &CmaesConfig::separable);
+  visit({"restarts", kAddedLater}, &CmaesConfig::restarts, 0, kMaxCmaesRestarts);
+}
+
+void fields(const MapElitesConfig&, auto&& visit) {
+  visit("descriptors", &MapElitesConfig::descriptors);
+  visit("bins", &MapElitesConfig::bins);
+  visit("lower", &MapElitesConfig::lower);
+  visit("upper", &MapElitesConfig::upper);
+  visit("iso_sigma", &MapElitesConfig::iso_sigma, 0, 1);
+  visit("line_sigma", &MapElitesConfig::line_sigma, 0, 10);
+  visit("qd_offset", &MapElitesConfig::qd_offset, -1e12, 1e12);
+}
+
+void fields(const GaConfig&, auto&& visit) {
+  visit("population", &GaConfig::population, 2, kMaxWalkers);
+  visit("elitism", &GaConfig::elitism, 0, 10'000'000);
+  visit("tournament_size", &GaConfig::tournament_size, 1, 10'000'000);
+  visit(
+      "crossover", &GaConfig::crossover,
+      Choices<CrossoverKind>{{CrossoverKind::kUniform, "uniform"}, {CrossoverKind::kNone, "none"}});
+  visit("mutation", &GaConfig::mutation,
+        Choices<MutationKind>{{MutationKind::kReset, "reset"},
+                              {MutationKind::kGaussian, "gaussian"}});
+  visit("mutation_rate", &GaConfig::mutation_rate, 0, 1);
+  visit("mutation_sigma", &GaConfig::mutation_sigma, 0, 10);
+  visit("boost", &GaConfig::boost, 0, 1);
+  visit("boost_below", &GaConfig::boost_below, -1e12, 1e12);
+  visit("reevaluate_elites", &GaConfig::reevaluate_elites);
+}
+
+void fields(const IslandConfig&, auto&& visit) {
+  visit("count", &IslandConfig::count, 1, kMaxWalkers);
+  visit("topology", &IslandConfig::topology,
+        choices(std::array{Topology::kOneWayRing, Topology::kTwoWayRing, Topology::kFull,
+                           Topology::kRandom, Topology::kNone},
+                topology_name));
+  visit("interval", &IslandConfig::interval, 1, 10'000'000);
+  visit("migrants", &IslandConfig::migrants, 0, 10'000'000);
+  visit(
+      "select", &IslandConfig::select,
+      choices(std::array{MigrantSelect::kBest, MigrantSelect::kRandom, MigrantSelect::kTournament},
+              migrant_select_name));
+  visit("replace", &IslandConfig::replace,
+        choices(std::array{MigrantReplace::kWorst, MigrantReplace::kRandom}, migrant_replace_name));
+  visit("tournament_size", &IslandConfig::tournament_size, 1, 10'000'000);
+  visit("random_degree", &IslandConfig::random_degree, 0, 1e6);
+}
+
+void fields(const ParallelConfig&, auto&& visit) {
+  visit("threads", &ParallelConfig::threads, 0, 4096);
+}
+
+void fields(const SimConfig&, auto&& visit) {
+  visit("timestep", &SimConfig::timestep, 1e-5, 0.05);
+  visit("solver_iterations", &SimConfig::solver_iterations, 1, 1000);
+  visit("max_time", &SimConfig::max_time, 0.01, 1e6);
+  visit("progress_window", &SimConfig::progress_window, 0, 1e6);
+  visit("progress_min", &SimConfig::progress_min, -1e3, 1e3);
+  visit("blowup_speed", &SimConfig::blowup_speed, 1, 1e6);
+}
+
+void fields(const FitnessConfig&, auto&& visit) {
+  visit({"kind", kAddedLater}, &FitnessConfig::kind,
+        choices(std::array{FitnessKind::kSeed, FitnessKind::kDistance, FitnessKind::kSpeed,
+                           FitnessKind::kCostOfTransport, FitnessKind::kWeighted},
+                fitness_kind_name));
+  visit({"min_speed", kAddedLater}, &FitnessConfig::min_speed, 1e-6, 1e3);
+  visit({"cost_weight", kAddedLater}, &FitnessConfig::cost_weight, 0, 1e6);
+  visit({"gate_stride", kAddedLater}, &FitnessConfig::gate_stride, 0, 360);
+  visit("target_distance", &FitnessConfig::target_distance, 1e-3, 1e6);
+  visit("speed_cap", &FitnessConfig::speed_cap, 1e-6, 1e3);
+  visit("distance_weight", &FitnessConfig::distance_weight, 0, 1e3);
+  visit("speed_weight", &FitnessConfig::speed_weight, 0, 1e3);
+}
+
+void fields(const WalkerSpec&, auto&& visit) {
+  constexpr double kMinLength = 1e-3, kMaxLength = 100, kMinMass = 1e-3, kMaxMass = 1e4;
+  visit("body_size", &WalkerSpec::body_size, kMinLength, kMaxLength);
+  visit("body_mass", &WalkerSpec::body_mass, kMinMass, kMaxMass);
+  visit("head_radius", &WalkerSpec::head_radius, kMinLength, kMaxLength);
+  visit("head_length", &WalkerSpec::head_length, 0, kMaxLength);
+  visit("head_mass", &WalkerSpec::head_mass, kMinMass, kMaxMass);
+  visit("upper_leg_length", &WalkerSpec::upper_leg_length, kMinLength, kMaxLength);
+  visit("upper_leg_width", &WalkerSpec::upper_leg_width, kMinLength, kMaxLength);
+  visit("upper_leg_mass", &WalkerSpec::upper_leg_mass, kMinMass, kMaxMass);
+  visit("lower_leg_length", &WalkerSpec::lower_leg_length, kMinLength, kMaxLength);
+  visit("lower_leg_width", &WalkerSpec::lower_leg_width, kMinLength, kMaxLength);
+  visit("lower_leg_mass", &WalkerSpec::lower_leg_mass, kMinMass, kMaxMass);
+  visit("leg_attach", &WalkerSpec::leg_attach, -kMaxLength, kMaxLength);
+  visit("shoulder_limits", &WalkerSpec::shoulder_limits, -170, 170);
+  visit("elbow_limits", &WalkerSpec::elbow_limits, -170, 170);
+  visit("torque_limit", &WalkerSpec::torque_limit, 1e-3, 1e6);
+  visit("ground_friction", &WalkerSpec::ground_friction, 0, 100);
+  visit("leg_friction", &WalkerSpec::leg_friction, 0, 100);
+  visit("body_friction", &WalkerSpec::body_friction, 0, 100);
+}
+
+void fields(const TerrainConfig&, auto&& visit) {
+  visit("kind", &TerrainConfig::kind,
+        choices(std::array{TerrainKind::kFlat, TerrainKind::kRough, TerrainKind::kSlope,
+                           TerrainKind::kSteps},
+                terrain_kind_name));
+  visit("length", &TerrainConfig::length, 1, 10'000);
+  visit("width", &TerrainConfig::width, 1, 1'000);
+  visit("start", &TerrainConfig::start, 0, 1'000);
+  visit("resolution", &TerrainConfig::resolution, 0.01, 10);
+  visit("amplitude", &TerrainConfig::amplitude, 0, 10);
+  visit("wavelength", &TerrainConfig::wavelength, 0.05, 1'000);
+  visit("octaves", &TerrainConfig::octaves, 1, 8);
+  visit("angle", &TerrainConfig::angle, -45, 45);
+  visit("step_height", &TerrainConfig::step_height, 0.001, 10);
+  visit("step_depth", &TerrainConfig::step_depth, 0.01, 1'000);
+  visit("step_spacing", &TerrainConfig::step_spacing, 0.02, 1'000);
+  visit("obstacles", &TerrainConfig::obstacles, 0, 100'000);
+  visit("obstacle_size", &TerrainConfig::obstacle_size, 0.01, 100);
+  visit("obstacle_height", &TerrainConfig::obstacle_height, 0.001, 100);
+}
+
+void fields(const PerturbationConfig&, auto&& visit) {
+  visit("push_impulse", &PerturbationConfig::push_impulse, 0, 1e4);
+  visit("push_interval", &PerturbationConfig::push_interval, 1e-3, 1e6);
+  visit("target_noise", &PerturbationConfig::target_noise, 0, 90);
+  visit("friction", &PerturbationConfig::friction, 0, 100);
+  visit("mass", &PerturbationConfig::mass, 0.01, 100);
+}
+
+void fields(const ScenarioConfig&, auto&& visit) {
+  visit("count", &ScenarioConfig::count, 1, 10'000);
+  visit("mode", &ScenarioConfig::mode,
+        choices(std::array{ScenarioMode::kFixed, ScenarioMode::kRedrawn}, scenario_mode_name));
+  visit(
+      "aggregate", &ScenarioConfig::aggregate,
+      choices(std::array{Aggregate::kMean, Aggregate::kMin, Aggregate::kQuantile}, aggregate_name));
+  visit("quantile", &ScenarioConfig::quantile, 0, 1);
+  visit("seed", &ScenarioConfig::seed, 0, std::int64_t{1} << 62);
+}
+
+// Its scalar keys; [controller.ranges] is read and resolved by hand.
+void fields(const ControllerConfig&, auto&& visit) {
+  visit("kind", &ControllerConfig::kind,
+        choices(std::array{ControllerKind::kSeed, ControllerKind::kSine}, controller_kind_name));
+  visit("reach_tolerance", &ControllerConfig::reach_tolerance, 0.01, 90);
+  visit("sine_spring", &ControllerConfig::sine_spring, 0, 1e5);
+  visit("sine_damper", &ControllerConfig::sine_damper, 0, 1e4);
+}
+
+// The text of a value in resolved TOML; the range it was read in plays no part.
+std::string toml_value(double v, const auto&...) { return toml_float(v); }
+std::string toml_value(const std::string& s, const auto&...) { return toml_string(s); }
+std::string toml_value(std::integral auto v, const auto&...) { return to_text(v); }
+template <typename E>
+std::string toml_value(E v, const Choices<E>& choices) {
+  const auto it = std::find_if(choices.begin(), choices.end(),
+                               [&](const Choice<E>& c) { return c.value == v; });
+  EVOWALK_CHECK(it != choices.end());
+  return toml_string(std::string(it->name));
+}
+// An array, [a, b, c].
+template <typename Values>
+std::string toml_array(const Values& values, const auto&... spec) {
+  std::string out;
+  for (const auto& v : values) out += cat(out.empty() ? "" : ", ", toml_value(v, spec...));
+  return cat("[", out, "]");
+}
+template <std::size_t N>
+std::string toml_value(const std::array<double, N>& v, const auto&...) {
+  return toml_array(v);
+}
+template <typename T>
+std::string toml_value(const std::vector<T>& v, const auto&... spec) {
+  return toml_array(v, spec...);
+}
+
+// Reads the keys of `c` from `r`; after(key) runs right after each, for the checks that involve
+// the keys before it.
+template <typename Config>
+void read_keys(TableReader& r, Config& c,
+               const std::function<void(std::string_view)>& after = nullptr) {
+  fields(c, [&](Key key, auto member, const auto&... spec) {
+    r.read(key.name, c.*member, spec...);
+    if (after) after(key.name);
+  });
+}
+
+// Whether any key of `c` differs from its default.
+template <typename Config>
+bool differs_from_default(const Config& c) {
+  const Config fallback{};
+  bool differs = false;
+  fields(c, [&](Key, auto member, const auto&...) { differs |= !(c.*member == fallback.*member); });
+  return differs;
+}
+
+// Appends table `name` to resolved TOML `out` where the job uses it or `every` key is asked for:
+// its keys, then those added later where one of them differs from its default or `every`.
+template <typename Config>
+void write_table(std::string& out, std::string_view name, const Config& c, bool every,
+                 bool used = true) {
+  if (!every && !used) return;
+  out += cat(out.empty() ? "" : "\n", "[", name, "]\n");
+  const Config fallback{};
+  std::string later;
+  bool later_differs = false;
+  fields(c, [&](Key key, auto member, const auto&... spec) {
+    (key.added_later ? later : out) += cat(key.name, " = ", toml_value(c.*member, spec...), "\n");
+    later_differs |= key.added_later && !(c.*member == fallback.*member);
+  });
+  if (every || later_differs) out += later;
+}
+
+// Reads a table whose keys need no checks but their own.
+template <typename Config>
+Config read_table(TableReader r) {
+  Config c;
+  read_keys(r, c);
+  r.finish();
+  return c;
+}
+
 SimConfig read_sim(TableReader r) {
   SimConfig s;
-  s.timestep = r.number("timestep", s.timestep, 1e-5, 0.05);
-  s.solver_iterations = r.integer("solver_iterations", s.solver_iterations, 1, 1000);
-  s.max_time = r.number("max_time", s.max_time, 0.01, 1e6);
-  s.progress_window = r.number("progress_window", s.progress_window, 0, 1e6);
-  s.progress_min = r.number("progress_min", s.progress_min, -1e3, 1e3);
-  s.blowup_speed = r.number("blowup_speed", s.blowup_speed, 1, 1e6);
+  read_keys(r, s);
   if (s.progress_window > 0 && s.progress_window < s.timestep) {
     r.fail(r.get("progress_window"), "progress_window",
            cat("must be 0 (off) or at least one timestep (", s.timestep, " s)"));
@@ -297,19 +559,7 @@ SimConfig read_sim(TableReader r) {
 
 FitnessConfig read_fitness(TableReader r) {
   FitnessConfig f;
-  const std::string kind =
-      r.choice("kind", "seed", {"seed", "distance", "speed", "cost_of_transport", "weighted"});
-  for (auto k : {FitnessKind::kSeed, FitnessKind::kDistance, FitnessKind::kSpeed,
-                 FitnessKind::kCostOfTransport, FitnessKind::kWeighted}) {
-    if (kind == fitness_kind_name(k)) f.kind = k;
-  }
-  f.min_speed = r.number("min_speed", f.min_speed, 1e-6, 1e3);
-  f.cost_weight = r.number("cost_weight", f.cost_weight, 0, 1e6);
-  f.gate_stride = r.number("gate_stride", f.gate_stride, 0, 360);
-  f.target_distance = r.number("target_distance", f.target_distance, 1e-3, 1e6);
-  f.speed_cap = r.number("speed_cap", f.speed_cap, 1e-6, 1e3);
-  f.distance_weight = r.number("distance_weight", f.distance_weight, 0, 1e3);
-  f.speed_weight = r.number("speed_weight", f.speed_weight, 0, 1e3);
+  read_keys(r, f);
   if (f.distance_weight + f.speed_weight + f.cost_weight <= 0) {
     r.fail(r.get("speed_weight"), "speed_weight",
            "distance_weight, speed_weight and cost_weight must not all be 0");
@@ -320,25 +570,7 @@ FitnessConfig read_fitness(TableReader r) {
 
 TerrainConfig read_terrain(TableReader r) {
   TerrainConfig t;
-  const std::string kind = r.choice("kind", "flat", {"flat", "rough", "slope", "steps"});
-  for (auto k :
-       {TerrainKind::kFlat, TerrainKind::kRough, TerrainKind::kSlope, TerrainKind::kSteps}) {
-    if (kind == terrain_kind_name(k)) t.kind = k;
-  }
-  t.length = r.number("length", t.length, 1, 10'000);
-  t.width = r.number("width", t.width, 1, 1'000);
-  t.start = r.number("start", t.start, 0, 1'000);
-  t.resolution = r.number("resolution", t.resolution, 0.01, 10);
-  t.amplitude = r.number("amplitude", t.amplitude, 0, 10);
-  t.wavelength = r.number("wavelength", t.wavelength, 0.05, 1'000);
-  t.octaves = r.integer("octaves", t.octaves, 1, 8);
-  t.angle = r.number("angle", t.angle, -45, 45);
-  t.step_height = r.number("step_height", t.step_height, 0.001, 10);
-  t.step_depth = r.number("step_depth", t.step_depth, 0.01, 1'000);
-  t.step_spacing = r.number("step_spacing", t.step_spacing, 0.02, 1'000);
-  t.obstacles = r.integer("obstacles", t.obstacles, 0, 100'000);
-  t.obstacle_size = r.number("obstacle_size", t.obstacle_size, 0.01, 100);
-  t.obstacle_height = r.number("obstacle_height", t.obstacle_height, 0.001, 100);
+  read_keys(r, t);
   if (t.step_depth >= t.step_spacing) {
     r.fail(r.get("step_depth"), "step_depth",
            cat("must be smaller than terrain.step_spacing (", t.step_spacing, " m), got ",
@@ -362,11 +594,7 @@ TerrainConfig read_terrain(TableReader r) {
 
 PerturbationConfig read_perturbation(TableReader r) {
   PerturbationConfig p;
-  p.push_impulse = r.number("push_impulse", p.push_impulse, 0, 1e4);
-  p.push_interval = r.number("push_interval", p.push_interval, 1e-3, 1e6);
-  p.target_noise = r.number("target_noise", p.target_noise, 0, 90);
-  p.friction = r.numbers<2>("friction", p.friction, 0, 100);
-  p.mass = r.numbers<2>("mass", p.mass, 0.01, 100);
+  read_keys(r, p);
   for (const char* key : {"friction", "mass"}) {
     const auto& range = std::string_view(key) == "friction" ? p.friction : p.mass;
     if (range[0] > range[1]) {
@@ -381,69 +609,38 @@ PerturbationConfig read_perturbation(TableReader r) {
 // `walkers`: individuals per generation over all islands.
 ScenarioConfig read_scenarios(TableReader r, long long walkers) {
   ScenarioConfig c;
-  c.count = r.integer("count", c.count, 1, 10'000);
   constexpr long long kMaxEpisodes = static_cast<long long>(kMaxWalkers) * 10;
-  if (c.count * walkers > kMaxEpisodes) {
-    r.fail(r.get("count"), "count",
-           cat(c.count, " scenarios of ", walkers,
-               " walkers are too many evaluations per generation; at most ", kMaxEpisodes,
-               " are allowed"));
-  }
-  c.mode = r.choice("mode", "fixed", {"fixed", "redrawn"}) == "fixed" ? ScenarioMode::kFixed
-                                                                      : ScenarioMode::kRedrawn;
-  const std::string aggregate = r.choice("aggregate", "mean", {"mean", "min", "quantile"});
-  c.aggregate = aggregate == "mean"  ? Aggregate::kMean
-                : aggregate == "min" ? Aggregate::kMin
-                                     : Aggregate::kQuantile;
-  c.quantile = r.number("quantile", c.quantile, 0, 1);
-  c.seed = static_cast<std::uint64_t>(r.integer64("seed", 0, 0, std::int64_t{1} << 62));
+  read_keys(r, c, [&](std::string_view key) {
+    if (key == "count" && c.count * walkers > kMaxEpisodes) {
+      r.fail(r.get("count"), "count",
+             cat(c.count, " scenarios of ", walkers,
+                 " walkers are too many evaluations per generation; at most ", kMaxEpisodes,
+                 " are allowed"));
+    }
+  });
   r.finish();
   return c;
 }
 
 WalkerSpec read_walker(TableReader r) {
   WalkerSpec w;
-  constexpr double kMinLength = 1e-3;
-  constexpr double kMaxLength = 100;
-  constexpr double kMinMass = 1e-3;
-  constexpr double kMaxMass = 1e4;
-  w.body_size = r.numbers<3>("body_size", w.body_size, kMinLength, kMaxLength);
-  w.body_mass = r.number("body_mass", w.body_mass, kMinMass, kMaxMass);
-  w.head_radius = r.number("head_radius", w.head_radius, kMinLength, kMaxLength);
-  w.head_length = r.number("head_length", w.head_length, 0, kMaxLength);
-  w.head_mass = r.number("head_mass", w.head_mass, kMinMass, kMaxMass);
-  w.upper_leg_length = r.number("upper_leg_length", w.upper_leg_length, kMinLength, kMaxLength);
-  w.upper_leg_width = r.number("upper_leg_width", w.upper_leg_width, kMinLength, kMaxLength);
-  w.upper_leg_mass = r.number("upper_leg_mass", w.upper_leg_mass, kMinMass, kMaxMass);
-  w.lower_leg_length = r.number("lower_leg_length", w.lower_leg_length, kMinLength, kMaxLength);
-  w.lower_leg_width = r.number("lower_leg_width", w.lower_leg_width, kMinLength, kMaxLength);
-  w.lower_leg_mass = r.number("lower_leg_mass", w.lower_leg_mass, kMinMass, kMaxMass);
-  w.leg_attach = r.numbers<3>("leg_attach", w.leg_attach, -kMaxLength, kMaxLength);
-  for (const char* key : {"shoulder_limits", "elbow_limits"}) {
-    auto& limits = std::string_view(key) == "shoulder_limits" ? w.shoulder_limits : w.elbow_limits;
-    limits = r.numbers<2>(key, limits, -170, 170);
+  read_keys(r, w, [&](std::string_view key) {
+    if (key != "shoulder_limits" && key != "elbow_limits") return;
+    const auto& limits = key == "shoulder_limits" ? w.shoulder_limits : w.elbow_limits;
     if (!(limits[0] <= 0 && 0 <= limits[1] && limits[0] < limits[1])) {
       r.fail(r.get(key), key,
              cat("expected [lower, upper] degrees with lower <= 0 <= upper and lower < upper "
                  "(0 is the straight start pose), got [",
                  limits[0], ", ", limits[1], "]"));
     }
-  }
-  w.torque_limit = r.number("torque_limit", w.torque_limit, 1e-3, 1e6);
-  w.ground_friction = r.number("ground_friction", w.ground_friction, 0, 100);
-  w.leg_friction = r.number("leg_friction", w.leg_friction, 0, 100);
-  w.body_friction = r.number("body_friction", w.body_friction, 0, 100);
+  });
   r.finish();
   return w;
 }
 
 ControllerConfig read_controller(TableReader r, const WalkerSpec& walker, std::string_view source) {
   ControllerConfig c;
-  c.kind = r.choice("kind", "seed", {"seed", "sine"}) == "seed" ? ControllerKind::kSeed
-                                                                : ControllerKind::kSine;
-  c.reach_tolerance = r.number("reach_tolerance", c.reach_tolerance, 0.01, 90);
-  c.sine_spring = r.number("sine_spring", c.sine_spring, 0, 1e5);
-  c.sine_damper = r.number("sine_damper", c.sine_damper, 0, 1e4);
+  read_keys(r, c);
   if (c.sine_spring + c.sine_damper <= 0) {
     r.fail(r.get("sine_damper"), "sine_damper", "sine_spring and sine_damper must not both be 0");
   }
@@ -479,18 +676,14 @@ ControllerConfig read_controller(TableReader r, const WalkerSpec& walker, std::s
 
 RunConfig read_run(TableReader r) {
   RunConfig c;
-  c.name = r.string("name", c.name);
-  if (!plain_name(c.name)) {
-    r.fail(r.get("name"), "name",
-           cat("must be a plain directory name (letters, digits and . _ - + = , @, not "
-               "starting with . or -, at most ",
-               kMaxNameLength, " characters), got \"", printable(c.name), "\""));
-  }
-  c.seed = static_cast<std::uint64_t>(
-      r.integer64("seed", static_cast<std::int64_t>(c.seed), 0, std::int64_t{1} << 62));
-  c.generations = r.integer("generations", c.generations, 1, 10'000'000);
-  c.fitness_threshold = r.number("fitness_threshold", c.fitness_threshold, -1e12, 1e12);
-  c.output = r.string("output", c.output);
+  read_keys(r, c, [&](std::string_view key) {
+    if (key == "name" && !plain_name(c.name)) {
+      r.fail(r.get("name"), "name",
+             cat("must be a plain directory name (letters, digits and . _ - + = , @, not "
+                 "starting with . or -, at most ",
+                 kMaxNameLength, " characters), got \"", printable(c.name), "\""));
+    }
+  });
   if (std::any_of(c.output.begin(), c.output.end(),
                   [](char ch) { return static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f; })) {
     r.fail(r.get("output"), "output",
@@ -502,49 +695,31 @@ RunConfig read_run(TableReader r) {
 
 GaConfig read_ga(TableReader r) {
   GaConfig c;
-  c.population = r.integer("population", c.population, 2, kMaxWalkers);
-  c.elitism = r.integer("elitism", c.elitism, 0, 10'000'000);
-  if (c.elitism >= c.population) {
-    r.fail(r.get("elitism"), "elitism",
-           cat("must be smaller than ga.population (", c.population, "), got ", c.elitism));
-  }
-  c.tournament_size = r.integer("tournament_size", c.tournament_size, 1, 10'000'000);
-  if (c.tournament_size > c.population) {
-    r.fail(r.get("tournament_size"), "tournament_size",
-           cat("must not exceed ga.population (", c.population, "), got ", c.tournament_size));
-  }
-  c.crossover = r.choice("crossover", "uniform", {"uniform", "none"}) == "uniform"
-                    ? CrossoverKind::kUniform
-                    : CrossoverKind::kNone;
-  c.mutation = r.choice("mutation", "reset", {"reset", "gaussian"}) == "reset"
-                   ? MutationKind::kReset
-                   : MutationKind::kGaussian;
-  c.mutation_rate = r.number("mutation_rate", c.mutation_rate, 0, 1);
-  c.mutation_sigma = r.number("mutation_sigma", c.mutation_sigma, 0, 10);
-  c.boost = r.number("boost", c.boost, 0, 1);
-  c.boost_below = r.number("boost_below", c.boost_below, -1e12, 1e12);
-  c.reevaluate_elites = r.boolean("reevaluate_elites", c.reevaluate_elites);
+  read_keys(r, c, [&](std::string_view key) {
+    if (key == "elitism" && c.elitism >= c.population) {
+      r.fail(r.get("elitism"), "elitism",
+             cat("must be smaller than ga.population (", c.population, "), got ", c.elitism));
+    }
+    if (key == "tournament_size" && c.tournament_size > c.population) {
+      r.fail(r.get("tournament_size"), "tournament_size",
+             cat("must not exceed ga.population (", c.population, "), got ", c.tournament_size));
+    }
+  });
   r.finish();
   return c;
 }
 
 IslandConfig read_islands(TableReader r, const GaConfig& ga) {
   IslandConfig c;
-  c.count = r.integer("count", c.count, 1, kMaxWalkers);
-  if (static_cast<long long>(c.count) * ga.population > kMaxWalkers) {
-    r.fail(r.get("count"), "count",
-           cat(c.count, " islands of ga.population = ", ga.population, " make ",
-               static_cast<long long>(c.count) * ga.population, " walkers per generation; at most ",
-               kMaxWalkers, " are allowed (every rank holds about 1 kB per walker)"));
-  }
-  c.topology = *parse_topology(r.choice(
-      "topology", "one_way_ring", {"one_way_ring", "two_way_ring", "full", "random", "none"}));
-  c.interval = r.integer("interval", c.interval, 1, 10'000'000);
-  c.migrants = r.integer("migrants", c.migrants, 0, 10'000'000);
-  c.select = *parse_migrant_select(r.choice("select", "best", {"best", "random", "tournament"}));
-  c.replace = *parse_migrant_replace(r.choice("replace", "worst", {"worst", "random"}));
-  c.tournament_size = r.integer("tournament_size", c.tournament_size, 1, 10'000'000);
-  c.random_degree = r.number("random_degree", c.random_degree, 0, 1e6);
+  read_keys(r, c, [&](std::string_view key) {
+    if (key == "count" && static_cast<long long>(c.count) * ga.population > kMaxWalkers) {
+      r.fail(
+          r.get("count"), "count",
+          cat(c.count, " islands of ga.population = ", ga.population, " make ",
+              static_cast<long long>(c.count) * ga.population, " walkers per generation; at most ",
+              kMaxWalkers, " are allowed (every rank holds about 1 kB per walker)"));
+    }
+  });
   // An island may receive from several others at once: the immigrants must fit beside its
   // elites, which are never replaced.
   const long long incoming = static_cast<long long>(c.migrants) * max_in_degree(c);
@@ -564,32 +739,11 @@ IslandConfig read_islands(TableReader r, const GaConfig& ga) {
 
 AlgorithmConfig read_algorithm(TableReader r, int islands) {
   AlgorithmConfig c;
-  const std::vector<std::string_view> names = algorithm_kind_names();
-  c.kind = *parse_algorithm_kind(r.choice("kind", "ga", names));
-  for (const std::string& name : r.choices("islands", static_cast<std::size_t>(islands), names)) {
+  read_keys(r, c);
+  for (const std::string& name :
+       r.choices("islands", static_cast<std::size_t>(islands), algorithm_kind_names())) {
     c.islands.push_back(*parse_algorithm_kind(name));
   }
-  r.finish();
-  return c;
-}
-
-TaskConfig read_task(TableReader r) {
-  TaskConfig c;
-  std::vector<std::string_view> kinds = {"walker"};
-  for (FunctionKind f : kFunctionKinds) kinds.emplace_back(function_kind_name(f));
-  const std::string kind = r.choice("kind", "walker", kinds);
-  if (kind != "walker") c.function = parse_function_kind(kind);
-  const int least = c.function ? function_min_dimension(*c.function) : 1;
-  c.dimension = r.integer("dimension", c.dimension, least, 100'000);
-  r.finish();
-  return c;
-}
-
-CmaesConfig read_cmaes(TableReader r) {
-  CmaesConfig c;
-  c.sigma0 = r.number("sigma0", c.sigma0, 1e-6, 10);
-  c.separable = r.boolean("separable", c.separable);
-  c.restarts = r.integer("restarts", c.restarts, 0, kMaxCmaesRestarts);
   r.finish();
   return c;
 }
@@ -660,16 +814,7 @@ MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes, bool walke
                  "] is empty; lower must be below upper"));
     }
   }
-  c.iso_sigma = r.number("iso_sigma", c.iso_sigma, 0, 1);
-  c.line_sigma = r.number("line_sigma", c.line_sigma, 0, 10);
-  c.qd_offset = r.number("qd_offset", c.qd_offset, -1e12, 1e12);
-  r.finish();
-  return c;
-}
-
-ParallelConfig read_parallel(TableReader r) {
-  ParallelConfig c;
-  c.threads = r.integer("threads", c.threads, 0, 4096);
+  read_keys(r, c);
   r.finish();
   return c;
 }
@@ -842,8 +987,9 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.islands = read_islands(TableReader(top.table("islands"), "islands.", source), job.ga);
   job.algorithm =
       read_algorithm(TableReader(top.table("algorithm"), "algorithm.", source), job.islands.count);
-  job.cmaes = read_cmaes(TableReader(top.table("cmaes"), "cmaes.", source));
-  job.parallel = read_parallel(TableReader(top.table("parallel"), "parallel.", source));
+  job.cmaes = read_table<CmaesConfig>(TableReader(top.table("cmaes"), "cmaes.", source));
+  job.parallel =
+      read_table<ParallelConfig>(TableReader(top.table("parallel"), "parallel.", source));
   // The walker comes first: the controller's admissible gene ranges depend on its joint limits.
   job.eval.walker = read_walker(TableReader(top.table("walker"), "walker.", source));
   job.eval.sim = read_sim(TableReader(top.table("sim"), "sim.", source));
@@ -856,7 +1002,7 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.eval.scenarios =
       read_scenarios(TableReader(top.table("scenarios"), "scenarios.", source),
                      static_cast<long long>(job.islands.count) * job.ga.population);
-  job.eval.task = read_task(TableReader(top.table("task"), "task.", source));
+  job.eval.task = read_table<TaskConfig>(TableReader(top.table("task"), "task.", source));
   if (job.eval.task.function && job.eval.scenarios.count > 1) {
     top.fail(root.at_path("scenarios.count").node(), "scenarios.count",
              cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
@@ -933,8 +1079,8 @@ SweepConfig read_sweep(const toml::table& sweep, const Job& base, std::string_vi
   SweepConfig c;
   c.enabled = true;
   TableReader reader(&sweep, "sweep.", source);
-  c.repeats = reader.integer("repeats", c.repeats, 1, 1000000);
-  c.ranks_per_run = reader.integer("ranks_per_run", c.ranks_per_run, 1, 1 << 20);
+  reader.read("repeats", c.repeats, 1, 1000000);
+  reader.read("ranks_per_run", c.ranks_per_run, 1, 1 << 20);
   std::vector<FoundAxis> found;
   collect_axes(sweep, "", reader, source, found);
   // In the order written in the file, then those given by --set.
@@ -1128,148 +1274,33 @@ Job load_job(const std::string& path, const std::vector<std::string>& overrides)
   return parse_job(text, path, overrides);
 }
 
-}  // namespace evowalk
-
-namespace evowalk {
-
 std::string resolved_toml(const Job& job, ResolvedKeys keys) {
   const bool every = keys == ResolvedKeys::kEveryKey;
-  const auto& r = job.run;
-  const auto& g = job.ga;
-  const auto& s = job.eval.sim;
-  const auto& f = job.eval.fitness;
-  const auto& w = job.eval.walker;
-  const auto& c = job.eval.controller;
+  const EvalSettings& e = job.eval;
+  const AlgorithmConfig& a = job.algorithm;
   std::string t;
-  t += cat("[run]\nname = ", toml_string(r.name), "\nseed = ", r.seed,
-           "\ngenerations = ", r.generations,
-           "\nfitness_threshold = ", toml_float(r.fitness_threshold),
-           "\noutput = ", toml_string(r.output), "\n");
-  const auto& task = job.eval.task;
-  if (every || task.function) {
-    t += cat("\n[task]\nkind = \"", task.function ? function_kind_name(*task.function) : "walker",
-             "\"\ndimension = ", task.dimension, "\n");
-  }
-  const auto& a = job.algorithm;
-  if (every || a.kind != AlgorithmKind::kGa || !a.islands.empty()) {
-    t += cat("\n[algorithm]\nkind = \"", algorithm_kind_name(a.kind), "\"\n");
-    if (every || !a.islands.empty()) {
-      std::string names;
-      for (AlgorithmKind kind : a.islands) {
-        names += cat(names.empty() ? "" : ", ", "\"", algorithm_kind_name(kind), "\"");
-      }
-      t += cat("islands = [", names, "]\n");
-    }
-  }
-  if (every || job.algorithm.uses(AlgorithmKind::kCmaes)) {
-    t += cat("\n[cmaes]\nsigma0 = ", toml_float(job.cmaes.sigma0),
-             "\nseparable = ", job.cmaes.separable, "\n");
-    // Added after the first CMA-ES logs: written where it is not the default (see ResolvedKeys).
-    if (every || job.cmaes.restarts != CmaesConfig{}.restarts) {
-      t += cat("restarts = ", job.cmaes.restarts, "\n");
-    }
-  }
-  if (every || job.algorithm.uses(AlgorithmKind::kMapElites)) {
-    const auto& m = job.map_elites;
-    std::string names, bins, lower, upper;
-    for (std::size_t k = 0; k < m.descriptors.size(); ++k) {
-      const char* comma = k > 0 ? ", " : "";
-      names += cat(comma, toml_string(m.descriptors[k]));
-      bins += cat(comma, m.bins[k]);
-      lower += cat(comma, toml_float(m.lower[k]));
-      upper += cat(comma, toml_float(m.upper[k]));
-    }
-    t += cat("\n[map_elites]\ndescriptors = [", names, "]\nbins = [", bins, "]\nlower = [", lower,
-             "]\nupper = [", upper, "]\niso_sigma = ", toml_float(m.iso_sigma),
-             "\nline_sigma = ", toml_float(m.line_sigma), "\nqd_offset = ", toml_float(m.qd_offset),
-             "\n");
-  }
-  t += cat("\n[ga]\npopulation = ", g.population, "\nelitism = ", g.elitism,
-           "\ntournament_size = ", g.tournament_size, "\ncrossover = \"",
-           g.crossover == CrossoverKind::kUniform ? "uniform" : "none", "\"\nmutation = \"",
-           g.mutation == MutationKind::kReset ? "reset" : "gaussian",
-           "\"\nmutation_rate = ", toml_float(g.mutation_rate),
-           "\nmutation_sigma = ", toml_float(g.mutation_sigma), "\nboost = ", toml_float(g.boost),
-           "\nboost_below = ", toml_float(g.boost_below),
-           "\nreevaluate_elites = ", g.reevaluate_elites, "\n");
-  const auto& is = job.islands;
-  t += cat("\n[islands]\ncount = ", is.count, "\ntopology = \"", topology_name(is.topology),
-           "\"\ninterval = ", is.interval, "\nmigrants = ", is.migrants, "\nselect = \"",
-           migrant_select_name(is.select), "\"\nreplace = \"", migrant_replace_name(is.replace),
-           "\"\ntournament_size = ", is.tournament_size,
-           "\nrandom_degree = ", toml_float(is.random_degree), "\n");
-  t += cat("\n[parallel]\nthreads = ", job.parallel.threads, "\n");
-  t += cat("\n[sim]\ntimestep = ", toml_float(s.timestep),
-           "\nsolver_iterations = ", s.solver_iterations, "\nmax_time = ", toml_float(s.max_time),
-           "\nprogress_window = ", toml_float(s.progress_window),
-           "\nprogress_min = ", toml_float(s.progress_min),
-           "\nblowup_speed = ", toml_float(s.blowup_speed), "\n");
-  t += cat("\n[fitness]\ntarget_distance = ", toml_float(f.target_distance),
-           "\nspeed_cap = ", toml_float(f.speed_cap),
-           "\ndistance_weight = ", toml_float(f.distance_weight),
-           "\nspeed_weight = ", toml_float(f.speed_weight), "\n");
-  // Keys added after the first logs: see ResolvedKeys.
-  const FitnessConfig fd;
-  if (every || f.kind != fd.kind || f.min_speed != fd.min_speed ||
-      f.cost_weight != fd.cost_weight || f.gate_stride != fd.gate_stride) {
-    t += cat("kind = \"", fitness_kind_name(f.kind), "\"\nmin_speed = ", toml_float(f.min_speed),
-             "\ncost_weight = ", toml_float(f.cost_weight),
-             "\ngate_stride = ", toml_float(f.gate_stride), "\n");
-  }
-  t += cat("\n[walker]\nbody_size = ", toml_floats(w.body_size),
-           "\nbody_mass = ", toml_float(w.body_mass), "\nhead_radius = ", toml_float(w.head_radius),
-           "\nhead_length = ", toml_float(w.head_length), "\nhead_mass = ", toml_float(w.head_mass),
-           "\nupper_leg_length = ", toml_float(w.upper_leg_length),
-           "\nupper_leg_width = ", toml_float(w.upper_leg_width),
-           "\nupper_leg_mass = ", toml_float(w.upper_leg_mass),
-           "\nlower_leg_length = ", toml_float(w.lower_leg_length),
-           "\nlower_leg_width = ", toml_float(w.lower_leg_width),
-           "\nlower_leg_mass = ", toml_float(w.lower_leg_mass),
-           "\nleg_attach = ", toml_floats(w.leg_attach),
-           "\nshoulder_limits = ", toml_floats(w.shoulder_limits),
-           "\nelbow_limits = ", toml_floats(w.elbow_limits),
-           "\ntorque_limit = ", toml_float(w.torque_limit),
-           "\nground_friction = ", toml_float(w.ground_friction),
-           "\nleg_friction = ", toml_float(w.leg_friction),
-           "\nbody_friction = ", toml_float(w.body_friction), "\n");
-  const auto& te = job.eval.terrain;
-  if (every || !te.plain()) {
-    t += cat("\n[terrain]\nkind = \"", terrain_kind_name(te.kind),
-             "\"\nlength = ", toml_float(te.length), "\nwidth = ", toml_float(te.width),
-             "\nstart = ", toml_float(te.start), "\nresolution = ", toml_float(te.resolution),
-             "\namplitude = ", toml_float(te.amplitude),
-             "\nwavelength = ", toml_float(te.wavelength), "\noctaves = ", te.octaves,
-             "\nangle = ", toml_float(te.angle), "\nstep_height = ", toml_float(te.step_height),
-             "\nstep_depth = ", toml_float(te.step_depth),
-             "\nstep_spacing = ", toml_float(te.step_spacing), "\nobstacles = ", te.obstacles,
-             "\nobstacle_size = ", toml_float(te.obstacle_size),
-             "\nobstacle_height = ", toml_float(te.obstacle_height), "\n");
-  }
-  const auto& p = job.eval.perturbation;
-  if (every || !p.none() || p.push_interval != PerturbationConfig{}.push_interval) {
-    t += cat("\n[perturbation]\npush_impulse = ", toml_float(p.push_impulse),
-             "\npush_interval = ", toml_float(p.push_interval),
-             "\ntarget_noise = ", toml_float(p.target_noise),
-             "\nfriction = ", toml_floats(p.friction), "\nmass = ", toml_floats(p.mass), "\n");
-  }
-  const auto& sc = job.eval.scenarios;
-  const ScenarioConfig sd;
-  if (every || sc.count != sd.count || sc.mode != sd.mode || sc.aggregate != sd.aggregate ||
-      sc.quantile != sd.quantile || sc.seed != sd.seed) {
-    t += cat("\n[scenarios]\ncount = ", sc.count, "\nmode = \"", scenario_mode_name(sc.mode),
-             "\"\naggregate = \"", aggregate_name(sc.aggregate),
-             "\"\nquantile = ", toml_float(sc.quantile), "\nseed = ", sc.seed, "\n");
-  }
-  t += cat("\n[controller]\nkind = \"", controller_kind_name(c.kind),
-           "\"\nreach_tolerance = ", toml_float(c.reach_tolerance),
-           "\nsine_spring = ", toml_float(c.sine_spring),
-           "\nsine_damper = ", toml_float(c.sine_damper), "\n\n[controller.ranges]\n");
+  write_table(t, "run", job.run, every);
+  write_table(t, "task", e.task, every, e.task.function.has_value());
+  write_table(t, "algorithm", a, every, differs_from_default(a));
+  write_table(t, "cmaes", job.cmaes, every, a.uses(AlgorithmKind::kCmaes));
+  write_table(t, "map_elites", job.map_elites, every, a.uses(AlgorithmKind::kMapElites));
+  write_table(t, "ga", job.ga, every);
+  write_table(t, "islands", job.islands, every);
+  write_table(t, "parallel", job.parallel, every);
+  write_table(t, "sim", e.sim, every);
+  write_table(t, "fitness", e.fitness, every);
+  write_table(t, "walker", e.walker, every);
+  write_table(t, "terrain", e.terrain, every, !e.terrain.plain());
+  write_table(t, "perturbation", e.perturbation, every, differs_from_default(e.perturbation));
+  write_table(t, "scenarios", e.scenarios, every, differs_from_default(e.scenarios));
+  write_table(t, "controller", e.controller, every);
+  t += "\n[controller.ranges]\n";
   // The controller's genes, even where a function task evaluates others.
-  const GeneSpec genes = gene_spec(c, job.eval.walker);
+  const GeneSpec genes = gene_spec(e.controller, e.walker);
   for (int k = 0; k < genes.size(); ++k) {
     if (genes.block_of(k) != nullptr) continue;
     const Gene& gene = genes.genes[static_cast<std::size_t>(k)];
-    t += cat(gene.name, " = ", toml_floats(std::array{gene.lower, gene.upper}), "\n");
+    t += cat(gene.name, " = ", toml_value(std::array{gene.lower, gene.upper}), "\n");
   }
   return t;
 }
