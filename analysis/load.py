@@ -113,28 +113,36 @@ class CmaesState:
     absorbed generation g (after g + 1 updates in a run that never restarted its search), the
     one that samples generation g + 1. Coordinates are those of the unit box, gene k normalised
     as (x - lower) / (upper - lower); a permutation gene (the walker's leg_order_*) is a random
-    key there."""
+    key there. With IPOP restarts (cmaes.restarts > 0) the search is the current one: restart
+    counts the restarts so far, and its lambda is ga.population * 2 ** restart, so that one update
+    spans 2 ** restart generations; pending is how many genotypes of the unfinished update
+    wait in the state."""
 
     mean: np.ndarray  # [generation, gene], in the unit box
     sigma: np.ndarray  # [generation], a fraction of each gene's range
     p_sigma: np.ndarray  # [generation, gene]
     p_c: np.ndarray  # [generation, gene]
     covariance: np.ndarray  # [generation, gene, gene]; for sep-CMA its diagonal [generation, gene]
-    updates: np.ndarray  # [generation], int64
+    updates: np.ndarray  # [generation], int64: of the current search
     separable: bool
+    restart: np.ndarray  # [generation], int64: 0 without IPOP
+    pending: np.ndarray  # [generation], int64: 0 without IPOP
 
 
-def decode_cmaes(rows, n):
+def decode_cmaes(rows, n, ipop_values=0):
     """The CmaesState of logged state rows [generation, value] of an n-gene CMA-ES: mean (n),
     sigma, p_sigma (n), p_c (n), C (the upper triangle column by column, n (n + 1) / 2 values,
-    or for sep-CMA its diagonal, n values), update count. Which C it is follows from the row's
-    size (for n = 1 both are one value); raises ValueError if it fits neither."""
+    or for sep-CMA its diagonal, n values), update count; then, for IPOP, `ipop_values` more:
+    restart, pending genotypes, the search's best fitness, its updates without a rise, and the
+    pending genotypes' slots (ipop_state_size). Which C it is follows from the row's size (for
+    n = 1 both are one value); raises ValueError if it fits neither."""
     rows = np.asarray(rows, dtype=float)
-    width = rows.shape[1]
+    width = rows.shape[1] - ipop_values
     full, separable = 3 * n + 2 + n * (n + 1) // 2, 4 * n + 2
     if width not in (full, separable):
+        extra = f" and {ipop_values} of IPOP" if ipop_values else ""
         raise ValueError(f"a CMA-ES state of {n} genes has {full} values (or {separable} if "
-                         f"separable), not {width}")  # fmt: skip
+                         f"separable){extra}, not {rows.shape[1]}")  # fmt: skip
     sep = width == separable and width != full
     g = len(rows)
     mean, sigma = rows[:, :n], rows[:, n]
@@ -151,7 +159,20 @@ def decode_cmaes(rows, n):
         covariance[:, upper_i, upper_j] = packed
         covariance[:, upper_j, upper_i] = packed
     updates = rows[:, width - 1].astype(np.int64)
-    return CmaesState(mean, sigma, p_sigma, p_c, covariance, updates, sep)
+    if ipop_values:
+        restart, pending = rows[:, width].astype(np.int64), rows[:, width + 1].astype(np.int64)
+    else:
+        restart = pending = np.zeros(g, dtype=np.int64)
+    return CmaesState(mean, sigma, p_sigma, p_c, covariance, updates, sep, restart, pending)
+
+
+def ipop_state_size(n, population, restarts):
+    """The values IPOP adds to a CMA-ES state of n genes: 4, then (2 ** restarts - 1) *
+    population slots of n + 2 (a pending genotype, its fitness, whether it was injected); 0
+    without restarts."""
+    if restarts == 0:
+        return 0
+    return 4 + (2**restarts - 1) * population * (n + 2)
 
 
 @dataclass(frozen=True)
@@ -481,7 +502,10 @@ class Run:
         """The CmaesState of a CMA-ES island over the complete generations (see decode_cmaes)."""
         rows = self._state_rows(island, CMAES, "CMA-ES state")
         try:
-            return decode_cmaes(rows, len(self.gene_names))
+            cmaes = self.job.get("cmaes", {})
+            ipop = ipop_state_size(len(self.gene_names), int(self.job["ga"]["population"]),
+                                   int(cmaes.get("restarts", 0)))  # fmt: skip
+            return decode_cmaes(rows, len(self.gene_names), ipop)
         except ValueError as error:
             message = f"{self.path}: algorithm/state of island {island}: {error}"
             raise AnalysisError(message) from None

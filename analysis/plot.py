@@ -330,7 +330,16 @@ def draw_sigma(ax, run):
     _draw_islands(ax, run, run.cmaes_islands, lambda i: run.cmaes_sigma(i).values)
     _log_axis(ax, [run.cmaes_sigma(i).values for i in run.cmaes_islands])
     ax.set_ylabel("sigma (log)")
-    ax.set_title("CMA-ES step size sigma, as a fraction of each gene's range")
+    title = "CMA-ES step size sigma, as a fraction of each gene's range"
+    # IPOP restarts: a dotted line at each generation whose update restarted the search.
+    colors = _island_colors(run.islands)
+    restarted = False
+    for i in run.cmaes_islands:
+        restart = run.cmaes_state(i).restart
+        for g in np.flatnonzero(np.diff(restart) > 0) + 1:
+            ax.axvline(g, color=colors[i], ls=":", lw=1)
+            restarted = True
+    ax.set_title(title + (" (dotted: IPOP restarts)" if restarted else ""))
     _generation_axis(ax, run)
     ax.legend(fontsize="small", bbox_to_anchor=(1.01, 1), loc="upper left")
 

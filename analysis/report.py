@@ -149,6 +149,12 @@ def _sigma_rows(run):
         rows.append((f"CMA-ES {where}sigma, last generation", f"{sigma[-1]:.4g} after the last "
                      f"update (from sigma0 = {run.job['cmaes']['sigma0']:.4g}; a fraction of "
                      "each gene's range)"))  # fmt: skip
+        restarts = int(run.job["cmaes"].get("restarts", 0))
+        if restarts:
+            state = run.cmaes_state(i)
+            lam = int(run.job["ga"]["population"]) * 2 ** int(state.restart[-1])
+            rows.append((f"CMA-ES {where}IPOP restarts", f"{state.restart[-1]} of at most "
+                         f"{restarts} (the last search samples lambda = {lam} per update)"))  # fmt: skip
     return rows
 
 

@@ -30,6 +30,7 @@ install(PROGRAMS
 install(PROGRAMS
   jobs/studies/cmaes_study.sh
   jobs/studies/fault_campaign.py
+  jobs/studies/ipop_study.sh
   jobs/studies/islands_study.sh
   jobs/studies/map_elites_study.sh
   jobs/studies/scaling.sh

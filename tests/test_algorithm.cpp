@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -204,6 +205,125 @@ TEST_F(CmaesIsland, AnImmigrantIsInjectedAndCannotBlowTheDistributionUp) {
   // sigma follows the mean in the state; the clipped step keeps it within a factor of the start.
   const double sigma = state[static_cast<std::size_t>(spec.size())];
   EXPECT_LT(sigma, 3 * cmaes.sigma0);
+}
+
+// IPOP: a CMA-ES island with cmaes.restarts = 2 on a flat fitness (every walker scores 0), so
+// that the search stalls on schedule: its first update sets its best, and after stall_limit more
+// without a rise it restarts with twice the lambda, which two generations of 12 then make up.
+class IpopIsland : public CmaesIsland {
+ protected:
+  IpopIsland() { cmaes.restarts = 2; }
+  std::size_t base() const { return Cmaes::state_size(spec.size(), {12, 0.3, false}); }
+  int limit(int lambda) const {
+    return 10 + static_cast<int>(std::ceil(30.0 * spec.size() / lambda));
+  }
+  static void flat(Population& pop) { pop.fitness.setZero(); }
+  // Bitwise equality (the unused slots are NaN).
+  static bool same_state(const std::vector<double>& a, const std::vector<double>& b) {
+    return std::equal(a.begin(), a.end(), b.begin(), b.end(),
+                      [](double x, double y) { return bits(x) == bits(y); });
+  }
+};
+
+TEST_F(IpopIsland, AStalledSearchRestartsWithTwiceTheLambdaOverTwiceTheGenerations) {
+  const auto a = make();
+  // The state: the search's, then restart, pending genotypes, best, stall count, and the slots
+  // of an unfinished update of up to 4 x 12 genotypes.
+  const auto width = static_cast<std::size_t>(spec.size()) + 2;
+  EXPECT_EQ(static_cast<std::size_t>(a->state_size()), base() + 4 + 3 * 12 * width);
+  Population pop = a->initial();
+  std::vector<std::vector<double>> states;
+  const int first = limit(12);  // the generation whose update restarts the search
+  const int second = first + 2 * (1 + limit(24));  // and the one that restarts it again
+  for (int g = 1; g <= second + 9; ++g) {
+    flat(pop);
+    a->tell(pop, no_results(pop), g - 1);
+    states.push_back(a->state());
+    ASSERT_EQ(static_cast<int>(states.back().size()), a->state_size());
+    pop = a->next(pop, g);
+  }
+  const auto restart = [&](int g) { return states[static_cast<std::size_t>(g)][base()]; };
+  const auto pending = [&](int g) { return states[static_cast<std::size_t>(g)][base() + 1]; };
+  const auto updates = [&](int g) { return states[static_cast<std::size_t>(g)][base() - 1]; };
+  const auto sigma = [&](int g) {
+    return states[static_cast<std::size_t>(g)][static_cast<std::size_t>(spec.size())];
+  };
+  for (int g = 0; g < first; ++g) {
+    EXPECT_EQ(restart(g), 0) << g;
+    EXPECT_EQ(updates(g), g + 1) << g;  // one update per generation
+  }
+  EXPECT_EQ(restart(first), 1);
+  EXPECT_EQ(updates(first), 0);  // a new search, mean drawn afresh, at sigma0
+  EXPECT_EQ(sigma(first), cmaes.sigma0);
+  EXPECT_NE(states[static_cast<std::size_t>(first)][0],
+            states[static_cast<std::size_t>(first - 1)][0]);
+  for (int g = first + 1; g < second; ++g) {
+    EXPECT_EQ(restart(g), 1) << g;
+    // An update of 24 every other generation; in between, the first 12 wait in the state and
+    // the search itself stays as it was.
+    EXPECT_EQ(updates(g), (g - first) / 2) << g;
+    EXPECT_EQ(pending(g), (g - first) % 2 == 1 ? 12 : 0) << g;
+    if ((g - first) % 2 == 1) {
+      const auto& now = states[static_cast<std::size_t>(g)];
+      const auto& before = states[static_cast<std::size_t>(g - 1)];
+      EXPECT_TRUE(std::equal(now.begin(), now.begin() + static_cast<std::ptrdiff_t>(base()),
+                             before.begin()))
+          << g;
+    }
+  }
+  EXPECT_EQ(restart(second), 2);
+  // The last restart allowed: the search of 48 runs on, an update every 4 generations, with no
+  // third restart however long it stalls.
+  for (int g = second + 1; g <= second + 8; ++g) {
+    EXPECT_EQ(restart(g), 2) << g;
+    EXPECT_EQ(pending(g), 12 * ((g - second) % 4)) << g;
+  }
+}
+
+TEST_F(IpopIsland, ResumesInTheMiddleOfAnUpdateBitForBit) {
+  const auto a = make();
+  Population pop = a->initial();
+  const int at = limit(12) + 3;  // restart 1, half of an update of 24 waiting
+  std::vector<double> logged;
+  Population at_logged;
+  for (int g = 1; g <= at + 2 * (1 + limit(24)) + 6; ++g) {
+    flat(pop);
+    a->tell(pop, no_results(pop), g - 1);
+    if (g - 1 == at) {
+      logged = a->state();
+      at_logged = pop;
+      ASSERT_EQ(logged[base()], 1);
+      ASSERT_EQ(logged[base() + 1], 12);
+    }
+    pop = a->next(pop, g);
+  }
+  EXPECT_EQ(a->state()[base()], 2);  // the run went on past the second restart
+  const auto b = make();
+  b->restore(logged);
+  EXPECT_TRUE(same_state(b->state(), logged));
+  Population again = b->next(at_logged, at + 1);
+  for (int g = at + 2; g <= at + 2 * (1 + limit(24)) + 6; ++g) {
+    flat(again);
+    again = advance(*b, again, g);
+  }
+  EXPECT_TRUE(same_bits(again, pop));
+  EXPECT_TRUE(same_state(a->state(), b->state()));
+  // A damaged state is refused, naming what is wrong.
+  std::vector<double> damaged = logged;
+  damaged[base()] = 3;
+  EXPECT_NE(testing::error_of([&] { make()->restore(damaged); }).find("its restart is 3"),
+            std::string::npos);
+  damaged = logged;
+  damaged[base() + 1] = 5;
+  EXPECT_NE(testing::error_of([&] {
+              make()->restore(damaged);
+            }).find("5 genotypes of an unfinished update of 24"),
+            std::string::npos);
+}
+
+TEST_F(IpopIsland, WithoutRestartsTheStateIsPlainCmaEs) {
+  cmaes.restarts = 0;
+  EXPECT_EQ(static_cast<std::size_t>(make()->state_size()), base());
 }
 
 TEST(FunctionTask, GenesAreTheBoxAndFitnessIsMinusTheValue) {

@@ -945,6 +945,65 @@ TEST(Cmaes, ReachesTheThresholdOnAFunctionTaskWithTheSameBitsOnRanksAndResumes) 
   expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "sphere", 20);
 }
 
+// IPOP-CMA-ES on the 4-D Rastrigin function: two islands of 8 exchanging a migrant every 10
+// generations, up to 3 restarts each.
+const std::string kIpopJob = R"([run]
+name = "ipop"
+seed = 2
+generations = 400
+fitness_threshold = 1e9
+
+[task]
+kind = "rastrigin"
+dimension = 4
+
+[algorithm]
+kind = "cmaes"
+
+[cmaes]
+restarts = 3
+
+[ga]
+population = 8
+elitism = 0
+
+[islands]
+count = 2
+interval = 10
+migrants = 1
+)";
+
+// Each island's search stalls on a local minimum and restarts with a doubled lambda, an update
+// then spanning several generations whose genotypes (immigrants among them) wait in the logged
+// state: the log is the same bits on 3 ranks of 2 threads and after a stop and resume, which
+// only holds if that state restores the unfinished updates exactly.
+TEST(Cmaes, IpopRestartsWithTheSameBitsOnRanksAndResumes) {
+  ScratchDir dir;
+  const std::string job = dir.file("ipop.toml", kIpopJob);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const auto a = read_all(dir.path("a/ipop/run.h5"));
+  const std::size_t base = 3 * 4 + 2 + 10, width = base + 4 + 7 * 8 * (4 + 2);
+  EXPECT_EQ(values<std::int64_t>(a.at("algorithm/state_size")),
+            (std::vector<std::int64_t>{static_cast<std::int64_t>(width),
+                                       static_cast<std::int64_t>(width)}));
+  const auto state = values<double>(a.at("algorithm/state"));
+  for (std::size_t island = 0; island < 2; ++island) {
+    double last_restart = 0;
+    for (std::size_t g = 0; g < 400; ++g) {
+      const double* row = &state[(g * 2 + island) * width];
+      const double restart = row[base], pending = row[base + 1];
+      EXPECT_GE(restart, last_restart);
+      EXPECT_EQ(std::fmod(pending, 8), 0);
+      EXPECT_LT(pending, 8 * std::exp2(restart));
+      last_restart = restart;
+    }
+    EXPECT_GE(last_restart, 1) << "island " << island;
+  }
+  // Stopped after the first restarts (near generation 245), with updates unfinished.
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "ipop", 280);
+}
+
 // Islands of different algorithms exchange migrants: a CMA-ES island takes immigrants as
 // injected solutions and sends its samples out; the log records every island's algorithm, is
 // the same bits on any ranks and after a resume, and every logged walker replays.

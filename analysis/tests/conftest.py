@@ -317,3 +317,13 @@ def png_size(path_or_bytes):
     data = path_or_bytes if isinstance(path_or_bytes, bytes) else Path(path_or_bytes).read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
     return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+@pytest.fixture(scope="session")
+def ipop_run(evowalk, tmp_path_factory):
+    """IPOP-CMA-ES (cmaes.restarts = 2) on the 6-D Rastrigin function, 1 island of 8, 360
+    generations: long enough for the search to stall on a local minimum and restart."""
+    return function_run(
+        evowalk, tmp_path_factory.mktemp("ipop"), "ipop", "cmaes.restarts=2",
+        "task.kind=rastrigin", "run.generations=360",
+    )  # fmt: skip

@@ -7,9 +7,9 @@ import h5py
 import numpy as np
 import pytest
 
-from analysis import load_run, stats
+from analysis import load_run, plot, report, stats
 from analysis.errors import AnalysisError
-from analysis.load import Task, algorithms_of, decode_cmaes, task_of
+from analysis.load import Task, algorithms_of, decode_cmaes, ipop_state_size, task_of
 from conftest import (CMAES_GENERATIONS, FUNCTION_DIMENSION, MIXED_ALGORITHMS, MIXED_GENERATIONS,
                       REPOSITORY)  # fmt: skip
 
@@ -166,3 +166,24 @@ def test_offspring_without_parents(cmaes_run, mixed_run):
     sampled = mixed.origin.values[:, 0]  # the CMA-ES island: samples and immigrants only
     assert set(np.unique(sampled)) <= {offspring, migrant}
     assert np.all(mixed.parents.values[:, 0] == -1)
+
+
+def test_ipop_restarts_are_decoded_and_drawn(ipop_run):
+    run = load_run(ipop_run)
+    state, sizes, _ = raw_state(ipop_run)
+    assert list(sizes) == [FULL_SIZE + ipop_state_size(N, 8, 2)] == [FULL_SIZE + 4 + 3 * 8 * (N + 2)]
+    cmaes = run.cmaes_state(0)
+    assert np.array_equal(cmaes.restart, state[:, 0, FULL_SIZE])
+    assert np.array_equal(cmaes.pending, state[:, 0, FULL_SIZE + 1])
+    assert np.array_equal(cmaes.sigma, state[:, 0, N])
+    restarts = np.flatnonzero(np.diff(cmaes.restart) > 0) + 1
+    assert len(restarts) >= 1 and cmaes.restart[-1] <= 2
+    for g in restarts:
+        # A new search: no update yet, sigma0, and lambda 8 * 2 ** r sampled over 2 ** r generations.
+        assert cmaes.updates[g] == 0 and cmaes.sigma[g] == run.job["cmaes"]["sigma0"]
+        lam = 8 * 2 ** int(cmaes.restart[g])
+        window = cmaes.pending[g : g + lam // 8]
+        assert list(window) == [8 * k for k in range(lam // 8)] or g + lam // 8 > run.generations
+    assert "IPOP restarts" in plot.sigma_figure(run).axes[0].get_title()
+    rows = dict(report._sigma_rows(run))
+    assert rows["CMA-ES IPOP restarts"].startswith(f"{cmaes.restart[-1]} of at most 2")

@@ -246,6 +246,12 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
   decompose();
 }
 
+double Cmaes::largest_deviation() const {
+  const Eigen::VectorXd variances =
+      config_.separable ? Eigen::VectorXd(c_.col(0)) : Eigen::VectorXd(c_.diagonal());
+  return std::sqrt(variances.maxCoeff());
+}
+
 std::vector<double> Cmaes::state() const {
   const int n = dimension();
   std::vector<double> out;
@@ -356,66 +362,187 @@ Eigen::VectorXd encode_genome(const Genome& genome, const GeneSpec& spec) {
 
 namespace {
 
+// Iterations without an improvement of a search's best fitness (by more than 1e-12 of its size,
+// or of 1) after which IPOP restarts it: the history length of Hansen's TolHistFun.
+int stall_limit(int n, int lambda) { return 10 + static_cast<int>(std::ceil(30.0 * n / lambda)); }
+
+// A search has converged once its largest standard deviation sigma sqrt(C_ii) in the unit box
+// is below this (TolX).
+constexpr double kTolX = 1e-12;
+
+// Per genotype of an unfinished update in the state: its n coordinates, fitness and whether it
+// was injected.
+std::size_t pending_slot_size(int n) { return static_cast<std::size_t>(n) + 2; }
+
 class CmaesAlgorithm final : public Algorithm {
  public:
   explicit CmaesAlgorithm(const AlgorithmContext& c)
       : genes_(c.genes),
-        config_{c.ga.population, c.cmaes.sigma0, c.cmaes.separable},
+        lambda0_(c.ga.population),
+        config_{c.ga.population, c.cmaes.sigma0, c.cmaes.separable, c.cmaes.restarts},
         seed_(c.seed),
         island_(c.island),
-        search_(genes_.size(), config_, initial_mean()) {}
+        search_(genes_.size(), config_, initial_mean(0, 0)) {}
 
   Population initial() override { return draw(0); }
 
-  // The update from generation `generation`: its own samples as drawn (repaired ones, and
-  // immigrants encoded, enter as injected solutions).
+  // Generation `generation` as genotypes: its own samples as drawn (repaired ones, and immigrants
+  // encoded, enter as injected solutions). The update runs once the search's lambda genotypes
+  // are in: every generation without restarts; with restart r, every 2^r generations.
   void tell(const Population& evaluated, std::span<const EvalResult> results,
             std::int64_t generation) override {
     (void)results;
-    EVOWALK_CHECK(generation >= 0 && evaluated.size() == config_.lambda);
-    const auto lambda = static_cast<std::size_t>(config_.lambda);
-    std::vector<Eigen::VectorXd> genotypes(lambda);
-    std::vector<double> fitness(lambda);
-    std::vector<bool> injected(lambda);
-    for (std::size_t p = 0; p < lambda; ++p) {
+    EVOWALK_CHECK(generation >= 0 && evaluated.size() == lambda0_);
+    for (std::size_t p = 0; p < static_cast<std::size_t>(lambda0_); ++p) {
       const int row = static_cast<int>(p);
+      Eigen::VectorXd genotype;
+      bool injected = false;
       if (evaluated.origin[p] == Origin::kMigrant) {
-        genotypes[p] = encode_genome(evaluated.genome(row), genes_);
-        injected[p] = true;
+        genotype = encode_genome(evaluated.genome(row), genes_);
+        injected = true;
       } else {
-        genotypes[p] = search_.sample(seed_, island_, static_cast<std::uint64_t>(generation), p);
-        injected[p] = repair_into_unit_box(genotypes[p]);
+        genotype = search_.sample(seed_, island_, static_cast<std::uint64_t>(generation), p);
+        injected = repair_into_unit_box(genotype);
       }
-      fitness[p] = evaluated.fitness[row];
+      genotypes_.push_back(std::move(genotype));
+      fitness_.push_back(evaluated.fitness[row]);
+      injected_.push_back(injected);
     }
-    search_.update(genotypes, fitness, injected);
+    if (static_cast<int>(genotypes_.size()) < search_.config().lambda) return;
+    search_.update(genotypes_, fitness_, injected_);
+    if (config_.restarts > 0) restart_if_stalled(generation);
+    genotypes_.clear();
+    fitness_.clear();
+    injected_.clear();
   }
 
   Population next(const Population& evaluated, std::int64_t generation) override {
-    EVOWALK_CHECK(generation >= 1 && evaluated.size() == config_.lambda);
+    EVOWALK_CHECK(generation >= 1 && evaluated.size() == lambda0_);
     return draw(generation);
   }
 
+  // Without restarts: Cmaes::state(). With them, after it: the restart r, the number of
+  // genotypes of the unfinished update, the search's best fitness, the iterations since it
+  // improved, then (2^restarts - 1) lambda slots of pending_slot_size for the unfinished update
+  // (NaN where unused).
   int state_size() const override {
-    return static_cast<int>(Cmaes::state_size(genes_.size(), config_));
+    std::size_t size = Cmaes::state_size(genes_.size(), config_);
+    if (config_.restarts > 0) size += 4 + pending_slots() * pending_slot_size(genes_.size());
+    return static_cast<int>(size);
   }
-  std::vector<double> state() const override { return search_.state(); }
+
+  std::vector<double> state() const override {
+    std::vector<double> out = search_.state();
+    if (config_.restarts == 0) return out;
+    out.push_back(restart_);
+    out.push_back(static_cast<double>(genotypes_.size()));
+    out.push_back(best_);
+    out.push_back(stalled_);
+    for (std::size_t k = 0; k < pending_slots(); ++k) {
+      const bool used = k < genotypes_.size();
+      for (int i = 0; i < genes_.size(); ++i) out.push_back(used ? genotypes_[k](i) : kNaN);
+      out.push_back(used ? fitness_[k] : kNaN);
+      out.push_back(used ? static_cast<double>(injected_[k]) : kNaN);
+    }
+    return out;
+  }
+
   void restore(std::span<const double> state) override {
-    search_ = Cmaes::from_state(genes_.size(), config_, state);
+    EVOWALK_CHECK(static_cast<int>(state.size()) == state_size());
+    const std::size_t base = Cmaes::state_size(genes_.size(), config_);
+    if (config_.restarts == 0) {
+      search_ = Cmaes::from_state(genes_.size(), config_, state);
+      return;
+    }
+    const double restart = state[base];
+    const double pending = state[base + 1];
+    const double stalled = state[base + 3];
+    if (!(restart >= 0 && restart <= config_.restarts && restart == std::floor(restart))) {
+      throw InputError(cat("not an IPOP-CMA-ES state: its restart is ", restart,
+                           ", not one of 0 to ", config_.restarts));
+    }
+    restart_ = static_cast<int>(restart);
+    const auto lambda = static_cast<double>(lambda_of(restart_));
+    if (!(pending >= 0 && pending < lambda && std::fmod(pending, lambda0_) == 0)) {
+      throw InputError(cat("not an IPOP-CMA-ES state: ", pending,
+                           " genotypes of an unfinished update of ", lambda));
+    }
+    if (!(stalled >= 0 && stalled <= 0x1.0p53 && stalled == std::floor(stalled))) {
+      throw InputError(cat("not an IPOP-CMA-ES state: its stall count is ", stalled));
+    }
+    search_ = Cmaes::from_state(genes_.size(), with_lambda(lambda_of(restart_)), state.first(base));
+    best_ = state[base + 2];
+    stalled_ = static_cast<int>(stalled);
+    genotypes_.clear();
+    fitness_.clear();
+    injected_.clear();
+    std::size_t at = base + 4;
+    for (int k = 0; k < static_cast<int>(pending); ++k) {
+      Eigen::VectorXd genotype(genes_.size());
+      for (int i = 0; i < genes_.size(); ++i) genotype(i) = state[at++];
+      if (!((genotype.array() >= 0).all() && (genotype.array() <= 1).all())) {
+        throw InputError("not an IPOP-CMA-ES state: a pending genotype is outside the unit box");
+      }
+      genotypes_.push_back(std::move(genotype));
+      fitness_.push_back(state[at++]);
+      injected_.push_back(state[at++] != 0);
+    }
   }
 
  private:
-  Eigen::VectorXd initial_mean() const {
-    RandomStream stream(seed_, island_, 0, 0, Purpose::kInitial);
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+  int lambda_of(int restart) const { return lambda0_ << restart; }
+  std::size_t pending_slots() const {
+    return static_cast<std::size_t>(lambda_of(config_.restarts) - lambda0_);
+  }
+  CmaesConfig with_lambda(int lambda) const {
+    CmaesConfig c = config_;
+    c.lambda = lambda;
+    return c;
+  }
+
+  // A uniform point of the unit box from stream (seed, island, generation, restart, kInitial):
+  // (0, 0) for the first search, (the generation it restarts after, r) for restart r >= 1.
+  Eigen::VectorXd initial_mean(std::int64_t generation, int restart) const {
+    RandomStream stream(seed_, island_, static_cast<std::uint64_t>(generation),
+                        static_cast<std::uint64_t>(restart), Purpose::kInitial);
     Eigen::VectorXd mean(genes_.size());
     for (Eigen::Index k = 0; k < mean.size(); ++k) mean(k) = stream.uniform();
     return mean;
   }
 
-  // Generation g: lambda samples of the current distribution, decoded.
+  // After the update that ended with generation `generation`: a search whose best fitness has
+  // not improved for stall_limit iterations, or whose spread fell below kTolX, restarts from a
+  // fresh mean with sigma0, C = I and twice the lambda, while restarts remain.
+  void restart_if_stalled(std::int64_t generation) {
+    double iteration_best = -std::numeric_limits<double>::infinity();
+    for (double f : fitness_) {
+      if (!std::isnan(f)) iteration_best = std::max(iteration_best, f);
+    }
+    const bool first = best_ == -std::numeric_limits<double>::infinity();
+    if (first ? iteration_best > best_
+              : iteration_best > best_ + 1e-12 * std::max(1.0, std::abs(best_))) {
+      best_ = iteration_best;
+      stalled_ = 0;
+    } else {
+      ++stalled_;
+    }
+    const int lambda = search_.config().lambda;
+    const bool stalled = stalled_ >= stall_limit(genes_.size(), lambda);
+    const bool converged = search_.sigma() * search_.largest_deviation() < kTolX;
+    if (restart_ == config_.restarts || !(stalled || converged)) return;
+    ++restart_;
+    search_ =
+        Cmaes(genes_.size(), with_lambda(lambda_of(restart_)), initial_mean(generation, restart_));
+    best_ = -std::numeric_limits<double>::infinity();
+    stalled_ = 0;
+  }
+
+  // Generation g: lambda0 samples of the current distribution, decoded.
   Population draw(std::int64_t generation) const {
-    Population pop = make_population(config_.lambda, genes_.size());
-    for (int p = 0; p < config_.lambda; ++p) {
+    Population pop = make_population(lambda0_, genes_.size());
+    for (int p = 0; p < lambda0_; ++p) {
       Eigen::VectorXd y = search_.sample(seed_, island_, static_cast<std::uint64_t>(generation),
                                          static_cast<std::uint64_t>(p));
       repair_into_unit_box(y);
@@ -426,9 +553,17 @@ class CmaesAlgorithm final : public Algorithm {
   }
 
   GeneSpec genes_;
-  CmaesConfig config_;
+  int lambda0_;         // walkers per generation (ga.population)
+  CmaesConfig config_;  // lambda = lambda0
   std::uint64_t seed_, island_;
-  Cmaes search_;
+  Cmaes search_;  // the current search, of lambda lambda0 2^restart_
+  // IPOP (config_.restarts > 0); also the unfinished update's genotypes, which exist only then.
+  int restart_ = 0;
+  double best_ = -std::numeric_limits<double>::infinity();  // of the current search
+  int stalled_ = 0;                                         // its iterations since best_ improved
+  std::vector<Eigen::VectorXd> genotypes_;
+  std::vector<double> fitness_;
+  std::vector<bool> injected_;
 };
 
 }  // namespace

@@ -65,6 +65,9 @@ class Cmaes {
   const CmaesConfig& config() const { return config_; }
   const Eigen::VectorXd& mean() const { return mean_; }
   double sigma() const { return sigma_; }
+  // The largest standard deviation of C's coordinates, max_i sqrt(C_ii) (times sigma: the
+  // sample's spread along its widest gene).
+  double largest_deviation() const;
   // Number of update calls so far (the generation counter of the tutorial).
   std::int64_t updates() const { return updates_; }
 
@@ -125,9 +128,17 @@ struct AlgorithmContext;
 // starts from a mean drawn uniformly in the unit box from stream (seed, island, 0, 0, kInitial)
 // with step size cmaes.sigma0. Generation g is samples p = 0..lambda-1 drawn with key
 // (seed, island, g, p), repaired into the box and decoded (origin kOffspring, no parents). Each
-// generation's update takes the evaluated samples as repaired (injected where repaired) and
-// immigrants (origin kMigrant) by encode_genome of their genome, as injected solutions. The
-// state (Cmaes::state()) is logged every generation.
+// update takes the evaluated samples as repaired (injected where repaired) and immigrants
+// (origin kMigrant) by encode_genome of their genome, as injected solutions. The state
+// (Cmaes::state(), and IPOP's below) is logged every generation.
+//
+// IPOP (cmaes.restarts = R > 0): after each update, a search whose best fitness has not risen
+// for 10 + ceil(30 n / lambda) updates, or whose largest sigma sqrt(C_ii) is below 1e-12, is
+// replaced, while fewer than R restarts have happened, by a new one: mean uniform from stream
+// (seed, island, g, r, kInitial) for restart r after generation g, sigma0, C = I and lambda
+// ga.population 2^r. An island still evaluates ga.population walkers per generation, so one
+// update of restart r spans 2^r generations, all sampled from the same distribution; the
+// genotypes of the unfinished update are part of the logged state.
 std::unique_ptr<Algorithm> make_cmaes(const AlgorithmContext& context);
 
 }  // namespace evowalk
