@@ -18,6 +18,7 @@
 #include "check.hpp"
 #include "error.hpp"
 #include "map_elites.hpp"
+#include "names.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -98,10 +99,11 @@ struct Choice {
 template <typename E>
 using Choices = std::vector<Choice<E>>;
 
+// The choices of an enum from its table of names (names.hpp), in table order.
 template <typename E, std::size_t N>
-Choices<E> choices(const std::array<E, N>& values, const char* (*name)(E)) {
+Choices<E> choices(const std::array<Named<E>, N>& names) {
   Choices<E> out;
-  for (E value : values) out.push_back({value, name(value)});
+  for (const Named<E>& entry : names) out.push_back({entry.value, entry.name});
   return out;
 }
 
@@ -344,12 +346,8 @@ void fields(const GaConfig&, auto&& visit) {
   visit("population", &GaConfig::population, 2, kMaxWalkers);
   visit("elitism", &GaConfig::elitism, 0, 10'000'000);
   visit("tournament_size", &GaConfig::tournament_size, 1, 10'000'000);
-  visit(
-      "crossover", &GaConfig::crossover,
-      Choices<CrossoverKind>{{CrossoverKind::kUniform, "uniform"}, {CrossoverKind::kNone, "none"}});
-  visit("mutation", &GaConfig::mutation,
-        Choices<MutationKind>{{MutationKind::kReset, "reset"},
-                              {MutationKind::kGaussian, "gaussian"}});
+  visit("crossover", &GaConfig::crossover, choices(kCrossoverKindNames));
+  visit("mutation", &GaConfig::mutation, choices(kMutationKindNames));
   visit("mutation_rate", &GaConfig::mutation_rate, 0, 1);
   visit("mutation_sigma", &GaConfig::mutation_sigma, 0, 10);
   visit("boost", &GaConfig::boost, 0, 1);
@@ -359,18 +357,11 @@ void fields(const GaConfig&, auto&& visit) {
 
 void fields(const IslandConfig&, auto&& visit) {
   visit("count", &IslandConfig::count, 1, kMaxWalkers);
-  visit("topology", &IslandConfig::topology,
-        choices(std::array{Topology::kOneWayRing, Topology::kTwoWayRing, Topology::kFull,
-                           Topology::kRandom, Topology::kNone},
-                topology_name));
+  visit("topology", &IslandConfig::topology, choices(kTopologyNames));
   visit("interval", &IslandConfig::interval, 1, 10'000'000);
   visit("migrants", &IslandConfig::migrants, 0, 10'000'000);
-  visit(
-      "select", &IslandConfig::select,
-      choices(std::array{MigrantSelect::kBest, MigrantSelect::kRandom, MigrantSelect::kTournament},
-              migrant_select_name));
-  visit("replace", &IslandConfig::replace,
-        choices(std::array{MigrantReplace::kWorst, MigrantReplace::kRandom}, migrant_replace_name));
+  visit("select", &IslandConfig::select, choices(kMigrantSelectNames));
+  visit("replace", &IslandConfig::replace, choices(kMigrantReplaceNames));
   visit("tournament_size", &IslandConfig::tournament_size, 1, 10'000'000);
   visit("random_degree", &IslandConfig::random_degree, 0, 1e6);
 }
@@ -389,10 +380,7 @@ void fields(const SimConfig&, auto&& visit) {
 }
 
 void fields(const FitnessConfig&, auto&& visit) {
-  visit({"kind", kAddedLater}, &FitnessConfig::kind,
-        choices(std::array{FitnessKind::kSeed, FitnessKind::kDistance, FitnessKind::kSpeed,
-                           FitnessKind::kCostOfTransport, FitnessKind::kWeighted},
-                fitness_kind_name));
+  visit({"kind", kAddedLater}, &FitnessConfig::kind, choices(kFitnessKindNames));
   visit({"min_speed", kAddedLater}, &FitnessConfig::min_speed, 1e-6, 1e3);
   visit({"cost_weight", kAddedLater}, &FitnessConfig::cost_weight, 0, 1e6);
   visit({"gate_stride", kAddedLater}, &FitnessConfig::gate_stride, 0, 360);
@@ -425,10 +413,7 @@ void fields(const WalkerSpec&, auto&& visit) {
 }
 
 void fields(const TerrainConfig&, auto&& visit) {
-  visit("kind", &TerrainConfig::kind,
-        choices(std::array{TerrainKind::kFlat, TerrainKind::kRough, TerrainKind::kSlope,
-                           TerrainKind::kSteps},
-                terrain_kind_name));
+  visit("kind", &TerrainConfig::kind, choices(kTerrainKindNames));
   visit("length", &TerrainConfig::length, 1, 10'000);
   visit("width", &TerrainConfig::width, 1, 1'000);
   visit("start", &TerrainConfig::start, 0, 1'000);
@@ -455,19 +440,15 @@ void fields(const PerturbationConfig&, auto&& visit) {
 
 void fields(const ScenarioConfig&, auto&& visit) {
   visit("count", &ScenarioConfig::count, 1, 10'000);
-  visit("mode", &ScenarioConfig::mode,
-        choices(std::array{ScenarioMode::kFixed, ScenarioMode::kRedrawn}, scenario_mode_name));
-  visit(
-      "aggregate", &ScenarioConfig::aggregate,
-      choices(std::array{Aggregate::kMean, Aggregate::kMin, Aggregate::kQuantile}, aggregate_name));
+  visit("mode", &ScenarioConfig::mode, choices(kScenarioModeNames));
+  visit("aggregate", &ScenarioConfig::aggregate, choices(kAggregateNames));
   visit("quantile", &ScenarioConfig::quantile, 0, 1);
   visit("seed", &ScenarioConfig::seed, 0, std::int64_t{1} << 62);
 }
 
 // Its scalar keys; [controller.ranges] is read and resolved by hand.
 void fields(const ControllerConfig&, auto&& visit) {
-  visit("kind", &ControllerConfig::kind,
-        choices(std::array{ControllerKind::kSeed, ControllerKind::kSine}, controller_kind_name));
+  visit("kind", &ControllerConfig::kind, choices(kControllerKindNames));
   visit("reach_tolerance", &ControllerConfig::reach_tolerance, 0.01, 90);
   visit("sine_spring", &ControllerConfig::sine_spring, 0, 1e5);
   visit("sine_damper", &ControllerConfig::sine_damper, 0, 1e4);
