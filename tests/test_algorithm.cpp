@@ -121,7 +121,7 @@ class CmaesIsland : public ::testing::Test {
   }();
   CmaesConfig cmaes;
   MapElitesConfig map_elites;
-  std::unique_ptr<Algorithm> make(std::uint64_t island = 1) const {
+  std::unique_ptr<Algorithm> make(int island = 1) const {
     return make_algorithm(AlgorithmKind::kCmaes, {spec, ga, cmaes, map_elites, 7, island});
   }
 };

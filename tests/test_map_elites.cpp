@@ -52,7 +52,7 @@ class Archive : public ::testing::Test {
   }();
   static constexpr int kWidth = 3 + 2 + 3;  // fitness, generation, index, a, b, genome
 
-  std::unique_ptr<Algorithm> make(std::uint64_t island = 0) const {
+  std::unique_ptr<Algorithm> make(int island = 0) const {
     return make_algorithm(AlgorithmKind::kMapElites, {spec, ga, cmaes, config, 9, island});
   }
 

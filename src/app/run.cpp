@@ -254,7 +254,7 @@ Algorithms make_algorithms(const Job& job) {
   Algorithms algorithms;
   for (int i = 0; i < job.islands.count; ++i) {
     const AlgorithmContext context{job.eval.genes, job.ga,       job.cmaes,
-                                   job.map_elites, job.run.seed, static_cast<std::uint64_t>(i)};
+                                   job.map_elites, job.run.seed, i};
     algorithms.push_back(make_algorithm(job.algorithm.of_island(i), context));
   }
   return algorithms;
@@ -272,7 +272,7 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
   header.genes = job.eval.genes;
   for (int i = 0; i < job.islands.count; ++i) {
     header.algorithms.emplace_back(algorithm_kind_name(job.algorithm.of_island(i)));
-    header.state_sizes.push_back(algorithms[static_cast<std::size_t>(i)]->state_size());
+    header.state_sizes.push_back(algorithms[i]->state_size());
   }
   return header;
 }
@@ -338,23 +338,21 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
     refuse_damaged(path, transport.rank() == 0 ? failure : "rank 0 cannot read the log");
   }
   const int n = job.ga.population;
-  const auto k_count = static_cast<std::size_t>(job.eval.scenarios.count);
+  const int k_count = job.eval.scenarios.count;
   state.previous.results.resize(algorithms.size());
   state.previous.scenarios.resize(algorithms.size());
-  for (std::size_t i = 0; i < algorithms.size(); ++i) {
+  for (int i = 0; i < std::ssize(algorithms); ++i) {
     Population pop = make_population(n, job.eval.genes.size());
-    pop.genomes = last.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n);
-    for (std::size_t p = 0; p < static_cast<std::size_t>(n); ++p) {
-      const std::size_t row = i * static_cast<std::size_t>(n) + p;
-      pop.fitness[static_cast<Eigen::Index>(p)] = last.results[row].fitness;
+    pop.genomes = last.genomes.middleRows(Eigen::Index{i} * n, n);
+    for (int p = 0; p < n; ++p) {
+      const std::ptrdiff_t row = std::ptrdiff_t{i} * n + p;
+      pop.fitness[p] = last.results[row].fitness;
       pop.origin[p] = static_cast<Origin>(last.origin[row]);
       pop.parents[p] = last.parents[row];
       state.previous.results[i].push_back(last.results[row]);
       if (k_count > 1) {
-        const auto cells =
-            last.scenario_results.begin() + static_cast<std::ptrdiff_t>(row * k_count);
-        state.previous.scenarios[i].emplace_back(cells,
-                                                 cells + static_cast<std::ptrdiff_t>(k_count));
+        const auto cells = last.scenario_results.begin() + row * k_count;
+        state.previous.scenarios[i].emplace_back(cells, cells + k_count);
       }
     }
     state.islands.push_back(std::move(pop));
@@ -377,10 +375,7 @@ std::vector<MigrationRecord> migrate_generation(std::vector<Population>& islands
       migrate(islands, &results.results, job.islands, job.ga.elitism, job.run.seed, g);
   if (job.eval.scenarios.count > 1) {
     for (const MigrationRecord& m : moves) {
-      results.scenarios[static_cast<std::size_t>(m.target_island)]
-                       [static_cast<std::size_t>(m.target_index)] =
-          before[static_cast<std::size_t>(m.source_island)]
-                [static_cast<std::size_t>(m.source_index)];
+      results.scenarios[m.target_island][m.target_index] = before[m.source_island][m.source_index];
     }
   }
   return moves;
@@ -404,16 +399,16 @@ Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
   // Each scenario of each individual is one episode: K scenarios cost K evaluations.
   record.evaluations = cost.units;
   record.evaluation_seconds = cost.evaluation;
-  const auto n = islands[0].size();
-  record.genomes.resize(static_cast<Eigen::Index>(islands.size()) * n, islands[0].genomes.cols());
+  const int n = islands[0].size();
+  record.genomes.resize(std::ssize(islands) * n, islands[0].genomes.cols());
   double best = -std::numeric_limits<double>::infinity();
   double total = 0;
-  for (std::size_t i = 0; i < islands.size(); ++i) {
+  for (int i = 0; i < std::ssize(islands); ++i) {
     const Population& pop = islands[i];
-    record.genomes.middleRows(static_cast<Eigen::Index>(i) * n, n) = pop.genomes;
+    record.genomes.middleRows(Eigen::Index{i} * n, n) = pop.genomes;
     double island_sum = 0;
     double island_best = -std::numeric_limits<double>::infinity();
-    for (std::size_t p = 0; p < static_cast<std::size_t>(n); ++p) {
+    for (int p = 0; p < n; ++p) {
       const EvalResult& r = results.results[i][p];
       record.results.push_back(r);
       if (scenarios.size() > 1) {

@@ -82,7 +82,7 @@ std::pair<double, double> function_bounds(FunctionKind kind) {
 }
 
 double function_value(FunctionKind kind, std::span<const double> x) {
-  EVOWALK_CHECK(x.size() >= static_cast<std::size_t>(function_min_dimension(kind)));
+  EVOWALK_CHECK(std::ssize(x) >= function_min_dimension(kind));
   for (double v : x) EVOWALK_CHECK(std::isfinite(v));
   switch (kind) {
     case FunctionKind::kSphere:

@@ -49,8 +49,7 @@ std::pair<double, double> function_bounds(FunctionKind kind);
 // f(x) for x of at least function_min_dimension(kind) finite coordinates (aborts otherwise).
 double function_value(FunctionKind kind, std::span<const double> x);
 inline double function_value(FunctionKind kind, const Eigen::VectorXd& x) {
-  return function_value(kind,
-                        std::span<const double>(x.data(), static_cast<std::size_t>(x.size())));
+  return function_value(kind, std::span<const double>(x.data(), x.size()));
 }
 
 }  // namespace evowalk

@@ -38,14 +38,14 @@ const PermutationBlock* GeneSpec::block_of(int k) const {
 
 int GeneSpec::find(std::string_view name) const {
   for (int k = 0; k < size(); ++k) {
-    if (genes[static_cast<std::size_t>(k)].name == name) return k;
+    if (genes[k].name == name) return k;
   }
   return -1;
 }
 
 Genome parse_genome(std::string_view text, const GeneSpec& spec, std::string_view what) {
   const auto parts = split_commas(text);
-  if (static_cast<int>(parts.size()) != spec.size()) {
+  if (std::ssize(parts) != spec.size()) {
     throw InputError(
         cat(what, ": expected ", spec.size(), " comma-separated gene values, got ", parts.size()));
   }
@@ -66,13 +66,12 @@ Genome parse_genome(std::string_view text, const GeneSpec& spec, std::string_vie
 }
 
 void validate_genome(const Genome& genome, const GeneSpec& spec, std::string_view what) {
-  if (static_cast<int>(genome.size()) != spec.size()) {
+  if (std::ssize(genome) != spec.size()) {
     throw InputError(cat(what, ": expected ", spec.size(), " genes, got ", genome.size()));
   }
   for (int k = 0; k < spec.size(); ++k) {
-    const auto uk = static_cast<std::size_t>(k);
-    const Gene& gene = spec.genes[uk];
-    const double v = genome[uk];
+    const Gene& gene = spec.genes[k];
+    const double v = genome[k];
     if (!std::isfinite(v)) {
       throw InputError(
           cat(what, ": gene ", k, " (", gene.name, ") is ", v, "; expected a finite number"));
@@ -83,17 +82,17 @@ void validate_genome(const Genome& genome, const GeneSpec& spec, std::string_vie
     }
   }
   for (const auto& block : spec.blocks) {
-    std::vector<bool> seen(static_cast<std::size_t>(block.size), false);
+    std::vector<bool> seen(block.size, false);
     std::string given;
     bool ok = true;
     for (int k = block.first; k < block.first + block.size; ++k) {
-      const double v = genome[static_cast<std::size_t>(k)];
+      const double v = genome[k];
       given += cat(given.empty() ? "" : ",", v);
       const bool integral = v == std::floor(v) && v >= 0 && v < block.size;
-      if (!integral || seen[static_cast<std::size_t>(v)]) {
+      if (!integral || seen[static_cast<int>(v)]) {
         ok = false;
       } else {
-        seen[static_cast<std::size_t>(v)] = true;
+        seen[static_cast<int>(v)] = true;
       }
     }
     if (!ok) {
@@ -105,11 +104,11 @@ void validate_genome(const Genome& genome, const GeneSpec& spec, std::string_vie
 }
 
 Genome random_genome(const GeneSpec& spec, RandomStream& stream) {
-  Genome genome(static_cast<std::size_t>(spec.size()));
+  Genome genome(spec.size());
   for (int k = 0; k < spec.size(); ++k) {
-    const Gene& gene = spec.genes[static_cast<std::size_t>(k)];
+    const Gene& gene = spec.genes[k];
     if (spec.block_of(k) == nullptr) {
-      genome[static_cast<std::size_t>(k)] = stream.uniform(gene.lower, gene.upper);
+      genome[k] = stream.uniform(gene.lower, gene.upper);
     }
   }
   for (const auto& block : spec.blocks) {
@@ -117,7 +116,7 @@ Genome random_genome(const GeneSpec& spec, RandomStream& stream) {
     for (int i = 0; i < block.size; ++i) first[i] = i;
     // Fisher-Yates shuffle.
     for (int i = block.size - 1; i > 0; --i) {
-      const auto j = static_cast<int>(stream.below(static_cast<std::uint64_t>(i) + 1));
+      const int j = stream.below(i + 1);
       std::swap(first[i], first[j]);
     }
   }

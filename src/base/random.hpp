@@ -3,6 +3,7 @@
 #include <Random123/philox.h>
 
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <numbers>
 
@@ -58,12 +59,14 @@ class RandomStream {
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
   }
 
-  // Uniform integer in [0, n), without modulo bias; n must be positive.
-  std::uint64_t below(std::uint64_t n) {
-    const std::uint64_t limit = ~std::uint64_t{0} - (~std::uint64_t{0} % n);
+  // Uniform integer in [0, n), of n's type, without modulo bias; n must be positive.
+  template <std::integral Int>
+  Int below(Int n) {
+    const auto bound = static_cast<std::uint64_t>(n);
+    const std::uint64_t limit = ~std::uint64_t{0} - (~std::uint64_t{0} % bound);
     std::uint64_t x = next_u64();
     while (x >= limit) x = next_u64();
-    return x % n;
+    return static_cast<Int>(x % bound);
   }
 
  private:

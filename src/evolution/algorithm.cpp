@@ -21,8 +21,7 @@ class Stateless final : public Algorithm {
     return random_population(genes_, config_.population, seed_, island_);
   }
   Population next(const Population& evaluated, std::int64_t generation) override {
-    return breed(evaluated, genes_, config_, seed_, island_,
-                 static_cast<std::uint64_t>(generation));
+    return breed(evaluated, genes_, config_, seed_, island_, generation);
   }
 
  private:

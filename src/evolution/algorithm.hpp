@@ -39,7 +39,7 @@ struct AlgorithmContext {
   const CmaesConfig& cmaes;  // the `[cmaes]` table; lambda is ga.population
   const MapElitesConfig& map_elites;
   std::uint64_t seed;
-  std::uint64_t island;
+  int island;
 };
 
 class Algorithm {

@@ -38,13 +38,13 @@ struct Parameters {
 };
 
 Parameters parameters(int n, const CmaesConfig& config) {
-  const auto dim = static_cast<double>(n);
+  const double dim = n;
   const int mu = config.lambda / 2;
   Parameters p;
-  p.weights.resize(static_cast<std::size_t>(mu));
-  const double log_half = std::log((static_cast<double>(config.lambda) + 1.0) / 2.0);
+  p.weights.resize(mu);
+  const double log_half = std::log((config.lambda + 1.0) / 2.0);
   for (int i = 0; i < mu; ++i) {
-    p.weights[static_cast<std::size_t>(i)] = log_half - std::log(static_cast<double>(i + 1));
+    p.weights[i] = log_half - std::log(i + 1.0);
   }
   const double sum = std::accumulate(p.weights.begin(), p.weights.end(), 0.0);
   double sum_squares = 0.0;
@@ -83,7 +83,7 @@ double rank_key(double fitness) {
 
 int cmaes_default_lambda(int n) {
   EVOWALK_CHECK(n >= 1);
-  return 4 + static_cast<int>(std::floor(3.0 * std::log(static_cast<double>(n))));
+  return 4 + static_cast<int>(std::floor(3.0 * std::log(n)));
 }
 
 bool repair_into_unit_box(Eigen::VectorXd& y) {
@@ -115,7 +115,7 @@ Cmaes::Cmaes(int n, const CmaesConfig& config, const Eigen::VectorXd& mean)
 
 Cmaes Cmaes::from_state(int n, const CmaesConfig& config, std::span<const double> state) {
   EVOWALK_CHECK(n >= 1);
-  EVOWALK_CHECK(state.size() == state_size(n, config));
+  EVOWALK_CHECK(std::ssize(state) == state_size(n, config));
   std::size_t at = 0;
   const auto next = [&] { return state[at++]; };
   Eigen::VectorXd mean(n);
@@ -168,24 +168,23 @@ Eigen::VectorXd Cmaes::sample(std::uint64_t seed, std::uint64_t island, std::uin
 void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
                    const std::vector<double>& fitness, const std::vector<bool>& injected) {
   const int n = dimension();
-  const auto lambda = static_cast<std::size_t>(config_.lambda);
-  EVOWALK_CHECK(genotypes.size() == lambda);
-  EVOWALK_CHECK(fitness.size() == lambda);
-  EVOWALK_CHECK(injected.size() == lambda);
+  const int lambda = config_.lambda;
+  EVOWALK_CHECK(std::ssize(genotypes) == lambda);
+  EVOWALK_CHECK(std::ssize(fitness) == lambda);
+  EVOWALK_CHECK(std::ssize(injected) == lambda);
   const Parameters p = parameters(n, config_);
-  const auto mu = static_cast<int>(p.weights.size());
+  const auto mu = std::ssize(p.weights);
 
   // The mu fittest first; stable, so ties keep the order of their indices.
-  std::vector<std::size_t> order(lambda);
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return rank_key(fitness[a]) > rank_key(fitness[b]);
-  });
+  std::vector<int> order(lambda);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return rank_key(fitness[a]) > rank_key(fitness[b]); });
 
   // Their steps y = (x - mean) / sigma, in ranking order; injected ones clipped.
   Eigen::MatrixXd y(n, mu);
   for (int k = 0; k < mu; ++k) {
-    const std::size_t from = order[static_cast<std::size_t>(k)];
+    const int from = order[k];
     EVOWALK_CHECK(genotypes[from].size() == n && genotypes[from].allFinite());
     y.col(k) = (genotypes[from] - mean_) / sigma_;
     if (injected[from]) {
@@ -197,7 +196,7 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
     }
   }
   Eigen::VectorXd y_w = Eigen::VectorXd::Zero(n);
-  for (int k = 0; k < mu; ++k) y_w += p.weights[static_cast<std::size_t>(k)] * y.col(k);
+  for (int k = 0; k < mu; ++k) y_w += p.weights[k] * y.col(k);
 
   // Mean (learning rate c_m = 1).
   mean_ += sigma_ * y_w;
@@ -215,7 +214,7 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
   // h_sigma stalls p_c while p_sigma is long, i.e. while sigma is still increasing fast.
   const double bias =
       std::sqrt(1.0 - std::pow(1.0 - p.c_sigma, 2.0 * static_cast<double>(updates_)));
-  const bool h_sigma = p_sigma_norm / bias < (1.4 + 2.0 / (static_cast<double>(n) + 1.0)) * p.chi_n;
+  const bool h_sigma = p_sigma_norm / bias < (1.4 + 2.0 / (n + 1.0)) * p.chi_n;
   p_c_ = (1.0 - p.c_c) * p_c_ + (h_sigma ? std::sqrt(p.c_c * (2.0 - p.c_c) * p.mu_eff) : 0.0) * y_w;
 
   // Covariance: rank-one update from p_c, rank-mu update from the selected steps; the weights
@@ -225,7 +224,7 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
   const double keep = 1.0 + p.c_1 * delta - p.c_1 - p.c_mu;
   const auto rank_mu = [&](int i, int j) {
     double sum = 0.0;
-    for (int k = 0; k < mu; ++k) sum += p.weights[static_cast<std::size_t>(k)] * y(i, k) * y(j, k);
+    for (int k = 0; k < mu; ++k) sum += p.weights[k] * y(i, k) * y(j, k);
     return sum;
   };
   if (config_.separable) {
@@ -271,10 +270,9 @@ std::vector<double> Cmaes::state() const {
   return out;
 }
 
-std::size_t Cmaes::state_size(int n, const CmaesConfig& config) {
+int Cmaes::state_size(int n, const CmaesConfig& config) {
   EVOWALK_CHECK(n >= 1);
-  const auto un = static_cast<std::size_t>(n);
-  return 3 * un + 2 + (config.separable ? un : un * (un + 1) / 2);
+  return 3 * n + 2 + (config.separable ? n : n * (n + 1) / 2);
 }
 
 void Cmaes::decompose() {
@@ -313,48 +311,41 @@ void Cmaes::decompose() {
 Genome decode_genotype(const Eigen::VectorXd& genotype, const GeneSpec& spec) {
   EVOWALK_CHECK(genotype.size() == spec.size());
   EVOWALK_CHECK((genotype.array() >= 0).all() && (genotype.array() <= 1).all());
-  Genome genome(static_cast<std::size_t>(spec.size()));
+  Genome genome(spec.size());
   for (int k = 0; k < spec.size();) {
-    const auto uk = static_cast<std::size_t>(k);
     if (const PermutationBlock* block = spec.block_of(k)) {
       EVOWALK_CHECK(block->first == k);
-      std::vector<double> keys(static_cast<std::size_t>(block->size));
-      for (std::size_t j = 0; j < keys.size(); ++j) {
-        keys[j] = genotype(k + static_cast<Eigen::Index>(j));
-      }
-      std::vector<int> order(keys.size());
+      const Eigen::VectorXd keys = genotype.segment(k, block->size);
+      std::vector<int> order(block->size);
       std::iota(order.begin(), order.end(), 0);
-      std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-        return keys[static_cast<std::size_t>(a)] < keys[static_cast<std::size_t>(b)];
-      });
-      for (std::size_t r = 0; r < order.size(); ++r) genome[uk + r] = order[r];
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return keys(a) < keys(b); });
+      for (int r = 0; r < block->size; ++r) genome[k + r] = order[r];
       k += block->size;
       continue;
     }
-    const Gene& gene = spec.genes[uk];
-    genome[uk] = gene.lower + genotype(k) * (gene.upper - gene.lower);
+    const Gene& gene = spec.genes[k];
+    genome[k] = gene.lower + genotype(k) * (gene.upper - gene.lower);
     ++k;
   }
   return genome;
 }
 
 Eigen::VectorXd encode_genome(const Genome& genome, const GeneSpec& spec) {
-  EVOWALK_CHECK(genome.size() == static_cast<std::size_t>(spec.size()));
+  EVOWALK_CHECK(std::ssize(genome) == spec.size());
   Eigen::VectorXd genotype(spec.size());
   for (int k = 0; k < spec.size();) {
-    const auto uk = static_cast<std::size_t>(k);
     if (const PermutationBlock* block = spec.block_of(k)) {
       for (int r = 0; r < block->size; ++r) {
-        const auto at = static_cast<int>(genome[uk + static_cast<std::size_t>(r)]);
+        const auto at = static_cast<int>(genome[k + r]);
         EVOWALK_CHECK(at >= 0 && at < block->size);
         genotype(k + at) = (r + 0.5) / block->size;
       }
       k += block->size;
       continue;
     }
-    const Gene& gene = spec.genes[uk];
+    const Gene& gene = spec.genes[k];
     const double range = gene.upper - gene.lower;
-    genotype(k) = range > 0 ? (genome[uk] - gene.lower) / range : 0.5;
+    genotype(k) = range > 0 ? (genome[k] - gene.lower) / range : 0.5;
     ++k;
   }
   return genotype;
@@ -372,7 +363,7 @@ constexpr double kTolX = 1e-12;
 
 // Per genotype of an unfinished update in the state: its n coordinates, fitness and whether it
 // was injected.
-std::size_t pending_slot_size(int n) { return static_cast<std::size_t>(n) + 2; }
+int pending_slot_size(int n) { return n + 2; }
 
 class CmaesAlgorithm final : public Algorithm {
  public:
@@ -393,22 +384,21 @@ class CmaesAlgorithm final : public Algorithm {
             std::int64_t generation) override {
     (void)results;
     EVOWALK_CHECK(generation >= 0 && evaluated.size() == lambda0_);
-    for (std::size_t p = 0; p < static_cast<std::size_t>(lambda0_); ++p) {
-      const int row = static_cast<int>(p);
+    for (int p = 0; p < lambda0_; ++p) {
       Eigen::VectorXd genotype;
       bool injected = false;
       if (evaluated.origin[p] == Origin::kMigrant) {
-        genotype = encode_genome(evaluated.genome(row), genes_);
+        genotype = encode_genome(evaluated.genome(p), genes_);
         injected = true;
       } else {
-        genotype = search_.sample(seed_, island_, static_cast<std::uint64_t>(generation), p);
+        genotype = search_.sample(seed_, island_, generation, p);
         injected = repair_into_unit_box(genotype);
       }
       genotypes_.push_back(std::move(genotype));
-      fitness_.push_back(evaluated.fitness[row]);
+      fitness_.push_back(evaluated.fitness[p]);
       injected_.push_back(injected);
     }
-    if (static_cast<int>(genotypes_.size()) < search_.config().lambda) return;
+    if (std::ssize(genotypes_) < search_.config().lambda) return;
     search_.update(genotypes_, fitness_, injected_);
     if (config_.restarts > 0) restart_if_stalled(generation);
     genotypes_.clear();
@@ -426,9 +416,9 @@ class CmaesAlgorithm final : public Algorithm {
   // improved, then (2^restarts - 1) lambda slots of pending_slot_size for the unfinished update
   // (NaN where unused).
   int state_size() const override {
-    std::size_t size = Cmaes::state_size(genes_.size(), config_);
+    int size = Cmaes::state_size(genes_.size(), config_);
     if (config_.restarts > 0) size += 4 + pending_slots() * pending_slot_size(genes_.size());
-    return static_cast<int>(size);
+    return size;
   }
 
   std::vector<double> state() const override {
@@ -438,8 +428,8 @@ class CmaesAlgorithm final : public Algorithm {
     out.push_back(static_cast<double>(genotypes_.size()));
     out.push_back(best_);
     out.push_back(stalled_);
-    for (std::size_t k = 0; k < pending_slots(); ++k) {
-      const bool used = k < genotypes_.size();
+    for (int k = 0; k < pending_slots(); ++k) {
+      const bool used = k < std::ssize(genotypes_);
       for (int i = 0; i < genes_.size(); ++i) out.push_back(used ? genotypes_[k](i) : kNaN);
       out.push_back(used ? fitness_[k] : kNaN);
       out.push_back(used ? static_cast<double>(injected_[k]) : kNaN);
@@ -448,8 +438,8 @@ class CmaesAlgorithm final : public Algorithm {
   }
 
   void restore(std::span<const double> state) override {
-    EVOWALK_CHECK(static_cast<int>(state.size()) == state_size());
-    const std::size_t base = Cmaes::state_size(genes_.size(), config_);
+    EVOWALK_CHECK(std::ssize(state) == state_size());
+    const int base = Cmaes::state_size(genes_.size(), config_);
     if (config_.restarts == 0) {
       search_ = Cmaes::from_state(genes_.size(), config_, state);
       return;
@@ -462,7 +452,7 @@ class CmaesAlgorithm final : public Algorithm {
                            ", not one of 0 to ", config_.restarts));
     }
     restart_ = static_cast<int>(restart);
-    const auto lambda = static_cast<double>(lambda_of(restart_));
+    const double lambda = lambda_of(restart_);
     if (!(pending >= 0 && pending < lambda && std::fmod(pending, lambda0_) == 0)) {
       throw InputError(cat("not an IPOP-CMA-ES state: ", pending,
                            " genotypes of an unfinished update of ", lambda));
@@ -476,8 +466,8 @@ class CmaesAlgorithm final : public Algorithm {
     genotypes_.clear();
     fitness_.clear();
     injected_.clear();
-    std::size_t at = base + 4;
-    for (int k = 0; k < static_cast<int>(pending); ++k) {
+    int at = base + 4;
+    for (int k = 0; k < pending; ++k) {
       Eigen::VectorXd genotype(genes_.size());
       for (int i = 0; i < genes_.size(); ++i) genotype(i) = state[at++];
       if (!((genotype.array() >= 0).all() && (genotype.array() <= 1).all())) {
@@ -493,9 +483,7 @@ class CmaesAlgorithm final : public Algorithm {
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
   int lambda_of(int restart) const { return lambda0_ << restart; }
-  std::size_t pending_slots() const {
-    return static_cast<std::size_t>(lambda_of(config_.restarts) - lambda0_);
-  }
+  int pending_slots() const { return lambda_of(config_.restarts) - lambda0_; }
   CmaesConfig with_lambda(int lambda) const {
     CmaesConfig c = config_;
     c.lambda = lambda;
@@ -505,8 +493,7 @@ class CmaesAlgorithm final : public Algorithm {
   // A uniform point of the unit box from stream (seed, island, generation, restart, kInitial):
   // (0, 0) for the first search, (the generation it restarts after, r) for restart r >= 1.
   Eigen::VectorXd initial_mean(std::int64_t generation, int restart) const {
-    RandomStream stream(seed_, island_, static_cast<std::uint64_t>(generation),
-                        static_cast<std::uint64_t>(restart), Purpose::kInitial);
+    RandomStream stream(seed_, island_, generation, restart, Purpose::kInitial);
     Eigen::VectorXd mean(genes_.size());
     for (Eigen::Index k = 0; k < mean.size(); ++k) mean(k) = stream.uniform();
     return mean;
@@ -543,11 +530,10 @@ class CmaesAlgorithm final : public Algorithm {
   Population draw(std::int64_t generation) const {
     Population pop = make_population(lambda0_, genes_.size());
     for (int p = 0; p < lambda0_; ++p) {
-      Eigen::VectorXd y = search_.sample(seed_, island_, static_cast<std::uint64_t>(generation),
-                                         static_cast<std::uint64_t>(p));
+      Eigen::VectorXd y = search_.sample(seed_, island_, generation, p);
       repair_into_unit_box(y);
       pop.set_genome(p, decode_genotype(y, genes_));
-      pop.origin[static_cast<std::size_t>(p)] = Origin::kOffspring;
+      pop.origin[p] = Origin::kOffspring;
     }
     return pop;
   }

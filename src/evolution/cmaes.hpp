@@ -90,7 +90,7 @@ class Cmaes {
   // separable, else its upper triangle column by column: n(n+1)/2) and the update count.
   std::vector<double> state() const;
   // The size of state() for n genes: 3n + 2 + n if config.separable, else 3n + 2 + n(n+1)/2.
-  static std::size_t state_size(int n, const CmaesConfig& config);
+  static int state_size(int n, const CmaesConfig& config);
 
  private:
   // Recomputes b_, d_ and inv_sqrt_c_ from c_ (b_ stays unused if separable).

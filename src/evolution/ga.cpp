@@ -29,7 +29,7 @@ const PermutationBlock* block_at(const GeneSpec& spec, int k) {
 // Uniform Fisher-Yates shuffle of n values in place.
 void shuffle(double* first, int n, RandomStream& stream) {
   for (int i = n - 1; i > 0; --i) {
-    const auto j = static_cast<int>(stream.below(static_cast<std::uint64_t>(i) + 1));
+    const int j = stream.below(i + 1);
     std::swap(first[i], first[j]);
   }
 }
@@ -56,12 +56,11 @@ Population with_elites(const Population& prev, const GeneSpec& spec, const GaCon
   Population next = make_population(config.population, spec.size());
   const std::vector<int> elites = elite_indices(prev.fitness, config.elitism);
   for (int e = 0; e < config.elitism; ++e) {
-    const auto ue = static_cast<std::size_t>(e);
-    const int from = elites[ue];
+    const int from = elites[e];
     next.genomes.row(e) = prev.genomes.row(from);
     next.fitness[e] = prev.fitness[from];
-    next.origin[ue] = Origin::kElite;
-    next.parents[ue] = {from, -1};
+    next.origin[e] = Origin::kElite;
+    next.parents[e] = {from, -1};
   }
   return next;
 }
@@ -82,18 +81,17 @@ std::optional<MutationKind> parse_mutation_kind(std::string_view name) {
 
 const char* origin_name(Origin origin) { return name_of(kOriginNames, origin); }
 
-Genome Population::genome(int p) const {
+Genome Population::genome(Eigen::Index p) const {
   EVOWALK_CHECK(p >= 0 && p < size());
-  Genome g(static_cast<std::size_t>(genomes.cols()));
-  for (Eigen::Index k = 0; k < genomes.cols(); ++k) g[static_cast<std::size_t>(k)] = genomes(p, k);
+  Genome g(genomes.cols());
+  for (Eigen::Index k = 0; k < genomes.cols(); ++k) g[k] = genomes(p, k);
   return g;
 }
 
-void Population::set_genome(int p, const Genome& genome) {
+void Population::set_genome(Eigen::Index p, const Genome& genome) {
   EVOWALK_CHECK(p >= 0 && p < size());
-  EVOWALK_CHECK(static_cast<Eigen::Index>(genome.size()) == genomes.cols());
-  for (Eigen::Index k = 0; k < genomes.cols(); ++k)
-    genomes(p, k) = genome[static_cast<std::size_t>(k)];
+  EVOWALK_CHECK(std::ssize(genome) == genomes.cols());
+  for (Eigen::Index k = 0; k < genomes.cols(); ++k) genomes(p, k) = genome[k];
 }
 
 Population make_population(int size, int genes) {
@@ -101,8 +99,8 @@ Population make_population(int size, int genes) {
   Population pop;
   pop.genomes = Population::GenomeMatrix::Zero(size, genes);
   pop.fitness = Eigen::VectorXd::Constant(size, kNaN);
-  pop.origin.assign(static_cast<std::size_t>(size), Origin::kRandom);
-  pop.parents.assign(static_cast<std::size_t>(size), {-1, -1});
+  pop.origin.assign(size, Origin::kRandom);
+  pop.parents.assign(size, {-1, -1});
   return pop;
 }
 
@@ -120,7 +118,7 @@ Population random_population(const GeneSpec& spec, int size, std::uint64_t seed,
                              std::uint64_t island) {
   Population pop = make_population(size, spec.size());
   for (int p = 0; p < size; ++p) {
-    RandomStream stream(seed, island, 0, static_cast<std::uint64_t>(p), Purpose::kInitial);
+    RandomStream stream(seed, island, 0, p, Purpose::kInitial);
     pop.set_genome(p, random_genome(spec, stream));
   }
   return pop;
@@ -128,10 +126,10 @@ Population random_population(const GeneSpec& spec, int size, std::uint64_t seed,
 
 int tournament_select(const Eigen::VectorXd& fitness, int size, RandomStream& stream) {
   EVOWALK_CHECK(fitness.size() >= 1 && size >= 1);
-  const auto n = static_cast<std::uint64_t>(fitness.size());
-  auto best = static_cast<int>(stream.below(n));
+  const auto n = static_cast<int>(fitness.size());
+  int best = stream.below(n);
   for (int i = 1; i < size; ++i) {
-    const auto candidate = static_cast<int>(stream.below(n));
+    const int candidate = stream.below(n);
     // Strictly better only, so a tie stays with the earliest drawn.
     if (rank_key(fitness[candidate]) > rank_key(fitness[best])) best = candidate;
   }
@@ -140,15 +138,14 @@ int tournament_select(const Eigen::VectorXd& fitness, int size, RandomStream& st
 
 Genome uniform_crossover(const Genome& a, const Genome& b, const GeneSpec& spec,
                          RandomStream& stream) {
-  const auto n = static_cast<std::size_t>(spec.size());
-  EVOWALK_CHECK(a.size() == n && b.size() == n);
+  const int n = spec.size();
+  EVOWALK_CHECK(std::ssize(a) == n && std::ssize(b) == n);
   Genome child = a;
   for (int k = 0; k < spec.size();) {
     const PermutationBlock* block = block_at(spec, k);
     const int width = block == nullptr ? 1 : block->size;
     if (stream.uniform() < 0.5) {
-      const auto from = static_cast<std::ptrdiff_t>(k);
-      std::copy(b.begin() + from, b.begin() + from + width, child.begin() + from);
+      std::copy(b.begin() + k, b.begin() + k + width, child.begin() + k);
     }
     k += width;
   }
@@ -157,7 +154,7 @@ Genome uniform_crossover(const Genome& a, const Genome& b, const GeneSpec& spec,
 
 void mutate(Genome& genome, const GeneSpec& spec, const GaConfig& config, double rate,
             RandomStream& stream) {
-  EVOWALK_CHECK(genome.size() == static_cast<std::size_t>(spec.size()));
+  EVOWALK_CHECK(std::ssize(genome) == spec.size());
   EVOWALK_CHECK(rate >= 0 && rate <= 1);
   for (int k = 0; k < spec.size();) {
     const PermutationBlock* block = block_at(spec, k);
@@ -167,12 +164,11 @@ void mutate(Genome& genome, const GeneSpec& spec, const GaConfig& config, double
       k += block->size;
       continue;
     }
-    const auto uk = static_cast<std::size_t>(k);
     if (hit) {
-      const Gene& gene = spec.genes[uk];
-      genome[uk] = config.mutation == MutationKind::kReset
-                       ? stream.uniform(gene.lower, gene.upper)
-                       : gaussian_step(genome[uk], gene, config.mutation_sigma, stream);
+      const Gene& gene = spec.genes[k];
+      genome[k] = config.mutation == MutationKind::kReset
+                      ? stream.uniform(gene.lower, gene.upper)
+                      : gaussian_step(genome[k], gene, config.mutation_sigma, stream);
     }
     ++k;
   }
@@ -188,7 +184,7 @@ double effective_mutation_rate(const GaConfig& config, double previous_best) {
 
 std::vector<int> elite_indices(const Eigen::VectorXd& fitness, int count) {
   EVOWALK_CHECK(count >= 0 && count <= fitness.size());
-  std::vector<int> order(static_cast<std::size_t>(fitness.size()));
+  std::vector<int> order(fitness.size());
   std::iota(order.begin(), order.end(), 0);
   const auto fitter = [&](int i, int j) {
     const double fi = rank_key(fitness[i]);
@@ -196,7 +192,7 @@ std::vector<int> elite_indices(const Eigen::VectorXd& fitness, int count) {
     return fi > fj || (fi == fj && i < j);
   };
   std::partial_sort(order.begin(), order.begin() + count, order.end(), fitter);
-  order.resize(static_cast<std::size_t>(count));
+  order.resize(count);
   return order;
 }
 
@@ -211,24 +207,23 @@ Population next_generation(const Population& prev, const GeneSpec& spec, const G
   const double rate = effective_mutation_rate(config, best);
 
   for (int p = config.elitism; p < config.population; ++p) {
-    const auto up = static_cast<std::uint64_t>(p);
-    RandomStream selection(seed, island, generation, up, Purpose::kSelection);
+    RandomStream selection(seed, island, generation, p, Purpose::kSelection);
     const int a = tournament_select(prev.fitness, config.tournament_size, selection);
     std::int64_t second = -1;
     Genome child;
     if (config.crossover == CrossoverKind::kUniform) {
       const int b = tournament_select(prev.fitness, config.tournament_size, selection);
-      RandomStream crossover(seed, island, generation, up, Purpose::kCrossover);
+      RandomStream crossover(seed, island, generation, p, Purpose::kCrossover);
       child = uniform_crossover(prev.genome(a), prev.genome(b), spec, crossover);
       second = b;
     } else {
       child = prev.genome(a);
     }
-    RandomStream mutation(seed, island, generation, up, Purpose::kMutation);
+    RandomStream mutation(seed, island, generation, p, Purpose::kMutation);
     mutate(child, spec, config, rate, mutation);
     next.set_genome(p, child);
-    next.origin[static_cast<std::size_t>(p)] = Origin::kOffspring;
-    next.parents[static_cast<std::size_t>(p)] = {a, second};
+    next.origin[p] = Origin::kOffspring;
+    next.parents[p] = {a, second};
   }
   return next;
 }
@@ -239,7 +234,7 @@ Population random_search_generation(const Population& prev, const GeneSpec& spec
   EVOWALK_CHECK(generation >= 1);
   Population next = with_elites(prev, spec, config);
   for (int p = config.elitism; p < config.population; ++p) {
-    RandomStream stream(seed, island, generation, static_cast<std::uint64_t>(p), Purpose::kInitial);
+    RandomStream stream(seed, island, generation, p, Purpose::kInitial);
     next.set_genome(p, random_genome(spec, stream));
   }
   return next;

@@ -78,9 +78,9 @@ struct Population {
   // Number of individuals.
   int size() const { return static_cast<int>(genomes.rows()); }
   // The genome of individual p as a plain value.
-  Genome genome(int p) const;
+  Genome genome(Eigen::Index p) const;
   // Overwrites the genome of individual p; the genome must have one value per column.
-  void set_genome(int p, const Genome& genome);
+  void set_genome(Eigen::Index p, const Genome& genome);
 };
 
 // A population of `size` zero genomes of `genes` genes, fitness NaN, origin kRandom, no parents.

@@ -18,23 +18,21 @@ constexpr double kMinusInf = -std::numeric_limits<double>::infinity();
 // The value a fitness is ranked by, as in elite_indices: NaN (not evaluated) ranks lowest.
 double rank_key(double fitness) { return std::isnan(fitness) ? kMinusInf : fitness; }
 
-std::size_t at(int i) { return static_cast<std::size_t>(i); }
-
 // Probability that an ordered pair is an edge of the random graph.
 double random_edge_probability(const IslandConfig& config) {
   if (config.count < 2) return 0;
-  return std::min(1.0, config.random_degree / static_cast<double>(config.count - 1));
+  return std::min(1.0, config.random_degree / (config.count - 1));
 }
 
 // Moves a uniform sample of m of `items` without replacement to its front, in draw order
 // (a partial Fisher-Yates shuffle), and drops the rest.
 void sample_front(std::vector<int>& items, int m, RandomStream& stream) {
-  EVOWALK_CHECK(m >= 0 && at(m) <= items.size());
-  for (std::size_t k = 0; k < at(m); ++k) {
-    const auto j = k + static_cast<std::size_t>(stream.below(items.size() - k));
+  EVOWALK_CHECK(m >= 0 && m <= std::ssize(items));
+  for (int k = 0; k < m; ++k) {
+    const auto j = k + stream.below(std::ssize(items) - k);
     std::swap(items[k], items[j]);
   }
-  items.resize(at(m));
+  items.resize(m);
 }
 
 // The emigrants of `source` for one edge, in the order they fill their slots.
@@ -42,7 +40,7 @@ std::vector<int> choose_emigrants(const Population& source, const IslandConfig& 
                                   RandomStream& stream) {
   const int m = config.migrants;
   if (config.select == MigrantSelect::kBest) return elite_indices(source.fitness, m);
-  std::vector<int> remaining(at(source.size()));
+  std::vector<int> remaining(source.size());
   std::iota(remaining.begin(), remaining.end(), 0);
   if (config.select == MigrantSelect::kRandom) {
     sample_front(remaining, m, stream);
@@ -51,12 +49,11 @@ std::vector<int> choose_emigrants(const Population& source, const IslandConfig& 
   // Each tournament runs among those not yet chosen, so winners are distinct without redraws.
   std::vector<int> chosen;
   for (int k = 0; k < m; ++k) {
-    Eigen::VectorXd fitness(static_cast<Eigen::Index>(remaining.size()));
-    for (std::size_t i = 0; i < remaining.size(); ++i)
-      fitness[static_cast<Eigen::Index>(i)] = source.fitness[remaining[i]];
-    const auto w = at(tournament_select(fitness, config.tournament_size, stream));
+    Eigen::VectorXd fitness(std::ssize(remaining));
+    for (Eigen::Index i = 0; i < fitness.size(); ++i) fitness[i] = source.fitness[remaining[i]];
+    const int w = tournament_select(fitness, config.tournament_size, stream);
     chosen.push_back(remaining[w]);
-    remaining.erase(remaining.begin() + static_cast<std::ptrdiff_t>(w));
+    remaining.erase(remaining.begin() + w);
   }
   return chosen;
 }
@@ -66,9 +63,9 @@ std::vector<int> choose_slots(const Population& target, const std::vector<bool>&
                               MigrantReplace replace, RandomStream& stream) {
   std::vector<int> free;
   for (int p = 0; p < target.size(); ++p) {
-    if (!taken[at(p)]) free.push_back(p);
+    if (!taken[p]) free.push_back(p);
   }
-  EVOWALK_CHECK(at(m) <= free.size());
+  EVOWALK_CHECK(m <= std::ssize(free));
   if (replace == MigrantReplace::kRandom) {
     sample_front(free, m, stream);
     return free;
@@ -80,7 +77,7 @@ std::vector<int> choose_slots(const Population& target, const std::vector<bool>&
     return fi < fj || (fi == fj && i > j);
   };
   std::partial_sort(free.begin(), free.begin() + m, free.end(), worse);
-  free.resize(at(m));
+  free.resize(m);
   return free;
 }
 
@@ -154,7 +151,7 @@ std::vector<std::pair<int, int>> migration_edges(const IslandConfig& config, std
       break;
     case Topology::kRandom: {
       const double p = random_edge_probability(config);
-      RandomStream stream(seed, 0, static_cast<std::uint64_t>(generation), 0, Purpose::kMigration);
+      RandomStream stream(seed, 0, generation, 0, Purpose::kMigration);
       // One draw per pair whatever p is, so pair k always uses the k-th number of the stream.
       for (int s = 0; s < n; ++s) {
         for (int t = 0; t < n; ++t) {
@@ -196,60 +193,55 @@ std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
                                      const IslandConfig& config, int protect, std::uint64_t seed,
                                      std::int64_t generation) {
   check_island_config(config);
-  EVOWALK_CHECK(islands.size() == at(config.count));
+  EVOWALK_CHECK(std::ssize(islands) == config.count);
   EVOWALK_CHECK(protect >= 0);
   const Eigen::Index genes = islands.front().genomes.cols();
   for (const Population& pop : islands) {
     EVOWALK_CHECK(pop.genomes.cols() == genes);
     EVOWALK_CHECK(pop.fitness.size() == pop.size());
-    EVOWALK_CHECK(pop.origin.size() == at(pop.size()) && pop.parents.size() == at(pop.size()));
+    EVOWALK_CHECK(std::ssize(pop.origin) == pop.size() && std::ssize(pop.parents) == pop.size());
     EVOWALK_CHECK(protect <= pop.size());
   }
   if (results != nullptr) {
     EVOWALK_CHECK(results->size() == islands.size());
     for (std::size_t i = 0; i < islands.size(); ++i)
-      EVOWALK_CHECK((*results)[i].size() == at(islands[i].size()));
+      EVOWALK_CHECK(std::ssize((*results)[i]) == islands[i].size());
   }
   if (!is_migration_generation(config, generation)) return {};
 
   const std::vector<std::pair<int, int>> edges = migration_edges(config, seed, generation);
   // Capacity: every immigrant needs its own slot outside the protected elites.
-  std::vector<int> in_degree(at(config.count), 0);
+  std::vector<int> in_degree(config.count, 0);
   for (const auto& [s, t] : edges) {
-    EVOWALK_CHECK(config.migrants <= islands[at(s)].size());
-    ++in_degree[at(t)];
+    EVOWALK_CHECK(config.migrants <= islands[s].size());
+    ++in_degree[t];
   }
   for (int t = 0; t < config.count; ++t) {
-    EVOWALK_CHECK(std::int64_t{config.migrants} * in_degree[at(t)] <=
-                  islands[at(t)].size() - protect);
+    EVOWALK_CHECK(std::int64_t{config.migrants} * in_degree[t] <= islands[t].size() - protect);
   }
 
   // A slot is taken if it holds one of the island's elites or has received an immigrant.
   std::vector<std::vector<bool>> taken(islands.size());
   for (std::size_t t = 0; t < islands.size(); ++t) {
-    taken[t].assign(at(islands[t].size()), false);
-    for (int e : elite_indices(islands[t].fitness, protect)) taken[t][at(e)] = true;
+    taken[t].assign(islands[t].size(), false);
+    for (int e : elite_indices(islands[t].fitness, protect)) taken[t][e] = true;
   }
 
   // Plan every move from the state before the step; nothing is written until all are planned.
-  const auto g = static_cast<std::uint64_t>(generation);
-  const auto n = static_cast<std::uint64_t>(config.count);
   std::vector<Move> moves;
   for (const auto& [s, t] : edges) {
-    const Population& source = islands[at(s)];
-    RandomStream select_stream(seed, static_cast<std::uint64_t>(s), g,
-                               static_cast<std::uint64_t>(t), Purpose::kMigration);
-    RandomStream replace_stream(seed, static_cast<std::uint64_t>(t), g,
-                                static_cast<std::uint64_t>(s) + n, Purpose::kMigration);
+    const Population& source = islands[s];
+    RandomStream select_stream(seed, s, generation, t, Purpose::kMigration);
+    RandomStream replace_stream(seed, t, generation, s + config.count, Purpose::kMigration);
     const std::vector<int> emigrants = choose_emigrants(source, config, select_stream);
     const std::vector<int> slots =
-        choose_slots(islands[at(t)], taken[at(t)], config.migrants, config.replace, replace_stream);
+        choose_slots(islands[t], taken[t], config.migrants, config.replace, replace_stream);
     for (std::size_t k = 0; k < emigrants.size(); ++k) {
       const int from = emigrants[k];
       const int to = slots[k];
-      taken[at(t)][at(to)] = true;
+      taken[t][to] = true;
       Move move{{generation, s, from, t, to, source.fitness[from]}, source.genome(from), {}};
-      if (results != nullptr) move.result = (*results)[at(s)][at(from)];
+      if (results != nullptr) move.result = (*results)[s][from];
       moves.push_back(std::move(move));
     }
   }
@@ -257,14 +249,14 @@ std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
   std::vector<MigrationRecord> records;
   records.reserve(moves.size());
   for (const Move& move : moves) {
-    const auto t = static_cast<std::size_t>(move.record.target_island);
-    const auto to = static_cast<int>(move.record.target_index);
+    const std::int64_t t = move.record.target_island;
+    const std::int64_t to = move.record.target_index;
     Population& target = islands[t];
     target.set_genome(to, move.genome);
     target.fitness[to] = move.record.fitness;
-    target.origin[at(to)] = Origin::kMigrant;
-    target.parents[at(to)] = {-1, -1};
-    if (results != nullptr) (*results)[t][at(to)] = move.result;
+    target.origin[to] = Origin::kMigrant;
+    target.parents[to] = {-1, -1};
+    if (results != nullptr) (*results)[t][to] = move.result;
     records.push_back(move.record);
   }
   return records;

@@ -24,7 +24,7 @@ constexpr GaitDescriptor kGait[] = {
     {"tilt", "deg", 0, 180, "mean angle between the body's up axis and the vertical"},
 };
 
-double gait_value(std::size_t descriptor, const EvalResult& r) {
+double gait_value(std::ptrdiff_t descriptor, const EvalResult& r) {
   switch (descriptor) {
     case 0:
       return (r.duty_factor[0] + r.duty_factor[1]) / 2;
@@ -59,17 +59,15 @@ class MapElites final : public Algorithm {
         population_(c.ga.population),
         seed_(c.seed),
         island_(c.island),
-        width_(3 + static_cast<int>(config_.descriptors.size()) + genes_.size()),
-        archive_(
-            static_cast<std::size_t>(map_elites_cells(config_)) * static_cast<std::size_t>(width_),
-            std::numeric_limits<double>::quiet_NaN()) {
+        width_(3 + std::ssize(config_.descriptors) + genes_.size()),
+        archive_(map_elites_cells(config_) * width_, std::numeric_limits<double>::quiet_NaN()) {
     for (const std::string& name : config_.descriptors) {
-      int source = genes_.find(name);
+      std::ptrdiff_t source = genes_.find(name);
       if (source < 0) {
         const auto gait = std::find_if(std::begin(kGait), std::end(kGait),
                                        [&](const GaitDescriptor& d) { return name == d.name; });
         EVOWALK_CHECK(gait != std::end(kGait));
-        source = -1 - static_cast<int>(gait - std::begin(kGait));
+        source = -1 - (gait - std::begin(kGait));
       }
       sources_.push_back(source);
     }
@@ -81,26 +79,25 @@ class MapElites final : public Algorithm {
   // holds a lower fitness (equal fitness keeps the elite already there), in index order.
   void tell(const Population& evaluated, std::span<const EvalResult> results,
             std::int64_t generation) override {
-    EVOWALK_CHECK(results.size() == static_cast<std::size_t>(evaluated.size()));
-    const std::size_t d_count = sources_.size();
+    EVOWALK_CHECK(std::ssize(results) == evaluated.size());
+    const auto d_count = std::ssize(sources_);
     std::vector<double> d(d_count);
     for (int p = 0; p < evaluated.size(); ++p) {
-      const EvalResult& r = results[static_cast<std::size_t>(p)];
+      const EvalResult& r = results[p];
       const double fitness = evaluated.fitness[p];
       if (!r.valid || !std::isfinite(fitness)) continue;
       const Genome genome = evaluated.genome(p);
       int cell = 0;
       bool finite = true;
-      for (std::size_t k = 0; k < d_count; ++k) {
-        const int source = sources_[k];
-        d[k] = source >= 0 ? genome[static_cast<std::size_t>(source)]
-                           : gait_value(static_cast<std::size_t>(-1 - source), r);
+      for (std::ptrdiff_t k = 0; k < d_count; ++k) {
+        const std::ptrdiff_t source = sources_[k];
+        d[k] = source >= 0 ? genome[source] : gait_value(-1 - source, r);
         finite = finite && std::isfinite(d[k]);
         cell = cell * config_.bins[k] +
                bin_of(d[k], config_.lower[k], config_.upper[k], config_.bins[k]);
       }
       if (!finite) continue;
-      double* block = archive_.data() + static_cast<std::ptrdiff_t>(cell) * width_;
+      double* block = archive_.data() + cell * width_;
       if (!std::isnan(block[0]) && !(fitness > block[0])) continue;
       block[0] = fitness;
       block[1] = static_cast<double>(generation);
@@ -115,14 +112,13 @@ class MapElites final : public Algorithm {
   // empty (no valid evaluation yet).
   Population next(const Population& evaluated, std::int64_t generation) override {
     (void)evaluated;
-    std::vector<std::size_t> filled;
-    for (std::size_t c = 0; c * static_cast<std::size_t>(width_) < archive_.size(); ++c) {
-      if (!std::isnan(archive_[c * static_cast<std::size_t>(width_)])) filled.push_back(c);
+    std::vector<std::ptrdiff_t> filled;
+    for (std::ptrdiff_t c = 0; c < cells(); ++c) {
+      if (!std::isnan(archive_[c * width_])) filled.push_back(c);
     }
     Population pop = make_population(population_, genes_.size());
     for (int p = 0; p < population_; ++p) {
-      RandomStream stream(seed_, island_, static_cast<std::uint64_t>(generation),
-                          static_cast<std::uint64_t>(p), Purpose::kArchive);
+      RandomStream stream(seed_, island_, generation, p, Purpose::kArchive);
       if (filled.empty()) {
         pop.set_genome(p, random_genome(genes_, stream));
         continue;
@@ -136,7 +132,7 @@ class MapElites final : public Algorithm {
       }
       repair_into_unit_box(child);
       pop.set_genome(p, decode_genotype(child, genes_));
-      pop.origin[static_cast<std::size_t>(p)] = Origin::kOffspring;
+      pop.origin[p] = Origin::kOffspring;
     }
     return pop;
   }
@@ -145,24 +141,23 @@ class MapElites final : public Algorithm {
   std::vector<double> state() const override { return archive_; }
   void restore(std::span<const double> state) override {
     EVOWALK_CHECK(state.size() == archive_.size());
-    const std::size_t d_count = sources_.size();
-    for (std::size_t c = 0; c * static_cast<std::size_t>(width_) < state.size(); ++c) {
-      const std::span<const double> cell =
-          state.subspan(c * static_cast<std::size_t>(width_), static_cast<std::size_t>(width_));
+    const auto d_count = std::ssize(sources_);
+    for (std::ptrdiff_t c = 0; c < cells(); ++c) {
+      const std::span<const double> cell = state.subspan(c * width_, width_);
       if (std::all_of(cell.begin(), cell.end(), [](double v) { return std::isnan(v); })) continue;
       const auto count = [](double v, double below) {
         return v >= 0 && v < below && v == std::floor(v);
       };
-      const bool fits =
-          std::isfinite(cell[0]) && count(cell[1], 0x1.0p53) && count(cell[2], population_) &&
-          std::all_of(cell.begin() + 3, cell.begin() + 3 + static_cast<std::ptrdiff_t>(d_count),
-                      [](double v) { return std::isfinite(v); });
+      const bool fits = std::isfinite(cell[0]) && count(cell[1], 0x1.0p53) &&
+                        count(cell[2], population_) &&
+                        std::all_of(cell.begin() + 3, cell.begin() + 3 + d_count,
+                                    [](double v) { return std::isfinite(v); });
       if (!fits) {
         throw InputError(cat("not a MAP-Elites archive: cell ", c,
                              " is neither empty nor a fitness, a generation, an index below ",
                              population_, " and finite descriptors"));
       }
-      const Genome genome(cell.begin() + 3 + static_cast<std::ptrdiff_t>(d_count), cell.end());
+      const Genome genome(cell.begin() + 3 + d_count, cell.end());
       validate_genome(genome, genes_, cat("the elite of cell ", c));
     }
     archive_.assign(state.begin(), state.end());
@@ -170,21 +165,23 @@ class MapElites final : public Algorithm {
 
  private:
   // The genotype (unit box, random keys) of an elite drawn uniformly from the filled cells.
-  Eigen::VectorXd elite(const std::vector<std::size_t>& filled, RandomStream& stream) const {
+  Eigen::VectorXd elite(const std::vector<std::ptrdiff_t>& filled, RandomStream& stream) const {
+    const auto n = std::ssize(filled);
     const auto pick =
-        std::min(filled.size() - 1,
-                 static_cast<std::size_t>(stream.uniform() * static_cast<double>(filled.size())));
-    const double* genes =
-        archive_.data() + filled[pick] * static_cast<std::size_t>(width_) + 3 + sources_.size();
+        std::min(n - 1, static_cast<std::ptrdiff_t>(stream.uniform() * static_cast<double>(n)));
+    const double* genes = archive_.data() + filled[pick] * width_ + 3 + std::ssize(sources_);
     return encode_genome(Genome(genes, genes + genes_.size()), genes_);
   }
+
+  std::ptrdiff_t cells() const { return std::ssize(archive_) / width_; }
 
   GeneSpec genes_;
   MapElitesConfig config_;
   int population_;
   std::uint64_t seed_, island_;
-  int width_;                 // doubles per cell
-  std::vector<int> sources_;  // per descriptor: a gene index, or -1 - the gait descriptor's
+  std::ptrdiff_t width_;  // doubles per cell
+  std::vector<std::ptrdiff_t>
+      sources_;  // per descriptor: a gene index, or -1 - the gait descriptor's
   std::vector<double> archive_;
 };
 
@@ -195,7 +192,7 @@ std::span<const GaitDescriptor> map_elites_descriptors() { return kGait; }
 std::optional<std::pair<double, double>> descriptor_range(std::string_view name,
                                                           const GeneSpec& genes, bool walker) {
   if (const int k = genes.find(name); k >= 0) {
-    const Gene& gene = genes.genes[static_cast<std::size_t>(k)];
+    const Gene& gene = genes.genes[k];
     return std::pair{gene.lower, gene.upper};
   }
   if (!walker) return std::nullopt;

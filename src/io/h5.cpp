@@ -139,7 +139,7 @@ std::vector<hsize_t> Dataset::dims() {
   Handle space(H5Dget_space(dset_.id()), H5Sclose);
   const int rank = space.id() < 0 ? -1 : H5Sget_simple_extent_ndims(space.id());
   if (rank < 0) fail_read("cannot read the extent");
-  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  std::vector<hsize_t> dims(rank);
   H5Sget_simple_extent_dims(space.id(), dims.data(), nullptr);
   return dims;
 }
@@ -148,7 +148,7 @@ void Dataset::resize(hsize_t rows) {
   Handle space(H5Dget_space(dset_.id()), H5Sclose);
   const int rank = space.id() < 0 ? -1 : H5Sget_simple_extent_ndims(space.id());
   if (rank < 1) fail_write(cat("cannot extend to ", rows, " rows"));
-  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  std::vector<hsize_t> dims(rank);
   H5Sget_simple_extent_dims(space.id(), dims.data(), nullptr);
   dims[0] = rows;
   if (H5Dset_extent(dset_.id(), dims.data()) < 0) {
@@ -161,8 +161,8 @@ void Dataset::write_rows_raw(hid_t type, hsize_t first, hsize_t count, const voi
   Handle space(H5Dget_space(dset_.id()), H5Sclose);
   const int rank = space.id() < 0 ? -1 : H5Sget_simple_extent_ndims(space.id());
   if (rank < 1) fail_write(what);
-  std::vector<hsize_t> start(static_cast<std::size_t>(rank), 0);
-  std::vector<hsize_t> extent(static_cast<std::size_t>(rank));
+  std::vector<hsize_t> start(rank, 0);
+  std::vector<hsize_t> extent(rank);
   H5Sget_simple_extent_dims(space.id(), extent.data(), nullptr);
   start[0] = first;
   extent[0] = count;

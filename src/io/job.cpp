@@ -641,7 +641,7 @@ ControllerConfig read_controller(TableReader r, const WalkerSpec& walker, std::s
       if (spec.block_of(k) != nullptr) {
         rr.fail(&node, key.str(), "is part of a permutation block, whose range is fixed");
       }
-      const auto& bounds = admissible[static_cast<std::size_t>(k)];
+      const auto& bounds = admissible[k];
       const auto range = rr.checked_numbers<2>(&node, key.str(), bounds[0], bounds[1]);
       if (range[0] > range[1]) {
         rr.fail(&node, key.str(),
@@ -721,8 +721,7 @@ IslandConfig read_islands(TableReader r, const GaConfig& ga) {
 AlgorithmConfig read_algorithm(TableReader r, int islands) {
   AlgorithmConfig c;
   read_keys(r, c);
-  for (const std::string& name :
-       r.choices("islands", static_cast<std::size_t>(islands), algorithm_kind_names())) {
+  for (const std::string& name : r.choices("islands", islands, algorithm_kind_names())) {
     c.islands.push_back(*parse_algorithm_kind(name));
   }
   r.finish();
@@ -1110,7 +1109,7 @@ Job parse_job(std::string_view text, std::string_view source,
 }
 
 std::size_t sweep_point_count(const SweepConfig& sweep) {
-  std::size_t count = static_cast<std::size_t>(sweep.repeats);
+  std::size_t count = sweep.repeats;
   for (const auto& axis : sweep.axes) {
     // Checked: 16 axes of 16 values are 2^64 points, which would wrap to 0.
     if (axis.values.size() > kMaxSweepPoints || count * axis.values.size() > kMaxSweepPoints) {
@@ -1137,7 +1136,7 @@ std::vector<SweepPoint> sweep_points(const Job& job) {
   toml::table base = parse_document(job.text, job.path);
   for (const auto& assignment : job.overrides) apply_override(base, assignment);
   base.erase("sweep");
-  const auto repeats = static_cast<std::size_t>(job.sweep.repeats);
+  const auto repeats = job.sweep.repeats;
   std::vector<SweepPoint> points;
   points.reserve(count);
   for (std::size_t c = 0; c < count / repeats; ++c) {
@@ -1163,7 +1162,7 @@ std::vector<SweepPoint> sweep_points(const Job& job) {
         point.dir += cat(labels[a], "=", shown, ",");
       }
       point.dir += cat("repeat=", repeat);
-      assignments.push_back(cat("run.seed=", job.run.seed + static_cast<std::uint64_t>(repeat)));
+      assignments.push_back(cat("run.seed=", job.run.seed + repeat));
       try {
         toml::table root = base;
         for (const auto& assignment : assignments) apply_override(root, assignment, "sweep:");
@@ -1246,7 +1245,7 @@ Job load_job(const std::string& path, const std::vector<std::string>& overrides)
   std::string text(kMaxJobBytes + 1, '\0');
   in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (in.bad()) throw InputError(cat(path, ": cannot read the job file"));
-  text.resize(static_cast<std::size_t>(in.gcount()));
+  text.resize(in.gcount());
   if (text.size() > kMaxJobBytes) {
     throw InputError(cat(path, ": larger than ", kMaxJobBytes,
                          " bytes (1 MiB), the limit for a "
@@ -1280,7 +1279,7 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
   const GeneSpec genes = gene_spec(e.controller, e.walker);
   for (int k = 0; k < genes.size(); ++k) {
     if (genes.block_of(k) != nullptr) continue;
-    const Gene& gene = genes.genes[static_cast<std::size_t>(k)];
+    const Gene& gene = genes.genes[k];
     t += cat(gene.name, " = ", toml_value(std::array{gene.lower, gene.upper}), "\n");
   }
   return t;

@@ -36,9 +36,7 @@ struct AlgorithmConfig {
   std::vector<AlgorithmKind> islands;  // one per island, or empty: every island runs `kind`
 
   // The algorithm of island i.
-  AlgorithmKind of_island(int i) const {
-    return islands.empty() ? kind : islands[static_cast<std::size_t>(i)];
-  }
+  AlgorithmKind of_island(int i) const { return islands.empty() ? kind : islands[i]; }
   // Whether any island runs `algorithm`.
   bool uses(AlgorithmKind algorithm) const {
     return islands.empty() ? kind == algorithm

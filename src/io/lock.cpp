@@ -60,7 +60,7 @@ LockHolder read_holder(int fd) {
   ssize_t n = 0;
   off_t offset = 0;
   while ((n = pread(fd, buffer, sizeof buffer, offset)) > 0 && text.size() < 4096) {
-    text.append(buffer, static_cast<std::size_t>(n));
+    text.append(buffer, n);
     offset += n;
   }
   LockHolder holder;

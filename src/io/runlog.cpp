@@ -51,8 +51,7 @@ const std::vector<RealMetric>& real_metrics() {
     for (const Metric& m : kMetrics) {
       if (m.real != nullptr) out.push_back({m.name, m.unit, m.real});
       for (int leg = 0; m.legs != nullptr && leg < kLegs; ++leg) {
-        out.push_back({cat(m.name, "_", kLegNames[static_cast<std::size_t>(leg)]), m.unit, nullptr,
-                       leg, m.legs});
+        out.push_back({cat(m.name, "_", kLegNames[leg]), m.unit, nullptr, leg, m.legs});
       }
     }
     return out;
@@ -61,11 +60,11 @@ const std::vector<RealMetric>& real_metrics() {
 }
 
 double value_of(const RealMetric& m, const EvalResult& r) {
-  return m.leg >= 0 ? (r.*m.legs)[static_cast<std::size_t>(m.leg)] : r.*m.member;
+  return m.leg >= 0 ? (r.*m.legs)[m.leg] : r.*m.member;
 }
 
 double& value_of(const RealMetric& m, EvalResult& r) {
-  return m.leg >= 0 ? (r.*m.legs)[static_cast<std::size_t>(m.leg)] : r.*m.member;
+  return m.leg >= 0 ? (r.*m.legs)[m.leg] : r.*m.member;
 }
 
 constexpr int kTerminations = static_cast<int>(kTerminationNames.size());
@@ -368,7 +367,7 @@ struct RunLog::Impl {
   void bind(bool create);
   void set_state_sizes(const RunHeader& header) {
     state_sizes = header.state_sizes;
-    state_sizes.resize(static_cast<std::size_t>(header.islands), 0);
+    state_sizes.resize(header.islands, 0);
     state_width = 0;
     for (int size : state_sizes) state_width = std::max(state_width, static_cast<hsize_t>(size));
   }
@@ -634,8 +633,7 @@ void RunLog::write(const GenerationRecord& r) {
   EVOWALK_CHECK(r.island_best.size() == log.islands && r.island_mean.size() == log.islands);
   for (const MigrationRecord& m : r.migrations) EVOWALK_CHECK(m.generation == r.generation);
   // Readers find a generation's migration rows by counting immigrants (read_generation).
-  EVOWALK_CHECK(r.migrations.size() ==
-                static_cast<std::size_t>(std::count(r.origin.begin(), r.origin.end(), kMigrant)));
+  EVOWALK_CHECK(std::ssize(r.migrations) == std::count(r.origin.begin(), r.origin.end(), kMigrant));
 
   // Every dataset is extended to g + 1 rows and row g written, so a failed append can be retried.
   const auto g = static_cast<hsize_t>(log.generations);
@@ -688,7 +686,7 @@ void RunLog::write(const GenerationRecord& r) {
     EVOWALK_CHECK(r.algorithm_state.size() == log.islands);
     log.reals.assign(log.islands * log.state_width, std::numeric_limits<double>::quiet_NaN());
     for (hsize_t i = 0; i < log.islands; ++i) {
-      EVOWALK_CHECK(r.algorithm_state[i].size() == static_cast<std::size_t>(log.state_sizes[i]));
+      EVOWALK_CHECK(std::ssize(r.algorithm_state[i]) == log.state_sizes[i]);
       std::copy(r.algorithm_state[i].begin(), r.algorithm_state[i].end(),
                 log.reals.begin() + static_cast<std::ptrdiff_t>(i * log.state_width));
     }

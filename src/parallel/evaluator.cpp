@@ -27,15 +27,15 @@ std::int64_t share_results(Transport& transport, const std::vector<EvalResult>& 
   const std::vector<unsigned char> received = transport.allgather(local);
   EVOWALK_CHECK(received.size() == all.size() * sizeof(EvalResult));
   // The contributions arrive in rank order: rank r's j-th result is entry r + j R.
-  const auto ranks = static_cast<std::size_t>(transport.size());
+  const int ranks = transport.size();
   std::size_t offset = 0;
-  for (std::size_t r = 0; r < ranks; ++r) {
-    for (std::size_t k = r; k < all.size(); k += ranks) {
+  for (int r = 0; r < ranks; ++r) {
+    for (std::ptrdiff_t k = r; k < std::ssize(all); k += ranks) {
       std::memcpy(&all[k], received.data() + offset, sizeof(EvalResult));
       offset += sizeof(EvalResult);
     }
   }
-  return static_cast<std::int64_t>(received.size() - local.size());
+  return std::ssize(received) - std::ssize(local);
 }
 
 }  // namespace
@@ -51,38 +51,37 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
                                       const GenerationResults& previous,
                                       const std::vector<Scenario>& scenarios,
                                       EvaluationCost& cost) {
-  const std::size_t k_count = scenarios.size();
-  const auto ranks = static_cast<std::size_t>(transport_.size());
-  const auto rank = static_cast<std::size_t>(transport_.rank());
+  const auto k_count = std::ssize(scenarios);
+  const int ranks = transport_.size();
+  const int rank = transport_.rank();
   GenerationResults out;
   out.results.resize(islands.size());
   out.scenarios.resize(islands.size());
 
   struct Unit {
-    std::size_t island, individual;
+    int island, individual;
   };
   std::vector<Unit> units;      // one per (individual, scenario), scenarios consecutive
   std::vector<Genome> genomes;  // this rank's individuals' genomes (reserved: pointers stay)
   std::vector<WorkItem> batch;  // this rank's units
-  std::size_t individuals = 0;
-  for (const Population& pop : islands) individuals += static_cast<std::size_t>(pop.size());
+  std::ptrdiff_t individuals = 0;
+  for (const Population& pop : islands) individuals += pop.size();
   genomes.reserve(individuals);
-  for (std::size_t i = 0; i < islands.size(); ++i) {
+  for (int i = 0; i < std::ssize(islands); ++i) {
     const Population& pop = islands[i];
-    const auto n = static_cast<std::size_t>(pop.size());
-    out.results[i].resize(n);
-    if (k_count > 1) out.scenarios[i].resize(n);
-    for (std::size_t p = 0; p < n; ++p) {
+    out.results[i].resize(pop.size());
+    if (k_count > 1) out.scenarios[i].resize(pop.size());
+    for (int p = 0; p < pop.size(); ++p) {
       if (generation > 0 && reuse_elites_ && pop.origin[p] == Origin::kElite) {
-        const auto parent = static_cast<std::size_t>(pop.parents[p][0]);
+        const std::int64_t parent = pop.parents[p][0];
         out.results[i][p] = previous.results[i][parent];
         if (k_count > 1) out.scenarios[i][p] = previous.scenarios[i][parent];
         continue;
       }
       bool mine = false;
-      for (std::size_t k = 0; k < k_count; ++k) {
-        if (units.size() % ranks == rank) {
-          if (!mine) genomes.push_back(pop.genome(static_cast<int>(p)));
+      for (std::ptrdiff_t k = 0; k < k_count; ++k) {
+        if (std::ssize(units) % ranks == rank) {
+          if (!mine) genomes.push_back(pop.genome(p));
           mine = true;
           batch.push_back({&genomes.back(), &scenarios[k]});
         }
@@ -95,7 +94,7 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   const std::vector<EvalResult> evaluated = evaluate_batch(settings_, batch, threads_);
   cost.evaluation = seconds_since(evaluation_start);
   std::vector<EvalResult> all(units.size());
-  for (std::size_t j = 0; j < evaluated.size(); ++j) all[rank + j * ranks] = evaluated[j];
+  for (std::ptrdiff_t j = 0; j < std::ssize(evaluated); ++j) all[rank + j * ranks] = evaluated[j];
   if (ranks > 1) {
     // The barrier separates waiting for the slowest rank (episodes of uneven cost) from the cost
     // of the gather itself.
@@ -107,19 +106,17 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
     cost.collectives = 3;  // the barrier, the counts, the results
     cost.gather = seconds_since(gather_start);
   }
-  for (std::size_t u = 0; u < units.size(); u += k_count) {
+  for (std::ptrdiff_t u = 0; u < std::ssize(units); u += k_count) {
     const std::span<const EvalResult> cells(all.data() + u, k_count);
     const Unit& unit = units[u];
     out.results[unit.island][unit.individual] = aggregate_results(settings_.scenarios, cells);
     if (k_count > 1) out.scenarios[unit.island][unit.individual].assign(cells.begin(), cells.end());
   }
-  for (std::size_t i = 0; i < islands.size(); ++i) {
-    for (std::size_t p = 0; p < out.results[i].size(); ++p) {
-      islands[i].fitness[static_cast<Eigen::Index>(p)] = out.results[i][p].fitness;
-    }
+  for (int i = 0; i < std::ssize(islands); ++i) {
+    for (int p = 0; p < islands[i].size(); ++p) islands[i].fitness[p] = out.results[i][p].fitness;
   }
-  cost.units = static_cast<std::int64_t>(units.size());
-  cost.mine = static_cast<std::int64_t>(batch.size());
+  cost.units = std::ssize(units);
+  cost.mine = std::ssize(batch);
   for (const EvalResult& r : all) cost.steps += r.steps;
   return out;
 }

@@ -33,7 +33,7 @@ MpiTransport::MpiTransport(int* argc, char*** argv) {
   cpu_set_t mine;
   CPU_ZERO(&mine);
   sched_getaffinity(0, sizeof mine, &mine);
-  std::vector<cpu_set_t> all(static_cast<std::size_t>(local));
+  std::vector<cpu_set_t> all(local);
   MPI_Allgather(&mine, sizeof mine, MPI_BYTE, all.data(), sizeof mine, MPI_BYTE, node);
   MPI_Comm_free(&node);
   on_node_ = 0;
@@ -55,12 +55,11 @@ std::vector<unsigned char> allgather_on(MPI_Comm comm, const std::vector<unsigne
   int size = 0;
   MPI_Comm_size(comm, &size);
   const int count = static_cast<int>(local.size());
-  std::vector<int> counts(static_cast<std::size_t>(size));
+  std::vector<int> counts(size);
   MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
   std::vector<int> offsets(counts.size(), 0);
   std::exclusive_scan(counts.begin(), counts.end(), offsets.begin(), 0);
-  std::vector<unsigned char> all(
-      static_cast<std::size_t>(std::accumulate(counts.begin(), counts.end(), 0)));
+  std::vector<unsigned char> all(std::accumulate(counts.begin(), counts.end(), 0));
   MPI_Allgatherv(local.data(), count, MPI_BYTE, all.data(), counts.data(), offsets.data(), MPI_BYTE,
                  comm);
   return all;

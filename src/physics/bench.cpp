@@ -109,7 +109,7 @@ BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
   const EvalSettings batch = fixed_length(on_flat_ground(settings), options.batch_steps);
   std::vector<Genome> genomes;
   for (int k = 0; k < options.batch; ++k) {
-    RandomStream stream(0, 0, 0, static_cast<std::uint64_t>(k), Purpose::kTest);
+    RandomStream stream(0, 0, 0, k, Purpose::kTest);
     genomes.push_back(random_genome(settings.genes, stream));
   }
   // Efficiency is the median of paired ratios: each pair runs back to back under the same load.

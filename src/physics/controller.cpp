@@ -49,7 +49,7 @@ class SeedController final : public Controller {
         elbow_gains_{g[seed_gene::kElbowSpring], g[seed_gene::kElbowDamper]},
         leg_time_(g[seed_gene::kLegTime]) {
     for (int i = 0; i < kLegs; ++i) {
-      order_[static_cast<std::size_t>(i)] = static_cast<int>(g[seed_gene::kLegOrder + i]);
+      order_[i] = static_cast<int>(g[seed_gene::kLegOrder + i]);
     }
     phases_.fill(LegPhase::kRest);
   }
@@ -58,16 +58,16 @@ class SeedController final : public Controller {
               std::array<JointDrive, kJoints>& drives) override {
     // Outer machine: each leg in turn gets leg_time seconds, cycling through the order forever.
     const auto turn = static_cast<long long>(std::floor(t / leg_time_));
-    const int leg = order_[static_cast<std::size_t>(turn % kLegs)];
+    const int leg = order_[turn % kLegs];
     if (leg != active_) {
-      if (active_ >= 0) phases_[static_cast<std::size_t>(active_)] = LegPhase::kRest;
+      if (active_ >= 0) phases_[active_] = LegPhase::kRest;
       active_ = leg;
-      phases_[static_cast<std::size_t>(leg)] = LegPhase::kLift;
+      phases_[leg] = LegPhase::kLift;
     }
     // Inner machine of the active leg: each state ends when its target is reached.
-    auto& phase = phases_[static_cast<std::size_t>(leg)];
-    const double shoulder = angles[static_cast<std::size_t>(2 * leg)];
-    const double elbow = angles[static_cast<std::size_t>(2 * leg + 1)];
+    auto& phase = phases_[leg];
+    const double shoulder = angles[2 * leg];
+    const double elbow = angles[2 * leg + 1];
     auto reached = [&](double angle, double target) {
       return std::abs(angle - target) <= tolerance_;
     };
@@ -91,7 +91,7 @@ class SeedController final : public Controller {
     for (int l = 0; l < kLegs; ++l) {
       double shoulder_target = shoulder_.middle;
       double elbow_target = elbow_straight_;
-      switch (phases_[static_cast<std::size_t>(l)]) {
+      switch (phases_[l]) {
         case LegPhase::kLift:
           shoulder_target = shoulder_.back;
           elbow_target = elbow_bent_;
@@ -107,15 +107,13 @@ class SeedController final : public Controller {
         case LegPhase::kRest:
           break;
       }
-      drives[static_cast<std::size_t>(2 * l)] = {shoulder_target, shoulder_gains_[0],
-                                                 shoulder_gains_[1]};
-      drives[static_cast<std::size_t>(2 * l + 1)] = {elbow_target, elbow_gains_[0],
-                                                     elbow_gains_[1]};
+      drives[2 * l] = {shoulder_target, shoulder_gains_[0], shoulder_gains_[1]};
+      drives[2 * l + 1] = {elbow_target, elbow_gains_[0], elbow_gains_[1]};
     }
   }
 
   int active_leg() const override { return active_; }
-  LegPhase phase(int leg) const override { return phases_[static_cast<std::size_t>(leg)]; }
+  LegPhase phase(int leg) const override { return phases_[leg]; }
 
  private:
   struct ShoulderTargets {
@@ -218,8 +216,8 @@ GeneSpec gene_spec(const ControllerConfig& config, const WalkerSpec& walker) {
   for (const auto& [name, range] : config.ranges) {
     const int k = spec.find(name);
     EVOWALK_CHECK(k >= 0);
-    spec.genes[static_cast<std::size_t>(k)].lower = range[0];
-    spec.genes[static_cast<std::size_t>(k)].upper = range[1];
+    spec.genes[k].lower = range[0];
+    spec.genes[k].upper = range[1];
   }
   return spec;
 }

@@ -68,7 +68,7 @@ double percentile_range(std::vector<double> angles) {
   const auto at = [&](double q) {
     const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(angles.size() - 1));
     std::nth_element(angles.begin(), angles.begin() + k, angles.end());
-    return angles[static_cast<std::size_t>(k)];
+    return angles[k];
   };
   const double low = at(0.1);
   return (at(0.9) - low) * kRadToDeg;
@@ -185,7 +185,7 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
   const double spread = max_spread(settings.walker);
   std::array<std::array<double, 2>, kJoints> limits{};
   for (int j = 0; j < kJoints; ++j) {
-    limits[static_cast<std::size_t>(j)] = settings.walker.joint_limits_rad(j);
+    limits[j] = settings.walker.joint_limits_rad(j);
   }
 
   std::array<double, kJoints> angles{};
@@ -194,8 +194,8 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
   std::array<double, kLegs> travel{};
   std::array<std::int64_t, kLegs> down{};           // steps each foot ended on the ground
   std::array<std::vector<double>, kLegs> shoulder;  // each leg's shoulder angle after every step
-  for (auto& a : shoulder) a.reserve(static_cast<std::size_t>(max_steps));
-  for (int j = 0; j < kJoints; ++j) angles[static_cast<std::size_t>(j)] = world.joint_angle(j);
+  for (auto& a : shoulder) a.reserve(max_steps);
+  for (int j = 0; j < kJoints; ++j) angles[j] = world.joint_angle(j);
 
   const double start_x = world.body(0).getCenterOfMassPosition().x();
   double window_start_x = start_x;
@@ -215,7 +215,7 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
     if (noise > 0) {
       for (JointDrive& drive : drives) drive.target += noise * noise_random.normal();
     }
-    for (int j = 0; j < kJoints; ++j) world.set_drive(j, drives[static_cast<std::size_t>(j)], dt);
+    for (int j = 0; j < kJoints; ++j) world.set_drive(j, drives[j], dt);
     push = {0, 0, 0};
     if (push_steps > 0 && step > 0 && step % push_steps == 0) {
       const double heading = 2 * std::numbers::pi * push_random.uniform();
@@ -225,8 +225,7 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
     }
     world.step(dt);
     ++step;
-    for (int j = 0; j < kJoints; ++j)
-      torques[static_cast<std::size_t>(j)] = world.drive_torque(j, dt);
+    for (int j = 0; j < kJoints; ++j) torques[j] = world.drive_torque(j, dt);
 
     if (exploded(world, sim.blowup_speed, spread)) {
       r.termination = Termination::kBlowUp;
@@ -234,14 +233,13 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
       break;
     }
     for (int j = 0; j < kJoints; ++j) {
-      const auto uj = static_cast<std::size_t>(j);
       const double angle = world.joint_angle(j);
       const double velocity = world.joint_velocity(j);
-      travel[uj / 2] += std::abs(angle - angles[uj]);
-      r.energy += std::abs(torques[uj] * velocity) * dt;
-      const double excess = std::max(angle - limits[uj][1], limits[uj][0] - angle);
+      travel[j / 2] += std::abs(angle - angles[j]);
+      r.energy += std::abs(torques[j] * velocity) * dt;
+      const double excess = std::max(angle - limits[j][1], limits[j][0] - angle);
       r.max_limit_excess = std::max(r.max_limit_excess, excess);
-      angles[uj] = angle;
+      angles[j] = angle;
     }
     const std::array<bool, kLegs> feet = world.feet_on_ground();
     for (std::size_t l = 0; l < feet.size(); ++l) {
@@ -288,10 +286,9 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
   if (samples == 0) r.min_height = 0;
   r.max_limit_excess = std::max(0.0, r.max_limit_excess) * kRadToDeg;
   for (int l = 0; l < kLegs; ++l) {
-    r.leg_activity[static_cast<std::size_t>(l)] = travel[static_cast<std::size_t>(l)] / r.sim_time;
-    r.duty_factor[static_cast<std::size_t>(l)] =
-        samples > 0 ? static_cast<double>(down[static_cast<std::size_t>(l)]) / samples : 0;
-    r.stride[static_cast<std::size_t>(l)] = percentile_range(shoulder[static_cast<std::size_t>(l)]);
+    r.leg_activity[l] = travel[l] / r.sim_time;
+    r.duty_factor[l] = samples > 0 ? static_cast<double>(down[l]) / samples : 0;
+    r.stride[l] = percentile_range(shoulder[l]);
   }
   if (!r.valid) {
     // The state after a blow-up is meaningless: keep only what describes the episode.
@@ -315,8 +312,8 @@ std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
   const auto n = static_cast<std::int64_t>(items.size());
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (std::int64_t k = 0; k < n; ++k) {
-    const WorkItem& item = items[static_cast<std::size_t>(k)];
-    results[static_cast<std::size_t>(k)] = evaluate(settings, *item.genome, *item.scenario);
+    const WorkItem& item = items[k];
+    results[k] = evaluate(settings, *item.genome, *item.scenario);
   }
   return results;
 }

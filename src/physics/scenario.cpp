@@ -24,9 +24,8 @@ std::optional<Aggregate> parse_aggregate(std::string_view name) {
 Scenario make_scenario(const TerrainConfig& terrain, const PerturbationConfig& perturbation,
                        const ScenarioConfig& scenarios, std::uint64_t base_seed, int k,
                        std::int64_t generation) {
-  const auto g = scenarios.mode == ScenarioMode::kRedrawn ? static_cast<std::uint64_t>(generation)
-                                                          : std::uint64_t{0};
-  RandomStream random(base_seed, static_cast<std::uint64_t>(k), g, 0, Purpose::kScenario);
+  const std::int64_t g = scenarios.mode == ScenarioMode::kRedrawn ? generation : 0;
+  RandomStream random(base_seed, k, g, 0, Purpose::kScenario);
   Scenario s;
   s.index = k;
   s.seed = random.next_u64();

@@ -26,8 +26,8 @@ class ValueNoise {
       : spacing_(spacing), x0_(x0), z0_(z0) {
     nx_ = static_cast<int>(std::ceil((x1 - x0) / spacing)) + 2;
     nz_ = static_cast<int>(std::ceil((z1 - z0) / spacing)) + 2;
-    values_.resize(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(nz_));
-    RandomStream random(seed, static_cast<std::uint64_t>(octave), 0, 0, Purpose::kTerrain);
+    values_.resize(std::ptrdiff_t{nx_} * nz_);
+    RandomStream random(seed, octave, 0, 0, Purpose::kTerrain);
     for (double& v : values_) v = random.uniform(-1.0, 1.0);
   }
 
@@ -44,10 +44,7 @@ class ValueNoise {
   }
 
  private:
-  double value(int i, int k) const {
-    return values_[static_cast<std::size_t>(k) * static_cast<std::size_t>(nx_) +
-                   static_cast<std::size_t>(i)];
-  }
+  double value(int i, int k) const { return values_[std::ptrdiff_t{k} * nx_ + i]; }
 
   double spacing_, x0_, z0_;
   int nx_ = 0, nz_ = 0;
@@ -61,7 +58,7 @@ void fill_grid(Terrain& t, const TerrainConfig& c, std::uint64_t seed) {
   const double x1 = c.start + c.length;
   t.nx = static_cast<int>(std::ceil((x1 - t.x0) / t.cell)) + 1;
   t.nz = static_cast<int>(std::ceil(c.width / t.cell)) + 1;
-  t.heights.assign(static_cast<std::size_t>(t.nx) * static_cast<std::size_t>(t.nz), 0.0);
+  t.heights.assign(std::ptrdiff_t{t.nx} * t.nz, 0.0);
 
   std::vector<ValueNoise> octaves;
   double weights = 0;
@@ -81,14 +78,13 @@ void fill_grid(Terrain& t, const TerrainConfig& c, std::uint64_t seed) {
       if (c.kind == TerrainKind::kRough) {
         double sum = 0;
         for (int o = 0; o < c.octaves; ++o) {
-          sum += std::ldexp(1.0, -o) * octaves[static_cast<std::size_t>(o)].at(x, z);
+          sum += std::ldexp(1.0, -o) * octaves[o].at(x, z);
         }
         h = c.amplitude * smoothstep((x - c.start) / c.wavelength) * sum / weights;
       } else if (c.kind == TerrainKind::kSlope) {
         h = std::max(0.0, x - c.start) * rise;
       }
-      t.heights[static_cast<std::size_t>(k) * static_cast<std::size_t>(t.nx) +
-                static_cast<std::size_t>(i)] = h;
+      t.heights[std::ptrdiff_t{k} * t.nx + i] = h;
     }
   }
   const auto [lo, hi] = std::minmax_element(t.heights.begin(), t.heights.end());
@@ -111,10 +107,7 @@ double Terrain::grid_height(double x, double z) const {
   if (u < 0 || w < 0 || u > nx - 1 || w > nz - 1) return 0;
   const int i = std::min(static_cast<int>(u), nx - 2);
   const int k = std::min(static_cast<int>(w), nz - 2);
-  auto at = [&](int a, int b) {
-    return heights[static_cast<std::size_t>(b) * static_cast<std::size_t>(nx) +
-                   static_cast<std::size_t>(a)];
-  };
+  auto at = [&](int a, int b) { return heights[std::ptrdiff_t{b} * nx + a]; };
   const double fu = u - i;
   const double fw = w - k;
   const double a = at(i, k) + (at(i + 1, k) - at(i, k)) * fu;

@@ -120,7 +120,7 @@ const char* body_name(int body) {
                                                               "hind_right_upper",
                                                               "hind_right_lower"};
   EVOWALK_CHECK(body >= 0 && body < kBodies);
-  return kNames[static_cast<std::size_t>(body)];
+  return kNames[body];
 }
 
 const char* joint_name(int joint) {
@@ -128,7 +128,7 @@ const char* joint_name(int joint) {
       "front_left_shoulder", "front_left_elbow", "front_right_shoulder", "front_right_elbow",
       "hind_left_shoulder",  "hind_left_elbow",  "hind_right_shoulder",  "hind_right_elbow"};
   EVOWALK_CHECK(joint >= 0 && joint < kJoints);
-  return kNames[static_cast<std::size_t>(joint)];
+  return kNames[joint];
 }
 
 std::vector<Primitive> walker_primitives(const WalkerSpec& s) {
@@ -227,8 +227,8 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
                            leg_sign_z(leg) * spec.leg_attach[2]);
     const btVector3 shoulder = body_centre + attach;
     const btVector3 elbow = shoulder - btVector3(0, spec.upper_leg_length, 0);
-    const auto ui = static_cast<std::size_t>(1 + 2 * leg);
-    const auto li = ui + 1;
+    const int ui = 1 + 2 * leg;
+    const int li = ui + 1;
     bodies_[ui] = make_body(
         spec.upper_leg_mass, upper_box, box_inertia(spec.upper_leg_mass, upper_half),
         shoulder - btVector3(0, spec.upper_leg_length / 2, 0), spec.leg_friction, kLegGroup);
@@ -252,11 +252,11 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
           *bodies_[ui], *bodies_[li], spec.torque_limit, std::array{el_lo, el_hi});
       world_->addConstraint(shoulder_drive.get(), false);
       world_->addConstraint(elbow_drive.get(), false);
-      drives_[static_cast<std::size_t>(2 * leg)] = std::move(shoulder_drive);
-      drives_[static_cast<std::size_t>(2 * leg + 1)] = std::move(elbow_drive);
+      drives_[2 * leg] = std::move(shoulder_drive);
+      drives_[2 * leg + 1] = std::move(elbow_drive);
     }
-    hinges_[static_cast<std::size_t>(2 * leg)] = std::move(shoulder_hinge);
-    hinges_[static_cast<std::size_t>(2 * leg + 1)] = std::move(elbow_hinge);
+    hinges_[2 * leg] = std::move(shoulder_hinge);
+    hinges_[2 * leg + 1] = std::move(elbow_hinge);
   }
 }
 
@@ -325,21 +325,19 @@ std::array<bool, kLegs> WalkerWorld::feet_on_ground() const {
     if (!touching) continue;
     // Legs touch nothing but the ground, so a lower segment in a touching pair is on it.
     for (int leg = 0; leg < kLegs; ++leg) {
-      const btCollisionObject* foot = bodies_[static_cast<std::size_t>(2 + 2 * leg)].get();
+      const btCollisionObject* foot = bodies_[2 + 2 * leg].get();
       if (manifold->getBody0() == foot || manifold->getBody1() == foot) {
-        on[static_cast<std::size_t>(leg)] = true;
+        on[leg] = true;
       }
     }
   }
   return on;
 }
 
-double WalkerWorld::joint_angle(int joint) const {
-  return -hinges_[static_cast<std::size_t>(joint)]->getHingeAngle();
-}
+double WalkerWorld::joint_angle(int joint) const { return -hinges_[joint]->getHingeAngle(); }
 
 double WalkerWorld::joint_velocity(int joint) const {
-  const auto& hinge = *hinges_[static_cast<std::size_t>(joint)];
+  const auto& hinge = *hinges_[joint];
   const btVector3 relative =
       hinge.getRigidBodyB().getAngularVelocity() - hinge.getRigidBodyA().getAngularVelocity();
   return relative.dot(hinge.getRigidBodyA().getWorldTransform().getBasis() * kHingeAxis);
@@ -347,13 +345,13 @@ double WalkerWorld::joint_velocity(int joint) const {
 
 // Inertia a joint moves about its axis: the segments below it, held rigid, about its pivot.
 double WalkerWorld::effective_inertia(int joint) const {
-  const auto& hinge = *hinges_[static_cast<std::size_t>(joint)];
+  const auto& hinge = *hinges_[joint];
   const btVector3 axis = hinge.getRigidBodyA().getWorldTransform().getBasis() * kHingeAxis;
   const btVector3 pivot = hinge.getRigidBodyB().getWorldTransform() * hinge.getBFrame().getOrigin();
   const int leg = joint / 2;
   double inertia = 0;
   for (int b = joint % 2 == 0 ? 1 + 2 * leg : 2 + 2 * leg; b <= 2 + 2 * leg; ++b) {
-    const btRigidBody& segment = *bodies_[static_cast<std::size_t>(b)];
+    const btRigidBody& segment = *bodies_[b];
     const btVector3 local_axis = segment.getWorldTransform().getBasis().transpose() * axis;
     const btVector3 arm = (segment.getCenterOfMassPosition() - pivot).cross(axis);
     inertia += local_axis.dot(local_axis * segment.getLocalInertia()) +
@@ -363,16 +361,15 @@ double WalkerWorld::effective_inertia(int joint) const {
 }
 
 void WalkerWorld::set_drive(int joint, const JointDrive& drive, double dt) {
-  drives_[static_cast<std::size_t>(joint)]->set(drive, joint_angle(joint), effective_inertia(joint),
-                                                dt);
+  drives_[joint]->set(drive, joint_angle(joint), effective_inertia(joint), dt);
 }
 
 double WalkerWorld::drive_torque(int joint, double dt) const {
-  return drives_[static_cast<std::size_t>(joint)]->getAppliedImpulse() / dt;
+  return drives_[joint]->getAppliedImpulse() / dt;
 }
 
 void WalkerWorld::set_bullet_motor_target(int joint, double angle, double dt) {
-  auto& hinge = *hinges_[static_cast<std::size_t>(joint)];
+  auto& hinge = *hinges_[joint];
   hinge.enableMotor(true);
   hinge.setMaxMotorImpulse(spec_.torque_limit * dt);
   hinge.setMotorTarget(-angle, dt);

@@ -124,7 +124,7 @@ class WalkerWorld {
   // Drives joint j with Bullet's own hinge motor toward a fixed angle (DriveMode::kBulletMotor).
   void set_bullet_motor_target(int joint, double angle, double dt);
 
-  const btRigidBody& body(int b) const { return *bodies_[static_cast<std::size_t>(b)]; }
+  const btRigidBody& body(int b) const { return *bodies_[b]; }
   // The origin of body b's frame, its centre of mass (m), and its orientation (quaternion x, y,
   // z, w), in the world frame.
   std::array<double, 3> position(int b) const;
