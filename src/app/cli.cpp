@@ -20,6 +20,7 @@
 #include "bench.hpp"
 #include "error.hpp"
 #include "job.hpp"
+#include "json.hpp"
 #include "lock.hpp"
 #include "metrics.hpp"
 #include "run.hpp"
@@ -94,7 +95,7 @@ Genome default_genome(const EvalSettings& s) {
   }
   Genome g;
   for (int k = 0; k < s.genes.size(); ++k) {
-    const Gene& gene = s.genes.genes[static_cast<std::size_t>(k)];
+    const Gene& gene = s.genes.genes[k];
     const PermutationBlock* block = s.genes.block_of(k);
     g.push_back(block != nullptr ? k - block->first : (gene.lower + gene.upper) / 2);
   }
@@ -147,12 +148,9 @@ LoggedIndividual from_log(const EvaluateArgs& args) {
     out.scenario_fitness = {out.where.fitness};
   } else {
     const GenerationRecord record = read_generation(args.from, out.where.generation);
-    const auto row =
-        static_cast<std::size_t>(out.where.island) * static_cast<std::size_t>(info.population) +
-        static_cast<std::size_t>(out.where.index);
-    const auto k = static_cast<std::size_t>(info.scenarios);
-    for (std::size_t s = 0; s < k; ++s) {
-      out.scenario_fitness.push_back(record.scenario_results[row * k + s].fitness);
+    const std::ptrdiff_t row = std::ptrdiff_t{out.where.island} * info.population + out.where.index;
+    for (int s = 0; s < info.scenarios; ++s) {
+      out.scenario_fitness.push_back(record.scenario_results[row * info.scenarios + s].fitness);
     }
   }
   return out;
@@ -224,52 +222,49 @@ int run_evaluate(const EvaluateArgs& args) {
   std::vector<EvalResult> results;
   for (int k : chosen) {
     const bool observe = record && k == recorded;
-    results.push_back(evaluate(job.eval, genome, scenarios[static_cast<std::size_t>(k)],
-                               observe ? &recorder : nullptr));
+    results.push_back(evaluate(job.eval, genome, scenarios[k], observe ? &recorder : nullptr));
   }
   // Every scenario evaluated: their aggregate is the individual's result; one: its own.
   const EvalResult r =
       args.scenario < 0 ? aggregate_results(job.eval.scenarios, results) : results.front();
   if (record) {
-    recorder.write(args.trajectory, job.eval, resolved_toml(job), genome,
-                   scenarios[static_cast<std::size_t>(recorded)], results.front());
+    recorder.write(args.trajectory, job.eval, resolved_toml(job), genome, scenarios[recorded],
+                   results.front());
   }
-  const double expected = !logged ? 0
-                          : args.scenario < 0
-                              ? logged->fitness
-                              : logged_scenarios[static_cast<std::size_t>(args.scenario)];
+  const double expected = !logged             ? 0
+                          : args.scenario < 0 ? logged->fitness
+                                              : logged_scenarios[args.scenario];
   bool reproduced = logged && same_bits(expected, r.fitness);
   std::vector<bool> scenario_reproduced;
   for (std::size_t j = 0; j < results.size(); ++j) {
-    const auto k = static_cast<std::size_t>(chosen[j]);
+    const auto k = chosen[j];
     scenario_reproduced.push_back(logged && same_bits(logged_scenarios[k], results[j].fitness));
     reproduced = reproduced && scenario_reproduced.back();
   }
   if (args.json) {
-    std::string json = to_json(r);
-    json.pop_back();
+    // The result's own object, extended with the scenarios and the check against the log.
+    auto json = nlohmann::ordered_json::parse(to_json(r));
     if (count > 1) {
-      std::string list;
+      auto& list = json["scenarios"] = nlohmann::ordered_json::array();
       for (std::size_t j = 0; j < results.size(); ++j) {
-        list += cat(j > 0 ? "," : "", "{\"scenario\":", chosen[j],
-                    ",\"fitness\":", to_text(results[j].fitness));
+        nlohmann::ordered_json entry = {{"scenario", chosen[j]},
+                                        {"fitness", json_number(results[j].fitness)}};
         if (logged) {
-          list += cat(",\"logged_fitness\":",
-                      to_text(logged_scenarios[static_cast<std::size_t>(chosen[j])]),
-                      ",\"reproduced\":", static_cast<bool>(scenario_reproduced[j]));
+          entry["logged_fitness"] = json_number(logged_scenarios[chosen[j]]);
+          entry["reproduced"] = static_cast<bool>(scenario_reproduced[j]);
         }
-        list += "}";
+        list.push_back(std::move(entry));
       }
-      json += cat(",\"scenarios\":[", list, "]");
     }
     if (logged) {
-      json += cat(",\"logged_fitness\":", to_text(expected), ",\"reproduced\":", reproduced);
+      json["logged_fitness"] = json_number(expected);
+      json["reproduced"] = reproduced;
     }
-    std::printf("%s}\n", json.c_str());
+    std::printf("%s\n", json.dump().c_str());
   } else {
     if (count > 1) {
       for (std::size_t j = 0; j < results.size(); ++j) {
-        const Scenario& scenario = scenarios[static_cast<std::size_t>(chosen[j])];
+        const Scenario& scenario = scenarios[chosen[j]];
         std::printf("scenario %-9d fitness %.6f  (friction x%.3f, mass x%.3f)%s\n", chosen[j],
                     results[j].fitness, scenario.friction_scale, scenario.mass_scale,
                     !logged                  ? ""

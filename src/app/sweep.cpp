@@ -22,6 +22,7 @@
 
 #include "check.hpp"
 #include "error.hpp"
+#include "json.hpp"
 #include "lock.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
@@ -70,16 +71,14 @@ double estimated_cost(const Job& job) {
 std::vector<std::vector<int>> assign_points(const std::vector<SweepPoint>& points,
                                             std::vector<int> order, int groups) {
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return estimated_cost(points[static_cast<std::size_t>(a)].job) >
-           estimated_cost(points[static_cast<std::size_t>(b)].job);
+    return estimated_cost(points[a].job) > estimated_cost(points[b].job);
   });
-  std::vector<std::vector<int>> assigned(static_cast<std::size_t>(groups));
-  std::vector<double> load(static_cast<std::size_t>(groups), 0);
+  std::vector<std::vector<int>> assigned(groups);
+  std::vector<double> load(groups, 0);
   for (int k : order) {
-    const auto g =
-        static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    const auto g = std::min_element(load.begin(), load.end()) - load.begin();
     assigned[g].push_back(k);
-    load[g] += estimated_cost(points[static_cast<std::size_t>(k)].job);
+    load[g] += estimated_cost(points[k].job);
   }
   return assigned;
 }
@@ -243,11 +242,6 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// A number of the manifest: null if it is not finite (JSON has no infinities).
-nlohmann::ordered_json json_number(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
-}
-
 // A swept value, given as TOML text (a number, a boolean, a string or an array of numbers), as
 // JSON.
 nlohmann::ordered_json json_of_toml(const std::string& text) {
@@ -391,9 +385,8 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   if (world.rank() == 0 && skipped > 0 && !options.quiet) {
     std::fprintf(stderr, "evowalk: %d point(s) complete already, skipped\n", skipped);
   }
-  const std::vector<int> mine =
-      options.only_point ? std::vector<int>{*options.only_point}
-                         : assign_points(points, todo, groups)[static_cast<std::size_t>(color)];
+  const std::vector<int> mine = options.only_point ? std::vector<int>{*options.only_point}
+                                                   : assign_points(points, todo, groups)[color];
 
   int complete = 0;
   int stopped = 0;
@@ -403,7 +396,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   for (int k : mine) {
     // A stop that arrived between points leaves the remaining ones for the requeue.
     if (group->any(stop_requested())) break;
-    const SweepPoint& point = points[static_cast<std::size_t>(k)];
+    const SweepPoint& point = points[k];
     const fs::path point_dir = dir / point.dir;
     if (leader) fs::remove(point_dir / "error.txt");
     RunOptions run;
