@@ -38,6 +38,7 @@ install(PROGRAMS
   jobs/studies/sweep_balance.sh
   jobs/studies/task_study.sh
   DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/studies)
+install(FILES jobs/studies/common.sh DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/studies)
 install(FILES
   jobs/tasks/efficient.toml
   jobs/tasks/flat_speed.toml

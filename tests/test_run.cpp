@@ -4,15 +4,20 @@
 #include <sched.h>
 #include <signal.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "runlog.hpp"
 #include "test_logs.hpp"
 #include "test_support.hpp"
 
@@ -182,6 +187,76 @@ TEST(Run, InfoSummarisesALogAndRefusesWhatIsNotOne) {
   const Outcome none = run_evowalk("info " + dir.path("out"));  // a directory, but no sweep
   EXPECT_EQ(none.code, 2);
   EXPECT_CONTAINS(none.output, "not a sweep directory");
+}
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return nlohmann::json::parse(text.str());
+}
+
+TEST(Run, SummaryAndInfoAsJsonAgreeWithTheLog) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob);
+  const std::string log = dir.path("out/tiny/run.h5");
+  const std::string file = dir.path("summary.json");
+  const Outcome o =
+      run_evowalk("run " + job + " --quiet --out " + dir.path("out") + " --summary-json " + file);
+  ASSERT_EQ(o.code, 0) << o.output;
+  const evowalk::RunInfo logged = evowalk::read_run_info(log);
+  const nlohmann::json s = read_json(file);
+  EXPECT_EQ(s["kind"], "run");
+  EXPECT_EQ(s["path"], log);
+  EXPECT_EQ(s["status"], "complete");
+  EXPECT_EQ(s["already_complete"], false);
+  EXPECT_EQ(s["generations"], 4);
+  EXPECT_EQ(s["generations_run"], 4);
+  EXPECT_EQ(s["evaluations"], 8 + 3 * 6);  // the elites' results are reused
+  EXPECT_EQ(s["evaluations"], logged.evaluations);
+  EXPECT_EQ(s["best_fitness"].get<double>(), logged.best_fitness);
+  EXPECT_EQ(s["threshold_reached"], logged.best_fitness >= 2.0);
+  EXPECT_GT(s["steps"].get<std::int64_t>(), 0);
+  EXPECT_GT(s["peak_memory_mb"].get<double>(), 0);
+  for (const char* part :
+       {"evaluation", "waiting", "gather", "migration", "write", "breeding", "stop_check"}) {
+    ASSERT_TRUE(s["per_generation_ms"].contains(part)) << part;
+    EXPECT_GE(s["per_generation_ms"][part].get<double>(), 0) << part;
+  }
+  EXPECT_GT(s["per_generation_ms"]["evaluation"].get<double>(), 0);
+
+  const Outcome info = run_evowalk("info --json " + log);
+  ASSERT_EQ(info.code, 0) << info.output;
+  const nlohmann::json i = nlohmann::json::parse(info.output);
+  EXPECT_EQ(i["kind"], "run");
+  EXPECT_EQ(i["status"], "complete");
+  EXPECT_EQ(i["writer"], "");
+  EXPECT_EQ(i["generations"], 4);
+  EXPECT_EQ(i["evaluations"], s["evaluations"]);
+  EXPECT_EQ(i["best_fitness"], s["best_fitness"]);
+  EXPECT_EQ(i["islands"], 1);
+  EXPECT_EQ(i["population"], 8);
+  EXPECT_EQ(i["genes"], 14);
+  EXPECT_EQ(i["scenarios"], 1);
+  EXPECT_EQ(i["seed"], 3);
+
+  // A complete run is not run again, and its summary says so.
+  ASSERT_EQ(
+      run_evowalk("run " + job + " --quiet --out " + dir.path("out") + " --summary-json " + file)
+          .code,
+      0);
+  const nlohmann::json again = read_json(file);
+  EXPECT_EQ(again["already_complete"], true);
+  EXPECT_EQ(again["generations"], 4);
+  EXPECT_EQ(again["generations_run"], 0);
+
+  // A summary that could not be written is refused before anything runs.
+  const Outcome bad = run_evowalk("run " + job + " --quiet --out " + dir.path("other") +
+                                  " --summary-json " + dir.path("missing/summary.json"));
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_CONTAINS(bad.output,
+                  "--summary-json: directory '" + dir.path("missing") + "' does not exist");
+  EXPECT_FALSE(std::filesystem::exists(dir.path("other")));
 }
 
 TEST(Run, QuietSilencesTheProgressLines) {
@@ -647,6 +722,9 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
   EXPECT_EQ(info.code, 0) << info.output;
   EXPECT_CONTAINS(info.output, "status:       interrupted (logged as running");
   EXPECT_CONTAINS(info.output, "islands:      2 x 8 walkers, 14 genes, seed 11");
+  const Outcome json = run_evowalk("info --json " + log);
+  ASSERT_EQ(json.code, 0) << json.output;
+  EXPECT_EQ(nlohmann::json::parse(json.output)["status"], "interrupted") << json.output;
   const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"),
                                       "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.5");
   EXPECT_EQ(resumed.code, 0) << resumed.output;

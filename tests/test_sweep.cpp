@@ -213,6 +213,46 @@ TEST(SweepRun, WritesTheJobTheManifestAndOneRunPerPoint) {
   EXPECT_CONTAINS(again.output, "4 complete");
 }
 
+TEST(SweepRun, SummaryAndInfoAsJsonListEveryPoint) {
+  ScratchDir dir;
+  const std::string job = dir.file("sw.toml", kSweep);
+  const std::string file = dir.path("summary.json");
+  const Outcome o =
+      run_evowalk("run " + job + " --quiet --out " + dir.path("out") + " --summary-json " + file);
+  ASSERT_EQ(o.code, 0) << o.output;
+  const nlohmann::json s = nlohmann::json::parse(read_text(file));
+  EXPECT_EQ(s["kind"], "sweep");
+  EXPECT_EQ(s["path"], dir.path("out/sw"));
+  EXPECT_EQ(s["points"], 4);
+  EXPECT_EQ(s["complete"], 4);
+  EXPECT_EQ(s["failed"], 0);
+  EXPECT_EQ(s["left"], 0);
+  EXPECT_EQ(s["ranks"], 1);
+  EXPECT_EQ(s["ranks_per_run"], 1);
+  EXPECT_GT(s["wall_seconds"].get<double>(), 0);
+  EXPECT_GE(s["point_seconds"].get<double>(), 0);
+
+  const Outcome info = run_evowalk("info --json " + dir.path("out/sw"));
+  ASSERT_EQ(info.code, 0) << info.output;
+  const nlohmann::json i = nlohmann::json::parse(info.output);
+  EXPECT_EQ(i["kind"], "sweep");
+  EXPECT_EQ(i["name"], "sw");
+  EXPECT_EQ(i["totals"], nlohmann::json({{"complete", 4}}));
+  ASSERT_EQ(i["points"].size(), kPoints.size());
+  for (std::size_t k = 0; k < kPoints.size(); ++k) {
+    const nlohmann::json& point = i["points"][k];
+    const evowalk::RunInfo logged = read_run_info(dir.path("out/sw/" + kPoints[k] + "/run.h5"));
+    EXPECT_EQ(point["index"], k);
+    EXPECT_EQ(point["dir"], kPoints[k]);
+    EXPECT_EQ(point["status"], "complete");
+    EXPECT_EQ(point["generations"], 3);
+    EXPECT_EQ(point["planned_generations"], 3);
+    EXPECT_EQ(point["evaluations"], logged.evaluations);
+    EXPECT_EQ(point["best_fitness"].get<double>(), logged.best_fitness);
+    EXPECT_EQ(point["error"], "");
+  }
+}
+
 // R = 1, 2, 3 ranks with 1 and 2 ranks per run: whichever group runs a point, its log is the same.
 TEST(SweepRun, PointLogsDoNotDependOnRanksOrGroups) {
   ScratchDir dir;

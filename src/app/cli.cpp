@@ -54,6 +54,7 @@ struct RunArgs {
   bool restart = false;
   bool quiet = false;
   int only_point = -1;
+  std::string summary_json;  // written by rank 0 once the run or sweep ends
 };
 
 struct CheckArgs {
@@ -64,6 +65,7 @@ struct CheckArgs {
 
 struct InfoArgs {
   std::string path;
+  bool json = false;
 };
 
 struct BenchArgs {
@@ -301,24 +303,34 @@ int run_sweep_command(const Job& job, const RunArgs& args, const std::string& co
   if (args.only_point >= 0) options.only_point = args.only_point;
   const SweepSummary s = run_sweep(job, options, transport);
   if (transport.rank() != 0) return s.failed > 0 ? 1 : 0;
+  const int ranks_per_run = options.only_point ? transport.size() : job.sweep.ranks_per_run;
+  if (!args.summary_json.empty()) {
+    write_atomically(args.summary_json,
+                     sweep_summary_json(s, transport.size(), ranks_per_run).dump(2) + "\n");
+  }
   const int not_run = s.points - s.complete - s.stopped - s.failed - s.elsewhere;
-  std::fprintf(stderr,
-               "evowalk: sweep %s: %d point(s) %s: %d complete, %d stopped, %d failed%s%s\n"
-               "evowalk: %.1f s for the sweep, %.1f s for its points one after another, on %d "
-               "rank(s) in groups of %d\n"
-               "evowalk: manifest: %s/manifest.json (evowalk info %s)\n",
-               s.dir.c_str(), s.points, options.only_point ? "run" : "in all", s.complete,
-               s.stopped, s.failed,
-               s.elsewhere > 0 ? cat(", ", s.elsewhere, " run by another launch").c_str() : "",
-               not_run > 0 ? cat(", ", not_run, " left for the next launch").c_str() : "",
-               s.wall_seconds, s.point_seconds, transport.size(),
-               options.only_point ? transport.size() : job.sweep.ranks_per_run, s.dir.c_str(),
-               s.dir.c_str());
+  std::fprintf(
+      stderr,
+      "evowalk: sweep %s: %d point(s) %s: %d complete, %d stopped, %d failed%s%s\n"
+      "evowalk: %.1f s for the sweep, %.1f s for its points one after another, on %d "
+      "rank(s) in groups of %d\n"
+      "evowalk: manifest: %s/manifest.json (evowalk info %s)\n",
+      s.dir.c_str(), s.points, options.only_point ? "run" : "in all", s.complete, s.stopped,
+      s.failed, s.elsewhere > 0 ? cat(", ", s.elsewhere, " run by another launch").c_str() : "",
+      not_run > 0 ? cat(", ", not_run, " left for the next launch").c_str() : "", s.wall_seconds,
+      s.point_seconds, transport.size(), ranks_per_run, s.dir.c_str(), s.dir.c_str());
   return s.failed > 0 ? 1 : 0;
 }
 
 int run_run(const RunArgs& args, const std::string& command_line, Transport& transport) {
   const Job job = load_job(args.job, args.set);
+  if (!args.summary_json.empty()) {
+    // Refused before anything runs, so that a typo cannot lose a finished run's figures.
+    const auto dir = std::filesystem::absolute(args.summary_json).parent_path();
+    if (!std::filesystem::is_directory(dir)) {
+      throw InputError(cat("--summary-json: directory '", dir.string(), "' does not exist"));
+    }
+  }
   if (job.sweep.enabled) return run_sweep_command(job, args, command_line, transport);
   if (args.only_point >= 0) {
     throw InputError(cat("--only-point: ", args.job, " has no [sweep] table; it is a single run"));
@@ -330,6 +342,9 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
   options.command_line = command_line;
   const RunSummary s = run_job(job, options, transport);
   if (transport.rank() != 0) return 0;
+  if (!args.summary_json.empty()) {
+    write_atomically(args.summary_json, run_summary_json(job, s).dump(2) + "\n");
+  }
   if (s.already_complete) {
     std::fprintf(stderr,
                  "evowalk: %s is complete (%lld generations); nothing to do "
@@ -409,6 +424,10 @@ std::string fitness_text(std::optional<double> f) { return f ? cat(*f) : "-"; }
 int run_info(const InfoArgs& args) {
   if (std::filesystem::is_directory(args.path)) {
     const StoredSweep sweep = read_sweep_dir(args.path);
+    if (args.json) {
+      std::printf("%s\n", sweep_info_json(args.path, sweep).dump(2).c_str());
+      return 0;
+    }
     std::printf("sweep %s: %zu points\n", sweep.job.run.name.c_str(), sweep.points.size());
     std::printf("%-6s %-9s %-12s %-10s %-12s %-9s %s\n", "point", "status", "generations", "best",
                 "evaluations", "wall_s", "path");
@@ -429,18 +448,31 @@ int run_info(const InfoArgs& args) {
     return 0;
   }
   const RunInfo info = read_run_info(args.path);
-  std::printf("run:          %s\n", args.path.c_str());
   std::string status = info.status;
+  std::string writer;
   if (info.status == "running") {
     // The lock beside the log tells a live writer from one that was killed.
     const std::string dir = std::filesystem::path(args.path).parent_path().string();
     const std::optional<LockHolder> holder = lock_holder(dir.empty() ? "." : dir);
-    status = holder ? cat("running (written by ", holder->text(), ")")
-                    : std::string(
-                          "interrupted (logged as running, but no process writes it: it "
-                          "was killed; run the same command to resume it)");
+    if (holder) {
+      writer = holder->text();
+    } else {
+      status = "interrupted";
+    }
   }
-  std::printf("status:       %s\n", status.c_str());
+  if (args.json) {
+    std::printf("%s\n", run_info_json(args.path, info, status, writer).dump(2).c_str());
+    return 0;
+  }
+  std::string status_text = status;
+  if (!writer.empty()) status_text = cat("running (written by ", writer, ")");
+  if (status == "interrupted") {
+    status_text =
+        "interrupted (logged as running, but no process writes it: it was killed; run the same "
+        "command to resume it)";
+  }
+  std::printf("run:          %s\n", args.path.c_str());
+  std::printf("status:       %s\n", status_text.c_str());
   std::printf("generations:  %lld\n", static_cast<long long>(info.generations));
   std::printf(
       "best fitness: %s\n",
@@ -515,6 +547,8 @@ int run_cli(int argc, char** argv) {
   run_cmd->add_option("--set", run_args.set, "Override a job key: --set ga.mutation_rate=0.1");
   run_cmd->add_flag("--restart", run_args.restart, "Start over, even if the run is complete");
   run_cmd->add_flag("--quiet", run_args.quiet, "No progress line per generation");
+  run_cmd->add_option("--summary-json", run_args.summary_json,
+                      "Write the run's (or the sweep's) summary to this file as JSON when it ends");
   run_cmd
       ->add_option("--only-point", run_args.only_point,
                    "Sweeps: run only point K (0-based, as `check` lists them), for job arrays")
@@ -532,6 +566,7 @@ int run_cli(int argc, char** argv) {
   CLI::App* info_cmd =
       app.add_subcommand("info", "Summarise a run (RUN.h5) or a sweep (its directory)");
   info_cmd->add_option("path", info_args.path, "A run.h5 or a sweep directory")->required();
+  info_cmd->add_flag("--json", info_args.json, "Print the summary as one JSON object");
 
   BenchArgs bench_args;
   CLI::App* bench_cmd = app.add_subcommand(

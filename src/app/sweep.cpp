@@ -40,8 +40,8 @@ std::string read_text(const fs::path& path) {
   return text.str();
 }
 
-// Writes beside `path` and renames into place: readers never see half a file, and several
-// processes writing the same file (job array tasks) never interleave.
+}  // namespace
+
 void write_atomically(const fs::path& path, const std::string& text) {
   char host[64] = {};
   gethostname(host, sizeof host - 1);
@@ -59,6 +59,8 @@ void write_atomically(const fs::path& path, const std::string& text) {
   }
   fs::rename(part, path);
 }
+
+namespace {
 
 // The estimated cost of a point: walkers x generations x the longest episode.
 double estimated_cost(const Job& job) {

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -60,6 +61,11 @@ struct StoredSweep {
   std::vector<PointState> states;
 };
 StoredSweep read_sweep_dir(const std::string& dir);
+
+// Writes `text` beside `path` and renames it into place: readers never see half a file, and
+// several processes writing the same file (job array tasks) never interleave. Throws
+// std::runtime_error naming the file if it cannot be written.
+void write_atomically(const std::filesystem::path& path, const std::string& text);
 
 // manifest.json of a sweep: every point with its parameters, path, status and results.
 std::string manifest_json(const Job& job, const std::vector<SweepPoint>& points,

@@ -1,0 +1,107 @@
+#include "json.hpp"
+
+#include <algorithm>
+#include <map>
+
+namespace evowalk {
+
+nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
+  const RunTimings& t = s.timings;
+  const double ran = static_cast<double>(std::max<std::int64_t>(s.generations_run, 1));
+  const double wall = std::max(s.wall_seconds, 1e-9);
+  auto ms = [&](double seconds) { return json_number(1000 * seconds / ran); };
+  return {
+      {"kind", "run"},
+      {"path", s.path},
+      {"status", run_status_name(s.status)},
+      {"already_complete", s.already_complete},
+      {"generations", s.generations},
+      {"generations_run", s.generations_run},
+      {"evaluations", s.evaluations},
+      {"evaluations_before", s.evaluations_before},
+      {"best_fitness", json_number(s.best_fitness)},
+      {"threshold_reached", s.best_fitness >= job.run.fitness_threshold},
+      {"wall_seconds", json_number(s.wall_seconds)},
+      {"steps", t.steps},
+      {"steps_per_second", json_number(static_cast<double>(t.steps) / wall)},
+      {"per_generation_ms",
+       {{"evaluation", ms(t.evaluation)},
+        {"waiting", ms(t.waiting)},
+        {"gather", ms(t.gather)},
+        {"migration", ms(t.migration)},
+        {"write", ms(t.write)},
+        {"breeding", ms(t.breeding)},
+        {"stop_check", ms(t.stop_check)}}},
+      {"gathered_bytes", t.gathered_bytes},
+      {"collectives", t.collectives},
+      {"communication_fraction", json_number((t.migration + t.gather + t.write) / wall)},
+      {"overhead_fraction", json_number(1 - t.evaluation / wall)},
+      {"peak_memory_mb", json_number(static_cast<double>(s.peak_rss_kb) / 1024)},
+  };
+}
+
+nlohmann::ordered_json sweep_summary_json(const SweepSummary& s, int ranks, int ranks_per_run) {
+  return {
+      {"kind", "sweep"},
+      {"path", s.dir},
+      {"points", s.points},
+      {"complete", s.complete},
+      {"stopped", s.stopped},
+      {"failed", s.failed},
+      {"elsewhere", s.elsewhere},
+      {"left", s.points - s.complete - s.stopped - s.failed - s.elsewhere},
+      {"wall_seconds", json_number(s.wall_seconds)},
+      {"point_seconds", json_number(s.point_seconds)},
+      {"ranks", ranks},
+      {"ranks_per_run", ranks_per_run},
+  };
+}
+
+nlohmann::ordered_json run_info_json(const std::string& path, const RunInfo& info,
+                                     const std::string& status, const std::string& writer) {
+  return {
+      {"kind", "run"},
+      {"path", path},
+      {"status", status},
+      {"writer", writer},
+      {"generations", info.generations},
+      {"best_fitness", json_number(info.best_fitness)},
+      {"evaluations", info.evaluations},
+      {"wall_seconds", json_number(info.wall_seconds)},
+      {"islands", info.islands},
+      {"population", info.population},
+      {"genes", info.genes},
+      {"scenarios", info.scenarios},
+      {"seed", info.seed},
+      {"evowalk_version", info.evowalk_version},
+      {"git_commit", info.git_commit},
+  };
+}
+
+nlohmann::ordered_json sweep_info_json(const std::string& dir, const StoredSweep& sweep) {
+  nlohmann::ordered_json points = nlohmann::ordered_json::array();
+  std::map<std::string, int> totals;
+  for (int k = 0; k < std::ssize(sweep.points); ++k) {
+    const SweepPoint& point = sweep.points[k];
+    const PointState& s = sweep.states[k];
+    ++totals[s.status];
+    points.push_back({
+        {"index", point.index},
+        {"dir", point.dir},
+        {"status", s.status},
+        {"generations", s.generations},
+        {"planned_generations", point.job.run.generations},
+        {"best_fitness", s.best_fitness ? json_number(*s.best_fitness) : nlohmann::ordered_json()},
+        {"evaluations", s.evaluations},
+        {"wall_seconds", json_number(s.wall_seconds)},
+        {"error", s.error},
+    });
+  }
+  return {{"kind", "sweep"},
+          {"path", dir},
+          {"name", sweep.job.run.name},
+          {"points", std::move(points)},
+          {"totals", totals}};
+}
+
+}  // namespace evowalk
