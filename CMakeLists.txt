@@ -74,7 +74,7 @@ evowalk_layer(physics
   src/physics/walker.cpp)
 # Bullet (double precision: its define comes with the package) is the physics layer's alone.
 target_link_libraries(evowalk_physics PUBLIC evowalk_base OpenMP::OpenMP_CXX
-  PRIVATE PkgConfig::BULLET nlohmann_json::nlohmann_json)
+  nlohmann_json::nlohmann_json PRIVATE PkgConfig::BULLET)
 
 evowalk_layer(evolution
   src/evolution/algorithm.cpp

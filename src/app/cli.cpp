@@ -245,7 +245,7 @@ int run_evaluate(const EvaluateArgs& args) {
   }
   if (args.json) {
     // The result's own object, extended with the scenarios and the check against the log.
-    auto json = nlohmann::ordered_json::parse(to_json(r));
+    nlohmann::ordered_json json = result_json(r);
     if (count > 1) {
       auto& list = json["scenarios"] = nlohmann::ordered_json::array();
       for (std::size_t j = 0; j < results.size(); ++j) {

@@ -5,16 +5,12 @@
 #include <cmath>
 #include <string>
 
+#include "episode.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
 #include "sweep.hpp"
 
 namespace evowalk {
-
-// A number as JSON: null if it is not finite (JSON has no infinities or NaN).
-inline nlohmann::ordered_json json_number(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
-}
 
 // What `run --summary-json` writes for a single run: the figures of the summary lines (status,
 // generations, evaluations, best fitness, wall time, steps, peak memory) and the time per

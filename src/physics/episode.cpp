@@ -358,23 +358,21 @@ EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const Ev
   return a;
 }
 
-std::string to_json(const EvalResult& r) {
-  // JSON has no infinities or NaN: those are null.
-  const auto num = [](double v) {
-    return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
-  };
-  nlohmann::ordered_json json = {{"fitness", num(r.fitness)},
+nlohmann::ordered_json result_json(const EvalResult& r) {
+  nlohmann::ordered_json json = {{"fitness", json_number(r.fitness)},
                                  {"valid", r.valid},
                                  {"termination", termination_name(r.termination)}};
   for (const Metric& m : kMetrics) {
-    if (m.real != nullptr) json[m.name] = num(r.*m.real);
+    if (m.real != nullptr) json[m.name] = json_number(r.*m.real);
     if (m.count != nullptr) json[m.name] = r.*m.count;
     if (m.legs != nullptr) {
       nlohmann::ordered_json& legs = json[m.name] = nlohmann::ordered_json::array();
-      for (double v : r.*m.legs) legs.push_back(num(v));
+      for (double v : r.*m.legs) legs.push_back(json_number(v));
     }
   }
-  return json.dump();
+  return json;
 }
+
+std::string to_json(const EvalResult& r) { return result_json(r).dump(); }
 
 }  // namespace evowalk

@@ -1,6 +1,9 @@
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -191,7 +194,13 @@ std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
 // scenario is its own aggregate.
 EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const EvalResult> results);
 
-// The result as a JSON object (non-finite numbers as null).
+// A number as JSON: null if it is not finite (JSON has no infinities or NaN).
+inline nlohmann::ordered_json json_number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
+}
+
+// The result as a JSON object (non-finite numbers as null), and that object's text.
+nlohmann::ordered_json result_json(const EvalResult& result);
 std::string to_json(const EvalResult& result);
 
 }  // namespace evowalk
