@@ -37,6 +37,7 @@ install(PROGRAMS
   jobs/studies/seed_study.sh
   jobs/studies/sweep_balance.sh
   jobs/studies/task_study.sh
+  jobs/studies/writer_overlap.sh
   DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/studies)
 install(FILES jobs/studies/common.sh DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/studies)
 install(FILES

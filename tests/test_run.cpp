@@ -218,12 +218,14 @@ TEST(Run, SummaryAndInfoAsJsonAgreeWithTheLog) {
   EXPECT_EQ(s["threshold_reached"], logged.best_fitness >= 2.0);
   EXPECT_GT(s["steps"].get<std::int64_t>(), 0);
   EXPECT_GT(s["peak_memory_mb"].get<double>(), 0);
-  for (const char* part :
-       {"evaluation", "waiting", "gather", "migration", "write", "breeding", "stop_check"}) {
+  for (const char* part : {"evaluation", "waiting", "gather", "migration", "write", "writer",
+                           "breeding", "stop_check"}) {
     ASSERT_TRUE(s["per_generation_ms"].contains(part)) << part;
     EXPECT_GE(s["per_generation_ms"][part].get<double>(), 0) << part;
   }
   EXPECT_GT(s["per_generation_ms"]["evaluation"].get<double>(), 0);
+  EXPECT_GT(s["per_generation_ms"]["writer"].get<double>(), 0);
+  EXPECT_EQ(s["writer_rank_from"], -1);  // one process evaluates everything
 
   const Outcome info = run_evowalk("info --json " + log);
   ASSERT_EQ(info.code, 0) << info.output;
@@ -1021,6 +1023,51 @@ TEST(Cmaes, ReachesTheThresholdOnAFunctionTaskWithTheSameBitsOnRanksAndResumes) 
   EXPECT_LT(state[(best.size() - 1) * width + 10], 0.01);
 
   expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "sphere", 20);
+}
+
+// Rank 0 can leave the evaluations to the other ranks and only write the log
+// (parallel.writer_rank): "always" from the start; "auto" once its writing costs more than its
+// share would cost the others, which the sphere's evaluations of microseconds make certain once
+// a generation is written. Either way, and when a run goes on with another choice on another
+// number of ranks, the log has the bits of one process.
+TEST(Mpi, AWriterRankGivesTheSameBits) {
+  ScratchDir dir;
+  auto run = [&](const std::string& job, const std::string& out, int ranks) {
+    const std::string summary = out + ".json";
+    const Outcome o =
+        run_evowalk("run " + job + " --quiet --out " + out + " --summary-json " + summary,
+                    "OMP_NUM_THREADS=1 " + mpiexec(ranks));
+    EXPECT_EQ(o.code, 0) << o.output;
+    return read_json(summary);
+  };
+  const std::string walkers =
+      dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=5";
+  const std::string always = walkers + " --set parallel.writer_rank=always";
+  // The log keeps the job as given: one process (which always evaluates) is told the same.
+  EXPECT_EQ(run(always, dir.path("serial_always"), 1)["rank0_evaluations"], 4 * 6 + 4 * 4 * 5);
+  const auto serial_always = read_all(dir.path("serial_always/isl/run.h5"));
+  for (int ranks : {2, 3}) {
+    const std::string out = dir.path("always" + std::to_string(ranks));
+    const nlohmann::json s = run(always, out, ranks);
+    EXPECT_EQ(s["writer_rank_from"], 0);
+    EXPECT_EQ(s["rank0_evaluations"], 0);
+    expect_same_run(serial_always, read_all(out + "/isl/run.h5"));
+  }
+  // Three generations with a writer rank on 3 ranks, the other two without one on 2.
+  const std::string never = walkers + " --set parallel.writer_rank=never";
+  run(never, dir.path("serial_never"), 1);
+  const std::string out = dir.path("mixed");
+  EXPECT_EQ(run(always + " --set run.generations=3", out, 3)["writer_rank_from"], 0);
+  EXPECT_EQ(run(never, out, 2)["writer_rank_from"], -1);
+  expect_same_run(read_all(dir.path("serial_never/isl/run.h5")), read_all(out + "/isl/run.h5"));
+
+  const std::string sphere = dir.file("sphere.toml", kSphereJob) + " --set run.generations=40";
+  ASSERT_EQ(run_evowalk("run " + sphere + " --quiet --out " + dir.path("sphere_serial")).code, 0);
+  const nlohmann::json s = run(sphere, dir.path("sphere_auto"), 3);
+  EXPECT_GE(s["writer_rank_from"].get<int>(), 1);
+  EXPECT_LT(s["writer_rank_from"].get<int>(), 40);
+  expect_same_run(read_all(dir.path("sphere_serial/sphere/run.h5")),
+                  read_all(dir.path("sphere_auto/sphere/run.h5")));
 }
 
 // IPOP-CMA-ES on the 4-D Rastrigin function: two islands of 8 exchanging a migrant every 10

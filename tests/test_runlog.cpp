@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "recorder.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -565,6 +566,33 @@ TEST_F(RunLogTest, StatusAndGenerationsCompletedFollowTheWriter) {
   EXPECT_STREQ(evowalk::run_status_name(RunStatus::kComplete), "complete");
   EXPECT_STREQ(evowalk::run_status_name(RunStatus::kStopped), "stopped");
   EXPECT_STREQ(evowalk::run_status_name(RunStatus::kFailed), "failed");
+}
+
+// The run loop's recorder hands each generation to a writer thread: the log holds every one, in
+// order and bit for bit, with the status written after the last; an error path still writes the
+// generations handed over (they are complete) before it marks the log failed.
+TEST_F(RunLogTest, TheWriterThreadLogsEveryGenerationHandedToIt) {
+  const evowalk::EvaluationCost cost;
+  for (const RunStatus end : {RunStatus::kComplete, RunStatus::kFailed}) {
+    const std::string file = path(std::string("run_") + evowalk::run_status_name(end) + ".h5");
+    {
+      evowalk::LogRecorder recorder(RunLog::create(file, header()));
+      for (int g = 0; g < kGenerations; ++g) {
+        const GenerationRecord r = record(g);
+        recorder.generation({r, cost, 0.0, 0.0, 0, kGenerations, 0, 0.0});
+      }
+      if (end == RunStatus::kFailed) {
+        recorder.fail();
+      } else {
+        recorder.finish(end);
+      }
+      EXPECT_GT(recorder.writer_seconds(), 0);
+    }
+    EXPECT_EQ(read_status(file), evowalk::run_status_name(end));
+    EXPECT_EQ(read_completed(file), kGenerations);
+    for (int g = 0; g < kGenerations; ++g)
+      expect_same(evowalk::read_generation(file, g), record(g));
+  }
 }
 
 TEST_F(RunLogTest, ReadersReturnWhatWasWritten) {

@@ -3,9 +3,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
+#include "run.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -31,6 +33,79 @@ std::string clock_text(double seconds) {
 }
 
 }  // namespace
+
+LogRecorder::LogRecorder(RunLog log) : log_(std::move(log)), writer_([this] { write_queued(); }) {}
+
+LogRecorder::~LogRecorder() { stop_writer(); }
+
+void LogRecorder::write_queued() {
+  block_stop_signals();
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    changed_.wait(lock, [&] { return !queue_.empty() || closing_; });
+    if (queue_.empty()) return;
+    GenerationRecord record = std::move(queue_.front());
+    queue_.pop_front();
+    writing_ = true;
+    lock.unlock();
+    const auto start = std::chrono::steady_clock::now();
+    std::exception_ptr error;
+    try {
+      log_.append(record);
+    } catch (...) {
+      error = std::current_exception();
+    }
+    const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+    lock.lock();
+    writing_ = false;
+    writer_seconds_ += took.count();
+    ++written_;
+    if (error) {
+      error_ = error;
+      queue_.clear();
+      closing_ = true;
+    }
+    changed_.notify_all();
+  }
+}
+
+void LogRecorder::generation(const GenerationReport& report) {
+  std::unique_lock lock(mutex_);
+  changed_.wait(lock, [&] { return error_ || std::ssize(queue_) + (writing_ ? 1 : 0) < kQueued; });
+  if (error_) std::rethrow_exception(error_);
+  queue_.push_back(report.record);
+  changed_.notify_all();
+}
+
+void LogRecorder::stop_writer() noexcept {
+  {
+    const std::lock_guard lock(mutex_);
+    closing_ = true;
+  }
+  changed_.notify_all();
+  if (writer_.joinable()) writer_.join();
+}
+
+void LogRecorder::finish(RunStatus status) {
+  stop_writer();
+  if (error_) std::rethrow_exception(error_);
+  log_.set_status(status);
+}
+
+void LogRecorder::fail() noexcept {
+  stop_writer();
+  log_.mark_failed();
+}
+
+double LogRecorder::writer_seconds() const {
+  const std::lock_guard lock(mutex_);
+  return writer_seconds_;
+}
+
+double LogRecorder::mean_write_seconds() const {
+  const std::lock_guard lock(mutex_);
+  return written_ == 0 ? 0 : writer_seconds_ / static_cast<double>(written_);
+}
 
 void ProgressRecorder::generation(const GenerationReport& report) {
   const auto g = static_cast<int>(report.record.generation);

@@ -213,6 +213,13 @@ extern "C" void request_stop(int signal) {
   stop_signal = signal;
 }
 
+sigset_t stop_signal_set() {
+  sigset_t stops;
+  sigemptyset(&stops);
+  for (int signal : kStopSignals) sigaddset(&stops, signal);
+  return stops;
+}
+
 // What each stop signal did before install_stop_handlers, for release_stop_handlers.
 struct sigaction inherited[std::size(kStopSignals)];
 
@@ -228,10 +235,13 @@ void install_stop_handlers() {
     if (inherited[k].sa_handler != SIG_IGN) set_handler(kStopSignals[k], request_stop);
   }
   // The launcher (src/app/launcher.cpp) started this program with them blocked.
-  sigset_t stops;
-  sigemptyset(&stops);
-  for (int signal : kStopSignals) sigaddset(&stops, signal);
+  const sigset_t stops = stop_signal_set();
   sigprocmask(SIG_UNBLOCK, &stops, nullptr);
+}
+
+void block_stop_signals() {
+  const sigset_t stops = stop_signal_set();
+  pthread_sigmask(SIG_BLOCK, &stops, nullptr);
 }
 
 void release_stop_handlers() {
@@ -461,12 +471,15 @@ RunSummary finish_summary(RunSummary summary, double best_so_far, Clock::time_po
 
 using Recorders = std::vector<std::unique_ptr<Recorder>>;
 
-// Rank 0's: the log, and unless quiet the progress lines.
+// Rank 0's: the log (also returned as `log`), and unless quiet the progress lines.
 Recorders make_recorders(RunState& state, const RunOptions& options, const Transport& transport,
-                         const std::string& path) {
+                         const std::string& path, LogRecorder*& log) {
   Recorders recorders;
+  log = nullptr;
   if (transport.rank() != 0) return recorders;
-  recorders.push_back(std::make_unique<LogRecorder>(std::move(*state.log)));
+  auto log_recorder = std::make_unique<LogRecorder>(std::move(*state.log));
+  log = log_recorder.get();
+  recorders.push_back(std::move(log_recorder));
   if (state.complete || options.quiet) return recorders;
   if (state.first > 0) {
     std::fprintf(stderr, "evowalk: resuming %s after generation %d (%d complete)\n", path.c_str(),
@@ -481,8 +494,22 @@ void add_cost(RunTimings& t, const EvaluationCost& cost) {
   t.waiting += cost.waiting;
   t.gather += cost.gather;
   t.steps += cost.steps;
+  t.evaluated += cost.mine;
   t.gathered_bytes += cost.gathered_bytes;
   t.collectives += cost.collectives;
+}
+
+// The bits of the collective that ends each generation: its or over the ranks.
+constexpr unsigned kStopBit = 1;    // a rank was asked to stop
+constexpr unsigned kWriterBit = 2;  // rank 0 leaves the evaluations to the others from now on
+
+// Whether rank 0 (writing `log`) should stop evaluating, under parallel.writer_rank = "auto":
+// its writer thread shares its cores, so keeping its share costs it about the write time over
+// its threads each generation, while leaving it costs each other rank its evaluation time over
+// their number.
+bool writing_outweighs_evaluating(const LogRecorder& log, const EvaluationCost& cost, int threads,
+                                  int ranks) {
+  return log.mean_write_seconds() / threads > cost.evaluation / (ranks - 1);
 }
 
 // Adds the seconds since `since` to `total` and returns now.
@@ -515,8 +542,14 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     summary.generations = start.resume_from;
     summary.evaluations_before = start.info.evaluations;
   }
-  Recorders recorders = make_recorders(state, options, transport, summary.path);
+  LogRecorder* log = nullptr;
+  Recorders recorders = make_recorders(state, options, transport, summary.path, log);
   Evaluator evaluator(job.eval, job.ga.reevaluate_elites, threads, transport);
+  const bool several = transport.size() > 1;
+  if (several && job.parallel.writer_rank == WriterRank::kAlways) {
+    evaluator.set_rank0_evaluates(false);
+    summary.writer_rank_from = state.first;
+  }
   RunTimings& t = summary.timings;
   summary.status = RunStatus::kComplete;
   std::vector<Scenario> scenarios;  // of the generation being evaluated
@@ -555,7 +588,16 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       ++summary.generations_run;
       if (a.record.best_fitness >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
       const auto stop_check_start = Clock::now();
-      const bool stop = transport.any(stop_requested());
+      const bool leave = several && log != nullptr && evaluator.rank0_evaluates() &&
+                         job.parallel.writer_rank == WriterRank::kAuto &&
+                         writing_outweighs_evaluating(*log, cost, threads, transport.size());
+      const unsigned agreed =
+          transport.any_bits((stop_requested() ? kStopBit : 0U) | (leave ? kWriterBit : 0U));
+      const bool stop = (agreed & kStopBit) != 0;
+      if ((agreed & kWriterBit) != 0) {
+        evaluator.set_rank0_evaluates(false);
+        summary.writer_rank_from = g + 1;
+      }
       lap(t.stop_check, stop_check_start);
       t.collectives += transport.size() > 1 ? 1 : 0;
       if (stop) {
@@ -573,7 +615,10 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     for (auto& recorder : recorders) recorder->fail();
     throw;
   }
+  const auto finish_start = Clock::now();
   for (auto& recorder : recorders) recorder->finish(summary.status);
+  lap(t.write, finish_start);
+  if (log != nullptr) t.writer = log->writer_seconds();
   return finish_summary(summary, state.best_so_far, run_start);
 }
 

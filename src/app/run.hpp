@@ -27,9 +27,12 @@ struct RunTimings {
   double waiting = 0;               // s, waiting for the slowest rank to finish evaluating
   double gather = 0;                // s, sharing the evaluation results between ranks
   double migration = 0;             // s, moving migrants between islands
-  double write = 0;                 // s, appending generations to the log (rank 0)
+  double write = 0;                 // s, the loop's share of the log (rank 0): handing each
+                                    // generation to the writer, waiting for it when it lags
+  double writer = 0;                // s, the writer thread's own writes, behind the loop (rank 0)
   double stop_check = 0;            // s, the collective that agrees on a stop
   std::int64_t steps = 0;           // simulated by the evaluations of every rank
+  std::int64_t evaluated = 0;       // (individual, scenario) episodes this rank evaluated
   std::int64_t gathered_bytes = 0;  // received by this rank from the result gathers
   std::int64_t collectives = 0;     // MPI collectives called (0 without MPI)
 };
@@ -45,6 +48,8 @@ struct RunSummary {
   std::int64_t evaluations_before = 0;  // logged before this call, by the generations resumed from
   double wall_seconds = 0;
   RunTimings timings;  // of wall_seconds
+  // The first generation rank 0 left to the other ranks to evaluate (parallel.writer_rank), or -1.
+  std::int64_t writer_rank_from = -1;
   long peak_rss_kb = 0;
 };
 
@@ -75,6 +80,10 @@ void release_stop_handlers();
 
 // True once a stop was requested (on this process).
 bool stop_requested();
+
+// Blocks the stop signals on the calling thread, so that they interrupt the run loop's thread
+// alone: for the threads a run starts.
+void block_stop_signals();
 
 // Runs the job's genetic algorithm on its islands, logging every generation to
 // OUT/<run name>/run.h5, and returns what happened. Rank 0 holds the run directory's lock

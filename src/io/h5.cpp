@@ -9,16 +9,17 @@
 #include "text.hpp"
 
 namespace evowalk::h5 {
-namespace {
 
-// Errors become exceptions with the path; HDF5's own stack trace would only repeat them.
-// HDF5's exit-time cleanup is off: it would try again to close a file whose last write failed
-// (disk full) and crash there, while every file evowalk opens is closed by its owner anyway.
+// HDF5's own stack trace would only repeat the exceptions' text. Its exit-time cleanup is off:
+// it would try again to close a file whose last write failed (disk full) and crash there, while
+// every file evowalk opens is closed by its owner anyway.
 void quiet() {
   static const bool cleanup_off = H5dont_atexit() >= 0;
   (void)cleanup_off;
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
 }
+
+namespace {
 
 herr_t innermost(unsigned, const H5E_error2_t* error, void* data) {
   if (error->desc != nullptr && error->desc[0] != '\0') {

@@ -11,6 +11,11 @@
 // The only module that touches HDF5 ids: a small RAII layer over the C API.
 namespace evowalk::h5 {
 
+// Turns HDF5's own error printing off on the calling thread (its error stacks are per thread):
+// errors become exceptions naming the path instead. Every opening calls it; a thread that writes
+// a file another thread opened calls it before its first write.
+void quiet();
+
 // Metadata reads a SWMR reader attempts before it gives up on a damaged file (see open_read).
 inline constexpr unsigned kSwmrReadAttempts = 25;
 

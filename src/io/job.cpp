@@ -368,6 +368,7 @@ void fields(const IslandConfig&, auto&& visit) {
 
 void fields(const ParallelConfig&, auto&& visit) {
   visit("threads", &ParallelConfig::threads, 0, 4096);
+  visit({"writer_rank", kAddedLater}, &ParallelConfig::writer_rank, choices(kWriterRankNames));
 }
 
 void fields(const SimConfig&, auto&& visit) {
@@ -1217,7 +1218,7 @@ JobDifference compare_jobs(const std::string& logged, const std::string& wanted)
   }
   JobDifference d;
   for (const auto& key : keys) {
-    if (key == "run.output" || key == "parallel.threads") {
+    if (key == "run.output" || key == "parallel.threads" || key == "parallel.writer_rank") {
       d.neutral.push_back(key);
     } else if (key == "run.generations" || key == "run.fitness_threshold") {
       d.extent.push_back(key);

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -13,6 +14,7 @@
 #include "episode.hpp"
 #include "ga.hpp"
 #include "island.hpp"
+#include "names.hpp"
 
 namespace evowalk {
 
@@ -25,9 +27,23 @@ struct RunConfig {
   std::string output = "out";       // output directory, relative to the working directory
 };
 
-// The `[parallel]` table.
+// Whether rank 0, which writes the log, also evaluates its share of each generation.
+enum class WriterRank : std::uint8_t {
+  kAuto = 0,    // it does, until its writing costs more than its share would cost the others
+  kAlways = 1,  // it never evaluates (with more than one rank): a writer rank from the start
+  kNever = 2,   // it always evaluates its share
+};
+inline constexpr std::array<Named<WriterRank>, 3> kWriterRankNames = {{
+    {WriterRank::kAuto, "auto"},
+    {WriterRank::kAlways, "always"},
+    {WriterRank::kNever, "never"},
+}};
+
+// The `[parallel]` table: how a run uses its ranks and cores. The log is the same bits whatever
+// these say, so a run may resume with other values.
 struct ParallelConfig {
   int threads = 0;  // OpenMP threads per rank; 0: OMP_NUM_THREADS or all cores
+  WriterRank writer_rank = WriterRank::kAuto;
 };
 
 // The `[algorithm]` table: which search method makes each generation of each island.
@@ -108,9 +124,9 @@ bool plain_name(std::string_view name);
 std::map<std::string, std::string> job_keys(const std::string& resolved);
 
 // How a job differs from the job of an existing log, key by key (both resolved TOML): in keys
-// that change nothing the log holds (run.output, parallel.threads: the log is the same bits
-// whatever the thread count), in the keys that only say how far a run goes (run.generations,
-// run.fitness_threshold), or in any other.
+// that change nothing the log holds (run.output, parallel.threads, parallel.writer_rank: the log
+// is the same bits whatever the thread count and whoever evaluates), in the keys that only say
+// how far a run goes (run.generations, run.fitness_threshold), or in any other.
 struct JobDifference {
   std::vector<std::string> neutral;
   std::vector<std::string> extent;

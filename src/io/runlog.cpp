@@ -610,6 +610,7 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
 void RunLog::append(const GenerationRecord& r) {
   Impl& log = *impl_;
   EVOWALK_CHECK(!log.broken);
+  h5::quiet();  // the log may be written from a thread other than the one that opened it
   try {
     write(r);
   } catch (const h5::WriteError& e) {
@@ -729,6 +730,7 @@ void RunLog::write(const GenerationRecord& r) {
 void RunLog::set_status(RunStatus status) {
   Impl& log = *impl_;
   EVOWALK_CHECK(!log.broken);
+  h5::quiet();
   try {
     log.status.write_fixed_string(run_status_name(status));
     log.file.flush();

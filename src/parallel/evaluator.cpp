@@ -17,20 +17,21 @@ double seconds_since(Clock::time_point start) {
 }
 
 // Sends the results this rank evaluated to every rank and receives theirs: afterwards every
-// rank holds every result. Rank r evaluated entries r, r + R, r + 2R, ... of `all` (the same
-// length on every rank), in that order; `mine` holds them. Returns the bytes received.
-std::int64_t share_results(Transport& transport, const std::vector<EvalResult>& mine,
+// rank holds every result. The units were dealt to ranks `first` to R - 1, D = R - first of them:
+// rank first + d evaluated entries d, d + D, d + 2D, ... of `all` (the same length on every rank),
+// in that order; `mine` holds them. Returns the bytes received.
+std::int64_t share_results(Transport& transport, int first, const std::vector<EvalResult>& mine,
                            std::vector<EvalResult>& all) {
   static_assert(std::is_trivially_copyable_v<EvalResult>);
   std::vector<unsigned char> local(mine.size() * sizeof(EvalResult));
   if (!mine.empty()) std::memcpy(local.data(), mine.data(), local.size());
   const std::vector<unsigned char> received = transport.allgather(local);
   EVOWALK_CHECK(received.size() == all.size() * sizeof(EvalResult));
-  // The contributions arrive in rank order: rank r's j-th result is entry r + j R.
-  const int ranks = transport.size();
+  // The contributions arrive in rank order: rank first + d's j-th result is entry d + j D.
+  const int dealt = transport.size() - first;
   std::size_t offset = 0;
-  for (int r = 0; r < ranks; ++r) {
-    for (std::ptrdiff_t k = r; k < std::ssize(all); k += ranks) {
+  for (int d = 0; d < dealt; ++d) {
+    for (std::ptrdiff_t k = d; k < std::ssize(all); k += dealt) {
       std::memcpy(&all[k], received.data() + offset, sizeof(EvalResult));
       offset += sizeof(EvalResult);
     }
@@ -54,6 +55,9 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   const auto k_count = std::ssize(scenarios);
   const int ranks = transport_.size();
   const int rank = transport_.rank();
+  // Unit u goes to rank first + u mod dealt: rank 0 is left out while it only writes.
+  const int first = ranks > 1 && !rank0_evaluates_ ? 1 : 0;
+  const int dealt = ranks - first;
   GenerationResults out;
   out.results.resize(islands.size());
   out.scenarios.resize(islands.size());
@@ -80,7 +84,7 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
       }
       bool mine = false;
       for (std::ptrdiff_t k = 0; k < k_count; ++k) {
-        if (std::ssize(units) % ranks == rank) {
+        if (first + std::ssize(units) % dealt == rank) {
           if (!mine) genomes.push_back(pop.genome(p));
           mine = true;
           batch.push_back({&genomes.back(), &scenarios[k]});
@@ -94,7 +98,9 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   const std::vector<EvalResult> evaluated = evaluate_batch(settings_, batch, threads_);
   cost.evaluation = seconds_since(evaluation_start);
   std::vector<EvalResult> all(units.size());
-  for (std::ptrdiff_t j = 0; j < std::ssize(evaluated); ++j) all[rank + j * ranks] = evaluated[j];
+  for (std::ptrdiff_t j = 0; j < std::ssize(evaluated); ++j) {
+    all[rank - first + j * dealt] = evaluated[j];
+  }
   if (ranks > 1) {
     // The barrier separates waiting for the slowest rank (episodes of uneven cost) from the cost
     // of the gather itself.
@@ -102,7 +108,7 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
     transport_.barrier();
     cost.waiting = seconds_since(wait_start);
     const auto gather_start = Clock::now();
-    cost.gathered_bytes = share_results(transport_, evaluated, all);
+    cost.gathered_bytes = share_results(transport_, first, evaluated, all);
     cost.collectives = 3;  // the barrier, the counts, the results
     cost.gather = seconds_since(gather_start);
   }

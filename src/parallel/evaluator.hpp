@@ -32,7 +32,8 @@ struct EvaluationCost {
 // shares the results, so that every rank ends with every result, the same bits whatever the
 // number of ranks and threads. Every island's individuals go into one deal: unit u (in island,
 // individual, scenario order) goes to rank u mod R, so the islands' different costs are shared
-// out instead of one rank waiting for another's island.
+// out instead of one rank waiting for another's island. Rank 0 can be left out of the deal (a
+// writer rank): then unit u goes to rank 1 + u mod (R - 1).
 class Evaluator {
  public:
   Evaluator(const EvalSettings& settings, bool reevaluate_elites, int threads,
@@ -46,11 +47,17 @@ class Evaluator {
                              const GenerationResults& previous,
                              const std::vector<Scenario>& scenarios, EvaluationCost& cost);
 
+  // Whether rank 0 takes its share of the next generations (with one rank it always does). Every
+  // rank must be told the same.
+  void set_rank0_evaluates(bool evaluates) { rank0_evaluates_ = evaluates; }
+  bool rank0_evaluates() const { return rank0_evaluates_; }
+
  private:
   const EvalSettings& settings_;
   bool reuse_elites_;
   int threads_;
   Transport& transport_;
+  bool rank0_evaluates_ = true;
 };
 
 }  // namespace evowalk

@@ -65,11 +65,10 @@ std::vector<unsigned char> allgather_on(MPI_Comm comm, const std::vector<unsigne
   return all;
 }
 
-bool any_on(MPI_Comm comm, bool flag) {
-  int local = flag ? 1 : 0;
-  int global = 0;
-  MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, comm);
-  return global != 0;
+unsigned any_bits_on(MPI_Comm comm, unsigned bits) {
+  unsigned global = 0;
+  MPI_Allreduce(&bits, &global, 1, MPI_UNSIGNED, MPI_BOR, comm);
+  return global;
 }
 
 std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node);
@@ -91,7 +90,7 @@ class MpiGroup final : public Transport {
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return allgather_on(comm_, local);
   }
-  bool any(bool flag) override { return any_on(comm_, flag); }
+  unsigned any_bits(unsigned bits) override { return any_bits_on(comm_, bits); }
   void barrier() override { MPI_Barrier(comm_); }
   std::unique_ptr<Transport> split(int color) override { return split_on(comm_, color, on_node_); }
 
@@ -116,7 +115,7 @@ std::vector<unsigned char> MpiTransport::allgather(const std::vector<unsigned ch
   return allgather_on(MPI_COMM_WORLD, local);
 }
 
-bool MpiTransport::any(bool flag) { return any_on(MPI_COMM_WORLD, flag); }
+unsigned MpiTransport::any_bits(unsigned bits) { return any_bits_on(MPI_COMM_WORLD, bits); }
 
 void MpiTransport::barrier() { MPI_Barrier(MPI_COMM_WORLD); }
 

@@ -16,8 +16,10 @@ class Transport {
   virtual int ranks_on_node() const = 0;
   // Every rank gives `local`; every rank gets all contributions concatenated in rank order.
   virtual std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) = 0;
+  // Every rank gets the bitwise or of every rank's `bits`.
+  virtual unsigned any_bits(unsigned bits) = 0;
   // True on every rank if `flag` is true on any rank.
-  virtual bool any(bool flag) = 0;
+  bool any(bool flag) { return any_bits(flag ? 1U : 0U) != 0; }
   virtual void barrier() = 0;
   // Splits the ranks into groups by `color` (collective): the ranks of one color form a transport
   // of their own, ranked in the order of this one.
@@ -33,7 +35,7 @@ class SerialTransport final : public Transport {
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return local;
   }
-  bool any(bool flag) override { return flag; }
+  unsigned any_bits(unsigned bits) override { return bits; }
   void barrier() override {}
   std::unique_ptr<Transport> split(int) override { return std::make_unique<SerialTransport>(); }
 };
@@ -53,7 +55,7 @@ class MpiTransport final : public Transport {
   int size() const override { return size_; }
   int ranks_on_node() const override { return on_node_; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override;
-  bool any(bool flag) override;
+  unsigned any_bits(unsigned bits) override;
   void barrier() override;
   std::unique_ptr<Transport> split(int color) override;
   // Ends every rank of the job at once (for errors that only one rank saw).
