@@ -4,8 +4,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -211,6 +214,54 @@ TEST(SweepRun, WritesTheJobTheManifestAndOneRunPerPoint) {
   ASSERT_EQ(again.code, 0) << again.output;
   EXPECT_CONTAINS(again.output, "complete already");
   EXPECT_CONTAINS(again.output, "4 complete");
+}
+
+// Six points of the same estimated cost: the first runs all 20 of its generations, the other
+// five end after generation 0 (their thresholds are below any fitness).
+const std::string kUnevenSweep = R"([run]
+name = "uneven"
+seed = 4
+generations = 20
+
+[ga]
+population = 6
+elitism = 1
+
+[sim]
+max_time = 3.0
+progress_window = 0.0
+
+[sweep]
+run.fitness_threshold = [2.0, -1.0, -2.0, -3.0, -4.0, -5.0]
+)";
+
+// Groups take the next point when they finish one: on 2 ranks the group that took the long point
+// runs it alone while the other runs the five short ones (handing them out in turn, as a static
+// assignment of equal estimates does, would give the first group three of them).
+TEST(SweepRun, AGroupTakesTheNextPointWhenItFinishesOne) {
+  ScratchDir dir;
+  const std::string job = dir.file("uneven.toml", kUnevenSweep);
+  const Outcome o = run_evowalk("run " + job + " --out " + dir.path("out"),
+                                "OMP_NUM_THREADS=1 " + mpiexec(2) + " --tag-output");
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_CONTAINS(o.output, "6 point(s) in all: 6 complete");
+  // "[1,R]<stderr>:evowalk: point K of 6 (...)": the rank that ran point K.
+  std::map<int, int> rank_of;
+  std::istringstream lines(o.output);
+  for (std::string line; std::getline(lines, line);) {
+    int rank = -1;
+    int point = -1;
+    if (std::sscanf(line.c_str(), "[1,%d]<stderr>:evowalk: point %d of", &rank, &point) == 2) {
+      rank_of[point] = rank;
+    }
+  }
+  ASSERT_EQ(rank_of.size(), 6u) << o.output;
+  for (int k = 2; k < 6; ++k) EXPECT_EQ(rank_of[k], rank_of[1]) << "point " << k;
+  EXPECT_NE(rank_of[0], rank_of[1]) << o.output;
+  const nlohmann::json manifest =
+      nlohmann::json::parse(read_text(dir.path("out/uneven/manifest.json")));
+  EXPECT_EQ(manifest["points"][0]["generations"], 20);
+  for (int k = 1; k < 6; ++k) EXPECT_EQ(manifest["points"][k]["generations"], 1);
 }
 
 TEST(SweepRun, SummaryAndInfoAsJsonListEveryPoint) {

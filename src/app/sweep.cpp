@@ -68,21 +68,13 @@ double estimated_cost(const Job& job) {
          job.eval.sim.max_time;
 }
 
-// Which group runs which of the points `todo`: longest first, each to the group with the least
-// work so far (the lowest-numbered on ties). A point's log does not depend on its group.
-std::vector<std::vector<int>> assign_points(const std::vector<SweepPoint>& points,
-                                            std::vector<int> order, int groups) {
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+// The points `todo`, longest first (the order groups take them in): a long point started last
+// would leave the other groups idle while it ends.
+std::vector<int> longest_first(const std::vector<SweepPoint>& points, std::vector<int> todo) {
+  std::stable_sort(todo.begin(), todo.end(), [&](int a, int b) {
     return estimated_cost(points[a].job) > estimated_cost(points[b].job);
   });
-  std::vector<std::vector<int>> assigned(groups);
-  std::vector<double> load(groups, 0);
-  for (int k : order) {
-    const auto g = std::min_element(load.begin(), load.end()) - load.begin();
-    assigned[g].push_back(k);
-    load[g] += estimated_cost(points[k].job);
-  }
-  return assigned;
+  return todo;
 }
 
 std::string set_text(const Job& job) {
@@ -380,25 +372,32 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   todo = from_rank_zero(world, todo);
 
   const int color = world.rank() / group_size;
-  const int groups = (world.size() + group_size - 1) / group_size;
   const std::unique_ptr<Transport> group = world.split(color);
   const bool leader = group->rank() == 0;
   const int skipped = options.only_point ? 0 : n - static_cast<int>(todo.size());
   if (world.rank() == 0 && skipped > 0 && !options.quiet) {
     std::fprintf(stderr, "evowalk: %d point(s) complete already, skipped\n", skipped);
   }
-  const std::vector<int> mine = options.only_point ? std::vector<int>{*options.only_point}
-                                                   : assign_points(points, todo, groups)[color];
+  // Groups take the points one at a time, each its next from a count on world rank 0, so a group
+  // whose points end early takes more of them. (With --only-point every rank runs that one.)
+  const std::vector<int> order =
+      options.only_point ? std::vector<int>{*options.only_point} : longest_first(points, todo);
+  const std::unique_ptr<SharedCounter> queue =
+      options.only_point ? std::make_unique<LocalCounter>() : world.counter();
 
   int complete = 0;
   int stopped = 0;
   int failed = 0;
   int elsewhere = 0;
   double point_seconds = 0;
-  for (int k : mine) {
+  for (;;) {
     // A stop that arrived between points leaves the remaining ones for the requeue.
     if (group->any(stop_requested())) break;
-    const SweepPoint& point = points[k];
+    std::vector<int> taken;
+    if (leader) taken.push_back(static_cast<int>(queue->next()));
+    taken = from_rank_zero(*group, taken);
+    if (taken[0] >= std::ssize(order)) break;
+    const SweepPoint& point = points[order[taken[0]]];
     const fs::path point_dir = dir / point.dir;
     if (leader) fs::remove(point_dir / "error.txt");
     RunOptions run;
@@ -447,6 +446,8 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
     }
     if (stopped > 0) break;  // a stop was asked for: leave the remaining points for the requeue
   }
+
+  queue->close();
 
   // Every group's counts, for the summary and the exit code.
   const double counts[5] = {leader ? static_cast<double>(complete) : 0,

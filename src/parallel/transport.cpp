@@ -73,6 +73,44 @@ unsigned any_bits_on(MPI_Comm comm, unsigned bits) {
 
 std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node);
 
+// The count lives in a one-rank RMA window on rank 0; next() is one atomic MPI_Fetch_and_op in
+// a passive-target epoch, so rank 0 need not take part. (Where the network cannot do the atomic
+// itself, it waits for rank 0's next MPI call: at most a generation of rank 0's own run.)
+class MpiCounter final : public SharedCounter {
+ public:
+  explicit MpiCounter(MPI_Comm comm) {
+    int rank = 0;
+    MPI_Comm_rank(comm, &rank);
+    const MPI_Aint bytes = rank == 0 ? sizeof(std::int64_t) : 0;
+    MPI_Win_allocate(bytes, sizeof(std::int64_t), MPI_INFO_NULL, comm, &base_, &window_);
+    if (rank == 0) {
+      const std::int64_t zero = 0;
+      MPI_Win_lock(MPI_LOCK_EXCLUSIVE, 0, 0, window_);
+      MPI_Put(&zero, 1, MPI_INT64_T, 0, 0, 1, MPI_INT64_T, window_);
+      MPI_Win_unlock(0, window_);
+    }
+    MPI_Barrier(comm);  // nobody counts before it is zero
+  }
+  void close() override {
+    if (window_ != MPI_WIN_NULL) MPI_Win_free(&window_);
+  }
+  MpiCounter(const MpiCounter&) = delete;
+  MpiCounter& operator=(const MpiCounter&) = delete;
+
+  std::int64_t next() override {
+    const std::int64_t one = 1;
+    std::int64_t value = 0;
+    MPI_Win_lock(MPI_LOCK_SHARED, 0, 0, window_);
+    MPI_Fetch_and_op(&one, &value, MPI_INT64_T, 0, 0, MPI_SUM, window_);
+    MPI_Win_unlock(0, window_);
+    return value;
+  }
+
+ private:
+  std::int64_t* base_ = nullptr;
+  MPI_Win window_ = MPI_WIN_NULL;
+};
+
 // The ranks of one color after a split, over a communicator of their own.
 class MpiGroup final : public Transport {
  public:
@@ -93,6 +131,7 @@ class MpiGroup final : public Transport {
   unsigned any_bits(unsigned bits) override { return any_bits_on(comm_, bits); }
   void barrier() override { MPI_Barrier(comm_); }
   std::unique_ptr<Transport> split(int color) override { return split_on(comm_, color, on_node_); }
+  std::unique_ptr<SharedCounter> counter() override { return std::make_unique<MpiCounter>(comm_); }
 
  private:
   MPI_Comm comm_;
@@ -121,6 +160,10 @@ void MpiTransport::barrier() { MPI_Barrier(MPI_COMM_WORLD); }
 
 std::unique_ptr<Transport> MpiTransport::split(int color) {
   return split_on(MPI_COMM_WORLD, color, on_node_);
+}
+
+std::unique_ptr<SharedCounter> MpiTransport::counter() {
+  return std::make_unique<MpiCounter>(MPI_COMM_WORLD);
 }
 
 void MpiTransport::abort(int code) {

@@ -1,9 +1,22 @@
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
 namespace evowalk {
+
+// A count that any rank may advance at any time, without the others taking part: every call of
+// next(), on any rank, returns a number no other call returned, 0, 1, 2, ... in the order the
+// calls reached it. For handing out work: a queue of which each caller takes the next item.
+class SharedCounter {
+ public:
+  virtual ~SharedCounter() = default;
+  virtual std::int64_t next() = 0;
+  // Ends the counter, on every rank together (collective). One destroyed without it, as by an
+  // error on its way out, releases nothing, so that no collective holds the error up.
+  virtual void close() {}
+};
 
 // How the ranks of a run exchange data: over MPI, or not at all for a single process.
 class Transport {
@@ -24,6 +37,18 @@ class Transport {
   // Splits the ranks into groups by `color` (collective): the ranks of one color form a transport
   // of their own, ranked in the order of this one.
   virtual std::unique_ptr<Transport> split(int color) = 0;
+  // A counter shared by every rank of this transport, held by its rank 0 (collective, as is the
+  // counter's close()).
+  virtual std::unique_ptr<SharedCounter> counter() = 0;
+};
+
+// A counter of one process.
+class LocalCounter final : public SharedCounter {
+ public:
+  std::int64_t next() override { return count_++; }
+
+ private:
+  std::int64_t count_ = 0;
 };
 
 // One process, no communication.
@@ -38,6 +63,7 @@ class SerialTransport final : public Transport {
   unsigned any_bits(unsigned bits) override { return bits; }
   void barrier() override {}
   std::unique_ptr<Transport> split(int) override { return std::make_unique<SerialTransport>(); }
+  std::unique_ptr<SharedCounter> counter() override { return std::make_unique<LocalCounter>(); }
 };
 
 // True if this process was started by an MPI launcher (mpirun, mpiexec, srun --mpi=pmix).
@@ -58,6 +84,7 @@ class MpiTransport final : public Transport {
   unsigned any_bits(unsigned bits) override;
   void barrier() override;
   std::unique_ptr<Transport> split(int color) override;
+  std::unique_ptr<SharedCounter> counter() override;
   // Ends every rank of the job at once (for errors that only one rank saw).
   [[noreturn]] static void abort(int code);
 
