@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 
 #include "run.hpp"
@@ -34,12 +35,19 @@ std::string clock_text(double seconds) {
 
 }  // namespace
 
-LogRecorder::LogRecorder(RunLog log) : log_(std::move(log)), writer_([this] { write_queued(); }) {}
+LogRecorder::LogRecorder(RunLog log) : log_(std::move(log)) {
+  // The writer starts with the stop signals blocked (a thread inherits its creator's mask), so
+  // that they always reach the run loop's thread.
+  sigset_t before;
+  pthread_sigmask(SIG_SETMASK, nullptr, &before);
+  block_stop_signals();
+  writer_ = std::thread([this] { write_queued(); });
+  pthread_sigmask(SIG_SETMASK, &before, nullptr);
+}
 
 LogRecorder::~LogRecorder() { stop_writer(); }
 
 void LogRecorder::write_queued() {
-  block_stop_signals();
   std::unique_lock lock(mutex_);
   for (;;) {
     changed_.wait(lock, [&] { return !queue_.empty() || closing_; });

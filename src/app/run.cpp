@@ -601,8 +601,8 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       lap(t.stop_check, stop_check_start);
       t.collectives += transport.size() > 1 ? 1 : 0;
       if (stop) {
-        // SIGTERM or SIGUSR1: this generation is logged and flushed; stop so a batch system can
-        // requeue the job, which then resumes here.
+        // SIGTERM or SIGUSR1: this generation is complete (the writer flushes it before the run
+        // is marked stopped); stop so a batch system can requeue the job, which resumes here.
         summary.status = RunStatus::kStopped;
         break;
       }
@@ -616,7 +616,13 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     throw;
   }
   const auto finish_start = Clock::now();
-  for (auto& recorder : recorders) recorder->finish(summary.status);
+  try {
+    // The writer may still hold the last generations: a failure to write them shows here.
+    for (auto& recorder : recorders) recorder->finish(summary.status);
+  } catch (...) {
+    for (auto& recorder : recorders) recorder->fail();
+    throw;
+  }
   lap(t.write, finish_start);
   if (log != nullptr) t.writer = log->writer_seconds();
   return finish_summary(summary, state.best_so_far, run_start);

@@ -74,8 +74,10 @@ unsigned any_bits_on(MPI_Comm comm, unsigned bits) {
 std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node);
 
 // The count lives in a one-rank RMA window on rank 0; next() is one atomic MPI_Fetch_and_op in
-// a passive-target epoch, so rank 0 need not take part. (Where the network cannot do the atomic
-// itself, it waits for rank 0's next MPI call: at most a generation of rank 0's own run.)
+// a passive-target epoch, so rank 0 need not take part where the window is in shared memory (one
+// node) or the network does atomics itself. Elsewhere (TCP) a call waits for rank 0's next MPI
+// call: a generation of rank 0's own point, or the whole point when rank 0's group is rank 0
+// alone (ranks_per_run = 1: its run makes no call that progresses the window).
 class MpiCounter final : public SharedCounter {
  public:
   explicit MpiCounter(MPI_Comm comm) {
