@@ -226,6 +226,7 @@ TEST(Run, SummaryAndInfoAsJsonAgreeWithTheLog) {
   EXPECT_GT(s["per_generation_ms"]["evaluation"].get<double>(), 0);
   EXPECT_GT(s["per_generation_ms"]["writer"].get<double>(), 0);
   EXPECT_EQ(s["writer_rank_from"], -1);  // one process evaluates everything
+  EXPECT_GE(s["write_final_ms"].get<double>(), 0);
 
   const Outcome info = run_evowalk("info --json " + log);
   ASSERT_EQ(info.code, 0) << info.output;

@@ -51,7 +51,8 @@ for r in $(seq 1 "$repeats"); do
   # Rank 0 keeps evaluating its share: the writer thread is what is measured.
   s=$(run overlap "$evowalk" --set parallel.writer_rank=never)
   wall+=("$(per_generation "$s")")
-  write+=("$(summary "$s" per_generation_ms.write .2f)")
+  write+=("$(calc 'w + f / g' w="$(summary "$s" per_generation_ms.write)" \
+             f="$(summary "$s" write_final_ms)" g=$generations)")
   writer+=("$(summary "$s" per_generation_ms.writer .2f)")
   hidden+=("$(calc 'b - a' a="${write[-1]}" b="${writer[-1]}")")
   line="repeat $r: wall ${wall[-1]} ms, write ${write[-1]} ms, writer ${writer[-1]} ms"

@@ -623,7 +623,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     for (auto& recorder : recorders) recorder->fail();
     throw;
   }
-  lap(t.write, finish_start);
+  lap(t.write_final, finish_start);
   if (log != nullptr) t.writer = log->writer_seconds();
   return finish_summary(summary, state.best_so_far, run_start);
 }

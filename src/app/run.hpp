@@ -29,6 +29,8 @@ struct RunTimings {
   double migration = 0;             // s, moving migrants between islands
   double write = 0;                 // s, the loop's share of the log (rank 0): handing each
                                     // generation to the writer, waiting for it when it lags
+  double write_final = 0;           // s, at the end, waiting for the writer to write what it
+                                    // still held (rank 0; once per run, not in `write`)
   double writer = 0;                // s, the writer thread's own writes, behind the loop (rank 0)
   double stop_check = 0;            // s, the collective that agrees on a stop
   std::int64_t steps = 0;           // simulated by the evaluations of every rank
