@@ -137,6 +137,42 @@ else()
   message(STATUS "pagmo2 not found: evowalk-peer-cmaes (the CMA-ES peer check) is not built")
 endif()
 
+# The per-core comparison of evowalk's walker with the same walker in MuJoCo
+# (bench/peer_mujoco.cpp): built where Debian's libmujoco-dev is installed, a benchmark
+# dependency only. It reads the walker off a Bullet world, so it links Bullet itself. Found by
+# header and library: Debian 12's mujocoConfig.cmake names an include directory (libqhull_r) the
+# package does not install.
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+find_library(MUJOCO_LIBRARY mujoco)
+if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
+  add_executable(evowalk-peer-mujoco bench/peer_mujoco.cpp)
+  target_compile_options(evowalk-peer-mujoco PRIVATE ${EVOWALK_WARNINGS})
+  target_include_directories(evowalk-peer-mujoco SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
+  target_link_libraries(evowalk-peer-mujoco PRIVATE evowalk_core ${MUJOCO_LIBRARY}
+    PkgConfig::BULLET CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+  # The same benchmark with the walker in Bullet's single precision, to measure what double
+  # precision costs: the physics and base layers built once more against Debian's float Bullet,
+  # the default walker only (no job files: the io layer links the double physics). Never part of
+  # evowalk; its sources are not written for float, so their conversion warnings are off here.
+  pkg_check_modules(BULLET_FLOAT QUIET IMPORTED_TARGET bullet)
+  if(BULLET_FLOAT_FOUND)
+    add_executable(evowalk-peer-mujoco-float bench/peer_mujoco.cpp
+      src/base/functions.cpp src/base/genome.cpp
+      src/physics/controller.cpp src/physics/episode.cpp src/physics/scenario.cpp
+      src/physics/terrain.cpp src/physics/walker.cpp)
+    target_compile_definitions(evowalk-peer-mujoco-float PRIVATE EVOWALK_PEER_FLOAT
+      EIGEN_DONT_PARALLELIZE)
+    target_compile_options(evowalk-peer-mujoco-float PRIVATE -w)
+    target_include_directories(evowalk-peer-mujoco-float PRIVATE src/base src/physics)
+    target_include_directories(evowalk-peer-mujoco-float SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR}
+      ${RANDOM123_INCLUDE_DIR})
+    target_link_libraries(evowalk-peer-mujoco-float PRIVATE ${MUJOCO_LIBRARY} PkgConfig::BULLET_FLOAT
+      Eigen3::Eigen OpenMP::OpenMP_CXX CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+  endif()
+else()
+  message(STATUS "MuJoCo not found: evowalk-peer-mujoco (the per-core peer benchmark) is not built")
+endif()
+
 if(EVOWALK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -73,3 +73,14 @@ layer_wall(io_does_not_see_parallel transport.hpp TRUE evowalk_io)
 layer_wall(parallel_does_not_see_hdf5 hdf5.h TRUE evowalk_parallel)
 layer_wall(app_does_not_see_mpi mpi.h TRUE evowalk_app)
 target_link_libraries(test_sweep PRIVATE nlohmann_json::nlohmann_json)
+
+# The per-core peer benchmark against MuJoCo, where it is built (libmujoco-dev installed).
+if(TARGET evowalk-peer-mujoco)
+  evowalk_test(test_peer_mujoco)
+  target_compile_definitions(test_peer_mujoco PRIVATE
+    EVOWALK_PEER_MUJOCO="$<TARGET_FILE:evowalk-peer-mujoco>")
+  target_include_directories(test_peer_mujoco SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
+  target_link_libraries(test_peer_mujoco PRIVATE nlohmann_json::nlohmann_json ${MUJOCO_LIBRARY}
+    PkgConfig::BULLET)
+  add_dependencies(test_peer_mujoco evowalk-peer-mujoco)
+endif()

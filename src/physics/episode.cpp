@@ -249,7 +249,7 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
     const btRigidBody& body = world.body(0);
     x = body.getCenterOfMassPosition().x();
     const double height = body.getCenterOfMassPosition().y();
-    const double up = std::clamp(body.getWorldTransform().getBasis()[1][1], -1.0, 1.0);
+    const double up = std::clamp<double>(body.getWorldTransform().getBasis()[1][1], -1.0, 1.0);
     const double tilt = std::acos(up) * kRadToDeg;
     height_sum += height;
     tilt_sum += tilt;

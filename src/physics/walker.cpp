@@ -258,6 +258,7 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
     hinges_[2 * leg] = std::move(shoulder_hinge);
     hinges_[2 * leg + 1] = std::move(elbow_hinge);
   }
+  update_joint_angles();
 }
 
 int bullet_version() { return btGetVersion(); }
@@ -312,7 +313,22 @@ void WalkerWorld::add_ground(const Terrain* terrain) {
   }
 }
 
-void WalkerWorld::step(double dt) { world_->stepSimulation(dt, 0); }
+void WalkerWorld::step(double dt) {
+  world_->stepSimulation(dt, 0);
+  update_joint_angles();
+}
+
+void WalkerWorld::update_joint_angles() {
+  for (int j = 0; j < kJoints; ++j) joint_angles_[j] = -hinges_[j]->getHingeAngle();
+}
+
+int WalkerWorld::contact_points() const {
+  int points = 0;
+  for (int m = 0; m < dispatcher_->getNumManifolds(); ++m) {
+    points += dispatcher_->getManifoldByIndexInternal(m)->getNumContacts();
+  }
+  return points;
+}
 
 std::array<bool, kLegs> WalkerWorld::feet_on_ground() const {
   std::array<bool, kLegs> on{};
@@ -333,8 +349,6 @@ std::array<bool, kLegs> WalkerWorld::feet_on_ground() const {
   }
   return on;
 }
-
-double WalkerWorld::joint_angle(int joint) const { return -hinges_[joint]->getHingeAngle(); }
 
 double WalkerWorld::joint_velocity(int joint) const {
   const auto& hinge = *hinges_[joint];

@@ -108,8 +108,9 @@ class WalkerWorld {
   // Advances by exactly one fixed step of dt seconds.
   void step(double dt);
 
-  // Joint angle in radians, in the sign convention of WalkerSpec.
-  double joint_angle(int joint) const;
+  // Joint angle in radians, in the sign convention of WalkerSpec (computed once per step: only
+  // stepping moves the joints).
+  double joint_angle(int joint) const { return joint_angles_[joint]; }
   // Joint angular velocity in rad/s, same sign convention.
   double joint_velocity(int joint) const;
 
@@ -131,6 +132,8 @@ class WalkerWorld {
   std::array<double, 4> orientation(int b) const;
   // Whether each leg's lower segment touches the ground (or a terrain box) after the last step.
   std::array<bool, kLegs> feet_on_ground() const;
+  // Contact points Bullet holds between the walker and the ground after the last step.
+  int contact_points() const;
 
   // The walker's body, to push it.
   btRigidBody& body_to_push() { return *bodies_[0]; }
@@ -139,6 +142,7 @@ class WalkerWorld {
  private:
   double effective_inertia(int joint) const;
   void add_ground(const Terrain* terrain);
+  void update_joint_angles();
 
   WalkerSpec spec_;
   std::unique_ptr<btDefaultCollisionConfiguration> collision_config_;
@@ -151,6 +155,7 @@ class WalkerWorld {
   std::array<std::unique_ptr<btRigidBody>, kBodies> bodies_;
   std::array<std::unique_ptr<btHingeConstraint>, kJoints> hinges_;
   std::array<std::unique_ptr<DriveConstraint>, kJoints> drives_;
+  std::array<double, kJoints> joint_angles_{};
 };
 
 }  // namespace evowalk
