@@ -52,8 +52,10 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <numbers>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "episode.hpp"
@@ -312,6 +314,7 @@ Motion run_mujoco(MujocoModel& mj, Damping damping, const evowalk::EvalSettings&
   mjData* d = mj_makeData(m);
   std::array<double, kJoints> angles{};
   std::array<evowalk::JointDrive, kJoints> drives{};
+  const bool in_joint = damping == Damping::kJointEuler;
   Motion motion;
   const auto start = std::chrono::steady_clock::now();
   for (const evowalk::Genome& genome : genomes) {
@@ -324,7 +327,6 @@ Motion run_mujoco(MujocoModel& mj, Damping damping, const evowalk::EvalSettings&
       for (int j = 0; j < kJoints; ++j) angles[j] = d->qpos[mj.qpos[j]];
       controller->update(step * s.sim.timestep, angles, drives);
       for (int j = 0; j < kJoints; ++j) {
-        const bool in_joint = damping == Damping::kJointEuler;
         m->actuator_gainprm[j * mjNGAIN] = drives[j].spring;
         m->actuator_biasprm[j * mjNBIAS + 1] = -drives[j].spring;
         m->actuator_biasprm[j * mjNBIAS + 2] = in_joint ? 0 : -drives[j].damper;
@@ -343,7 +345,8 @@ Motion run_mujoco(MujocoModel& mj, Damping damping, const evowalk::EvalSettings&
           const int id = m->dof_jntid[mj.qvel[j]];
           const double q = d->qpos[mj.qpos[j]];
           const double excess = std::max(q - m->jnt_range[2 * id + 1], m->jnt_range[2 * id] - q);
-          motion.limit_excess_deg = std::max(motion.limit_excess_deg, excess * 180 / M_PI);
+          motion.limit_excess_deg =
+              std::max(motion.limit_excess_deg, excess * 180 / std::numbers::pi);
         }
       }
     }
@@ -482,15 +485,14 @@ int main(int argc, char** argv) {
       over_implicit.push_back(ours.back() / implicit.back());
     }
     measure_evaluation(s, genomes, our_motion);
-    const Motion euler_fidelity = run_mujoco(mj, Damping::kJointEuler, s, genomes, steps, true);
-    euler_motion.penetration_mm = euler_fidelity.penetration_mm;
-    euler_motion.limit_excess_deg = euler_fidelity.limit_excess_deg;
-    euler_motion.warnings += euler_fidelity.warnings;
-    const Motion implicit_fidelity =
-        run_mujoco(mj, Damping::kActuatorImplicit, s, genomes, steps, true);
-    implicit_motion.penetration_mm = implicit_fidelity.penetration_mm;
-    implicit_motion.limit_excess_deg = implicit_fidelity.limit_excess_deg;
-    implicit_motion.warnings += implicit_fidelity.warnings;
+    // MuJoCo's fidelity from one more, untimed, pass of each mode.
+    for (auto [damping, motion] : {std::pair{Damping::kJointEuler, &euler_motion},
+                                   std::pair{Damping::kActuatorImplicit, &implicit_motion}}) {
+      const Motion measured = run_mujoco(mj, damping, s, genomes, steps, true);
+      motion->penetration_mm = measured.penetration_mm;
+      motion->limit_excess_deg = measured.limit_excess_deg;
+      motion->warnings += measured.warnings;
+    }
     const auto motion_json = [](const Motion& m) {
       return nlohmann::ordered_json{{"steps_per_s", m.rate},
                                     {"joint_gap_mm", m.joint_gap_mm},

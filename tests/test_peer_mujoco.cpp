@@ -55,7 +55,7 @@ TEST(PeerMujoco, TheMujocoWalkerHasEvowalksMassesJointsAndGait) {
     EXPECT_NEAR(m->jnt_range[2 * id], limits[0], 1e-12) << joint_name(j);
     EXPECT_NEAR(m->jnt_range[2 * id + 1], limits[1], 1e-12) << joint_name(j);
     // The pivot: the top of the segment the joint turns, where Bullet's hinge holds it.
-    const int segment = j % 2 == 0 ? 1 + j : j + 1;
+    const int segment = 1 + j;
     const double half = (j % 2 == 0 ? spec.upper_leg_length : spec.lower_leg_length) / 2;
     const auto top = world.position(segment);
     EXPECT_NEAR(d->xanchor[3 * id], top[0], 1e-12) << joint_name(j);

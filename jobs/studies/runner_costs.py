@@ -56,10 +56,6 @@ elitism = 2
 count = {islands}
 interval = 1
 """
-PARTS = ["evaluation", "waiting", "gather", "migration", "write", "writer", "breeding",
-         "stop_check"]
-
-
 REUSE = False  # --reuse: take the summaries an earlier run of the study left in OUT
 
 
