@@ -171,7 +171,7 @@ TEST_F(CmaesIsland, ResumesFromItsLoggedStateBitForBit) {
   }
   // A fresh island restored from the state logged with generation 4 continues the same.
   const auto b = make();
-  b->restore(logged);
+  b->restore(logged, 4);
   Population again = b->next(at_logged, 5);
   for (int g = 6; g <= 8; ++g) {
     score(again, spec);
@@ -299,7 +299,7 @@ TEST_F(IpopIsland, ResumesInTheMiddleOfAnUpdateBitForBit) {
   }
   EXPECT_EQ(a->state()[base()], 2);  // the run went on past the second restart
   const auto b = make();
-  b->restore(logged);
+  b->restore(logged, at);
   EXPECT_TRUE(same_state(b->state(), logged));
   Population again = b->next(at_logged, at + 1);
   for (int g = at + 2; g <= at + 2 * (1 + limit(24)) + 6; ++g) {
@@ -311,12 +311,12 @@ TEST_F(IpopIsland, ResumesInTheMiddleOfAnUpdateBitForBit) {
   // A damaged state is refused, naming what is wrong.
   std::vector<double> damaged = logged;
   damaged[base()] = 3;
-  EXPECT_NE(testing::error_of([&] { make()->restore(damaged); }).find("its restart is 3"),
+  EXPECT_NE(testing::error_of([&] { make()->restore(damaged, at); }).find("its restart is 3"),
             std::string::npos);
   damaged = logged;
   damaged[base() + 1] = 5;
   EXPECT_NE(testing::error_of([&] {
-              make()->restore(damaged);
+              make()->restore(damaged, at);
             }).find("5 genotypes of an unfinished update of 24"),
             std::string::npos);
 }

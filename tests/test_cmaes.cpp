@@ -12,6 +12,8 @@
 
 #include "functions.hpp"
 #include "random.hpp"
+#include "test_support.hpp"
+#include "text.hpp"
 
 namespace evowalk {
 namespace {
@@ -224,6 +226,53 @@ TEST(Cmaes, SeparableSolvesSphere20) {
   const Runs runs = five_runs(FunctionKind::kSphere, 20, true, 20000);
   EXPECT_EQ(runs.failures, 0);
   EXPECT_LE(runs.median, 3300);
+}
+
+// A damaged state is refused with an InputError naming the damage, never an abort: each value
+// of a valid state of a full and a separable search replaced by what no search can hold.
+TEST(Cmaes, FromStateRefusesWhatNoSearchCanHold) {
+  for (bool separable : {false, true}) {
+    SCOPED_TRACE(separable ? "separable" : "full");
+    const int n = 4;
+    const CmaesConfig config{8, 0.3, separable};
+    Cmaes search(n, config, initial_mean(n, 3));
+    for (std::uint64_t g = 0; g < 5; ++g) {
+      std::vector<Eigen::VectorXd> genotypes;
+      std::vector<double> fitness;
+      for (std::uint64_t k = 0; k < 8; ++k) {
+        genotypes.push_back(search.sample(3, 0, g, k));
+        fitness.push_back(-genotypes.back().squaredNorm());
+      }
+      search.update(genotypes, fitness, std::vector<bool>(8, false));
+    }
+    const std::vector<double> valid = search.state();
+    EXPECT_EQ(Cmaes::from_state(n, config, valid).state(), valid);
+    const std::size_t c0 = 3 * n + 1;  // C's first entry (C_00)
+    const std::size_t count = valid.size() - 1;
+    struct Damage {
+      std::size_t at;
+      double value;
+      const char* message;
+    };
+    std::vector<Damage> damages = {
+        {0, kNaN, "its mean is not finite"},
+        {n, 0.0, "its step size is 0, not a positive number"},
+        {n, kInf, "its step size is inf, not a positive number"},
+        {n + 1, kNaN, "its evolution paths are not finite"},
+        {c0, kInf, "its covariance is not finite"},
+        {c0, -1.0, "its covariance has a variance that is not positive"},
+        {count, -1.0, "its update count is -1, not a count"},
+        {count, 2.5, "its update count is 2.5, not a count"},
+    };
+    if (!separable) damages.push_back({c0 + 1, 1e6, "its covariance is not positive definite"});
+    for (const Damage& d : damages) {
+      std::vector<double> state = valid;
+      state[d.at] = d.value;
+      const std::string error = testing::error_of([&] { Cmaes::from_state(n, config, state); });
+      EXPECT_NE(error.find(cat("not a CMA-ES state: ", d.message)), std::string::npos)
+          << d.at << ": " << error;
+    }
+  }
 }
 
 TEST(Cmaes, StateResumesBitwise) {

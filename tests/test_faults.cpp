@@ -9,7 +9,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -507,6 +509,315 @@ TEST(Signals, ASigintIgnoredAtLaunchStaysIgnored) {
   EXPECT_EQ(o.code, 0) << o.output;
   EXPECT_FALSE(contains(o.output, "Ctrl-C")) << o.output;
   EXPECT_CONTAINS(run_evowalk("info " + log).output, "status:       complete");
+}
+
+// --- Damaged algorithm states -------------------------------------------------------------------
+
+// CMA-ES on two islands of a 6-D function, exchanging migrants: no physics, so a run takes a
+// fraction of a second, and every state holds a full covariance.
+const std::string kCmaesJob = R"([run]
+name = "cm"
+seed = 11
+generations = 6
+fitness_threshold = 1e9
+
+[task]
+kind = "rastrigin"
+dimension = 6
+
+[algorithm]
+kind = "cmaes"
+
+[ga]
+population = 8
+elitism = 0
+
+[islands]
+count = 2
+interval = 2
+migrants = 1
+)";
+
+// The row of algorithm/state for generation g and `island`, rewritten by `change`.
+void change_state(const std::string& log, hsize_t g, hsize_t island,
+                  const std::function<void(std::vector<double>&)>& change) {
+  const hid_t file = H5Fopen(log.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0) << log;
+  const hid_t dset = H5Dopen2(file, "algorithm/state", H5P_DEFAULT);
+  const hid_t space = H5Dget_space(dset);
+  hsize_t dims[3] = {};
+  H5Sget_simple_extent_dims(space, dims, nullptr);
+  const hsize_t start[3] = {g, island, 0}, count[3] = {1, 1, dims[2]};
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  const hid_t memory = H5Screate_simple(3, count, nullptr);
+  std::vector<double> row(dims[2]);
+  EXPECT_GE(H5Dread(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, row.data()), 0);
+  change(row);
+  EXPECT_GE(H5Dwrite(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, row.data()), 0);
+  H5Sclose(memory);
+  H5Sclose(space);
+  H5Dclose(dset);
+  H5Fclose(file);
+}
+
+// Rewrites every island's name in algorithm/name (fixed-length strings) to `name`.
+void rename_algorithms(const std::string& log, const std::string& name) {
+  const hid_t file = H5Fopen(log.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0) << log;
+  const hid_t dset = H5Dopen2(file, "algorithm/name", H5P_DEFAULT);
+  const hid_t type = H5Dget_type(dset);
+  const hid_t space = H5Dget_space(dset);
+  const std::size_t size = H5Tget_size(type);
+  const auto n = static_cast<std::size_t>(H5Sget_simple_extent_npoints(space));
+  ASSERT_LE(name.size(), size);
+  std::string packed(n * size, '\0');
+  for (std::size_t i = 0; i < n; ++i) packed.replace(i * size, name.size(), name);
+  EXPECT_GE(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, packed.data()), 0);
+  H5Sclose(space);
+  H5Tclose(type);
+  H5Dclose(dset);
+  H5Fclose(file);
+}
+
+// One damage to the last logged state of island 0, and what the refusal must say.
+struct StateDamage {
+  std::string name;
+  std::function<void(const std::string& log, int genes)> apply;
+  std::string problem;
+};
+
+// The state's layout (Cmaes::state): mean (n), sigma, p_sigma (n), p_c (n), C, update count.
+std::vector<StateDamage> cmaes_damages(hsize_t last, bool separable) {
+  const auto at = [last](const std::string& log,
+                         const std::function<void(std::vector<double>&)>& f) {
+    change_state(log, last, 0, f);
+  };
+  const auto c_size = [separable](int n) { return separable ? n : n * (n + 1) / 2; };
+  return {
+      {"NaN mean",
+       [=](const std::string& log, int) {
+         at(log, [](std::vector<double>& s) { s[0] = std::nan(""); });
+       },
+       "its mean is not finite"},
+      {"mean of 1e300",
+       [=](const std::string& log, int) { at(log, [](std::vector<double>& s) { s[0] = 1e300; }); },
+       "its mean leaves the unit box"},
+      {"a variance of 1e300",
+       [=](const std::string& log, int n) {
+         at(log, [n](std::vector<double>& s) { s[3 * n + 1] = 1e300; });
+       },
+       "its spread sigma sqrt(max C_ii) is"},
+      {"a negative step size",
+       [=](const std::string& log, int n) {
+         at(log, [n](std::vector<double>& s) { s[n] = -s[n]; });
+       },
+       "its step size is -"},
+      {"an update count off by one",
+       [=](const std::string& log, int n) {
+         at(log, [=](std::vector<double>& s) { s[3 * n + 1 + c_size(n)] += 1; });
+       },
+       "update"},
+      {"an evolution path's sign flipped",
+       [=](const std::string& log, int n) {
+         at(log, [n](std::vector<double>& s) { s[n + 1] = s[n + 1] == 0 ? 1e-3 : -s[n + 1]; });
+       },
+       "not the state that generation "},
+      {"32 random bit flips",
+       [=](const std::string& log, int n) {
+         at(log, [=](std::vector<double>& s) {
+           std::mt19937 random(5);
+           const auto values = static_cast<std::size_t>(3 * n + 2 + c_size(n));
+           for (int k = 0; k < 32; ++k) {
+             const auto index = random() % values;
+             const auto flip = std::uint64_t{1} << (random() % 64);
+             s[index] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(s[index]) ^ flip);
+           }
+         });
+       },
+       "not "},
+      {"algorithm/name rewritten to ga",
+       [](const std::string& log, int) { rename_algorithms(log, "ga"); },
+       "algorithm/name says the islands run ga, ga, but the log's job runs"},
+  };
+}
+
+// Every kind of damage to a logged CMA-ES state (full, separable and with IPOP restarts) is
+// refused when the run would resume from it, with exit 2, naming the file, the island and the
+// generation, and the log is left byte for byte as it was; the undamaged log resumes.
+TEST(DamagedState, EveryDamageToACmaesStateIsRefusedAndTheLogKept) {
+  ScratchDir dir;
+  const std::string job = dir.file("cm.toml", kCmaesJob);
+  for (const std::string variant : {"", " --set cmaes.separable=true", " --set cmaes.restarts=2"}) {
+    SCOPED_TRACE("variant:" + variant);
+    const std::string ref = dir.path("ref");
+    fs::remove_all(ref);
+    ASSERT_EQ(run_evowalk("run " + job + variant + " --quiet --out " + ref).code, 0);
+    const bool separable = variant.find("separable") != std::string::npos;
+    for (const StateDamage& damage : cmaes_damages(5, separable)) {
+      SCOPED_TRACE(damage.name);
+      const std::string out = dir.path("d");
+      fs::remove_all(out);
+      fs::copy(ref, out, fs::copy_options::recursive);
+      const std::string log = out + "/cm/run.h5";
+      damage.apply(log, 6);
+      const std::string damaged = bytes_of(log);
+      const Outcome o = run_evowalk("run " + job + variant + " --quiet --out " + out +
+                                    " --set run.generations=9");
+      EXPECT_EQ(o.code, 2) << o.output;
+      EXPECT_CONTAINS(o.output, log + ": ");
+      if (damage.name.find("algorithm/name") == std::string::npos) {
+        EXPECT_CONTAINS(o.output, "algorithm/state of island 0 in generation 5: ");
+      }
+      EXPECT_CONTAINS(o.output, damage.problem);
+      EXPECT_CONTAINS(o.output, "cannot be resumed and is left as it is");
+      EXPECT_FALSE(contains(o.output, "check failed")) << o.output;
+      EXPECT_EQ(bytes_of(log), damaged) << "a refused log was changed";
+    }
+    const Outcome extended =
+        run_evowalk("run " + job + variant + " --quiet --out " + ref + " --set run.generations=9");
+    EXPECT_EQ(extended.code, 0) << extended.output;
+  }
+}
+
+// The issue's reproduction: a CMA-ES walker run stopped with Ctrl-C, a NaN written into the
+// first value of its last state, and the same command again: a refusal, not an abort.
+TEST(DamagedState, ANanMeanOfAStoppedWalkerRunIsRefusedNotAnAbort) {
+  ScratchDir dir;
+  const std::string job = std::string(EVOWALK_SOURCE_DIR) + "/jobs/sine.toml";
+  const std::vector<std::string> sets = {
+      "algorithm.kind=\"cmaes\"", "ga.population=8",   "ga.elitism=0",
+      "sim.max_time=2",           "run.generations=8", "run.fitness_threshold=1e9"};
+  std::vector<std::string> args = {"--quiet", "--out", dir.path("out")};
+  std::string command = "run " + job + " --quiet --out " + dir.path("out");
+  for (const std::string& set : sets) {
+    args.insert(args.end(), {"--set", set});
+    command += " --set '" + set + "'";
+  }
+  const std::string log = dir.path("out/sine/run.h5");
+  Process run(run_argv(job, args));
+  ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 4; }, 120));
+  run.signal(SIGINT);
+  const Outcome stopped = run.wait(120);
+  ASSERT_EQ(stopped.code, 0) << stopped.output;
+  const std::int64_t logged = generations_in(log);
+  ASSERT_GE(logged, 4);
+  ASSERT_LT(logged, 200) << "the run ended before the stop";
+  change_state(log, static_cast<hsize_t>(logged - 1), 0,
+               [](std::vector<double>& s) { s[0] = std::nan(""); });
+  const std::string damaged = bytes_of(log);
+  const Outcome o = run_evowalk(command);
+  EXPECT_EQ(o.code, 2) << o.output;
+  EXPECT_CONTAINS(o.output, log + ": algorithm/state of island 0 in generation " +
+                                std::to_string(logged - 1) +
+                                ": not a CMA-ES state: its mean is not finite");
+  EXPECT_EQ(bytes_of(log), damaged);
+}
+
+// MAP-Elites on a 4-D sphere over two of its genes: damage to an archive cell is refused.
+const std::string kArchiveJob = R"([run]
+name = "me"
+seed = 4
+generations = 6
+fitness_threshold = 1e9
+
+[task]
+kind = "sphere"
+dimension = 4
+
+[algorithm]
+kind = "map_elites"
+
+[map_elites]
+descriptors = ["x0", "x1"]
+bins = [5, 5]
+
+[ga]
+population = 10
+elitism = 0
+)";
+
+TEST(DamagedState, DamageToAMapElitesArchiveIsRefusedAndTheLogKept) {
+  ScratchDir dir;
+  const std::string job = dir.file("me.toml", kArchiveJob);
+  const std::string ref = dir.path("ref");
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + ref).code, 0);
+  // Cell layout: fitness, generation, index, 2 descriptors, 4 genes.
+  constexpr std::size_t kWidth = 9;
+  const auto first_filled = [](const std::vector<double>& s) {
+    std::size_t c = 0;
+    while (std::isnan(s[c * kWidth])) ++c;
+    return c;
+  };
+  const std::vector<std::pair<std::string, std::function<void(std::vector<double>&)>>> damages = {
+      {"an elite of a later generation",
+       [&](std::vector<double>& s) { s[first_filled(s) * kWidth + 1] = 9; }},
+      {"descriptors of another cell",
+       [&](std::vector<double>& s) {
+         double& d = s[first_filled(s) * kWidth + 3];
+         d = d > 0 ? -4.5 : 4.5;
+       }},
+      {"the last bit of a fitness",
+       [&](std::vector<double>& s) {
+         double& f = s[first_filled(s) * kWidth];
+         f = std::bit_cast<double>(std::bit_cast<std::uint64_t>(f) ^ 1);
+       }},
+      {"a genome out of range",
+       [&](std::vector<double>& s) { s[first_filled(s) * kWidth + 5] = 1e9; }},
+  };
+  for (const auto& [name, change] : damages) {
+    SCOPED_TRACE(name);
+    const std::string out = dir.path("d");
+    fs::remove_all(out);
+    fs::copy(ref, out, fs::copy_options::recursive);
+    const std::string log = out + "/me/run.h5";
+    change_state(log, 5, 0, change);
+    const std::string damaged = bytes_of(log);
+    const Outcome o =
+        run_evowalk("run " + job + " --quiet --out " + out + " --set run.generations=8");
+    EXPECT_EQ(o.code, 2) << o.output;
+    EXPECT_CONTAINS(o.output, log + ": algorithm/state of island 0 in generation 5: ");
+    EXPECT_EQ(bytes_of(log), damaged);
+  }
+}
+
+// No false refusal: a legitimate run resumes from every one of its generations (each launch
+// extends the log by one generation, so the state of every generation is checked on resume),
+// through IPOP restarts, migrants, separable searches and archives, and ends with the bits of
+// the run made in one go.
+TEST(DamagedState, ALegitimateRunResumesFromEveryGeneration) {
+  ScratchDir dir;
+  const std::string cmaes = dir.file("cm.toml", kCmaesJob);
+  const std::string archive = dir.file("me.toml", kArchiveJob);
+  struct Variant {
+    std::string job, name, sets;
+    int generations;
+  };
+  // On 3-D Rastrigin the searches of both islands stall and restart about generation 28.
+  const std::string ipop = " --set cmaes.restarts=2 --set task.dimension=3";
+  for (const Variant& v :
+       {Variant{cmaes, "cm", ipop, 40}, Variant{cmaes, "cm", " --set cmaes.separable=true", 12},
+        Variant{archive, "me", "", 12}}) {
+    SCOPED_TRACE(v.name + v.sets);
+    const std::string whole = dir.path("whole"), steps = dir.path("steps");
+    fs::remove_all(whole);
+    fs::remove_all(steps);
+    const std::string job = v.job + v.sets + " --quiet --set run.generations=";
+    ASSERT_EQ(run_evowalk("run " + job + std::to_string(v.generations) + " --out " + whole).code,
+              0);
+    for (int g = 1; g <= v.generations; ++g) {
+      const Outcome o = run_evowalk("run " + job + std::to_string(g) + " --out " + steps);
+      ASSERT_EQ(o.code, 0) << "extending to " << g << " generations: " << o.output;
+    }
+    const auto reference = read_all(whole + "/" + v.name + "/run.h5");
+    expect_same_run(reference, read_all(steps + "/" + v.name + "/run.h5"));
+    if (v.sets.find("restarts") != std::string::npos) {
+      // The restarts really happened: the restart count of island 0's last state is above 0.
+      const auto state = evowalk::testing::values<double>(reference.at("algorithm/state"));
+      const auto width = reference.at("algorithm/state").dims[2];
+      const std::size_t base = 3 * 3 + 2 + 3 * 4 / 2;
+      EXPECT_GE(state[(static_cast<std::size_t>(v.generations) - 1) * 2 * width + base], 1);
+    }
+  }
 }
 
 // --- Inputs built to crash or hang the job reader ----------------------------------------------

@@ -145,10 +145,10 @@ TEST_F(Archive, TheNextGenerationVariesItsElitesAndIsRandomWhileTheArchiveIsEmpt
   }
   // Its streams: the same island and generation give the same children, another island others.
   const auto b = make();
-  b->restore(a->state());
+  b->restore(a->state(), 1);
   EXPECT_EQ(bits(b->next(random, 2).genomes(3, 1)), bits(children.genomes(3, 1)));
   const auto other = make(1);
-  other->restore(a->state());
+  other->restore(a->state(), 1);
   EXPECT_NE(bits(other->next(random, 2).genomes(3, 1)), bits(children.genomes(3, 1)));
 }
 
@@ -173,7 +173,7 @@ TEST_F(Archive, ResumesFromItsLoggedStateBitForBitAndFills) {
     pop = a->next(pop, g);
   }
   const auto b = make();
-  b->restore(logged);
+  b->restore(logged, 5);
   Population again = b->next(at_logged, 6);
   for (int g = 7; g <= 12; ++g) {
     score(again);

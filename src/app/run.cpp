@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 #include <Eigen/Core>
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -18,6 +19,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 
 #include "algorithm.hpp"
 #include "error.hpp"
@@ -313,6 +315,75 @@ RunState begin_run(const RunHeader& header, const std::string& path, const Trans
   return state;
 }
 
+// Generation `g` of every island as logged, with each individual's results.
+void islands_of(const Job& job, const GenerationRecord& record, std::vector<Population>& islands,
+                GenerationResults& results) {
+  const int n = job.ga.population;
+  const int k_count = job.eval.scenarios.count;
+  islands.clear();
+  results.results.assign(job.islands.count, {});
+  results.scenarios.assign(job.islands.count, {});
+  for (int i = 0; i < job.islands.count; ++i) {
+    Population pop = make_population(n, job.eval.genes.size());
+    pop.genomes = record.genomes.middleRows(Eigen::Index{i} * n, n);
+    for (int p = 0; p < n; ++p) {
+      const std::ptrdiff_t row = std::ptrdiff_t{i} * n + p;
+      pop.fitness[p] = record.results[row].fitness;
+      pop.origin[p] = static_cast<Origin>(record.origin[row]);
+      pop.parents[p] = record.parents[row];
+      results.results[i].push_back(record.results[row]);
+      if (k_count > 1) {
+        const auto cells = record.scenario_results.begin() + row * k_count;
+        results.scenarios[i].emplace_back(cells, cells + k_count);
+      }
+    }
+    islands.push_back(std::move(pop));
+  }
+}
+
+bool same_bits(std::span<const double> a, std::span<const double> b) {
+  return std::equal(a.begin(), a.end(), b.begin(), b.end(), [](double x, double y) {
+    return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y);
+  });
+}
+
+// Restores every island's algorithm from the state logged with generation `g` (the last of the
+// log), and checks that state is what the island's state before it (logged with g - 1, or a new
+// island's for g = 0) becomes when told generation g as logged: a damage restore() cannot see
+// (a flipped bit of an evolution path, of a fitness in an archive) breaks that. Throws
+// InputError naming the island.
+void restore_algorithms(const Job& job, const std::string& path, std::int64_t g,
+                        const GenerationRecord& last, const std::vector<Population>& islands,
+                        const GenerationResults& results, Algorithms& algorithms) {
+  std::optional<GenerationRecord> before;
+  Algorithms replay = make_algorithms(job);
+  for (std::size_t i = 0; i < algorithms.size(); ++i) {
+    const auto where = [&](std::int64_t generation) {
+      return cat(path, ": algorithm/state of island ", i, " in generation ", generation, ": ");
+    };
+    try {
+      algorithms[i]->restore(last.algorithm_state[i], g);
+    } catch (const InputError& e) {
+      throw InputError(cat(where(g), e.what()));
+    }
+    if (algorithms[i]->state_size() == 0) continue;
+    if (g > 0) {
+      if (!before) before = read_generation(path, g - 1);
+      try {
+        replay[i]->restore(before->algorithm_state[i], g - 1);
+      } catch (const InputError& e) {
+        throw InputError(cat(where(g - 1), e.what()));
+      }
+    }
+    replay[i]->tell(islands[i], results.results[i], g);
+    if (!same_bits(replay[i]->state(), last.algorithm_state[i])) {
+      const std::string from = g > 0 ? cat("generation ", g - 1, "'s state") : "a new island";
+      throw InputError(cat(where(g), "not the state that ", from, " takes from generation ", g,
+                           "'s walkers as logged"));
+    }
+  }
+}
+
 // Continues from the log's last complete generation, migrants and algorithm states included:
 // the next populations are a pure function of it and of the stream keys, so the resumed run is
 // the same bits as an uninterrupted one.
@@ -323,14 +394,8 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
   try {
     last = read_generation(path, resume_from - 1);
     state.best_so_far = find_best(path, std::nullopt, std::nullopt).fitness;
-    for (std::size_t i = 0; i < algorithms.size(); ++i) {
-      try {
-        algorithms[i]->restore(last.algorithm_state[i]);
-      } catch (const InputError& e) {
-        throw InputError(cat(path, ": algorithm/state of island ", i, " in generation ",
-                             resume_from - 1, ": ", e.what()));
-      }
-    }
+    islands_of(job, last, state.islands, state.previous);
+    restore_algorithms(job, path, resume_from - 1, last, state.islands, state.previous, algorithms);
   } catch (const InputError& e) {
     refuse_damaged(path, e.what());
   }
@@ -346,26 +411,6 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
   }
   if (transport.any(!failure.empty())) {
     refuse_damaged(path, transport.rank() == 0 ? failure : "rank 0 cannot read the log");
-  }
-  const int n = job.ga.population;
-  const int k_count = job.eval.scenarios.count;
-  state.previous.results.resize(algorithms.size());
-  state.previous.scenarios.resize(algorithms.size());
-  for (int i = 0; i < std::ssize(algorithms); ++i) {
-    Population pop = make_population(n, job.eval.genes.size());
-    pop.genomes = last.genomes.middleRows(Eigen::Index{i} * n, n);
-    for (int p = 0; p < n; ++p) {
-      const std::ptrdiff_t row = std::ptrdiff_t{i} * n + p;
-      pop.fitness[p] = last.results[row].fitness;
-      pop.origin[p] = static_cast<Origin>(last.origin[row]);
-      pop.parents[p] = last.parents[row];
-      state.previous.results[i].push_back(last.results[row]);
-      if (k_count > 1) {
-        const auto cells = last.scenario_results.begin() + row * k_count;
-        state.previous.scenarios[i].emplace_back(cells, cells + k_count);
-      }
-    }
-    state.islands.push_back(std::move(pop));
   }
   state.complete =
       last.best_fitness >= job.run.fitness_threshold || resume_from >= job.run.generations;

@@ -58,7 +58,8 @@ class Algorithm {
   }
 
   // Generation `generation` (>= 1) from the state and the evaluated generation before it, which
-  // was told (or whose logged state was restored).
+  // was told (or whose logged state was restored). It leaves the state as it is: the state logged
+  // with a generation is a function of the state before it and of what it was told.
   virtual Population next(const Population& evaluated, std::int64_t generation) = 0;
 
   // Doubles of state the log stores with each generation, a fixed number per algorithm and job
@@ -69,10 +70,13 @@ class Algorithm {
   // continue from it.
   virtual std::vector<double> state() const { return {}; }
 
-  // Continues from a logged state (state_size() values): next() from the generation it was logged
-  // with then gives the bits an uninterrupted run gives. Throws InputError, saying what is wrong,
-  // if the values cannot be a state of this algorithm (a damaged log).
-  virtual void restore(std::span<const double> state) { (void)state; }
+  // Continues from the state logged with generation `generation` (state_size() values): next()
+  // from generation + 1 then gives the bits an uninterrupted run gives. Throws InputError, saying
+  // what is wrong, if the values cannot be a state of this algorithm after that generation (a
+  // damaged log); the object is then unchanged.
+  virtual void restore(std::span<const double> state, std::int64_t generation) {
+    (void)state, (void)generation;
+  }
 };
 
 // The algorithm of `kind` for one island.

@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <limits>
 #include <numeric>
+#include <string>
 
 #include "algorithm.hpp"
 #include "check.hpp"
@@ -22,6 +23,10 @@ namespace {
 // noise of the decomposition (and may be zero or negative), and 1e14 is the largest condition
 // number of C that pycma lets a run reach by default.
 constexpr double kMinEigenvalueRatio = 1e-14;
+
+// A logged covariance with an eigenvalue below -sqrt(eps) times its largest is not positive
+// definite: the rounding of an update or a decomposition stays many orders of magnitude below.
+constexpr double kNegativeEigenvalueRatio = 1.5e-8;
 
 // The strategy parameters of the tutorial's Table 1 for n genes and config.lambda samples, with
 // the sep-CMA-ES learning rates if config.separable.
@@ -118,9 +123,9 @@ Cmaes Cmaes::from_state(int n, const CmaesConfig& config, std::span<const double
   EVOWALK_CHECK(std::ssize(state) == state_size(n, config));
   std::size_t at = 0;
   const auto next = [&] { return state[at++]; };
-  Eigen::VectorXd mean(n);
-  for (int i = 0; i < n; ++i) mean(i) = next();
-  Cmaes cmaes(n, config, mean);
+  // Built on a placeholder mean: the logged one is checked below, with everything else.
+  Cmaes cmaes(n, config, Eigen::VectorXd::Zero(n));
+  for (int i = 0; i < n; ++i) cmaes.mean_(i) = next();
   cmaes.sigma_ = next();
   for (int i = 0; i < n; ++i) cmaes.p_sigma_(i) = next();
   for (int i = 0; i < n; ++i) cmaes.p_c_(i) = next();
@@ -132,23 +137,36 @@ Cmaes Cmaes::from_state(int n, const CmaesConfig& config, std::span<const double
     }
   }
   const double updates = next();
-  std::string damaged;
-  if (!mean.allFinite()) damaged = "its mean is not finite";
+  const auto refuse = [](const std::string& damage) {
+    throw InputError(cat("not a CMA-ES state: ", damage));
+  };
+  if (!cmaes.mean_.allFinite()) refuse("its mean is not finite");
   if (!(std::isfinite(cmaes.sigma_) && cmaes.sigma_ > 0.0)) {
-    damaged = cat("its step size is ", cmaes.sigma_, ", not a positive number");
+    refuse(cat("its step size is ", cmaes.sigma_, ", not a positive number"));
   }
-  if (!(cmaes.c_.allFinite() && cmaes.p_c_.allFinite() && cmaes.p_sigma_.allFinite())) {
-    damaged = "its covariance or evolution paths are not finite";
-  } else if (const Eigen::VectorXd variances =
-                 config.separable ? Eigen::VectorXd(cmaes.c_.col(0)) : cmaes.c_.diagonal();
-             !(variances.array() > 0).all()) {
-    // The largest eigenvalue is at least the largest diagonal entry, so decompose() can go on.
-    damaged = "its covariance has a variance that is not positive";
+  if (!(cmaes.p_c_.allFinite() && cmaes.p_sigma_.allFinite())) {
+    refuse("its evolution paths are not finite");
   }
+  if (!cmaes.c_.allFinite()) refuse("its covariance is not finite");
   if (!(updates >= 0.0 && updates <= 0x1.0p53 && updates == std::floor(updates))) {
-    damaged = cat("its update count is ", updates, ", not a count");
+    refuse(cat("its update count is ", updates, ", not a count"));
   }
-  if (!damaged.empty()) throw InputError(cat("not a CMA-ES state: ", damaged));
+  const Eigen::VectorXd variances =
+      config.separable ? Eigen::VectorXd(cmaes.c_.col(0)) : Eigen::VectorXd(cmaes.c_.diagonal());
+  if (!(variances.array() > 0).all()) refuse("its covariance has a variance that is not positive");
+  if (!config.separable) {
+    // An update adds positive semi-definite terms to a positive multiple of C, so C stays
+    // positive definite; an eigenvalue below -sqrt(eps) times the largest is not rounding.
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(cmaes.c_, Eigen::EigenvaluesOnly);
+    const Eigen::VectorXd eigenvalues = solver.eigenvalues();
+    if (solver.info() != Eigen::Success || !eigenvalues.allFinite()) {
+      refuse("its covariance cannot be decomposed");
+    }
+    if (eigenvalues.minCoeff() < -kNegativeEigenvalueRatio * eigenvalues.maxCoeff()) {
+      refuse(cat("its covariance is not positive definite (eigenvalues from ",
+                 eigenvalues.minCoeff(), " to ", eigenvalues.maxCoeff(), ")"));
+    }
+  }
   cmaes.updates_ = static_cast<std::int64_t>(updates);
   cmaes.decompose();
   return cmaes;
@@ -361,6 +379,14 @@ int stall_limit(int n, int lambda) { return 10 + static_cast<int>(std::ceil(30.0
 // is below this (TolX).
 constexpr double kTolX = 1e-12;
 
+// How far rounding may carry a mean past the unit box it averages points of.
+constexpr double kBoxRounding = 1e-9;
+
+// The largest spread sigma sqrt(C_ii) of a logged search, as a multiple of sigma0: pycma's
+// TolUpSigma. In the unit box clamped samples shorten the steps of a wide search, which then
+// shrinks: a spread far beyond the box's width is damage.
+constexpr double kMaxSpread = 1e20;
+
 // Per genotype of an unfinished update in the state: its n coordinates, fitness and whether it
 // was injected.
 int pending_slot_size(int n) { return n + 2; }
@@ -437,52 +463,114 @@ class CmaesAlgorithm final : public Algorithm {
     return out;
   }
 
-  void restore(std::span<const double> state) override {
+  // Checks what a logged state can be after generation `generation` besides what
+  // Cmaes::from_state checks: the mean in the unit box, a spread the box allows, update and stall
+  // counts that the generation's evaluations can have made, and the unfinished update's slots.
+  void restore(std::span<const double> state, std::int64_t generation) override {
     EVOWALK_CHECK(std::ssize(state) == state_size());
+    EVOWALK_CHECK(generation >= 0);
     const int base = Cmaes::state_size(genes_.size(), config_);
     if (config_.restarts == 0) {
-      search_ = Cmaes::from_state(genes_.size(), config_, state);
+      Cmaes search = Cmaes::from_state(genes_.size(), config_, state);
+      check_search(search, "a CMA-ES");
+      if (search.updates() != generation + 1) {
+        throw InputError(cat("not a CMA-ES state of generation ", generation,
+                             ": its update count is ", search.updates(), ", not ", generation + 1,
+                             " (one update per generation)"));
+      }
+      search_ = std::move(search);
       return;
     }
+    const auto refuse = [](const std::string& damage) {
+      throw InputError(cat("not an IPOP-CMA-ES state: ", damage));
+    };
     const double restart = state[base];
     const double pending = state[base + 1];
+    const double best = state[base + 2];
     const double stalled = state[base + 3];
     if (!(restart >= 0 && restart <= config_.restarts && restart == std::floor(restart))) {
-      throw InputError(cat("not an IPOP-CMA-ES state: its restart is ", restart,
-                           ", not one of 0 to ", config_.restarts));
+      refuse(cat("its restart is ", restart, ", not one of 0 to ", config_.restarts));
     }
-    restart_ = static_cast<int>(restart);
-    const double lambda = lambda_of(restart_);
+    const int r = static_cast<int>(restart);
+    const double lambda = lambda_of(r);
     if (!(pending >= 0 && pending < lambda && std::fmod(pending, lambda0_) == 0)) {
-      throw InputError(cat("not an IPOP-CMA-ES state: ", pending,
-                           " genotypes of an unfinished update of ", lambda));
+      refuse(cat(pending, " genotypes of an unfinished update of ", lambda));
     }
     if (!(stalled >= 0 && stalled <= 0x1.0p53 && stalled == std::floor(stalled))) {
-      throw InputError(cat("not an IPOP-CMA-ES state: its stall count is ", stalled));
+      refuse(cat("its stall count is ", stalled));
     }
-    search_ = Cmaes::from_state(genes_.size(), with_lambda(lambda_of(restart_)), state.first(base));
-    best_ = state[base + 2];
-    stalled_ = static_cast<int>(stalled);
-    genotypes_.clear();
-    fitness_.clear();
-    injected_.clear();
+    Cmaes search = Cmaes::from_state(genes_.size(), with_lambda(lambda_of(r)), state.first(base));
+    check_search(search, "an IPOP-CMA-ES");
+    // Generations 0 to `generation` evaluated lambda0 walkers each: every earlier search took at
+    // least one update of lambda0 2^s, and this one took its updates and the pending genotypes.
+    const std::int64_t walkers = (generation + 1) * lambda0_;
+    const std::int64_t earlier = ((std::int64_t{1} << r) - 1) * lambda0_;
+    const std::int64_t mine = search.updates() * lambda_of(r) + static_cast<std::int64_t>(pending);
+    if (r == 0 ? mine != walkers : mine > walkers - earlier) {
+      refuse(cat("restart ", r, " with ", search.updates(), " updates and ", pending,
+                 " pending genotypes cannot follow generation ", generation, "'s ", walkers,
+                 " evaluations"));
+    }
+    if (stalled > static_cast<double>(search.updates())) {
+      refuse(cat("its stall count ", stalled, " exceeds its ", search.updates(), " updates"));
+    }
+    const bool fresh = search.updates() == 0;
+    if (std::isnan(best) || best == std::numeric_limits<double>::infinity() ||
+        fresh != (best == -std::numeric_limits<double>::infinity())) {
+      refuse(cat("its best fitness is ", best, " after ", search.updates(), " updates"));
+    }
+    std::vector<Eigen::VectorXd> genotypes;
+    std::vector<double> fitness;
+    std::vector<bool> injected;
     int at = base + 4;
-    for (int k = 0; k < pending; ++k) {
-      Eigen::VectorXd genotype(genes_.size());
-      for (int i = 0; i < genes_.size(); ++i) genotype(i) = state[at++];
-      if (!((genotype.array() >= 0).all() && (genotype.array() <= 1).all())) {
-        throw InputError("not an IPOP-CMA-ES state: a pending genotype is outside the unit box");
+    for (int k = 0; k < pending_slots(); ++k) {
+      const std::span<const double> slot = state.subspan(at, pending_slot_size(genes_.size()));
+      at += pending_slot_size(genes_.size());
+      if (k >= pending) {
+        if (!std::all_of(slot.begin(), slot.end(), [](double v) { return std::isnan(v); })) {
+          refuse(cat("slot ", k, " beyond the ", pending, " pending genotypes is not empty"));
+        }
+        continue;
       }
-      genotypes_.push_back(std::move(genotype));
-      fitness_.push_back(state[at++]);
-      injected_.push_back(state[at++] != 0);
+      Eigen::VectorXd genotype(genes_.size());
+      for (int i = 0; i < genes_.size(); ++i) genotype(i) = slot[i];
+      if (!((genotype.array() >= 0).all() && (genotype.array() <= 1).all())) {
+        refuse("a pending genotype is outside the unit box");
+      }
+      const double flag = slot[genes_.size() + 1];
+      if (flag != 0 && flag != 1) refuse(cat("a pending genotype's injected flag is ", flag));
+      genotypes.push_back(std::move(genotype));
+      fitness.push_back(slot[genes_.size()]);
+      injected.push_back(flag != 0);
     }
+    search_ = std::move(search);
+    restart_ = r;
+    best_ = best;
+    stalled_ = static_cast<int>(stalled);
+    genotypes_ = std::move(genotypes);
+    fitness_ = std::move(fitness);
+    injected_ = std::move(injected);
   }
 
  private:
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
   int lambda_of(int restart) const { return lambda0_ << restart; }
+
+  // A search of the unit box: its mean inside (an update's mean is a weighted mean of points of
+  // the box, up to rounding) and its spread within kMaxSpread.
+  void check_search(const Cmaes& search, const char* what) const {
+    const Eigen::VectorXd& mean = search.mean();
+    if (!((mean.array() >= -kBoxRounding).all() && (mean.array() <= 1 + kBoxRounding).all())) {
+      throw InputError(cat("not ", what, " state: its mean leaves the unit box (from ",
+                           mean.minCoeff(), " to ", mean.maxCoeff(), ")"));
+    }
+    const double spread = search.sigma() * search.largest_deviation();
+    if (!(spread <= kMaxSpread * config_.sigma0)) {
+      throw InputError(cat("not ", what, " state: its spread sigma sqrt(max C_ii) is ", spread,
+                           ", beyond ", kMaxSpread, " times cmaes.sigma0"));
+    }
+  }
   int pending_slots() const { return lambda_of(config_.restarts) - lambda0_; }
   CmaesConfig with_lambda(int lambda) const {
     CmaesConfig c = config_;

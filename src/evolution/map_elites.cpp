@@ -139,23 +139,35 @@ class MapElites final : public Algorithm {
 
   int state_size() const override { return static_cast<int>(archive_.size()); }
   std::vector<double> state() const override { return archive_; }
-  void restore(std::span<const double> state) override {
-    EVOWALK_CHECK(state.size() == archive_.size());
+  // Each filled cell must hold an elite of a generation up to `generation`, of an index of the
+  // island, whose descriptors fall in that very cell, and a valid genome.
+  void restore(std::span<const double> state, std::int64_t generation) override {
+    EVOWALK_CHECK(std::ssize(state) == std::ssize(archive_));
     const auto d_count = std::ssize(sources_);
+    const auto count = [](double v, double below) {
+      return v >= 0 && v < below && v == std::floor(v);
+    };
     for (std::ptrdiff_t c = 0; c < cells(); ++c) {
       const std::span<const double> cell = state.subspan(c * width_, width_);
       if (std::all_of(cell.begin(), cell.end(), [](double v) { return std::isnan(v); })) continue;
-      const auto count = [](double v, double below) {
-        return v >= 0 && v < below && v == std::floor(v);
-      };
-      const bool fits = std::isfinite(cell[0]) && count(cell[1], 0x1.0p53) &&
+      const bool fits = std::isfinite(cell[0]) &&
+                        count(cell[1], static_cast<double>(generation) + 1) &&
                         count(cell[2], population_) &&
                         std::all_of(cell.begin() + 3, cell.begin() + 3 + d_count,
                                     [](double v) { return std::isfinite(v); });
       if (!fits) {
         throw InputError(cat("not a MAP-Elites archive: cell ", c,
-                             " is neither empty nor a fitness, a generation, an index below ",
-                             population_, " and finite descriptors"));
+                             " is neither empty nor a fitness, a generation up to ", generation,
+                             ", an index below ", population_, " and finite descriptors"));
+      }
+      std::ptrdiff_t home = 0;
+      for (std::ptrdiff_t k = 0; k < d_count; ++k) {
+        home = home * config_.bins[k] +
+               bin_of(cell[3 + k], config_.lower[k], config_.upper[k], config_.bins[k]);
+      }
+      if (home != c) {
+        throw InputError(cat("not a MAP-Elites archive: the elite in cell ", c,
+                             " has the descriptors of cell ", home));
       }
       const Genome genome(cell.begin() + 3 + d_count, cell.end());
       validate_genome(genome, genes_, cat("the elite of cell ", c));

@@ -562,6 +562,18 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
     if (old.state_sizes != sizes && !(old.state_sizes.empty() && stateless)) {
       throw InputError(cat(path, ": the log's algorithm states do not fit the run's algorithms"));
     }
+    if (old.file().exists("algorithm/name")) {
+      const std::vector<std::string> names = old.file().open("algorithm/name").read_strings();
+      if (names != header.algorithms) {
+        std::string logged, wanted;
+        for (const std::string& name : names) logged += cat(logged.empty() ? "" : ", ", name);
+        for (const std::string& name : header.algorithms) {
+          wanted += cat(wanted.empty() ? "" : ", ", name);
+        }
+        throw InputError(cat(path, ": algorithm/name says the islands run ", logged,
+                             ", but the log's job runs ", wanted));
+      }
+    }
     const std::int64_t n = generations.value_or(old.generations());
     if (n < 0 || n > old.generations()) {
       throw InputError(cat(path, ": cannot resume after ", n, " generations: the log has ",
