@@ -363,7 +363,8 @@ TEST(DiskFull, ARunOnAFullDiskFailsNamingTheLogAndResumesOnceThereIsSpace) {
   // command resumes the run.
   const std::string script =
       "mount -t tmpfs -o size=40k tmpfs " + disk + " && " + e + " run " + job + " --quiet --out " +
-      disk + "; echo \"first exit $?\"; " + e + " info " + disk + "/f/run.h5; ls " + disk +
+      disk + "; echo \"first exit $?\"; " + e + " info " + disk + "/f/run.h5; " + e +
+      " info --json " + disk + "/f/run.h5 | grep failure; ls " + disk +
       "/f; mount -o remount,size=4m " + disk + " && " + e + " run " + job + " --quiet --out " +
       disk + "; echo \"second exit $?\"; cp " + disk + "/f/run.h5 " + dir.path("resumed.h5");
   const Outcome o = run_command("unshare -m sh -c '" + script + "'", 300);
@@ -372,7 +373,10 @@ TEST(DiskFull, ARunOnAFullDiskFailsNamingTheLogAndResumesOnceThereIsSpace) {
   EXPECT_CONTAINS(o.output, disk + "/f/run.h5: cannot log generation ");
   EXPECT_CONTAINS(o.output, "No space left on device; free some space");
   EXPECT_FALSE(contains(o.output, ".part")) << o.output;
-  EXPECT_CONTAINS(o.output, "status:       interrupted");  // readable, its writer gone
+  // Readable, its writer gone: the failure it could not mark in the log is in its lock file.
+  EXPECT_CONTAINS(o.output, "status:       failed at ");
+  EXPECT_CONTAINS(o.output, "\"failure\": \"at ");
+  EXPECT_CONTAINS(o.output, "cannot log generation ");
   EXPECT_CONTAINS(o.output, "second exit 0");
   expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(dir.path("resumed.h5")));
 }
@@ -390,6 +394,29 @@ TEST(DiskFull, NoRoomForTheLogItselfLeavesNothingBehind) {
   EXPECT_CONTAINS(o.output, disk + "/f/run.h5: cannot create the log (No space left on device");
   EXPECT_CONTAINS(o.output, "exit 1");
   EXPECT_FALSE(contains(o.output, "run.h5.part")) << o.output;
+}
+
+// A disk with no space at all: not even the lock file can be written. That is a full disk
+// (exit 1, "free some space"), not bad input, and the launch leaves nothing behind.
+TEST(DiskFull, NoRoomForTheLockFileIsAFullDiskAndLeavesNothingBehind) {
+  if (!private_mounts_work()) GTEST_SKIP() << "needs a private tmpfs mount (root, unshare -m)";
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  const std::string disk = dir.path("disk");
+  fs::create_directories(disk);
+  // The filler takes every byte; then the run, under a directory of its own to make.
+  const std::string script =
+      "mount -t tmpfs -o size=64k tmpfs " + disk + " && (dd if=/dev/zero of=" + disk +
+      "/fill bs=4k 2>/dev/null; true) && " + std::string(EVOWALK_BINARY) + " run " + job +
+      " --quiet --out " + disk + "/out; echo \"exit $?\"; ls -A " + disk;
+  const Outcome o = run_command("unshare -m sh -c '" + script + "'", 120);
+  ASSERT_NE(o.code, kTimedOut) << o.output;
+  EXPECT_CONTAINS(o.output, "exit 1");
+  EXPECT_CONTAINS(o.output, "No space left on device); free some space");
+  EXPECT_FALSE(contains(o.output, "choose a writable directory")) << o.output;
+  EXPECT_FALSE(contains(o.output, "\nout\n")) << "the run's directories were left behind\n"
+                                              << o.output;
+  EXPECT_CONTAINS(o.output, "exit 1\nfill\n");
 }
 
 // A sweep on a full disk: the point fails for want of space, and says so (the bookkeeping that
@@ -421,43 +448,121 @@ TEST(DiskFull, ASweepOnAFullDiskSaysSoAloneOrInAGroupOfRanks) {
 
 // --- Signals ------------------------------------------------------------------------------------
 
-// Ctrl-C once: the run finishes its generation, is marked stopped, exits 0 and resumes. Twice:
-// it aborts at once, and the run still resumes from its last complete generation.
-TEST(Signals, TheFirstCtrlCStopsTheRunAndTheSecondAbortsIt) {
+// Ctrl-C once: the run gives up the generation in progress, is marked stopped, exits 0 and
+// resumes to the bits of an uninterrupted run.
+TEST(Signals, TheFirstCtrlCStopsTheRunResumably) {
   ScratchDir dir;
-  // Every episode runs its full 20 s (no progress rule), so a generation takes most of a second:
-  // the second Ctrl-C, sent once the first has been handled, comes while it is in progress.
-  const std::vector<std::string> args = {
-      "--quiet",         "--set", "run.generations=5",    "--set",
-      "sim.max_time=20", "--set", "sim.progress_window=0"};
-  std::string job = dir.file("f.toml", kJob);
-  for (std::size_t k = 1; k < args.size(); k += 2) job += " --set " + args[k + 1];
+  // Every episode runs its full 20 s (no progress rule): a generation takes most of a second.
+  const std::string job = dir.file("f.toml", kJob) +
+                          " --set run.generations=5 --set sim.max_time=20 --set "
+                          "sim.progress_window=0";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  for (int presses : {1, 2}) {
-    SCOPED_TRACE(std::to_string(presses) + " Ctrl-C");
-    const std::string out = dir.path("c" + std::to_string(presses));
-    std::vector<std::string> a = args;
-    a.insert(a.end(), {"--out", out});
-    Process run(run_argv(dir.path("f.toml"), a));
+  const std::string log = dir.path("c/f/run.h5");
+  Process run({"exec " + evowalk_command("run " + job + " --quiet --out " + dir.path("c"))});
+  ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 2; }, 60));
+  run.signal(SIGINT);
+  const Outcome o = run.wait(120);
+  EXPECT_EQ(o.code, 0) << o.output;
+  EXPECT_CONTAINS(o.output, "Ctrl-C: stopping; a generation still being evaluated is given up");
+  EXPECT_CONTAINS(run_evowalk("info " + log).output, "status:       stopped");
+  EXPECT_GE(generations_in(log), 2);
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("c"));
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_CONTAINS(resumed.output, "resuming ");
+  expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));
+}
+
+// A second Ctrl-C aborts at once, while the first stop is still under way, and the run resumes
+// from its last complete generation. The first stop is held up for as long as the test needs by
+// a rank that cannot answer: rank 1 of two is held still (SIGSTOP), so rank 0, told to stop,
+// waits for it to agree.
+TEST(Signals, ASecondCtrlCAbortsAStopStillUnderWay) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob) +
+                          " --set run.generations=5 --set sim.max_time=20 --set "
+                          "sim.progress_window=0";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
+  const std::string log = dir.path("c/f/run.h5");
+  Process run(
+      {mpiexec(2) + " " + EVOWALK_BINARY + " run " + job + " --quiet --out " + dir.path("c")});
+  ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 2; }, 120));
+  const pid_t rank0 = evowalk::testing::rank_pid(run.pid(), 0);
+  const pid_t rank1 = evowalk::testing::rank_pid(run.pid(), 1);
+  ASSERT_GT(rank0, 0);
+  ASSERT_GT(rank1, 0);
+  ::kill(rank1, SIGSTOP);
+  ::kill(rank0, SIGINT);
+  EXPECT_TRUE(run.wait_for_output("Ctrl-C: stopping", 30));
+  // Rank 0 is still there, waiting for rank 1 to agree on the stop.
+  EXPECT_EQ(::kill(rank0, 0), 0);
+  ::kill(rank0, SIGINT);
+  ::kill(rank1, SIGCONT);
+  const Outcome o = run.wait(120);
+  EXPECT_NE(o.code, 0) << o.output;  // rank 0 ended by the signal, so mpirun ends the job
+  EXPECT_CONTAINS(run_evowalk("info " + log).output, "status:       interrupted");
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("c"));
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_CONTAINS(resumed.output, "resuming ");
+  expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));
+}
+
+// A generation that would take hours (1,000 walkers of an hour of simulated time each, the
+// progress rule off): a stop ends the run at once anyway, on one process, on two ranks with the
+// signal to one rank alone (the other hears of it), and under mpirun's own forwarding of
+// SIGUSR1. The log is stopped, with the generation given up; SIGHUP stops the run like the others.
+TEST(Signals, AStopEndsAGenerationOfHoursAtOnce) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob) +
+                          " --set ga.population=1000 --set sim.max_time=3600 --set "
+                          "sim.progress_window=0 --set parallel.threads=2";
+  struct Case {
+    std::string name;
+    int ranks;
+    int signal;
+    int target;  // -1: the launcher (evowalk, or mpiexec); else that rank
+  };
+  for (const Case& c : {Case{"SIGTERM", 1, SIGTERM, -1}, Case{"SIGHUP", 1, SIGHUP, -1},
+                        Case{"SIGUSR1 to rank 1 of 2", 2, SIGUSR1, 1},
+                        Case{"SIGUSR1 to rank 0 of 2", 2, SIGUSR1, 0},
+                        Case{"SIGUSR1 to mpiexec", 2, SIGUSR1, -1}}) {
+    SCOPED_TRACE(c.name);
+    const std::string out = dir.path("o" + std::to_string(c.ranks) + std::to_string(c.signal) +
+                                     std::to_string(c.target));
+    const std::string command = "run " + job + " --out " + out;
+    Process run({c.ranks == 1 ? "exec " + evowalk_command(command)
+                              : mpiexec(c.ranks, "exec") + " " + EVOWALK_BINARY + " " + command});
+    // The log exists from before generation 0's evaluation starts; a second later it is under way.
     const std::string log = out + "/f/run.h5";
-    ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 2; }, 60));
-    run.signal(SIGINT);
-    // Two signals sent before the first is handled would count as one.
-    EXPECT_TRUE(run.wait_for_output("Ctrl-C: stopping after the current generation", 30));
-    if (presses == 2) run.signal(SIGINT);
+    ASSERT_TRUE(wait_until([&] { return fs::exists(log); }, 120));
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    pid_t target = run.pid();
+    if (c.target >= 0) target = evowalk::testing::rank_pid(run.pid(), c.target);
+    ASSERT_GT(target, 0);
+    ::kill(target, c.signal);
+    // The generation would take hours: that the run ends within the wait means it did not wait
+    // for it.
     const Outcome o = run.wait(120);
+    ASSERT_NE(o.code, evowalk::testing::kTimedOut) << o.output;
+    EXPECT_EQ(o.code, 0) << o.output;
+    EXPECT_CONTAINS(o.output, "generation 0 was being evaluated when the stop came: given up");
     const Outcome info = run_evowalk("info " + log);
-    if (presses == 1) {
-      EXPECT_EQ(o.code, 0) << o.output;
-      EXPECT_CONTAINS(info.output, "status:       stopped");
-    } else {
-      EXPECT_EQ(o.code, -1) << o.output;  // ended by the signal
-      EXPECT_CONTAINS(info.output, "status:       interrupted");
-    }
-    const Outcome resumed = run_evowalk("run " + job + " --quiet --out " + out);
-    ASSERT_EQ(resumed.code, 0) << resumed.output;
-    expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));
+    EXPECT_CONTAINS(info.output, "status:       stopped");
+    EXPECT_CONTAINS(info.output, "generations:  0");
   }
+}
+
+// nohup starts a program with SIGHUP ignored: it keeps ignoring it, and the run completes.
+TEST(Signals, ASighupIgnoredAtLaunchStaysIgnored) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  const std::string log = dir.path("out/f/run.h5");
+  Process run(
+      {"trap '' HUP; exec " + evowalk_command("run " + job + " --quiet --out " + dir.path("out"))});
+  ASSERT_TRUE(wait_until([&] { return generations_in(log) >= 1; }, 60));
+  run.signal(SIGHUP);
+  const Outcome o = run.wait(120);
+  EXPECT_EQ(o.code, 0) << o.output;
+  EXPECT_CONTAINS(run_evowalk("info " + log).output, "status:       complete");
 }
 
 // Whether process `pid` has mapped a file whose path holds `name` (/proc/PID/maps).

@@ -165,3 +165,41 @@ TEST(DirectoryLock, ADirectoryThatCannotHoldTheFileIsBadInput) {
 }
 
 }  // namespace
+
+namespace {
+
+// A failure recorded by the holder survives it: the file keeps its size (the note is written
+// over the bytes reserved when the lock was taken), others read the note once the lock is free,
+// and the next holder clears it.
+TEST(DirectoryLock, ARecordedFailureOutlivesItsHolderUntilTheNextTakesTheLock) {
+  ScratchDir dir;
+  const std::string file = dir.path(evowalk::kLockFileName);
+  {
+    std::optional<DirectoryLock> lock = DirectoryLock::try_acquire(dir.path(""), nullptr);
+    ASSERT_TRUE(lock);
+    EXPECT_EQ(fs::file_size(file), evowalk::kLockFileBytes);
+    EXPECT_FALSE(evowalk::recorded_failure(dir.path("")));
+    lock->record_failure(std::string("run.h5: cannot log generation 3 (No space left on device)") +
+                         std::string(10000, 'x'));
+    EXPECT_EQ(fs::file_size(file), evowalk::kLockFileBytes);
+    // Not while the writer holds the lock.
+    EXPECT_FALSE(evowalk::recorded_failure(dir.path("")));
+  }
+  ASSERT_TRUE(fs::exists(file));
+  EXPECT_FALSE(lock_holder(dir.path("")));
+  const std::optional<std::string> failure = evowalk::recorded_failure(dir.path(""));
+  ASSERT_TRUE(failure);
+  EXPECT_EQ(failure->rfind("at ", 0), 0u) << *failure;
+  EXPECT_NE(failure->find(": run.h5: cannot log generation 3 (No space left on device)xxx"),
+            std::string::npos)
+      << *failure;
+  EXPECT_EQ(failure->substr(failure->size() - 3), "...");
+  {
+    std::optional<DirectoryLock> next = DirectoryLock::try_acquire(dir.path(""), nullptr);
+    ASSERT_TRUE(next);
+  }
+  EXPECT_FALSE(fs::exists(file));
+  EXPECT_FALSE(evowalk::recorded_failure(dir.path("")));
+}
+
+}  // namespace

@@ -73,7 +73,7 @@ case ${EVOWALK_LAUNCHER:-srun} in
 esac
 
 # scancel and the time limit send SIGTERM to every process of the job: this shell, the launcher
-# and the ranks. evowalk stops after its generation by itself, so the launcher must not kill
+# and the ranks. evowalk stops within seconds by itself, so the launcher must not kill
 # the ranks first. srun, told by the controller that the job ends, waits for them. Open MPI's
 # mpirun answers a TERM by killing its ranks at once, losing the generation in progress, so it is
 # started with SIGTERM blocked: it never acts on Slurm's TERM, and the ranks, which it starts
@@ -96,7 +96,7 @@ fi
 
 # The pre-timeout USR1 (B: sends it to this shell only) asks for a stop and a requeue; a TERM
 # (scancel, the time limit itself) asks for a stop only. Either way the launcher gets USR1,
-# which srun and mpirun pass to every rank: evowalk then finishes its generation and exits 0.
+# which srun and mpirun pass to every rank: evowalk then stops within seconds and exits 0.
 # Never TERM: srun and mpirun both answer it by killing the ranks. (Under scancel the ranks get
 # Slurm's TERM as well; a second stop request changes nothing.)
 stop_requested=0

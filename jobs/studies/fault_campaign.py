@@ -1,19 +1,23 @@
 #!/usr/bin/python3
 """The fault campaign: evowalk put through fuzzed job files, kill -9 at random moments, damaged
-logs, a full disk, concurrent launches and stop signals at random moments. Prints, per case,
-what happened; a case fails if a command crashed, hung, answered with an exit code other than
-the documented ones, or if a log was lost or changed where it must not be.
+logs, damaged algorithm states, a full disk, concurrent launches, stop signals at random moments
+and inside generations of ten minutes (one process, mpirun and Slurm). Prints, per case, what
+happened; a case fails if a command crashed, hung, answered with an exit code other than the
+documented ones, or if a log was lost or changed where it must not be.
 
 Usage: jobs/studies/fault_campaign.py [--evowalk build/release/evowalk] [--out out/faults]
-       [--seed 1] [--scale 1.0] [--cases fuzz,kill,...]   (scale multiplies the number of trials
-       of each case)
+       [--seed 1] [--scale 1.0] [--cases fuzz,kill,...] [--long-generation 600]
+       (scale multiplies the number of trials of each case; --long-generation is the length in
+       seconds, on this machine, of the generations the stop timings are measured in)
 
 Runs under /usr/bin/python3 (h5py, numpy). The disk-full case needs root (a tmpfs mounted in a
-private mount namespace with unshare -m) and is skipped otherwise.
+private mount namespace with unshare -m), the Slurm timing root and Slurm's packages (it starts
+the test cluster of tests/slurm/cluster.sh); each is skipped, saying so, otherwise.
 """
 
 import argparse
 import hashlib
+import json
 import os
 import random
 import shutil
@@ -48,6 +52,41 @@ max_time = 2.0
 threads = 1
 """
 
+
+# Function tasks with algorithm state, for the damaged-state case: no physics, so a run takes a
+# fraction of a second. Each state holds what damage can reach: a full or diagonal covariance,
+# IPOP's restart bookkeeping and pending genotypes (3-D Rastrigin restarts by generation 30), an
+# archive.
+STATE_JOB = """[run]
+name = "s"
+seed = 11
+generations = 36
+fitness_threshold = 1e9
+
+[task]
+kind = "rastrigin"
+dimension = 3
+
+[ga]
+population = 8
+elitism = 0
+
+[islands]
+count = 2
+interval = 2
+migrants = 1
+
+[map_elites]
+descriptors = ["x0", "x1"]
+bins = [5, 5]
+"""
+STATE_VARIANTS = {
+    "CMA-ES": ['algorithm.kind="cmaes"'],
+    "sep-CMA-ES": ['algorithm.kind="cmaes"', "cmaes.separable=true"],
+    "IPOP-CMA-ES": ['algorithm.kind="cmaes"', "cmaes.restarts=2"],
+    "MAP-Elites": ['algorithm.kind="map_elites"'],
+    "CMA-ES + GA islands": ['algorithm.islands=["cmaes", "ga"]'],
+}
 
 # The kill campaign's run: long enough that a hundred launches killed after 0.01-1.5 s each do not
 # finish it.
@@ -300,6 +339,257 @@ class Campaign:
                     "found the run complete; every log equals the reference",
                     sum(1 for f in self.failures if f.startswith(case)), time.monotonic() - start)
 
+    def damaged_states(self):
+        case = "damaged algorithm states (resume)"
+        n = self.trials(120)
+        start, tally, slowest = time.monotonic(), {}, 0.0
+        job = self.out / "state.toml"
+        job.write_text(STATE_JOB)
+        references, extended = {}, {}
+        for name, sets in STATE_VARIANTS.items():
+            out = self.out / "state-ref" / name.replace(" ", "_")
+            shutil.rmtree(out, ignore_errors=True)
+            command = [self.evowalk, "run", job, "--quiet", "--out", out]
+            for value in sets:
+                command += ["--set", value]
+            code, _, output = run(command, 300)
+            longer = self.out / "state-ref-40" / name.replace(" ", "_")
+            shutil.rmtree(longer, ignore_errors=True)
+            code_40, _, output_40 = run([*command[:5], longer, *command[6:], "--set",
+                                         "run.generations=40"], 300)  # fmt: skip
+            if code != 0 or code_40 != 0:
+                sys.exit(f"fault_campaign: the {name} reference runs failed: {output}{output_40}")
+            references[name] = (out, command)
+            extended[name] = datasets(longer / "s" / "run.h5")
+        kinds = ("NaN", "infinity", "1e300", "sign flipped", "1 flipped bit", "32 flipped bits",
+                 "a count off by one", "algorithm/name rewritten")  # fmt: skip
+        for k in range(n):
+            name = self.rng.choice(list(STATE_VARIANTS))
+            kind = kinds[k % len(kinds)]
+            source, command = references[name]
+            work = self.out / "state-damaged"
+            shutil.rmtree(work, ignore_errors=True)
+            shutil.copytree(source, work)
+            log = work / "s" / "run.h5"
+            with h5py.File(log, "r+") as f:
+                state = f["algorithm/state"]
+                last = int(f["generations_completed"][()]) - 1
+                # The last state, or the one before it, which the last must follow from.
+                g = last - (self.rng.random() < 0.3)
+                island = 0
+                size = int(f["algorithm/state_size"][island])
+                row = state[g, island, :].copy()
+                if kind == "algorithm/name rewritten":
+                    names = f["algorithm/name"][()]
+                    del f["algorithm/name"]
+                    f.create_dataset("algorithm/name", data=np.array(
+                        [b"random_search"] + list(names[1:]), dtype="S13"))  # fmt: skip
+                else:
+                    genes = int(f.attrs["genes"])
+                    # Where a CMA-ES search's update count is: after mean, sigma, both paths and
+                    # C (its diagonal if separable); an archive's counts (a cell's generation and
+                    # index) are anywhere.
+                    c_size = genes if "sep" in name else genes * (genes + 1) // 2
+                    count_at = 3 * genes + 1 + c_size
+                    original = row.copy()
+                    # Redrawn until it changes the bits (a NaN written over a NaN does not).
+                    while row.view(np.uint64).tobytes() == original.view(np.uint64).tobytes():
+                        at = self.rng.randrange(size)
+                        bits = row[:size].view(np.uint64)
+                        if kind == "NaN":
+                            row[at] = np.nan
+                        elif kind == "infinity":
+                            row[at] = np.inf
+                        elif kind == "1e300":
+                            row[at] = 1e300
+                        elif kind == "sign flipped":
+                            row[at] = -row[at] if row[at] != 0 else -1.0
+                        elif kind == "a count off by one":
+                            where = count_at if "CMA" in name else at
+                            row[where] = row[where] + 1 if np.isfinite(row[where]) else 1.0
+                        else:
+                            for _ in range(1 if kind == "1 flipped bit" else 32):
+                                bits[self.rng.randrange(size)] ^= np.uint64(1) << np.uint64(
+                                    self.rng.randrange(64))  # fmt: skip
+                    state[g, island, :] = row
+            before = digest(log)
+            extend = [*command[:5], work, *command[6:], "--set", "run.generations=40"]
+            code, seconds, output = run(extend, 60)
+            key = (name, code)
+            tally[key] = tally.get(key, 0) + 1
+            slowest = max(slowest, seconds)
+            refused = code == 2 and str(log) in output and "cannot be resumed" in output
+            # Damage to the state before the last need not matter: the last one follows from it
+            # only where the last update used it (a restart makes a new search, a fitness that
+            # improves on a damaged best replaces it). Then the resume goes on with the bits of
+            # the reference, the damaged row aside.
+            immaterial = False
+            if code == 0 and g < last:
+                after = datasets(log)
+                reference = extended[name]
+                immaterial = after.keys() == reference.keys() and all(
+                    after[k] == reference[k] for k in after if k != "algorithm/state")
+                with h5py.File(log, "r") as f:
+                    ours = f["algorithm/state"][()]
+                with h5py.File(self.out / "state-ref-40" / name.replace(" ", "_") / "s" / "run.h5",
+                               "r") as f:  # fmt: skip
+                    theirs = f["algorithm/state"][()]
+                ours[g, island], theirs[g, island] = 0, 0
+                immaterial = immaterial and ours.tobytes() == theirs.tobytes()
+                if immaterial:
+                    key = (name, "0, immaterial")
+                    tally[(name, code)] -= 1
+                    tally[key] = tally.get(key, 0) + 1
+            if immaterial:
+                continue
+            if not refused or digest(log) != before:
+                self.fail(case, f"{name}, {kind} in generation {g}: exit {code}, "
+                          f"{'unchanged' if digest(log) == before else 'CHANGED'}: {output[-400:]}")
+        by_variant = {}
+        for (name, code), count in sorted(tally.items(), key=str):
+            if count > 0:
+                by_variant.setdefault(name, []).append(f"exit {code}: {count}")
+        outcome = "; ".join(f"{name} {', '.join(v)}" for name, v in sorted(by_variant.items()))
+        self.report(case, n, f"{outcome}; slowest {slowest:.2f} s (GA, random search: no state)",
+                    sum(1 for f in self.failures if f.startswith(case)), time.monotonic() - start)
+
+    def long_generation_job(self, seconds):
+        """A job whose generation 0 takes about `seconds` on this machine with 2 threads (two
+        islands, episodes of 600 s run to their end: distance fitness, the progress rule off),
+        sized by `evowalk bench` of its episodes; and the steps/s it was sized by."""
+        long = JOB.replace("max_time = 2.0", "max_time = 600.0\nprogress_window = 0.0") + \
+            "\n[fitness]\nkind = \"distance\"\n"
+        probe = self.out / "probe.toml"
+        probe.write_text(long)
+        code, _, output = run([self.evowalk, "bench", "--job", probe, "--json", "--repeats", "3",
+                               "--batch", "4", "--threads", "2"], 600)  # fmt: skip
+        if code != 0:
+            sys.exit(f"fault_campaign: the probe benchmark failed: {output}")
+        steps_per_s = json.loads(output)["batch_n_threads"]
+        walkers = max(2, round(seconds * steps_per_s / (600 * 240) / 2))  # per island
+        job = self.out / "long-generation.toml"
+        job.write_text(long.replace("population = 8", f"population = {walkers}")
+                       .replace("threads = 1", "threads = 0"))  # fmt: skip
+        return job, walkers, 2 * walkers * 600 * 240 / steps_per_s
+
+    def stops_in_long_generations(self, seconds):
+        case = f"stops inside a generation of ~{seconds:.0f} s"
+        job, walkers, length = self.long_generation_job(seconds)
+        env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+        mpirun = ["mpirun", "-n", "2", "--oversubscribe", "--bind-to", "none", "-x",
+                  "OMP_NUM_THREADS=1"]  # fmt: skip
+        trials = [("1 process", sig, "the process") for sig in ("SIGTERM", "SIGINT", "SIGHUP",
+                                                                 "SIGUSR1")]  # fmt: skip
+        trials += [("mpirun -n 2", "SIGUSR1", target) for target in ("mpirun", "rank 0", "rank 1")]
+        trials += [("mpirun -n 2", "SIGTERM", "mpirun")]
+        start, times = time.monotonic(), []
+        for launcher, sig, target in trials:
+            out = self.out / "long"
+            shutil.rmtree(out, ignore_errors=True)
+            log = out / "f" / "run.h5"
+            command = [self.evowalk, "run", job, "--out", out]
+            if launcher != "1 process":
+                command = mpirun + command
+            child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                     env=env, start_new_session=True, text=True)  # fmt: skip
+            while not log.exists() and child.poll() is None:
+                time.sleep(0.05)
+            # Well inside generation 0, at a moment of its own.
+            time.sleep(self.rng.uniform(2.0, 6.0))
+            victim = child.pid
+            if target.startswith("rank"):
+                victim = None
+                for pid in subprocess.run(["pgrep", "-s", str(child.pid)], capture_output=True,
+                                          text=True).stdout.split():  # fmt: skip
+                    try:
+                        environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+                    except OSError:
+                        continue
+                    if f"OMPI_COMM_WORLD_RANK={target[-1]}".encode() in environ:
+                        victim = int(pid)
+            sent = time.monotonic()
+            os.kill(victim or child.pid, getattr(signal, sig))
+            try:
+                child.wait(120)
+                stderr = child.stderr.read()
+            except subprocess.TimeoutExpired:
+                os.killpg(child.pid, signal.SIGKILL)
+                child.wait()
+                stderr = "(killed after 120 s)"
+            took = time.monotonic() - sent
+            status = run([self.evowalk, "info", log])[2]
+            stopped = "status:       stopped" in status and "generations:  0" in status
+            given_up = "given up" in stderr
+            # mpirun answers a TERM by ending its job with exit 1 once the ranks have stopped.
+            expected = 1 if (launcher, sig) == ("mpirun -n 2", "SIGTERM") else 0
+            times.append((f"{launcher}, {sig} to {target}", child.returncode, took))
+            if child.returncode != expected or not stopped or not given_up or took > 30:
+                self.fail(case, f"{launcher}, {sig} to {target}: exit {child.returncode} after "
+                          f"{took:.2f} s, {status} {stderr[-400:]}")
+        slurm = self.slurm_stops(job)
+        times += slurm
+        worst = max(t for _, _, t in times)
+        detail = "; ".join(f"{what}: exit {code} in {t:.2f} s" for what, code, t in times)
+        self.report(case, len(times), f"(est. {length:.0f} s: 2 x {walkers} walkers x 144,000 "
+                    f"steps on 2 cores) every log stopped with the "
+                    f"generation given up, slowest exit {worst:.2f} s after the signal; {detail}"
+                    + ("" if slurm else "; Slurm skipped (needs root and its packages)"),
+                    sum(1 for f in self.failures if f.startswith(case)), time.monotonic() - start)
+
+    def slurm_stops(self, job):
+        """scancel and the pre-timeout USR1 on a job in a long generation, with srun and mpirun, on
+        the test cluster; [] if Slurm cannot run here."""
+        cluster_sh = Path(__file__).resolve().parents[2] / "tests" / "slurm" / "cluster.sh"
+        sbatch_script = Path(__file__).resolve().parents[1] / "slurm" / "run.sbatch"
+        if os.geteuid() != 0 or not shutil.which("sbatch") or not cluster_sh.exists():
+            return []
+        case = "stops inside a generation"
+        code, _, where = run([cluster_sh, "start"], 180)
+        if code != 0:
+            self.fail(case, f"the Slurm test cluster did not start: {where[-600:]}")
+            return []
+        directory = where.strip().splitlines()[-1]
+        env = dict(os.environ, SLURM_CONF=f"{directory}/slurm.conf", EVOWALK=self.evowalk)
+        out = []
+        try:
+            for launcher in ("srun", "mpirun"):
+                for how in ("scancel", "USR1 to the batch shell"):
+                    work = self.out / "slurm-long"
+                    shutil.rmtree(work, ignore_errors=True)
+                    work.mkdir(parents=True)
+                    log = work / "run" / "f" / "run.h5"
+                    output = work / "job.out"
+                    submitted = subprocess.run(
+                        ["sbatch", "--parsable", "--ntasks=2", "--cpus-per-task=1",
+                         f"--output={output}", sbatch_script, job, "--out", work / "run"],
+                        capture_output=True, text=True, env=dict(env, EVOWALK_LAUNCHER=launcher))
+                    job_id = submitted.stdout.strip().split(";")[0]
+                    deadline = time.monotonic() + 120
+                    while not log.exists() and time.monotonic() < deadline:
+                        time.sleep(0.1)
+                    time.sleep(self.rng.uniform(2.0, 6.0))
+                    sent = time.monotonic()
+                    if how == "scancel":
+                        subprocess.run(["scancel", job_id], env=env)
+                    else:
+                        subprocess.run(["scancel", "--batch", "--signal=USR1", job_id], env=env)
+                    # The run has ended when its log is stopped and no rank holds its lock.
+                    while time.monotonic() - sent < 120:
+                        status = run([self.evowalk, "info", log])[2]
+                        if "status:       stopped" in status:
+                            break
+                        time.sleep(0.02)
+                    took = time.monotonic() - sent
+                    subprocess.run(["scancel", job_id], env=env)
+                    text = output.read_text() if output.exists() else ""
+                    if "status:       stopped" not in status or "given up" not in text:
+                        self.fail(case, f"Slurm {launcher}, {how}: {status} {text[-400:]}")
+                    out.append((f"Slurm {launcher}, {how}", 0, took))
+                    time.sleep(1)
+        finally:
+            run([cluster_sh, "stop", directory], 180)
+        return out
+
     def stop_signals(self):
         case, n = "SIGINT/TERM/USR1 at random moments", self.trials(30)
         start, outcomes = time.monotonic(), {}
@@ -332,16 +622,20 @@ def main():
     parser.add_argument("--out", default="out/faults")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--scale", type=float, default=1.0)
-    cases = ["fuzz", "kill", "kill-mpi", "damage", "disk", "concurrent", "signals"]
+    cases = ["fuzz", "kill", "kill-mpi", "damage", "states", "disk", "concurrent", "signals",
+             "long-signals"]  # fmt: skip
     parser.add_argument("--cases", default=",".join(cases), help=f"some of {','.join(cases)}")
+    parser.add_argument("--long-generation", type=float, default=600.0,
+                        help="seconds a generation of the long-signals case takes here")
     args = parser.parse_args()
     evowalk = str(Path(args.evowalk).resolve())
     campaign = Campaign(evowalk, Path(args.out).resolve(), random.Random(args.seed), args.scale)
     print(f"{'case':<34} {'trials':>6}  {'failures':>8}  {'wall_s':>7}  outcome")
     steps = {"fuzz": campaign.fuzzed_jobs, "kill": lambda: campaign.kills(mpi=False),
              "kill-mpi": lambda: campaign.kills(mpi=True), "damage": campaign.damaged_logs,
-             "disk": campaign.disk_full, "concurrent": campaign.concurrent,
-             "signals": campaign.stop_signals}  # fmt: skip
+             "states": campaign.damaged_states, "disk": campaign.disk_full,
+             "concurrent": campaign.concurrent, "signals": campaign.stop_signals,
+             "long-signals": lambda: campaign.stops_in_long_generations(args.long_generation)}  # fmt: skip
     for case in args.cases.split(","):
         if case not in steps:
             sys.exit(f"fault_campaign: --cases: no case {case!r}; the cases are {', '.join(cases)}")

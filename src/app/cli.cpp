@@ -390,6 +390,12 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
       ms(t.stop_check), 100 * (t.migration + t.gather + t.write + t.write_final) / wall,
       100 * (1 - t.evaluation / wall), static_cast<double>(s.peak_rss_kb) / 1024, s.path.c_str(),
       s.status == RunStatus::kStopped ? " (stopped: run the same command to resume)" : "");
+  if (s.given_up_generation >= 0) {
+    std::fprintf(stderr,
+                 "evowalk: generation %lld was being evaluated when the stop came: given up, not "
+                 "logged; a resume evaluates it again\n",
+                 static_cast<long long>(s.given_up_generation));
+  }
   if (s.writer_rank_from >= 0) {
     std::fprintf(stderr,
                  "evowalk: from generation %lld on, rank 0 wrote the log and left the "
@@ -457,18 +463,24 @@ int run_info(const InfoArgs& args) {
   const RunInfo info = read_run_info(args.path);
   std::string status = info.status;
   std::string writer;
+  const std::string parent = std::filesystem::path(args.path).parent_path().string();
+  const std::string dir = parent.empty() ? "." : parent;
+  // A writer that failed recorded why in its lock file, also where the disk was too full for it
+  // to mark the log failed.
+  const std::string failure = recorded_failure(dir).value_or("");
   if (info.status == "running") {
-    // The lock beside the log tells a live writer from one that was killed.
-    const std::string dir = std::filesystem::path(args.path).parent_path().string();
-    const std::optional<LockHolder> holder = lock_holder(dir.empty() ? "." : dir);
+    // The lock beside the log tells a live writer from one that was killed, or that failed.
+    const std::optional<LockHolder> holder = lock_holder(dir);
     if (holder) {
       writer = holder->text();
     } else {
-      status = "interrupted";
+      status = failure.empty() ? "interrupted" : "failed";
     }
   }
   if (args.json) {
-    std::printf("%s\n", run_info_json(args.path, info, status, writer).dump(2).c_str());
+    nlohmann::ordered_json json = run_info_json(args.path, info, status, writer);
+    json["failure"] = failure;
+    std::printf("%s\n", json.dump(2).c_str());
     return 0;
   }
   std::string status_text = status;
@@ -477,6 +489,9 @@ int run_info(const InfoArgs& args) {
     status_text =
         "interrupted (logged as running, but no process writes it: it was killed; run the same "
         "command to resume it)";
+  }
+  if (status == "failed" && !failure.empty()) {
+    status_text = cat("failed ", failure);
   }
   std::printf("run:          %s\n", args.path.c_str());
   std::printf("status:       %s\n", status_text.c_str());

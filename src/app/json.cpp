@@ -36,6 +36,7 @@ nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
       {"write_final_ms", json_number(1000 * t.write_final)},
       {"rank0_evaluations", t.evaluated},
       {"writer_rank_from", s.writer_rank_from},
+      {"given_up_generation", s.given_up_generation},
       {"gathered_bytes", t.gathered_bytes},
       {"collectives", t.collectives},
       {"communication_fraction",

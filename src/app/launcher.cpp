@@ -1,5 +1,5 @@
-// The `evowalk` command: blocks the stop signals (SIGTERM, SIGUSR1, SIGINT), then becomes the
-// program itself, evowalk-main, which unblocks them once its handlers are installed.
+// The `evowalk` command: blocks the stop signals (SIGTERM, SIGUSR1, SIGINT, SIGHUP), then becomes
+// the program itself, evowalk-main, which unblocks them once its handlers are installed.
 //
 // evowalk-main loads some fifty shared libraries (Bullet, Open MPI, HDF5 and theirs); on a busy
 // node that takes tens of milliseconds, during which a stop signal (a batch system's, a script's)
@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   sigaddset(&stops, SIGTERM);
   sigaddset(&stops, SIGUSR1);
   sigaddset(&stops, SIGINT);
+  sigaddset(&stops, SIGHUP);
   sigprocmask(SIG_BLOCK, &stops, nullptr);
 
   // evowalk-main lives beside this file (a build tree) or in EVOWALK_PROGRAM_DIR relative to it

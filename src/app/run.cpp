@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <chrono>
 #include <csignal>
@@ -66,42 +67,76 @@ std::string provenance_json(const RunOptions& options, int threads, int ranks) {
   return provenance.dump();
 }
 
-// Rank 0 makes the run's directory and takes its lock; the ranks agree on the outcome before
-// anything else, so that all of them refuse together (a lock held elsewhere: RunBusy).
-std::optional<DirectoryLock> take_run_directory(const fs::path& dir, const RunOptions& options,
-                                                Transport& transport) {
+// The run's directory with its lock, held by rank 0. The directories rank 0 made for it are
+// removed again when the run ends, if they are empty (the run failed before it had a log): a run
+// refused for want of space leaves nothing behind.
+struct RunDirectory {
   std::optional<DirectoryLock> lock;
+  std::vector<fs::path> made;  // outermost first
+  RunDirectory() = default;
+  RunDirectory(const RunDirectory&) = delete;
+  RunDirectory& operator=(const RunDirectory&) = delete;
+  ~RunDirectory() {
+    lock.reset();
+    for (auto d = made.rbegin(); d != made.rend(); ++d) {
+      std::error_code ignored;
+      fs::remove(*d, ignored);  // only if empty
+    }
+  }
+};
+
+// Rank 0 makes the run's directory and takes its lock; the ranks agree on the outcome before
+// anything else, so that all of them refuse together (a lock held elsewhere: RunBusy; a full
+// disk: std::runtime_error, exit 1; any other reason: InputError, exit 2).
+void take_run_directory(const fs::path& dir, const RunOptions& options, Transport& transport,
+                        RunDirectory& taken) {
   LockHolder holder;
   bool busy = false;
-  std::string error;
+  std::string error, no_space;
   if (transport.rank() == 0) {
     try {
+      for (fs::path p = fs::absolute(dir); !p.empty() && !fs::exists(p); p = p.parent_path()) {
+        taken.made.insert(taken.made.begin(), p);
+        if (p == p.parent_path()) break;
+      }
       std::error_code failure;
       fs::create_directories(dir, failure);
+      if (failure == std::errc::no_space_on_device) {
+        throw std::runtime_error(cat(dir.string(), ": cannot create the run directory (",
+                                     failure.message(), "); free some space"));
+      }
       if (failure) {
         throw InputError(
             cat(dir.string(), ": cannot create the run directory (", failure.message(), ")"));
       }
-      lock = DirectoryLock::try_acquire(dir.string(), &holder);
-      busy = !lock;
+      taken.lock = DirectoryLock::try_acquire(dir.string(), &holder);
+      busy = !taken.lock;
     } catch (const InputError& e) {
       const std::string where = !options.run_dir.empty() ? std::string("the sweep's --out")
                                 : !options.out.empty()   ? cat("--out ", options.out)
                                                          : std::string("run.output");
       error = cat(e.what(), "; choose a writable directory (", where, ")");
+    } catch (const std::runtime_error& e) {
+      no_space = e.what();
     }
   }
-  if (transport.any(busy)) {
+  constexpr unsigned kBusy = 1, kBadInput = 2, kNoSpace = 4;
+  const unsigned outcome = transport.any_bits(
+      (busy ? kBusy : 0U) | (error.empty() ? 0U : kBadInput) | (no_space.empty() ? 0U : kNoSpace));
+  if ((outcome & kBusy) != 0) {
     const std::string who = transport.rank() == 0 ? holder.text() : std::string("see rank 0");
     throw RunBusy(cat(dir.string(), ": another evowalk is writing this run: ", who,
-                      "; wait for it to end, or stop it with SIGTERM or SIGUSR1 (it finishes its "
-                      "generation first)"),
+                      "; wait for it to end, or stop it with SIGTERM or SIGUSR1 (it stops within "
+                      "seconds)"),
                   who);
   }
-  if (transport.any(!error.empty())) {
+  if ((outcome & kBadInput) != 0) {
     throw InputError(transport.rank() == 0 ? error : "rank 0 cannot use the run directory");
   }
-  return lock;
+  if ((outcome & kNoSpace) != 0) {
+    throw std::runtime_error(transport.rank() == 0 ? no_space
+                                                   : "rank 0's disk has no space for the run");
+  }
 }
 
 // A log that cannot be read back is left as it is; the message says how to go on.
@@ -188,9 +223,14 @@ Start decide_start(const Job& job, const std::string& resolved, const std::strin
   return start;
 }
 
-volatile std::sig_atomic_t stop_signal = 0;
+// Set by a signal handler and read by every thread of the run: a lock-free atomic, which a
+// handler may store to.
+std::atomic<int> stop_signal = 0;
+static_assert(std::atomic<int>::is_always_lock_free);
 
-constexpr int kStopSignals[] = {SIGTERM, SIGUSR1, SIGINT};
+// SIGHUP too: a closed terminal or ssh session stops the run as SIGTERM does, resumable, where it
+// used to kill it (nohup, which starts the program with SIGHUP ignored, still keeps it running).
+constexpr int kStopSignals[] = {SIGTERM, SIGUSR1, SIGINT, SIGHUP};
 
 void set_handler(int signal, void (*handler)(int)) {
   struct sigaction action {};
@@ -209,7 +249,8 @@ extern "C" void request_stop(int signal) {
   }
   if (signal == SIGINT) {
     constexpr char kNote[] =
-        "\nevowalk: Ctrl-C: stopping after the current generation (Ctrl-C again aborts)\n";
+        "\nevowalk: Ctrl-C: stopping; a generation still being evaluated is given up and runs "
+        "again on resume (Ctrl-C again aborts)\n";
     [[maybe_unused]] const ssize_t written = write(STDERR_FILENO, kNote, sizeof kNote - 1);
   }
   stop_signal = signal;
@@ -227,7 +268,7 @@ struct sigaction inherited[std::size(kStopSignals)];
 
 }  // namespace
 
-bool stop_requested() { return stop_signal != 0; }
+bool stop_requested() { return stop_signal.load(std::memory_order_relaxed) != 0; }
 
 void install_stop_handlers() {
   for (std::size_t k = 0; k < std::size(kStopSignals); ++k) {
@@ -375,7 +416,11 @@ void restore_algorithms(const Job& job, const std::string& path, std::int64_t g,
         throw InputError(cat(where(g - 1), e.what()));
       }
     }
-    replay[i]->tell(islands[i], results.results[i], g);
+    try {
+      replay[i]->tell(islands[i], results.results[i], g);
+    } catch (const InputError& e) {
+      throw InputError(cat(where(g - 1), e.what()));
+    }
     if (!same_bits(replay[i]->state(), last.algorithm_state[i])) {
       const std::string from = g > 0 ? cat("generation ", g - 1, "'s state") : "a new island";
       throw InputError(cat(where(g), "not the state that ", from, " takes from generation ", g,
@@ -557,6 +602,14 @@ bool writing_outweighs_evaluating(const LogRecorder& log, const EvaluationCost& 
   return log.mean_write_seconds() / threads > cost.evaluation / (ranks - 1);
 }
 
+// A run that fails with its log written: the log is marked failed where it still can be, and
+// the failure is recorded in the lock file too, which a full disk cannot keep from being told
+// (`info` reads it).
+void fail_run(Recorders& recorders, RunDirectory& taken, const char* what) {
+  for (auto& recorder : recorders) recorder->fail();
+  if (taken.lock) taken.lock->record_failure(what);
+}
+
 // Adds the seconds since `since` to `total` and returns now.
 Clock::time_point lap(double& total, Clock::time_point since) {
   const auto now = Clock::now();
@@ -573,7 +626,8 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   RunSummary summary;
   summary.path = (dir / "run.h5").string();
   // Held by rank 0 until the run returns: nobody else may read the log to resume it meanwhile.
-  const std::optional<DirectoryLock> lock = take_run_directory(dir, options, transport);
+  RunDirectory taken;
+  take_run_directory(dir, options, transport, taken);
   const Start start = decide_start(job, resolved, summary.path, options.restart);
   if (start.already_complete) return already_complete(summary, start.info);
   const int threads = job.parallel.threads > 0 ? job.parallel.threads : default_threads(transport);
@@ -590,6 +644,10 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   LogRecorder* log = nullptr;
   Recorders recorders = make_recorders(state, options, transport, summary.path, log);
   Evaluator evaluator(job.eval, job.ga.reevaluate_elites, threads, transport);
+  // A stop on any rank gives up the generation being evaluated on every rank within
+  // milliseconds, however long it is: it is not logged, and a resume evaluates it again.
+  const std::unique_ptr<StopNotice> notice = transport.stop_notice();
+  evaluator.set_stop(stop_requested, notice.get());
   const bool several = transport.size() > 1;
   if (several && job.parallel.writer_rank == WriterRank::kAlways) {
     evaluator.set_rank0_evaluates(false);
@@ -608,6 +666,11 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       GenerationResults results =
           evaluator.evaluate(g, state.islands, state.previous, scenarios, cost);
       add_cost(t, cost);
+      if (results.given_up) {
+        summary.status = RunStatus::kStopped;
+        summary.given_up_generation = g;
+        break;
+      }
       // Migrants arrive after evaluation and before the log: they are part of this generation's
       // state, and the next generation is made from it.
       const auto migration_start = Clock::now();
@@ -656,19 +719,20 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       breed(state.islands, algorithms, g + 1);
       lap(t.breeding, breeding_start);
     }
-  } catch (...) {
-    for (auto& recorder : recorders) recorder->fail();
+  } catch (const std::exception& e) {
+    fail_run(recorders, taken, e.what());
     throw;
   }
   const auto finish_start = Clock::now();
   try {
     // The writer may still hold the last generations: a failure to write them shows here.
     for (auto& recorder : recorders) recorder->finish(summary.status);
-  } catch (...) {
-    for (auto& recorder : recorders) recorder->fail();
+  } catch (const std::exception& e) {
+    fail_run(recorders, taken, e.what());
     throw;
   }
   lap(t.write_final, finish_start);
+  notice->close();
   if (log != nullptr) t.writer = log->writer_seconds();
   return finish_summary(summary, state.best_so_far, run_start);
 }

@@ -52,6 +52,8 @@ struct RunSummary {
   RunTimings timings;  // of wall_seconds
   // The first generation rank 0 left to the other ranks to evaluate (parallel.writer_rank), or -1.
   std::int64_t writer_rank_from = -1;
+  // The generation a stop gave up while it was being evaluated (not logged), or -1.
+  std::int64_t given_up_generation = -1;
   long peak_rss_kb = 0;
 };
 
@@ -68,9 +70,10 @@ class RunBusy : public InputError {
   std::string holder_;
 };
 
-// Makes SIGTERM, SIGUSR1 and a first SIGINT (Ctrl-C) request a stop: run_job finishes and logs
-// the current generation, marks the run stopped and returns, so the run can be resumed by
-// running it again; a second SIGINT aborts. Also unblocks them: the `evowalk` launcher starts the
+// Makes SIGTERM, SIGUSR1, SIGHUP and a first SIGINT (Ctrl-C) request a stop: run_job gives up
+// the generation it is evaluating (or, if its evaluation is over, logs it), marks the run stopped
+// and returns within seconds, however long a generation is, so the run can be resumed by running
+// it again; a second SIGINT aborts. Also unblocks them: the `evowalk` launcher starts the
 // program with them blocked, so that a signal during start-up waits for these handlers instead
 // of killing it. Called before main (see main.cpp).
 void install_stop_handlers();

@@ -273,8 +273,13 @@ PointState point_state(const std::string& dir) {
   try {
     const RunInfo info = read_run_info(log.string());
     if (state.error.empty()) state.status = info.status;
-    // A log left "running" by a writer that was killed: nobody holds its lock.
-    if (state.status == "running" && !lock_holder(dir)) state.status = "interrupted";
+    // A log left "running" by a writer that was killed, or that failed and could not mark it
+    // (a full disk) but recorded why in its lock file: nobody holds its lock.
+    if (state.status == "running" && !lock_holder(dir)) {
+      const std::optional<std::string> failure = recorded_failure(dir);
+      state.status = failure ? "failed" : "interrupted";
+      if (failure && state.error.empty()) state.error = *failure;
+    }
     // Likewise one killed after it wrote "complete" but before it closed the log.
     if (state.status == "complete" && info.left_open && !lock_holder(dir)) {
       state.status = "interrupted";

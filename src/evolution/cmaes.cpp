@@ -257,9 +257,14 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
       }
     }
   }
-  EVOWALK_CHECK(std::isfinite(sigma_) && sigma_ > 0.0);
-  EVOWALK_CHECK(c_.allFinite());
-  EVOWALK_CHECK(mean_.allFinite());
+  // From a valid state an update stays finite; from one restored from a damaged log that
+  // from_state could not tell from a valid one, it may not.
+  if (!(std::isfinite(sigma_) && sigma_ > 0.0 && c_.allFinite() && mean_.allFinite() &&
+        p_c_.allFinite() && p_sigma_.allFinite())) {
+    throw InputError(
+        "not a CMA-ES state: its next update gives a step size, covariance, mean or path that "
+        "is not finite");
+  }
   decompose();
 }
 

@@ -82,7 +82,8 @@ class Cmaes {
   // External Solutions Into CMA-ES", 2011) its step y = (x - mean) / sigma is shortened, if
   // need be, to the Mahalanobis length ||C^{-1/2} y|| = sqrt(n) + 2n / (n + 2) before it enters
   // the mean, path and covariance updates, so a far-away solution cannot blow up sigma or C.
-  // Aborts if sigma or C stop being finite.
+  // Throws InputError if sigma, C, the mean or a path stops being finite, which an update of a
+  // state restored from a damaged log can make happen.
   void update(const std::vector<Eigen::VectorXd>& genotypes, const std::vector<double>& fitness,
               const std::vector<bool>& injected);
 

@@ -4,12 +4,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <utility>
 
 #include "error.hpp"
@@ -82,19 +84,31 @@ bool still_linked(int fd, const std::string& path) {
          open_file.st_dev == named.st_dev && open_file.st_ino == named.st_ino;
 }
 
+// A full disk or quota, as opposed to a directory the user cannot write.
+bool out_of_space(int error) { return error == ENOSPC || error == EDQUOT; }
+
+// `json` as the lock file's text: kLockFileBytes, padded with spaces after a newline.
+std::string padded(const nlohmann::json& json) {
+  std::string text = json.dump() + "\n";
+  text.resize(std::max(text.size(), kLockFileBytes), ' ');
+  return text;
+}
+
 // Writes this process's host, PID and start time into the lock file open at `fd`; on failure
-// removes the file and throws InputError.
+// removes the file and throws (std::runtime_error for a full disk, InputError otherwise).
 void write_holder(int fd, const std::string& path) {
   const std::string text =
-      nlohmann::json{
-          {"host", this_host()}, {"pid", static_cast<long>(getpid())}, {"since", utc_now()}}
-          .dump() +
-      "\n";
+      padded({{"host", this_host()}, {"pid", static_cast<long>(getpid())}, {"since", utc_now()}});
   if (ftruncate(fd, 0) != 0 ||
       pwrite(fd, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size())) {
-    const int error = errno;
+    // A short write sets no errno: it is the disk that is full.
+    const int error = errno != 0 ? errno : ENOSPC;
     ::unlink(path.c_str());
     ::close(fd);
+    if (out_of_space(error)) {
+      throw std::runtime_error(
+          cat(path, ": cannot write the lock file (", std::strerror(error), "); free some space"));
+    }
     throw InputError(cat(path, ": cannot write the lock file (", std::strerror(error), ")"));
   }
 }
@@ -115,7 +129,10 @@ std::optional<DirectoryLock> DirectoryLock::try_acquire(const std::string& dir,
   while (true) {
     const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
-      throw InputError(cat(path, ": cannot create the lock file (", std::strerror(errno), ")"));
+      const int error = errno;
+      const std::string what = cat(path, ": cannot create the lock file (", std::strerror(error));
+      if (out_of_space(error)) throw std::runtime_error(cat(what, "); free some space"));
+      throw InputError(cat(what, ")"));
     }
     struct flock request = whole_file(F_WRLCK);
     if (fcntl(fd, F_OFD_SETLK, &request) < 0) {
@@ -133,30 +150,77 @@ std::optional<DirectoryLock> DirectoryLock::try_acquire(const std::string& dir,
       ::close(fd);
       continue;
     }
+    errno = 0;
     write_holder(fd, path);
     return DirectoryLock(fd, path);
   }
 }
 
 DirectoryLock::DirectoryLock(DirectoryLock&& other) noexcept
-    : fd_(std::exchange(other.fd_, -1)), path_(std::move(other.path_)) {}
+    : fd_(std::exchange(other.fd_, -1)),
+      path_(std::move(other.path_)),
+      keep_(std::exchange(other.keep_, false)) {}
 
 DirectoryLock& DirectoryLock::operator=(DirectoryLock&& other) noexcept {
   if (this != &other) {
     release();
     fd_ = std::exchange(other.fd_, -1);
     path_ = std::move(other.path_);
+    keep_ = std::exchange(other.keep_, false);
   }
   return *this;
 }
 
 DirectoryLock::~DirectoryLock() { release(); }
 
+void DirectoryLock::record_failure(const std::string& failure) noexcept {
+  if (fd_ < 0) return;
+  try {
+    const LockHolder holder = read_holder(fd_);
+    nlohmann::json note = {{"host", holder.host},
+                           {"pid", holder.pid},
+                           {"since", holder.since},
+                           {"failed_at", utc_now()},
+                           {"failure", failure}};
+    // Within the bytes the file holds, so that the write takes no new space.
+    std::string text = padded(note);
+    for (std::size_t keep = failure.size(); text.size() > kLockFileBytes && keep > 0;) {
+      keep = keep > 64 ? keep - 64 : 0;
+      note["failure"] = failure.substr(0, keep) + "...";
+      text = padded(note);
+    }
+    keep_ = text.size() == kLockFileBytes &&
+            pwrite(fd_, text.data(), text.size(), 0) == static_cast<ssize_t>(text.size()) &&
+            fsync(fd_) == 0;
+  } catch (...) {
+    keep_ = false;
+  }
+}
+
 void DirectoryLock::release() noexcept {
   if (fd_ < 0) return;
-  ::unlink(path_.c_str());
+  if (!keep_) ::unlink(path_.c_str());
   ::close(fd_);
   fd_ = -1;
+}
+
+std::optional<std::string> recorded_failure(const std::string& dir) {
+  const std::string path = lock_path(dir);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::nullopt;
+  struct flock query = whole_file(F_WRLCK);
+  std::optional<std::string> failure;
+  if (fcntl(fd, F_OFD_GETLK, &query) == 0 && query.l_type == F_UNLCK) {
+    std::string text(kLockFileBytes, '\0');
+    const ssize_t n = pread(fd, text.data(), text.size(), 0);
+    text.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+    const nlohmann::json json = nlohmann::json::parse(text, nullptr, false);
+    if (json.is_object() && json.contains("failure") && json["failure"].is_string()) {
+      failure = cat("at ", json.value("failed_at", "?"), ": ", json["failure"].get<std::string>());
+    }
+  }
+  ::close(fd);
+  return failure;
 }
 
 std::optional<LockHolder> lock_holder(const std::string& dir) {

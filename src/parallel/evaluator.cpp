@@ -95,21 +95,41 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   }
 
   const auto evaluation_start = Clock::now();
-  const std::vector<EvalResult> evaluated = evaluate_batch(settings_, batch, threads_);
+  BatchStop stop;
+  if (stop_requested_) {
+    stop.requested = stop_requested_;
+    // Only this, the calling, thread talks to the other ranks.
+    if (notice_ != nullptr && ranks > 1) {
+      stop.poll = [this] { return notice_->heard(); };
+    }
+  }
+  const std::vector<EvalResult> evaluated =
+      evaluate_batch(settings_, batch, threads_, stop_requested_ ? &stop : nullptr);
+  if (stop.given_up && notice_ != nullptr && stop_requested_()) notice_->announce();
   cost.evaluation = seconds_since(evaluation_start);
+  // Every rank agrees whether any gave the generation up; the collective also separates waiting
+  // for the slowest rank (episodes of uneven cost) from the cost of the gather itself.
+  const auto wait_start = Clock::now();
+  if (ranks == 1) {
+    out.given_up = stop.given_up;
+  } else if (notice_ != nullptr) {
+    out.given_up = notice_->agree(stop.given_up, stop_requested_);
+  } else {
+    out.given_up = transport_.any(stop.given_up);
+  }
+  cost.waiting = seconds_since(wait_start);
+  if (out.given_up) {
+    cost.collectives = ranks > 1 ? 1 : 0;
+    return out;
+  }
   std::vector<EvalResult> all(units.size());
   for (std::ptrdiff_t j = 0; j < std::ssize(evaluated); ++j) {
     all[rank - first + j * dealt] = evaluated[j];
   }
   if (ranks > 1) {
-    // The barrier separates waiting for the slowest rank (episodes of uneven cost) from the cost
-    // of the gather itself.
-    const auto wait_start = Clock::now();
-    transport_.barrier();
-    cost.waiting = seconds_since(wait_start);
     const auto gather_start = Clock::now();
     cost.gathered_bytes = share_results(transport_, first, evaluated, all);
-    cost.collectives = 3;  // the barrier, the counts, the results
+    cost.collectives = 3;  // the agreement, the counts, the results
     cost.gather = seconds_since(gather_start);
   }
   for (std::ptrdiff_t u = 0; u < std::ssize(units); u += k_count) {

@@ -1,6 +1,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <utility>
 #include <vector>
 
 #include "episode.hpp"
@@ -14,6 +16,8 @@ struct GenerationResults {
   std::vector<std::vector<EvalResult>> results;  // aggregated over the individual's scenarios
   // With several scenarios, every scenario's own result: [island][individual][scenario].
   std::vector<std::vector<std::vector<EvalResult>>> scenarios;
+  // A stop gave the generation up part way, on every rank: the results are to be discarded.
+  bool given_up = false;
 };
 
 // What one generation's evaluation cost on this rank.
@@ -40,12 +44,21 @@ class Evaluator {
             Transport& transport);
 
   // Evaluates generation `generation` of `islands` in `scenarios` and sets each individual's
-  // fitness. An elite (origin kElite) keeps its parent's results from `previous` (the generation
-  // before) unless the job asks to evaluate elites again or the scenarios are redrawn every
-  // generation; generation 0 has no elites.
+  // fitness; or, once a stop was requested on any rank (set_stop), gives it up within
+  // milliseconds on every rank (given_up; fitness then unchanged). An elite (origin kElite) keeps
+  // its parent's results from `previous` (the generation before) unless the job asks to evaluate
+  // elites again or the scenarios are redrawn every generation; generation 0 has no elites.
   GenerationResults evaluate(std::int64_t generation, std::vector<Population>& islands,
                              const GenerationResults& previous,
                              const std::vector<Scenario>& scenarios, EvaluationCost& cost);
+
+  // Lets a stop give a generation up part way: `requested` (cheap, thread-safe) says whether
+  // this rank was asked to stop; `notice` tells the other ranks, and tells this one of theirs.
+  // Without it every generation is evaluated whole.
+  void set_stop(std::function<bool()> requested, StopNotice* notice) {
+    stop_requested_ = std::move(requested);
+    notice_ = notice;
+  }
 
   // Whether rank 0 takes its share of the next generations (with one rank it always does). Every
   // rank must be told the same.
@@ -58,6 +71,8 @@ class Evaluator {
   int threads_;
   Transport& transport_;
   bool rank0_evaluates_ = true;
+  std::function<bool()> stop_requested_;
+  StopNotice* notice_ = nullptr;
 };
 
 }  // namespace evowalk

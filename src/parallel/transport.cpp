@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <numeric>
 #include <stdexcept>
 #include <vector>
@@ -113,6 +114,92 @@ class MpiCounter final : public SharedCounter {
   MPI_Win window_ = MPI_WIN_NULL;
 };
 
+// One byte from each announcing rank to every other, on a communicator of the notice's own: each
+// rank keeps a receive from any rank posted, which heard() tests. close() agrees on who announced,
+// so that every rank takes in exactly the messages sent to it, cancels its receive if none came,
+// and waits for its own sends, leaving nothing in flight.
+class MpiStopNotice final : public StopNotice {
+ public:
+  explicit MpiStopNotice(MPI_Comm comm) {
+    MPI_Comm_dup(comm, &comm_);
+    MPI_Comm_rank(comm_, &rank_);
+    MPI_Comm_size(comm_, &size_);
+    MPI_Irecv(&received_, 1, MPI_BYTE, MPI_ANY_SOURCE, kTag, comm_, &receive_);
+  }
+  MpiStopNotice(const MpiStopNotice&) = delete;
+  MpiStopNotice& operator=(const MpiStopNotice&) = delete;
+
+  void announce() override {
+    if (announced_) return;
+    announced_ = true;
+    sends_.reserve(static_cast<std::size_t>(size_));
+    for (int r = 0; r < size_; ++r) {
+      if (r == rank_) continue;
+      sends_.push_back(MPI_REQUEST_NULL);
+      MPI_Isend(&kByte, 1, MPI_BYTE, r, kTag, comm_, &sends_.back());
+    }
+  }
+
+  bool heard() override {
+    if (!heard_) {
+      int done = 0;
+      MPI_Test(&receive_, &done, MPI_STATUS_IGNORE);
+      heard_ = done != 0;
+    }
+    if (!sends_.empty()) {
+      int done = 0;
+      MPI_Testall(static_cast<int>(sends_.size()), sends_.data(), &done, MPI_STATUSES_IGNORE);
+    }
+    return heard_;
+  }
+
+  // A non-blocking reduction, tested in a loop as MPI's own blocking wait polls its progress, so
+  // that a stop that comes meanwhile is seen and announced.
+  bool agree(bool given_up, const std::function<bool()>& requested) override {
+    int mine = given_up ? 1 : 0;
+    int any = 0;
+    MPI_Request reduction = MPI_REQUEST_NULL;
+    MPI_Iallreduce(&mine, &any, 1, MPI_INT, MPI_LOR, comm_, &reduction);
+    for (int done = 0; done == 0;) {
+      if (!announced_ && requested && requested()) announce();
+      MPI_Test(&reduction, &done, MPI_STATUS_IGNORE);
+    }
+    return any != 0;
+  }
+
+  void close() override {
+    if (comm_ == MPI_COMM_NULL) return;
+    const char mine = announced_ ? 1 : 0;
+    std::vector<char> announced(size_);
+    MPI_Allgather(&mine, 1, MPI_CHAR, announced.data(), 1, MPI_CHAR, comm_);
+    int expected = 0;
+    for (int r = 0; r < size_; ++r) expected += r != rank_ && announced[r] != 0 ? 1 : 0;
+    if (expected == 0 && !heard_) {
+      MPI_Cancel(&receive_);
+      MPI_Wait(&receive_, MPI_STATUS_IGNORE);
+    } else if (!heard_) {
+      MPI_Wait(&receive_, MPI_STATUS_IGNORE);
+    }
+    for (int k = 1; k < expected; ++k) {
+      MPI_Recv(&received_, 1, MPI_BYTE, MPI_ANY_SOURCE, kTag, comm_, MPI_STATUS_IGNORE);
+    }
+    MPI_Waitall(static_cast<int>(sends_.size()), sends_.data(), MPI_STATUSES_IGNORE);
+    MPI_Comm_free(&comm_);
+  }
+
+ private:
+  static constexpr int kTag = 1;
+  static constexpr char kByte = 1;
+  MPI_Comm comm_ = MPI_COMM_NULL;
+  int rank_ = 0;
+  int size_ = 1;
+  char received_ = 0;
+  MPI_Request receive_ = MPI_REQUEST_NULL;
+  std::vector<MPI_Request> sends_;
+  bool announced_ = false;
+  bool heard_ = false;
+};
+
 // The ranks of one color after a split, over a communicator of their own.
 class MpiGroup final : public Transport {
  public:
@@ -134,6 +221,9 @@ class MpiGroup final : public Transport {
   void barrier() override { MPI_Barrier(comm_); }
   std::unique_ptr<Transport> split(int color) override { return split_on(comm_, color, on_node_); }
   std::unique_ptr<SharedCounter> counter() override { return std::make_unique<MpiCounter>(comm_); }
+  std::unique_ptr<StopNotice> stop_notice() override {
+    return std::make_unique<MpiStopNotice>(comm_);
+  }
 
  private:
   MPI_Comm comm_;
@@ -166,6 +256,10 @@ std::unique_ptr<Transport> MpiTransport::split(int color) {
 
 std::unique_ptr<SharedCounter> MpiTransport::counter() {
   return std::make_unique<MpiCounter>(MPI_COMM_WORLD);
+}
+
+std::unique_ptr<StopNotice> MpiTransport::stop_notice() {
+  return std::make_unique<MpiStopNotice>(MPI_COMM_WORLD);
 }
 
 void MpiTransport::abort(int code) {

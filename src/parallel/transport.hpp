@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -16,6 +17,33 @@ class SharedCounter {
   // Ends the counter, on every rank together (collective). One destroyed without it, as by an
   // error on its way out, releases nothing, so that no collective holds the error up.
   virtual void close() {}
+};
+
+// How a rank that was asked to stop tells the others while they evaluate, making no collective
+// call: so that a stop signal to one rank ends a long generation on every rank within
+// milliseconds. Made by every rank together (collective), as is its close().
+class StopNotice {
+ public:
+  virtual ~StopNotice() = default;
+  // Tells every other rank; later calls do nothing.
+  virtual void announce() = 0;
+  // Whether another rank has announced; by the thread that calls MPI alone (it may progress MPI).
+  virtual bool heard() = 0;
+  // True on every rank if any gave up (collective): `given_up` is this rank's word, and while it
+  // waits for the others, a stop `requested` of it is announced, so that they give up too.
+  virtual bool agree(bool given_up, const std::function<bool()>& requested) = 0;
+  // Ends the notice on every rank together, taking in what was announced. One destroyed
+  // without it, as by an error on its way out, releases nothing, so that no collective holds the
+  // error up.
+  virtual void close() {}
+};
+
+// The notice of one process: there is nobody to tell.
+class LocalStopNotice final : public StopNotice {
+ public:
+  void announce() override {}
+  bool heard() override { return false; }
+  bool agree(bool given_up, const std::function<bool()>&) override { return given_up; }
 };
 
 // How the ranks of a run exchange data: over MPI, or not at all for a single process.
@@ -40,6 +68,8 @@ class Transport {
   // A counter shared by every rank of this transport, held by its rank 0 (collective, as is the
   // counter's close()).
   virtual std::unique_ptr<SharedCounter> counter() = 0;
+  // A stop notice among the ranks of this transport (collective).
+  virtual std::unique_ptr<StopNotice> stop_notice() = 0;
 };
 
 // A counter of one process.
@@ -64,6 +94,7 @@ class SerialTransport final : public Transport {
   void barrier() override {}
   std::unique_ptr<Transport> split(int) override { return std::make_unique<SerialTransport>(); }
   std::unique_ptr<SharedCounter> counter() override { return std::make_unique<LocalCounter>(); }
+  std::unique_ptr<StopNotice> stop_notice() override { return std::make_unique<LocalStopNotice>(); }
 };
 
 // True if this process was started by an MPI launcher (mpirun, mpiexec, srun --mpi=pmix).
@@ -85,6 +116,7 @@ class MpiTransport final : public Transport {
   void barrier() override;
   std::unique_ptr<Transport> split(int color) override;
   std::unique_ptr<SharedCounter> counter() override;
+  std::unique_ptr<StopNotice> stop_notice() override;
   // Ends every rank of the job at once (for errors that only one rank saw).
   [[noreturn]] static void abort(int code);
 

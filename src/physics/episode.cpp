@@ -7,8 +7,12 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
 #include <numbers>
 
 #include "check.hpp"
@@ -151,7 +155,7 @@ GeneSpec function_gene_spec(const TaskConfig& task) {
 }
 
 EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Scenario& scenario,
-                    StepObserver* observer) {
+                    StepObserver* observer, Interrupt* interrupt) {
   if (settings.task.function) {
     // No physics: the episode's metrics stay at zero.
     EvalResult result;
@@ -275,6 +279,7 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
       r.termination = Termination::kMaxTime;
       break;
     }
+    if (interrupt != nullptr && step % kInterruptSteps == 0 && interrupt->requested()) break;
   }
 
   r.steps = step;
@@ -306,15 +311,83 @@ EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Sc
   return r;
 }
 
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A batch's stop as one thread of it sees it: every thread asks `requested` and whether another
+// thread gave up; the calling thread also polls, at most every kPollSeconds.
+class BatchInterrupt final : public Interrupt {
+ public:
+  BatchInterrupt(BatchStop& stop, std::atomic<bool>& given_up, bool caller)
+      : stop_(stop), given_up_(given_up), caller_(caller && stop.poll) {}
+
+  bool requested() override {
+    if (given_up_.load(std::memory_order_relaxed)) return true;
+    bool give_up = stop_.requested && stop_.requested();
+    if (!give_up && caller_ && Clock::now() >= next_poll_) {
+      give_up = stop_.poll();
+      next_poll_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                      std::chrono::duration<double>(kPollSeconds));
+    }
+    if (give_up) given_up_.store(true, std::memory_order_relaxed);
+    return give_up;
+  }
+
+ private:
+  BatchStop& stop_;
+  std::atomic<bool>& given_up_;
+  bool caller_;
+  Clock::time_point next_poll_ = Clock::now();
+};
+
+}  // namespace
+
 std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
-                                       const std::vector<WorkItem>& items, int threads) {
+                                       const std::vector<WorkItem>& items, int threads,
+                                       BatchStop* stop) {
   std::vector<EvalResult> results(items.size());
   const auto n = static_cast<std::int64_t>(items.size());
+  if (stop == nullptr) {
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (std::int64_t k = 0; k < n; ++k) {
-    const WorkItem& item = items[k];
-    results[k] = evaluate(settings, *item.genome, *item.scenario);
+    for (std::int64_t k = 0; k < n; ++k) {
+      const WorkItem& item = items[k];
+      results[k] = evaluate(settings, *item.genome, *item.scenario);
+    }
+    return results;
   }
+  std::atomic<bool> given_up = false;
+  // Items done or skipped; the calling thread, out of items, polls until all are, woken by the
+  // thread that finishes the last.
+  std::atomic<std::int64_t> finished = 0;
+  std::mutex mutex;
+  std::condition_variable all_finished;
+#pragma omp parallel num_threads(threads)
+  {
+    const bool caller = omp_get_thread_num() == 0;
+    BatchInterrupt interrupt(*stop, given_up, caller);
+#pragma omp for schedule(dynamic, 1) nowait
+    for (std::int64_t k = 0; k < n; ++k) {
+      if (!interrupt.requested()) {
+        const WorkItem& item = items[k];
+        results[k] = evaluate(settings, *item.genome, *item.scenario, nullptr, &interrupt);
+      }
+      if (finished.fetch_add(1) + 1 == n) {
+        const std::lock_guard<std::mutex> lock(mutex);
+        all_finished.notify_all();
+      }
+    }
+    if (caller && stop->poll) {
+      std::unique_lock<std::mutex> lock(mutex);
+      const auto interval = std::chrono::duration<double>(kPollSeconds);
+      while (!all_finished.wait_for(lock, interval, [&] { return finished.load() == n; })) {
+        lock.unlock();
+        interrupt.requested();
+        lock.lock();
+      }
+    }
+  }
+  stop->given_up = given_up.load();
   return results;
 }
 

@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -155,6 +156,17 @@ class StepObserver {
   virtual void on_step(const StepView& view) = 0;
 };
 
+// Asked by a running episode every kInterruptSteps steps whether to end at once: for a stop that
+// must not wait for a long episode. An episode so ended returns a result of no meaning, which its
+// caller discards.
+class Interrupt {
+ public:
+  virtual ~Interrupt() = default;
+  // True once the episode is to end; cheap, and callable from any thread.
+  virtual bool requested() = 0;
+};
+inline constexpr std::int64_t kInterruptSteps = 64;
+
 // Scenario k of the set that generation `generation` of a run seeded `run_seed` evaluates in.
 Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k,
                      std::int64_t generation);
@@ -163,9 +175,10 @@ Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k
 std::vector<Scenario> scenario_set(const EvalSettings& settings, std::uint64_t run_seed,
                                    std::int64_t generation);
 
-// Evaluates one genome (already validated) in a fresh world of `scenario`.
+// Evaluates one genome (already validated) in a fresh world of `scenario`; `interrupt`, if given,
+// may end it early (see Interrupt).
 EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Scenario& scenario,
-                    StepObserver* observer = nullptr);
+                    StepObserver* observer = nullptr, Interrupt* interrupt = nullptr);
 
 // Evaluates one genome in scenario 0 of a run seeded 0 (for plain jobs: flat ground, nothing
 // perturbed, the scenario every run evaluates in).
@@ -178,10 +191,24 @@ struct WorkItem {
   const Scenario* scenario;
 };
 
+// How a batch can be given up part way (a stop signal), so that a long one ends within
+// milliseconds: `requested` is asked by every thread between its episodes and every
+// kInterruptSteps steps of them, so it must be cheap and thread-safe; `poll`, if set, only by the
+// thread that called evaluate_batch, about every kPollSeconds while the batch runs (it may wait
+// for news from other processes there). Once either returns true the batch is given up.
+struct BatchStop {
+  std::function<bool()> requested;
+  std::function<bool()> poll;
+  bool given_up = false;  // set by evaluate_batch: the results are incomplete, to be discarded
+};
+inline constexpr double kPollSeconds = 0.01;
+
 // Evaluates every item with `threads` OpenMP threads (dynamic schedule); result k belongs to
-// item k and does not depend on the thread count or scheduling.
+// item k and does not depend on the thread count or scheduling. With `stop`, the batch may be
+// given up (stop->given_up), its results then meaningless.
 std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
-                                       const std::vector<WorkItem>& items, int threads);
+                                       const std::vector<WorkItem>& items, int threads,
+                                       BatchStop* stop = nullptr);
 
 // Evaluates many genomes in scenario 0 of a run seeded 0, as evaluate(settings, genome).
 std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,

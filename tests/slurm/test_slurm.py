@@ -166,12 +166,13 @@ def signal_mid_generation(cluster, job_id, log, output, *scancel):
 
 
 def assert_stopped_after(log, logged, total, why):
-    """The run stopped gracefully after the generation that was in progress at the signal: the
-    log is stopped (killed ranks leave it running), and holds that generation, not only those
-    logged before the signal. Returns its number of generations."""
+    """The run stopped gracefully at the signal: the log is stopped (killed ranks leave it
+    running) and holds every generation logged before the signal; the one being evaluated was
+    given up, to be run again on resume (or logged, if its evaluation was over). Returns its
+    number of generations."""
     status, generations = read_status(log)
     assert status == "stopped", f"log {status} after {generations} generations\n{why}"
-    assert logged < generations < total, f"{logged} generations before the signal, " \
+    assert logged <= generations < total, f"{logged} generations before the signal, " \
         f"{generations} after\n{why}"
     return generations
 
@@ -218,6 +219,44 @@ def test_term_to_the_batch_shell_alone_stops_the_run(cluster, tmp_path, launcher
     # A TERM asks for a stop without requeue; evowalk's exit status is the job's.
     assert outcome(record) == ("COMPLETED", "0:0", "0"), why
     assert_stopped_after(log, logged, SLOW["run.generations"], why)
+
+
+# Generations of hours: two islands of 500 walkers, an hour of simulated time each, the progress
+# rule off.
+HOURS = {**SMALL, "ga.population": 500, "sim.max_time": 3600, "sim.progress_window": 0}
+
+
+@pytest.mark.parametrize("launcher", ["srun", "mpirun"])
+@pytest.mark.parametrize("how", ["scancel", "USR1 to the batch shell"])
+def test_a_stop_ends_a_generation_of_hours_at_once(cluster, tmp_path, launcher, how):
+    """scancel (SIGTERM to every process of the job) or the pre-timeout USR1 while generation 0,
+    which would take hours, is being evaluated: the ranks give it up, the log is stopped with no
+    generation, and the job ends long before the generation could (scancel: CANCELLED; USR1:
+    requeued, then cancelled here)."""
+    out, output = tmp_path / "out", tmp_path / "job.out"
+    log = out / "quickstart" / "run.h5"
+    job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(HOURS)],
+                         [*TWO_RANKS, f"--output={output}"], EVOWALK_LAUNCHER=launcher)
+    poll(lambda: log.exists(), 90, f"{log} to be created",
+         describe=lambda: cluster.describe(job, output))
+    if how == "scancel":
+        cluster.command("scancel", job)
+        [record] = cluster.wait_finished(job, 60, output)
+        why = cluster.describe(job, output)
+        assert outcome(record)[0] == "CANCELLED", why
+    else:
+        cluster.command("scancel", "--batch", "--signal=USR1", job)
+        poll(lambda: "given up" in output.read_text(), 60, "the run to give its generation up",
+             describe=lambda: cluster.describe(job, output))
+        poll(lambda: read_status(log)[0] == "stopped", 30, "the log to be marked stopped",
+             describe=lambda: cluster.describe(job, output))
+        cluster.command("scancel", job)
+        cluster.wait_finished(job, 60, output)
+        why = cluster.describe(job, output)
+    # Killed ranks would leave it running.
+    assert read_status(log) == ("stopped", 0), why
+    assert "generation 0 was being evaluated when the stop came: given up" in output.read_text(), \
+        why
 
 
 def test_mpirun_without_perl_warns_and_runs(cluster, tmp_path):
