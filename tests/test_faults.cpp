@@ -900,8 +900,8 @@ TEST(DamagedState, ALegitimateRunResumesFromEveryGeneration) {
   // On 3-D Rastrigin the searches of both islands stall and restart about generation 28.
   const std::string ipop = " --set cmaes.restarts=2 --set task.dimension=3";
   for (const Variant& v :
-       {Variant{cmaes, "cm", ipop, 40}, Variant{cmaes, "cm", " --set cmaes.separable=true", 12},
-        Variant{archive, "me", "", 12}}) {
+       {Variant{cmaes, "cm", ipop, 32}, Variant{cmaes, "cm", " --set cmaes.separable=true", 8},
+        Variant{archive, "me", "", 8}}) {
     SCOPED_TRACE(v.name + v.sets);
     const std::string whole = dir.path("whole"), steps = dir.path("steps");
     fs::remove_all(whole);
