@@ -1,5 +1,5 @@
-// Reading whole run logs in tests: every dataset as raw bytes, and the comparison of two logs
-// that the determinism guarantee promises; launching the binary under mpiexec.
+// Reading whole run logs in tests: every dataset and attribute as raw bytes, and the comparison of
+// two logs that the determinism guarantee promises; launching the binary under mpiexec.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <string>
@@ -23,9 +24,27 @@ struct Dataset {
   std::string text;  // for string datasets: every element followed by a newline
 };
 
-inline std::map<std::string, Dataset> read_all(const std::string& path) {
-  std::map<std::string, Dataset> out;
-  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+// Every attribute of an HDF5 file, by "object path@attribute name" ("." is the root), as raw
+// bytes (variable-length strings as their text, each followed by a NUL).
+using Attributes = std::map<std::string, std::vector<unsigned char>>;
+
+// A whole file: its datasets by path, and every attribute of every object.
+struct Log : std::map<std::string, Dataset> {
+  Attributes attributes;
+};
+
+// Opens `path` read-only; with `swmr`, as a SWMR reader, which also opens a log that a killed
+// writer left marked open for writing (the plain reader refuses those).
+inline hid_t open_for_reading(const std::string& path, bool swmr) {
+  return H5Fopen(path.c_str(), swmr ? H5F_ACC_RDONLY | H5F_ACC_SWMR_READ : H5F_ACC_RDONLY,
+                 H5P_DEFAULT);
+}
+
+inline Attributes read_attributes(const std::string& path, bool swmr = false);
+
+inline Log read_all(const std::string& path, bool swmr = false) {
+  Log out;
+  hid_t file = open_for_reading(path, swmr);
   EXPECT_GE(file, 0) << path;
   if (file < 0) return out;
   std::vector<std::string> names;
@@ -72,19 +91,18 @@ inline std::map<std::string, Dataset> read_all(const std::string& path) {
     out[name] = std::move(d);
   }
   H5Fclose(file);
+  out.attributes = read_attributes(path, swmr);
   return out;
 }
 
-// Every attribute of an HDF5 file, by "object path@attribute name", as raw bytes (variable-length
-// strings as their text).
-inline std::map<std::string, std::vector<unsigned char>> read_attributes(const std::string& path) {
-  std::map<std::string, std::vector<unsigned char>> out;
-  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+inline Attributes read_attributes(const std::string& path, bool swmr) {
+  Attributes out;
+  hid_t file = open_for_reading(path, swmr);
   EXPECT_GE(file, 0) << path;
   if (file < 0) return out;
   struct Visit {
     hid_t file;
-    std::map<std::string, std::vector<unsigned char>>* out;
+    Attributes* out;
   } visit{file, &out};
   H5Ovisit2(
       file, H5_INDEX_NAME, H5_ITER_NATIVE,
@@ -130,20 +148,42 @@ std::vector<T> values(const Dataset& d) {
   return v;
 }
 
-// Every dataset of two logs is the same bits, timing and provenance aside.
-inline void expect_same_run(const std::map<std::string, Dataset>& a,
-                            const std::map<std::string, Dataset>& b) {
+// What a log holds that no rerun reproduces, so that two runs of the same job differ in it: left
+// out of expect_same_run.
+// - Timing: generation/wall_seconds and generation/evaluation_seconds.
+// - Provenance: the provenance dataset (hosts, ranks, threads, command line, start time) and the
+//   root attributes evowalk_version and git_commit (the build that wrote the log: the reference
+//   logs of tests/reference were written by an older one).
+// No other attribute holds either, so every other attribute, of the root and of every dataset
+// (units, the names of codes), must be the same bits.
+inline bool is_timing_or_provenance(const std::string& dataset) {
+  return dataset == "provenance" || dataset == "generation/wall_seconds" ||
+         dataset == "generation/evaluation_seconds";
+}
+inline bool is_provenance_attribute(const std::string& attribute) {
+  return attribute == ".@evowalk_version" || attribute == ".@git_commit";
+}
+
+// Every dataset and every attribute of two logs is the same bits, timing and provenance aside.
+inline void expect_same_run(const Log& a, const Log& b) {
   ASSERT_GT(a.size(), 20u);
   EXPECT_EQ(a.size(), b.size());
+  for (const auto& [name, data] : b) EXPECT_TRUE(a.count(name)) << "only in the second: " << name;
   for (const auto& [name, data] : a) {
-    if (name == "provenance" || name == "generation/wall_seconds" ||
-        name == "generation/evaluation_seconds") {
-      continue;
-    }
+    if (is_timing_or_provenance(name)) continue;
     ASSERT_TRUE(b.count(name)) << name;
     EXPECT_EQ(data.dims, b.at(name).dims) << name;
     EXPECT_EQ(data.bytes, b.at(name).bytes) << name;
     EXPECT_EQ(data.text, b.at(name).text) << name;
+  }
+  ASSERT_GE(a.attributes.size(), 8u);  // the root's schema, version, seed and counts at least
+  for (const auto& [name, bytes] : b.attributes) {
+    EXPECT_TRUE(a.attributes.count(name)) << "attribute only in the second: " << name;
+  }
+  for (const auto& [name, bytes] : a.attributes) {
+    if (is_provenance_attribute(name)) continue;
+    ASSERT_TRUE(b.attributes.count(name)) << "attribute " << name;
+    EXPECT_EQ(bytes, b.attributes.at(name)) << "attribute " << name;
   }
 }
 
@@ -163,6 +203,7 @@ inline void open_for_writing_and_die(const std::string& path) {
   ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
 }
 
+#ifdef EVOWALK_MPIEXEC  // defined for the tests that launch MPI runs
 // mpiexec as root on a machine with fewer cores than ranks, OpenMP threads free to spread.
 // Open MPI's plugins are unloaded at MPI_Finalize with memory still held, which LeakSanitizer
 // cannot attribute (their frames are gone), so leak checking is off for MPI runs in the
@@ -178,5 +219,6 @@ inline std::string mpiexec(int ranks, const std::string& wrapper = "") {
   command += " --oversubscribe --bind-to none";
   return command;
 }
+#endif
 
 }  // namespace evowalk::testing

@@ -776,9 +776,8 @@ count = 3
 
 // Runs `job` on 3 ranks of 2 threads into dir/b; its log (`name`/run.h5) must be the bits of
 // `reference`.
-void expect_same_bits_on_three_ranks(
-    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
-    const ScratchDir& dir, const std::string& name) {
+void expect_same_bits_on_three_ranks(const evowalk::testing::Log& reference, const std::string& job,
+                                     const ScratchDir& dir, const std::string& name) {
   const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
                                   "OMP_NUM_THREADS=2 " + mpiexec(3));
   ASSERT_EQ(mpi.code, 0) << mpi.output;
@@ -787,9 +786,9 @@ void expect_same_bits_on_three_ranks(
 
 // Runs `job` on 3 ranks of 2 threads, and stopped by SIGTERM after `stop_after` seconds then
 // resumed, into dir/b and dir/c; both logs (`name`/run.h5) must be the bits of `reference`.
-void expect_same_bits_on_ranks_and_resumed(
-    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
-    const ScratchDir& dir, const std::string& name, const std::string& stop_after) {
+void expect_same_bits_on_ranks_and_resumed(const evowalk::testing::Log& reference,
+                                           const std::string& job, const ScratchDir& dir,
+                                           const std::string& name, const std::string& stop_after) {
   ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
   run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
               "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM " + stop_after);
@@ -973,9 +972,9 @@ std::int64_t schema_version(const std::string& log) {
 // Runs `job` on 3 ranks of 2 threads into dir/b, and stopped by SIGTERM once `stop_at`
 // generations are logged then resumed into dir/c; both logs (`name`/run.h5) must be the bits of
 // `reference`, and the stop must really have come before the end.
-void expect_same_bits_on_ranks_and_after_a_stop(
-    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
-    const ScratchDir& dir, const std::string& name, std::int64_t stop_at) {
+void expect_same_bits_on_ranks_and_after_a_stop(const evowalk::testing::Log& reference,
+                                                const std::string& job, const ScratchDir& dir,
+                                                const std::string& name, std::int64_t stop_at) {
   ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
   const std::string log = dir.path("c/" + name + "/run.h5");
   // exec: the signal goes to evowalk itself, not to a shell.
