@@ -1,5 +1,6 @@
-// Reading whole run logs in tests: every dataset and attribute as raw bytes, and the comparison of
-// two logs that the determinism guarantee promises; launching the binary under mpiexec.
+// Reading whole run logs in tests: every dataset and attribute as raw bytes, the comparison of two
+// logs that the determinism guarantee promises, and of the generations a log held before it was
+// interrupted; launching the binary under mpiexec.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -7,9 +8,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -141,6 +144,37 @@ inline Attributes read_attributes(const std::string& path, bool swmr) {
   return out;
 }
 
+// Complete generations in the run log at `path` now (its generations_completed): 0 while it does
+// not exist or cannot be read. For polling a live run, it reads as a SWMR reader and takes no
+// file lock: a reader that holds HDF5's lock at the instant a run opens its log to resume it
+// makes that open fail (EAGAIN, "Resource temporarily unavailable"), and a test's polling must
+// not cause what it tests.
+inline std::int64_t generations_in(const std::string& path) {
+  if (!std::filesystem::exists(path)) return 0;
+  H5E_auto2_t report = nullptr;
+  void* report_data = nullptr;
+  H5Eget_auto2(H5E_DEFAULT, &report, &report_data);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // a file being created is no error
+  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_file_locking(fapl, false, true);
+  H5Pset_metadata_read_attempts(fapl, 10);  // not HDF5's 100 retries, which take minutes
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl);
+  if (file < 0) file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl);  // written without SWMR
+  std::int64_t generations = 0;
+  if (file >= 0) {
+    const hid_t dataset = H5Dopen2(file, "generations_completed", H5P_DEFAULT);
+    if (dataset < 0 ||
+        H5Dread(dataset, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, &generations) < 0) {
+      generations = 0;
+    }
+    if (dataset >= 0) H5Dclose(dataset);
+    H5Fclose(file);
+  }
+  H5Pclose(fapl);
+  H5Eset_auto2(H5E_DEFAULT, report, report_data);
+  return generations;
+}
+
 template <typename T>
 std::vector<T> values(const Dataset& d) {
   std::vector<T> v(d.bytes.size() / sizeof(T));
@@ -184,6 +218,73 @@ inline void expect_same_run(const Log& a, const Log& b) {
     if (is_provenance_attribute(name)) continue;
     ASSERT_TRUE(b.attributes.count(name)) << "attribute " << name;
     EXPECT_EQ(bytes, b.attributes.at(name)) << "attribute " << name;
+  }
+}
+
+// The number of complete generations a log says it holds (its generations_completed).
+inline std::int64_t generations_of(const Log& log) {
+  EXPECT_TRUE(log.count("generations_completed"));
+  if (!log.count("generations_completed")) return 0;
+  const auto& bytes = log.at("generations_completed").bytes;
+  std::int64_t n = 0;
+  EXPECT_EQ(bytes.size(), sizeof n);
+  if (bytes.size() == sizeof n) std::memcpy(&n, bytes.data(), sizeof n);
+  return n;
+}
+
+// Whether a dataset has a row per generation (its first axis): population/, generation/,
+// scenario/ and algorithm/state. (migration/ has a row per migrant.)
+inline bool has_generation_axis(const std::string& name) {
+  for (const char* group : {"population/", "generation/", "scenario/"}) {
+    if (name.rfind(group, 0) == 0) return true;
+  }
+  return name == "algorithm/state";
+}
+
+// `after` holds the first `generations` generations of `before` unchanged, bit for bit, timings
+// included: every row of every dataset with a generation axis, and the migrations into them (the
+// first rows of migration/, one per immigrant of those generations). A run that resumed `before`
+// kept them; one that computed them again would have other wall times.
+inline void expect_generations_kept(const Log& before, std::int64_t generations, const Log& after) {
+  ASSERT_GT(generations, 0);
+  ASSERT_TRUE(before.count("population/origin"));
+  const auto rows = static_cast<std::size_t>(generations);
+  int checked = 0;
+  for (const auto& [name, data] : before) {
+    if (!has_generation_axis(name)) continue;
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(after.count(name));
+    const Dataset& kept = after.at(name);
+    ASSERT_FALSE(data.dims.empty());
+    ASSERT_GE(data.dims[0], rows);
+    ASSERT_GE(kept.dims[0], rows);
+    EXPECT_EQ(std::vector<hsize_t>(data.dims.begin() + 1, data.dims.end()),
+              std::vector<hsize_t>(kept.dims.begin() + 1, kept.dims.end()));
+    const std::size_t row_bytes = data.bytes.size() / data.dims[0];
+    ASSERT_GE(kept.bytes.size(), rows * row_bytes);
+    EXPECT_TRUE(
+        std::equal(data.bytes.begin(), data.bytes.begin() + rows * row_bytes, kept.bytes.begin()))
+        << "the first " << generations << " generations changed";
+    ++checked;
+  }
+  EXPECT_GT(checked, 20);
+  EXPECT_TRUE(before.count("generation/wall_seconds"));
+  // The migrations: one row per immigrant (origin 3) of the kept generations, in order.
+  const Dataset& origin = before.at("population/origin");
+  const std::size_t per_generation = origin.bytes.size() / origin.dims[0];
+  const auto migrants = static_cast<std::size_t>(std::count(
+      origin.bytes.begin(), origin.bytes.begin() + rows * per_generation, std::uint8_t{3}));
+  for (const auto& [name, data] : before) {
+    if (name.rfind("migration/", 0) != 0) continue;
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(after.count(name));
+    const std::size_t size =
+        data.dims.empty() || data.dims[0] == 0 ? 8 : data.bytes.size() / data.dims[0];
+    ASSERT_GE(data.bytes.size(), migrants * size);
+    ASSERT_GE(after.at(name).bytes.size(), migrants * size);
+    EXPECT_TRUE(std::equal(data.bytes.begin(), data.bytes.begin() + migrants * size,
+                           after.at(name).bytes.begin()))
+        << "a migration into the first " << generations << " generations changed";
   }
 }
 

@@ -205,6 +205,31 @@ class Process {
 
   void signal(int sig) const { ::kill(pid_, sig); }
 
+  // Whether the command itself has ended (its output may still be open: see wait()).
+  bool exited() {
+    if (!reaped_ && ::waitpid(pid_, &status_, WNOHANG) == pid_) reaped_ = true;
+    return reaped_;
+  }
+
+  // Reads whatever output is there now, without waiting (kept for wait()), so that a command
+  // that prints much while a test waits for something else never blocks on a full pipe.
+  void drain() {
+    while (out_ >= 0 && !eof_) {
+      pollfd p{out_, POLLIN, 0};
+      if (::poll(&p, 1, 0) <= 0) return;
+      char buf[4096];
+      const ssize_t n = ::read(out_, buf, sizeof buf);
+      if (n <= 0) {
+        eof_ = true;
+        return;
+      }
+      output_.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+
+  // The output read so far.
+  const std::string& output() const { return output_; }
+
   // Reads the output until it holds `text` (true), or until it ends or `timeout` seconds have
   // passed (false). What was read is kept for wait().
   bool wait_for_output(const std::string& text, double timeout) {
@@ -229,9 +254,9 @@ class Process {
     }
     std::string output = std::move(output_);
     kill_session(pid_);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
+    if (!reaped_) ::waitpid(pid_, &status_, 0);
     reaped_ = true;
+    const int status = status_;
     ::close(out_);
     out_ = -1;
     if (timed_out) {
@@ -266,6 +291,7 @@ class Process {
   bool eof_ = false;
   std::string output_;  // read so far
   bool reaped_ = false;
+  int status_ = 0;  // once reaped
   std::chrono::steady_clock::time_point start_;
 };
 
@@ -294,14 +320,34 @@ bool wait_until(F done, double seconds) {
   return done();
 }
 
-// Complete generations in the run log at `path` (0 while it does not exist or cannot be read).
-inline std::int64_t generations_in(const std::string& path) {
-  if (!std::filesystem::exists(path)) return 0;
-  try {
-    return read_run_info(path).generations;
-  } catch (const InputError&) {
-    return 0;  // being created at this very moment
+// The line with which `evowalk run` (unless --quiet) says it resumes the log at `path`, which
+// holds `generations` complete generations.
+inline std::string resumed_line(const std::string& path, std::int64_t generations) {
+  return "evowalk: resuming " + path + " after generation " + std::to_string(generations - 1) +
+         " (" + std::to_string(generations) + " complete)\n";
+}
+
+// Starts `command` through the shell (it should `exec` the program, so that the signal reaches
+// the program and not the shell), sends it `sig` once `ready()` holds, and waits for its end.
+// Waiting for what the run has logged, never for a time, keeps the outcome the same on a fast
+// and on a loaded machine. A failure if `ready()` does not hold within `timeout` seconds (the
+// signal is sent all the same).
+template <typename F>
+Outcome signal_when(const std::string& command, F ready, int sig, double timeout = 120) {
+  Process process({command});
+  const bool in_time = wait_until(
+      [&] {
+        process.drain();
+        return process.exited() || ready();
+      },
+      timeout);
+  if (process.exited()) {
+    ADD_FAILURE() << "ended before it was to be signalled: " << command;
+  } else {
+    EXPECT_TRUE(in_time) << "not ready after " << timeout << " s: " << command;
+    process.signal(sig);
   }
+  return process.wait(timeout + 120);
 }
 
 // Runs `command` through the shell and waits for it, at most `timeout` seconds.
