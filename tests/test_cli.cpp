@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "test_logs.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -153,18 +154,27 @@ TEST_F(Cli, TrajectoryHoldsEveryBodyPoseWithGenomeAndJob) {
   H5Fclose(f);
   EXPECT_FALSE(fs::exists(traj + ".part"));
 
-  // Same command, same bits.
+  // Same command, same bits: every dataset (poses, joints, torques, shapes, ground, pushes,
+  // genome, job) and every attribute (the result, the scenario, the build) of the file. A
+  // trajectory holds no timing.
   const std::string again = path("u.h5");
   ASSERT_EQ(run("evaluate --job " + job + " --genome " + kSeedDefaults + " --trajectory " + again +
                 " --trajectory-every 4")
                 .code,
             0);
-  hid_t g = H5Fopen(again.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  hid_t f2 = H5Fopen(traj.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  std::vector<hsize_t> d1, d2;
-  EXPECT_EQ(read_doubles(f2, "position", &d1), read_doubles(g, "position", &d2));
-  H5Fclose(g);
-  H5Fclose(f2);
+  const evowalk::testing::Log first = evowalk::testing::read_all(traj);
+  const evowalk::testing::Log second = evowalk::testing::read_all(again);
+  EXPECT_GE(first.size(), 20u);
+  ASSERT_EQ(first.size(), second.size());
+  for (const auto& [name, data] : first) {
+    ASSERT_TRUE(second.count(name)) << name;
+    EXPECT_EQ(data.dims, second.at(name).dims) << name;
+    EXPECT_EQ(data.bytes, second.at(name).bytes) << name;
+    EXPECT_EQ(data.text, second.at(name).text) << name;
+  }
+  EXPECT_GE(first.attributes.size(), 10u);
+  EXPECT_TRUE(first.attributes.count(".@result"));
+  EXPECT_EQ(first.attributes, second.attributes);
 }
 
 TEST_F(Cli, TrajectoryToAnUnwritablePathFailsCleanly) {
