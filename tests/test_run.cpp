@@ -23,14 +23,23 @@
 
 namespace {
 
+using evowalk::testing::evowalk_command;
+using evowalk::testing::expect_generations_kept;
 using evowalk::testing::expect_same_run;
+using evowalk::testing::generations_in;
+using evowalk::testing::generations_of;
+using evowalk::testing::Log;
 using evowalk::testing::mpiexec;
 using evowalk::testing::open_for_writing_and_die;
 using evowalk::testing::Outcome;
+using evowalk::testing::Process;
 using evowalk::testing::read_all;
+using evowalk::testing::resumed_line;
 using evowalk::testing::run_evowalk;
 using evowalk::testing::ScratchDir;
+using evowalk::testing::signal_when;
 using evowalk::testing::values;
+using evowalk::testing::wait_until;
 
 // Small and fast: 8 walkers, 4 generations, episodes of at most 6 s.
 const std::string kTinyJob = R"([run]
@@ -336,28 +345,133 @@ elitism = 2
 max_time = 4.0
 )";
 
-// kill -9 at many moments of a run's life (creating the log, evaluating, writing), resuming
-// each time: the finished log is the same bits as an uninterrupted run's.
+// When a kill -9 comes, counted in what the run has done, never in seconds: at once (the
+// program still loading), once the log is open (created, or opened to resume it), or once one or
+// two more generations are logged (the next one is being evaluated, or written: the writer thread
+// runs beside the evaluations).
+enum class Moment { kAtLaunch, kLogOpen, kOneMore, kTwoMore };
+
+// Waits until `moment` of a run whose log at `log` held `before` generations at its launch;
+// false if it does not come within two minutes, or the run ends first.
+bool wait_for_moment(Moment moment, Process& run, const std::string& log, std::int64_t before) {
+  const auto until = [&](auto done) {
+    return wait_until(
+               [&] {
+                 run.drain();
+                 return run.exited() || done();
+               },
+               120) &&
+           !run.exited();
+  };
+  switch (moment) {
+    case Moment::kAtLaunch:
+      return true;
+    case Moment::kLogOpen:
+      if (before > 0) {
+        return until([&] { return contains(run.output(), resumed_line(log, before)); });
+      }
+      return until(
+          [&] { return std::filesystem::exists(log) || std::filesystem::exists(log + ".part"); });
+    case Moment::kOneMore:
+      return until([&] { return generations_in(log) >= before + 1; });
+    case Moment::kTwoMore:
+      return until([&] { return generations_in(log) >= before + 2; });
+  }
+  return false;
+}
+
+const char* moment_name(Moment moment) {
+  switch (moment) {
+    case Moment::kAtLaunch:
+      return "at launch";
+    case Moment::kLogOpen:
+      return "once the log is open";
+    case Moment::kOneMore:
+      return "once one more generation is logged";
+    case Moment::kTwoMore:
+      return "once two more generations are logged";
+  }
+  return "?";
+}
+
+// The output of a run that went on from a log of `logged` generations: it says it resumed after
+// them (and, from none, nothing of resuming).
+void expect_went_on_from(const std::string& output, const std::string& log, std::int64_t logged) {
+  if (logged > 0) {
+    EXPECT_CONTAINS(output, resumed_line(log, logged));
+  } else {
+    EXPECT_FALSE(contains(output, "resuming")) << output;
+  }
+}
+
+// What a killed run left: its log as the kill left it (read as a SWMR reader, since a killed
+// writer leaves it marked open), and the generations it holds.
+struct InterruptedLog {
+  std::int64_t generations;
+  Log log;
+  std::string output;  // of the run interrupted
+};
+
+// After the kills: the last run ends with the bits of an uninterrupted run (`reference`), every
+// generation that a killed run had logged is still there unchanged, timings included (a run
+// that computed them again would have other wall times), and each run said where it resumed.
+void expect_nothing_lost(const std::string& reference, const std::string& log,
+                         const std::vector<InterruptedLog>& killed, const Outcome& last) {
+  ASSERT_EQ(last.code, 0) << last.output;
+  ASSERT_FALSE(killed.empty());
+  EXPECT_CONTAINS(last.output, resumed_line(log, killed.back().generations));
+  const Log final_log = read_all(log);
+  expect_same_run(read_all(reference), final_log);
+  for (const InterruptedLog& k : killed) {
+    SCOPED_TRACE(std::to_string(k.generations) + " generations logged before a kill");
+    expect_generations_kept(k.log, k.generations, final_log);
+  }
+}
+
+// kill -9 at a dozen moments of a run's life (creating the log, evaluating, writing), resuming
+// each time: the finished log is the same bits as an uninterrupted run's, every generation logged
+// before a kill is kept as it was (not run again), and every run resumes after the last of them.
 TEST(Resume, KillNineAtAnyMomentLosesNothing) {
   ScratchDir dir;
-  // Long enough that the twelve interrupted attempts cannot finish it between them.
+  // Long enough that the twelve interrupted attempts cannot finish it between them (each logs
+  // two more generations at most).
   const std::string job =
       dir.file("r.toml", kResumeJob + "\n[parallel]\nthreads = 1\n") + " --set run.generations=30";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  const std::vector<const char*> moments = {"0.01", "0.05", "0.12", "0.3",  "0.2", "0.45",
-                                            "0.07", "0.6",  "0.25", "0.35", "0.9", "0.15"};
-  int killed = 0;
-  for (const char* t : moments) {
-    const Outcome o = run_evowalk(std::string("run ") + job + " --quiet --out " + dir.path("k"),
-                                  std::string("timeout -s KILL ") + t);
-    if (o.code == 137 || o.code == -1) ++killed;  // 128 + SIGKILL through timeout
-    ASSERT_TRUE(o.code == 0 || o.code == 137 || o.code == -1) << o.code << o.output;
+  const std::string log = dir.path("k/r/run.h5");
+  // exec: the kill goes to evowalk itself, not to a shell. Not --quiet: it says where it resumes.
+  const std::string command = evowalk_command("run " + job + " --out " + dir.path("k"), "exec");
+  using M = Moment;
+  const std::vector<Moment> moments = {M::kAtLaunch, M::kLogOpen, M::kOneMore, M::kAtLaunch,
+                                       M::kLogOpen,  M::kTwoMore, M::kOneMore, M::kAtLaunch,
+                                       M::kOneMore,  M::kLogOpen, M::kTwoMore, M::kOneMore};
+  std::vector<InterruptedLog> killed;
+  std::int64_t logged = 0;
+  for (const Moment moment : moments) {
+    SCOPED_TRACE(std::string("killed ") + moment_name(moment) + " after " + std::to_string(logged) +
+                 " generations");
+    Process run({command});
+    ASSERT_TRUE(wait_for_moment(moment, run, log, logged)) << run.output();
+    run.signal(SIGKILL);
+    const Outcome o = run.wait(60);
+    ASSERT_EQ(o.code, -1) << "not ended by the kill: " << o.output;
+    const bool went_on = moment == M::kOneMore || moment == M::kTwoMore;
+    if (went_on) expect_went_on_from(o.output, log, logged);
+    const std::int64_t now = generations_in(log);
+    EXPECT_GE(now, logged) << "generations were lost";
+    if (went_on) {
+      EXPECT_GT(now, logged);
+    }
+    logged = now;
+    if (logged > 0) {
+      killed.push_back({logged, read_all(log, /*swmr=*/true), o.output});
+      EXPECT_EQ(generations_of(killed.back().log), logged);
+    }
   }
-  EXPECT_GE(killed, 10);
-  const Outcome last = run_evowalk("run " + job + " --quiet --out " + dir.path("k"));
-  ASSERT_EQ(last.code, 0) << last.output;
+  ASSERT_LT(logged, 30);
+  const Outcome last = run_evowalk("run " + job + " --out " + dir.path("k"));
   EXPECT_FALSE(std::filesystem::exists(dir.path("k/r/run.h5.part")));
-  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("k/r/run.h5")));
+  expect_nothing_lost(dir.path("ref/r/run.h5"), log, killed, last);
 }
 
 // A kill after the last generation's status "complete" but before the file was closed leaves a
@@ -644,56 +758,69 @@ TEST(Mpi, SigusrOneThroughMpirunStopsEveryRankResumably) {
   expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
 }
 
-// A launcher that SIGKILLs one rank (by its rank number) a given time after it starts:
-// `kill_rank.sh RANK SECONDS COMMAND...`. The timer's output goes nowhere, so a run that ends
-// first is not held up by it.
-std::string kill_rank_script(const ScratchDir& dir) {
-  const std::string path = dir.file("kill_rank.sh", R"(#!/bin/sh
-rank=$1; seconds=$2; shift 2
-if [ "${OMPI_COMM_WORLD_RANK:-0}" = "$rank" ]; then
-  (sleep "$seconds"; kill -9 $$) >/dev/null 2>&1 &
-fi
-exec "$@"
-)");
-  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
-  return path;
-}
-
 // kill -9 of one rank at a dozen moments of a run on 2 ranks (rank 0 writes the log, rank 1
 // only evaluates): each time mpirun ends the job with an error, the log stays readable, and the
-// run resumed each time ends with the bits of an uninterrupted run on one process.
+// run resumed each time keeps every generation logged before a kill, resumes after them, and
+// ends with the bits of an uninterrupted run on one process.
 TEST(Mpi, KillNineOfAnyRankAtAnyMomentLosesNothing) {
   ScratchDir dir;
   const std::string job =
       dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=30";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
-  const std::string killer = kill_rank_script(dir);
-  const std::vector<const char*> moments = {"0.3", "0.6", "0.45", "0.9", "0.5",  "1.2",
-                                            "0.7", "1.5", "0.4",  "1.0", "0.55", "0.8"};
-  int killed = 0;
+  const std::string log = dir.path("m/isl/run.h5");
+  // exec: the session's leader is mpirun. Not --quiet: rank 0 says where it resumes.
+  const std::string command = evowalk_command("run " + job + " --out " + dir.path("m"),
+                                              "exec env OMP_NUM_THREADS=1 " + mpiexec(2));
+  using M = Moment;
+  const std::vector<Moment> moments = {M::kAtLaunch, M::kLogOpen, M::kOneMore,  M::kTwoMore,
+                                       M::kOneMore,  M::kLogOpen, M::kAtLaunch, M::kOneMore,
+                                       M::kTwoMore,  M::kLogOpen, M::kOneMore,  M::kAtLaunch};
+  std::vector<InterruptedLog> killed;
+  std::int64_t logged = 0;
   for (std::size_t k = 0; k < moments.size(); ++k) {
-    const std::string rank = k % 2 == 0 ? "0" : "1";
-    std::string env = "OMP_NUM_THREADS=1 ";
-    env += mpiexec(2);
-    env += " " + killer + " " + rank + " " + moments[k];
-    const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), env);
-    SCOPED_TRACE(std::string("rank ") + rank + " killed at " + moments[k] + " s");
-    if (o.code != 0) {
-      ++killed;
-      EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
+    const int rank = static_cast<int>(k % 2);
+    SCOPED_TRACE("rank " + std::to_string(rank) + " killed " + moment_name(moments[k]) + " after " +
+                 std::to_string(logged) + " generations");
+    Process run({command});
+    ASSERT_TRUE(wait_for_moment(moments[k], run, log, logged)) << run.output();
+    // At launch: as soon as the rank's process exists, still loading.
+    pid_t pid = -1;
+    ASSERT_TRUE(wait_until(
+        [&] {
+          run.drain();
+          return (pid = evowalk::testing::rank_pid(run.pid(), rank)) > 0;
+        },
+        120))
+        << run.output();
+    kill(pid, SIGKILL);
+    const Outcome o = run.wait(120);
+    EXPECT_NE(o.code, 0) << o.output;
+    EXPECT_NE(o.code, evowalk::testing::kTimedOut) << "mpirun hung after a rank died";
+    // mpirun names the signal of a rank that had started MPI (it says only that a rank failed of
+    // one killed while still loading).
+    if (moments[k] != M::kAtLaunch) {
+      EXPECT_CONTAINS(o.output, "signal 9");
     }
-    if (std::filesystem::exists(dir.path("m/isl/run.h5"))) {
+    const bool went_on = moments[k] == M::kOneMore || moments[k] == M::kTwoMore;
+    if (went_on) expect_went_on_from(o.output, log, logged);
+    const std::int64_t now = generations_in(log);
+    EXPECT_GE(now, logged) << "generations were lost";
+    if (went_on) {
+      EXPECT_GT(now, logged);
+    }
+    logged = now;
+    if (std::filesystem::exists(log)) {
       // The log opens, with the writer gone, at its last complete generation (maybe none yet),
       // and `info` tells that no process writes it any more.
-      const Outcome info = run_evowalk("info " + dir.path("m/isl/run.h5"));
+      const Outcome info = run_evowalk("info " + log);
       EXPECT_EQ(info.code, 0) << info.output;
       EXPECT_CONTAINS(info.output, "status:       interrupted (logged as running");
     }
+    if (logged > 0) killed.push_back({logged, read_all(log, /*swmr=*/true), o.output});
   }
-  EXPECT_GE(killed, 10);
-  const Outcome last = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), mpiexec(2));
-  ASSERT_EQ(last.code, 0) << last.output;
-  expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
+  ASSERT_LT(logged, 30);
+  const Outcome last = run_evowalk("run " + job + " --out " + dir.path("m"), mpiexec(2));
+  expect_nothing_lost(dir.path("serial/isl/run.h5"), log, killed, last);
 }
 
 // A rank that dies takes the whole job down at once (no rank waits forever in a collective): the
