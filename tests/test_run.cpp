@@ -404,17 +404,18 @@ void expect_went_on_from(const std::string& output, const std::string& log, std:
   }
 }
 
-// What a killed run left: its log as the kill left it (read as a SWMR reader, since a killed
-// writer leaves it marked open), and the generations it holds.
+// What a killed or stopped run left: its log as it was left (read as a SWMR reader, since a killed
+// writer leaves it marked open), the generations it holds, and the run's output.
 struct InterruptedLog {
   std::int64_t generations;
   Log log;
   std::string output;  // of the run interrupted
 };
 
-// After the kills: the last run ends with the bits of an uninterrupted run (`reference`), every
-// generation that a killed run had logged is still there unchanged, timings included (a run
-// that computed them again would have other wall times), and each run said where it resumed.
+// After the interruptions (`killed`, in order): the last run ends with the bits of an
+// uninterrupted run (`reference`), every generation that an interrupted run had logged is still
+// there unchanged, timings included (a run that computed them again would have other wall
+// times), and the last run said where it resumed.
 void expect_nothing_lost(const std::string& reference, const std::string& log,
                          const std::vector<InterruptedLog>& killed, const Outcome& last) {
   ASSERT_EQ(last.code, 0) << last.output;
@@ -423,7 +424,7 @@ void expect_nothing_lost(const std::string& reference, const std::string& log,
   const Log final_log = read_all(log);
   expect_same_run(read_all(reference), final_log);
   for (const InterruptedLog& k : killed) {
-    SCOPED_TRACE(std::to_string(k.generations) + " generations logged before a kill");
+    SCOPED_TRACE(std::to_string(k.generations) + " generations logged before an interruption");
     expect_generations_kept(k.log, k.generations, final_log);
   }
 }
@@ -498,25 +499,39 @@ TEST(Resume, ACompleteLogLeftOpenByAKilledWriterIsClosedByTheNextRun) {
   EXPECT_TRUE(contains(run_evowalk("run " + job + out).output, "is complete"));
 }
 
-// SIGTERM finishes the current generation, marks the run stopped and exits 0; running the same
-// command again completes it with the bits of an uninterrupted run.
+// Starts `evowalk run ARGS` (with `env` before it: variables, or a launcher) and sends it `sig`
+// once its log at `log` holds `at` generations. The run stops gracefully: it exits 0, says so,
+// and leaves its log marked stopped with at least the generations it had logged when the signal
+// came (whether it finishes the generation in progress or drops it). Returns the log as the stop
+// left it.
+InterruptedLog stop_once_logged(const std::string& args, const std::string& env,
+                                const std::string& log, std::int64_t at, int sig = SIGTERM) {
+  std::int64_t before_signal = 0;
+  const Outcome stopped = signal_when(
+      evowalk_command(args, "exec env " + env),
+      [&] { return (before_signal = generations_in(log)) >= at; }, sig);
+  EXPECT_EQ(stopped.code, 0) << stopped.output;
+  EXPECT_CONTAINS(stopped.output, "stopped after");
+  const evowalk::RunInfo info = evowalk::read_run_info(log);
+  EXPECT_EQ(info.status, "stopped");
+  EXPECT_GE(info.generations, before_signal);
+  return {info.generations, read_all(log), stopped.output};
+}
+
+// SIGTERM stops a run gracefully: it is marked stopped with what it had logged, and exits 0;
+// running the same command again resumes after those generations, keeps them as they were, and
+// completes the run with the bits of an uninterrupted run.
 TEST(Resume, SigtermStopsAResumableRun) {
   ScratchDir dir;
   const std::string job = dir.file("r.toml", kResumeJob);
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("s"),
-                                      "timeout --preserve-status -s TERM 0.6");
-  EXPECT_EQ(stopped.code, 0) << stopped.output;
-  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
-  const auto partial = read_all(dir.path("s/r/run.h5"));
-  const auto& status = partial.at("status").bytes;
-  EXPECT_EQ(std::string(status.begin(), status.begin() + 7), "stopped");
-  EXPECT_LT(partial.at("population/fitness").dims[0], 10u);
+  const std::string log = dir.path("s/r/run.h5");
+  const InterruptedLog stopped =
+      stop_once_logged("run " + job + " --out " + dir.path("s"), "", log, 2);
+  EXPECT_LT(stopped.generations, 12);
 
   const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("s"));
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
-  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
+  expect_nothing_lost(dir.path("ref/r/run.h5"), log, {stopped}, resumed);
 }
 
 // --restart on a stopped run starts over instead of resuming, with the same result.
@@ -602,6 +617,39 @@ TEST(Extend, ALogLongerThanTheNewRunIsRefusedAndLeftAlone) {
   EXPECT_CONTAINS(threads.output, "is complete");
 }
 
+// Runs `job` on 3 ranks of 2 threads into dir/b; its log (`name`/run.h5) must be the bits of
+// `reference`.
+void expect_same_bits_on_three_ranks(const Log& reference, const std::string& job,
+                                     const ScratchDir& dir, const std::string& name) {
+  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
+                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
+  ASSERT_EQ(mpi.code, 0) << mpi.output;
+  expect_same_run(reference, read_all(dir.path("b/" + name + "/run.h5")));
+}
+
+// Runs `job` on 3 ranks of 2 threads into dir/b, and on 2 threads stopped by SIGTERM once
+// `stop_at` generations are logged then resumed into dir/c; both logs (`name`/run.h5) must be
+// the bits of `reference`. The stop must really have come before the end (the log is marked
+// stopped, with at least `stop_at` generations), the resumed run must say it resumed after them,
+// and they must be in the final log as the stop left them, timings included: a resume that ran
+// everything again, or a stop that was no stop, fails. Leave a few generations after `stop_at`:
+// rank 0 may be evaluating a generation or two beyond those logged.
+void expect_same_bits_on_ranks_and_after_a_stop(const Log& reference, const std::string& job,
+                                                const ScratchDir& dir, const std::string& name,
+                                                std::int64_t stop_at) {
+  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
+  const std::string log = dir.path("c/" + name + "/run.h5");
+  const InterruptedLog stopped = stop_once_logged("run " + job + " --quiet --out " + dir.path("c"),
+                                                  "OMP_NUM_THREADS=2", log, stop_at);
+  const Outcome resumed =
+      run_evowalk("run " + job + " --out " + dir.path("c"), "OMP_NUM_THREADS=2");
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_CONTAINS(resumed.output, resumed_line(log, stopped.generations));
+  const Log final_log = read_all(log);
+  expect_same_run(reference, final_log);
+  expect_generations_kept(stopped.log, stopped.generations, final_log);
+}
+
 const std::string kIslandJob = R"([run]
 name = "isl"
 seed = 11
@@ -662,17 +710,15 @@ TEST(Islands, MigrantsAreLoggedCopiesOfTheirSource) {
   }
 }
 
-// Islands, resumed after SIGTERM and run with another thread count: the same bits.
+// Islands, run on 3 ranks of 2 threads, and stopped by SIGTERM then resumed with another thread
+// count: the same bits.
 TEST(Islands, ResumedAndThreadedRunsGiveTheSameBits) {
   ScratchDir dir;
   const std::string job = dir.file("isl.toml", kIslandJob);
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
             0);
-  run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
-              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM 0.5");
-  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("b"), "OMP_NUM_THREADS=2").code,
-            0);
-  expect_same_run(read_all(dir.path("a/isl/run.h5")), read_all(dir.path("b/isl/run.h5")));
+  expect_same_bits_on_ranks_and_after_a_stop(read_all(dir.path("a/isl/run.h5")), job, dir, "isl",
+                                             3);
 }
 
 // Four islands on 1, 2, 3 and 4 ranks, with 1 and 2 threads each: the same bits as one process.
@@ -741,21 +787,19 @@ TEST(Mpi, EachRankTakesItsShareOfTheCoresByDefault) {
                   "\"ranks\":1,\"threads\":" + std::to_string(cpus()) + ",");
 }
 
-// SIGUSR1 to mpirun reaches every rank: they stop together after the same generation, and the
-// run, resumed on another number of ranks, ends with the bits of an uninterrupted run.
+// SIGUSR1 to mpirun reaches every rank: they stop together, and the run, resumed on another
+// number of ranks, keeps what it had logged and ends with the bits of an uninterrupted run.
 TEST(Mpi, SigusrOneThroughMpirunStopsEveryRankResumably) {
   ScratchDir dir;
   const std::string job =
       dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=40";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
-  std::string stop = "OMP_NUM_THREADS=1 ";
-  stop += mpiexec(2, "timeout --preserve-status -s USR1 2.5");
-  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("m"), stop);
-  EXPECT_EQ(stopped.code, 0) << stopped.output;
-  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
-  const Outcome resumed = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), mpiexec(4));
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
+  const std::string log = dir.path("m/isl/run.h5");
+  const InterruptedLog stopped = stop_once_logged(
+      "run " + job + " --out " + dir.path("m"), "OMP_NUM_THREADS=1 " + mpiexec(2), log, 3, SIGUSR1);
+  EXPECT_LT(stopped.generations, 40);
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"), mpiexec(4));
+  expect_nothing_lost(dir.path("serial/isl/run.h5"), log, {stopped}, resumed);
 }
 
 // kill -9 of one rank at a dozen moments of a run on 2 ranks (rank 0 writes the log, rank 1
@@ -855,10 +899,14 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
   const Outcome json = run_evowalk("info --json " + log);
   ASSERT_EQ(json.code, 0) << json.output;
   EXPECT_EQ(nlohmann::json::parse(json.output)["status"], "interrupted") << json.output;
-  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"),
-                                      "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.5");
-  EXPECT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
+  // It resumes after the generations logged before the rank died (and is stopped once it has
+  // logged one more: the whole run would take a minute).
+  const std::int64_t logged = generations_in(log);
+  ASSERT_GE(logged, 1);
+  const InterruptedLog stopped = stop_once_logged("run " + job + " --out " + dir.path("m"),
+                                                  "OMP_NUM_THREADS=1", log, logged + 1);
+  EXPECT_CONTAINS(stopped.output, resumed_line(log, logged));
+  EXPECT_GT(stopped.generations, logged);
 }
 
 }  // namespace
@@ -901,29 +949,6 @@ friction = [0.6, 1.4]
 count = 3
 )";
 
-// Runs `job` on 3 ranks of 2 threads into dir/b; its log (`name`/run.h5) must be the bits of
-// `reference`.
-void expect_same_bits_on_three_ranks(const evowalk::testing::Log& reference, const std::string& job,
-                                     const ScratchDir& dir, const std::string& name) {
-  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
-                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
-  ASSERT_EQ(mpi.code, 0) << mpi.output;
-  expect_same_run(reference, read_all(dir.path("b/" + name + "/run.h5")));
-}
-
-// Runs `job` on 3 ranks of 2 threads, and stopped by SIGTERM after `stop_after` seconds then
-// resumed, into dir/b and dir/c; both logs (`name`/run.h5) must be the bits of `reference`.
-void expect_same_bits_on_ranks_and_resumed(const evowalk::testing::Log& reference,
-                                           const std::string& job, const ScratchDir& dir,
-                                           const std::string& name, const std::string& stop_after) {
-  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
-  run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
-              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM " + stop_after);
-  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
-            0);
-  expect_same_run(reference, read_all(dir.path("c/" + name + "/run.h5")));
-}
-
 // Every scenario of every individual is logged; the individual's fitness is their mean; the log
 // is the same bits on 1 or 3 ranks, with 1 or 2 threads, resumed or not.
 TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResumes) {
@@ -947,7 +972,8 @@ TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResum
   EXPECT_EQ(evaluations[0], 2 * 6 * 3);
   EXPECT_EQ(evaluations[1], 2 * 5 * 3);
 
-  expect_same_bits_on_ranks_and_resumed(a, job, dir, "sc", "1.5");
+  // Of 4 generations: stopped after the first or later.
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "sc", 1);
 }
 
 // evaluate --from replays every scenario of a logged individual, or one, bit for bit.
@@ -1035,7 +1061,8 @@ TEST(RandomSearch, LogsLikeTheGaAndDoesNotDependOnRanksThreadsOrResumes) {
   // 6 generations x 3 islands x 5, less 2 immigrants per island at generations 2, 4 and 6.
   EXPECT_EQ(drawn, 6 * 3 * 5 - 3 * 3 * 2);
 
-  expect_same_bits_on_ranks_and_resumed(a, job, dir, "isl", "0.5");
+  // Of 7 generations: stopped after the third or later.
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "isl", 3);
 
   const Outcome replay = run_evowalk("evaluate --from " + dir.path("a/isl/run.h5") +
                                      " --generation 5 --island 1 --index 4");
@@ -1094,30 +1121,6 @@ std::int64_t schema_version(const std::string& log) {
   EXPECT_EQ(bytes.size(), sizeof version);
   std::memcpy(&version, bytes.data(), sizeof version);
   return version;
-}
-
-// Runs `job` on 3 ranks of 2 threads into dir/b, and stopped by SIGTERM once `stop_at`
-// generations are logged then resumed into dir/c; both logs (`name`/run.h5) must be the bits of
-// `reference`, and the stop must really have come before the end.
-void expect_same_bits_on_ranks_and_after_a_stop(const evowalk::testing::Log& reference,
-                                                const std::string& job, const ScratchDir& dir,
-                                                const std::string& name, std::int64_t stop_at) {
-  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
-  const std::string log = dir.path("c/" + name + "/run.h5");
-  // exec: the signal goes to evowalk itself, not to a shell.
-  evowalk::testing::Process run({evowalk::testing::evowalk_command(
-      "run " + job + " --quiet --out " + dir.path("c"), "exec env OMP_NUM_THREADS=2")});
-  ASSERT_TRUE(evowalk::testing::wait_until(
-      [&] { return evowalk::testing::generations_in(log) >= stop_at; }, 120));
-  ::kill(run.pid(), SIGTERM);
-  const Outcome stopped = run.wait(120);
-  ASSERT_EQ(stopped.code, 0) << stopped.output;
-  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
-  const Outcome resumed =
-      run_evowalk("run " + job + " --out " + dir.path("c"), "OMP_NUM_THREADS=2");
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
-  expect_same_run(reference, read_all(log));
 }
 
 // CMA-ES reaches the threshold on a function task; its state is logged every generation (schema
