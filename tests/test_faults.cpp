@@ -267,10 +267,15 @@ std::vector<int> commands_on(const ScratchDir& dir, const std::string& job,
   std::vector<int> codes;
   for (const std::string& command :
        {"info " + log, "evaluate --from " + log + " --best",
-        "run " + job + " --quiet --out " + out + " --set run.generations=500"}) {
-    // A resume that goes ahead is stopped (gracefully) after a few seconds.
-    const bool resume = command.rfind("run ", 0) == 0;
-    const Outcome o = run_evowalk(command, resume ? "timeout --preserve-status -s TERM 3" : "", 60);
+        "run " + job + " --out " + out + " --set run.generations=500"}) {
+    // A resume that goes ahead is stopped (gracefully) once it prints its first progress line
+    // ("gen G [N/500]  best ..."): that is, once it has logged a generation, whatever the speed
+    // of the machine. A refusal ends by itself.
+    Process process({evowalk_command(command, "exec")});
+    if (command.rfind("run ", 0) == 0 && process.wait_for_output("/500]", 60)) {
+      process.signal(SIGTERM);
+    }
+    const Outcome o = process.wait(60);
     SCOPED_TRACE(command);
     EXPECT_NE(o.code, kTimedOut) << "hung: " << o.output;
     EXPECT_TRUE(o.code == 0 || o.code == 2) << o.code << " " << o.output;

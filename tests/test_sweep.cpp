@@ -1,6 +1,7 @@
 // Sweeps: the grid and its names, bad definitions, and `evowalk run` of a sweep end to end (the
 // layout, groups of ranks, skip and resume, a failing point, --only-point, `info`).
 #include <gtest/gtest.h>
+#include <signal.h>
 
 #include <nlohmann/json.hpp>
 
@@ -26,10 +27,13 @@ using evowalk::read_run_info;
 using evowalk::sweep_points;
 using evowalk::SweepPoint;
 using evowalk::testing::error_of;
+using evowalk::testing::evowalk_command;
 using evowalk::testing::expect_same_run;
+using evowalk::testing::generations_in;
 using evowalk::testing::mpiexec;
 using evowalk::testing::open_for_writing_and_die;
 using evowalk::testing::Outcome;
+using evowalk::testing::Process;
 using evowalk::testing::read_all;
 using evowalk::testing::run_evowalk;
 using evowalk::testing::ScratchDir;
@@ -331,6 +335,13 @@ TEST(SweepRun, PointLogsDoNotDependOnRanksOrGroups) {
   }
 }
 
+// Generations logged by all the points of the sweep in `sweep_dir` together.
+std::int64_t generations_logged(const std::string& sweep_dir) {
+  std::int64_t sum = 0;
+  for (const auto& point : kPoints) sum += generations_in(sweep_dir + "/" + point + "/run.h5");
+  return sum;
+}
+
 // A sweep killed at several moments and run again each time ends as an uninterrupted one.
 TEST(SweepRun, AKilledSweepResumesItsPartialPointsAndSkipsCompleteOnes) {
   ScratchDir dir;
@@ -425,20 +436,41 @@ TEST(SweepRun, MoreRanksPerRunThanIslandsGiveTheSameBits) {
   }
 }
 
+// SIGTERM stops a sweep gracefully within the point in progress: that point is marked stopped
+// with what it had logged, the launch exits 0, and the next launch resumes it (keeping its logged
+// generations as they were) and runs the rest, with the bits of an uninterrupted sweep.
 TEST(SweepRun, SigtermStopsTheSweepResumably) {
   ScratchDir dir;
   const std::string job = dir.file("sw.toml", kSweep) + " --set run.generations=12";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("s"),
-                                      "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.0");
+  const std::string sweep = dir.path("s/sw");
+  // Three generations into the first point: far from its end (12), so the stop falls within it.
+  std::int64_t at_signal = 0;
+  const Outcome stopped = evowalk::testing::signal_when(
+      evowalk_command("run " + job + " --out " + dir.path("s"), "exec env OMP_NUM_THREADS=1"),
+      [&] { return (at_signal = generations_logged(sweep)) >= 3; }, SIGTERM);
   EXPECT_EQ(stopped.code, 0) << stopped.output;
   EXPECT_CONTAINS(stopped.output, "1 stopped");
-  EXPECT_CONTAINS(run_evowalk("info " + dir.path("s/sw")).output, "stopped");
+  EXPECT_CONTAINS(run_evowalk("info " + sweep).output, "stopped");
+  std::map<std::string, std::pair<std::int64_t, evowalk::testing::Log>> partial;
+  for (const auto& point : kPoints) {
+    const std::string log = sweep + "/" + point + "/run.h5";
+    if (!fs::exists(log)) continue;
+    const evowalk::RunInfo info = read_run_info(log);
+    if (info.status == "stopped") partial[point] = {info.generations, read_all(log)};
+  }
+  ASSERT_EQ(partial.size(), 1u) << stopped.output;
+  EXPECT_GE(generations_logged(sweep), at_signal);
   const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("s"));
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   for (const auto& point : kPoints) {
-    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
-                    read_all(dir.path("s/sw/" + point + "/run.h5")));
+    SCOPED_TRACE(point);
+    const auto final_log = read_all(sweep + "/" + point + "/run.h5");
+    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")), final_log);
+    if (partial.count(point)) {
+      evowalk::testing::expect_generations_kept(partial.at(point).second, partial.at(point).first,
+                                                final_log);
+    }
   }
 }
 
