@@ -280,11 +280,40 @@ TEST(Run, QuietSilencesTheProgressLines) {
   EXPECT_TRUE(contains(o.output, "log:")) << o.output;
 }
 
+// The names of the entries of directory `path`, sorted.
+std::vector<std::string> entries(const std::string& path) {
+  std::vector<std::string> names;
+  for (const auto& entry : std::filesystem::directory_iterator(path)) {
+    names.push_back(entry.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
 TEST(Check, PrintsTheResolvedJobAndRunsNothing) {
   ScratchDir dir;
   const std::string job = dir.file("tiny.toml", kTinyJob);
-  const Outcome o = run_evowalk("check " + job + " --set ga.mutation_rate=0.25 --set run.name=x");
+  std::filesystem::create_directories(dir.path("cwd"));
+  // Run from an empty directory, where the job's output (run.output = "out", relative to it)
+  // would go, and with run.output set elsewhere too: neither may be created.
+  const Outcome o = run_evowalk("check " + job + " --set ga.mutation_rate=0.25 --set run.name=x",
+                                "cd " + dir.path("cwd") + " &&");
   ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_TRUE(entries(dir.path("cwd")).empty());
+  const Outcome elsewhere =
+      run_evowalk("check " + job + " --set run.output=\\\"" + dir.path("elsewhere") + "\\\"");
+  ASSERT_EQ(elsewhere.code, 0) << elsewhere.output;
+  EXPECT_CONTAINS(elsewhere.output, dir.path("elsewhere"));
+  // Also a sweep's check, which counts its points and writes no sweep directory.
+  const std::string sweep =
+      dir.file("sw.toml", kTinyJob + "\n[sweep]\nga.mutation_rate = [0.1, 0.2]\n");
+  const Outcome points =
+      run_evowalk("check " + sweep + " --set run.output=\\\"" + dir.path("elsewhere") + "\\\"",
+                  "cd " + dir.path("cwd") + " &&");
+  ASSERT_EQ(points.code, 0) << points.output;
+  EXPECT_CONTAINS(points.output, "sweep points: 2");
+  EXPECT_TRUE(entries(dir.path("cwd")).empty());
+  EXPECT_EQ(entries(dir.path("")), (std::vector<std::string>{"cwd", "sw.toml", "tiny.toml"}));
   EXPECT_TRUE(contains(o.output, "sweep points: 1")) << o.output;
   EXPECT_TRUE(contains(o.output, "mutation_rate = 0.25")) << o.output;
   EXPECT_TRUE(contains(o.output, "name = \"x\"")) << o.output;
@@ -534,18 +563,43 @@ TEST(Resume, SigtermStopsAResumableRun) {
   expect_nothing_lost(dir.path("ref/r/run.h5"), log, {stopped}, resumed);
 }
 
-// --restart on a stopped run starts over instead of resuming, with the same result.
+// --restart on a stopped run, and on a complete one, starts over instead of resuming: a new run
+// (other wall times, no "resuming") with the bits of the uninterrupted one.
 TEST(Resume, RestartStartsOver) {
   ScratchDir dir;
   const std::string job = dir.file("r.toml", kResumeJob);
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  run_evowalk("run " + job + " --quiet --out " + dir.path("s"),
-              "timeout --preserve-status -s TERM 0.5");
-  const Outcome o = run_evowalk("run " + job + " --restart --out " + dir.path("s"));
-  ASSERT_EQ(o.code, 0) << o.output;
-  EXPECT_FALSE(contains(o.output, "resuming")) << o.output;
-  EXPECT_TRUE(contains(o.output, "gen 0 [1/12]")) << o.output;
-  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
+  const auto reference = read_all(dir.path("ref/r/run.h5"));
+  const std::string log = dir.path("s/r/run.h5");
+  // A run to start over: stopped after two generations or more.
+  const InterruptedLog stopped =
+      stop_once_logged("run " + job + " --out " + dir.path("s"), "", log, 2);
+  ASSERT_TRUE(std::filesystem::exists(log));
+  ASSERT_GE(stopped.generations, 2);
+  const auto wall_seconds = [](const Log& l, std::int64_t generations) {
+    const auto all = values<double>(l.at("generation/wall_seconds"));
+    return std::vector<double>(all.begin(), all.begin() + generations);
+  };
+  for (const char* before : {"stopped", "complete"}) {
+    SCOPED_TRACE(std::string("--restart of a ") + before + " run");
+    const Log old = read_all(log);
+    ASSERT_EQ(evowalk::read_run_info(log).status, before);
+    const std::int64_t n = generations_of(old);
+    const Outcome o = run_evowalk("run " + job + " --restart --out " + dir.path("s"));
+    ASSERT_EQ(o.code, 0) << o.output;
+    EXPECT_FALSE(contains(o.output, "resuming")) << o.output;
+    EXPECT_FALSE(contains(o.output, "is complete")) << o.output;
+    EXPECT_TRUE(contains(o.output, "gen 0 [1/12]")) << o.output;
+    const Log fresh = read_all(log);
+    expect_same_run(reference, fresh);
+    // Every generation was run again, the first ones too: none kept its old wall time.
+    const std::vector<double> old_times = wall_seconds(old, n), new_times = wall_seconds(fresh, n);
+    for (std::int64_t g = 0; g < n; ++g) {
+      const auto k = static_cast<std::size_t>(g);
+      EXPECT_NE(evowalk::testing::bits(old_times[k]), evowalk::testing::bits(new_times[k]))
+          << "generation " << g << " was kept, not run again";
+    }
+  }
 }
 
 // A complete run extended with more generations continues from its log, and ends with the bits

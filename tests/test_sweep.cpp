@@ -2,12 +2,14 @@
 // layout, groups of ranks, skip and resume, a failing point, --only-point, `info`).
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
@@ -342,26 +344,96 @@ std::int64_t generations_logged(const std::string& sweep_dir) {
   return sum;
 }
 
-// A sweep killed at several moments and run again each time ends as an uninterrupted one.
+// What a complete point's log file is: its inode, its modification time and its bytes. A point
+// skipped as complete leaves all three as they were.
+struct FileState {
+  ino_t inode = 0;
+  std::int64_t mtime_ns = 0;
+  std::string bytes;
+  bool operator==(const FileState&) const = default;
+};
+
+FileState file_state(const std::string& path) {
+  struct stat st {};
+  EXPECT_EQ(::stat(path.c_str(), &st), 0) << path;
+  std::ifstream in(path, std::ios::binary);
+  return {st.st_ino, std::int64_t{st.st_mtim.tv_sec} * 1000000000 + st.st_mtim.tv_nsec,
+          std::string(std::istreambuf_iterator<char>(in), {})};
+}
+
+// The points whose logs are complete (and closed), with their files as they are now.
+std::map<std::string, FileState> complete_points(const std::string& sweep_dir) {
+  std::map<std::string, FileState> complete;
+  for (const auto& point : kPoints) {
+    const std::string log = sweep_dir + "/" + point + "/run.h5";
+    if (!fs::exists(log)) continue;
+    const evowalk::RunInfo info = read_run_info(log);
+    if (info.status == "complete" && !info.left_open) complete[point] = file_state(log);
+  }
+  return complete;
+}
+
+// A sweep killed (kill -9) at several moments and run again each time ends as an uninterrupted
+// one: its partial points resume, and the points complete before a launch are skipped, their
+// logs left untouched. The kills come after so many generations logged, whatever the speed of
+// the machine: four 8-generation points, 6 more generations logged before each kill, so that
+// points are complete, partial and not yet begun when the next launch comes.
 TEST(SweepRun, AKilledSweepResumesItsPartialPointsAndSkipsCompleteOnes) {
   ScratchDir dir;
   const std::string job = dir.file("sw.toml", kSweep) + " --set run.generations=8";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  int killed = 0;
-  for (const char* t : {"0.4", "0.8", "1.2", "0.6", "1.5"}) {
-    const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("k"),
-                                  std::string("OMP_NUM_THREADS=1 timeout -s KILL ") + t);
-    killed += o.code != 0 ? 1 : 0;
+  const std::string sweep = dir.path("k/sw");
+  // exec: the kill goes to evowalk itself. Not --quiet: it says which points it skips.
+  const std::string command =
+      evowalk_command("run " + job + " --out " + dir.path("k"), "exec env OMP_NUM_THREADS=1");
+  std::int64_t logged = 0;
+  std::map<std::string, FileState> complete;
+  for (int kill = 0; kill < 4; ++kill) {
+    SCOPED_TRACE("kill " + std::to_string(kill) + " after " + std::to_string(logged) +
+                 " generations");
+    Process run({command});
+    ASSERT_TRUE(evowalk::testing::wait_until(
+        [&] {
+          run.drain();
+          return run.exited() || generations_logged(sweep) >= logged + 6;
+        },
+        180))
+        << run.output();
+    ASSERT_FALSE(run.exited()) << "ended before the kill: " << run.output();
+    run.signal(SIGKILL);
+    const Outcome o = run.wait(60);
+    ASSERT_EQ(o.code, -1) << "not ended by the kill: " << o.output;
+    if (!complete.empty()) {
+      EXPECT_CONTAINS(o.output,
+                      std::to_string(complete.size()) + " point(s) complete already, skipped");
+    }
+    // The points complete before this launch were not written again.
+    const std::map<std::string, FileState> now = complete_points(sweep);
+    for (const auto& [point, state] : complete) {
+      ASSERT_TRUE(now.count(point)) << point << " is no longer complete";
+      EXPECT_TRUE(now.at(point) == state) << point << " was written again";
+    }
+    complete = now;
+    const std::int64_t total = generations_logged(sweep);
+    EXPECT_GE(total, logged + 6);
+    logged = total;
   }
-  EXPECT_GE(killed, 3);
-  const Outcome info = run_evowalk("info " + dir.path("k/sw"));
+  ASSERT_GE(complete.size(), 2u);
+  ASSERT_LT(complete.size(), kPoints.size());
+  const Outcome info = run_evowalk("info " + sweep);
   EXPECT_EQ(info.code, 0) << info.output;
   const Outcome last = run_evowalk("run " + job + " --out " + dir.path("k"));
   ASSERT_EQ(last.code, 0) << last.output;
+  EXPECT_CONTAINS(last.output,
+                  std::to_string(complete.size()) + " point(s) complete already, skipped");
+  for (const auto& [point, state] : complete) {
+    EXPECT_TRUE(file_state(sweep + "/" + point + "/run.h5") == state)
+        << point << " was written again";
+  }
   for (const auto& point : kPoints) {
     SCOPED_TRACE(point);
     expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
-                    read_all(dir.path("k/sw/" + point + "/run.h5")));
+                    read_all(sweep + "/" + point + "/run.h5"));
   }
 }
 
