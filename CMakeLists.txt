@@ -126,6 +126,21 @@ target_compile_definitions(evowalk PRIVATE EVOWALK_PROGRAM_DIR="${evowalk_progra
 
 include(cmake/install.cmake)
 
+# A peer (pagmo2, MuJoCo) that is not installed leaves its benchmark, and the tests of it, unbuilt.
+# That is said loudly, naming what is not built, never in passing; and where nothing may be left
+# out (CI: .ci/run sets EVOWALK_NO_SKIPS=1, having installed every package) it is an error.
+function(evowalk_missing_peer)
+  string(CONCAT what ${ARGN})
+  if("$ENV{EVOWALK_NO_SKIPS}" STREQUAL "1")
+    message(FATAL_ERROR "${what}; EVOWALK_NO_SKIPS=1 allows nothing to be left out: "
+                        ".ci/install-deps all installs the peers")
+  elseif(EVOWALK_BUILD_TESTS)
+    message(WARNING "${what}")
+  else()
+    message(STATUS "${what}")
+  endif()
+endfunction()
+
 # The peer check of our CMA-ES against pagmo2's (bench/peer_cmaes.cpp): built where Debian's
 # libpagmo-dev is installed, a benchmark dependency only; evowalk itself never links pagmo.
 find_package(Pagmo CONFIG QUIET)
@@ -134,7 +149,8 @@ if(Pagmo_FOUND)
   target_compile_options(evowalk-peer-cmaes PRIVATE ${EVOWALK_WARNINGS})
   target_link_libraries(evowalk-peer-cmaes PRIVATE evowalk_core Pagmo::pagmo)
 else()
-  message(STATUS "pagmo2 not found: evowalk-peer-cmaes (the CMA-ES peer check) is not built")
+  evowalk_missing_peer("pagmo2 not found (libpagmo-dev): evowalk-peer-cmaes, the CMA-ES peer "
+                       "check against pagmo2 (README), is not built")
 endif()
 
 # The per-core comparison of evowalk's walker with the same walker in MuJoCo
@@ -170,7 +186,9 @@ if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
       Eigen3::Eigen OpenMP::OpenMP_CXX CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
   endif()
 else()
-  message(STATUS "MuJoCo not found: evowalk-peer-mujoco (the per-core peer benchmark) is not built")
+  evowalk_missing_peer("MuJoCo not found (libmujoco-dev): evowalk-peer-mujoco, the per-core peer "
+                       "benchmark, is not built, nor its tests (test_peer_mujoco, PeerMujoco.*): "
+                       "CTest reports them as the one skipped test PeerMujoco.NotBuilt")
 endif()
 
 if(EVOWALK_BUILD_TESTS)

@@ -18,10 +18,13 @@ if(NOT evowalk_python_modules EQUAL 0)
     "apt-get install python3-h5py python3-numpy python3-matplotlib python3-pil python3-pytest python3-scipy")
 endif()
 
+# -rs lists every skipped test with its reason. A session that skipped any test, and failed none,
+# exits EVOWALK_SKIP_RETURN_CODE (analysis/tests/conftest.py), which CTest reports as skipped.
 add_test(NAME analysis
-  COMMAND ${EVOWALK_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_SOURCE_DIR}/analysis/tests
+  COMMAND ${EVOWALK_PYTHON} -m pytest -q -rs -p no:cacheprovider ${CMAKE_SOURCE_DIR}/analysis/tests
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(analysis PROPERTIES
-  ENVIRONMENT "EVOWALK=$<TARGET_FILE:evowalk>"
+  ENVIRONMENT "EVOWALK=$<TARGET_FILE:evowalk>;EVOWALK_SKIP_RETURN_CODE=77"
+  SKIP_RETURN_CODE 77
   LABELS python
   TIMEOUT 300)

@@ -1,7 +1,9 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test executable per module; each test case is its own CTest test.
+# One test executable per module; each test case is its own CTest test. A case that calls
+# GTEST_SKIP is reported by CTest as skipped, not passed: gtest_discover_tests (CMake 3.25)
+# gives every case SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]", GoogleTest's line for a skip.
 function(evowalk_test name)
   add_executable(${name} ${name}.cpp)
   target_compile_options(${name} PRIVATE ${EVOWALK_WARNINGS})
@@ -83,4 +85,10 @@ if(TARGET evowalk-peer-mujoco)
   target_link_libraries(test_peer_mujoco PRIVATE nlohmann_json::nlohmann_json ${MUJOCO_LIBRARY}
     PkgConfig::BULLET)
   add_dependencies(test_peer_mujoco evowalk-peer-mujoco)
+else()
+  # Not built without MuJoCo (see the warning at configure time): a placeholder in their stead,
+  # reported as skipped, so that they do not vanish from the results.
+  add_test(NAME PeerMujoco.NotBuilt
+           COMMAND sh -c "echo 'test_peer_mujoco is not built: MuJoCo (libmujoco-dev) was not found at configure time'; exit 77")
+  set_tests_properties(PeerMujoco.NotBuilt PROPERTIES SKIP_RETURN_CODE 77)
 endif()

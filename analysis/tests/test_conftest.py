@@ -1,12 +1,15 @@
-"""The suite's own guard: a child process that hangs is killed with its whole process group."""
+"""The suite's own guards: a child process that hangs is killed with its whole process group, and
+a skip is never silent (a failure under EVOWALK_NO_SKIPS=1, else a distinct exit code)."""
 
+import os
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 import pytest
 
-from conftest import spawned
+from conftest import REPOSITORY, run_process, spawned
 
 
 def gone(pid):
@@ -30,3 +33,22 @@ def test_a_hung_child_is_killed_with_its_process_group_and_fails_the_test():
     while not gone(grandchild) and time.monotonic() < deadline:
         time.sleep(0.01)
     assert gone(grandchild)
+
+
+def test_skips_when_asked_to():
+    """Skips if EVOWALK_TEST_SKIP=1 (for the test below, in a pytest of its own); else passes."""
+    if os.environ.get("EVOWALK_TEST_SKIP") == "1":
+        pytest.skip("asked to by EVOWALK_TEST_SKIP=1")
+
+
+@pytest.mark.parametrize("no_skips, code, summary", [("1", 1, "1 failed"), ("", 77, "1 skipped")])
+def test_a_skip_fails_under_evowalk_no_skips_and_is_a_distinct_exit_code_otherwise(
+        no_skips, code, summary):  # fmt: skip
+    env = {**os.environ, "EVOWALK_TEST_SKIP": "1", "EVOWALK_NO_SKIPS": no_skips,
+           "EVOWALK_SKIP_RETURN_CODE": "77"}  # fmt: skip
+    done = run_process([sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider",
+                        f"{Path(__file__)}::test_skips_when_asked_to"], env=env,
+                       cwd=REPOSITORY)  # fmt: skip
+    assert done.returncode == code, done.stdout + done.stderr
+    assert summary in done.stdout, done.stdout
+    assert "asked to by EVOWALK_TEST_SKIP=1" in done.stdout, done.stdout

@@ -18,6 +18,31 @@ def evowalk():
     return binary
 
 
+# Skips are never silent. Under EVOWALK_NO_SKIPS=1 (CI, which installs every package and runs as
+# root: .ci/run) a skipped test fails, with the reason it gave. Otherwise a session that skipped
+# any test, and failed none, exits with EVOWALK_SKIP_RETURN_CODE where that is set (CTest sets it
+# and reports the test as skipped); pytest's -rs lists the skips either way.
+_skipped = []
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    if report.skipped and not hasattr(report, "wasxfail"):
+        if os.environ.get("EVOWALK_NO_SKIPS") == "1":
+            reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
+            report.outcome = "failed"
+            report.longrepr = f"skipped, but EVOWALK_NO_SKIPS=1 allows no skip: {reason}"
+        else:
+            _skipped.append(item.nodeid)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    code = os.environ.get("EVOWALK_SKIP_RETURN_CODE")
+    if _skipped and exitstatus == 0 and code:
+        session.exitstatus = int(code)
+
+
 @pytest.fixture(scope="session")
 def cluster(request):
     # The reasons to skip come before anything else can fail.
