@@ -95,6 +95,26 @@ def small_run(evowalk, tmp_path_factory):
     return out / "small" / "run.h5"
 
 
+# The scenario_run fixture's scenarios per evaluation and generations.
+SCENARIOS = 3
+SCENARIO_GENERATIONS = 2
+
+
+@pytest.fixture(scope="session")
+def scenario_run(evowalk, tmp_path_factory):
+    """A finished run of SMALL (2 islands of 8, 2 s episodes here) in which every walker is
+    evaluated in SCENARIOS scenarios (a fixed set, frictions drawn from [0.6, 1.4], the mean
+    their fitness), SCENARIO_GENERATIONS generations: a log with a scenario/ group."""
+    out = tmp_path_factory.mktemp("scenarios")
+    run_evowalk(
+        evowalk, "run", QUICKSTART, "--out", out, "--quiet", "--set", "run.name=scenarios",
+        "--set", f"run.generations={SCENARIO_GENERATIONS}",
+        "--set", f"scenarios.count={SCENARIOS}", "--set", "perturbation.friction=[0.6, 1.4]",
+        *settings(sim__max_time=2),
+    )  # fmt: skip
+    return out / "scenarios" / "run.h5"
+
+
 @pytest.fixture(scope="session")
 def sweep_dir(evowalk, tmp_path_factory):
     """The tiny sweep, run with TINY_SWEEP_OVERRIDES: its directory (do not modify its points)."""

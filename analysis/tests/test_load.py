@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from analysis import NamedArray, load_run, stats
-from conftest import SMALL, SMALL_GENERATIONS, run_evowalk
+from analysis.load import GENERATION, SCENARIO, SCENARIO_AXES
+from conftest import SCENARIO_GENERATIONS, SCENARIOS, SMALL, SMALL_GENERATIONS, run_evowalk
 
 
 @pytest.fixture(scope="module")
@@ -123,3 +124,40 @@ def test_diversity_is_the_mean_scaled_distance_between_genomes(run):
         pooled_genomes = scaled[g].reshape(-1, scaled.shape[-1])
         assert pooled.values[g] == pytest.approx(brute_force(pooled_genomes), rel=1e-12)
     assert np.all((pooled.values > 0) & (pooled.values < 1))
+
+
+def test_scenario_datasets_are_read_with_a_scenario_axis(scenario_run):
+    run = load_run(scenario_run)
+    assert run.scenarios == SCENARIOS
+    shape = (SCENARIO_GENERATIONS, SMALL["islands.count"], SMALL["ga.population"], SCENARIOS)
+    with h5py.File(scenario_run, "r") as f:
+        names = set(f["scenario"])
+        for name in names:
+            expected = f[f"scenario/{name}"][()]
+            if name in run.scenario_settings:
+                array, dims = run.scenario_settings[name], (GENERATION, SCENARIO)
+            else:
+                array, dims = run.scenario_metrics[name], SCENARIO_AXES
+                assert array.shape == shape, name
+            assert array.dims == dims, name
+            assert array.values.dtype == expected.dtype, name
+            assert array.values.tobytes() == expected.tobytes(), name
+    assert names == set(run.scenario_metrics) | set(run.scenario_settings)
+    assert {"seed", "friction_scale", "mass_scale"} == set(run.scenario_settings)
+    assert {"fitness", "distance", "termination"} <= set(run.scenario_metrics)
+    # A walker's fitness is the mean over its scenarios, as evowalk computes it.
+    per_scenario = run.scenario_metrics["fitness"].values
+    mean = (per_scenario[..., 0] + per_scenario[..., 1] + per_scenario[..., 2]) / 3
+    assert np.array_equal(run.fitness.values, mean)
+    # The scenarios differ: frictions drawn from [0.6, 1.4], the same set in every generation.
+    friction = run.scenario_settings["friction_scale"].values
+    assert np.all((friction >= 0.6) & (friction <= 1.4))
+    assert len(set(friction[0])) == SCENARIOS
+    assert np.array_equal(friction[0], friction[-1])
+
+
+def test_one_scenario_is_the_population_with_a_scenario_axis_of_one(run):
+    assert run.scenarios == 1 and run.scenario_settings == {}
+    assert run.scenario_metrics["fitness"].dims == SCENARIO_AXES
+    assert np.array_equal(run.scenario_metrics["fitness"].values[..., 0], run.fitness.values)
+    assert set(run.scenario_metrics) == {"fitness"} | set(run.metrics)

@@ -1,0 +1,190 @@
+"""load_run reads every dataset of a run log, bit for bit: for each dataset the file holds, what
+load_run returns for it equals h5py's own read of it, and every attribute is accounted for.
+
+The logs: tests/reference/*.h5 (written by an older evowalk, schema 2; ga.h5 with two scenarios)
+and fresh ones written by this build (a plain run, one with three scenarios, CMA-ES, mixed
+algorithms and MAP-Elites, which have an algorithm/ group). A dataset or attribute that no rule
+below maps to what load_run returns fails the test, until analysis/load.py reads it (and a rule is
+added here) or it is listed in NOT_LOADED or NOT_LOADED_ATTRIBUTES with the reason."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from analysis import load_run
+from conftest import REPOSITORY
+
+REFERENCE_LOGS = sorted((REPOSITORY / "tests" / "reference").glob("*.h5"))
+FRESH_LOGS = ["small_run", "scenario_run", "cmaes_run", "mixed_run", "map_elites_run"]
+
+# Datasets load_run does not read, each with the reason. None today: every dataset is read.
+NOT_LOADED = {}
+# Attributes (dataset, attribute) load_run does not keep, each with the reason.
+FITNESS_UNIT = "fitness is dimensionless by definition; load_run keeps the units of the metrics"
+NOT_LOADED_ATTRIBUTES = {
+    ("population/fitness", "unit"): FITNESS_UNIT,
+    ("scenario/fitness", "unit"): FITNESS_UNIT,
+}
+
+
+def text(value):
+    """A string HDF5 stored (bytes or str, fixed-length ones NUL-padded)."""
+    if isinstance(value, bytes):
+        value = value.decode("utf-8")
+    return str(value).rstrip("\0")
+
+
+def loaded(run, name):
+    """What load_run returned for dataset `name` of its log: an array, or for a dataset of text or
+    a count the value it holds; None if load_run returned nothing for it."""
+    group, _, leaf = name.partition("/")
+    scalars = {"status": run.status, "generations_completed": run.generations,
+               "job": run.job_text, "provenance": run.provenance}  # fmt: skip
+    if name in scalars:
+        return scalars[name]
+    if group == "genome":
+        return {"name": run.gene_names, "unit": run.gene_units, "lower": run.lower,
+                "upper": run.upper}.get(leaf)  # fmt: skip
+    if group == "generation":
+        return run.generation[leaf].values if leaf in run.generation else None
+    if group == "migration":
+        return run.migrations[leaf] if leaf in run.migrations.dtype.names else None
+    if group == "population":
+        named = {"genome": run.genome, "fitness": run.fitness, "origin": run.origin,
+                 "parents": run.parents, **run.metrics}  # fmt: skip
+        return named[leaf].values if leaf in named else None
+    if group == "scenario" and run.scenarios > 1:
+        named = {**run.scenario_metrics, **run.scenario_settings}
+        return named[leaf].values if leaf in named else None
+    if group == "algorithm":
+        state = run.algorithm_state.values if run.algorithm_state is not None else None
+        return {"name": run.algorithms, "state_size": run.algorithm_state_size,
+                "state": state}.get(leaf)  # fmt: skip
+    return None
+
+
+def logged(dataset):
+    """h5py's read of a dataset: an array; a string for a scalar string (provenance parsed, as
+    load_run returns it: JSON); a list of strings for an array of them; an int for a count."""
+    value = dataset[()]
+    if dataset.dtype.kind in "SOU":
+        value = text(value) if dataset.shape == () else [text(v) for v in value]
+        return json.loads(value) if dataset.name == "/provenance" else value
+    if dataset.shape == () and dataset.dtype.kind in "iu":
+        return int(value)
+    return value
+
+
+def same(ours, theirs):
+    """Arrays: the same dtype, shape and bytes (NaNs and signed zeros included); else equal."""
+    if isinstance(theirs, np.ndarray):
+        ours = np.asarray(ours)
+        return (ours.dtype, ours.shape, ours.tobytes()) == (theirs.dtype, theirs.shape,
+                                                             theirs.tobytes())  # fmt: skip
+    return ours == theirs
+
+
+def root_attribute(run, name):
+    """What load_run returned for the root's attribute `name`, or None."""
+    return {"schema": "evowalk-run",  # load_run refuses any other
+            "schema_version": run.schema_version, "evowalk_version": run.evowalk_version,
+            "git_commit": run.git_commit, "seed": run.seed, "islands": run.islands,
+            "population": run.population, "genes": len(run.gene_names),
+            "scenarios": run.scenarios}.get(name)  # fmt: skip
+
+
+def dataset_attribute(run, f, dataset, name):
+    """What load_run returned for attribute `name` of `dataset`, or None. A scenario/ metric's
+    unit and codes are its population/ twin's, which load_run keeps once."""
+    group, _, leaf = dataset.partition("/")
+    if group == "scenario" and leaf in f["population"]:
+        twin = f[f"population/{leaf}"].attrs
+        if name in twin and np.array_equal(f[dataset].attrs[name], twin[name]):
+            return dataset_attribute(run, f, f"population/{leaf}", name)
+        return None
+    if group != "population":
+        return None
+    if name == "unit":
+        return run.units.get(leaf)
+    if name == "names":
+        return {"origin": run.origin_names, "termination": run.termination_names}.get(leaf)
+    return None
+
+
+def attribute_value(value):
+    if isinstance(value, (bytes, str)):
+        return text(value)
+    if isinstance(value, np.ndarray):
+        return [text(v) for v in value] if value.dtype.kind in "SOU" else value.tolist()
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def check_every_dataset(path):
+    run = load_run(path)
+    assert run.status == "complete", path
+    with h5py.File(path, "r") as f:
+        names = []
+        f.visititems(lambda name, item: names.append(name)
+                     if isinstance(item, h5py.Dataset) else None)  # fmt: skip
+        assert len(names) > 40, names
+        unread = [name for name in names if name not in NOT_LOADED and loaded(run, name) is None]
+        assert not unread, (f"{path}: load_run reads nothing of {unread}: read them in "
+                            "analysis/load.py (and map them here), or list them in NOT_LOADED "
+                            "with the reason")  # fmt: skip
+        for name in names:
+            if name not in NOT_LOADED:
+                assert same(loaded(run, name), logged(f[name])), f"{path}: {name}"
+        unkept = []
+        for name, value in f.attrs.items():
+            ours = root_attribute(run, name)
+            if ours is None:
+                unkept.append(("/", name))
+            else:
+                assert ours == attribute_value(value), f"{path}: attribute {name}"
+        for dataset in names:
+            for name, value in f[dataset].attrs.items():
+                if (dataset, name) in NOT_LOADED_ATTRIBUTES:
+                    continue
+                ours = dataset_attribute(run, f, dataset, name)
+                if ours is None:
+                    unkept.append((dataset, name))
+                else:
+                    assert ours == attribute_value(value), f"{path}: {dataset} attribute {name}"
+        assert not unkept, (f"{path}: load_run keeps nothing of the attributes {unkept}: keep them "
+                            "(and map them here), or list them in NOT_LOADED_ATTRIBUTES with the "
+                            "reason")  # fmt: skip
+    return names
+
+
+@pytest.mark.parametrize("path", REFERENCE_LOGS, ids=[p.stem for p in REFERENCE_LOGS])
+def test_every_dataset_of_a_reference_log_is_read_bit_for_bit(path):
+    names = check_every_dataset(path)
+    assert any(name.startswith("population/") for name in names)
+
+
+def test_the_reference_logs_are_all_there():
+    assert [p.stem for p in REFERENCE_LOGS] == ["ga", "random_search", "seed"]
+    with h5py.File(REPOSITORY / "tests" / "reference" / "ga.h5", "r") as f:
+        assert "scenario" in f  # so that the reference logs have a scenario/ group read too
+
+
+@pytest.mark.parametrize("fixture", FRESH_LOGS)
+def test_every_dataset_of_a_fresh_log_is_read_bit_for_bit(fixture, request):
+    names = check_every_dataset(request.getfixturevalue(fixture))
+    if fixture == "scenario_run":
+        assert any(name.startswith("scenario/") for name in names)
+    if fixture in ("cmaes_run", "mixed_run", "map_elites_run"):
+        assert {"algorithm/name", "algorithm/state", "algorithm/state_size"} <= set(names)
+
+
+def test_an_unread_dataset_fails_the_check(small_run, tmp_path):
+    """A dataset the writer would add, and load_run does not read, makes the check fail."""
+    copy = tmp_path / "run.h5"
+    copy.write_bytes(small_run.read_bytes())
+    with h5py.File(copy, "r+") as f:
+        f["generation/new_figure"] = np.zeros(f["generation/best_fitness"].shape)
+    unread = r"load_run reads nothing of \['generation/new_figure'\]"
+    with pytest.raises(AssertionError, match=unread):
+        check_every_dataset(copy)
