@@ -1,5 +1,6 @@
-// Reading whole run logs in tests: every dataset as raw bytes, and the comparison of two logs
-// that the determinism guarantee promises; launching the binary under mpiexec.
+// Reading whole run logs in tests: every dataset and attribute as raw bytes, the comparison of two
+// logs that the determinism guarantee promises, and of the generations a log held before it was
+// interrupted; launching the binary under mpiexec.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -7,8 +8,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
+#include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -23,9 +27,27 @@ struct Dataset {
   std::string text;  // for string datasets: every element followed by a newline
 };
 
-inline std::map<std::string, Dataset> read_all(const std::string& path) {
-  std::map<std::string, Dataset> out;
-  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+// Every attribute of an HDF5 file, by "object path@attribute name" ("." is the root), as raw
+// bytes (variable-length strings as their text, each followed by a NUL).
+using Attributes = std::map<std::string, std::vector<unsigned char>>;
+
+// A whole file: its datasets by path, and every attribute of every object.
+struct Log : std::map<std::string, Dataset> {
+  Attributes attributes;
+};
+
+// Opens `path` read-only; with `swmr`, as a SWMR reader, which also opens a log that a killed
+// writer left marked open for writing (the plain reader refuses those).
+inline hid_t open_for_reading(const std::string& path, bool swmr) {
+  return H5Fopen(path.c_str(), swmr ? H5F_ACC_RDONLY | H5F_ACC_SWMR_READ : H5F_ACC_RDONLY,
+                 H5P_DEFAULT);
+}
+
+inline Attributes read_attributes(const std::string& path, bool swmr = false);
+
+inline Log read_all(const std::string& path, bool swmr = false) {
+  Log out;
+  hid_t file = open_for_reading(path, swmr);
   EXPECT_GE(file, 0) << path;
   if (file < 0) return out;
   std::vector<std::string> names;
@@ -72,19 +94,18 @@ inline std::map<std::string, Dataset> read_all(const std::string& path) {
     out[name] = std::move(d);
   }
   H5Fclose(file);
+  out.attributes = read_attributes(path, swmr);
   return out;
 }
 
-// Every attribute of an HDF5 file, by "object path@attribute name", as raw bytes (variable-length
-// strings as their text).
-inline std::map<std::string, std::vector<unsigned char>> read_attributes(const std::string& path) {
-  std::map<std::string, std::vector<unsigned char>> out;
-  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+inline Attributes read_attributes(const std::string& path, bool swmr) {
+  Attributes out;
+  hid_t file = open_for_reading(path, swmr);
   EXPECT_GE(file, 0) << path;
   if (file < 0) return out;
   struct Visit {
     hid_t file;
-    std::map<std::string, std::vector<unsigned char>>* out;
+    Attributes* out;
   } visit{file, &out};
   H5Ovisit2(
       file, H5_INDEX_NAME, H5_ITER_NATIVE,
@@ -123,6 +144,37 @@ inline std::map<std::string, std::vector<unsigned char>> read_attributes(const s
   return out;
 }
 
+// Complete generations in the run log at `path` now (its generations_completed): 0 while it does
+// not exist or cannot be read. For polling a live run, it reads as a SWMR reader and takes no
+// file lock: a reader that holds HDF5's lock at the instant a run opens its log to resume it
+// makes that open fail (EAGAIN, "Resource temporarily unavailable"), and a test's polling must
+// not cause what it tests.
+inline std::int64_t generations_in(const std::string& path) {
+  if (!std::filesystem::exists(path)) return 0;
+  H5E_auto2_t report = nullptr;
+  void* report_data = nullptr;
+  H5Eget_auto2(H5E_DEFAULT, &report, &report_data);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // a file being created is no error
+  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_file_locking(fapl, false, true);
+  H5Pset_metadata_read_attempts(fapl, 10);  // not HDF5's 100 retries, which take minutes
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl);
+  if (file < 0) file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl);  // written without SWMR
+  std::int64_t generations = 0;
+  if (file >= 0) {
+    const hid_t dataset = H5Dopen2(file, "generations_completed", H5P_DEFAULT);
+    if (dataset < 0 ||
+        H5Dread(dataset, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, &generations) < 0) {
+      generations = 0;
+    }
+    if (dataset >= 0) H5Dclose(dataset);
+    H5Fclose(file);
+  }
+  H5Pclose(fapl);
+  H5Eset_auto2(H5E_DEFAULT, report, report_data);
+  return generations;
+}
+
 template <typename T>
 std::vector<T> values(const Dataset& d) {
   std::vector<T> v(d.bytes.size() / sizeof(T));
@@ -130,20 +182,109 @@ std::vector<T> values(const Dataset& d) {
   return v;
 }
 
-// Every dataset of two logs is the same bits, timing and provenance aside.
-inline void expect_same_run(const std::map<std::string, Dataset>& a,
-                            const std::map<std::string, Dataset>& b) {
+// What a log holds that no rerun reproduces, so that two runs of the same job differ in it: left
+// out of expect_same_run.
+// - Timing: generation/wall_seconds and generation/evaluation_seconds.
+// - Provenance: the provenance dataset (hosts, ranks, threads, command line, start time) and the
+//   root attributes evowalk_version and git_commit (the build that wrote the log: the reference
+//   logs of tests/reference were written by an older one).
+// No other attribute holds either, so every other attribute, of the root and of every dataset
+// (units, the names of codes), must be the same bits.
+inline bool is_timing_or_provenance(const std::string& dataset) {
+  return dataset == "provenance" || dataset == "generation/wall_seconds" ||
+         dataset == "generation/evaluation_seconds";
+}
+inline bool is_provenance_attribute(const std::string& attribute) {
+  return attribute == ".@evowalk_version" || attribute == ".@git_commit";
+}
+
+// Every dataset and every attribute of two logs is the same bits, timing and provenance aside.
+inline void expect_same_run(const Log& a, const Log& b) {
   ASSERT_GT(a.size(), 20u);
   EXPECT_EQ(a.size(), b.size());
+  for (const auto& [name, data] : b) EXPECT_TRUE(a.count(name)) << "only in the second: " << name;
   for (const auto& [name, data] : a) {
-    if (name == "provenance" || name == "generation/wall_seconds" ||
-        name == "generation/evaluation_seconds") {
-      continue;
-    }
+    if (is_timing_or_provenance(name)) continue;
     ASSERT_TRUE(b.count(name)) << name;
     EXPECT_EQ(data.dims, b.at(name).dims) << name;
     EXPECT_EQ(data.bytes, b.at(name).bytes) << name;
     EXPECT_EQ(data.text, b.at(name).text) << name;
+  }
+  ASSERT_GE(a.attributes.size(), 8u);  // the root's schema, version, seed and counts at least
+  for (const auto& [name, bytes] : b.attributes) {
+    EXPECT_TRUE(a.attributes.count(name)) << "attribute only in the second: " << name;
+  }
+  for (const auto& [name, bytes] : a.attributes) {
+    if (is_provenance_attribute(name)) continue;
+    ASSERT_TRUE(b.attributes.count(name)) << "attribute " << name;
+    EXPECT_EQ(bytes, b.attributes.at(name)) << "attribute " << name;
+  }
+}
+
+// The number of complete generations a log says it holds (its generations_completed).
+inline std::int64_t generations_of(const Log& log) {
+  EXPECT_TRUE(log.count("generations_completed"));
+  if (!log.count("generations_completed")) return 0;
+  const auto& bytes = log.at("generations_completed").bytes;
+  std::int64_t n = 0;
+  EXPECT_EQ(bytes.size(), sizeof n);
+  if (bytes.size() == sizeof n) std::memcpy(&n, bytes.data(), sizeof n);
+  return n;
+}
+
+// Whether a dataset has a row per generation (its first axis): population/, generation/,
+// scenario/ and algorithm/state. (migration/ has a row per migrant.)
+inline bool has_generation_axis(const std::string& name) {
+  for (const char* group : {"population/", "generation/", "scenario/"}) {
+    if (name.rfind(group, 0) == 0) return true;
+  }
+  return name == "algorithm/state";
+}
+
+// `after` holds the first `generations` generations of `before` unchanged, bit for bit, timings
+// included: every row of every dataset with a generation axis, and the migrations into them (the
+// first rows of migration/, one per immigrant of those generations). A run that resumed `before`
+// kept them; one that computed them again would have other wall times.
+inline void expect_generations_kept(const Log& before, std::int64_t generations, const Log& after) {
+  ASSERT_GT(generations, 0);
+  ASSERT_TRUE(before.count("population/origin"));
+  const auto rows = static_cast<std::size_t>(generations);
+  int checked = 0;
+  for (const auto& [name, data] : before) {
+    if (!has_generation_axis(name)) continue;
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(after.count(name));
+    const Dataset& kept = after.at(name);
+    ASSERT_FALSE(data.dims.empty());
+    ASSERT_GE(data.dims[0], rows);
+    ASSERT_GE(kept.dims[0], rows);
+    EXPECT_EQ(std::vector<hsize_t>(data.dims.begin() + 1, data.dims.end()),
+              std::vector<hsize_t>(kept.dims.begin() + 1, kept.dims.end()));
+    const std::size_t row_bytes = data.bytes.size() / data.dims[0];
+    ASSERT_GE(kept.bytes.size(), rows * row_bytes);
+    EXPECT_TRUE(
+        std::equal(data.bytes.begin(), data.bytes.begin() + rows * row_bytes, kept.bytes.begin()))
+        << "the first " << generations << " generations changed";
+    ++checked;
+  }
+  EXPECT_GT(checked, 20);
+  EXPECT_TRUE(before.count("generation/wall_seconds"));
+  // The migrations: one row per immigrant (origin 3) of the kept generations, in order.
+  const Dataset& origin = before.at("population/origin");
+  const std::size_t per_generation = origin.bytes.size() / origin.dims[0];
+  const auto migrants = static_cast<std::size_t>(std::count(
+      origin.bytes.begin(), origin.bytes.begin() + rows * per_generation, std::uint8_t{3}));
+  for (const auto& [name, data] : before) {
+    if (name.rfind("migration/", 0) != 0) continue;
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(after.count(name));
+    const std::size_t size =
+        data.dims.empty() || data.dims[0] == 0 ? 8 : data.bytes.size() / data.dims[0];
+    ASSERT_GE(data.bytes.size(), migrants * size);
+    ASSERT_GE(after.at(name).bytes.size(), migrants * size);
+    EXPECT_TRUE(std::equal(data.bytes.begin(), data.bytes.begin() + migrants * size,
+                           after.at(name).bytes.begin()))
+        << "a migration into the first " << generations << " generations changed";
   }
 }
 
@@ -163,6 +304,7 @@ inline void open_for_writing_and_die(const std::string& path) {
   ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
 }
 
+#ifdef EVOWALK_MPIEXEC  // defined for the tests that launch MPI runs
 // mpiexec as root on a machine with fewer cores than ranks, OpenMP threads free to spread.
 // Open MPI's plugins are unloaded at MPI_Finalize with memory still held, which LeakSanitizer
 // cannot attribute (their frames are gone), so leak checking is off for MPI runs in the
@@ -178,5 +320,6 @@ inline std::string mpiexec(int ranks, const std::string& wrapper = "") {
   command += " --oversubscribe --bind-to none";
   return command;
 }
+#endif
 
 }  // namespace evowalk::testing

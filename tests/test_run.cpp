@@ -23,14 +23,23 @@
 
 namespace {
 
+using evowalk::testing::evowalk_command;
+using evowalk::testing::expect_generations_kept;
 using evowalk::testing::expect_same_run;
+using evowalk::testing::generations_in;
+using evowalk::testing::generations_of;
+using evowalk::testing::Log;
 using evowalk::testing::mpiexec;
 using evowalk::testing::open_for_writing_and_die;
 using evowalk::testing::Outcome;
+using evowalk::testing::Process;
 using evowalk::testing::read_all;
+using evowalk::testing::resumed_line;
 using evowalk::testing::run_evowalk;
 using evowalk::testing::ScratchDir;
+using evowalk::testing::signal_when;
 using evowalk::testing::values;
+using evowalk::testing::wait_until;
 
 // Small and fast: 8 walkers, 4 generations, episodes of at most 6 s.
 const std::string kTinyJob = R"([run]
@@ -271,11 +280,40 @@ TEST(Run, QuietSilencesTheProgressLines) {
   EXPECT_TRUE(contains(o.output, "log:")) << o.output;
 }
 
+// The names of the entries of directory `path`, sorted.
+std::vector<std::string> entries(const std::string& path) {
+  std::vector<std::string> names;
+  for (const auto& entry : std::filesystem::directory_iterator(path)) {
+    names.push_back(entry.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
 TEST(Check, PrintsTheResolvedJobAndRunsNothing) {
   ScratchDir dir;
   const std::string job = dir.file("tiny.toml", kTinyJob);
-  const Outcome o = run_evowalk("check " + job + " --set ga.mutation_rate=0.25 --set run.name=x");
+  std::filesystem::create_directories(dir.path("cwd"));
+  // Run from an empty directory, where the job's output (run.output = "out", relative to it)
+  // would go, and with run.output set elsewhere too: neither may be created.
+  const Outcome o = run_evowalk("check " + job + " --set ga.mutation_rate=0.25 --set run.name=x",
+                                "cd " + dir.path("cwd") + " &&");
   ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_TRUE(entries(dir.path("cwd")).empty());
+  const Outcome elsewhere =
+      run_evowalk("check " + job + " --set run.output=\\\"" + dir.path("elsewhere") + "\\\"");
+  ASSERT_EQ(elsewhere.code, 0) << elsewhere.output;
+  EXPECT_CONTAINS(elsewhere.output, dir.path("elsewhere"));
+  // Also a sweep's check, which counts its points and writes no sweep directory.
+  const std::string sweep =
+      dir.file("sw.toml", kTinyJob + "\n[sweep]\nga.mutation_rate = [0.1, 0.2]\n");
+  const Outcome points =
+      run_evowalk("check " + sweep + " --set run.output=\\\"" + dir.path("elsewhere") + "\\\"",
+                  "cd " + dir.path("cwd") + " &&");
+  ASSERT_EQ(points.code, 0) << points.output;
+  EXPECT_CONTAINS(points.output, "sweep points: 2");
+  EXPECT_TRUE(entries(dir.path("cwd")).empty());
+  EXPECT_EQ(entries(dir.path("")), (std::vector<std::string>{"cwd", "sw.toml", "tiny.toml"}));
   EXPECT_TRUE(contains(o.output, "sweep points: 1")) << o.output;
   EXPECT_TRUE(contains(o.output, "mutation_rate = 0.25")) << o.output;
   EXPECT_TRUE(contains(o.output, "name = \"x\"")) << o.output;
@@ -336,28 +374,134 @@ elitism = 2
 max_time = 4.0
 )";
 
-// kill -9 at many moments of a run's life (creating the log, evaluating, writing), resuming
-// each time: the finished log is the same bits as an uninterrupted run's.
+// When a kill -9 comes, counted in what the run has done, never in seconds: at once (the
+// program still loading), once the log is open (created, or opened to resume it), or once one or
+// two more generations are logged (the next one is being evaluated, or written: the writer thread
+// runs beside the evaluations).
+enum class Moment { kAtLaunch, kLogOpen, kOneMore, kTwoMore };
+
+// Waits until `moment` of a run whose log at `log` held `before` generations at its launch;
+// false if it does not come within two minutes, or the run ends first.
+bool wait_for_moment(Moment moment, Process& run, const std::string& log, std::int64_t before) {
+  const auto until = [&](auto done) {
+    return wait_until(
+               [&] {
+                 run.drain();
+                 return run.exited() || done();
+               },
+               120) &&
+           !run.exited();
+  };
+  switch (moment) {
+    case Moment::kAtLaunch:
+      return true;
+    case Moment::kLogOpen:
+      if (before > 0) {
+        return until([&] { return contains(run.output(), resumed_line(log, before)); });
+      }
+      return until(
+          [&] { return std::filesystem::exists(log) || std::filesystem::exists(log + ".part"); });
+    case Moment::kOneMore:
+      return until([&] { return generations_in(log) >= before + 1; });
+    case Moment::kTwoMore:
+      return until([&] { return generations_in(log) >= before + 2; });
+  }
+  return false;
+}
+
+const char* moment_name(Moment moment) {
+  switch (moment) {
+    case Moment::kAtLaunch:
+      return "at launch";
+    case Moment::kLogOpen:
+      return "once the log is open";
+    case Moment::kOneMore:
+      return "once one more generation is logged";
+    case Moment::kTwoMore:
+      return "once two more generations are logged";
+  }
+  return "?";
+}
+
+// The output of a run that went on from a log of `logged` generations: it says it resumed after
+// them (and, from none, nothing of resuming).
+void expect_went_on_from(const std::string& output, const std::string& log, std::int64_t logged) {
+  if (logged > 0) {
+    EXPECT_CONTAINS(output, resumed_line(log, logged));
+  } else {
+    EXPECT_FALSE(contains(output, "resuming")) << output;
+  }
+}
+
+// What a killed or stopped run left: its log as it was left (read as a SWMR reader, since a killed
+// writer leaves it marked open), the generations it holds, and the run's output.
+struct InterruptedLog {
+  std::int64_t generations;
+  Log log;
+  std::string output;  // of the run interrupted
+};
+
+// After the interruptions (`killed`, in order): the last run ends with the bits of an
+// uninterrupted run (`reference`), every generation that an interrupted run had logged is still
+// there unchanged, timings included (a run that computed them again would have other wall
+// times), and the last run said where it resumed.
+void expect_nothing_lost(const std::string& reference, const std::string& log,
+                         const std::vector<InterruptedLog>& killed, const Outcome& last) {
+  ASSERT_EQ(last.code, 0) << last.output;
+  ASSERT_FALSE(killed.empty());
+  EXPECT_CONTAINS(last.output, resumed_line(log, killed.back().generations));
+  const Log final_log = read_all(log);
+  expect_same_run(read_all(reference), final_log);
+  for (const InterruptedLog& k : killed) {
+    SCOPED_TRACE(std::to_string(k.generations) + " generations logged before an interruption");
+    expect_generations_kept(k.log, k.generations, final_log);
+  }
+}
+
+// kill -9 at a dozen moments of a run's life (creating the log, evaluating, writing), resuming
+// each time: the finished log is the same bits as an uninterrupted run's, every generation logged
+// before a kill is kept as it was (not run again), and every run resumes after the last of them.
 TEST(Resume, KillNineAtAnyMomentLosesNothing) {
   ScratchDir dir;
-  // Long enough that the twelve interrupted attempts cannot finish it between them.
+  // Long enough that the twelve interrupted attempts cannot finish it between them (each logs
+  // two more generations at most).
   const std::string job =
       dir.file("r.toml", kResumeJob + "\n[parallel]\nthreads = 1\n") + " --set run.generations=30";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  const std::vector<const char*> moments = {"0.01", "0.05", "0.12", "0.3",  "0.2", "0.45",
-                                            "0.07", "0.6",  "0.25", "0.35", "0.9", "0.15"};
-  int killed = 0;
-  for (const char* t : moments) {
-    const Outcome o = run_evowalk(std::string("run ") + job + " --quiet --out " + dir.path("k"),
-                                  std::string("timeout -s KILL ") + t);
-    if (o.code == 137 || o.code == -1) ++killed;  // 128 + SIGKILL through timeout
-    ASSERT_TRUE(o.code == 0 || o.code == 137 || o.code == -1) << o.code << o.output;
+  const std::string log = dir.path("k/r/run.h5");
+  // exec: the kill goes to evowalk itself, not to a shell. Not --quiet: it says where it resumes.
+  const std::string command = evowalk_command("run " + job + " --out " + dir.path("k"), "exec");
+  using M = Moment;
+  const std::vector<Moment> moments = {M::kAtLaunch, M::kLogOpen, M::kOneMore, M::kAtLaunch,
+                                       M::kLogOpen,  M::kTwoMore, M::kOneMore, M::kAtLaunch,
+                                       M::kOneMore,  M::kLogOpen, M::kTwoMore, M::kOneMore};
+  std::vector<InterruptedLog> killed;
+  std::int64_t logged = 0;
+  for (const Moment moment : moments) {
+    SCOPED_TRACE(std::string("killed ") + moment_name(moment) + " after " + std::to_string(logged) +
+                 " generations");
+    Process run({command});
+    ASSERT_TRUE(wait_for_moment(moment, run, log, logged)) << run.output();
+    run.signal(SIGKILL);
+    const Outcome o = run.wait(60);
+    ASSERT_EQ(o.code, -1) << "not ended by the kill: " << o.output;
+    const bool went_on = moment == M::kOneMore || moment == M::kTwoMore;
+    if (went_on) expect_went_on_from(o.output, log, logged);
+    const std::int64_t now = generations_in(log);
+    EXPECT_GE(now, logged) << "generations were lost";
+    if (went_on) {
+      EXPECT_GT(now, logged);
+    }
+    logged = now;
+    if (logged > 0) {
+      killed.push_back({logged, read_all(log, /*swmr=*/true), o.output});
+      EXPECT_EQ(generations_of(killed.back().log), logged);
+    }
   }
-  EXPECT_GE(killed, 10);
-  const Outcome last = run_evowalk("run " + job + " --quiet --out " + dir.path("k"));
-  ASSERT_EQ(last.code, 0) << last.output;
+  ASSERT_LT(logged, 30);
+  const Outcome last = run_evowalk("run " + job + " --out " + dir.path("k"));
   EXPECT_FALSE(std::filesystem::exists(dir.path("k/r/run.h5.part")));
-  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("k/r/run.h5")));
+  expect_nothing_lost(dir.path("ref/r/run.h5"), log, killed, last);
 }
 
 // A kill after the last generation's status "complete" but before the file was closed leaves a
@@ -384,39 +528,78 @@ TEST(Resume, ACompleteLogLeftOpenByAKilledWriterIsClosedByTheNextRun) {
   EXPECT_TRUE(contains(run_evowalk("run " + job + out).output, "is complete"));
 }
 
-// SIGTERM finishes the current generation, marks the run stopped and exits 0; running the same
-// command again completes it with the bits of an uninterrupted run.
+// Starts `evowalk run ARGS` (with `env` before it: variables, or a launcher) and sends it `sig`
+// once its log at `log` holds `at` generations. The run stops gracefully: it exits 0, says so,
+// and leaves its log marked stopped with at least the generations it had logged when the signal
+// came (whether it finishes the generation in progress or drops it). Returns the log as the stop
+// left it.
+InterruptedLog stop_once_logged(const std::string& args, const std::string& env,
+                                const std::string& log, std::int64_t at, int sig = SIGTERM) {
+  std::int64_t before_signal = 0;
+  const Outcome stopped = signal_when(
+      evowalk_command(args, "exec env " + env),
+      [&] { return (before_signal = generations_in(log)) >= at; }, sig);
+  EXPECT_EQ(stopped.code, 0) << stopped.output;
+  EXPECT_CONTAINS(stopped.output, "stopped after");
+  const evowalk::RunInfo info = evowalk::read_run_info(log);
+  EXPECT_EQ(info.status, "stopped");
+  EXPECT_GE(info.generations, before_signal);
+  return {info.generations, read_all(log), stopped.output};
+}
+
+// SIGTERM stops a run gracefully: it is marked stopped with what it had logged, and exits 0;
+// running the same command again resumes after those generations, keeps them as they were, and
+// completes the run with the bits of an uninterrupted run.
 TEST(Resume, SigtermStopsAResumableRun) {
   ScratchDir dir;
   const std::string job = dir.file("r.toml", kResumeJob);
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("s"),
-                                      "timeout --preserve-status -s TERM 0.6");
-  EXPECT_EQ(stopped.code, 0) << stopped.output;
-  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
-  const auto partial = read_all(dir.path("s/r/run.h5"));
-  const auto& status = partial.at("status").bytes;
-  EXPECT_EQ(std::string(status.begin(), status.begin() + 7), "stopped");
-  EXPECT_LT(partial.at("population/fitness").dims[0], 10u);
+  const std::string log = dir.path("s/r/run.h5");
+  const InterruptedLog stopped =
+      stop_once_logged("run " + job + " --out " + dir.path("s"), "", log, 2);
+  EXPECT_LT(stopped.generations, 12);
 
   const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("s"));
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
-  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
+  expect_nothing_lost(dir.path("ref/r/run.h5"), log, {stopped}, resumed);
 }
 
-// --restart on a stopped run starts over instead of resuming, with the same result.
+// --restart on a stopped run, and on a complete one, starts over instead of resuming: a new run
+// (other wall times, no "resuming") with the bits of the uninterrupted one.
 TEST(Resume, RestartStartsOver) {
   ScratchDir dir;
   const std::string job = dir.file("r.toml", kResumeJob);
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  run_evowalk("run " + job + " --quiet --out " + dir.path("s"),
-              "timeout --preserve-status -s TERM 0.5");
-  const Outcome o = run_evowalk("run " + job + " --restart --out " + dir.path("s"));
-  ASSERT_EQ(o.code, 0) << o.output;
-  EXPECT_FALSE(contains(o.output, "resuming")) << o.output;
-  EXPECT_TRUE(contains(o.output, "gen 0 [1/12]")) << o.output;
-  expect_same_run(read_all(dir.path("ref/r/run.h5")), read_all(dir.path("s/r/run.h5")));
+  const auto reference = read_all(dir.path("ref/r/run.h5"));
+  const std::string log = dir.path("s/r/run.h5");
+  // A run to start over: stopped after two generations or more.
+  const InterruptedLog stopped =
+      stop_once_logged("run " + job + " --out " + dir.path("s"), "", log, 2);
+  ASSERT_TRUE(std::filesystem::exists(log));
+  ASSERT_GE(stopped.generations, 2);
+  const auto wall_seconds = [](const Log& l, std::int64_t generations) {
+    const auto all = values<double>(l.at("generation/wall_seconds"));
+    return std::vector<double>(all.begin(), all.begin() + generations);
+  };
+  for (const char* before : {"stopped", "complete"}) {
+    SCOPED_TRACE(std::string("--restart of a ") + before + " run");
+    const Log old = read_all(log);
+    ASSERT_EQ(evowalk::read_run_info(log).status, before);
+    const std::int64_t n = generations_of(old);
+    const Outcome o = run_evowalk("run " + job + " --restart --out " + dir.path("s"));
+    ASSERT_EQ(o.code, 0) << o.output;
+    EXPECT_FALSE(contains(o.output, "resuming")) << o.output;
+    EXPECT_FALSE(contains(o.output, "is complete")) << o.output;
+    EXPECT_TRUE(contains(o.output, "gen 0 [1/12]")) << o.output;
+    const Log fresh = read_all(log);
+    expect_same_run(reference, fresh);
+    // Every generation was run again, the first ones too: none kept its old wall time.
+    const std::vector<double> old_times = wall_seconds(old, n), new_times = wall_seconds(fresh, n);
+    for (std::int64_t g = 0; g < n; ++g) {
+      const auto k = static_cast<std::size_t>(g);
+      EXPECT_NE(evowalk::testing::bits(old_times[k]), evowalk::testing::bits(new_times[k]))
+          << "generation " << g << " was kept, not run again";
+    }
+  }
 }
 
 // A complete run extended with more generations continues from its log, and ends with the bits
@@ -488,6 +671,39 @@ TEST(Extend, ALogLongerThanTheNewRunIsRefusedAndLeftAlone) {
   EXPECT_CONTAINS(threads.output, "is complete");
 }
 
+// Runs `job` on 3 ranks of 2 threads into dir/b; its log (`name`/run.h5) must be the bits of
+// `reference`.
+void expect_same_bits_on_three_ranks(const Log& reference, const std::string& job,
+                                     const ScratchDir& dir, const std::string& name) {
+  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
+                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
+  ASSERT_EQ(mpi.code, 0) << mpi.output;
+  expect_same_run(reference, read_all(dir.path("b/" + name + "/run.h5")));
+}
+
+// Runs `job` on 3 ranks of 2 threads into dir/b, and on 2 threads stopped by SIGTERM once
+// `stop_at` generations are logged then resumed into dir/c; both logs (`name`/run.h5) must be
+// the bits of `reference`. The stop must really have come before the end (the log is marked
+// stopped, with at least `stop_at` generations), the resumed run must say it resumed after them,
+// and they must be in the final log as the stop left them, timings included: a resume that ran
+// everything again, or a stop that was no stop, fails. Leave a few generations after `stop_at`:
+// rank 0 may be evaluating a generation or two beyond those logged.
+void expect_same_bits_on_ranks_and_after_a_stop(const Log& reference, const std::string& job,
+                                                const ScratchDir& dir, const std::string& name,
+                                                std::int64_t stop_at) {
+  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
+  const std::string log = dir.path("c/" + name + "/run.h5");
+  const InterruptedLog stopped = stop_once_logged("run " + job + " --quiet --out " + dir.path("c"),
+                                                  "OMP_NUM_THREADS=2", log, stop_at);
+  const Outcome resumed =
+      run_evowalk("run " + job + " --out " + dir.path("c"), "OMP_NUM_THREADS=2");
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_CONTAINS(resumed.output, resumed_line(log, stopped.generations));
+  const Log final_log = read_all(log);
+  expect_same_run(reference, final_log);
+  expect_generations_kept(stopped.log, stopped.generations, final_log);
+}
+
 const std::string kIslandJob = R"([run]
 name = "isl"
 seed = 11
@@ -548,17 +764,15 @@ TEST(Islands, MigrantsAreLoggedCopiesOfTheirSource) {
   }
 }
 
-// Islands, resumed after SIGTERM and run with another thread count: the same bits.
+// Islands, run on 3 ranks of 2 threads, and stopped by SIGTERM then resumed with another thread
+// count: the same bits.
 TEST(Islands, ResumedAndThreadedRunsGiveTheSameBits) {
   ScratchDir dir;
   const std::string job = dir.file("isl.toml", kIslandJob);
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
             0);
-  run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
-              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM 0.5");
-  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("b"), "OMP_NUM_THREADS=2").code,
-            0);
-  expect_same_run(read_all(dir.path("a/isl/run.h5")), read_all(dir.path("b/isl/run.h5")));
+  expect_same_bits_on_ranks_and_after_a_stop(read_all(dir.path("a/isl/run.h5")), job, dir, "isl",
+                                             3);
 }
 
 // Four islands on 1, 2, 3 and 4 ranks, with 1 and 2 threads each: the same bits as one process.
@@ -627,73 +841,84 @@ TEST(Mpi, EachRankTakesItsShareOfTheCoresByDefault) {
                   "\"ranks\":1,\"threads\":" + std::to_string(cpus()) + ",");
 }
 
-// SIGUSR1 to mpirun reaches every rank: they stop together after the same generation, and the
-// run, resumed on another number of ranks, ends with the bits of an uninterrupted run.
+// SIGUSR1 to mpirun reaches every rank: they stop together, and the run, resumed on another
+// number of ranks, keeps what it had logged and ends with the bits of an uninterrupted run.
 TEST(Mpi, SigusrOneThroughMpirunStopsEveryRankResumably) {
   ScratchDir dir;
   const std::string job =
       dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=40";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
-  std::string stop = "OMP_NUM_THREADS=1 ";
-  stop += mpiexec(2, "timeout --preserve-status -s USR1 2.5");
-  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("m"), stop);
-  EXPECT_EQ(stopped.code, 0) << stopped.output;
-  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
-  const Outcome resumed = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), mpiexec(4));
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
-}
-
-// A launcher that SIGKILLs one rank (by its rank number) a given time after it starts:
-// `kill_rank.sh RANK SECONDS COMMAND...`. The timer's output goes nowhere, so a run that ends
-// first is not held up by it.
-std::string kill_rank_script(const ScratchDir& dir) {
-  const std::string path = dir.file("kill_rank.sh", R"(#!/bin/sh
-rank=$1; seconds=$2; shift 2
-if [ "${OMPI_COMM_WORLD_RANK:-0}" = "$rank" ]; then
-  (sleep "$seconds"; kill -9 $$) >/dev/null 2>&1 &
-fi
-exec "$@"
-)");
-  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
-  return path;
+  const std::string log = dir.path("m/isl/run.h5");
+  const InterruptedLog stopped = stop_once_logged(
+      "run " + job + " --out " + dir.path("m"), "OMP_NUM_THREADS=1 " + mpiexec(2), log, 3, SIGUSR1);
+  EXPECT_LT(stopped.generations, 40);
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"), mpiexec(4));
+  expect_nothing_lost(dir.path("serial/isl/run.h5"), log, {stopped}, resumed);
 }
 
 // kill -9 of one rank at a dozen moments of a run on 2 ranks (rank 0 writes the log, rank 1
 // only evaluates): each time mpirun ends the job with an error, the log stays readable, and the
-// run resumed each time ends with the bits of an uninterrupted run on one process.
+// run resumed each time keeps every generation logged before a kill, resumes after them, and
+// ends with the bits of an uninterrupted run on one process.
 TEST(Mpi, KillNineOfAnyRankAtAnyMomentLosesNothing) {
   ScratchDir dir;
   const std::string job =
       dir.file("isl.toml", kIslandJob) + " --set islands.count=4 --set run.generations=30";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("serial")).code, 0);
-  const std::string killer = kill_rank_script(dir);
-  const std::vector<const char*> moments = {"0.3", "0.6", "0.45", "0.9", "0.5",  "1.2",
-                                            "0.7", "1.5", "0.4",  "1.0", "0.55", "0.8"};
-  int killed = 0;
+  const std::string log = dir.path("m/isl/run.h5");
+  // exec: the session's leader is mpirun. Not --quiet: rank 0 says where it resumes.
+  const std::string command = evowalk_command("run " + job + " --out " + dir.path("m"),
+                                              "exec env OMP_NUM_THREADS=1 " + mpiexec(2));
+  using M = Moment;
+  const std::vector<Moment> moments = {M::kAtLaunch, M::kLogOpen, M::kOneMore,  M::kTwoMore,
+                                       M::kOneMore,  M::kLogOpen, M::kAtLaunch, M::kOneMore,
+                                       M::kTwoMore,  M::kLogOpen, M::kOneMore,  M::kAtLaunch};
+  std::vector<InterruptedLog> killed;
+  std::int64_t logged = 0;
   for (std::size_t k = 0; k < moments.size(); ++k) {
-    const std::string rank = k % 2 == 0 ? "0" : "1";
-    std::string env = "OMP_NUM_THREADS=1 ";
-    env += mpiexec(2);
-    env += " " + killer + " " + rank + " " + moments[k];
-    const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), env);
-    SCOPED_TRACE(std::string("rank ") + rank + " killed at " + moments[k] + " s");
-    if (o.code != 0) {
-      ++killed;
-      EXPECT_TRUE(contains(o.output, "signal 9")) << o.output;
+    const int rank = static_cast<int>(k % 2);
+    SCOPED_TRACE("rank " + std::to_string(rank) + " killed " + moment_name(moments[k]) + " after " +
+                 std::to_string(logged) + " generations");
+    Process run({command});
+    ASSERT_TRUE(wait_for_moment(moments[k], run, log, logged)) << run.output();
+    // At launch: as soon as the rank's process exists, still loading.
+    pid_t pid = -1;
+    ASSERT_TRUE(wait_until(
+        [&] {
+          run.drain();
+          return (pid = evowalk::testing::rank_pid(run.pid(), rank)) > 0;
+        },
+        120))
+        << run.output();
+    kill(pid, SIGKILL);
+    const Outcome o = run.wait(120);
+    EXPECT_NE(o.code, 0) << o.output;
+    EXPECT_NE(o.code, evowalk::testing::kTimedOut) << "mpirun hung after a rank died";
+    // mpirun names the signal of a rank that had started MPI (it says only that a rank failed of
+    // one killed while still loading).
+    if (moments[k] != M::kAtLaunch) {
+      EXPECT_CONTAINS(o.output, "signal 9");
     }
-    if (std::filesystem::exists(dir.path("m/isl/run.h5"))) {
+    const bool went_on = moments[k] == M::kOneMore || moments[k] == M::kTwoMore;
+    if (went_on) expect_went_on_from(o.output, log, logged);
+    const std::int64_t now = generations_in(log);
+    EXPECT_GE(now, logged) << "generations were lost";
+    if (went_on) {
+      EXPECT_GT(now, logged);
+    }
+    logged = now;
+    if (std::filesystem::exists(log)) {
       // The log opens, with the writer gone, at its last complete generation (maybe none yet),
       // and `info` tells that no process writes it any more.
-      const Outcome info = run_evowalk("info " + dir.path("m/isl/run.h5"));
+      const Outcome info = run_evowalk("info " + log);
       EXPECT_EQ(info.code, 0) << info.output;
       EXPECT_CONTAINS(info.output, "status:       interrupted (logged as running");
     }
+    if (logged > 0) killed.push_back({logged, read_all(log, /*swmr=*/true), o.output});
   }
-  EXPECT_GE(killed, 10);
-  const Outcome last = run_evowalk("run " + job + " --quiet --out " + dir.path("m"), mpiexec(2));
-  ASSERT_EQ(last.code, 0) << last.output;
-  expect_same_run(read_all(dir.path("serial/isl/run.h5")), read_all(dir.path("m/isl/run.h5")));
+  ASSERT_LT(logged, 30);
+  const Outcome last = run_evowalk("run " + job + " --out " + dir.path("m"), mpiexec(2));
+  expect_nothing_lost(dir.path("serial/isl/run.h5"), log, killed, last);
 }
 
 // A rank that dies takes the whole job down at once (no rank waits forever in a collective): the
@@ -728,10 +953,14 @@ TEST(Mpi, ARankThatDiesEndsTheJobAndTheRunResumes) {
   const Outcome json = run_evowalk("info --json " + log);
   ASSERT_EQ(json.code, 0) << json.output;
   EXPECT_EQ(nlohmann::json::parse(json.output)["status"], "interrupted") << json.output;
-  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("m"),
-                                      "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.5");
-  EXPECT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
+  // It resumes after the generations logged before the rank died (and is stopped once it has
+  // logged one more: the whole run would take a minute).
+  const std::int64_t logged = generations_in(log);
+  ASSERT_GE(logged, 1);
+  const InterruptedLog stopped = stop_once_logged("run " + job + " --out " + dir.path("m"),
+                                                  "OMP_NUM_THREADS=1", log, logged + 1);
+  EXPECT_CONTAINS(stopped.output, resumed_line(log, logged));
+  EXPECT_GT(stopped.generations, logged);
 }
 
 }  // namespace
@@ -774,30 +1003,6 @@ friction = [0.6, 1.4]
 count = 3
 )";
 
-// Runs `job` on 3 ranks of 2 threads into dir/b; its log (`name`/run.h5) must be the bits of
-// `reference`.
-void expect_same_bits_on_three_ranks(
-    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
-    const ScratchDir& dir, const std::string& name) {
-  const Outcome mpi = run_evowalk("run " + job + " --quiet --out " + dir.path("b"),
-                                  "OMP_NUM_THREADS=2 " + mpiexec(3));
-  ASSERT_EQ(mpi.code, 0) << mpi.output;
-  expect_same_run(reference, read_all(dir.path("b/" + name + "/run.h5")));
-}
-
-// Runs `job` on 3 ranks of 2 threads, and stopped by SIGTERM after `stop_after` seconds then
-// resumed, into dir/b and dir/c; both logs (`name`/run.h5) must be the bits of `reference`.
-void expect_same_bits_on_ranks_and_resumed(
-    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
-    const ScratchDir& dir, const std::string& name, const std::string& stop_after) {
-  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
-  run_evowalk("run " + job + " --quiet --out " + dir.path("c"),
-              "OMP_NUM_THREADS=2 timeout --preserve-status -s TERM " + stop_after);
-  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("c"), "OMP_NUM_THREADS=2").code,
-            0);
-  expect_same_run(reference, read_all(dir.path("c/" + name + "/run.h5")));
-}
-
 // Every scenario of every individual is logged; the individual's fitness is their mean; the log
 // is the same bits on 1 or 3 ranks, with 1 or 2 threads, resumed or not.
 TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResumes) {
@@ -821,7 +1026,8 @@ TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResum
   EXPECT_EQ(evaluations[0], 2 * 6 * 3);
   EXPECT_EQ(evaluations[1], 2 * 5 * 3);
 
-  expect_same_bits_on_ranks_and_resumed(a, job, dir, "sc", "1.5");
+  // Of 4 generations: stopped after the first or later.
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "sc", 1);
 }
 
 // evaluate --from replays every scenario of a logged individual, or one, bit for bit.
@@ -909,7 +1115,8 @@ TEST(RandomSearch, LogsLikeTheGaAndDoesNotDependOnRanksThreadsOrResumes) {
   // 6 generations x 3 islands x 5, less 2 immigrants per island at generations 2, 4 and 6.
   EXPECT_EQ(drawn, 6 * 3 * 5 - 3 * 3 * 2);
 
-  expect_same_bits_on_ranks_and_resumed(a, job, dir, "isl", "0.5");
+  // Of 7 generations: stopped after the third or later.
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "isl", 3);
 
   const Outcome replay = run_evowalk("evaluate --from " + dir.path("a/isl/run.h5") +
                                      " --generation 5 --island 1 --index 4");
@@ -968,30 +1175,6 @@ std::int64_t schema_version(const std::string& log) {
   EXPECT_EQ(bytes.size(), sizeof version);
   std::memcpy(&version, bytes.data(), sizeof version);
   return version;
-}
-
-// Runs `job` on 3 ranks of 2 threads into dir/b, and stopped by SIGTERM once `stop_at`
-// generations are logged then resumed into dir/c; both logs (`name`/run.h5) must be the bits of
-// `reference`, and the stop must really have come before the end.
-void expect_same_bits_on_ranks_and_after_a_stop(
-    const std::map<std::string, evowalk::testing::Dataset>& reference, const std::string& job,
-    const ScratchDir& dir, const std::string& name, std::int64_t stop_at) {
-  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(reference, job, dir, name));
-  const std::string log = dir.path("c/" + name + "/run.h5");
-  // exec: the signal goes to evowalk itself, not to a shell.
-  evowalk::testing::Process run({evowalk::testing::evowalk_command(
-      "run " + job + " --quiet --out " + dir.path("c"), "exec env OMP_NUM_THREADS=2")});
-  ASSERT_TRUE(evowalk::testing::wait_until(
-      [&] { return evowalk::testing::generations_in(log) >= stop_at; }, 120));
-  ::kill(run.pid(), SIGTERM);
-  const Outcome stopped = run.wait(120);
-  ASSERT_EQ(stopped.code, 0) << stopped.output;
-  ASSERT_TRUE(contains(stopped.output, "stopped after")) << stopped.output;
-  const Outcome resumed =
-      run_evowalk("run " + job + " --out " + dir.path("c"), "OMP_NUM_THREADS=2");
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_TRUE(contains(resumed.output, "resuming")) << resumed.output;
-  expect_same_run(reference, read_all(log));
 }
 
 // CMA-ES reaches the threshold on a function task; its state is logged every generation (schema

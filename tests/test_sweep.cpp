@@ -1,12 +1,15 @@
 // Sweeps: the grid and its names, bad definitions, and `evowalk run` of a sweep end to end (the
 // layout, groups of ranks, skip and resume, a failing point, --only-point, `info`).
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
@@ -26,10 +29,13 @@ using evowalk::read_run_info;
 using evowalk::sweep_points;
 using evowalk::SweepPoint;
 using evowalk::testing::error_of;
+using evowalk::testing::evowalk_command;
 using evowalk::testing::expect_same_run;
+using evowalk::testing::generations_in;
 using evowalk::testing::mpiexec;
 using evowalk::testing::open_for_writing_and_die;
 using evowalk::testing::Outcome;
+using evowalk::testing::Process;
 using evowalk::testing::read_all;
 using evowalk::testing::run_evowalk;
 using evowalk::testing::ScratchDir;
@@ -331,26 +337,103 @@ TEST(SweepRun, PointLogsDoNotDependOnRanksOrGroups) {
   }
 }
 
-// A sweep killed at several moments and run again each time ends as an uninterrupted one.
+// Generations logged by all the points of the sweep in `sweep_dir` together.
+std::int64_t generations_logged(const std::string& sweep_dir) {
+  std::int64_t sum = 0;
+  for (const auto& point : kPoints) sum += generations_in(sweep_dir + "/" + point + "/run.h5");
+  return sum;
+}
+
+// What a complete point's log file is: its inode, its modification time and its bytes. A point
+// skipped as complete leaves all three as they were.
+struct FileState {
+  ino_t inode = 0;
+  std::int64_t mtime_ns = 0;
+  std::string bytes;
+  bool operator==(const FileState&) const = default;
+};
+
+FileState file_state(const std::string& path) {
+  struct stat st {};
+  EXPECT_EQ(::stat(path.c_str(), &st), 0) << path;
+  std::ifstream in(path, std::ios::binary);
+  return {st.st_ino, std::int64_t{st.st_mtim.tv_sec} * 1000000000 + st.st_mtim.tv_nsec,
+          std::string(std::istreambuf_iterator<char>(in), {})};
+}
+
+// The points whose logs are complete (and closed), with their files as they are now.
+std::map<std::string, FileState> complete_points(const std::string& sweep_dir) {
+  std::map<std::string, FileState> complete;
+  for (const auto& point : kPoints) {
+    const std::string log = sweep_dir + "/" + point + "/run.h5";
+    if (!fs::exists(log)) continue;
+    const evowalk::RunInfo info = read_run_info(log);
+    if (info.status == "complete" && !info.left_open) complete[point] = file_state(log);
+  }
+  return complete;
+}
+
+// A sweep killed (kill -9) at several moments and run again each time ends as an uninterrupted
+// one: its partial points resume, and the points complete before a launch are skipped, their
+// logs left untouched. The kills come after so many generations logged, whatever the speed of
+// the machine: four 8-generation points, 6 more generations logged before each kill, so that
+// points are complete, partial and not yet begun when the next launch comes.
 TEST(SweepRun, AKilledSweepResumesItsPartialPointsAndSkipsCompleteOnes) {
   ScratchDir dir;
   const std::string job = dir.file("sw.toml", kSweep) + " --set run.generations=8";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  int killed = 0;
-  for (const char* t : {"0.4", "0.8", "1.2", "0.6", "1.5"}) {
-    const Outcome o = run_evowalk("run " + job + " --quiet --out " + dir.path("k"),
-                                  std::string("OMP_NUM_THREADS=1 timeout -s KILL ") + t);
-    killed += o.code != 0 ? 1 : 0;
+  const std::string sweep = dir.path("k/sw");
+  // exec: the kill goes to evowalk itself. Not --quiet: it says which points it skips.
+  const std::string command =
+      evowalk_command("run " + job + " --out " + dir.path("k"), "exec env OMP_NUM_THREADS=1");
+  std::int64_t logged = 0;
+  std::map<std::string, FileState> complete;
+  for (int kill = 0; kill < 4; ++kill) {
+    SCOPED_TRACE("kill " + std::to_string(kill) + " after " + std::to_string(logged) +
+                 " generations");
+    Process run({command});
+    ASSERT_TRUE(evowalk::testing::wait_until(
+        [&] {
+          run.drain();
+          return run.exited() || generations_logged(sweep) >= logged + 6;
+        },
+        180))
+        << run.output();
+    ASSERT_FALSE(run.exited()) << "ended before the kill: " << run.output();
+    run.signal(SIGKILL);
+    const Outcome o = run.wait(60);
+    ASSERT_EQ(o.code, -1) << "not ended by the kill: " << o.output;
+    if (!complete.empty()) {
+      EXPECT_CONTAINS(o.output,
+                      std::to_string(complete.size()) + " point(s) complete already, skipped");
+    }
+    // The points complete before this launch were not written again.
+    const std::map<std::string, FileState> now = complete_points(sweep);
+    for (const auto& [point, state] : complete) {
+      ASSERT_TRUE(now.count(point)) << point << " is no longer complete";
+      EXPECT_TRUE(now.at(point) == state) << point << " was written again";
+    }
+    complete = now;
+    const std::int64_t total = generations_logged(sweep);
+    EXPECT_GE(total, logged + 6);
+    logged = total;
   }
-  EXPECT_GE(killed, 3);
-  const Outcome info = run_evowalk("info " + dir.path("k/sw"));
+  ASSERT_GE(complete.size(), 2u);
+  ASSERT_LT(complete.size(), kPoints.size());
+  const Outcome info = run_evowalk("info " + sweep);
   EXPECT_EQ(info.code, 0) << info.output;
   const Outcome last = run_evowalk("run " + job + " --out " + dir.path("k"));
   ASSERT_EQ(last.code, 0) << last.output;
+  EXPECT_CONTAINS(last.output,
+                  std::to_string(complete.size()) + " point(s) complete already, skipped");
+  for (const auto& [point, state] : complete) {
+    EXPECT_TRUE(file_state(sweep + "/" + point + "/run.h5") == state)
+        << point << " was written again";
+  }
   for (const auto& point : kPoints) {
     SCOPED_TRACE(point);
     expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
-                    read_all(dir.path("k/sw/" + point + "/run.h5")));
+                    read_all(sweep + "/" + point + "/run.h5"));
   }
 }
 
@@ -425,20 +508,41 @@ TEST(SweepRun, MoreRanksPerRunThanIslandsGiveTheSameBits) {
   }
 }
 
+// SIGTERM stops a sweep gracefully within the point in progress: that point is marked stopped
+// with what it had logged, the launch exits 0, and the next launch resumes it (keeping its logged
+// generations as they were) and runs the rest, with the bits of an uninterrupted sweep.
 TEST(SweepRun, SigtermStopsTheSweepResumably) {
   ScratchDir dir;
   const std::string job = dir.file("sw.toml", kSweep) + " --set run.generations=12";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
-  const Outcome stopped = run_evowalk("run " + job + " --out " + dir.path("s"),
-                                      "OMP_NUM_THREADS=1 timeout --preserve-status -s TERM 1.0");
+  const std::string sweep = dir.path("s/sw");
+  // Three generations into the first point: far from its end (12), so the stop falls within it.
+  std::int64_t at_signal = 0;
+  const Outcome stopped = evowalk::testing::signal_when(
+      evowalk_command("run " + job + " --out " + dir.path("s"), "exec env OMP_NUM_THREADS=1"),
+      [&] { return (at_signal = generations_logged(sweep)) >= 3; }, SIGTERM);
   EXPECT_EQ(stopped.code, 0) << stopped.output;
   EXPECT_CONTAINS(stopped.output, "1 stopped");
-  EXPECT_CONTAINS(run_evowalk("info " + dir.path("s/sw")).output, "stopped");
+  EXPECT_CONTAINS(run_evowalk("info " + sweep).output, "stopped");
+  std::map<std::string, std::pair<std::int64_t, evowalk::testing::Log>> partial;
+  for (const auto& point : kPoints) {
+    const std::string log = sweep + "/" + point + "/run.h5";
+    if (!fs::exists(log)) continue;
+    const evowalk::RunInfo info = read_run_info(log);
+    if (info.status == "stopped") partial[point] = {info.generations, read_all(log)};
+  }
+  ASSERT_EQ(partial.size(), 1u) << stopped.output;
+  EXPECT_GE(generations_logged(sweep), at_signal);
   const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("s"));
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   for (const auto& point : kPoints) {
-    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")),
-                    read_all(dir.path("s/sw/" + point + "/run.h5")));
+    SCOPED_TRACE(point);
+    const auto final_log = read_all(sweep + "/" + point + "/run.h5");
+    expect_same_run(read_all(dir.path("ref/sw/" + point + "/run.h5")), final_log);
+    if (partial.count(point)) {
+      evowalk::testing::expect_generations_kept(partial.at(point).second, partial.at(point).first,
+                                                final_log);
+    }
   }
 }
 

@@ -59,6 +59,31 @@ def evowalk():
     return Path(os.environ["EVOWALK"])
 
 
+# Skips are never silent. Under EVOWALK_NO_SKIPS=1 (CI, which installs every package and runs as
+# root: .ci/run) a skipped test fails, with the reason it gave. Otherwise a session that skipped
+# any test, and failed none, exits with EVOWALK_SKIP_RETURN_CODE where that is set (CTest sets it
+# and reports the test as skipped); pytest's -rs lists the skips either way.
+_skipped = []
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    if report.skipped and not hasattr(report, "wasxfail"):
+        if os.environ.get("EVOWALK_NO_SKIPS") == "1":
+            reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
+            report.outcome = "failed"
+            report.longrepr = f"skipped, but EVOWALK_NO_SKIPS=1 allows no skip: {reason}"
+        else:
+            _skipped.append(item.nodeid)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    code = os.environ.get("EVOWALK_SKIP_RETURN_CODE")
+    if _skipped and exitstatus == 0 and code:
+        session.exitstatus = int(code)
+
+
 @pytest.fixture(scope="session")
 def small_run(evowalk, tmp_path_factory):
     """A finished run of SMALL_GENERATIONS generations: its run.h5 (do not modify it)."""
@@ -68,6 +93,26 @@ def small_run(evowalk, tmp_path_factory):
         "--set", f"run.generations={SMALL_GENERATIONS}", *settings(),
     )  # fmt: skip
     return out / "small" / "run.h5"
+
+
+# The scenario_run fixture's scenarios per evaluation and generations.
+SCENARIOS = 3
+SCENARIO_GENERATIONS = 2
+
+
+@pytest.fixture(scope="session")
+def scenario_run(evowalk, tmp_path_factory):
+    """A finished run of SMALL (2 islands of 8, 2 s episodes here) in which every walker is
+    evaluated in SCENARIOS scenarios (a fixed set, frictions drawn from [0.6, 1.4], the mean
+    their fitness), SCENARIO_GENERATIONS generations: a log with a scenario/ group."""
+    out = tmp_path_factory.mktemp("scenarios")
+    run_evowalk(
+        evowalk, "run", QUICKSTART, "--out", out, "--quiet", "--set", "run.name=scenarios",
+        "--set", f"run.generations={SCENARIO_GENERATIONS}",
+        "--set", f"scenarios.count={SCENARIOS}", "--set", "perturbation.friction=[0.6, 1.4]",
+        *settings(sim__max_time=2),
+    )  # fmt: skip
+    return out / "scenarios" / "run.h5"
 
 
 @pytest.fixture(scope="session")
