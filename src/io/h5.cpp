@@ -1,9 +1,11 @@
 #include "h5.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <stdexcept>
 #include <system_error>
+#include <thread>
 
 #include "error.hpp"
 #include "text.hpp"
@@ -297,8 +299,19 @@ File File::open_swmr_write(const std::string& path) {
   if (fapl.id() < 0 || H5Pset_libver_bounds(fapl.id(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST) < 0) {
     throw std::runtime_error(what);
   }
-  hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDWR | H5F_ACC_SWMR_WRITE, fapl.id());
-  if (id < 0) throw std::runtime_error(cat(what, reason()));
+  // A reader that is opening the file (evowalk info, the analysis following a live run) holds
+  // HDF5's file lock for a moment, and the writer's open fails with EAGAIN meanwhile: it tries
+  // again for up to about 2 s.
+  hid_t id = -1;
+  std::string why;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    id = H5Fopen(path.c_str(), H5F_ACC_RDWR | H5F_ACC_SWMR_WRITE, fapl.id());
+    if (id >= 0) break;
+    why = reason();
+    if (why.find("Resource temporarily unavailable") == std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (id < 0) throw std::runtime_error(cat(what, why));
   return File(Handle(id, H5Fclose), path);
 }
 
