@@ -30,6 +30,7 @@ MpiTransport::MpiTransport(int* argc, char*** argv) {
   MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node);
   int local = 0;
   MPI_Comm_size(node, &local);
+  node_size_ = local;
   cpu_set_t mine;
   CPU_ZERO(&mine);
   sched_getaffinity(0, sizeof mine, &mine);
@@ -71,7 +72,7 @@ unsigned any_bits_on(MPI_Comm comm, unsigned bits) {
   return global;
 }
 
-std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node);
+std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node, int node_size);
 
 // The count lives in a one-rank RMA window on rank 0; next() is one atomic MPI_Fetch_and_op in
 // a passive-target epoch, so rank 0 need not take part where the window is in shared memory (one
@@ -116,7 +117,8 @@ class MpiCounter final : public SharedCounter {
 // The ranks of one color after a split, over a communicator of their own.
 class MpiGroup final : public Transport {
  public:
-  MpiGroup(MPI_Comm comm, int on_node) : comm_(comm), on_node_(on_node) {
+  MpiGroup(MPI_Comm comm, int on_node, int node_size)
+      : comm_(comm), on_node_(on_node), node_size_(node_size) {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
   }
@@ -127,27 +129,31 @@ class MpiGroup final : public Transport {
   int size() const override { return size_; }
   // The whole job's ranks on this node, not only this group's: all of them share its cores.
   int ranks_on_node() const override { return on_node_; }
+  int ranks_sharing_memory() const override { return node_size_; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return allgather_on(comm_, local);
   }
   unsigned any_bits(unsigned bits) override { return any_bits_on(comm_, bits); }
   void barrier() override { MPI_Barrier(comm_); }
-  std::unique_ptr<Transport> split(int color) override { return split_on(comm_, color, on_node_); }
+  std::unique_ptr<Transport> split(int color) override {
+    return split_on(comm_, color, on_node_, node_size_);
+  }
   std::unique_ptr<SharedCounter> counter() override { return std::make_unique<MpiCounter>(comm_); }
 
  private:
   MPI_Comm comm_;
   int on_node_;
+  int node_size_;
   int rank_ = 0;
   int size_ = 1;
 };
 
-std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node) {
+std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node, int node_size) {
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm group = MPI_COMM_NULL;
   MPI_Comm_split(comm, color, rank, &group);
-  return std::make_unique<MpiGroup>(group, on_node);
+  return std::make_unique<MpiGroup>(group, on_node, node_size);
 }
 
 }  // namespace
@@ -161,7 +167,7 @@ unsigned MpiTransport::any_bits(unsigned bits) { return any_bits_on(MPI_COMM_WOR
 void MpiTransport::barrier() { MPI_Barrier(MPI_COMM_WORLD); }
 
 std::unique_ptr<Transport> MpiTransport::split(int color) {
-  return split_on(MPI_COMM_WORLD, color, on_node_);
+  return split_on(MPI_COMM_WORLD, color, on_node_, node_size_);
 }
 
 std::unique_ptr<SharedCounter> MpiTransport::counter() {

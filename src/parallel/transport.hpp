@@ -27,6 +27,9 @@ class Transport {
   // Ranks of the whole job on this rank's node whose CPUs overlap this rank's (this one
   // included): they share its cores.
   virtual int ranks_on_node() const = 0;
+  // Ranks of the whole job on this rank's node, whatever CPUs they are bound to (this one
+  // included): they share its memory.
+  virtual int ranks_sharing_memory() const = 0;
   // Every rank gives `local`; every rank gets all contributions concatenated in rank order.
   virtual std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) = 0;
   // Every rank gets the bitwise or of every rank's `bits`.
@@ -57,6 +60,7 @@ class SerialTransport final : public Transport {
   int rank() const override { return 0; }
   int size() const override { return 1; }
   int ranks_on_node() const override { return 1; }
+  int ranks_sharing_memory() const override { return 1; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return local;
   }
@@ -80,6 +84,7 @@ class MpiTransport final : public Transport {
   int rank() const override { return rank_; }
   int size() const override { return size_; }
   int ranks_on_node() const override { return on_node_; }
+  int ranks_sharing_memory() const override { return node_size_; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override;
   unsigned any_bits(unsigned bits) override;
   void barrier() override;
@@ -92,6 +97,7 @@ class MpiTransport final : public Transport {
   int rank_ = 0;
   int size_ = 1;
   int on_node_ = 1;
+  int node_size_ = 1;
 };
 
 }  // namespace evowalk
