@@ -99,6 +99,7 @@ target_link_libraries(evowalk_parallel PUBLIC evowalk_evolution PRIVATE MPI::MPI
 evowalk_layer(app
   src/app/cli.cpp
   src/app/json.cpp
+  src/app/memory.cpp
   src/app/recorder.cpp
   src/app/run.cpp
   src/app/sweep.cpp)

@@ -33,6 +33,7 @@ evowalk_test(test_sweep)
 evowalk_test(test_lock)
 evowalk_test(test_faults)
 evowalk_test(test_reference)
+evowalk_test(test_memory)
 
 # The end-to-end tests read the HDF5 files the binary writes.
 find_package(HDF5 REQUIRED COMPONENTS C)
