@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -14,7 +15,10 @@
 namespace evowalk {
 namespace {
 
+namespace fs = std::filesystem;
 using testing::error_of;
+using testing::Outcome;
+using testing::run_evowalk;
 using testing::ScratchDir;
 
 const std::string kJobs = std::string(EVOWALK_SOURCE_DIR) + "/jobs/";
@@ -213,6 +217,85 @@ elitism = 0
   EXPECT_EQ(m.point, 1);
   EXPECT_EQ(m.dir, "dimension=3000,repeat=0");
   EXPECT_EQ(m.estimate.largest().name, kCovariance);
+}
+
+// End to end, through the binary. The refused jobs need far more than any machine has, or the
+// limit is set by the variable, so that they are refused alike everywhere.
+
+TEST(MemoryCheck, FullCovarianceOfTheIssueIsRefusedNamingTheWayOut) {
+  const Outcome o = run_evowalk("check " + kSphere + " --set task.dimension=100000");
+  EXPECT_EQ(o.code, 2) << o.output;
+  EXPECT_CONTAINS(o.output, "needs an estimated ");
+  EXPECT_CONTAINS(o.output, "the largest part is " + kCovariance);
+  EXPECT_CONTAINS(o.output, "cmaes.separable = true");
+  EXPECT_EQ(o.output.find("valid; sweep points"), std::string::npos) << o.output;
+  const Outcome separable =
+      run_evowalk("check " + kSphere + " --set task.dimension=100000 --set cmaes.separable=true");
+  EXPECT_EQ(separable.code, 0) << separable.output;
+  EXPECT_CONTAINS(separable.output, "# memory per rank: ");
+}
+
+TEST(MemoryCheck, ArchivesOfTheIssueAreRefusedNamingTheArchive) {
+  // 2.2 GiB of archives a generation: refused under a limit of 8 GB, as on a 10 GB machine.
+  const std::string issue = "check " + kMapElites + " --set map_elites.bins=[100,100] ";
+  const Outcome o =
+      run_evowalk(issue + "--set islands.count=1000", "EVOWALK_MEMORY_LIMIT_BYTES=8e9");
+  EXPECT_EQ(o.code, 2) << o.output;
+  EXPECT_CONTAINS(o.output, "(EVOWALK_MEMORY_LIMIT_BYTES=8e9)");
+  EXPECT_CONTAINS(o.output, "the largest part is MAP-Elites archives");
+  EXPECT_CONTAINS(o.output, "fewer map_elites.bins cells (10000 now) or fewer islands");
+  EXPECT_EQ(run_evowalk(issue + "--set islands.count=10", "EVOWALK_MEMORY_LIMIT_BYTES=8e9").code,
+            0);
+  // 40,000 islands: 600 GiB, above the cap wherever it runs.
+  const Outcome capped = run_evowalk(issue + "--set islands.count=40000");
+  EXPECT_EQ(capped.code, 2) << capped.output;
+  EXPECT_CONTAINS(capped.output, "MAP-Elites archives");
+}
+
+TEST(MemoryCheck, CheckPrintsTheEstimateAndCountPointsStaysANumber) {
+  const Outcome o = run_evowalk("check " + kSphere);
+  EXPECT_EQ(o.code, 0) << o.output;
+  EXPECT_CONTAINS(o.output, "# memory per rank: ");
+  EXPECT_CONTAINS(o.output, " estimated (largest: ");
+  EXPECT_CONTAINS(o.output, "# memory terms: populations and results ");
+  // The comment lines come before the resolved job, which starts at [run].
+  EXPECT_LT(o.output.find("# memory per rank"), o.output.find("[run]"));
+  EXPECT_EQ(run_evowalk("check " + kSphere + " --count-points").output, "1\n");
+  const Outcome sweep = run_evowalk("check " + kJobs + "tiny_sweep.toml");
+  EXPECT_EQ(sweep.code, 0) << sweep.output;
+  EXPECT_CONTAINS(sweep.output, ", the most of any point; limit ");
+  EXPECT_EQ(run_evowalk("check " + kJobs + "tiny_sweep.toml --count-points").output, "8\n");
+}
+
+TEST(MemoryCheck, RunOfARefusedJobCreatesNothing) {
+  ScratchDir dir;
+  const std::string out = dir.path("out");
+  const Outcome o = run_evowalk("run " + kSphere + " --set task.dimension=100000 --out " + out);
+  EXPECT_EQ(o.code, 2) << o.output;
+  EXPECT_CONTAINS(o.output, "cmaes.separable = true");
+  EXPECT_FALSE(fs::exists(out));
+  // A sweep, refused for its largest point.
+  const std::string sweep = dir.file("sweep.toml", R"([run]
+name = "big"
+[task]
+kind = "sphere"
+[algorithm]
+kind = "cmaes"
+[ga]
+elitism = 0
+[sweep]
+"task.dimension" = [10, 100000]
+)");
+  const Outcome s = run_evowalk("run " + sweep + " --out " + out);
+  EXPECT_EQ(s.code, 2) << s.output;
+  EXPECT_CONTAINS(s.output, "sweep point 1 (dimension=100000,repeat=0)");
+  EXPECT_FALSE(fs::exists(out));
+  // The limit of the variable refuses what fits any machine.
+  const Outcome small =
+      run_evowalk("run " + kSphere + " --out " + out, "EVOWALK_MEMORY_LIMIT_BYTES=1000000");
+  EXPECT_EQ(small.code, 2) << small.output;
+  EXPECT_CONTAINS(small.output, "the program and its libraries");
+  EXPECT_FALSE(fs::exists(out));
 }
 
 }  // namespace

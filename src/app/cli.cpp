@@ -22,6 +22,7 @@
 #include "job.hpp"
 #include "json.hpp"
 #include "lock.hpp"
+#include "memory.hpp"
 #include "metrics.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
@@ -322,6 +323,41 @@ int run_sweep_command(const Job& job, const RunArgs& args, const std::string& co
   return s.failed > 0 ? 1 : 0;
 }
 
+// Refuses a job that would not fit in memory (a sweep: its largest point), before anything is
+// created or written. Every rank decides for its own node, and all refuse together.
+void check_run_memory(const Job& job, const RunArgs& args, Transport& transport) {
+  std::string refusal;
+  try {
+    const MemoryLimit limit = memory_limit(transport.ranks_sharing_memory());
+    if (!job.sweep.enabled) {
+      const int threads = memory_threads(job, transport.ranks_on_node());
+      check_memory(estimate_memory(job, transport.size(), threads), limit, args.job);
+    } else {
+      std::vector<SweepPoint> points = sweep_points(job);
+      if (args.only_point >= 0) {
+        // A point the sweep does not have is refused by run_sweep.
+        points = args.only_point < std::ssize(points)
+                     ? std::vector<SweepPoint>{std::move(points[args.only_point])}
+                     : std::vector<SweepPoint>{};
+      }
+      const int ranks = args.only_point >= 0 ? transport.size()
+                                             : std::min(job.sweep.ranks_per_run, transport.size());
+      if (!points.empty()) {
+        const SweepMemory m = estimate_sweep_memory(points, ranks, transport.ranks_on_node());
+        check_memory(m.estimate, limit, cat(args.job, ": sweep point ", m.point, " (", m.dir, ")"));
+      }
+    }
+  } catch (const InputError& e) {
+    refusal = e.what();
+  }
+  if (transport.any(!refusal.empty())) {
+    throw InputError(!refusal.empty() ? refusal
+                                      : cat(args.job,
+                                            ": does not fit the memory of another rank's node "
+                                            "(evowalk check there shows its estimate and limit)"));
+  }
+}
+
 int run_run(const RunArgs& args, const std::string& command_line, Transport& transport) {
   const Job job = load_job(args.job, args.set);
   if (!args.summary_json.empty()) {
@@ -331,6 +367,7 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
       throw InputError(cat("--summary-json: directory '", dir.string(), "' does not exist"));
     }
   }
+  check_run_memory(job, args, transport);
   if (job.sweep.enabled) return run_sweep_command(job, args, command_line, transport);
   if (args.only_point >= 0) {
     throw InputError(cat("--only-point: ", args.job, " has no [sweep] table; it is a single run"));
@@ -409,7 +446,28 @@ int run_check(const CheckArgs& args) {
   // Every point is validated (and listed) only when asked for more than their number.
   const std::vector<SweepPoint> points =
       job.sweep.enabled ? sweep_points(job) : std::vector<SweepPoint>{};
+  // One rank alone on this machine (a sweep: a group of sweep.ranks_per_run), refused as `run`
+  // refuses it.
+  const MemoryLimit limit = memory_limit(1);
+  std::string at;
+  MemoryEstimate memory;
+  if (job.sweep.enabled) {
+    SweepMemory m = estimate_sweep_memory(points, job.sweep.ranks_per_run, 1);
+    check_memory(m.estimate, limit, cat(args.job, ": sweep point ", m.point, " (", m.dir, ")"));
+    at = cat(" at point ", m.point, " (", m.dir, "), the most of any point");
+    memory = std::move(m.estimate);
+  } else {
+    memory = estimate_memory(job, 1, memory_threads(job, 1));
+    check_memory(memory, limit, args.job);
+  }
   std::printf("# %s: valid; sweep points: %zu\n", args.job.c_str(), count);
+  std::printf("# memory per rank: %s%s; limit %s (%s)\n", memory_summary(memory).c_str(),
+              at.c_str(), format_bytes(limit.bytes).c_str(), limit.source.c_str());
+  std::string terms;
+  for (const MemoryTerm& term : memory.terms) {
+    terms += cat(terms.empty() ? "" : "; ", term.name, " ", format_bytes(term.bytes));
+  }
+  std::printf("# memory terms: %s\n", terms.c_str());
   if (job.sweep.enabled) {
     std::string shape;
     for (const auto& axis : job.sweep.axes) {
