@@ -74,6 +74,7 @@ layer_wall(io_does_not_see_parallel transport.hpp TRUE evowalk_io)
 layer_wall(parallel_does_not_see_hdf5 hdf5.h TRUE evowalk_parallel)
 layer_wall(app_does_not_see_mpi mpi.h TRUE evowalk_app)
 target_link_libraries(test_sweep PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(test_memory PRIVATE nlohmann_json::nlohmann_json)
 
 # The per-core peer benchmark against MuJoCo, where it is built (libmujoco-dev installed).
 if(TARGET evowalk-peer-mujoco)

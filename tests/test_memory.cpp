@@ -1,6 +1,7 @@
 #include "memory.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdlib>
 #include <filesystem>
@@ -296,6 +297,57 @@ elitism = 0
   EXPECT_EQ(small.code, 2) << small.output;
   EXPECT_CONTAINS(small.output, "the program and its libraries");
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(MemoryCheck, InfoJsonHoldsTheEstimateOfTheLoggedJob) {
+  ScratchDir dir;
+  const std::string out = dir.path("out");
+  const Outcome ran = run_evowalk("run " + kSphere +
+                                  " --quiet --set run.generations=2 --set task.dimension=1000 "
+                                  "--set parallel.threads=1 --out " +
+                                  out);
+  ASSERT_EQ(ran.code, 0) << ran.output;
+  const Outcome info = run_evowalk("info --json " + out + "/cmaes_sphere/run.h5 2>/dev/null");
+  ASSERT_EQ(info.code, 0) << info.output;
+  const auto json = nlohmann::json::parse(info.output);
+  EXPECT_EQ(json["kind"], "run");  // the keys before it are unchanged
+  EXPECT_EQ(json["genes"], 1000);
+  const auto& memory = json["memory_estimate"];
+  ASSERT_TRUE(memory.is_object()) << info.output;
+  EXPECT_EQ(memory["largest"], kCovariance);
+  EXPECT_EQ(memory["threads"], 1);
+  EXPECT_EQ(memory["ranks"], 1);
+  const Job job = job_with(kSphere, {"task.dimension=1000"});
+  const MemoryEstimate expected = estimate_memory(job, 1, 1);
+  EXPECT_NEAR(memory["bytes"].get<double>(), expected.total(), 1);
+  EXPECT_NEAR(memory["terms"][kCovariance].get<double>(), term(expected, kCovariance), 1);
+}
+
+TEST(MemoryCheck, InfoJsonOfASweepHoldsItsLargestPoint) {
+  ScratchDir dir;
+  const std::string job = dir.file("sweep.toml", R"([run]
+name = "s"
+generations = 2
+[task]
+kind = "sphere"
+[algorithm]
+kind = "cmaes"
+[ga]
+elitism = 0
+[sweep]
+"task.dimension" = [300, 10]
+)");
+  const Outcome ran = run_evowalk("run " + job + " --quiet --out " + dir.path("out"));
+  ASSERT_EQ(ran.code, 0) << ran.output;
+  const Outcome info = run_evowalk("info --json " + dir.path("out/s") + " 2>/dev/null");
+  ASSERT_EQ(info.code, 0) << info.output;
+  const auto json = nlohmann::json::parse(info.output);
+  EXPECT_EQ(json["kind"], "sweep");
+  const auto& memory = json["memory_estimate"];
+  ASSERT_TRUE(memory.is_object()) << info.output;
+  EXPECT_EQ(memory["point"], 0);
+  EXPECT_EQ(memory["dir"], "dimension=300,repeat=0");
+  EXPECT_GT(memory["terms"][kCovariance].get<double>(), 7 * 300 * 300 * 8);
 }
 
 }  // namespace

@@ -486,11 +486,47 @@ int run_check(const CheckArgs& args) {
 
 std::string fitness_text(std::optional<double> f) { return f ? cat(*f) : "-"; }
 
+// The memory estimate of the job a log holds, for the ranks and threads its provenance records;
+// null if the job cannot be read (a log of an older evowalk may hold keys this one refuses).
+nlohmann::ordered_json logged_memory_json(const std::string& path, const RunInfo& info) {
+  try {
+    const Job job = parse_job(info.job_text, path + " (job)");
+    int ranks = 1;
+    int threads = memory_threads(job, 1);
+    const auto provenance = nlohmann::json::parse(info.provenance_json, nullptr, false);
+    if (provenance.is_object()) {
+      const auto count = [&](const char* key, int fallback) {
+        const auto it = provenance.find(key);
+        return it != provenance.end() && it->is_number_integer() && it->get<int>() >= 1
+                   ? it->get<int>()
+                   : fallback;
+      };
+      ranks = count("ranks", ranks);
+      threads = count("threads", threads);
+    }
+    return memory_json(estimate_memory(job, ranks, threads));
+  } catch (const InputError&) {
+    return nullptr;
+  }
+}
+
+// The largest memory estimate over a stored sweep's points, with the point it is for.
+nlohmann::ordered_json sweep_memory_json(const StoredSweep& sweep) {
+  if (sweep.points.empty()) return nullptr;
+  const SweepMemory m = estimate_sweep_memory(sweep.points, sweep.job.sweep.ranks_per_run, 1);
+  nlohmann::ordered_json json = memory_json(m.estimate);
+  json["point"] = m.point;
+  json["dir"] = m.dir;
+  return json;
+}
+
 int run_info(const InfoArgs& args) {
   if (std::filesystem::is_directory(args.path)) {
     const StoredSweep sweep = read_sweep_dir(args.path);
     if (args.json) {
-      std::printf("%s\n", sweep_info_json(args.path, sweep).dump(2).c_str());
+      nlohmann::ordered_json json = sweep_info_json(args.path, sweep);
+      json["memory_estimate"] = sweep_memory_json(sweep);
+      std::printf("%s\n", json.dump(2).c_str());
       return 0;
     }
     std::printf("sweep %s: %zu points\n", sweep.job.run.name.c_str(), sweep.points.size());
@@ -526,7 +562,9 @@ int run_info(const InfoArgs& args) {
     }
   }
   if (args.json) {
-    std::printf("%s\n", run_info_json(args.path, info, status, writer).dump(2).c_str());
+    nlohmann::ordered_json json = run_info_json(args.path, info, status, writer);
+    json["memory_estimate"] = logged_memory_json(args.path, info);
+    std::printf("%s\n", json.dump(2).c_str());
     return 0;
   }
   std::string status_text = status;

@@ -1,6 +1,8 @@
 #include "json.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <map>
 
 namespace evowalk {
@@ -107,6 +109,18 @@ nlohmann::ordered_json sweep_info_json(const std::string& dir, const StoredSweep
           {"name", sweep.job.run.name},
           {"points", std::move(points)},
           {"totals", totals}};
+}
+
+nlohmann::ordered_json memory_json(const MemoryEstimate& estimate) {
+  // Whole bytes; the estimate of an absurd job may pass what an int64 holds.
+  const auto bytes = [](double b) { return std::llround(std::min(b, 0x1.0p62)); };
+  nlohmann::ordered_json terms = nlohmann::ordered_json::object();
+  for (const MemoryTerm& term : estimate.terms) terms[term.name] = bytes(term.bytes);
+  return {{"bytes", bytes(estimate.total())},
+          {"largest", estimate.largest().name},
+          {"ranks", estimate.ranks},
+          {"threads", estimate.threads},
+          {"terms", std::move(terms)}};
 }
 
 }  // namespace evowalk

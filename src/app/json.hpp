@@ -6,6 +6,7 @@
 #include <string>
 
 #include "episode.hpp"
+#include "memory.hpp"
 #include "run.hpp"
 #include "runlog.hpp"
 #include "sweep.hpp"
@@ -29,5 +30,9 @@ nlohmann::ordered_json run_info_json(const std::string& path, const RunInfo& inf
 
 // What `info --json` prints for a sweep directory: every point's state and the totals.
 nlohmann::ordered_json sweep_info_json(const std::string& dir, const StoredSweep& sweep);
+
+// A memory estimate (`check`, `info --json`): its total and largest term, the ranks and threads
+// it is for, and every term, in bytes.
+nlohmann::ordered_json memory_json(const MemoryEstimate& estimate);
 
 }  // namespace evowalk
