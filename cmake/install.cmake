@@ -33,6 +33,7 @@ install(PROGRAMS
   jobs/studies/ipop_study.sh
   jobs/studies/islands_study.sh
   jobs/studies/map_elites_study.sh
+  jobs/studies/memory_study.sh
   jobs/studies/mujoco_peer.py
   jobs/studies/runner_costs.py
   jobs/studies/scaling.sh

@@ -211,7 +211,8 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
   const std::string fewer_scenarios =
       cat("fewer scenarios (scenarios.count = ", job.eval.scenarios.count,
           ") or walkers (islands.count x ga.population = ", walkers, ")");
-  // The results of every walker, and each (walker, scenario) episode's own with several.
+  // Every walker's results and genome; each (walker, scenario) episode's own results with
+  // several scenarios; each island's copy of the gene table.
   double gene_table = 0;
   for (const Gene& gene : job.eval.genes.genes) gene_table += gene_bytes(gene);
   add(terms, populations,
@@ -318,7 +319,7 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
               job.eval.scenarios.count, ")"));
     }
     add(terms, "physics worlds, one per thread", threads * (kWorldBytes + boxes * kWorldBoxBytes),
-        cat("fewer threads (parallel.threads = ", threads, ") or fewer terrain.obstacles"));
+        cat("fewer threads (parallel.threads; ", threads, " now) or fewer terrain.obstacles"));
   }
   add(terms, "the program and its libraries", kProgramBytes + (ranks > 1 ? kMpiBytes : 0), "");
   return estimate;

@@ -32,8 +32,9 @@ struct MemoryEstimate {
 };
 
 // The memory of one rank of `job` (a single run: a sweep's point) when the run has `ranks`
-// ranks of `threads` threads each. Not exact, but within about 1.5 of the peak resident memory
-// of the large cases (tests/test_memory.cpp; measurements in README.md).
+// ranks of `threads` threads each. Not exact: 1.0 to 1.4 times the peak resident memory of the
+// cases of 0.5 to 3.8 GiB that jobs/studies/memory_study.sh measures (README.md, "Memory per
+// rank").
 MemoryEstimate estimate_memory(const Job& job, int ranks, int threads);
 
 // The threads a rank of `job` runs, as a run decides (parallel.threads, else OMP_NUM_THREADS,
