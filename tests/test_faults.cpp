@@ -453,14 +453,23 @@ TEST(DiskFull, ASweepOnAFullDiskSaysSoAloneOrInAGroupOfRanks) {
 
 // --- Signals ------------------------------------------------------------------------------------
 
+// Every episode runs its full 20 s (no progress rule): a generation takes most of a second.
+const std::string kSlowGenerations =
+    " --set run.generations=5 --set sim.max_time=20 --set sim.progress_window=0";
+
+// The same command again resumes the run in dir/c, which ends with the bits of dir/ref's.
+void expect_resumes_to_the_reference(const std::string& job, const ScratchDir& dir) {
+  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("c"));
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_CONTAINS(resumed.output, "resuming ");
+  expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(dir.path("c/f/run.h5")));
+}
+
 // Ctrl-C once: the run gives up the generation in progress, is marked stopped, exits 0 and
 // resumes to the bits of an uninterrupted run.
 TEST(Signals, TheFirstCtrlCStopsTheRunResumably) {
   ScratchDir dir;
-  // Every episode runs its full 20 s (no progress rule): a generation takes most of a second.
-  const std::string job = dir.file("f.toml", kJob) +
-                          " --set run.generations=5 --set sim.max_time=20 --set "
-                          "sim.progress_window=0";
+  const std::string job = dir.file("f.toml", kJob) + kSlowGenerations;
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
   const std::string log = dir.path("c/f/run.h5");
   Process run({"exec " + evowalk_command("run " + job + " --quiet --out " + dir.path("c"))});
@@ -471,10 +480,7 @@ TEST(Signals, TheFirstCtrlCStopsTheRunResumably) {
   EXPECT_CONTAINS(o.output, "Ctrl-C: stopping; a generation still being evaluated is given up");
   EXPECT_CONTAINS(run_evowalk("info " + log).output, "status:       stopped");
   EXPECT_GE(generations_in(log), 2);
-  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("c"));
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_CONTAINS(resumed.output, "resuming ");
-  expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));
+  expect_resumes_to_the_reference(job, dir);
 }
 
 // A second Ctrl-C aborts at once, while the first stop is still under way, and the run resumes
@@ -483,9 +489,7 @@ TEST(Signals, TheFirstCtrlCStopsTheRunResumably) {
 // waits for it to agree.
 TEST(Signals, ASecondCtrlCAbortsAStopStillUnderWay) {
   ScratchDir dir;
-  const std::string job = dir.file("f.toml", kJob) +
-                          " --set run.generations=5 --set sim.max_time=20 --set "
-                          "sim.progress_window=0";
+  const std::string job = dir.file("f.toml", kJob) + kSlowGenerations;
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("ref")).code, 0);
   const std::string log = dir.path("c/f/run.h5");
   Process run(
@@ -505,10 +509,7 @@ TEST(Signals, ASecondCtrlCAbortsAStopStillUnderWay) {
   const Outcome o = run.wait(120);
   EXPECT_NE(o.code, 0) << o.output;  // rank 0 ended by the signal, so mpirun ends the job
   EXPECT_CONTAINS(run_evowalk("info " + log).output, "status:       interrupted");
-  const Outcome resumed = run_evowalk("run " + job + " --out " + dir.path("c"));
-  ASSERT_EQ(resumed.code, 0) << resumed.output;
-  EXPECT_CONTAINS(resumed.output, "resuming ");
-  expect_same_run(read_all(dir.path("ref/f/run.h5")), read_all(log));
+  expect_resumes_to_the_reference(job, dir);
 }
 
 // A generation that would take hours (1,000 walkers of an hour of simulated time each, the

@@ -93,11 +93,20 @@ STATE_VARIANTS = {
 LONG_RUN = ["--set", "run.generations=800"]
 
 
+def default_signals():
+    """In a child before it runs: the stop signals as a terminal would give them, whatever this
+    campaign was started with (a shell's background job ignores SIGINT, nohup SIGHUP, and evowalk
+    keeps what it was started with ignored)."""
+    for sig in (signal.SIGINT, signal.SIGHUP, signal.SIGTERM, signal.SIGUSR1):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def run(command, timeout=60, env=None):
     """(exit code or "hang", seconds, output) of a command in a session of its own."""
     start = time.monotonic()
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env,
-                             start_new_session=True, text=True, errors="replace")  # fmt: skip
+                             start_new_session=True, text=True, errors="replace",
+                             preexec_fn=default_signals)  # fmt: skip
     try:
         output, _ = child.communicate(timeout=timeout)
         code = child.returncode
@@ -339,6 +348,62 @@ class Campaign:
                     "found the run complete; every log equals the reference",
                     sum(1 for f in self.failures if f.startswith(case)), time.monotonic() - start)
 
+    def memory_hostile(self):
+        case = "memory-hostile jobs (check, run)"
+        n = self.trials(40)
+        cases = [("the issue's CMA-ES", ["task.kind=\"sphere\"", "algorithm.kind=\"cmaes\"",
+                                         "task.dimension=100000"]),
+                 ("the issue's archive", ["task.kind=\"sphere\"", "algorithm.kind=\"map_elites\"",
+                                          "map_elites.descriptors=[\"x0\", \"x1\"]",
+                                          "map_elites.bins=[100, 100]", "islands.count=1000"]),
+                 ("the issue's scenarios", ["scenarios.count=10000", "ga.population=1000"])]
+        for _ in range(n - len(cases)):
+            kind = self.rng.choice(["cmaes", "sep", "archive", "scenarios", "walkers"])
+            if kind in ("cmaes", "sep"):
+                sets = ["task.kind=\"sphere\"", "algorithm.kind=\"cmaes\"",
+                        f"task.dimension={self.rng.choice([1000, 5000, 20000, 50000, 100000])}",
+                        f"islands.count={self.rng.choice([1, 4, 64])}"]
+                if kind == "sep":
+                    sets.append("cmaes.separable=true")
+            elif kind == "archive":
+                bins = self.rng.choice([[100, 100], [10, 10, 100], [50, 200]])
+                sets = ["task.kind=\"sphere\"", "algorithm.kind=\"map_elites\"",
+                        "map_elites.descriptors=[" + ", ".join(f"\"x{k}\"" for k in
+                                                               range(len(bins))) + "]",
+                        f"map_elites.bins={bins}",
+                        f"islands.count={self.rng.choice([10, 100, 1000, 5000])}"]
+            elif kind == "scenarios":
+                sets = [f"scenarios.count={self.rng.choice([100, 1000, 10000])}",
+                        f"ga.population={self.rng.choice([100, 1000, 10000])}"]
+            else:
+                sets = [f"ga.population={self.rng.choice([1000, 100000, 1000000])}",
+                        "task.kind=\"sphere\"", f"task.dimension={self.rng.choice([10, 1000])}"]
+            cases.append((kind, sets))
+        start, codes, slowest = time.monotonic(), {}, 0.0
+        for name, sets in cases:
+            overrides = [a for value in sets for a in ("--set", value)]
+            code, seconds, output = run([self.evowalk, "check", self.job, *overrides], 60)
+            slowest = max(slowest, seconds)
+            codes[code] = codes.get(code, 0) + 1
+            if code == 0 and "# memory per rank: " not in output:
+                self.fail(case, f"{name}: check passed without its estimate: {output[:300]}")
+            elif code == 2 and "memory" in output and "the largest part is" not in output:
+                self.fail(case, f"{name}: refused without naming the largest part: {output}")
+            elif code not in (0, 2) or seconds > 10:
+                self.fail(case, f"{name}: check exit {code} after {seconds:.1f} s: {output[-300:]}")
+            if code == 2 and "the largest part is" in output:
+                out = self.out / "memory-run"
+                shutil.rmtree(out, ignore_errors=True)
+                rcode, _, routput = run([self.evowalk, "run", self.job, "--out", out, *overrides],
+                                        60)  # fmt: skip
+                if rcode != 2 or out.exists():
+                    self.fail(case, f"{name}: run exit {rcode}, output directory "
+                              f"{'left' if out.exists() else 'none'}: {routput[-300:]}")
+        outcome = ", ".join(f"exit {c}: {k}" for c, k in sorted(codes.items(), key=str))
+        self.report(case, len(cases), f"check {outcome} (every refusal names the largest part, "
+                    f"its run refused too, leaving nothing); slowest check {slowest:.2f} s",
+                    sum(1 for f in self.failures if f.startswith(case)), time.monotonic() - start)
+
     def damaged_states(self):
         case = "damaged algorithm states (resume)"
         n = self.trials(120)
@@ -491,7 +556,8 @@ class Campaign:
             if launcher != "1 process":
                 command = mpirun + command
             child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                     env=env, start_new_session=True, text=True)  # fmt: skip
+                                     env=env, start_new_session=True, text=True,
+                                     preexec_fn=default_signals)  # fmt: skip
             while not log.exists() and child.poll() is None:
                 time.sleep(0.05)
             # Well inside generation 0, at a moment of its own.
@@ -599,17 +665,24 @@ class Campaign:
             sig = (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1)[k % 3]
             child = subprocess.Popen([self.evowalk, "run", self.job, "--quiet", "--out", out],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                     text=True)  # fmt: skip
+                                     text=True, preexec_fn=default_signals)  # fmt: skip
             time.sleep(self.rng.uniform(0.0, 1.0))
             child.send_signal(sig)
             child.wait(120)
-            status = run([self.evowalk, "info", out / "f" / "run.h5"])[2]
-            stopped = "status:       stopped" in status or "status:       complete" in status
-            key = f"{signal.Signals(sig).name}: exit {child.returncode}"
+            log = out / "f" / "run.h5"
+            # A signal in the first moments after exec, before the launcher's first instruction
+            # blocks it (milliseconds on a loaded machine), ends the process as it would any
+            # program: nothing was written, so nothing is lost.
+            early = child.returncode == -sig and not log.exists() and not out.exists()
+            status = run([self.evowalk, "info", log])[2]
+            stopped = early or "status:       stopped" in status or \
+                "status:       complete" in status  # fmt: skip
+            key = f"{signal.Signals(sig).name}: " + ("killed before it started" if early else
+                                                     f"exit {child.returncode}")  # fmt: skip
             outcomes[key] = outcomes.get(key, 0) + 1
             code, _, _ = run([self.evowalk, "run", self.job, "--quiet", "--out", out], 600)
-            if child.returncode != 0 or not stopped or code != 0 or \
-                    not self.same_as_reference(out / "f" / "run.h5"):  # fmt: skip
+            if (child.returncode != 0 and not early) or not stopped or code != 0 or \
+                    not self.same_as_reference(log):  # fmt: skip
                 self.fail(case, f"trial {k}: {key}, {status}")
         self.report(case, n, ", ".join(f"{k}: {v}" for k, v in sorted(outcomes.items())) +
                     "; all stopped, resumed to the reference's bits",
@@ -622,8 +695,8 @@ def main():
     parser.add_argument("--out", default="out/faults")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--scale", type=float, default=1.0)
-    cases = ["fuzz", "kill", "kill-mpi", "damage", "states", "disk", "concurrent", "signals",
-             "long-signals"]  # fmt: skip
+    cases = ["fuzz", "kill", "kill-mpi", "damage", "states", "memory", "disk", "concurrent",
+             "signals", "long-signals"]  # fmt: skip
     parser.add_argument("--cases", default=",".join(cases), help=f"some of {','.join(cases)}")
     parser.add_argument("--long-generation", type=float, default=600.0,
                         help="seconds a generation of the long-signals case takes here")
@@ -633,7 +706,8 @@ def main():
     print(f"{'case':<34} {'trials':>6}  {'failures':>8}  {'wall_s':>7}  outcome")
     steps = {"fuzz": campaign.fuzzed_jobs, "kill": lambda: campaign.kills(mpi=False),
              "kill-mpi": lambda: campaign.kills(mpi=True), "damage": campaign.damaged_logs,
-             "states": campaign.damaged_states, "disk": campaign.disk_full,
+             "states": campaign.damaged_states, "memory": campaign.memory_hostile,
+             "disk": campaign.disk_full,
              "concurrent": campaign.concurrent, "signals": campaign.stop_signals,
              "long-signals": lambda: campaign.stops_in_long_generations(args.long_generation)}  # fmt: skip
     for case in args.cases.split(","):
