@@ -95,11 +95,12 @@ void take_run_directory(const fs::path& dir, const RunOptions& options, Transpor
   std::string error, no_space;
   if (transport.rank() == 0) {
     try {
-      for (fs::path p = fs::absolute(dir); !p.empty() && !fs::exists(p); p = p.parent_path()) {
+      std::error_code failure;
+      for (fs::path p = fs::absolute(dir, failure);
+           !failure && !p.empty() && !fs::exists(p, failure); p = p.parent_path()) {
         taken.made.insert(taken.made.begin(), p);
         if (p == p.parent_path()) break;
       }
-      std::error_code failure;
       fs::create_directories(dir, failure);
       if (failure == std::errc::no_space_on_device) {
         throw std::runtime_error(cat(dir.string(), ": cannot create the run directory (",

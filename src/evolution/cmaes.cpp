@@ -115,7 +115,7 @@ Cmaes::Cmaes(int n, const CmaesConfig& config, const Eigen::VectorXd& mean)
   }
   p_c_ = Eigen::VectorXd::Zero(n);
   p_sigma_ = Eigen::VectorXd::Zero(n);
-  decompose();
+  EVOWALK_CHECK(decompose());
 }
 
 Cmaes Cmaes::from_state(int n, const CmaesConfig& config, std::span<const double> state) {
@@ -154,21 +154,15 @@ Cmaes Cmaes::from_state(int n, const CmaesConfig& config, std::span<const double
   const Eigen::VectorXd variances =
       config.separable ? Eigen::VectorXd(cmaes.c_.col(0)) : Eigen::VectorXd(cmaes.c_.diagonal());
   if (!(variances.array() > 0).all()) refuse("its covariance has a variance that is not positive");
-  if (!config.separable) {
-    // An update adds positive semi-definite terms to a positive multiple of C, so C stays
-    // positive definite; an eigenvalue below -sqrt(eps) times the largest is not rounding.
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(cmaes.c_, Eigen::EigenvaluesOnly);
-    const Eigen::VectorXd eigenvalues = solver.eigenvalues();
-    if (solver.info() != Eigen::Success || !eigenvalues.allFinite()) {
-      refuse("its covariance cannot be decomposed");
-    }
-    if (eigenvalues.minCoeff() < -kNegativeEigenvalueRatio * eigenvalues.maxCoeff()) {
-      refuse(cat("its covariance is not positive definite (eigenvalues from ",
-                 eigenvalues.minCoeff(), " to ", eigenvalues.maxCoeff(), ")"));
-    }
+  Eigen::VectorXd eigenvalues;
+  if (!cmaes.decompose(&eigenvalues)) refuse("its covariance cannot be decomposed");
+  // An update adds positive semi-definite terms to a positive multiple of C, so C stays positive
+  // definite; an eigenvalue below -sqrt(eps) times the largest is not rounding.
+  if (eigenvalues.minCoeff() < -kNegativeEigenvalueRatio * eigenvalues.maxCoeff()) {
+    refuse(cat("its covariance is not positive definite (eigenvalues from ", eigenvalues.minCoeff(),
+               " to ", eigenvalues.maxCoeff(), ")"));
   }
   cmaes.updates_ = static_cast<std::int64_t>(updates);
-  cmaes.decompose();
   return cmaes;
 }
 
@@ -265,7 +259,7 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
         "not a CMA-ES state: its next update gives a step size, covariance, mean or path that "
         "is not finite");
   }
-  decompose();
+  EVOWALK_CHECK(decompose());
 }
 
 double Cmaes::largest_deviation() const {
@@ -298,25 +292,26 @@ int Cmaes::state_size(int n, const CmaesConfig& config) {
   return 3 * n + 2 + (config.separable ? n : n * (n + 1) / 2);
 }
 
-void Cmaes::decompose() {
+bool Cmaes::decompose(Eigen::VectorXd* eigenvalues_out) {
   const int n = dimension();
   Eigen::VectorXd eigenvalues;
   if (config_.separable) {
     eigenvalues = c_.col(0);
   } else {
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(c_);
-    EVOWALK_CHECK(solver.info() == Eigen::Success);
+    if (solver.info() != Eigen::Success) return false;
     b_ = solver.eigenvectors();
     eigenvalues = solver.eigenvalues();
   }
   const double largest = eigenvalues.maxCoeff();
-  EVOWALK_CHECK(std::isfinite(largest) && largest > 0.0);
+  if (!(eigenvalues.allFinite() && largest > 0.0)) return false;
+  if (eigenvalues_out != nullptr) *eigenvalues_out = eigenvalues;
   const double floor = kMinEigenvalueRatio * largest;
   d_.resize(n);
   for (int i = 0; i < n; ++i) d_(i) = std::sqrt(std::max(eigenvalues(i), floor));
   if (config_.separable) {
     inv_sqrt_c_ = d_.cwiseInverse();
-    return;
+    return true;
   }
   // C^{-1/2} = B D^{-1} B^T by explicit sums (no threaded matrix product) over the contiguous
   // columns of B^T, mirrored to be exactly symmetric.
@@ -329,6 +324,7 @@ void Cmaes::decompose() {
       inv_sqrt_c_(i, j) = inv_sqrt_c_(j, i) = sum;
     }
   }
+  return true;
 }
 
 Genome decode_genotype(const Eigen::VectorXd& genotype, const GeneSpec& spec) {

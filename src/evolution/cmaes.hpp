@@ -94,8 +94,10 @@ class Cmaes {
   static int state_size(int n, const CmaesConfig& config);
 
  private:
-  // Recomputes b_, d_ and inv_sqrt_c_ from c_ (b_ stays unused if separable).
-  void decompose();
+  // Recomputes b_, d_ and inv_sqrt_c_ from c_ (b_ stays unused if separable), and gives C's
+  // eigenvalues as computed; false, leaving d_ and inv_sqrt_c_ as they were, if C cannot be
+  // decomposed (no finite, positive largest eigenvalue).
+  bool decompose(Eigen::VectorXd* eigenvalues = nullptr);
 
   CmaesConfig config_;
   // State.
