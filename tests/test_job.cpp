@@ -436,6 +436,42 @@ TEST(CompareJobs, SortsTheKeysThatDiffer) {
   EXPECT_EQ(d.extent, (std::vector<std::string>{"run.fitness_threshold", "run.generations"}));
   EXPECT_EQ(d.other, (std::vector<std::string>{"ga.elitism"}));
   EXPECT_FALSE(compare_jobs(base, base + "# a comment\n").other.empty());
+  // A budget only says how far a run goes: its log extends to one.
+  EXPECT_EQ(compare_jobs(base, resolved({"run.evaluations=1000"})).extent,
+            (std::vector<std::string>{"run.evaluations", "run.generations"}));
+  EXPECT_EQ(
+      compare_jobs(resolved({"run.evaluations=1000"}), resolved({"run.evaluations=2000"})).extent,
+      (std::vector<std::string>{"run.evaluations"}));
+}
+
+// run.evaluations: absent from the resolved job unless set (so a job without a budget resolves
+// as it did before the key), and where set without run.generations, the budget alone decides.
+TEST(ParseJob, ABudgetOfEvaluationsLiftsTheDefaultGenerations) {
+  const Job plain = parse_job("", "job.toml");
+  EXPECT_EQ(plain.run.evaluations, 0);
+  EXPECT_EQ(plain.run.generations, 300);
+  EXPECT_EQ(resolved_toml(plain).find("evaluations"), std::string::npos);
+  const Job budget = parse_job("[run]\nevaluations = 5000\n", "job.toml");
+  EXPECT_EQ(budget.run.evaluations, 5000);
+  EXPECT_EQ(budget.run.generations, kMaxGenerations);
+  EXPECT_NE(resolved_toml(budget).find("evaluations = 5000\n"), std::string::npos);
+  const Job both = parse_job("[run]\nevaluations = 5000\ngenerations = 20\n", "job.toml");
+  EXPECT_EQ(both.run.generations, 20);
+  EXPECT_EQ(run_limits(resolved_toml(both)).evaluations, 5000);
+  EXPECT_EQ(run_limits(resolved_toml(both)).generations, 20);
+  EXPECT_EQ(run_limits(resolved_toml(plain)).evaluations, 0);
+  EXPECT_STREQ(reached_limit(both.run, 0.5, 5000, 3), "evaluations");
+  EXPECT_STREQ(reached_limit(both.run, 0.95, 5000, 3), "fitness_threshold");
+  EXPECT_STREQ(reached_limit(both.run, 0.5, 4999, 20), "generations");
+  EXPECT_STREQ(reached_limit(both.run, 0.5, 4999, 19), "");
+  try {
+    parse_job("[run]\nevaluations = -5\n", "job.toml");
+    ADD_FAILURE() << "a negative budget was accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(),
+                 "job.toml:2:15: run.evaluations: expected an integer in [0, 1125899906842624], "
+                 "got -5");
+  }
 }
 
 TEST(LoadJob, ReadsARealFile) {

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "algorithm.hpp"
 #include "runlog.hpp"
 #include "test_logs.hpp"
 #include "test_support.hpp"
@@ -1549,6 +1550,178 @@ TEST(DamagedState, IsRefusedNamingTheIslandAndGenerationAndTheLogIsKept) {
     EXPECT_TRUE(contains(o.output, "cannot be resumed and is left as it is")) << o.output;
     expect_same_run(before, read_all(log));
   }
+}
+
+// A budget of evaluations (run.evaluations) on the walker: 2 islands of 6, migrants every 2
+// generations, episodes of at most 1.5 s. 75 lies inside a generation for every algorithm.
+const std::string kBudgetJob = R"([run]
+name = "budget"
+seed = 4
+evaluations = 75
+fitness_threshold = 1e9
+
+[ga]
+population = 6
+elitism = 1
+
+[islands]
+count = 2
+interval = 2
+migrants = 1
+
+[sim]
+max_time = 1.5
+)";
+
+// The evaluations of each generation of `log`, checked against the budget's rule: the log ends
+// with the first generation whose evaluations bring the sum to `budget` or past it.
+std::vector<std::int64_t> expect_budget_spent(const Log& log, std::int64_t budget) {
+  const auto evaluations = values<std::int64_t>(log.at("generation/evaluations"));
+  EXPECT_FALSE(evaluations.empty());
+  std::int64_t before_last = 0;
+  for (std::size_t g = 0; g + 1 < evaluations.size(); ++g) before_last += evaluations[g];
+  EXPECT_LT(before_last, budget) << "a generation before the last spent the budget";
+  EXPECT_GE(before_last + evaluations.back(), budget) << "the budget is not spent";
+  return evaluations;
+}
+
+class EveryAlgorithm : public ::testing::TestWithParam<std::string_view> {};
+
+// Every algorithm stops with the generation that spends its budget, says so in the log, info and
+// the summary, and keeps every guarantee: the same bits on 3 ranks of 2 threads, after a stop
+// and resume, and when a run with a smaller budget is extended to this one; its best replays.
+TEST_P(EveryAlgorithm, SpendsItsBudgetWithTheSameBitsOnRanksResumesAndExtensions) {
+  ScratchDir dir;
+  const std::string job = dir.file("budget.toml", kBudgetJob) + " --set algorithm.kind=\\\"" +
+                          std::string(GetParam()) + "\\\"";
+  const std::string summary = dir.path("summary.json");
+  const Outcome o =
+      run_evowalk("run " + job + " --quiet --out " + dir.path("a") + " --summary-json " + summary,
+                  "OMP_NUM_THREADS=1");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const std::string log = dir.path("a/budget/run.h5");
+  const auto a = read_all(log);
+  const auto evaluations = expect_budget_spent(a, 75);
+  std::int64_t spent = 0;
+  for (std::int64_t e : evaluations) spent += e;
+  EXPECT_CONTAINS(o.output, std::to_string(spent) + " evaluations of a budget of 75");
+  EXPECT_EQ(schema_version(log), 4);
+  const auto attributes = evowalk::testing::read_attributes(log);
+  std::int64_t budget = 0;
+  std::memcpy(&budget, attributes.at(".@evaluation_budget").data(), sizeof budget);
+  EXPECT_EQ(budget, 75);
+  EXPECT_TRUE(attributes.count(".@budget_rule"));
+
+  const auto json = nlohmann::json::parse(std::ifstream(summary));
+  EXPECT_EQ(json["evaluation_budget"], 75);
+  EXPECT_EQ(json["evaluations_spent"], spent);
+  EXPECT_EQ(json["ended_by"], "evaluations");
+  const Outcome info = run_evowalk("info --json " + log);
+  ASSERT_EQ(info.code, 0) << info.output;
+  const auto info_json = nlohmann::json::parse(info.output);
+  EXPECT_EQ(info_json["evaluation_budget"], 75);
+  EXPECT_EQ(info_json["evaluations"], spent);
+  EXPECT_EQ(info_json["ended_by"], "evaluations");
+
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "budget", 3);
+
+  const std::string out = " --quiet --out " + dir.path("x");
+  ASSERT_EQ(run_evowalk("run " + job + out + " --set run.evaluations=30").code, 0);
+  expect_budget_spent(read_all(dir.path("x/budget/run.h5")), 30);
+  const Outcome extended = run_evowalk("run " + job + out);
+  ASSERT_EQ(extended.code, 0) << extended.output;
+  expect_same_run(a, read_all(dir.path("x/budget/run.h5")));
+
+  const Outcome replay = run_evowalk("evaluate --from " + log + " --best");
+  ASSERT_EQ(replay.code, 0) << replay.output;
+  EXPECT_CONTAINS(replay.output, "reproduced bit for bit");
+}
+
+INSTANTIATE_TEST_SUITE_P(Budget, EveryAlgorithm,
+                         ::testing::ValuesIn(evowalk::algorithm_kind_names()),
+                         [](const ::testing::TestParamInfo<std::string_view>& param) {
+                           return std::string(param.param);
+                         });
+
+// IPOP-CMA-ES's growing populations spend the budget like any other: it ends in the middle of a
+// doubled lambda's update, whose pending genotypes the logged state holds, and a run extended
+// from a smaller budget, or run on 3 ranks, has the same bits.
+TEST(Budget, IpopEndsInsideARestartAndExtendsWithTheSameBits) {
+  ScratchDir dir;
+  const std::string job = dir.file("ipop.toml", kIpopJob) + " --set run.evaluations=4500";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const auto a = read_all(dir.path("a/ipop/run.h5"));
+  const auto evaluations = expect_budget_spent(a, 4500);
+  EXPECT_EQ(evaluations.size(), 282u);  // 16 per generation: 4512 after generation 281
+  // Both islands have restarted, and an update is under way at the end.
+  const std::size_t base = 3 * 4 + 2 + 10, width = base + 4 + 7 * 8 * (4 + 2);
+  const auto state = values<double>(a.at("algorithm/state"));
+  double pending = 0;
+  for (std::size_t island = 0; island < 2; ++island) {
+    const double* row = &state[((evaluations.size() - 1) * 2 + island) * width];
+    EXPECT_GE(row[base], 1) << "island " << island << " has not restarted";
+    pending += row[base + 1];
+  }
+  EXPECT_GT(pending, 0);
+  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(a, job, dir, "ipop"));
+  const std::string out = " --quiet --out " + dir.path("x");
+  ASSERT_EQ(run_evowalk("run " + job + out + " --set run.evaluations=4000").code, 0);
+  ASSERT_EQ(run_evowalk("run " + job + out).code, 0);
+  expect_same_run(a, read_all(dir.path("x/ipop/run.h5")));
+}
+
+// `check` says how a budget ends a run and warns where run.generations ends it first; a bad
+// budget is refused naming the key; `info` shows the budget and what ended the run; a lower
+// budget that a generation before the log's last already spent is refused, the log kept.
+TEST(Budget, CheckInfoAndRefusalsSayWhatTheBudgetDoes) {
+  ScratchDir dir;
+  const std::string job = dir.file("budget.toml", kBudgetJob);
+  const Outcome check = run_evowalk("check " + job);
+  ASSERT_EQ(check.code, 0) << check.output;
+  EXPECT_CONTAINS(check.output, "# budget: run.evaluations = 75; the run ends with the generation");
+  EXPECT_CONTAINS(check.output, "generations = 10000000\n");
+  EXPECT_CONTAINS(check.output, "evaluations = 75\n");
+  EXPECT_FALSE(contains(check.output, "warning")) << check.output;
+  const Outcome bound = run_evowalk("check " + job + " --set run.generations=3");
+  ASSERT_EQ(bound.code, 0) << bound.output;
+  EXPECT_CONTAINS(bound.output,
+                  "# warning: run.generations = 3 ends the run before its budget is spent (at "
+                  "most 36 evaluations)");
+  for (const char* bad : {"-1", "1.5", "\\\"many\\\""}) {
+    const Outcome refused = run_evowalk("check " + job + " --set run.evaluations=" + bad);
+    EXPECT_EQ(refused.code, 2) << bad;
+    EXPECT_CONTAINS(refused.output, "run.evaluations: expected an integer in [0, ");
+  }
+  const Outcome none = run_evowalk("check " + job + " --set run.evaluations=0");
+  ASSERT_EQ(none.code, 0) << none.output;
+  EXPECT_FALSE(contains(none.output, "# budget")) << none.output;
+  EXPECT_CONTAINS(none.output, "generations = 300\n");
+
+  const std::string out = " --quiet --out " + dir.path("x");
+  ASSERT_EQ(run_evowalk("run " + job + out).code, 0);
+  const std::string log = dir.path("x/budget/run.h5");
+  const Outcome info = run_evowalk("info " + log);
+  ASSERT_EQ(info.code, 0) << info.output;
+  EXPECT_CONTAINS(info.output,
+                  " of a budget of 75 (spent; its last generation is evaluated whole)");
+  EXPECT_CONTAINS(info.output, "ended by:     run.evaluations");
+  const auto before = read_all(log);
+  const Outcome lower = run_evowalk("run " + job + out + " --set run.evaluations=20");
+  EXPECT_EQ(lower.code, 2);
+  EXPECT_CONTAINS(lower.output,
+                  "cannot extend the run to this job: generation 1 of the log "
+                  "already brings the evaluations to 22, past run.evaluations = 20");
+  expect_same_run(before, read_all(log));
+  // A run without a budget extended by one: the budget then decides.
+  const std::string plain = " --quiet --out " + dir.path("p");
+  ASSERT_EQ(
+      run_evowalk("run " + job + plain + " --set run.evaluations=0 --set run.generations=3").code,
+      0);
+  const Outcome budgeted = run_evowalk("run " + job + " --out " + dir.path("p"));
+  ASSERT_EQ(budgeted.code, 0) << budgeted.output;
+  EXPECT_CONTAINS(budgeted.output, "resuming");
+  expect_same_run(before, read_all(dir.path("p/budget/run.h5")));
 }
 
 }  // namespace

@@ -579,7 +579,7 @@ TEST_F(RunLogTest, TheWriterThreadLogsEveryGenerationHandedToIt) {
       evowalk::LogRecorder recorder(RunLog::create(file, header()));
       for (int g = 0; g < kGenerations; ++g) {
         const GenerationRecord r = record(g);
-        recorder.generation({r, cost, 0.0, 0.0, 0, kGenerations, 0, 0.0});
+        recorder.generation({r, cost, 0.0, 0.0, 0, kGenerations, 0, 0.0, 0, 0, 0});
       }
       if (end == RunStatus::kFailed) {
         recorder.fail();

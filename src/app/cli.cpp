@@ -403,6 +403,8 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
                                       ? cat(s.evaluations, " evaluations now (",
                                             s.evaluations + s.evaluations_before, " in all)")
                                       : cat(s.evaluations, " evaluations");
+  const std::string budget =
+      job.run.evaluations > 0 ? cat(" of a budget of ", job.run.evaluations) : std::string();
   const double wall = std::max(s.wall_seconds, 1e-9);
   auto ms = [&](double seconds) { return 1000 * seconds / ran; };
   // A function task's fitness, -f, is small near the optimum: significant digits, not decimals.
@@ -410,7 +412,7 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
                                                   : fmt::format("{:.6f}", s.best_fitness);
   std::fprintf(
       stderr,
-      "evowalk: %s after %s, %s, %.1f s; best fitness %s%s\n"
+      "evowalk: %s after %s, %s%s, %.1f s; best fitness %s%s\n"
       "evowalk: %lld steps simulated, %.0f steps/s\n"
       "evowalk: per generation on rank 0: evaluation %.1f ms, waiting for other ranks "
       "%.2f ms, gather %.3f ms (%.1f kB in), migration %.3f ms, log write %.2f ms "
@@ -419,8 +421,9 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
       "evowalk: migration + gather + write %.2f%% of wall time; all but evaluation "
       "%.2f%%; peak memory %.1f MB\n"
       "evowalk: log: %s%s\n",
-      run_status_name(s.status), generations.c_str(), evaluations.c_str(), s.wall_seconds,
-      best.c_str(), s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
+      run_status_name(s.status), generations.c_str(), evaluations.c_str(), budget.c_str(),
+      s.wall_seconds, best.c_str(),
+      s.best_fitness >= job.run.fitness_threshold ? " (threshold reached)" : "",
       static_cast<long long>(t.steps), static_cast<double>(t.steps) / wall, ms(t.evaluation),
       ms(t.waiting), ms(t.gather), static_cast<double>(t.gathered_bytes) / ran / 1000,
       ms(t.migration), ms(t.write), ms(t.writer), 1000 * t.write_final, ms(t.breeding),
@@ -440,6 +443,24 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
                  static_cast<long long>(s.writer_rank_from));
   }
   return 0;
+}
+
+// `check`'s lines on a budget of evaluations: how the run ends, and whether run.generations
+// keeps it from spending its budget.
+void print_budget(const Job& job) {
+  const RunConfig& run = job.run;
+  std::printf(
+      "# budget: run.evaluations = %lld; the run ends with the generation that reaches it, "
+      "evaluated whole, unless run.fitness_threshold or run.generations ends it first\n",
+      static_cast<long long>(run.evaluations));
+  const std::int64_t most = std::int64_t{job.islands.count} * job.ga.population *
+                            job.eval.scenarios.count * run.generations;
+  if (most < run.evaluations) {
+    std::printf(
+        "# warning: run.generations = %d ends the run before its budget is spent (at most %lld "
+        "evaluations); leave run.generations out to let the budget decide\n",
+        run.generations, static_cast<long long>(most));
+  }
 }
 
 int run_check(const CheckArgs& args) {
@@ -474,6 +495,7 @@ int run_check(const CheckArgs& args) {
     terms += cat(terms.empty() ? "" : "; ", term.name, " ", format_bytes(term.bytes));
   }
   std::printf("# memory terms: %s\n", terms.c_str());
+  if (job.run.evaluations > 0) print_budget(job);
   if (job.sweep.enabled) {
     std::string shape;
     for (const auto& axis : job.sweep.axes) {
@@ -526,6 +548,16 @@ nlohmann::ordered_json sweep_memory_json(const StoredSweep& sweep) {
   return json;
 }
 
+// "done/limit", or "done" where there is no limit (0).
+std::string planned(std::int64_t done, std::int64_t limit) {
+  return limit > 0 ? cat(done, "/", limit) : cat(done);
+}
+
+// A run's limit on generations, 0 where its budget alone decides (the default it then has).
+std::int64_t generation_limit(const RunConfig& run) {
+  return run.evaluations > 0 && run.generations == kMaxGenerations ? 0 : run.generations;
+}
+
 int run_info(const InfoArgs& args) {
   if (std::filesystem::is_directory(args.path)) {
     const StoredSweep sweep = read_sweep_dir(args.path);
@@ -542,12 +574,12 @@ int run_info(const InfoArgs& args) {
     for (std::size_t k = 0; k < sweep.points.size(); ++k) {
       const PointState& s = sweep.states[k];
       ++totals[s.status];
-      std::printf("%-6d %-9s %-12s %-10s %-12lld %-9.1f %s%s\n", sweep.points[k].index,
-                  s.status.c_str(),
-                  cat(s.generations, "/", sweep.points[k].job.run.generations).c_str(),
-                  fitness_text(s.best_fitness).substr(0, 8).c_str(),
-                  static_cast<long long>(s.evaluations), s.wall_seconds,
-                  sweep.points[k].dir.c_str(), s.error.empty() ? "" : cat("  ", s.error).c_str());
+      std::printf(
+          "%-6d %-9s %-12s %-10s %-12s %-9.1f %s%s\n", sweep.points[k].index, s.status.c_str(),
+          planned(s.generations, generation_limit(sweep.points[k].job.run)).c_str(),
+          fitness_text(s.best_fitness).substr(0, 8).c_str(),
+          planned(s.evaluations, sweep.points[k].job.run.evaluations).c_str(), s.wall_seconds,
+          sweep.points[k].dir.c_str(), s.error.empty() ? "" : cat("  ", s.error).c_str());
     }
     std::string line;
     for (const auto& [status, n] : totals) line += cat(line.empty() ? "" : ", ", n, " ", status);
@@ -595,7 +627,19 @@ int run_info(const InfoArgs& args) {
       "best fitness: %s\n",
       fitness_text(std::isnan(info.best_fitness) ? std::nullopt : std::optional(info.best_fitness))
           .c_str());
-  std::printf("evaluations:  %lld\n", static_cast<long long>(info.evaluations));
+  const RunConfig limits = run_limits(info.job_text);
+  std::string budget;
+  if (limits.evaluations > 0) {
+    const std::int64_t left = limits.evaluations - info.evaluations;
+    budget = cat(" of a budget of ", limits.evaluations,
+                 left > 0 ? cat(" (", left, " left)")
+                          : std::string(" (spent; its last generation is evaluated whole)"));
+  }
+  std::printf("evaluations:  %lld%s\n", static_cast<long long>(info.evaluations), budget.c_str());
+  const char* limit = reached_limit(limits, info.best_fitness, info.evaluations, info.generations);
+  if (status == "complete" && *limit != '\0') {
+    std::printf("ended by:     run.%s\n", limit);
+  }
   std::printf("wall time:    %.1f s\n", info.wall_seconds);
   std::printf("islands:      %d x %d walkers, %d genes, seed %llu\n", info.islands, info.population,
               info.genes, static_cast<unsigned long long>(info.seed));

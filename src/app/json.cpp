@@ -7,6 +7,23 @@
 
 namespace evowalk {
 
+namespace {
+
+// A budget of evaluations, null for none.
+nlohmann::ordered_json budget_json(std::int64_t budget) {
+  return budget > 0 ? nlohmann::ordered_json(budget) : nlohmann::ordered_json();
+}
+
+// The limit that ended a complete run (reached_limit), null for any other.
+nlohmann::ordered_json ended_by_json(RunStatus status, const RunConfig& run, double best,
+                                     std::int64_t spent, std::int64_t generations) {
+  const char* limit = reached_limit(run, best, spent, generations);
+  if (status != RunStatus::kComplete || *limit == '\0') return nullptr;
+  return limit;
+}
+
+}  // namespace
+
 nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
   const RunTimings& t = s.timings;
   const double ran = static_cast<double>(std::max<std::int64_t>(s.generations_run, 1));
@@ -21,6 +38,10 @@ nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
       {"generations_run", s.generations_run},
       {"evaluations", s.evaluations},
       {"evaluations_before", s.evaluations_before},
+      {"evaluation_budget", budget_json(job.run.evaluations)},
+      {"evaluations_spent", s.evaluations + s.evaluations_before},
+      {"ended_by", ended_by_json(s.status, job.run, s.best_fitness,
+                                 s.evaluations + s.evaluations_before, s.generations)},
       {"best_fitness", json_number(s.best_fitness)},
       {"threshold_reached", s.best_fitness >= job.run.fitness_threshold},
       {"wall_seconds", json_number(s.wall_seconds)},
@@ -67,6 +88,7 @@ nlohmann::ordered_json sweep_summary_json(const SweepSummary& s, int ranks, int 
 
 nlohmann::ordered_json run_info_json(const std::string& path, const RunInfo& info,
                                      const std::string& status, const std::string& writer) {
+  const RunConfig limits = run_limits(info.job_text);
   return {
       {"kind", "run"},
       {"path", path},
@@ -75,6 +97,9 @@ nlohmann::ordered_json run_info_json(const std::string& path, const RunInfo& inf
       {"generations", info.generations},
       {"best_fitness", json_number(info.best_fitness)},
       {"evaluations", info.evaluations},
+      {"evaluation_budget", budget_json(limits.evaluations)},
+      {"ended_by", ended_by_json(status == "complete" ? RunStatus::kComplete : RunStatus::kRunning,
+                                 limits, info.best_fitness, info.evaluations, info.generations)},
       {"wall_seconds", json_number(info.wall_seconds)},
       {"islands", info.islands},
       {"population", info.population},
@@ -99,6 +124,7 @@ nlohmann::ordered_json sweep_info_json(const std::string& dir, const StoredSweep
         {"status", s.status},
         {"generations", s.generations},
         {"planned_generations", point.job.run.generations},
+        {"evaluation_budget", budget_json(point.job.run.evaluations)},
         {"best_fitness", s.best_fitness ? json_number(*s.best_fitness) : nlohmann::ordered_json()},
         {"evaluations", s.evaluations},
         {"wall_seconds", json_number(s.wall_seconds)},

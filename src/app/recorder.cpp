@@ -117,13 +117,22 @@ double LogRecorder::mean_write_seconds() const {
 
 void ProgressRecorder::generation(const GenerationReport& report) {
   const auto g = static_cast<int>(report.record.generation);
-  const double remaining = report.elapsed / (g + 1 - report.first) * (report.generations - g - 1);
+  double remaining = report.elapsed / (g + 1 - report.first) * (report.generations - g - 1);
+  std::string extent = cat(g + 1, "/", report.generations);
+  if (report.budget > 0) {
+    // The budget ends the run first, at about this rate, unless the generations do.
+    const double ran = static_cast<double>(report.spent - report.spent_before);
+    const double left =
+        static_cast<double>(std::max<std::int64_t>(report.budget - report.spent, 0));
+    if (ran > 0) remaining = std::min(remaining, report.elapsed / ran * left);
+    extent = cat(report.spent, "/", report.budget, " evals");
+  }
   const std::size_t migrated = report.record.migrations.size();
   std::fprintf(stderr,
-               "gen %d [%d/%d]  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
+               "gen %d [%s]  best %.4f  best so far %.4f  mean %.4f  invalid %d  "
                "%.1f evals/s  elapsed %s  remaining <= %s  rss %.0f MB%s\n",
-               g, g + 1, report.generations, report.record.best_fitness, report.best_so_far,
-               report.mean, report.invalid,
+               g, extent.c_str(), report.record.best_fitness, report.best_so_far, report.mean,
+               report.invalid,
                static_cast<double>(report.cost.mine) / std::max(report.cost.evaluation, 1e-9),
                clock_text(report.elapsed).c_str(), clock_text(remaining).c_str(), resident_mb(),
                migrated == 0 ? "" : cat("  migrated ", migrated).c_str());

@@ -18,12 +18,15 @@ namespace evowalk {
 struct GenerationReport {
   const GenerationRecord& record;
   const EvaluationCost& cost;
-  double best_so_far;  // over the whole run, resumed generations included
-  double mean;         // fitness over every island
-  int invalid;         // individuals whose physics blew up
-  int generations;     // run.generations
-  int first;           // the first generation this process ran
-  double elapsed;      // s since this process started the run
+  double best_so_far;         // over the whole run, resumed generations included
+  double mean;                // fitness over every island
+  int invalid;                // individuals whose physics blew up
+  int generations;            // run.generations
+  int first;                  // the first generation this process ran
+  double elapsed;             // s since this process started the run
+  std::int64_t budget;        // run.evaluations (0: none)
+  std::int64_t spent;         // evaluations of the run so far, this generation's included
+  std::int64_t spent_before;  // of the generations before `first`
 };
 
 class Recorder {

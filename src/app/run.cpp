@@ -162,18 +162,24 @@ struct Start {
   RunInfo info;                   // of the existing log, if any
 };
 
-// The first generation of `log` (0-based) whose best fitness reaches `threshold`, if any.
-std::optional<std::int64_t> threshold_generation(const RunInfo& log, double threshold) {
+// The first generation of `log` (0-based) with which the run `job` asks for ends: the first to
+// reach run.fitness_threshold or to bring the evaluations to run.evaluations, if any does.
+std::optional<std::int64_t> last_generation(const RunInfo& log, const RunConfig& run) {
+  std::int64_t spent = 0;
   for (std::size_t g = 0; g < log.generation_best.size(); ++g) {
-    if (log.generation_best[g] >= threshold) return static_cast<std::int64_t>(g);
+    spent += log.generation_evaluations[g];
+    if (log.generation_best[g] >= run.fitness_threshold || budget_spent(run, spent)) {
+      return static_cast<std::int64_t>(g);
+    }
   }
   return std::nullopt;
 }
 
 // Compares the job with the log already at `path` (if any): the same run is resumed (or is
 // complete already); one that differs only in how far it goes (run.generations,
-// run.fitness_threshold) continues the log if the log is the beginning of that run, bit for bit
-// as if it had been asked for from the start; any other difference is refused, unless `restart`.
+// run.fitness_threshold, run.evaluations) continues the log if the log is the beginning of that
+// run, bit for bit as if it had been asked for from the start; any other difference is refused,
+// unless `restart`.
 Start decide_start(const Job& job, const std::string& resolved, const std::string& path,
                    bool restart) {
   Start start;
@@ -189,8 +195,9 @@ Start decide_start(const Job& job, const std::string& resolved, const std::strin
     throw InputError(
         cat(path, ": holds a run of a different job (keys that differ: ", key_list(diff.other),
             diff.extent.empty() ? "" : cat(", ", key_list(diff.extent)),
-            "); only run.generations and run.fitness_threshold may change, to extend a run; choose "
-            "another run.name or --out, or --restart to replace the log with a new run"));
+            "); only run.generations, run.fitness_threshold and run.evaluations may change, to "
+            "extend a run; choose another run.name or --out, or --restart to replace the log with "
+            "a new run"));
   }
   const bool extended = !diff.extent.empty();
   // A writer killed after it wrote "complete" but before it closed the file left the log marked
@@ -201,19 +208,23 @@ Start decide_start(const Job& job, const std::string& resolved, const std::strin
     return start;
   }
   if (extended) {
-    // The log must be the beginning of the run this job asks for: no earlier generation may
-    // reach the new threshold, and the log may not be longer than the new generations.
-    const std::optional<std::int64_t> reached =
-        threshold_generation(log, job.run.fitness_threshold);
+    // The log must be the beginning of the run this job asks for: no generation before its last
+    // may end that run, and the log may not be longer than the new generations.
+    const std::optional<std::int64_t> last = last_generation(log, job.run);
     std::string conflict;
     if (log.generations > job.run.generations) {
       conflict = cat("the log holds ", log.generations,
                      " generations, more than run.generations = ", job.run.generations);
-    } else if (reached && *reached + 1 < log.generations) {
+    } else if (last && *last + 1 < log.generations) {
+      std::int64_t spent = 0;
+      for (std::int64_t g = 0; g <= *last; ++g) spent += log.generation_evaluations[g];
       conflict =
-          cat("generation ", *reached,
-              " of the log already reaches run.fitness_threshold = ", job.run.fitness_threshold,
-              ", so this job's run ends there");
+          log.generation_best[*last] >= job.run.fitness_threshold
+              ? cat("generation ", *last, " of the log already reaches run.fitness_threshold = ",
+                    job.run.fitness_threshold, ", so this job's run ends there")
+              : cat("generation ", *last, " of the log already brings the evaluations to ", spent,
+                    ", past run.evaluations = ", job.run.evaluations,
+                    ", so this job's run ends there");
     }
     if (!conflict.empty()) {
       throw InputError(cat(path, ": cannot extend the run to this job: ", conflict,
@@ -324,6 +335,7 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
   header.population = job.ga.population;
   header.scenarios = job.eval.scenarios.count;
   header.genes = job.eval.genes;
+  header.evaluation_budget = job.run.evaluations;
   for (int i = 0; i < job.islands.count; ++i) {
     header.algorithms.emplace_back(algorithm_kind_name(job.algorithm.of_island(i)));
     header.state_sizes.push_back(algorithms[i]->state_size());
@@ -337,6 +349,7 @@ struct RunState {
   GenerationResults previous;       // of generation first - 1 (its elites' results)
   double best_so_far = -std::numeric_limits<double>::infinity();
   int first = 0;
+  std::int64_t spent = 0;     // evaluations of the generations before `first`
   std::optional<RunLog> log;  // rank 0's
   bool complete = false;      // the resumed log already holds the whole run
 };
@@ -434,7 +447,8 @@ void restore_algorithms(const Job& job, const std::string& path, std::int64_t g,
 // the next populations are a pure function of it and of the stream keys, so the resumed run is
 // the same bits as an uninterrupted one.
 RunState resume_run(const Job& job, const RunHeader& header, const std::string& path,
-                    std::int64_t resume_from, Transport& transport, Algorithms& algorithms) {
+                    std::int64_t resume_from, std::int64_t spent, Transport& transport,
+                    Algorithms& algorithms) {
   RunState state;
   GenerationRecord last;
   try {
@@ -458,8 +472,9 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
   if (transport.any(!failure.empty())) {
     refuse_damaged(path, transport.rank() == 0 ? failure : "rank 0 cannot read the log");
   }
-  state.complete =
-      last.best_fitness >= job.run.fitness_threshold || resume_from >= job.run.generations;
+  state.spent = spent;
+  state.complete = last.best_fitness >= job.run.fitness_threshold ||
+                   resume_from >= job.run.generations || budget_spent(job.run, state.spent);
   if (!state.complete) breed(state.islands, algorithms, resume_from);
   state.first = static_cast<int>(resume_from);
   return state;
@@ -636,7 +651,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   const RunHeader header =
       make_header(job, resolved, options, threads, transport.size(), algorithms);
   RunState state = start.resume_from > 0 ? resume_run(job, header, summary.path, start.resume_from,
-                                                      transport, algorithms)
+                                                      start.info.evaluations, transport, algorithms)
                                          : begin_run(header, summary.path, transport, algorithms);
   if (start.resume_from > 0) {
     summary.generations = start.resume_from;
@@ -685,17 +700,28 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       const Assembled a = assemble(g, state.islands, results, scenarios, algorithms,
                                    std::move(migrations), cost, generation_start);
       state.best_so_far = std::max(state.best_so_far, a.record.best_fitness);
-      const GenerationReport report{a.record,          cost,
-                                    state.best_so_far, a.mean,
-                                    a.invalid,         job.run.generations,
-                                    state.first,       seconds_between(run_start, Clock::now())};
+      state.spent += a.record.evaluations;
+      const GenerationReport report{a.record,
+                                    cost,
+                                    state.best_so_far,
+                                    a.mean,
+                                    a.invalid,
+                                    job.run.generations,
+                                    state.first,
+                                    seconds_between(run_start, Clock::now()),
+                                    job.run.evaluations,
+                                    state.spent,
+                                    summary.evaluations_before};
       const auto write_start = Clock::now();
       for (auto& recorder : recorders) recorder->generation(report);
       lap(t.write, write_start);
       summary.evaluations += a.record.evaluations;
       summary.generations = g + 1;
       ++summary.generations_run;
-      if (a.record.best_fitness >= job.run.fitness_threshold || g + 1 == job.run.generations) break;
+      if (a.record.best_fitness >= job.run.fitness_threshold || g + 1 == job.run.generations ||
+          budget_spent(job.run, state.spent)) {
+        break;
+      }
       const auto stop_check_start = Clock::now();
       const bool leave = several && log != nullptr && evaluator.rank0_evaluates() &&
                          job.parallel.writer_rank == WriterRank::kAuto &&

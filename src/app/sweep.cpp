@@ -62,10 +62,16 @@ void write_atomically(const fs::path& path, const std::string& text) {
 
 namespace {
 
-// The estimated cost of a point: walkers x generations x the longest episode.
+// The estimated cost of a point: the walkers it evaluates at most (walkers x generations, or its
+// budget and one generation more) x the longest episode.
 double estimated_cost(const Job& job) {
-  return static_cast<double>(job.islands.count) * job.ga.population * job.run.generations *
-         job.eval.sim.max_time;
+  const double walkers = static_cast<double>(job.islands.count) * job.ga.population;
+  double evaluated = walkers * job.run.generations;
+  if (job.run.evaluations > 0) {
+    const double budget = static_cast<double>(job.run.evaluations) / job.eval.scenarios.count;
+    evaluated = std::min(evaluated, budget + walkers);
+  }
+  return evaluated * job.eval.sim.max_time;
 }
 
 // The points `todo`, longest first (the order groups take them in): a long point started last
@@ -184,11 +190,11 @@ void claim_sweep_dir(const fs::path& dir, const Job& job, const std::vector<Swee
     if (!diff.other.empty()) {
       std::vector<std::string> keys = diff.other;
       keys.insert(keys.end(), diff.extent.begin(), diff.extent.end());
-      throw InputError(cat(dir.string(),
-                           ": holds a sweep of a different job (keys that differ: ", key_list(keys),
-                           "); only run.generations and run.fitness_threshold may change, to "
-                           "extend its runs; choose another run.name or --out (--restart does "
-                           "not replace a sweep: remove its directory to start it anew)"));
+      throw InputError(cat(
+          dir.string(), ": holds a sweep of a different job (keys that differ: ", key_list(keys),
+          "); only run.generations, run.fitness_threshold and run.evaluations may "
+          "change, to extend its runs; choose another run.name or --out (--restart does "
+          "not replace a sweep: remove its directory to start it anew)"));
     }
     write_job = stored.text != job.text || stored.overrides != job.overrides;
   }

@@ -304,9 +304,10 @@ class TableReader {
 void fields(const RunConfig&, auto&& visit) {
   visit("name", &RunConfig::name);
   visit("seed", &RunConfig::seed, 0, std::int64_t{1} << 62);
-  visit("generations", &RunConfig::generations, 1, 10'000'000);
+  visit("generations", &RunConfig::generations, 1, kMaxGenerations);
   visit("fitness_threshold", &RunConfig::fitness_threshold, -1e12, 1e12);
   visit("output", &RunConfig::output);
+  visit({"evaluations", kAddedLater}, &RunConfig::evaluations, 0, kMaxEvaluationBudget);
 }
 
 void fields(const TaskConfig& c, auto&& visit) {
@@ -671,6 +672,8 @@ RunConfig read_run(TableReader r) {
     r.fail(r.get("output"), "output",
            cat("must not contain control characters, got \"", printable(c.output), "\""));
   }
+  // A budget alone decides how far a run goes.
+  if (c.evaluations > 0 && r.get("generations") == nullptr) c.generations = kMaxGenerations;
   r.finish();
   return c;
 }
@@ -1220,7 +1223,8 @@ JobDifference compare_jobs(const std::string& logged, const std::string& wanted)
   for (const auto& key : keys) {
     if (key == "run.output" || key == "parallel.threads" || key == "parallel.writer_rank") {
       d.neutral.push_back(key);
-    } else if (key == "run.generations" || key == "run.fitness_threshold") {
+    } else if (key == "run.generations" || key == "run.fitness_threshold" ||
+               key == "run.evaluations") {
       d.extent.push_back(key);
     } else {
       d.other.push_back(key);
@@ -1229,6 +1233,29 @@ JobDifference compare_jobs(const std::string& logged, const std::string& wanted)
   // The texts may differ where no key does (a comment, the order): treat that as another key.
   if (keys.empty() && logged != wanted) d.other.push_back("(none by key; the texts differ)");
   return d;
+}
+
+const char* reached_limit(const RunConfig& run, double best, std::int64_t spent,
+                          std::int64_t generations) {
+  if (best >= run.fitness_threshold) return "fitness_threshold";
+  if (budget_spent(run, spent)) return "evaluations";
+  if (generations >= run.generations) return "generations";
+  return "";
+}
+
+RunConfig run_limits(const std::string& resolved) {
+  toml::table root;
+  try {
+    root = toml::parse(resolved);
+  } catch (const toml::parse_error& e) {
+    throw InputError(cat("the logged job is not TOML: ", e.description()));
+  }
+  RunConfig c;
+  const toml::node_view run = root["run"];
+  c.generations = run["generations"].value_or(c.generations);
+  c.fitness_threshold = run["fitness_threshold"].value_or(c.fitness_threshold);
+  c.evaluations = run["evaluations"].value_or(c.evaluations);
+  return c;
 }
 
 std::string key_list(const std::vector<std::string>& keys) {

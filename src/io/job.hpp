@@ -18,14 +18,42 @@
 
 namespace evowalk {
 
-// The `[run]` table.
+// The most generations a run may ask for; run.generations' default where a budget is set.
+inline constexpr int kMaxGenerations = 10'000'000;
+// The largest budget of evaluations a run may ask for (run.evaluations).
+inline constexpr std::int64_t kMaxEvaluationBudget = std::int64_t{1} << 50;
+
+// The `[run]` table. A run ends with the first generation that reaches any of its three limits.
 struct RunConfig {
   std::string name = "evowalk";  // the run's directory under the output directory
   std::uint64_t seed = 1;
-  int generations = 300;            // generations at most, the initial population included
+  // Generations at most, the initial population included; kMaxGenerations where the job sets a
+  // budget and not this.
+  int generations = 300;
   double fitness_threshold = 0.95;  // the run completes once the best fitness reaches it
   std::string output = "out";       // output directory, relative to the working directory
+  // A budget of evaluations (each scenario of each individual evaluated is one; elites carried
+  // over unevaluated cost nothing), 0 for none: the run ends with the generation whose
+  // evaluations bring the total to the budget or past it. That generation is evaluated whole,
+  // so a run spends its budget plus less than one generation's evaluations.
+  std::int64_t evaluations = 0;
 };
+
+// Whether a run that has spent `spent` evaluations has spent its budget.
+inline bool budget_spent(const RunConfig& run, std::int64_t spent) {
+  return run.evaluations > 0 && spent >= run.evaluations;
+}
+
+// The limit that ends a run whose last generation is `generations` - 1, with best fitness `best`
+// so far and `spent` evaluations: "fitness_threshold", "evaluations" or "generations" (in the
+// order the run loop asks), or "" if it has reached none.
+const char* reached_limit(const RunConfig& run, double best, std::int64_t spent,
+                          std::int64_t generations);
+
+// The limits of the `[run]` table of resolved TOML `resolved` (a log's job): generations,
+// fitness_threshold and evaluations, the defaults where it lacks them; the other fields are left
+// at their defaults. Throws InputError if the text is not TOML.
+RunConfig run_limits(const std::string& resolved);
 
 // Whether rank 0, which writes the log, also evaluates its share of each generation.
 enum class WriterRank : std::uint8_t {
@@ -126,7 +154,7 @@ std::map<std::string, std::string> job_keys(const std::string& resolved);
 // How a job differs from the job of an existing log, key by key (both resolved TOML): in keys
 // that change nothing the log holds (run.output, parallel.threads, parallel.writer_rank: the log
 // is the same bits whatever the thread count and whoever evaluates), in the keys that only say
-// how far a run goes (run.generations, run.fitness_threshold), or in any other.
+// how far a run goes (run.generations, run.fitness_threshold, run.evaluations), or in any other.
 struct JobDifference {
   std::vector<std::string> neutral;
   std::vector<std::string> extent;

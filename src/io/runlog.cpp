@@ -498,8 +498,9 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   log->set_state_sizes(header);
   h5::File& file = log->file;
   file.attribute("schema", std::string(kSchema));
-  // Version 2 where nothing of version 3 is present, so such logs are laid out as before it.
-  file.attribute("schema_version", log->state_width > 0 ? kRunLogSchemaVersion : std::int64_t{2});
+  // The oldest version that holds what this log holds, so such logs are laid out as before.
+  const bool budget = header.evaluation_budget > 0;
+  file.attribute("schema_version", std::int64_t{budget ? 4 : log->state_width > 0 ? 3 : 2});
   file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
   file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
   file.attribute("seed", header.seed);
@@ -508,6 +509,10 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   file.attribute("genes", static_cast<std::int64_t>(header.genes.size()));
   // Only where there is a scenario axis, so that a one-scenario log is laid out as before it.
   if (header.scenarios > 1) file.attribute("scenarios", std::int64_t{header.scenarios});
+  if (budget) {
+    file.attribute("evaluation_budget", header.evaluation_budget);
+    file.attribute("budget_rule", std::string(kBudgetRule));
+  }
   file.write_string("job", header.job_text);
   file.write_string("provenance", header.provenance_json);
 
@@ -843,6 +848,7 @@ RunInfo read_logged_info(const std::string& path) {
   info.evaluations = std::accumulate(evaluations.begin(), evaluations.end(), std::int64_t{0});
   info.wall_seconds = std::accumulate(wall.begin(), wall.end(), 0.0);
   info.generation_best = std::move(best);
+  info.generation_evaluations = std::move(evaluations);
   return info;
 }
 

@@ -19,8 +19,10 @@ namespace evowalk {
 // The log's format version, root attribute `schema_version`. Version 2 added the scenario/
 // group (present only with more than one scenario), version 3 the algorithm/ group (present only
 // where an island's algorithm has state, such as CMA-ES; a log without it is written as version
-// 2, so the GA's logs are what they were); readers take versions 1 to 3.
-inline constexpr std::int64_t kRunLogSchemaVersion = 3;
+// 2, so the GA's logs are what they were), version 4 the root attributes evaluation_budget and
+// budget_rule (present only where the run has a budget of evaluations; a log without one keeps
+// the version it had before); readers take versions 1 to 4.
+inline constexpr std::int64_t kRunLogSchemaVersion = 4;
 inline constexpr std::int64_t kOldestRunLogSchemaVersion = 1;
 
 enum class RunStatus { kRunning, kComplete, kStopped, kFailed };
@@ -40,7 +42,13 @@ struct RunHeader {
   // Per island: its algorithm's name and the doubles of state it logs each generation.
   std::vector<std::string> algorithms;
   std::vector<int> state_sizes;
+  std::int64_t evaluation_budget = 0;  // run.evaluations, 0 for none
 };
+
+// How a run with a budget of evaluations ends, as the log's budget_rule attribute says it.
+inline constexpr const char* kBudgetRule =
+    "whole generations: the run ends with the first generation whose evaluations bring the sum of "
+    "generation/evaluations to evaluation_budget or past it";
 
 // One generation of every island, rows island-major: row = island * population + individual.
 struct GenerationRecord {
@@ -142,6 +150,7 @@ struct RunInfo {
   std::int64_t evaluations;
   double wall_seconds;
   std::vector<double> generation_best;  // generation/best_fitness of every complete generation
+  std::vector<std::int64_t> generation_evaluations;  // generation/evaluations of each of them
   // The file is still marked open by its writer: a live run, or one killed before it closed the
   // log (even after it wrote status "complete"), which the run directory's free lock tells.
   bool left_open = false;
