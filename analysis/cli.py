@@ -60,7 +60,7 @@ def _archive(args):
 
 
 def _sweep(args):
-    sweep = load_sweep(args.sweep)
+    sweep = load_sweep(args.sweep, args.target)
     out = _output(args.output or sweep.path / "sweep.png")
     tables = [
         (_output(args.csv or sweep.path / "sweep.csv"), write_csv),
@@ -286,8 +286,9 @@ def _parser():
     dpi_option(sub)
 
     summary = (
-        "Heatmaps of a sweep's final best fitness and evaluations to the threshold (medians "
-        "over the repeats), and its table as CSV."
+        "Heatmaps of a sweep's final best fitness (median over the repeats) and evaluations to "
+        "a target fitness (the runtime ECDF's median and the share that reached it), titled with "
+        "what the runs cost; its tables of points and of cells as CSV."
     )
     sub = verb("sweep", _sweep, summary, "sweep", "SWEEP_DIR")
     sub.add_argument("-o", "--output", metavar="FILE", help="image (default: SWEEP_DIR/sweep.png)")
@@ -298,6 +299,10 @@ def _parser():
         "--cells", metavar="FILE",
         help="one row per set of parameters: medians, bootstrap 95%% confidence intervals, "
         "p-values against the best (default: SWEEP_DIR/sweep_cells.csv)",
+    )  # fmt: skip
+    sub.add_argument(
+        "--target", metavar="FITNESS", type=float,
+        help="count the evaluations to this fitness (default: each run's run.fitness_threshold)",
     )  # fmt: skip
     sub.add_argument("--x", metavar="KEY", help="swept key along x (default: ga.mutation_rate)")
     sub.add_argument("--y", metavar="KEY", help="swept key along y (default: ga.population)")

@@ -19,7 +19,7 @@ from .lock import Writer, writer_alive
 
 SCHEMA = "evowalk-run"
 ORIGIN_MIGRANT = 3  # population/origin of an immigrant
-SCHEMA_VERSION = 3  # the newest this analysis reads (3 added algorithm/)
+SCHEMA_VERSION = 4  # the newest this analysis reads (3 added algorithm/, 4 the budget)
 # Version 2 added the scenario/ group, present when every evaluation runs several scenarios.
 OLDEST_SCHEMA_VERSION = 1
 
@@ -430,6 +430,15 @@ class Run:
     algorithm_state: NamedArray | None = None
     # The process writing the log when it was read (writer_alive), None if there was none.
     writer: Writer | None = None
+    # The root attributes of a run with a budget of evaluations (schema 4): the budget
+    # (run.evaluations) and the rule by which it ends the run; None for a run without one.
+    evaluation_budget: int | None = None
+    budget_rule: str | None = None
+
+    @property
+    def evaluations_spent(self):
+        """The evaluations of every complete generation, summed."""
+        return int(self.generation["evaluations"].values.sum())
 
     @property
     def interrupted(self):
@@ -630,7 +639,10 @@ class RunLog:
             termination_names=self._names("population/termination"),
             task=self._task(job),
             writer=writer,
-        )
+            evaluation_budget=(int(attrs["evaluation_budget"]) if "evaluation_budget" in attrs
+                               else None),
+            budget_rule=_text(attrs["budget_rule"]) if "budget_rule" in attrs else None,
+        )  # fmt: skip
         self._read_algorithms(run)
         if population:
             self._read_population(run)

@@ -20,7 +20,16 @@ except ImportError as error:
 
 from . import significance, stats
 from .errors import AnalysisError
-from .sweep import facets, heatmap_axes, median_and_range, versus_best_cell
+from .sweep import (
+    cost,
+    equal_cost,
+    facets,
+    heatmap_axes,
+    median_and_range,
+    runtime_to_target,
+    threshold,
+    versus_best_cell,
+)
 
 DPI = 100
 # Figure sizes in inches: the run figure, its parts on their own, one sweep heatmap, ...
@@ -543,6 +552,9 @@ def sweep_figure(sweep, x=None, y=None):
     best_cell = _function_best_cell if function else _best_cell
     best_title = ("median final best f = -fitness (log colour, lower is better)" if function
                   else "median final best fitness")  # fmt: skip
+    if not equal_cost(sweep):
+        # Cells that spent different evaluations: each says what it spent.
+        best_cell = _with_cost(best_cell)
     best_marks = _marks(sweep, "final_best")
     evaluations_marks = _marks(sweep, "evaluations_to_threshold")
     width, height = HEATMAP_SIZE
@@ -554,10 +566,13 @@ def sweep_figure(sweep, x=None, y=None):
         title = best_title + where + MARKS_NOTE
         _heatmap(best_ax, sweep, facet, x, y, best_cell, "viridis_r" if function else "viridis",
                  title, best_marks, log=function)  # fmt: skip
-        title = f"median evaluations to fitness {_threshold(sweep)}" + where + MARKS_NOTE
+        title = (f"evaluations to fitness {_threshold(sweep)}: runtime ECDF's median, share "
+                 "reached" + where + MARKS_NOTE)  # fmt: skip
         _heatmap(evals_ax, sweep, facet, x, y, _evaluations_cell, "viridis_r", title,
                  evaluations_marks)  # fmt: skip
     title = f"sweep {sweep.name}: {len(sweep.points)} points, {sweep.repeats} repeats each"
+    if cost(sweep) is not None:
+        title += f"; {cost(sweep)}"
     if sweep.overrides:
         title += "\n--set " + ", ".join(sweep.overrides)
     figure.suptitle(title)
@@ -572,8 +587,18 @@ def _marks(sweep, metric):
 
 
 def _threshold(sweep):
-    thresholds = {p.run.fitness_threshold for p in sweep.points if p.run is not None}
-    return _value(thresholds.pop()) if len(thresholds) == 1 else "threshold"
+    value = threshold(sweep.points, sweep.target)
+    return "threshold" if value is None else _value(value)
+
+
+def _with_cost(cell_value):
+    """cell_value with a last line of annotation: the median evaluations the cell's points
+    spent."""
+    def annotated(points):
+        value, text = cell_value(points)
+        spent = [p.evaluations for p in points if p.evaluations is not None]
+        return value, text + (f"\n{np.median(spent):.0f} evals" if spent else "")
+    return annotated
 
 
 def _best_cell(points):
@@ -597,16 +622,17 @@ def _function_best_cell(points):
 
 
 def _evaluations_cell(points):
-    """Median evaluations to the threshold; a repeat that did not reach it counts as infinite."""
-    logged = [p for p in points if p.run is not None and p.run.generations > 0]
-    if not logged:
+    """Evaluations to the threshold: the runtime ECDF's median (sweep.runtime_to_target; "not
+    reached" where fewer than half of the repeats reached it), the range of those that did, and
+    the share that did."""
+    median, share, counted = runtime_to_target(points)
+    if counted == 0:
         return math.nan, "no data"
-    reached = [p.evaluations_to_threshold for p in logged if p.evaluations_to_threshold is not None]
-    median = float(np.median([math.inf] * (len(logged) - len(reached)) + reached))
+    reached = [p.evaluations_to_threshold for p in points if p.evaluations_to_threshold is not None]
     lines = [f"{median:.0f}" if math.isfinite(median) else "not reached"]
     if reached:
         lines.append(f"{min(reached)}-{max(reached)}")
-    lines.append(f"{len(reached)}/{len(logged)} reached")
+    lines.append(f"{len(reached)}/{counted} reached ({share:.0%})")
     return (median if math.isfinite(median) else math.nan), "\n".join(lines)
 
 

@@ -13,7 +13,7 @@ except ImportError as error:
 
 from . import plot, stats
 from .load import cell_text
-from .sweep import table
+from .sweep import cost, table
 
 BEST_X_SHOWN = 12  # a function task's best x: its first coordinates in the key figures
 
@@ -110,9 +110,9 @@ def run_figures(run):
         ("status", _status(run)),
         ("task", f"the function {run.task}: fitness = -f(x)" if run.is_function else "walker"),
         ("algorithm", _algorithms(run)),
-        ("generations", f"{run.generations} of at most {run.max_generations}"),
+        ("generations", _generations(run)),
         ("islands x individuals", f"{run.islands} x {run.population}, {len(run.gene_names)} genes"),
-        ("evaluations", f"{int(run.generation['evaluations'].values.sum())}"),
+        ("evaluations", _evaluations(run)),
         *best_rows,
         *_sigma_rows(run),
         *_map_elites_rows(run),
@@ -240,11 +240,34 @@ def sweep_figures(sweep):
     evaluations = [p.evaluations for p in sweep.points if p.evaluations is not None]
     wall = [p.wall_seconds for p in sweep.points if p.wall_seconds is not None]
     rows.append(("evaluations", str(int(np.sum(evaluations)))))
+    if cost(sweep) is not None:
+        rows.append(("cost per run", cost(sweep)))
     # Points run side by side overlap in time: their sum is not the sweep's elapsed time, which
     # nothing records.
     rows.append(("point time, summed over points", f"{np.sum(wall):.1f} s over {len(wall)} "
                  "points (not the sweep's elapsed time, which is not recorded)"))  # fmt: skip
     return rows
+
+
+# run.generations' maximum, its default where a budget is set.
+MAX_GENERATIONS = 10_000_000
+
+
+def _generations(run):
+    """The complete generations, and the most the run may have unless its budget decides."""
+    if run.evaluation_budget is not None and run.max_generations >= MAX_GENERATIONS:
+        return f"{run.generations}"
+    return f"{run.generations} of at most {run.max_generations}"
+
+
+def _evaluations(run):
+    """The evaluations spent, and the budget where the run has one."""
+    spent = run.evaluations_spent
+    if run.evaluation_budget is None:
+        return f"{spent}"
+    left = run.evaluation_budget - spent
+    return (f"{spent} of a budget of {run.evaluation_budget} ("
+            + (f"{left} left)" if left > 0 else "spent; its last generation is evaluated whole)"))
 
 
 def _share(part, whole):

@@ -38,11 +38,16 @@ class SweepPoint:
     status: str  # from the manifest: pending, running, complete, stopped or failed
     generations: int  # complete generations
     final_best: float | None  # best fitness of the whole run
-    evaluations: int | None
+    evaluations: int | None  # spent
     evaluations_to_threshold: int | None  # None: the threshold was not reached (yet)
     wall_seconds: float | None
     error: str
     run: Run | None  # the point's log without its population, if it has one
+
+    @property
+    def evaluation_budget(self):
+        """The point's budget of evaluations (run.evaluations), None for none or no log."""
+        return None if self.run is None else self.run.evaluation_budget
 
 
 @dataclass
@@ -56,6 +61,9 @@ class Sweep:
     job_text: str  # the job as given (job.toml)
     points: list
     overrides: list = field(default_factory=list)  # the job's --set assignments, "key=value"
+    # The fitness that evaluations_to_threshold counts to: given to load_sweep, or None for each
+    # run's own run.fitness_threshold.
+    target: float | None = None
 
     @property
     def is_function(self):
@@ -80,8 +88,9 @@ class Facet:
     cells: dict  # (x value, y value) -> [SweepPoint]
 
 
-def load_sweep(path):
-    """Reads a sweep directory: its manifest, and the results of every point that has a log."""
+def load_sweep(path, target=None):
+    """Reads a sweep directory: its manifest, and the results of every point that has a log, the
+    evaluations to `target` fitness counted for each (to its own run.fitness_threshold if None)."""
     path = Path(path)
     if not path.is_dir():
         what = "no such directory" if not path.exists() else "not a directory"
@@ -106,7 +115,7 @@ def load_sweep(path):
         )
     try:
         keys = list(manifest["keys"])
-        points = [_point(path, entry, keys) for entry in manifest["points"]]
+        points = [_point(path, entry, keys, target) for entry in manifest["points"]]
         name, repeats = str(manifest["name"]), int(manifest["repeats"])
     except (KeyError, TypeError, ValueError) as error:
         raise AnalysisError(f"{manifest_path}: malformed manifest ({error!r})") from None
@@ -118,7 +127,7 @@ def load_sweep(path):
                             "strings)")  # fmt: skip
     job_path = path / "job.toml"
     job_text = job_path.read_text() if job_path.is_file() else ""
-    return Sweep(path, name, keys, repeats, job_text, points, overrides)
+    return Sweep(path, name, keys, repeats, job_text, points, overrides, target)
 
 
 def _set_file(path):
@@ -131,7 +140,7 @@ def _set_file(path):
         raise AnalysisError(f"{path}: unreadable ({error})") from None
 
 
-def _point(sweep_dir, entry, keys):
+def _point(sweep_dir, entry, keys, target):
     point = SweepPoint(
         index=int(entry["index"]),
         path=sweep_dir / entry["path"],
@@ -160,10 +169,48 @@ def _point(sweep_dir, entry, keys):
     point.generations = run.generations
     if run.generations > 0:
         point.final_best = float(stats.best_so_far(run)[-1])
-        point.evaluations = int(run.generation["evaluations"].values.sum())
-        point.evaluations_to_threshold = stats.evaluations_to_threshold(run)
+        point.evaluations = run.evaluations_spent
+        point.evaluations_to_threshold = stats.evaluations_to_threshold(run, target)
         point.wall_seconds = float(run.generation["wall_seconds"].values.sum())
     return point
+
+
+def cost(sweep):
+    """What the sweep's runs cost, for a title: "budget B evaluations per run (spent S0-S1)" where
+    every logged point has budget B, else the range of evaluations spent, which says that the
+    cells were not compared at equal cost unless every run spent the same; None if no point has
+    a log."""
+    logged = [p for p in sweep.points if p.run is not None and p.run.generations > 0]
+    if not logged:
+        return None
+    spent = sorted({p.evaluations for p in logged})
+    spent_text = f"{spent[0]}" if len(spent) == 1 else f"{spent[0]}-{spent[-1]}"
+    budgets = {p.evaluation_budget for p in logged}
+    if len(budgets) == 1 and None not in budgets:
+        return f"budget {budgets.pop()} evaluations per run (spent {spent_text})"
+    if len(spent) == 1:
+        return f"every run spent {spent_text} evaluations"
+    return f"no common budget: the runs spent {spent_text} evaluations"
+
+
+def equal_cost(sweep):
+    """Whether every logged point had the same budget, or spent the same evaluations."""
+    text = cost(sweep)
+    return text is None or not text.startswith("no common budget")
+
+
+def runtime_to_target(points):
+    """The runtime of a cell's points to the target, from their runtime ECDF (as COCO reads
+    it): (the evaluations by which half of the runs had reached it, inf if fewer than half did;
+    the share of runs that reached it; the runs counted), over the points with a complete
+    generation; (nan, nan, 0) if there are none."""
+    logged = [p for p in points if p.run is not None and p.run.generations > 0]
+    if not logged:
+        return math.nan, math.nan, 0
+    x, y = significance.runtime_ecdf(p.evaluations_to_threshold for p in logged)
+    half = np.flatnonzero(y >= 0.5)
+    median = float(x[half[0]]) if half.size else math.inf
+    return median, float(y[-1]) if y.size else 0.0, len(logged)
 
 
 def heatmap_axes(sweep, x=None, y=None):
@@ -281,11 +328,15 @@ def cell_table(sweep):
     metric of CELL_METRICS: the number of values, their median, its bootstrap 95% confidence
     interval (from 2 values) and the Holm-adjusted p-value against the best cell (see
     versus_best_cell; None for the best cell and for cells of fewer than 2 values); then how many
-    points reached the threshold."""
+    points reached the threshold, and the runtime to it from the cell's runtime ECDF (see
+    runtime_to_target: its 50% point and the share that reached it); the threshold; the budget
+    (None for none) and the least and most evaluations the cell's points spent."""
     header = list(sweep.keys)
     for metric in CELL_METRICS:
         header += [f"{metric}_{column}" for column in ("n", "median", "ci_low", "ci_high", "p")]
-    header.append("evaluations_to_threshold_reached")
+    header += ["evaluations_to_threshold_reached", "evaluations_to_threshold_ecdf_median",
+               "evaluations_to_threshold_share", "threshold", "evaluation_budget",
+               "evaluations_min", "evaluations_max"]  # fmt: skip
     tests = {metric: versus_best_cell(sweep, metric)[1] for metric in CELL_METRICS}
     rows = []
     for key, points in cells(sweep).items():
@@ -296,5 +347,21 @@ def cell_table(sweep):
             ci = significance.bootstrap_median_ci(values) if len(values) > 1 else (None, None)
             row += [len(values), median, *ci, tests[metric].get(key)]
         row.append(sum(p.evaluations_to_threshold is not None for p in points))
+        runtime, share, counted = runtime_to_target(points)
+        row += [runtime if counted else None, share if counted else None,
+                threshold(points, sweep.target)]
+        budgets = {p.evaluation_budget for p in points if p.run is not None}
+        spent = [p.evaluations for p in points if p.evaluations is not None]
+        row += [budgets.pop() if len(budgets) == 1 else None,
+                min(spent, default=None), max(spent, default=None)]  # fmt: skip
         rows.append(row)
     return header, rows
+
+
+def threshold(points, target=None):
+    """The fitness the points' evaluations to threshold count to: `target`, else their runs'
+    common run.fitness_threshold, else None (no log, or several)."""
+    if target is not None:
+        return target
+    thresholds = {p.run.fitness_threshold for p in points if p.run is not None}
+    return thresholds.pop() if len(thresholds) == 1 else None

@@ -310,6 +310,43 @@ TEST(SweepRun, SummaryAndInfoAsJsonListEveryPoint) {
   }
 }
 
+// A sweep over the population at one budget of evaluations: every point spends it (within a
+// generation of its own size), info shows what each spent of it, and raising the budget extends
+// every point as if it had been asked for from the start.
+TEST(SweepRun, EveryPointSpendsTheBudgetAndARaisedBudgetExtendsThemAll) {
+  ScratchDir dir;
+  const std::string job =
+      dir.file("sw.toml", kSweep) +
+      " --set sweep.ga.population=[4,9] --set sweep.repeats=1 --set run.generations=100";
+  const std::string budget = " --set run.evaluations=40";
+  ASSERT_EQ(run_evowalk("run " + job + budget + " --quiet --out " + dir.path("out")).code, 0);
+  const Outcome info = run_evowalk("info --json " + dir.path("out/sw"));
+  ASSERT_EQ(info.code, 0) << info.output;
+  const nlohmann::json points = nlohmann::json::parse(info.output)["points"];
+  ASSERT_EQ(points.size(), 4u);
+  for (const nlohmann::json& point : points) {
+    SCOPED_TRACE(point["dir"].get<std::string>());
+    EXPECT_EQ(point["evaluation_budget"], 40);
+    const evowalk::RunInfo logged =
+        read_run_info(dir.path("out/sw/") + point["dir"].get<std::string>() + "/run.h5");
+    EXPECT_GE(logged.evaluations, 40);
+    EXPECT_LT(logged.evaluations - logged.generation_evaluations.back(), 40);
+    EXPECT_EQ(point["evaluations"], logged.evaluations);
+  }
+  const Outcome table = run_evowalk("info " + dir.path("out/sw"));
+  EXPECT_CONTAINS(table.output, "/40 ");
+  const Outcome more =
+      run_evowalk("run " + job + " --quiet --set run.evaluations=70 --out " + dir.path("out"));
+  ASSERT_EQ(more.code, 0) << more.output;
+  ASSERT_EQ(
+      run_evowalk("run " + job + " --quiet --set run.evaluations=70 --out " + dir.path("ref")).code,
+      0);
+  for (const nlohmann::json& point : points) {
+    const std::string log = "/sw/" + point["dir"].get<std::string>() + "/run.h5";
+    expect_same_run(read_all(dir.path("ref") + log), read_all(dir.path("out") + log));
+  }
+}
+
 // R = 1, 2, 3 ranks with 1 and 2 ranks per run: whichever group runs a point, its log is the same.
 TEST(SweepRun, PointLogsDoNotDependOnRanksOrGroups) {
   ScratchDir dir;

@@ -190,6 +190,35 @@ def ga_function_run(evowalk, tmp_path_factory):
     )  # fmt: skip
 
 
+# budget_run's budget: 8 + 6 k after k + 1 generations of the GA, so it ends at 50 (8 generations).
+BUDGET = 45
+
+
+@pytest.fixture(scope="session")
+def budget_run(evowalk, tmp_path_factory):
+    """The GA on the 6-D sphere, 1 island of 8 (elitism 2), with a budget of BUDGET evaluations:
+    a schema-4 log with the budget's root attributes."""
+    return function_run(
+        evowalk, tmp_path_factory.mktemp("budget"), "budget", "algorithm.kind=ga",
+        "ga.elitism=2", f"run.evaluations={BUDGET}",
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="session")
+def budget_sweep_dir(evowalk, tmp_path_factory):
+    """The GA on the 3-D sphere over ga.mutation_rate x ga.population (6, 12), 3 repeats, each
+    run a budget of 100 evaluations (spent: 100 or 106 and 106): its directory."""
+    out = tmp_path_factory.mktemp("budget_sweep")
+    job = out / "budget_sweep.toml"
+    job.write_text(FUNCTION_JOB.replace('name = "function"', 'name = "budget_sweep"')
+                   .replace("generations = 40\n", "evaluations = 100\n")
+                   + "\n[sweep]\nga.mutation_rate = [0.1, 0.5]\nga.population = [6, 12]\n"
+                   "repeats = 3\n")  # fmt: skip
+    run_evowalk(evowalk, "run", job, "--out", out, "--quiet", "--set", "task.dimension=3",
+                "--set", "algorithm.kind=ga", "--set", "ga.elitism=1")  # fmt: skip
+    return out / "budget_sweep"
+
+
 @pytest.fixture(scope="session")
 def ga_random_function_run(evowalk, tmp_path_factory):
     """A GA island and a random-search island (algorithm.islands) on the sphere, 3 generations:

@@ -17,7 +17,8 @@ from analysis import load_run
 from conftest import REPOSITORY
 
 REFERENCE_LOGS = sorted((REPOSITORY / "tests" / "reference").glob("*.h5"))
-FRESH_LOGS = ["small_run", "scenario_run", "cmaes_run", "mixed_run", "map_elites_run"]
+FRESH_LOGS = ["small_run", "scenario_run", "cmaes_run", "mixed_run", "map_elites_run",
+              "budget_run"]
 
 # Datasets load_run does not read, each with the reason. None today: every dataset is read.
 NOT_LOADED = {}
@@ -92,7 +93,8 @@ def root_attribute(run, name):
             "schema_version": run.schema_version, "evowalk_version": run.evowalk_version,
             "git_commit": run.git_commit, "seed": run.seed, "islands": run.islands,
             "population": run.population, "genes": len(run.gene_names),
-            "scenarios": run.scenarios}.get(name)  # fmt: skip
+            "scenarios": run.scenarios, "evaluation_budget": run.evaluation_budget,
+            "budget_rule": run.budget_rule}.get(name)  # fmt: skip
 
 
 def dataset_attribute(run, f, dataset, name):

@@ -186,3 +186,78 @@ def test_the_tiny_sweep_outlines_its_best_cell_only_where_there_is_one(sweep_dir
     assert len(fitness.patches) == 1 and not evaluations.patches
     assert not any(line.endswith("*") for ax in (fitness, evaluations)
                    for line in first_lines(ax).values())  # fmt: skip
+
+
+def suptitle(figure):
+    return figure._suptitle.get_text()
+
+
+def test_a_sweep_at_one_budget_says_so_and_one_without_shows_what_its_cells_spent(
+    budget_sweep_dir, sweep_dir
+):
+    sweep = load_sweep(budget_sweep_dir)
+    spent = sorted({p.evaluations for p in sweep.points})
+    assert all(p.evaluation_budget == 100 for p in sweep.points)
+    assert 100 <= spent[0] and spent[-1] < 100 + 12  # within a generation of the budget
+    figure = plot.sweep_figure(sweep)
+    assert f"budget 100 evaluations per run (spent {spent[0]}-{spent[-1]})" in suptitle(figure)
+    assert not any("evals" in t.get_text() for t in figure.axes[0].texts)
+    # The tiny sweep runs 3 generations of every population: its cells cost what they cost.
+    tiny = load_sweep(sweep_dir)
+    costs = sorted({p.evaluations for p in tiny.points})
+    figure = plot.sweep_figure(tiny)
+    assert f"no common budget: the runs spent {costs[0]}-{costs[-1]} evaluations" in suptitle(
+        figure
+    )
+    assert all(t.get_text().endswith(" evals") for t in figure.axes[0].texts)
+
+
+def test_the_runtime_to_a_target_is_the_median_of_its_ecdf_with_the_share_reached(
+    cli, budget_sweep_dir, tmp_path
+):
+    # A target some runs reach and some do not.
+    sweep = load_sweep(budget_sweep_dir)
+    finals = sorted(p.final_best for p in sweep.points)
+    target = finals[len(finals) // 2]
+    cells_csv = tmp_path / "cells.csv"
+    result = cli("sweep", budget_sweep_dir, "--target", target, "-o", tmp_path / "s.png",
+                 "--csv", tmp_path / "s.csv", "--cells", cells_csv, "--dpi", 20)  # fmt: skip
+    assert result.code == 0, result.err
+    sweep = load_sweep(budget_sweep_dir, target)
+    with open(cells_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    reached_somewhere = False
+    for row, points in zip(rows, cells_of(sweep)):
+        counts = []
+        for point in points:
+            with h5py.File(point.path / "run.h5", "r") as f:
+                best = np.maximum.accumulate(f["generation/best_fitness"][()])
+                spent = np.cumsum(f["generation/evaluations"][()])
+            hit = np.flatnonzero(best >= target)
+            counts.append(int(spent[hit[0]]) if hit.size else None)
+        reached = sorted(c for c in counts if c is not None)
+        share = len(reached) / len(counts)
+        assert float(row["evaluations_to_threshold_share"]) == share
+        assert int(row["evaluations_to_threshold_reached"]) == len(reached)
+        # The ECDF's 50% point: the evaluations by which half of the runs had reached it.
+        half = (len(counts) + 1) // 2
+        expected = reached[half - 1] if len(reached) >= half else float("inf")
+        assert float(row["evaluations_to_threshold_ecdf_median"]) == expected
+        assert float(row["threshold"]) == target
+        assert int(row["evaluation_budget"]) == 100
+        spent_cell = [p.evaluations for p in points]
+        assert (int(row["evaluations_min"]), int(row["evaluations_max"])) == (
+            min(spent_cell), max(spent_cell))  # fmt: skip
+        reached_somewhere |= bool(reached)
+    assert reached_somewhere
+    figure = plot.sweep_figure(sweep)
+    [evaluations] = [ax for ax in figure.axes if ax.get_title().startswith("evaluations to")]
+    assert f"evaluations to fitness {plot._value(target)}: runtime ECDF" in evaluations.get_title()
+    assert any("reached (" in t.get_text() for t in evaluations.texts)
+
+
+def cells_of(sweep):
+    groups = {}
+    for point in sweep.points:
+        groups.setdefault(tuple(point.parameters.values()), []).append(point)
+    return list(groups.values())

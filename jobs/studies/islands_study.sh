@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The island model's effect on search: jobs/islands_study.toml (4 islands of 12 on a one-way ring
-# on the rough_speed task) against one population of 48 with the same elites and evaluations,
-# SEEDS seeds each (run.seed FIRST ..). Each layout runs as a sweep of repeats, so a stopped study
+# on the rough_speed task) against one population of 48 with the same elites, at the job's budget
+# of evaluations (run.evaluations = 664, spent exactly by both), SEEDS seeds each (run.seed
+# FIRST ..). Each layout runs as a sweep of repeats, so a stopped study
 # resumes when run again; `python3 -m analysis compare` then prints both layouts' median, IQR
 # and bootstrap 95% CI of the final best fitness, the Mann-Whitney U p-value and the A12 (a = the
 # islands), and draws compare.png.
