@@ -717,7 +717,7 @@ TEST_F(RunLogTest, BadFilesAreInputErrorsNamingTheProblem) {
       {text, "not an HDF5 file"},
       {bare, "not an evowalk run log (no schema attribute)"},
       {trajectory, "schema is \"evowalk-trajectory\", expected \"evowalk-run\""},
-      {future, "unsupported schema_version 99 (this evowalk reads 1 to 3)"},
+      {future, "unsupported schema_version 99 (this evowalk reads 1 to 4)"},
   };
   for (const auto& [file, problem] : cases) {
     for (const std::string& e :

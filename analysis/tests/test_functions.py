@@ -41,14 +41,17 @@ def test_a_function_sweep_loads_and_draws_f_in_log_colours(cli, function_sweep_d
     assert best_ax.get_title().startswith("median final best f = -fitness (log colour")
     image = best_ax.get_images()[0]
     assert isinstance(image.norm, LogNorm) and image.get_cmap().name.startswith("viridis_r")
-    cells = {}
+    cells, spent = {}, {}
     for point in sweep.points:
         cells.setdefault(tuple(point.parameters.values()), []).append(-point.final_best)
+        spent.setdefault(tuple(point.parameters.values()), []).append(point.evaluations)
     texts = sorted(t.get_text().split("\n") for t in best_ax.texts)
-    # Each cell: the median f, its range (an en dash between), the repeats; no "-0.000".
-    assert texts == sorted([f"{np.median(fs):.3g}", f"{min(fs):.3g}\u2013{max(fs):.3g}", "(n=2)"]
-                           for fs in cells.values())  # fmt: skip
-    assert evaluations_ax.get_title().startswith("median evaluations to fitness -0.001")
+    # Each cell: the median f, its range (an en dash between), the repeats; no "-0.000"; and,
+    # since the populations of 6 and 10 spend different evaluations, what the cell spent.
+    assert texts == sorted([f"{np.median(fs):.3g}", f"{min(fs):.3g}\u2013{max(fs):.3g}", "(n=2)",
+                            f"{np.median(spent[key]):.0f} evals"]
+                           for key, fs in cells.items())  # fmt: skip
+    assert evaluations_ax.get_title().startswith("evaluations to fitness -0.001: runtime ECDF")
     out = tmp_path / "sweep.png"
     result = cli("sweep", function_sweep_dir, "-o", out, "--csv", tmp_path / "points.csv",
                  "--cells", tmp_path / "cells.csv", "--dpi", 30)  # fmt: skip
