@@ -207,7 +207,7 @@ def budget_run(evowalk, tmp_path_factory):
 @pytest.fixture(scope="session")
 def budget_sweep_dir(evowalk, tmp_path_factory):
     """The GA on the 3-D sphere over ga.mutation_rate x ga.population (6, 12), 3 repeats, each
-    run a budget of 100 evaluations (spent: 100 or 106 and 106): its directory."""
+    run a budget of 100 evaluations (spent: 101 by population 6, 100 by 12): its directory."""
     out = tmp_path_factory.mktemp("budget_sweep")
     job = out / "budget_sweep.toml"
     job.write_text(FUNCTION_JOB.replace('name = "function"', 'name = "budget_sweep"')

@@ -117,3 +117,20 @@ def test_a_walker_report_with_a_cmaes_island_adds_the_sigma_plot(cli, mixed_run,
     assert ("<td>algorithm</td><td>island 0 cmaes, island 1 ga, island 2 random_search</td>"
             in page)  # fmt: skip
     assert "<td>CMA-ES island 0 sigma, last generation</td>" in page
+
+
+def test_a_run_with_a_budget_reports_it_and_what_it_spent(cli, budget_run, tmp_path):
+    from conftest import BUDGET
+
+    run = load_run(budget_run)
+    assert run.evaluation_budget == BUDGET and run.schema_version == 4
+    assert run.budget_rule.startswith("whole generations: ")
+    spent = run.evaluations_spent
+    assert spent >= BUDGET > spent - int(run.generation["evaluations"].values[-1])
+    out = tmp_path / "report.html"
+    assert cli("report", budget_run, "-o", out, "--dpi", 20).code == 0
+    page = out.read_text()
+    assert (f"<td>evaluations</td><td>{spent} of a budget of {BUDGET} (spent; its last "
+            "generation is evaluated whole)</td>") in page  # fmt: skip
+    # FUNCTION_JOB states run.generations = 40, which stays a limit beside the budget.
+    assert f"<td>generations</td><td>{run.generations} of at most 40</td>" in page
