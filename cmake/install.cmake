@@ -35,6 +35,7 @@ install(PROGRAMS
   jobs/studies/map_elites_study.sh
   jobs/studies/memory_study.sh
   jobs/studies/mujoco_peer.py
+  jobs/studies/mutation_population.py
   jobs/studies/runner_costs.py
   jobs/studies/scaling.sh
   jobs/studies/seed_study.sh
@@ -53,6 +54,7 @@ install(FILES
 # jobs/README.md goes to jobs/ beside README.md, where README.md's references to it point.
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES jobs/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/jobs)
+install(FILES docs/results.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
 
 # Where the system interpreter looks for packages, relative to its prefix: for Debian's
 # /usr/bin/python3, lib/python3.11/dist-packages, which is on its path for the prefix /usr/local.

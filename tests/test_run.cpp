@@ -658,8 +658,8 @@ TEST(Extend, ALogLongerThanTheNewRunIsRefusedAndLeftAlone) {
   const Outcome other = run_evowalk("run " + job + out + " --set ga.elitism=3");
   EXPECT_EQ(other.code, 2);
   EXPECT_CONTAINS(other.output,
-                  "keys that differ: ga.elitism); only run.generations and "
-                  "run.fitness_threshold may change, to extend a run");
+                  "keys that differ: ga.elitism); only run.generations, run.fitness_threshold "
+                  "and run.evaluations may change, to extend a run");
   expect_same_run(before, read_all(dir.path("x/r/run.h5")));
   // --restart replaces it with a run of the new job; a thread count is no change of job.
   ASSERT_EQ(run_evowalk("run " + job + out + " --set ga.elitism=3 --restart").code, 0);

@@ -22,9 +22,12 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-
-from analysis import load_sweep, significance  # noqa: E402
-from analysis.sweep import cells, cost, runtime_to_target, versus_best_cell  # noqa: E402
+try:  # from the repository
+    from analysis import load_sweep, significance
+    from analysis.sweep import cells, cost, runtime_to_target, versus_best_cell
+except ImportError:  # installed (cmake --install), beside the package evowalk_analysis
+    from evowalk_analysis import load_sweep, significance
+    from evowalk_analysis.sweep import cells, cost, runtime_to_target, versus_best_cell
 
 RATE, POPULATION = "ga.mutation_rate", "ga.population"
 
