@@ -151,7 +151,7 @@ if(Pagmo_FOUND)
   target_link_libraries(evowalk-peer-cmaes PRIVATE evowalk_core Pagmo::pagmo)
 else()
   evowalk_missing_peer("pagmo2 not found (libpagmo-dev): evowalk-peer-cmaes, the CMA-ES peer "
-                       "check against pagmo2 (README), is not built")
+                       "check against pagmo2 (docs/results.md), is not built")
 endif()
 
 # The per-core comparison of evowalk's walker with the same walker in MuJoCo

@@ -185,8 +185,8 @@ TEST(ParseJobErrors, UnknownKeyWithSuggestion) {
   EXPECT_CONTAINS(msg, "sim.timestpe: unknown key; did you mean 'timestep'?");
 }
 
-// The README's example, to the column: an unknown key is reported where the key is, not where
-// its value is.
+// The example of docs/guide.md (Usage), to the column: an unknown key is reported where the key
+// is, not where its value is.
 TEST(ParseJobErrors, UnknownKeyIsReportedAtTheKeysColumn) {
   EXPECT_CONTAINS(job_error("[run]\nseed = 2\ntimestpe = 0.01\n"), "job.toml:3:1: run.timestpe");
   EXPECT_CONTAINS(job_error("[sim]\ntimestep = 0.01\n  timestpe = 0.01\n"),

@@ -79,7 +79,7 @@ esac
 # started with SIGTERM blocked: it never acts on Slurm's TERM, and the ranks, which it starts
 # with no signal blocked, still get theirs. Bash cannot block a signal for a command; perl can
 # (perl-base is Essential on Debian). Across nodes, mpirun's remote daemons still get the TERM
-# and kill their ranks: use srun there (see README.md).
+# and kill their ranks: use srun there (see docs/guide.md, "Slurm").
 block_term=()
 if [[ ${EVOWALK_LAUNCHER:-srun} == mpirun ]]; then
   # Blocks SIGTERM, then runs its arguments as a command (exit 127 if it cannot, as bash would).

@@ -26,10 +26,10 @@ constexpr double kKiB = 1024;
 constexpr double kMiB = 1024 * kKiB;
 constexpr double kGiB = 1024 * kMiB;
 
-// Measured (README.md, "Memory"): the resident memory of a run of a tiny job, which is the
-// program, its libraries and HDF5's caches; what Open MPI adds to each rank; one thread's
-// Bullet world of the walker; and each terrain box in it (a shape, a static body, a broadphase
-// proxy).
+// Measured (docs/results.md, "Memory per rank"): the resident memory of a run of a tiny job,
+// which is the program, its libraries and HDF5's caches; what Open MPI adds to each rank; one
+// thread's Bullet world of the walker; and each terrain box in it (a shape, a static body, a
+// broadphase proxy).
 constexpr double kProgramBytes = 24 * kMiB;
 constexpr double kMpiBytes = 8 * kMiB;
 constexpr double kWorldBytes = 512 * kKiB;

@@ -33,8 +33,8 @@ struct MemoryEstimate {
 
 // The memory of one rank of `job` (a single run: a sweep's point) when the run has `ranks`
 // ranks of `threads` threads each. Not exact: 1.0 to 1.4 times the peak resident memory of the
-// cases of 0.5 to 3.8 GiB that jobs/studies/memory_study.sh measures (README.md, "Memory per
-// rank").
+// cases of 0.5 to 3.8 GiB that jobs/studies/memory_study.sh measures (docs/results.md, "Memory
+// per rank").
 MemoryEstimate estimate_memory(const Job& job, int ranks, int threads);
 
 // The threads a rank of `job` runs, as a run decides (parallel.threads, else OMP_NUM_THREADS,

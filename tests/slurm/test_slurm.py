@@ -328,7 +328,7 @@ def test_bad_submission_fails_with_its_reason(cluster, tmp_path, case):
 
 
 def test_sweep_array_runs_every_point(cluster, evowalk, reference, tmp_path):
-    # As the README says to size the array: one task per point that evowalk counts.
+    # As the README and docs/guide.md size the array: one task per point that evowalk counts.
     counted = run_evowalk(evowalk, "check", TINY_SWEEP, "--count-points")
     assert counted.returncode == 0, counted.stderr
     count = int(counted.stdout.strip())
