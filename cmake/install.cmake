@@ -51,10 +51,15 @@ install(FILES
   jobs/tasks/rough_speed.toml
   DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/tasks)
 
-# jobs/README.md goes to jobs/ beside README.md, where README.md's references to it point.
+# jobs/README.md goes to jobs/ and the docs/ pages to docs/ beside README.md, where the links
+# between them point.
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES jobs/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/jobs)
-install(FILES docs/results.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
+install(FILES
+  docs/design.md
+  docs/guide.md
+  docs/results.md
+  DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
 
 # Where the system interpreter looks for packages, relative to its prefix: for Debian's
 # /usr/bin/python3, lib/python3.11/dist-packages, which is on its path for the prefix /usr/local.

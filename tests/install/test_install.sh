@@ -47,8 +47,11 @@ echo "== the layout" >&2
 # Every installed file, from the source tree's file or the install's own name for it.
 declare -A expected=(["$bin/evowalk"]=built ["$program"]=built ["$package/_installed.py"]=generated
                      ["$doc/README.md"]=$source/README.md
-                     ["$doc/jobs/README.md"]=$source/jobs/README.md
-                     ["$doc/docs/results.md"]=$source/docs/results.md)
+                     ["$doc/jobs/README.md"]=$source/jobs/README.md)
+# Every page of docs/, so that a page missing from cmake/install.cmake fails here.
+for file in "$source"/docs/*.md; do
+  expected["$doc/docs/${file##*/}"]=$file
+done
 for file in "$source"/jobs/*.toml "$source"/jobs/README.md "$source"/jobs/slurm/* \
             "$source"/jobs/studies/* "$source"/jobs/tasks/*; do
   expected["$jobs/${file#"$source"/jobs/}"]=$file
