@@ -517,6 +517,43 @@ TEST(ShippedJobs, DefaultsFileNamesEveryKey) {
   EXPECT_EQ(documented, known);
 }
 
+// jobs/README.md, the key reference, has a row for every key of every table (the tables whose
+// header is "| key | meaning | default | range |", under a heading "### `[table]`"), and no row
+// for a key there is not. [sweep] and [controller.ranges] hold keys of the user's choosing.
+TEST(ShippedJobs, TheKeyReferenceHasARowForEveryKey) {
+  std::ifstream in(std::string(EVOWALK_SOURCE_DIR) + "/jobs/README.md");
+  std::vector<std::string> documented;
+  std::string line, table;
+  bool in_keys = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("### `[", 0) == 0) {
+      table = line.substr(6, line.find("]`") - 6);
+      in_keys = false;
+    } else if (line.rfind("| key | meaning | default | range |", 0) == 0) {
+      in_keys = true;
+    } else if (!in_keys || line.rfind("|---", 0) == 0) {
+      continue;
+    } else if (line.rfind("| ", 0) != 0) {
+      in_keys = false;
+    } else if (table != "sweep") {
+      const std::string cell = line.substr(2, line.find(" |", 2) - 2);
+      std::size_t from = 0;
+      for (std::size_t comma; (comma = cell.find(", ", from)) != std::string::npos;
+           from = comma + 2) {
+        documented.push_back(table + "." + cell.substr(from, comma - from));
+      }
+      documented.push_back(table + "." + cell.substr(from));
+    }
+  }
+  std::sort(documented.begin(), documented.end());
+  std::vector<std::string> known;
+  const std::string every = resolved_toml(parse_job("", "empty.toml"), ResolvedKeys::kEveryKey);
+  for (const auto& [key, value] : job_keys(every)) {
+    if (key.rfind("controller.ranges.", 0) != 0) known.push_back(key);
+  }
+  EXPECT_EQ(documented, known);
+}
+
 // The shipped jobs/defaults.toml documents every key at its default: it must stay true.
 TEST(ShippedJobs, DefaultsFileResolvesToTheBuiltInDefaults) {
   const Job job = load_job(std::string(EVOWALK_SOURCE_DIR) + "/jobs/defaults.toml");
