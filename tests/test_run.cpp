@@ -1587,9 +1587,11 @@ std::vector<std::int64_t> expect_budget_spent(const Log& log, std::int64_t budge
 
 class EveryAlgorithm : public ::testing::TestWithParam<std::string_view> {};
 
-// Every algorithm stops with the generation that spends its budget, says so in the log, info and
-// the summary, and keeps every guarantee: the same bits on 3 ranks of 2 threads, after a stop
-// and resume, and when a run with a smaller budget is extended to this one; its best replays.
+// The contract every registered algorithm keeps, run with a budget: it stops with the generation
+// that spends the budget, says so in the log, info and the summary, and keeps every guarantee:
+// the same bits on 3 ranks of 2 threads, after a stop and resume, after kill -9 and resume, and
+// when a run with a smaller budget is extended to this one; its best replays; and, if it has a
+// state, a damaged one is refused with exit 2, the log kept.
 TEST_P(EveryAlgorithm, SpendsItsBudgetWithTheSameBitsOnRanksResumesAndExtensions) {
   ScratchDir dir;
   const std::string job = dir.file("budget.toml", kBudgetJob) + " --set algorithm.kind=\\\"" +
@@ -1635,6 +1637,29 @@ TEST_P(EveryAlgorithm, SpendsItsBudgetWithTheSameBitsOnRanksResumesAndExtensions
   const Outcome replay = run_evowalk("evaluate --from " + log + " --best");
   ASSERT_EQ(replay.code, 0) << replay.output;
   EXPECT_CONTAINS(replay.output, "reproduced bit for bit");
+
+  // Killed with SIGKILL once 3 generations are logged, the run resumes to the same bits.
+  const std::string killed_log = dir.path("k/budget/run.h5");
+  const Outcome killed = evowalk::testing::signal_when(
+      evowalk_command("run " + job + " --quiet --out " + dir.path("k"),
+                      "exec env OMP_NUM_THREADS=2"),
+      [&] { return generations_in(killed_log) >= 3; }, SIGKILL);
+  EXPECT_EQ(killed.code, -1) << "not ended by the kill: " << killed.output;
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("k")).code, 0);
+  expect_same_run(a, read_all(killed_log));
+
+  // An algorithm with state refuses a damaged one when the run is extended, and keeps the log.
+  if (a.count("algorithm/state") == 0) return;
+  const std::size_t last = evaluations.size() - 1;
+  damage_state(log, last, 0, 0.123);
+  const auto damaged = read_all(log);
+  const Outcome refused =
+      run_evowalk("run " + job + " --quiet --out " + dir.path("a") + " --set run.evaluations=100");
+  EXPECT_EQ(refused.code, 2) << refused.output;
+  EXPECT_CONTAINS(refused.output,
+                  "algorithm/state of island 0 in generation " + std::to_string(last));
+  EXPECT_CONTAINS(refused.output, "cannot be resumed and is left as it is");
+  expect_same_run(damaged, read_all(log));
 }
 
 INSTANTIATE_TEST_SUITE_P(Budget, EveryAlgorithm,
