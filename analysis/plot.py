@@ -571,8 +571,9 @@ def sweep_figure(sweep, x=None, y=None):
         _heatmap(evals_ax, sweep, facet, x, y, _evaluations_cell, "viridis_r", title,
                  evaluations_marks)  # fmt: skip
     title = f"sweep {sweep.name}: {len(sweep.points)} points, {sweep.repeats} repeats each"
-    if cost(sweep) is not None:
-        title += f"; {cost(sweep)}"
+    cost_text = cost(sweep)
+    if cost_text is not None:
+        title += f"; {cost_text}"
     if sweep.overrides:
         title += "\n--set " + ", ".join(sweep.overrides)
     figure.suptitle(title)

@@ -240,8 +240,9 @@ def sweep_figures(sweep):
     evaluations = [p.evaluations for p in sweep.points if p.evaluations is not None]
     wall = [p.wall_seconds for p in sweep.points if p.wall_seconds is not None]
     rows.append(("evaluations", str(int(np.sum(evaluations)))))
-    if cost(sweep) is not None:
-        rows.append(("cost per run", cost(sweep)))
+    cost_text = cost(sweep)
+    if cost_text is not None:
+        rows.append(("cost per run", cost_text))
     # Points run side by side overlap in time: their sum is not the sweep's elapsed time, which
     # nothing records.
     rows.append(("point time, summed over points", f"{np.sum(wall):.1f} s over {len(wall)} "

@@ -175,28 +175,39 @@ def _point(sweep_dir, entry, keys, target):
     return point
 
 
+def logged(points):
+    """The points whose log has a complete generation."""
+    return [p for p in points if p.run is not None and p.run.generations > 0]
+
+
+def common_budget(points):
+    """The budget of evaluations every logged point had, or None (none, or several)."""
+    budgets = {p.evaluation_budget for p in logged(points)}
+    return budgets.pop() if len(budgets) == 1 else None
+
+
+def equal_cost(sweep):
+    """Whether every logged point had the same budget, or spent the same evaluations."""
+    points = logged(sweep.points)
+    return common_budget(points) is not None or len({p.evaluations for p in points}) <= 1
+
+
 def cost(sweep):
     """What the sweep's runs cost, for a title: "budget B evaluations per run (spent S0-S1)" where
     every logged point has budget B, else the range of evaluations spent, which says that the
     cells were not compared at equal cost unless every run spent the same; None if no point has
     a log."""
-    logged = [p for p in sweep.points if p.run is not None and p.run.generations > 0]
-    if not logged:
+    points = logged(sweep.points)
+    if not points:
         return None
-    spent = sorted({p.evaluations for p in logged})
+    spent = sorted({p.evaluations for p in points})
     spent_text = f"{spent[0]}" if len(spent) == 1 else f"{spent[0]}-{spent[-1]}"
-    budgets = {p.evaluation_budget for p in logged}
-    if len(budgets) == 1 and None not in budgets:
-        return f"budget {budgets.pop()} evaluations per run (spent {spent_text})"
+    budget = common_budget(points)
+    if budget is not None:
+        return f"budget {budget} evaluations per run (spent {spent_text})"
     if len(spent) == 1:
         return f"every run spent {spent_text} evaluations"
     return f"no common budget: the runs spent {spent_text} evaluations"
-
-
-def equal_cost(sweep):
-    """Whether every logged point had the same budget, or spent the same evaluations."""
-    text = cost(sweep)
-    return text is None or not text.startswith("no common budget")
 
 
 def runtime_to_target(points):
@@ -204,13 +215,13 @@ def runtime_to_target(points):
     it): (the evaluations by which half of the runs had reached it, inf if fewer than half did;
     the share of runs that reached it; the runs counted), over the points with a complete
     generation; (nan, nan, 0) if there are none."""
-    logged = [p for p in points if p.run is not None and p.run.generations > 0]
-    if not logged:
+    runs = logged(points)
+    if not runs:
         return math.nan, math.nan, 0
-    x, y = significance.runtime_ecdf(p.evaluations_to_threshold for p in logged)
+    x, y = significance.runtime_ecdf(p.evaluations_to_threshold for p in runs)
     half = np.flatnonzero(y >= 0.5)
     median = float(x[half[0]]) if half.size else math.inf
-    return median, float(y[-1]) if y.size else 0.0, len(logged)
+    return median, float(y[-1]) if y.size else 0.0, len(runs)
 
 
 def heatmap_axes(sweep, x=None, y=None):
@@ -309,9 +320,8 @@ def cell_values(points, metric):
     the threshold was not reached."""
     if metric == "final_best":
         return [p.final_best for p in points if p.final_best is not None]
-    logged = [p for p in points if p.run is not None and p.run.generations > 0]
     return [math.inf if p.evaluations_to_threshold is None else p.evaluations_to_threshold
-            for p in logged]  # fmt: skip
+            for p in logged(points)]  # fmt: skip
 
 
 def versus_best_cell(sweep, metric):

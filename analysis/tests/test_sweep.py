@@ -14,6 +14,7 @@ from scipy import stats as scipy_stats
 
 from analysis import Sweep, SweepPoint, load_sweep, plot
 from analysis.significance import holm
+from analysis.sweep import cells
 from conftest import TINY_SWEEP, TINY_SWEEP_OVERRIDES as OVERRIDES, png_size
 from test_report import embedded
 
@@ -227,7 +228,7 @@ def test_the_runtime_to_a_target_is_the_median_of_its_ecdf_with_the_share_reache
     with open(cells_csv, newline="") as f:
         rows = list(csv.DictReader(f))
     reached_somewhere = False
-    for row, points in zip(rows, cells_of(sweep)):
+    for row, points in zip(rows, cells(sweep).values()):
         counts = []
         for point in points:
             with h5py.File(point.path / "run.h5", "r") as f:
@@ -254,10 +255,3 @@ def test_the_runtime_to_a_target_is_the_median_of_its_ecdf_with_the_share_reache
     [evaluations] = [ax for ax in figure.axes if ax.get_title().startswith("evaluations to")]
     assert f"evaluations to fitness {plot._value(target)}: runtime ECDF" in evaluations.get_title()
     assert any("reached (" in t.get_text() for t in evaluations.texts)
-
-
-def cells_of(sweep):
-    groups = {}
-    for point in sweep.points:
-        groups.setdefault(tuple(point.parameters.values()), []).append(point)
-    return list(groups.values())

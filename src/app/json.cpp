@@ -14,11 +14,11 @@ nlohmann::ordered_json budget_json(std::int64_t budget) {
   return budget > 0 ? nlohmann::ordered_json(budget) : nlohmann::ordered_json();
 }
 
-// The limit that ended a complete run (reached_limit), null for any other.
-nlohmann::ordered_json ended_by_json(RunStatus status, const RunConfig& run, double best,
+// The limit that ended a run, if it is `complete` (reached_limit), null for any other.
+nlohmann::ordered_json ended_by_json(bool complete, const RunConfig& run, double best,
                                      std::int64_t spent, std::int64_t generations) {
   const char* limit = reached_limit(run, best, spent, generations);
-  if (status != RunStatus::kComplete || *limit == '\0') return nullptr;
+  if (!complete || *limit == '\0') return nullptr;
   return limit;
 }
 
@@ -40,7 +40,7 @@ nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
       {"evaluations_before", s.evaluations_before},
       {"evaluation_budget", budget_json(job.run.evaluations)},
       {"evaluations_spent", s.evaluations + s.evaluations_before},
-      {"ended_by", ended_by_json(s.status, job.run, s.best_fitness,
+      {"ended_by", ended_by_json(s.status == RunStatus::kComplete, job.run, s.best_fitness,
                                  s.evaluations + s.evaluations_before, s.generations)},
       {"best_fitness", json_number(s.best_fitness)},
       {"threshold_reached", s.best_fitness >= job.run.fitness_threshold},
@@ -98,8 +98,8 @@ nlohmann::ordered_json run_info_json(const std::string& path, const RunInfo& inf
       {"best_fitness", json_number(info.best_fitness)},
       {"evaluations", info.evaluations},
       {"evaluation_budget", budget_json(limits.evaluations)},
-      {"ended_by", ended_by_json(status == "complete" ? RunStatus::kComplete : RunStatus::kRunning,
-                                 limits, info.best_fitness, info.evaluations, info.generations)},
+      {"ended_by", ended_by_json(status == "complete", limits, info.best_fitness, info.evaluations,
+                                 info.generations)},
       {"wall_seconds", json_number(info.wall_seconds)},
       {"islands", info.islands},
       {"population", info.population},

@@ -162,15 +162,21 @@ struct Start {
   RunInfo info;                   // of the existing log, if any
 };
 
-// The first generation of `log` (0-based) with which the run `job` asks for ends: the first to
-// reach run.fitness_threshold or to bring the evaluations to run.evaluations, if any does.
-std::optional<std::int64_t> last_generation(const RunInfo& log, const RunConfig& run) {
+// Where in a log the run a job asks for ends: the generation, the limit it reaches there
+// (reached_limit) and the evaluations spent by then.
+struct RunEnd {
+  std::int64_t generation;
+  std::string limit;
+  std::int64_t spent;
+};
+
+// The first generation of `log` with which the run `run` asks for ends, if any.
+std::optional<RunEnd> run_end_in(const RunInfo& log, const RunConfig& run) {
   std::int64_t spent = 0;
-  for (std::size_t g = 0; g < log.generation_best.size(); ++g) {
+  for (std::int64_t g = 0; g < std::ssize(log.generation_best); ++g) {
     spent += log.generation_evaluations[g];
-    if (log.generation_best[g] >= run.fitness_threshold || budget_spent(run, spent)) {
-      return static_cast<std::int64_t>(g);
-    }
+    const char* limit = reached_limit(run, log.generation_best[g], spent, g + 1);
+    if (*limit != '\0') return RunEnd{g, limit, spent};
   }
   return std::nullopt;
 }
@@ -210,21 +216,21 @@ Start decide_start(const Job& job, const std::string& resolved, const std::strin
   if (extended) {
     // The log must be the beginning of the run this job asks for: no generation before its last
     // may end that run, and the log may not be longer than the new generations.
-    const std::optional<std::int64_t> last = last_generation(log, job.run);
+    const std::optional<RunEnd> end = run_end_in(log, job.run);
     std::string conflict;
     if (log.generations > job.run.generations) {
       conflict = cat("the log holds ", log.generations,
                      " generations, more than run.generations = ", job.run.generations);
-    } else if (last && *last + 1 < log.generations) {
-      std::int64_t spent = 0;
-      for (std::int64_t g = 0; g <= *last; ++g) spent += log.generation_evaluations[g];
-      conflict =
-          log.generation_best[*last] >= job.run.fitness_threshold
-              ? cat("generation ", *last, " of the log already reaches run.fitness_threshold = ",
-                    job.run.fitness_threshold, ", so this job's run ends there")
-              : cat("generation ", *last, " of the log already brings the evaluations to ", spent,
-                    ", past run.evaluations = ", job.run.evaluations,
-                    ", so this job's run ends there");
+    } else if (end && end->generation + 1 < log.generations) {
+      // A generation before the log's last: its threshold or its budget, not its generations.
+      conflict = end->limit == "fitness_threshold"
+                     ? cat("generation ", end->generation,
+                           " of the log already reaches run.fitness_threshold = ",
+                           job.run.fitness_threshold, ", so this job's run ends there")
+                     : cat("generation ", end->generation,
+                           " of the log already brings the evaluations to ", end->spent,
+                           ", past run.evaluations = ", job.run.evaluations,
+                           ", so this job's run ends there");
     }
     if (!conflict.empty()) {
       throw InputError(cat(path, ": cannot extend the run to this job: ", conflict,
@@ -349,7 +355,6 @@ struct RunState {
   GenerationResults previous;       // of generation first - 1 (its elites' results)
   double best_so_far = -std::numeric_limits<double>::infinity();
   int first = 0;
-  std::int64_t spent = 0;     // evaluations of the generations before `first`
   std::optional<RunLog> log;  // rank 0's
   bool complete = false;      // the resumed log already holds the whole run
 };
@@ -472,9 +477,7 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
   if (transport.any(!failure.empty())) {
     refuse_damaged(path, transport.rank() == 0 ? failure : "rank 0 cannot read the log");
   }
-  state.spent = spent;
-  state.complete = last.best_fitness >= job.run.fitness_threshold ||
-                   resume_from >= job.run.generations || budget_spent(job.run, state.spent);
+  state.complete = *reached_limit(job.run, last.best_fitness, spent, resume_from) != '\0';
   if (!state.complete) breed(state.islands, algorithms, resume_from);
   state.first = static_cast<int>(resume_from);
   return state;
@@ -700,7 +703,8 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       const Assembled a = assemble(g, state.islands, results, scenarios, algorithms,
                                    std::move(migrations), cost, generation_start);
       state.best_so_far = std::max(state.best_so_far, a.record.best_fitness);
-      state.spent += a.record.evaluations;
+      summary.evaluations += a.record.evaluations;
+      const std::int64_t spent = summary.evaluations_before + summary.evaluations;
       const GenerationReport report{a.record,
                                     cost,
                                     state.best_so_far,
@@ -710,18 +714,14 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
                                     state.first,
                                     seconds_between(run_start, Clock::now()),
                                     job.run.evaluations,
-                                    state.spent,
+                                    spent,
                                     summary.evaluations_before};
       const auto write_start = Clock::now();
       for (auto& recorder : recorders) recorder->generation(report);
       lap(t.write, write_start);
-      summary.evaluations += a.record.evaluations;
       summary.generations = g + 1;
       ++summary.generations_run;
-      if (a.record.best_fitness >= job.run.fitness_threshold || g + 1 == job.run.generations ||
-          budget_spent(job.run, state.spent)) {
-        break;
-      }
+      if (*reached_limit(job.run, a.record.best_fitness, spent, g + 1) != '\0') break;
       const auto stop_check_start = Clock::now();
       const bool leave = several && log != nullptr && evaluator.rank0_evaluates() &&
                          job.parallel.writer_rank == WriterRank::kAuto &&

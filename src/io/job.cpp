@@ -1238,7 +1238,7 @@ JobDifference compare_jobs(const std::string& logged, const std::string& wanted)
 const char* reached_limit(const RunConfig& run, double best, std::int64_t spent,
                           std::int64_t generations) {
   if (best >= run.fitness_threshold) return "fitness_threshold";
-  if (budget_spent(run, spent)) return "evaluations";
+  if (run.evaluations > 0 && spent >= run.evaluations) return "evaluations";
   if (generations >= run.generations) return "generations";
   return "";
 }

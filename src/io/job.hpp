@@ -39,11 +39,6 @@ struct RunConfig {
   std::int64_t evaluations = 0;
 };
 
-// Whether a run that has spent `spent` evaluations has spent its budget.
-inline bool budget_spent(const RunConfig& run, std::int64_t spent) {
-  return run.evaluations > 0 && spent >= run.evaluations;
-}
-
 // The limit that ends a run whose last generation is `generations` - 1, with best fitness `best`
 // so far and `spent` evaluations: "fitness_threshold", "evaluations" or "generations" (in the
 // order the run loop asks), or "" if it has reached none.
