@@ -258,8 +258,12 @@ void set_handler(int signal, void (*handler)(int)) {
 }
 
 // Only async-signal-safe calls: sigaction, raise, write.
+// The signal is recorded before anything else, in one exchange: the process has several threads,
+// and a second Ctrl-C may run this handler on another thread while the first is still writing
+// its note; it must see the first and abort, not take itself for the first.
 extern "C" void request_stop(int signal) {
-  if (signal == SIGINT && stop_signal == SIGINT) {
+  const int previous = stop_signal.exchange(signal);
+  if (signal == SIGINT && previous == SIGINT) {
     // A second Ctrl-C aborts at once; the log resumes from its last complete generation.
     set_handler(SIGINT, SIG_DFL);
     raise(SIGINT);
@@ -271,7 +275,6 @@ extern "C" void request_stop(int signal) {
         "again on resume (Ctrl-C again aborts)\n";
     [[maybe_unused]] const ssize_t written = write(STDERR_FILENO, kNote, sizeof kNote - 1);
   }
-  stop_signal = signal;
 }
 
 sigset_t stop_signal_set() {
