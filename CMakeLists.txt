@@ -51,58 +51,42 @@ endif()
 # parallel (MPI transport, the evaluator) and app (the run loop, sweeps, the command line). A
 # layer sees the headers of the layers below it alone, and each third-party library is private
 # to the layer that uses it, so an upward include, or Bullet, HDF5 or MPI outside its layer, is
-# a build error.
+# a build error. A layer is every .cpp file of its directory, so a new file needs no line here,
+# but the programs' own: src/app/main.cpp and src/app/launcher.cpp.
 function(evowalk_layer name)
-  add_library(evowalk_${name} STATIC ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  list(REMOVE_ITEM sources ${PROJECT_SOURCE_DIR}/src/app/main.cpp
+       ${PROJECT_SOURCE_DIR}/src/app/launcher.cpp)
+  add_library(evowalk_${name} STATIC ${sources})
   target_include_directories(evowalk_${name} PUBLIC src/${name})
   target_compile_options(evowalk_${name} PRIVATE ${EVOWALK_WARNINGS})
 endfunction()
 
-evowalk_layer(base src/base/functions.cpp src/base/genome.cpp)
+evowalk_layer(base)
 # Eigen never threads its products, so results never depend on OpenMP threads.
 target_compile_definitions(evowalk_base PUBLIC EIGEN_DONT_PARALLELIZE
   EVOWALK_VERSION="${PROJECT_VERSION}" EVOWALK_GIT_COMMIT="${EVOWALK_GIT_COMMIT}")
 target_include_directories(evowalk_base SYSTEM PUBLIC ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(evowalk_base PUBLIC Eigen3::Eigen)
 
-evowalk_layer(physics
-  src/physics/bench.cpp
-  src/physics/controller.cpp
-  src/physics/episode.cpp
-  src/physics/scenario.cpp
-  src/physics/terrain.cpp
-  src/physics/walker.cpp)
+evowalk_layer(physics)
 # Bullet (double precision: its define comes with the package) is the physics layer's alone.
 target_link_libraries(evowalk_physics PUBLIC evowalk_base OpenMP::OpenMP_CXX
   nlohmann_json::nlohmann_json PRIVATE PkgConfig::BULLET)
 
-evowalk_layer(evolution
-  src/evolution/algorithm.cpp
-  src/evolution/cmaes.cpp
-  src/evolution/ga.cpp
-  src/evolution/island.cpp
-  src/evolution/map_elites.cpp)
-target_link_libraries(evowalk_evolution PUBLIC evowalk_physics)
+evowalk_layer(evolution)
+# The search methods know genomes and measures, never the walker that makes them.
+target_link_libraries(evowalk_evolution PUBLIC evowalk_base)
 
-evowalk_layer(io
-  src/io/h5.cpp
-  src/io/job.cpp
-  src/io/lock.cpp
-  src/io/runlog.cpp
-  src/io/trajectory.cpp)
-target_link_libraries(evowalk_io PUBLIC evowalk_evolution
+evowalk_layer(io)
+target_link_libraries(evowalk_io PUBLIC evowalk_evolution evowalk_physics
   PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
-evowalk_layer(parallel src/parallel/evaluator.cpp src/parallel/transport.cpp)
-target_link_libraries(evowalk_parallel PUBLIC evowalk_evolution PRIVATE MPI::MPI_CXX)
+evowalk_layer(parallel)
+target_link_libraries(evowalk_parallel PUBLIC evowalk_evolution evowalk_physics
+  PRIVATE MPI::MPI_CXX)
 
-evowalk_layer(app
-  src/app/cli.cpp
-  src/app/json.cpp
-  src/app/memory.cpp
-  src/app/recorder.cpp
-  src/app/run.cpp
-  src/app/sweep.cpp)
+evowalk_layer(app)
 target_link_libraries(evowalk_app PUBLIC evowalk_io evowalk_parallel
   PRIVATE tomlplusplus::tomlplusplus CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 

@@ -72,6 +72,7 @@ layer_wall(physics_sees_base_and_bullet genome.hpp FALSE evowalk_physics PkgConf
 layer_wall(physics_does_not_see_evolution ga.hpp TRUE evowalk_physics PkgConfig::BULLET)
 layer_wall(evolution_does_not_see_bullet btBulletDynamicsCommon.h TRUE evowalk_evolution)
 layer_wall(evolution_does_not_see_io runlog.hpp TRUE evowalk_evolution)
+layer_wall(evolution_does_not_see_physics episode.hpp TRUE evowalk_evolution)
 layer_wall(io_does_not_see_parallel transport.hpp TRUE evowalk_io)
 layer_wall(parallel_does_not_see_hdf5 hdf5.h TRUE evowalk_parallel)
 layer_wall(app_does_not_see_mpi mpi.h TRUE evowalk_app)

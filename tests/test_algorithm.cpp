@@ -1,6 +1,7 @@
 // The algorithm seam: the registry, CMA-ES as an island's algorithm (random keys for the leg
 // order, immigrants injected, its state resumed bit for bit), and the function tasks.
-#include "algorithm.hpp"
+#include "measures.hpp"
+#include "registry.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,6 +15,7 @@
 #include "cmaes.hpp"
 #include "controller.hpp"
 #include "episode.hpp"
+#include "error.hpp"
 #include "functions.hpp"
 #include "job.hpp"
 #include "test_support.hpp"
@@ -54,7 +56,8 @@ void score(Population& pop, const GeneSpec& spec) {
 
 TEST(Registry, NamesEveryAlgorithmAndParsesThemBack) {
   const std::vector<std::string_view> names = algorithm_kind_names();
-  EXPECT_EQ(names, (std::vector<std::string_view>{"ga", "random_search", "cmaes", "map_elites"}));
+  EXPECT_EQ(names, (std::vector<std::string_view>{"ga", "random_search", "cmaes", "map_elites",
+                                                  "one_plus_lambda"}));
   for (std::string_view name : names) {
     const auto kind = parse_algorithm_kind(name);
     ASSERT_TRUE(kind) << name;
@@ -99,9 +102,9 @@ TEST(RandomKeys, AnyGenotypeDecodesToAValidGenomeAndAGenomeEncodesToItself) {
             (std::vector<double>{1, 3, 2, 0}));
 }
 
-// Results for the individuals of `pop` (what CMA-ES and the GA ignore: they read the fitness).
-std::vector<EvalResult> no_results(const Population& pop) {
-  return std::vector<EvalResult>(static_cast<std::size_t>(pop.size()));
+// Evaluations of the individuals of `pop` (what CMA-ES and the GA ignore: they read the fitness).
+std::vector<Evaluation> no_results(const Population& pop) {
+  return std::vector<Evaluation>(static_cast<std::size_t>(pop.size()));
 }
 
 // Tells `a` evaluated generation g - 1 and asks it for generation g.
@@ -113,16 +116,17 @@ Population advance(Algorithm& a, const Population& evaluated, std::int64_t g) {
 class CmaesIsland : public ::testing::Test {
  protected:
   GeneSpec spec = walker_spec();
-  GaConfig ga = [] {
-    GaConfig c;
+  IslandSettings ga = [] {
+    IslandSettings c;
     c.population = 12;
     c.elitism = 0;
     return c;
   }();
   CmaesConfig cmaes;
-  MapElitesConfig map_elites;
   std::unique_ptr<Algorithm> make(int island = 1) const {
-    return make_algorithm(AlgorithmKind::kCmaes, {spec, ga, cmaes, map_elites, 7, island});
+    AlgorithmConfigs configs;
+    config_of<CmaesPlugin>(configs) = cmaes;
+    return make_algorithm(algorithm_kind<CmaesPlugin>(), {spec, {}, ga, 7, island}, configs);
   }
 };
 
@@ -370,9 +374,9 @@ TEST(PerIslandAlgorithms, AreReadCheckedAndResolved) {
   const Job job = parse_job(
       "[islands]\ncount = 3\n[algorithm]\nislands = [\"cmaes\", \"ga\", \"random_search\"]\n",
       "i.toml");
-  EXPECT_EQ(job.algorithm.of_island(0), AlgorithmKind::kCmaes);
-  EXPECT_EQ(job.algorithm.of_island(2), AlgorithmKind::kRandomSearch);
-  EXPECT_TRUE(job.algorithm.uses(AlgorithmKind::kCmaes));
+  EXPECT_EQ(job.algorithm.of_island(0), algorithm_kind<CmaesPlugin>());
+  EXPECT_EQ(job.algorithm.of_island(2), algorithm_kind<RandomSearchPlugin>());
+  EXPECT_TRUE(job.algorithm.uses(algorithm_kind<CmaesPlugin>()));
   const std::string resolved = resolved_toml(job);
   EXPECT_NE(resolved.find("islands = [\"cmaes\", \"ga\", \"random_search\"]"), std::string::npos);
   EXPECT_NE(resolved.find("[cmaes]\nsigma0 = 0.3\nseparable = false"), std::string::npos);
@@ -392,6 +396,52 @@ TEST(PerIslandAlgorithms, AreReadCheckedAndResolved) {
               parse_job("[cmaes]\nsigma0 = 0\n", "c.toml");
             }).find("cmaes.sigma0: expected a number in"),
             std::string::npos);
+}
+
+// The (1+lambda)-ES on the walker's genes and the score above: the parent only ever gets
+// fitter, the 1/5th rule shrinks sigma as the search closes in, and the search gets there.
+TEST(OnePlusLambda, ClimbsWithTheFifthSuccessRuleAndResumesFromItsState) {
+  const GeneSpec spec = walker_spec();
+  IslandSettings island;
+  island.population = 8;
+  const AlgorithmConfigs configs;
+  const auto make = [&] {
+    return make_algorithm(algorithm_kind<OnePlusLambdaPlugin>(), {spec, {}, island, 5, 0}, configs);
+  };
+  const auto a = make();
+  Population pop = a->initial();
+  score(pop, spec);
+  const double first = pop.fitness.maxCoeff();
+  double parent = -1e300;
+  std::vector<double> sigma;
+  for (std::int64_t g = 1; g <= 300; ++g) {
+    a->tell(pop, std::vector<Evaluation>(static_cast<std::size_t>(pop.size())), g - 1);
+    const std::vector<double> state = a->state();
+    ASSERT_EQ(std::ssize(state), a->state_size());
+    EXPECT_GE(state[static_cast<std::size_t>(spec.size())], parent) << "generation " << g;
+    parent = state[static_cast<std::size_t>(spec.size())];
+    sigma.push_back(state.back());
+    if (g == 150) {
+      // A fresh island restored from the state continues with the same bits.
+      const auto b = make();
+      b->restore(state, g - 1);
+      EXPECT_TRUE(same_bits(b->next(pop, g), a->next(pop, g)));
+    }
+    pop = a->next(pop, g);
+    EXPECT_EQ(pop.origin[0], Origin::kElite);
+    EXPECT_EQ(bits(pop.fitness[0]), bits(parent));
+    score(pop, spec);
+    pop.fitness[0] = parent;  // an elite keeps its fitness
+  }
+  EXPECT_GT(parent, first / 100);  // -sum of squares: a hundred times closer than the best start
+  EXPECT_LT(sigma.back(), sigma.front() / 10);
+  // A state that no (1+lambda)-ES has is refused, and nothing changes.
+  std::vector<double> damaged = a->state();
+  damaged.back() = -1;
+  EXPECT_THROW(a->restore(damaged, 300), InputError);
+  damaged = a->state();
+  damaged[0] = 1.5;
+  EXPECT_THROW(a->restore(damaged, 300), InputError);
 }
 
 }  // namespace

@@ -13,16 +13,19 @@
 #include <string>
 #include <vector>
 
-#include "algorithm.hpp"
 #include "controller.hpp"
 #include "genome.hpp"
 #include "random.hpp"
+#include "registry.hpp"
 #include "test_support.hpp"
 #include "text.hpp"
 #include "walker.hpp"
 
 namespace evowalk {
 namespace {
+
+// The GA's settings with those of its island, as the tests set them.
+struct GaSetup : IslandSettings, GaConfig {};
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -225,7 +228,7 @@ TEST(Mutation, EmpiricalRateMatchesNominal) {
   constexpr int kGenomes = 50'000;
   for (MutationKind kind : {MutationKind::kReset, MutationKind::kGaussian}) {
     SCOPED_TRACE(kind == MutationKind::kReset ? "reset" : "gaussian");
-    GaConfig config;
+    GaSetup config;
     config.mutation = kind;
     std::vector<double> changed(units.size(), 0.0);
     double unchanged_genomes = 0;
@@ -270,7 +273,7 @@ TEST(Mutation, EmpiricalRateMatchesNominal) {
 
 TEST(Mutation, RateZeroAndOne) {
   const GeneSpec spec = mixed_spec();
-  GaConfig config;
+  GaSetup config;
   for (MutationKind kind : {MutationKind::kReset, MutationKind::kGaussian}) {
     config.mutation = kind;
     for (int i = 0; i < 200; ++i) {
@@ -296,7 +299,7 @@ TEST(Mutation, RateZeroAndOne) {
 TEST(Mutation, GaussianStepHasTheConfiguredSigma) {
   GeneSpec spec;
   spec.genes = {{"a", "", -1, 1}, {"b", "", 0, 10}, {"c", "", 100, 101}, {"d", "", -5.12, 5.12}};
-  GaConfig config;
+  GaSetup config;
   config.mutation = MutationKind::kGaussian;
   config.mutation_sigma = 0.05;
   constexpr int kGenomes = 50'000;
@@ -330,7 +333,7 @@ TEST(Mutation, GaussianStepHasTheConfiguredSigma) {
 TEST(Mutation, GaussianReflectsAtTheBoundsAndStaysInRange) {
   GeneSpec spec;
   spec.genes = {{"low", "", 0, 1}, {"high", "", 0, 1}, {"wild", "", -2, 3}};
-  GaConfig config;
+  GaSetup config;
   config.mutation = MutationKind::kGaussian;
   config.mutation_sigma = 0.1;
   constexpr int kGenomes = 50'000;
@@ -376,7 +379,7 @@ TEST(Mutation, GaussianReflectsAtTheBoundsAndStaysInRange) {
 
 TEST(Mutation, ReshuffleIsUniformOverPermutations) {
   const GeneSpec spec = walker_spec();
-  GaConfig config;
+  GaSetup config;
   constexpr int kGenomes = 48'000;
   std::map<std::array<int, 4>, double> counts;
   for (int i = 0; i < kGenomes; ++i) {
@@ -500,11 +503,12 @@ TEST(GaChecks, InvalidArgumentsAbort) {
   RandomStream stream(30, 0, 0, 0, Purpose::kTest);
   EXPECT_DEATH(mutate(g, spec, GaConfig{}, 1.5, stream), "internal check failed");
   EXPECT_DEATH(tournament_select(Eigen::VectorXd(0), 3, stream), "internal check failed");
-  GaConfig config;
+  GaSetup config;
   config.elitism = config.population + 1;
   const Population prev = random_population(spec, config.population, 30, 0);
-  EXPECT_DEATH(next_generation(prev, spec, config, 30, 0, 1), "internal check failed");
-  EXPECT_DEATH(next_generation(prev, spec, GaConfig{}, 30, 0, 0), "internal check failed");
+  EXPECT_DEATH(next_generation(prev, spec, config, config, 30, 0, 1), "internal check failed");
+  EXPECT_DEATH(next_generation(prev, spec, IslandSettings{}, GaConfig{}, 30, 0, 0),
+               "internal check failed");
 }
 
 TEST(Elites, IndicesBestFirstTiesByIndexNaNLast) {
@@ -529,10 +533,10 @@ void set_test_fitness(Population& pop, std::uint64_t seed) {
 
 TEST(NextGeneration, ElitesAreTheTopCopiedBitForBit) {
   const GeneSpec spec = walker_spec();
-  GaConfig config;
+  GaSetup config;
   Population prev = random_population(spec, config.population, 20, 0);
   set_test_fitness(prev, 21);
-  const Population next = next_generation(prev, spec, config, 20, 0, 1);
+  const Population next = next_generation(prev, spec, config, config, 20, 0, 1);
   ASSERT_EQ(next.size(), config.population);
   ASSERT_EQ(next.fitness.size(), config.population);
 
@@ -565,21 +569,21 @@ TEST(NextGeneration, ElitesAreTheTopCopiedBitForBit) {
   }
 
   // The flag is for the evaluator; next_generation copies elite fitness either way.
-  GaConfig again = config;
+  GaSetup again = config;
   again.reevaluate_elites = true;
-  EXPECT_TRUE(same_bits(next_generation(prev, spec, again, 20, 0, 1), next));
+  EXPECT_TRUE(same_bits(next_generation(prev, spec, again, again, 20, 0, 1), next));
 }
 
 TEST(NextGeneration, NoElitesAndAllElites) {
   const GeneSpec spec = walker_spec();
-  GaConfig config;
+  GaSetup config;
   Population prev = random_population(spec, config.population, 22, 0);
   set_test_fitness(prev, 23);
   config.elitism = 0;
-  const Population none = next_generation(prev, spec, config, 22, 0, 1);
+  const Population none = next_generation(prev, spec, config, config, 22, 0, 1);
   for (Origin o : none.origin) EXPECT_EQ(o, Origin::kOffspring);
   config.elitism = config.population;
-  const Population all = next_generation(prev, spec, config, 22, 0, 1);
+  const Population all = next_generation(prev, spec, config, config, 22, 0, 1);
   const std::vector<int> order = elite_indices(prev.fitness, config.population);
   for (int p = 0; p < all.size(); ++p) {
     EXPECT_EQ(all.origin[static_cast<std::size_t>(p)], Origin::kElite);
@@ -591,11 +595,11 @@ TEST(NextGeneration, NoElitesAndAllElites) {
 // initial streams of its generation: no parents, nothing inherited, a new draw each generation.
 TEST(RandomSearch, KeepsTheElitesAndDrawsTheRestFromItsGenerationsStreams) {
   const GeneSpec spec = mixed_spec();
-  GaConfig config;
+  GaSetup config;
   Population prev = random_population(spec, config.population, 24, 2);
   set_test_fitness(prev, 25);
   const Population next = random_search_generation(prev, spec, config, 24, 2, 7);
-  const Population ga = next_generation(prev, spec, config, 24, 2, 7);
+  const Population ga = next_generation(prev, spec, config, config, 24, 2, 7);
   ASSERT_EQ(next.size(), config.population);
   for (int e = 0; e < config.elitism; ++e) {
     const auto ue = static_cast<std::size_t>(e);
@@ -617,11 +621,11 @@ TEST(RandomSearch, KeepsTheElitesAndDrawsTheRestFromItsGenerationsStreams) {
     EXPECT_FALSE(same_bits(next.genome(p), later.genome(p))) << p;
   }
   // Behind the algorithm seam, each is its island's algorithm, without state of its own.
-  const CmaesConfig cmaes;
-  const MapElitesConfig map_elites;
-  const AlgorithmContext context{spec, config, cmaes, map_elites, 24, 2};
-  const auto search = make_algorithm(AlgorithmKind::kRandomSearch, context);
-  const auto genetic = make_algorithm(AlgorithmKind::kGa, context);
+  AlgorithmConfigs configs;
+  config_of<GaPlugin>(configs) = config;
+  const AlgorithmContext context{spec, {}, config, 24, 2};
+  const auto search = make_algorithm(algorithm_kind<RandomSearchPlugin>(), context, configs);
+  const auto genetic = make_algorithm(algorithm_kind<GaPlugin>(), context, configs);
   EXPECT_TRUE(same_bits(search->next(prev, 7), next));
   EXPECT_TRUE(same_bits(genetic->next(prev, 7), ga));
   EXPECT_TRUE(same_bits(search->initial(), random_population(spec, config.population, 24, 2)));
@@ -632,7 +636,7 @@ TEST(RandomSearch, KeepsTheElitesAndDrawsTheRestFromItsGenerationsStreams) {
 
 TEST(NextGeneration, OffspringComeFromTheirRecordedParents) {
   const GeneSpec spec = walker_spec();
-  GaConfig config;
+  GaSetup config;
   config.mutation_rate = 0;
   config.boost = 0;
   Population prev = random_population(spec, config.population, 24, 0);
@@ -640,7 +644,7 @@ TEST(NextGeneration, OffspringComeFromTheirRecordedParents) {
   for (CrossoverKind kind : {CrossoverKind::kUniform, CrossoverKind::kNone}) {
     SCOPED_TRACE(kind == CrossoverKind::kUniform ? "uniform" : "none");
     config.crossover = kind;
-    const Population next = next_generation(prev, spec, config, 24, 0, 1);
+    const Population next = next_generation(prev, spec, config, config, 24, 0, 1);
     for (int p = config.elitism; p < next.size(); ++p) {
       const auto [a, b] = next.parents[static_cast<std::size_t>(p)];
       const Genome child = next.genome(p);
@@ -662,7 +666,7 @@ TEST(NextGeneration, LegOrderStaysAPermutationOverManyGenerations) {
   for (const GeneSpec& spec : {walker_spec(), mixed_spec()}) {
     for (CrossoverKind crossover : {CrossoverKind::kUniform, CrossoverKind::kNone}) {
       for (MutationKind mutation : {MutationKind::kReset, MutationKind::kGaussian}) {
-        GaConfig config;
+        GaSetup config;
         config.crossover = crossover;
         config.mutation = mutation;
         config.mutation_rate = 0.3;
@@ -680,7 +684,8 @@ TEST(NextGeneration, LegOrderStaysAPermutationOverManyGenerations) {
               pop.fitness[p] = f;
             }
           }
-          pop = next_generation(pop, spec, config, 26, 0, static_cast<std::uint64_t>(g) + 1);
+          pop =
+              next_generation(pop, spec, config, config, 26, 0, static_cast<std::uint64_t>(g) + 1);
           ASSERT_EQ(pop.size(), config.population);
         }
       }
@@ -706,7 +711,7 @@ double changed_fraction(const Population& prev, const Population& next, const Ge
 }
 
 TEST(Boost, SwitchesOnBelowThresholdOnly) {
-  GaConfig config;
+  GaSetup config;
   EXPECT_EQ(effective_mutation_rate(config, 0.0), config.mutation_rate + config.boost);
   EXPECT_EQ(effective_mutation_rate(config, 0.0799), config.mutation_rate + config.boost);
   EXPECT_EQ(effective_mutation_rate(config, -kInf), config.mutation_rate + config.boost);
@@ -719,7 +724,7 @@ TEST(Boost, SwitchesOnBelowThresholdOnly) {
 
 TEST(Boost, NextGenerationMutatesAtTheBoostedRate) {
   const GeneSpec spec = walker_spec();
-  GaConfig config;
+  GaSetup config;
   config.population = 3000;
   config.elitism = 0;
   config.crossover = CrossoverKind::kNone;
@@ -730,18 +735,19 @@ TEST(Boost, NextGenerationMutatesAtTheBoostedRate) {
   for (double best : {0.07, 0.08}) {
     prev.fitness.setConstant(best);
     const double rate = best < 0.08 ? 0.15 : 0.05;
-    const double f = changed_fraction(prev, next_generation(prev, spec, config, 27, 0, 1), spec);
+    const double f =
+        changed_fraction(prev, next_generation(prev, spec, config, config, 27, 0, 1), spec);
     EXPECT_NEAR(f, expected(rate), tolerance(expected(rate), n)) << "best " << best;
   }
 }
 
 TEST(NextGeneration, Deterministic) {
   const GeneSpec spec = walker_spec();
-  GaConfig config;
+  GaSetup config;
   Population prev = random_population(spec, config.population, 28, 0);
   set_test_fitness(prev, 29);
-  const Population first = next_generation(prev, spec, config, 28, 0, 5);
-  EXPECT_TRUE(same_bits(first, next_generation(prev, spec, config, 28, 0, 5)));
+  const Population first = next_generation(prev, spec, config, config, 28, 0, 5);
+  EXPECT_TRUE(same_bits(first, next_generation(prev, spec, config, config, 28, 0, 5)));
 
   // Another generation, island or seed: other streams, other offspring (elites stay).
   const auto differing_offspring = [&](const Population& other) {
@@ -752,14 +758,17 @@ TEST(NextGeneration, Deterministic) {
     return count;
   };
   const int offspring = config.population - config.elitism;
-  EXPECT_GT(differing_offspring(next_generation(prev, spec, config, 28, 0, 6)), offspring / 2);
-  EXPECT_GT(differing_offspring(next_generation(prev, spec, config, 28, 1, 5)), offspring / 2);
-  EXPECT_GT(differing_offspring(next_generation(prev, spec, config, 29, 0, 5)), offspring / 2);
+  EXPECT_GT(differing_offspring(next_generation(prev, spec, config, config, 28, 0, 6)),
+            offspring / 2);
+  EXPECT_GT(differing_offspring(next_generation(prev, spec, config, config, 28, 1, 5)),
+            offspring / 2);
+  EXPECT_GT(differing_offspring(next_generation(prev, spec, config, config, 29, 0, 5)),
+            offspring / 2);
 
   // Offspring p depends on its own streams only: a larger population repeats the first rows.
-  GaConfig larger = config;
+  GaSetup larger = config;
   larger.population = 2 * config.population;
-  const Population big = next_generation(prev, spec, larger, 28, 0, 5);
+  const Population big = next_generation(prev, spec, larger, larger, 28, 0, 5);
   for (int p = 0; p < config.population; ++p) {
     const auto up = static_cast<std::size_t>(p);
     EXPECT_TRUE(same_bits(big.genome(p), first.genome(p))) << "individual " << p;
@@ -769,11 +778,11 @@ TEST(NextGeneration, Deterministic) {
 
 TEST(NextGeneration, OffspringReplayFromTheirOwnStreams) {
   const GeneSpec spec = walker_spec();
-  GaConfig config;
+  GaSetup config;
   Population prev = random_population(spec, config.population, 31, 2);
   set_test_fitness(prev, 32);
   constexpr std::uint64_t kGeneration = 9;
-  const Population next = next_generation(prev, spec, config, 31, 2, kGeneration);
+  const Population next = next_generation(prev, spec, config, config, 31, 2, kGeneration);
   double best = -kInf;
   for (int p = 0; p < prev.size(); ++p) {
     if (!std::isnan(prev.fitness[p])) best = std::max(best, prev.fitness[p]);
@@ -799,7 +808,7 @@ TEST(NextGeneration, OffspringReplayFromTheirOwnStreams) {
 // worst best was 0.0084; a best below 0.05 needs every coordinate in the global basin.
 TEST(NextGeneration, SolvesRastrigin) {
   const GeneSpec spec = rastrigin_spec();
-  GaConfig config;
+  GaSetup config;
   config.population = 100;
   config.elitism = 2;
   config.tournament_size = 3;
@@ -825,7 +834,8 @@ TEST(NextGeneration, SolvesRastrigin) {
       best = generation_best;
       if (g == 0) initial_best = best;
       if (g + 1 < kGenerations) {
-        pop = next_generation(pop, spec, config, seed, 0, static_cast<std::uint64_t>(g) + 1);
+        pop =
+            next_generation(pop, spec, config, config, seed, 0, static_cast<std::uint64_t>(g) + 1);
       }
     }
     EXPECT_GT(initial_best, 20.0) << "seed " << seed;

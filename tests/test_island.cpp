@@ -1,5 +1,7 @@
 #include "island.hpp"
 
+#include "episode.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -161,7 +163,10 @@ IslandConfig config_of(int count, Topology topology, int migrants,
 
 std::vector<MigrationRecord> migrate_world(World& w, const IslandConfig& config, int protect,
                                            std::uint64_t seed, std::int64_t generation) {
-  return migrate(w.islands, &w.results, config, protect, seed, generation);
+  const std::vector<MigrationRecord> records =
+      migrate(w.islands, config, protect, seed, generation);
+  move_with_migrants<EvalResult>(records, w.results);
+  return records;
 }
 
 // Every slot that received a migrant holds the record's source genome, fitness and result, and
@@ -483,7 +488,7 @@ TEST(Migrate, MigrantsAreBitForBitCopies) {
   EXPECT_EQ(w.islands[1].origin[0], Origin::kMigrant);
   EXPECT_EQ(w.islands[1].parents[0], (std::array<std::int64_t, 2>{-1, -1}));
   expect_consistent(before, w, records);
-  const auto bare_records = migrate(bare.islands, nullptr, c, 0, 3, 10);
+  const auto bare_records = migrate(bare.islands, c, 0, 3, 10);
   EXPECT_TRUE(same_records(bare_records, records));
   bare.results = w.results;
   EXPECT_TRUE(same_world(bare, w));

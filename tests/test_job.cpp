@@ -1,6 +1,10 @@
 #include "job.hpp"
+#include "sweep_points.hpp"
 
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <sstream>
 
 #include <array>
 #include <filesystem>
@@ -15,10 +19,29 @@
 #include "episode.hpp"
 #include "error.hpp"
 #include "test_support.hpp"
+#include "text.hpp"
 #include "walker.hpp"
 
 namespace evowalk {
 namespace {
+
+// "table.key" of every `key = value` line of a TOML document written as resolved jobs are (one
+// key per line, tables as [name] lines).
+std::vector<std::string> keys_written(const std::string& text) {
+  std::vector<std::string> keys;
+  std::istringstream in(text);
+  std::string line, table;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      table = line.substr(1, line.find(']') - 1);
+    } else if (const std::size_t eq = line.find(" = "); eq != std::string::npos) {
+      keys.push_back(table + "." + line.substr(0, eq));
+    }
+  }
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
 
 using testing::error_of;
 
@@ -263,18 +286,20 @@ TEST(ParseJobErrors, UnknownControllerKind) {
 
 TEST(ParseJob, AlgorithmKindIsReadAndResolvedOnlyWhenNotTheGa) {
   const Job ga = parse_job("", "job.toml");
-  EXPECT_EQ(ga.algorithm.kind, AlgorithmKind::kGa);
+  EXPECT_EQ(ga.algorithm.kind, algorithm_kind<GaPlugin>());
   EXPECT_EQ(resolved_toml(ga).find("[algorithm]"), std::string::npos);
   const Job rs = parse_job("[algorithm]\nkind = \"random_search\"\n", "job.toml");
-  EXPECT_EQ(rs.algorithm.kind, AlgorithmKind::kRandomSearch);
+  EXPECT_EQ(rs.algorithm.kind, algorithm_kind<RandomSearchPlugin>());
   EXPECT_CONTAINS(resolved_toml(rs), "\n[algorithm]\nkind = \"random_search\"\n");
   EXPECT_EQ(parse_job(resolved_toml(rs), "resolved.toml").algorithm.kind,
-            AlgorithmKind::kRandomSearch);
+            algorithm_kind<RandomSearchPlugin>());
   EXPECT_EQ(compare_jobs(resolved_toml(ga), resolved_toml(rs)).other,
             (std::vector<std::string>{"algorithm.kind"}));
+  // The choices are the registry's, in its order.
+  std::string names;
+  for (std::string_view name : algorithm_kind_names()) names += cat("'", name, "', ");
   EXPECT_CONTAINS(job_error("[algorithm]\nkind = \"cma\"\n"),
-                  "algorithm.kind: expected one of 'ga', 'random_search', 'cmaes', 'map_elites', "
-                  "got the string \"cma\"");
+                  cat("algorithm.kind: expected one of ", names, "got the string \"cma\""));
 }
 
 TEST(ParseJobErrors, WrongArrayLength) {
@@ -369,8 +394,8 @@ std::string override_error(const std::vector<std::string>& overrides) {
 // parts may be quoted, and a value that is not TOML is a string.
 TEST(Overrides, AreReadAsTomlAssignments) {
   const Job spaced = parse_job("", "job.toml", {" ga.population = 12", "\tga.elitism=3"});
-  EXPECT_EQ(spaced.ga.population, 12);
-  EXPECT_EQ(spaced.ga.elitism, 3);
+  EXPECT_EQ(spaced.island.population, 12);
+  EXPECT_EQ(spaced.island.elitism, 3);
   const Job quoted = parse_job("[sweep]\nrepeats = 2\n", "job.toml",
                                {"sweep.\"ga.population\"=[6, 8]", "\"run\".name=q"});
   ASSERT_EQ(quoted.sweep.axes.size(), 1u);
@@ -506,15 +531,34 @@ TEST(LoadJob, DirectoryIsNotAJobFile) {
 }
 
 }  // namespace
+// The island-level settings read the same from [islands] as from [ga], where they were first
+// spelled, resolve (and so are logged) in [ga] as before, and are refused in both at once.
+TEST(ParseJob, IslandSettingsAreReadFromIslandsOrFromTheirFirstSpellingInGa) {
+  const Job old = parse_job("[ga]\npopulation = 12\nelitism = 2\nreevaluate_elites = true\n", "a");
+  const Job now =
+      parse_job("[islands]\npopulation = 12\nelitism = 2\nreevaluate_elites = true\n", "b");
+  EXPECT_EQ(now.island, old.island);
+  EXPECT_EQ(now.island.population, 12);
+  EXPECT_EQ(resolved_toml(now), resolved_toml(old));
+  EXPECT_CONTAINS(resolved_toml(now), "[ga]\npopulation = 12\nelitism = 2\ntournament_size = 3");
+  EXPECT_TRUE(compare_jobs(resolved_toml(old), resolved_toml(now)).none());
+  EXPECT_CONTAINS(job_error("[ga]\npopulation = 12\n[islands]\npopulation = 10\n"),
+                  "job.toml:4:14: islands.population: is also given as ga.population; give one");
+  EXPECT_CONTAINS(job_error("[islands]\npopulation = 4\nelitism = 4\n"),
+                  "islands.elitism: must be smaller than islands.population (4), got 4");
+  EXPECT_CONTAINS(job_error("[islands]\npopulation = 6\n[ga]\ntournament_size = 7\n"),
+                  "ga.tournament_size: must not exceed islands.population (6), got 7");
+  EXPECT_CONTAINS(job_error("[islands]\npopulation = 4\nelitism = 3\nmigrants = 2\ncount = 2\n"),
+                  "do not fit in islands.population - islands.elitism = 1");
+}
+
 // jobs/defaults.toml names every key there is, no more and no less.
 TEST(ShippedJobs, DefaultsFileNamesEveryKey) {
   std::ifstream in(std::string(EVOWALK_SOURCE_DIR) + "/jobs/defaults.toml");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::vector<std::string> documented, known;
-  for (const auto& [key, value] : job_keys(text)) documented.push_back(key);
-  const std::string every = resolved_toml(parse_job("", "empty.toml"), ResolvedKeys::kEveryKey);
-  for (const auto& [key, value] : job_keys(every)) known.push_back(key);
-  EXPECT_EQ(documented, known);
+  std::vector<std::string> known;
+  for (const auto& [key, value] : job_keys(parse_job("", "empty.toml"))) known.push_back(key);
+  EXPECT_EQ(keys_written(text), known);
 }
 
 // jobs/README.md, the key reference, has a row for every key of every table (the tables whose
@@ -547,8 +591,7 @@ TEST(ShippedJobs, TheKeyReferenceHasARowForEveryKey) {
   }
   std::sort(documented.begin(), documented.end());
   std::vector<std::string> known;
-  const std::string every = resolved_toml(parse_job("", "empty.toml"), ResolvedKeys::kEveryKey);
-  for (const auto& [key, value] : job_keys(every)) {
+  for (const auto& [key, value] : job_keys(parse_job("", "empty.toml"))) {
     if (key.rfind("controller.ranges.", 0) != 0) known.push_back(key);
   }
   EXPECT_EQ(documented, known);
@@ -560,7 +603,7 @@ TEST(ShippedJobs, DefaultsFileResolvesToTheBuiltInDefaults) {
   const Job dj = parse_job("", "empty.toml");
   EXPECT_EQ(resolved_toml(job), resolved_toml(dj));
   EXPECT_EQ(job.run.name, dj.run.name);
-  EXPECT_EQ(job.ga.population, dj.ga.population);
+  EXPECT_EQ(job.island.population, dj.island.population);
   EXPECT_EQ(job.parallel.threads, dj.parallel.threads);
   const EvalSettings d = default_settings();
   const EvalSettings& e = job.eval;
@@ -642,8 +685,8 @@ TEST(ShippedJobs, EveryTaskStatesItsBudget) {
     EXPECT_EQ(job.run.name, name);
     const long long evaluations =
         static_cast<long long>(job.islands.count) *
-        (job.ga.population +
-         static_cast<long long>(job.run.generations - 1) * (job.ga.population - job.ga.elitism));
+        (job.island.population + static_cast<long long>(job.run.generations - 1) *
+                                     (job.island.population - job.island.elitism));
     std::string budget = " = " + std::to_string(evaluations) + " evaluations";
     if (job.eval.scenarios.count > 1) {
       budget += " (" + std::to_string(evaluations * job.eval.scenarios.count) + " episodes";

@@ -12,9 +12,10 @@
 #include <string>
 #include <vector>
 
-#include "algorithm.hpp"
 #include "error.hpp"
 #include "job.hpp"
+#include "measures.hpp"
+#include "registry.hpp"
 #include "test_support.hpp"
 
 namespace evowalk {
@@ -35,13 +36,12 @@ GeneSpec three_genes() {
 class Archive : public ::testing::Test {
  protected:
   GeneSpec spec = three_genes();
-  GaConfig ga = [] {
-    GaConfig c;
+  IslandSettings ga = [] {
+    IslandSettings c;
     c.population = 5;
     c.elitism = 0;
     return c;
   }();
-  CmaesConfig cmaes;
   MapElitesConfig config = [] {
     MapElitesConfig c;
     c.descriptors = {"a", "b"};
@@ -53,7 +53,10 @@ class Archive : public ::testing::Test {
   static constexpr int kWidth = 3 + 2 + 3;  // fitness, generation, index, a, b, genome
 
   std::unique_ptr<Algorithm> make(int island = 0) const {
-    return make_algorithm(AlgorithmKind::kMapElites, {spec, ga, cmaes, config, 9, island});
+    AlgorithmConfigs configs;
+    config_of<MapElitesPlugin>(configs) = config;
+    return make_algorithm(algorithm_kind<MapElitesPlugin>(),
+                          {spec, walker_measures(), ga, 9, island}, configs);
   }
 
   // A population of the given genomes and fitness, every result valid.
@@ -83,7 +86,7 @@ TEST_F(Archive, AnIndividualGoesToTheCellOfItsDescriptorsAndTheFittestStays) {
                                {1.0, -0.0, 0.0},   // a = upper goes to the last bin: cell 6
                                {0.0, 0.2, 1.0}},   // invalid: not in the archive
                               {1.0, 2.0, 2.0, -4.0, 100.0});
-  std::vector<EvalResult> results(5);
+  std::vector<Evaluation> results(5);
   results[4].valid = false;
   a->tell(pop, results, 7);
   const std::vector<double> state = a->state();
@@ -96,7 +99,7 @@ TEST_F(Archive, AnIndividualGoesToTheCellOfItsDescriptorsAndTheFittestStays) {
   // A later generation's fitter individual in cell 6 replaces its elite; a NaN fitness never
   // enters.
   Population later = population({{0.9, 0.1, 0.75}, {0.1, 0.1, 0.0}}, {-1.0, kNaN});
-  a->tell(later, std::vector<EvalResult>(2), 8);
+  a->tell(later, std::vector<Evaluation>(2), 8);
   EXPECT_EQ(cell(a->state(), 6), (std::vector<double>{-1.0, 8, 0, 0.9, 0.1, 0.9, 0.1, 0.75}));
   EXPECT_TRUE(std::isnan(a->state()[0]));
 }
@@ -105,7 +108,7 @@ TEST_F(Archive, OutOfRangeDescriptorsGoToTheEdgeCells) {
   config.lower = {0.25, 0.0};
   config.upper = {0.75, 0.5};
   const auto a = make();
-  a->tell(population({{0.1, 0.9, 0}, {0.9, 0.1, 0}}, {1, 1}), std::vector<EvalResult>(2), 0);
+  a->tell(population({{0.1, 0.9, 0}, {0.9, 0.1, 0}}, {1, 1}), std::vector<Evaluation>(2), 0);
   const std::vector<double> state = a->state();
   EXPECT_EQ(state[1 * kWidth], 1.0);      // a below its range: bin 0; b above: bin 1
   EXPECT_EQ(state[6 * kWidth], 1.0);      // a above: bin 3; b in bin 0
@@ -115,8 +118,9 @@ TEST_F(Archive, OutOfRangeDescriptorsGoToTheEdgeCells) {
 TEST_F(Archive, GaitDescriptorsComeFromTheEpisodeMetrics) {
   config.descriptors = {"front_duty", "hind_duty"};
   const auto a = make();
-  std::vector<EvalResult> results(1);
-  results[0].duty_factor = {0.25, 0.25, 0.75, 1.0};  // front 0.25: bin 1 of 4; hind 0.875: 1
+  EvalResult episode;
+  episode.duty_factor = {0.25, 0.25, 0.75, 1.0};  // front 0.25: bin 1 of 4; hind 0.875: 1
+  const std::vector<Evaluation> results = {{true, measure_values(episode, TaskConfig{})}};
   a->tell(population({{0.5, 0.5, 0}}, {3}), results, 2);
   const std::vector<double> state = a->state();
   EXPECT_EQ(cell(state, 3), (std::vector<double>{3, 2, 0, 0.25, 0.875, 0.5, 0.5, 0}));
@@ -127,14 +131,14 @@ TEST_F(Archive, TheNextGenerationVariesItsElitesAndIsRandomWhileTheArchiveIsEmpt
   const Population first = a->initial();
   ASSERT_EQ(first.size(), 5);
   // Nothing valid yet: generation 1 is random, like generation 0 but not the same walkers.
-  a->tell(first, std::vector<EvalResult>(5), 0);  // fitness NaN: nothing enters
+  a->tell(first, std::vector<Evaluation>(5), 0);  // fitness NaN: nothing enters
   const Population random = a->next(first, 1);
   for (int p = 0; p < 5; ++p) {
     EXPECT_EQ(random.origin[static_cast<std::size_t>(p)], Origin::kRandom);
     EXPECT_NE(bits(random.genomes(p, 0)), bits(first.genomes(p, 0)));
   }
   // One elite: every child is a small variation of it, in the box.
-  a->tell(population({{0.6, 0.6, 0.0}}, {1}), std::vector<EvalResult>(1), 1);
+  a->tell(population({{0.6, 0.6, 0.0}}, {1}), std::vector<Evaluation>(1), 1);
   const Population children = a->next(random, 2);
   for (int p = 0; p < 5; ++p) {
     EXPECT_EQ(children.origin[static_cast<std::size_t>(p)], Origin::kOffspring);
@@ -165,7 +169,7 @@ TEST_F(Archive, ResumesFromItsLoggedStateBitForBitAndFills) {
   Population at_logged;
   for (int g = 1; g <= 12; ++g) {
     score(pop);
-    a->tell(pop, std::vector<EvalResult>(16), g - 1);
+    a->tell(pop, std::vector<Evaluation>(16), g - 1);
     if (g == 6) {
       logged = a->state();
       at_logged = pop;
@@ -177,7 +181,7 @@ TEST_F(Archive, ResumesFromItsLoggedStateBitForBitAndFills) {
   Population again = b->next(at_logged, 6);
   for (int g = 7; g <= 12; ++g) {
     score(again);
-    b->tell(again, std::vector<EvalResult>(16), g - 1);
+    b->tell(again, std::vector<Evaluation>(16), g - 1);
     again = b->next(again, g);
   }
   for (int p = 0; p < 16; ++p) {
@@ -192,10 +196,11 @@ TEST_F(Archive, ResumesFromItsLoggedStateBitForBitAndFills) {
 
 TEST(MapElitesJob, IsReadWithItsDefaultsAndResolved) {
   const Job walker = parse_job("[algorithm]\nkind = \"map_elites\"\n", "m.toml");
-  EXPECT_EQ(walker.map_elites.descriptors, (std::vector<std::string>{"front_duty", "hind_duty"}));
-  EXPECT_EQ(walker.map_elites.bins, (std::vector<int>{10, 10}));
-  EXPECT_EQ(walker.map_elites.lower, (std::vector<double>{0, 0}));
-  EXPECT_EQ(walker.map_elites.upper, (std::vector<double>{1, 1}));
+  EXPECT_EQ(walker.config<MapElitesPlugin>().descriptors,
+            (std::vector<std::string>{"front_duty", "hind_duty"}));
+  EXPECT_EQ(walker.config<MapElitesPlugin>().bins, (std::vector<int>{10, 10}));
+  EXPECT_EQ(walker.config<MapElitesPlugin>().lower, (std::vector<double>{0, 0}));
+  EXPECT_EQ(walker.config<MapElitesPlugin>().upper, (std::vector<double>{1, 1}));
   const std::string resolved = resolved_toml(walker);
   EXPECT_NE(resolved.find("[map_elites]\ndescriptors = [\"front_duty\", \"hind_duty\"]\nbins = "
                           "[10, 10]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n"),
@@ -211,11 +216,12 @@ TEST(MapElitesJob, IsReadWithItsDefaultsAndResolved) {
       "[task]\nkind = \"rastrigin\"\ndimension = 3\n[algorithm]\nkind = \"map_elites\"\n"
       "[map_elites]\ndescriptors = [\"x2\"]\nbins = [50]\n",
       "f.toml");
-  EXPECT_EQ(f.map_elites.descriptors, (std::vector<std::string>{"x2"}));
-  EXPECT_EQ(f.map_elites.lower, (std::vector<double>{-5.12}));
-  EXPECT_EQ(
-      parse_job("[task]\nkind = \"sphere\"\ndimension = 1\n", "one.toml").map_elites.descriptors,
-      (std::vector<std::string>{"x0"}));
+  EXPECT_EQ(f.config<MapElitesPlugin>().descriptors, (std::vector<std::string>{"x2"}));
+  EXPECT_EQ(f.config<MapElitesPlugin>().lower, (std::vector<double>{-5.12}));
+  EXPECT_EQ(parse_job("[task]\nkind = \"sphere\"\ndimension = 1\n", "one.toml")
+                .config<MapElitesPlugin>()
+                .descriptors,
+            (std::vector<std::string>{"x0"}));
 }
 
 TEST(MapElitesJob, BadTablesAreRefusedNamingTheKey) {

@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "algorithm.hpp"
+#include "registry.hpp"
 #include "runlog.hpp"
 #include "test_logs.hpp"
 #include "test_support.hpp"

@@ -17,6 +17,7 @@
 
 #include "error.hpp"
 #include "job.hpp"
+#include "sweep_points.hpp"
 #include "test_logs.hpp"
 #include "test_support.hpp"
 
@@ -77,8 +78,8 @@ repeats = 2
     EXPECT_EQ(points[k].job.run.seed, 40u + static_cast<unsigned>(points[k].repeat));
     EXPECT_EQ(points[k].job.run.name, "g");
   }
-  EXPECT_EQ(points[23].job.ga.mutation_rate, 0.2);
-  EXPECT_EQ(points[23].job.ga.population, 30);
+  EXPECT_EQ(points[23].job.config<evowalk::GaPlugin>().mutation_rate, 0.2);
+  EXPECT_EQ(points[23].job.island.population, 30);
   EXPECT_EQ(points[23].job.islands.topology, evowalk::Topology::kNone);
   EXPECT_EQ(points[23].parameters[1],
             std::make_pair(std::string("islands.topology"), std::string("\"none\"")));
@@ -91,11 +92,11 @@ TEST(SweepGrid, RepeatsAloneAndOverridesOfTheSweep) {
   EXPECT_EQ(points[2].dir, "repeat=2");
   // --set reaches the sweep table as any other, and the points carry the other overrides.
   const Job set = parse_job("[sweep]\nga.population = [10]\n", "s.toml",
-                            {"sweep.ga.population=[6, 8]", "ga.elitism=1", "sweep.repeats=2"});
+                            {"sweep.island.population=[6, 8]", "ga.elitism=1", "sweep.repeats=2"});
   const auto p = sweep_points(set);
   ASSERT_EQ(p.size(), 4u);
   EXPECT_EQ(p[3].dir, "population=8,repeat=1");
-  EXPECT_EQ(p[3].job.ga.elitism, 1);
+  EXPECT_EQ(p[3].job.island.elitism, 1);
 }
 
 // Any key may be swept, also one whose table a job at its defaults leaves out of its log.
@@ -106,9 +107,9 @@ TEST(SweepGrid, KeysAtTheirDefaultsCanBeSwept) {
       "s.toml");
   const auto p = sweep_points(job);
   ASSERT_EQ(p.size(), 4u);
-  EXPECT_EQ(p[0].job.algorithm.kind, evowalk::AlgorithmKind::kGa);
+  EXPECT_EQ(p[0].job.algorithm.kind, evowalk::algorithm_kind<evowalk::GaPlugin>());
   EXPECT_EQ(p[3].dir, "algorithm.kind=random_search,terrain.kind=rough,repeat=0");
-  EXPECT_EQ(p[3].job.algorithm.kind, evowalk::AlgorithmKind::kRandomSearch);
+  EXPECT_EQ(p[3].job.algorithm.kind, evowalk::algorithm_kind<evowalk::RandomSearchPlugin>());
   EXPECT_EQ(p[3].job.eval.terrain.kind, evowalk::TerrainKind::kRough);
 }
 
@@ -124,11 +125,11 @@ TEST(SweepGrid, BadDefinitionsAreRefusedNamingTheKeyOrPoint) {
                   "s.toml:2:19: sweep.ga.mutaton_rate: not a key of the job; did you mean "
                   "'ga.mutation_rate'?");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = 10\n"),
-                  "sweep.ga.population: expected a non-empty array");
+                  "sweep.island.population: expected a non-empty array");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = []\n"),
-                  "sweep.ga.population: expected a non-empty array");
+                  "sweep.island.population: expected a non-empty array");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = [10, 20, 10]\n"),
-                  "sweep.ga.population: the value 10 is listed twice");
+                  "sweep.island.population: the value 10 is listed twice");
   EXPECT_CONTAINS(sweep_error("[sweep]\nrun.seed = [1, 2]\n"),
                   "sweep.run.seed: vary the seed with sweep.repeats");
   EXPECT_CONTAINS(sweep_error("[sweep]\nrun.name = [\"a\", \"b\"]\n"),
@@ -136,7 +137,7 @@ TEST(SweepGrid, BadDefinitionsAreRefusedNamingTheKeyOrPoint) {
   EXPECT_CONTAINS(sweep_error("[sweep]\nrepeats = 0\n"), "sweep.repeats: expected an integer");
   EXPECT_CONTAINS(sweep_error("sweep = 3\n"), "sweep: expected a table");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = [{a = 1}]\n"),
-                  "sweep.ga.population: expected numbers, booleans, strings");
+                  "sweep.island.population: expected numbers, booleans, strings");
   // A value that is invalid for its key: the point and the key are named.
   const std::string invalid = sweep_error("[ga]\nelitism = 2\n[sweep]\nga.population = [10, 2]\n");
   EXPECT_CONTAINS(invalid, "s.toml: sweep point 1 (population=2,repeat=0) is invalid:");
@@ -317,7 +318,7 @@ TEST(SweepRun, EveryPointSpendsTheBudgetAndARaisedBudgetExtendsThemAll) {
   ScratchDir dir;
   const std::string job =
       dir.file("sw.toml", kSweep) +
-      " --set sweep.ga.population=[4,9] --set sweep.repeats=1 --set run.generations=100";
+      " --set sweep.island.population=[4,9] --set sweep.repeats=1 --set run.generations=100";
   const std::string budget = " --set run.evaluations=40";
   ASSERT_EQ(run_evowalk("run " + job + budget + " --quiet --out " + dir.path("out")).code, 0);
   const Outcome info = run_evowalk("info --json " + dir.path("out/sw"));

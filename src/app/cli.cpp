@@ -27,6 +27,7 @@
 #include "run.hpp"
 #include "runlog.hpp"
 #include "sweep.hpp"
+#include "sweep_points.hpp"
 #include "text.hpp"
 #include "trajectory.hpp"
 #include "transport.hpp"
@@ -453,7 +454,7 @@ void print_budget(const Job& job) {
       "# budget: run.evaluations = %lld; the run ends with the generation that reaches it, "
       "evaluated whole, unless run.fitness_threshold or run.generations ends it first\n",
       static_cast<long long>(run.evaluations));
-  const std::int64_t most = std::int64_t{job.islands.count} * job.ga.population *
+  const std::int64_t most = std::int64_t{job.islands.count} * job.island.population *
                             job.eval.scenarios.count * run.generations;
   if (most < run.evaluations) {
     std::printf(

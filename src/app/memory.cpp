@@ -101,8 +101,8 @@ struct IslandKinds {
 IslandKinds island_kinds(const Job& job) {
   IslandKinds kinds;
   const auto add = [&](AlgorithmKind kind, double islands) {
-    if (kind == AlgorithmKind::kCmaes) kinds.cmaes += islands;
-    if (kind == AlgorithmKind::kMapElites) kinds.map_elites += islands;
+    if (kind == algorithm_kind<CmaesPlugin>()) kinds.cmaes += islands;
+    if (kind == algorithm_kind<MapElitesPlugin>()) kinds.map_elites += islands;
   };
   if (job.algorithm.islands.empty()) {
     add(job.algorithm.kind, job.islands.count);
@@ -194,7 +194,7 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
   estimate.threads = threads;
   std::vector<MemoryTerm>& terms = estimate.terms;
   const double islands = job.islands.count;
-  const double population = job.ga.population;
+  const double population = job.island.population;
   const double walkers = islands * population;
   const double n = job.eval.genes.size();
   const double k = job.eval.scenarios.count;
@@ -205,7 +205,7 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
   const std::string populations = "populations and results";
   const std::string fewer_walkers =
       cat("fewer islands (islands.count = ", job.islands.count, ") or walkers per island (",
-          "ga.population = ", job.ga.population, ")",
+          "ga.population = ", job.island.population, ")",
           function ? cat(", or fewer genes (task.dimension = ", job.eval.task.dimension, ")") : "");
   const std::string scenario_results = "scenario results";
   const std::string fewer_scenarios =
@@ -236,7 +236,7 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
   // The algorithms' state: each island's, the record's copy and the writer's two, and the
   // writer's buffer of every island's padded to the widest.
   const IslandKinds kinds = island_kinds(job);
-  const CmaesConfig& cmaes = job.cmaes;
+  const CmaesConfig& cmaes = job.config<CmaesPlugin>();
   const std::string covariance = cmaes.separable
                                      ? "algorithm states (separable CMA-ES)"
                                      : "algorithm states (CMA-ES covariance and its decomposition)";
@@ -251,7 +251,7 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
                             "O(n) instead of n x n), or use ",
                             fewer_genes, " or fewer CMA-ES islands", restarts);
   const std::string archives = "MAP-Elites archives";
-  const double cells = map_elites_cells(job.map_elites);
+  const double cells = map_elites_cells(job.config<MapElitesPlugin>());
   const std::string archive_remedy =
       cat("fewer map_elites.bins cells (", cells,
           " now) or fewer islands (islands.count = ", job.islands.count, ")");
@@ -279,7 +279,8 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
     widest_remedy = cmaes_remedy;
   }
   if (kinds.map_elites > 0) {
-    const double width = 3 + static_cast<double>(job.map_elites.descriptors.size()) + n;
+    const double width =
+        3 + static_cast<double>(job.config<MapElitesPlugin>().descriptors.size()) + n;
     const double state = cells * width;
     // The archive of each island, and the list of its filled cells while it breeds.
     add(terms, archives, kinds.map_elites * (1 + kRecordCopies) * state * 8 + cells * 8,

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "job.hpp"
+#include "sweep_points.hpp"
 
 // What a run needs in memory on one rank, estimated from its job before anything runs, and the
 // limit it must fit. Every rank breeds every island and holds every result, so the estimate

@@ -27,7 +27,9 @@
 #include "evaluator.hpp"
 #include "island.hpp"
 #include "lock.hpp"
+#include "measures.hpp"
 #include "recorder.hpp"
+#include "registry.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -327,11 +329,21 @@ fs::path run_directory(const Job& job, const RunOptions& options) {
 Algorithms make_algorithms(const Job& job) {
   Algorithms algorithms;
   for (int i = 0; i < job.islands.count; ++i) {
-    const AlgorithmContext context{job.eval.genes, job.ga,       job.cmaes,
-                                   job.map_elites, job.run.seed, i};
-    algorithms.push_back(make_algorithm(job.algorithm.of_island(i), context));
+    const AlgorithmContext context{job.eval.genes, task_measures(job.eval.task), job.island,
+                                   job.run.seed, i};
+    algorithms.push_back(make_algorithm(job.algorithm.of_island(i), context, job.configs));
   }
   return algorithms;
+}
+
+// What the search is told of each walker of one island (Algorithm::tell).
+std::vector<Evaluation> evaluations(const std::vector<EvalResult>& results, const Job& job) {
+  std::vector<Evaluation> out;
+  out.reserve(results.size());
+  for (const EvalResult& r : results) {
+    out.push_back({r.valid, measure_values(r, job.eval.task)});
+  }
+  return out;
 }
 
 RunHeader make_header(const Job& job, const std::string& resolved, const RunOptions& options,
@@ -341,7 +353,7 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
   header.provenance_json = provenance_json(options, threads, ranks);
   header.seed = job.run.seed;
   header.islands = job.islands.count;
-  header.population = job.ga.population;
+  header.population = job.island.population;
   header.scenarios = job.eval.scenarios.count;
   header.genes = job.eval.genes;
   header.evaluation_budget = job.run.evaluations;
@@ -381,7 +393,7 @@ RunState begin_run(const RunHeader& header, const std::string& path, const Trans
 // Generation `g` of every island as logged, with each individual's results.
 void islands_of(const Job& job, const GenerationRecord& record, std::vector<Population>& islands,
                 GenerationResults& results) {
-  const int n = job.ga.population;
+  const int n = job.island.population;
   const int k_count = job.eval.scenarios.count;
   islands.clear();
   results.results.assign(job.islands.count, {});
@@ -439,7 +451,7 @@ void restore_algorithms(const Job& job, const std::string& path, std::int64_t g,
       }
     }
     try {
-      replay[i]->tell(islands[i], results.results[i], g);
+      replay[i]->tell(islands[i], evaluations(results.results[i], job), g);
     } catch (const InputError& e) {
       throw InputError(cat(where(g - 1), e.what()));
     }
@@ -492,14 +504,10 @@ std::vector<MigrationRecord> migrate_generation(std::vector<Population>& islands
                                                 GenerationResults& results, const Job& job,
                                                 std::int64_t g) {
   if (!is_migration_generation(job.islands, g)) return {};
-  const auto before = results.scenarios;
   std::vector<MigrationRecord> moves =
-      migrate(islands, &results.results, job.islands, job.ga.elitism, job.run.seed, g);
-  if (job.eval.scenarios.count > 1) {
-    for (const MigrationRecord& m : moves) {
-      results.scenarios[m.target_island][m.target_index] = before[m.source_island][m.source_index];
-    }
-  }
+      migrate(islands, job.islands, job.island.elitism, job.run.seed, g);
+  move_with_migrants(moves, results.results);
+  if (job.eval.scenarios.count > 1) move_with_migrants(moves, results.scenarios);
   return moves;
 }
 
@@ -665,7 +673,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   }
   LogRecorder* log = nullptr;
   Recorders recorders = make_recorders(state, options, transport, summary.path, log);
-  Evaluator evaluator(job.eval, job.ga.reevaluate_elites, threads, transport);
+  Evaluator evaluator(job.eval, job.island.reevaluate_elites, threads, transport);
   // A stop on any rank gives up the generation being evaluated on every rank within
   // milliseconds, however long it is: it is not logged, and a resume evaluates it again.
   const std::unique_ptr<StopNotice> notice = transport.stop_notice();
@@ -700,7 +708,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       lap(t.migration, migration_start);
       const auto tell_start = Clock::now();
       for (std::size_t i = 0; i < algorithms.size(); ++i) {
-        algorithms[i]->tell(state.islands[i], results.results[i], g);
+        algorithms[i]->tell(state.islands[i], evaluations(results.results[i], job), g);
       }
       lap(t.breeding, tell_start);
       const Assembled a = assemble(g, state.islands, results, scenarios, algorithms,

@@ -65,7 +65,7 @@ namespace {
 // The estimated cost of a point: the walkers it evaluates at most (walkers x generations, or its
 // budget and one generation more) x the longest episode.
 double estimated_cost(const Job& job) {
-  const double walkers = static_cast<double>(job.islands.count) * job.ga.population;
+  const double walkers = static_cast<double>(job.islands.count) * job.island.population;
   double evaluated = walkers * job.run.generations;
   if (job.run.evaluations > 0) {
     const double budget = static_cast<double>(job.run.evaluations) / job.eval.scenarios.count;

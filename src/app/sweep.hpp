@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "job.hpp"
+#include "sweep_points.hpp"
 #include "transport.hpp"
 
 namespace evowalk {

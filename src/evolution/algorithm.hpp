@@ -1,17 +1,12 @@
 #pragma once
 
 #include <cstdint>
-#include <memory>
-#include <optional>
 #include <span>
-#include <string_view>
 #include <vector>
 
-#include "cmaes.hpp"
-#include "episode.hpp"
-#include "ga.hpp"
 #include "genome.hpp"
-#include "map_elites.hpp"
+#include "measure.hpp"
+#include "population.hpp"
 
 // The seam between the run loop and the search methods. Each island runs one Algorithm, asked
 // and told in turn: it makes generation 0; told each evaluated generation (migrants included),
@@ -21,40 +16,45 @@
 // a run resumes bit for bit.
 namespace evowalk {
 
-// The search method of an island (`[algorithm] kind`, or one entry of `algorithm.islands`).
-enum class AlgorithmKind { kGa, kRandomSearch, kCmaes, kMapElites };
+// The search method of an island (`[algorithm] kind`, or one entry of `algorithm.islands`): its
+// place in the registry (registry.hpp), which names it.
+struct AlgorithmKind {
+  int index = 0;  // the first entry, the GA, is the default
+  bool operator==(const AlgorithmKind&) const = default;
+};
 
-// Its name as job files spell it: "ga", "random_search", "cmaes" or "map_elites".
-const char* algorithm_kind_name(AlgorithmKind kind);
-// The kind called `name`, or nullopt.
-std::optional<AlgorithmKind> parse_algorithm_kind(std::string_view name);
-// Every name, in registry order (for job-file errors).
-std::vector<std::string_view> algorithm_kind_names();
-
-// What an island's algorithm is made from: the problem, the settings of every method (each
-// reads its own) and the stream key.
+// What an island's algorithm is made from besides its own settings: the problem's genes, the
+// names of the measures each evaluation reports (a gait's duty factors, say), the island-level
+// settings and the stream key.
 struct AlgorithmContext {
   const GeneSpec& genes;
-  const GaConfig& ga;        // population, elitism and the GA's operators
-  const CmaesConfig& cmaes;  // the `[cmaes]` table; lambda is ga.population
-  const MapElitesConfig& map_elites;
+  std::span<const Measure> measures;
+  const IslandSettings& island_settings;
   std::uint64_t seed;
   int island;
+};
+
+// What a search is told of one evaluated individual besides its genome and fitness: whether the
+// evaluation counts (an episode that blew up does not) and its measures, in the order of
+// AlgorithmContext::measures.
+struct Evaluation {
+  bool valid = true;
+  std::vector<double> measures;
 };
 
 class Algorithm {
  public:
   virtual ~Algorithm() = default;
 
-  // Generation 0: ga.population individuals, fitness NaN.
+  // Generation 0: island_settings.population individuals, fitness NaN.
   virtual Population initial() = 0;
 
   // Absorbs evaluated generation `generation` into the state: `evaluated` as logged (migrants
   // included, origin kMigrant; elites, origin kElite, carry their fitness) and each individual's
-  // result over its scenarios. The GA and random search keep nothing.
-  virtual void tell(const Population& evaluated, std::span<const EvalResult> results,
+  // evaluation over its scenarios. The GA and random search keep nothing.
+  virtual void tell(const Population& evaluated, std::span<const Evaluation> evaluations,
                     std::int64_t generation) {
-    (void)evaluated, (void)results, (void)generation;
+    (void)evaluated, (void)evaluations, (void)generation;
   }
 
   // Generation `generation` (>= 1) from the state and the evaluated generation before it, which
@@ -78,8 +78,5 @@ class Algorithm {
     (void)state, (void)generation;
   }
 };
-
-// The algorithm of `kind` for one island.
-std::unique_ptr<Algorithm> make_algorithm(AlgorithmKind kind, const AlgorithmContext& context);
 
 }  // namespace evowalk

@@ -394,10 +394,10 @@ int pending_slot_size(int n) { return n + 2; }
 
 class CmaesAlgorithm final : public Algorithm {
  public:
-  explicit CmaesAlgorithm(const AlgorithmContext& c)
+  CmaesAlgorithm(const AlgorithmContext& c, const CmaesConfig& config)
       : genes_(c.genes),
-        lambda0_(c.ga.population),
-        config_{c.ga.population, c.cmaes.sigma0, c.cmaes.separable, c.cmaes.restarts},
+        lambda0_(c.island_settings.population),
+        config_{lambda0_, config.sigma0, config.separable, config.restarts},
         seed_(c.seed),
         island_(c.island),
         search_(genes_.size(), config_, initial_mean(0, 0)) {}
@@ -407,7 +407,7 @@ class CmaesAlgorithm final : public Algorithm {
   // Generation `generation` as genotypes: its own samples as drawn (repaired ones, and immigrants
   // encoded, enter as injected solutions). The update runs once the search's lambda genotypes
   // are in: every generation without restarts; with restart r, every 2^r generations.
-  void tell(const Population& evaluated, std::span<const EvalResult> results,
+  void tell(const Population& evaluated, std::span<const Evaluation> results,
             std::int64_t generation) override {
     (void)results;
     EVOWALK_CHECK(generation >= 0 && evaluated.size() == lambda0_);
@@ -643,8 +643,9 @@ class CmaesAlgorithm final : public Algorithm {
 
 }  // namespace
 
-std::unique_ptr<Algorithm> make_cmaes(const AlgorithmContext& context) {
-  return std::make_unique<CmaesAlgorithm>(context);
+std::unique_ptr<Algorithm> CmaesPlugin::make(const AlgorithmContext& context,
+                                             const CmaesConfig& config) {
+  return std::make_unique<CmaesAlgorithm>(context, config);
 }
 
 }  // namespace evowalk

@@ -7,6 +7,7 @@
 #include <span>
 #include <vector>
 
+#include "fields.hpp"
 #include "genome.hpp"
 
 namespace evowalk {
@@ -28,7 +29,15 @@ struct CmaesConfig {
   // IPOP-CMA-ES (Auger & Hansen 2005): at most this many restarts, each from a fresh uniform
   // mean with lambda doubled, once a search stalls; 0: one search, no restarts.
   int restarts = 0;
+  bool operator==(const CmaesConfig&) const = default;
 };
+
+// The keys of the `[cmaes]` table (fields.hpp); lambda is the island's population.
+void fields(const CmaesConfig&, auto&& visit) {
+  visit("sigma0", &CmaesConfig::sigma0, 1e-6, 10);
+  visit("separable", &CmaesConfig::separable);
+  visit({"restarts", kAddedLater}, &CmaesConfig::restarts, 0, kMaxCmaesRestarts);
+}
 
 // The tutorial's default population size for dimension n: 4 + floor(3 ln n).
 int cmaes_default_lambda(int n);
@@ -127,9 +136,9 @@ Eigen::VectorXd encode_genome(const Genome& genome, const GeneSpec& spec);
 class Algorithm;
 struct AlgorithmContext;
 
-// CMA-ES as an island's algorithm (the registry's "cmaes"). lambda is ga.population; the search
-// starts from a mean drawn uniformly in the unit box from stream (seed, island, 0, 0, kInitial)
-// with step size cmaes.sigma0. Generation g is samples p = 0..lambda-1 drawn with key
+// CMA-ES as an island's algorithm (the registry's "cmaes"). lambda is the island's population; the
+// search starts from a mean drawn uniformly in the unit box from stream (seed, island, 0, 0,
+// kInitial) with step size cmaes.sigma0. Generation g is samples p = 0..lambda-1 drawn with key
 // (seed, island, g, p), repaired into the box and decoded (origin kOffspring, no parents). Each
 // update takes the evaluated samples as repaired (injected where repaired) and immigrants
 // (origin kMigrant) by encode_genome of their genome, as injected solutions. The state
@@ -139,9 +148,14 @@ struct AlgorithmContext;
 // for 10 + ceil(30 n / lambda) updates, or whose largest sigma sqrt(C_ii) is below 1e-12, is
 // replaced, while fewer than R restarts have happened, by a new one: mean uniform from stream
 // (seed, island, g, r, kInitial) for restart r after generation g, sigma0, C = I and lambda
-// ga.population 2^r. An island still evaluates ga.population walkers per generation, so one
+// population 2^r. An island still evaluates its population of walkers per generation, so one
 // update of restart r spans 2^r generations, all sampled from the same distribution; the
 // genotypes of the unfinished update are part of the logged state.
-std::unique_ptr<Algorithm> make_cmaes(const AlgorithmContext& context);
+struct CmaesPlugin {
+  static constexpr const char* kName = "cmaes";
+  using Config = CmaesConfig;
+  static std::unique_ptr<Algorithm> make(const AlgorithmContext& context,
+                                         const CmaesConfig& config);
+};
 
 }  // namespace evowalk

@@ -7,6 +7,7 @@
 #include <numeric>
 #include <utility>
 
+#include "algorithm.hpp"
 #include "check.hpp"
 
 namespace evowalk {
@@ -46,16 +47,19 @@ double gaussian_step(double value, const Gene& gene, double sigma, RandomStream&
   return std::clamp(x, gene.lower, gene.upper);
 }
 
-// A population of config.population whose first config.elitism rows are prev's fittest, copied
-// bit for bit with their fitness (parents {index, -1}); the other rows are make_population's.
-Population with_elites(const Population& prev, const GeneSpec& spec, const GaConfig& config) {
-  check_ga_config(config);
-  EVOWALK_CHECK(prev.size() >= 1 && prev.size() >= config.elitism);
+// A population of settings.population whose first settings.elitism rows are prev's fittest,
+// copied bit for bit with their fitness (parents {index, -1}); the other rows are
+// make_population's.
+Population with_elites(const Population& prev, const GeneSpec& spec,
+                       const IslandSettings& settings) {
+  EVOWALK_CHECK(settings.population >= 1);
+  EVOWALK_CHECK(settings.elitism >= 0 && settings.elitism <= settings.population);
+  EVOWALK_CHECK(prev.size() >= 1 && prev.size() >= settings.elitism);
   EVOWALK_CHECK(prev.genomes.cols() == spec.size());
   EVOWALK_CHECK(prev.fitness.size() == prev.size());
-  Population next = make_population(config.population, spec.size());
-  const std::vector<int> elites = elite_indices(prev.fitness, config.elitism);
-  for (int e = 0; e < config.elitism; ++e) {
+  Population next = make_population(settings.population, spec.size());
+  const std::vector<int> elites = elite_indices(prev.fitness, settings.elitism);
+  for (int e = 0; e < settings.elitism; ++e) {
     const int from = elites[e];
     next.genomes.row(e) = prev.genomes.row(from);
     next.fitness[e] = prev.fitness[from];
@@ -79,49 +83,14 @@ std::optional<MutationKind> parse_mutation_kind(std::string_view name) {
   return parse_name(kMutationKindNames, name);
 }
 
-const char* origin_name(Origin origin) { return name_of(kOriginNames, origin); }
-
-Genome Population::genome(Eigen::Index p) const {
-  EVOWALK_CHECK(p >= 0 && p < size());
-  Genome g(genomes.cols());
-  for (Eigen::Index k = 0; k < genomes.cols(); ++k) g[k] = genomes(p, k);
-  return g;
-}
-
-void Population::set_genome(Eigen::Index p, const Genome& genome) {
-  EVOWALK_CHECK(p >= 0 && p < size());
-  EVOWALK_CHECK(std::ssize(genome) == genomes.cols());
-  for (Eigen::Index k = 0; k < genomes.cols(); ++k) genomes(p, k) = genome[k];
-}
-
-Population make_population(int size, int genes) {
-  EVOWALK_CHECK(size >= 0 && genes >= 0);
-  Population pop;
-  pop.genomes = Population::GenomeMatrix::Zero(size, genes);
-  pop.fitness = Eigen::VectorXd::Constant(size, kNaN);
-  pop.origin.assign(size, Origin::kRandom);
-  pop.parents.assign(size, {-1, -1});
-  return pop;
-}
-
-void check_ga_config(const GaConfig& config) {
-  EVOWALK_CHECK(config.population >= 1);
-  EVOWALK_CHECK(config.elitism >= 0 && config.elitism <= config.population);
+void check_ga_config(const IslandSettings& settings, const GaConfig& config) {
+  EVOWALK_CHECK(settings.population >= 1);
+  EVOWALK_CHECK(settings.elitism >= 0 && settings.elitism <= settings.population);
   EVOWALK_CHECK(config.tournament_size >= 1);
   EVOWALK_CHECK(config.mutation_rate >= 0 && config.mutation_rate <= 1);
   EVOWALK_CHECK(std::isfinite(config.mutation_sigma) && config.mutation_sigma >= 0);
   EVOWALK_CHECK(std::isfinite(config.boost) && config.boost >= 0);
   EVOWALK_CHECK(!std::isnan(config.boost_below));
-}
-
-Population random_population(const GeneSpec& spec, int size, std::uint64_t seed,
-                             std::uint64_t island) {
-  Population pop = make_population(size, spec.size());
-  for (int p = 0; p < size; ++p) {
-    RandomStream stream(seed, island, 0, p, Purpose::kInitial);
-    pop.set_genome(p, random_genome(spec, stream));
-  }
-  return pop;
 }
 
 int tournament_select(const Eigen::VectorXd& fitness, int size, RandomStream& stream) {
@@ -182,31 +151,19 @@ double effective_mutation_rate(const GaConfig& config, double previous_best) {
   return config.mutation_rate;
 }
 
-std::vector<int> elite_indices(const Eigen::VectorXd& fitness, int count) {
-  EVOWALK_CHECK(count >= 0 && count <= fitness.size());
-  std::vector<int> order(fitness.size());
-  std::iota(order.begin(), order.end(), 0);
-  const auto fitter = [&](int i, int j) {
-    const double fi = rank_key(fitness[i]);
-    const double fj = rank_key(fitness[j]);
-    return fi > fj || (fi == fj && i < j);
-  };
-  std::partial_sort(order.begin(), order.begin() + count, order.end(), fitter);
-  order.resize(count);
-  return order;
-}
-
-Population next_generation(const Population& prev, const GeneSpec& spec, const GaConfig& config,
+Population next_generation(const Population& prev, const GeneSpec& spec,
+                           const IslandSettings& settings, const GaConfig& config,
                            std::uint64_t seed, std::uint64_t island, std::uint64_t generation) {
   EVOWALK_CHECK(generation >= 1);
-  Population next = with_elites(prev, spec, config);
+  check_ga_config(settings, config);
+  Population next = with_elites(prev, spec, settings);
 
   double best = kMinusInf;
   for (Eigen::Index p = 0; p < prev.fitness.size(); ++p)
     best = std::max(best, rank_key(prev.fitness[p]));
   const double rate = effective_mutation_rate(config, best);
 
-  for (int p = config.elitism; p < config.population; ++p) {
+  for (int p = settings.elitism; p < settings.population; ++p) {
     RandomStream selection(seed, island, generation, p, Purpose::kSelection);
     const int a = tournament_select(prev.fitness, config.tournament_size, selection);
     std::int64_t second = -1;
@@ -229,15 +186,69 @@ Population next_generation(const Population& prev, const GeneSpec& spec, const G
 }
 
 Population random_search_generation(const Population& prev, const GeneSpec& spec,
-                                    const GaConfig& config, std::uint64_t seed,
+                                    const IslandSettings& settings, std::uint64_t seed,
                                     std::uint64_t island, std::uint64_t generation) {
   EVOWALK_CHECK(generation >= 1);
-  Population next = with_elites(prev, spec, config);
-  for (int p = config.elitism; p < config.population; ++p) {
+  Population next = with_elites(prev, spec, settings);
+  for (int p = settings.elitism; p < settings.population; ++p) {
     RandomStream stream(seed, island, generation, p, Purpose::kInitial);
     next.set_genome(p, random_genome(spec, stream));
   }
   return next;
+}
+
+namespace {
+
+// An algorithm whose next generation is a function of the population alone (no state): its
+// generation 0 is random_population's, each next one `breed`'s.
+class GeneticAlgorithm final : public Algorithm {
+ public:
+  GeneticAlgorithm(const AlgorithmContext& c, const GaConfig& config)
+      : genes_(c.genes),
+        settings_(c.island_settings),
+        config_(config),
+        seed_(c.seed),
+        island_(c.island) {}
+  Population initial() override {
+    return random_population(genes_, settings_.population, seed_, island_);
+  }
+  Population next(const Population& evaluated, std::int64_t generation) override {
+    return next_generation(evaluated, genes_, settings_, config_, seed_, island_, generation);
+  }
+
+ private:
+  GeneSpec genes_;
+  IslandSettings settings_;
+  GaConfig config_;
+  std::uint64_t seed_, island_;
+};
+
+class RandomSearch final : public Algorithm {
+ public:
+  explicit RandomSearch(const AlgorithmContext& c)
+      : genes_(c.genes), settings_(c.island_settings), seed_(c.seed), island_(c.island) {}
+  Population initial() override {
+    return random_population(genes_, settings_.population, seed_, island_);
+  }
+  Population next(const Population& evaluated, std::int64_t generation) override {
+    return random_search_generation(evaluated, genes_, settings_, seed_, island_, generation);
+  }
+
+ private:
+  GeneSpec genes_;
+  IslandSettings settings_;
+  std::uint64_t seed_, island_;
+};
+
+}  // namespace
+
+std::unique_ptr<Algorithm> GaPlugin::make(const AlgorithmContext& context, const GaConfig& config) {
+  return std::make_unique<GeneticAlgorithm>(context, config);
+}
+
+std::unique_ptr<Algorithm> RandomSearchPlugin::make(const AlgorithmContext& context,
+                                                    const NoConfig&) {
+  return std::make_unique<RandomSearch>(context);
 }
 
 }  // namespace evowalk

@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "check.hpp"
+#include "ga.hpp"
 #include "genome.hpp"
 #include "random.hpp"
 
@@ -85,7 +86,6 @@ std::vector<int> choose_slots(const Population& target, const std::vector<bool>&
 struct Move {
   MigrationRecord record;
   Genome genome;
-  EvalResult result;
 };
 
 }  // namespace
@@ -188,10 +188,8 @@ int max_in_degree(const IslandConfig& config) {
   return n - 1;
 }
 
-std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
-                                     std::vector<std::vector<EvalResult>>* results,
-                                     const IslandConfig& config, int protect, std::uint64_t seed,
-                                     std::int64_t generation) {
+std::vector<MigrationRecord> migrate(std::vector<Population>& islands, const IslandConfig& config,
+                                     int protect, std::uint64_t seed, std::int64_t generation) {
   check_island_config(config);
   EVOWALK_CHECK(std::ssize(islands) == config.count);
   EVOWALK_CHECK(protect >= 0);
@@ -201,11 +199,6 @@ std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
     EVOWALK_CHECK(pop.fitness.size() == pop.size());
     EVOWALK_CHECK(std::ssize(pop.origin) == pop.size() && std::ssize(pop.parents) == pop.size());
     EVOWALK_CHECK(protect <= pop.size());
-  }
-  if (results != nullptr) {
-    EVOWALK_CHECK(results->size() == islands.size());
-    for (std::size_t i = 0; i < islands.size(); ++i)
-      EVOWALK_CHECK(std::ssize((*results)[i]) == islands[i].size());
   }
   if (!is_migration_generation(config, generation)) return {};
 
@@ -240,9 +233,7 @@ std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
       const int from = emigrants[k];
       const int to = slots[k];
       taken[t][to] = true;
-      Move move{{generation, s, from, t, to, source.fitness[from]}, source.genome(from), {}};
-      if (results != nullptr) move.result = (*results)[s][from];
-      moves.push_back(std::move(move));
+      moves.push_back({{generation, s, from, t, to, source.fitness[from]}, source.genome(from)});
     }
   }
 
@@ -256,7 +247,6 @@ std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
     target.fitness[to] = move.record.fitness;
     target.origin[to] = Origin::kMigrant;
     target.parents[to] = {-1, -1};
-    if (results != nullptr) (*results)[t][to] = move.result;
     records.push_back(move.record);
   }
   return records;

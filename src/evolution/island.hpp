@@ -3,13 +3,13 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string_view>
 #include <utility>
 #include <vector>
 
-#include "episode.hpp"
-#include "ga.hpp"
 #include "names.hpp"
+#include "population.hpp"
 
 // The island model without transport: which islands exchange migrants when, who leaves, whose
 // slot they take, and which rank owns which island. Pure and deterministic: every random choice
@@ -107,12 +107,24 @@ int max_in_degree(const IslandConfig& config);
 // filled in this step: kWorst lowest fitness first, NaN lowest, ties to the higher index (the
 // reverse of elite_indices order); kRandom a uniform sample without replacement. The k-th chosen
 // emigrant fills the k-th chosen slot. Emigrants are copies (the source keeps them): genome and
-// fitness bit for bit, the EvalResult too if `results` (per island, per individual) is given,
-// origin kMigrant, parents {-1, -1}. Aborts (EVOWALK_CHECK) unless every island has
+// fitness bit for bit (move_with_migrants carries what else travels with them), origin kMigrant,
+// parents {-1, -1}. Aborts (EVOWALK_CHECK) unless every island has
 // population - protect >= migrants * its in-degree and every source has >= migrants individuals.
-std::vector<MigrationRecord> migrate(std::vector<Population>& islands,
-                                     std::vector<std::vector<EvalResult>>* results,
-                                     const IslandConfig& config, int protect, std::uint64_t seed,
-                                     std::int64_t generation);
+std::vector<MigrationRecord> migrate(std::vector<Population>& islands, const IslandConfig& config,
+                                     int protect, std::uint64_t seed, std::int64_t generation);
+
+// Carries `data` (per island, per individual: an evaluation's result, say) along the moves of
+// one migration step, as migrate carries genomes: each migrant's slot gets its source's entry as
+// it was before the step.
+template <typename T>
+void move_with_migrants(std::span<const MigrationRecord> records,
+                        std::vector<std::vector<T>>& data) {
+  std::vector<T> carried;
+  carried.reserve(records.size());
+  for (const MigrationRecord& r : records) carried.push_back(data[r.source_island][r.source_index]);
+  for (std::size_t k = 0; k < records.size(); ++k) {
+    data[records[k].target_island][records[k].target_index] = std::move(carried[k]);
+  }
+}
 
 }  // namespace evowalk

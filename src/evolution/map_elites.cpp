@@ -15,33 +15,6 @@
 namespace evowalk {
 namespace {
 
-constexpr GaitDescriptor kGait[] = {
-    {"front_duty", "1", 0, 1,
-     "mean duty factor of the front legs (fraction of steps on the ground)"},
-    {"hind_duty", "1", 0, 1, "mean duty factor of the hind legs"},
-    {"speed", "m/s", -0.5, 2.0, "mean forward speed"},
-    {"height", "m", 0, 1.0, "mean height of the body's centre of mass"},
-    {"tilt", "deg", 0, 180, "mean angle between the body's up axis and the vertical"},
-};
-
-double gait_value(std::ptrdiff_t descriptor, const EvalResult& r) {
-  switch (descriptor) {
-    case 0:
-      return (r.duty_factor[0] + r.duty_factor[1]) / 2;
-    case 1:
-      return (r.duty_factor[2] + r.duty_factor[3]) / 2;
-    case 2:
-      return r.speed;
-    case 3:
-      return r.mean_height;
-    case 4:
-      return r.mean_tilt;
-    default:
-      EVOWALK_CHECK(false);
-      return 0;
-  }
-}
-
 // The cell of the archive within a descriptor's bins: value outside the range go to the edge.
 int bin_of(double value, double lower, double upper, int bins) {
   const double at = std::floor((value - lower) / (upper - lower) * bins);
@@ -53,10 +26,10 @@ int bin_of(double value, double lower, double upper, int bins) {
 // descriptor values and its genome; every value of an empty cell NaN.
 class MapElites final : public Algorithm {
  public:
-  explicit MapElites(const AlgorithmContext& c)
+  MapElites(const AlgorithmContext& c, const MapElitesConfig& config)
       : genes_(c.genes),
-        config_(c.map_elites),
-        population_(c.ga.population),
+        config_(config),
+        population_(c.island_settings.population),
         seed_(c.seed),
         island_(c.island),
         width_(3 + std::ssize(config_.descriptors) + genes_.size()),
@@ -64,10 +37,10 @@ class MapElites final : public Algorithm {
     for (const std::string& name : config_.descriptors) {
       std::ptrdiff_t source = genes_.find(name);
       if (source < 0) {
-        const auto gait = std::find_if(std::begin(kGait), std::end(kGait),
-                                       [&](const GaitDescriptor& d) { return name == d.name; });
-        EVOWALK_CHECK(gait != std::end(kGait));
-        source = -1 - (gait - std::begin(kGait));
+        const auto measure = std::find_if(c.measures.begin(), c.measures.end(),
+                                          [&](const Measure& m) { return name == m.name; });
+        EVOWALK_CHECK(measure != c.measures.end());
+        source = -1 - (measure - c.measures.begin());
       }
       sources_.push_back(source);
     }
@@ -77,13 +50,13 @@ class MapElites final : public Algorithm {
 
   // Each individual with a valid result goes to the cell of its descriptors if that is empty or
   // holds a lower fitness (equal fitness keeps the elite already there), in index order.
-  void tell(const Population& evaluated, std::span<const EvalResult> results,
+  void tell(const Population& evaluated, std::span<const Evaluation> results,
             std::int64_t generation) override {
     EVOWALK_CHECK(std::ssize(results) == evaluated.size());
     const auto d_count = std::ssize(sources_);
     std::vector<double> d(d_count);
     for (int p = 0; p < evaluated.size(); ++p) {
-      const EvalResult& r = results[p];
+      const Evaluation& r = results[p];
       const double fitness = evaluated.fitness[p];
       if (!r.valid || !std::isfinite(fitness)) continue;
       const Genome genome = evaluated.genome(p);
@@ -91,7 +64,7 @@ class MapElites final : public Algorithm {
       bool finite = true;
       for (std::ptrdiff_t k = 0; k < d_count; ++k) {
         const std::ptrdiff_t source = sources_[k];
-        d[k] = source >= 0 ? genome[source] : gait_value(-1 - source, r);
+        d[k] = source >= 0 ? genome[source] : r.measures[-1 - source];
         finite = finite && std::isfinite(d[k]);
         cell = cell * config_.bins[k] +
                bin_of(d[k], config_.lower[k], config_.upper[k], config_.bins[k]);
@@ -191,25 +164,22 @@ class MapElites final : public Algorithm {
   MapElitesConfig config_;
   int population_;
   std::uint64_t seed_, island_;
-  std::ptrdiff_t width_;  // doubles per cell
-  std::vector<std::ptrdiff_t>
-      sources_;  // per descriptor: a gene index, or -1 - the gait descriptor's
+  std::ptrdiff_t width_;                 // doubles per cell
+  std::vector<std::ptrdiff_t> sources_;  // per descriptor: a gene index, or -1 - the measure's
   std::vector<double> archive_;
 };
 
 }  // namespace
 
-std::span<const GaitDescriptor> map_elites_descriptors() { return kGait; }
-
 std::optional<std::pair<double, double>> descriptor_range(std::string_view name,
-                                                          const GeneSpec& genes, bool walker) {
+                                                          const GeneSpec& genes,
+                                                          std::span<const Measure> measures) {
   if (const int k = genes.find(name); k >= 0) {
     const Gene& gene = genes.genes[k];
     return std::pair{gene.lower, gene.upper};
   }
-  if (!walker) return std::nullopt;
-  for (const GaitDescriptor& d : kGait) {
-    if (name == d.name) return std::pair{d.lower, d.upper};
+  for (const Measure& m : measures) {
+    if (name == m.name) return std::pair{m.lower, m.upper};
   }
   return std::nullopt;
 }
@@ -220,8 +190,9 @@ int map_elites_cells(const MapElitesConfig& config) {
   return cells;
 }
 
-std::unique_ptr<Algorithm> make_map_elites(const AlgorithmContext& context) {
-  return std::make_unique<MapElites>(context);
+std::unique_ptr<Algorithm> MapElitesPlugin::make(const AlgorithmContext& context,
+                                                 const MapElitesConfig& config) {
+  return std::make_unique<MapElites>(context, config);
 }
 
 }  // namespace evowalk

@@ -7,7 +7,9 @@
 #include <string_view>
 #include <vector>
 
+#include "fields.hpp"
 #include "genome.hpp"
+#include "measure.hpp"
 
 // MAP-Elites (Mouret & Clune, "Illuminating search spaces by mapping elites", 2015): an archive
 // of cells over behaviour descriptors, each holding the fittest individual seen whose
@@ -21,7 +23,7 @@ class Algorithm;
 
 // The `[map_elites]` table.
 struct MapElitesConfig {
-  // 1 to 3 names, each a gait descriptor (map_elites_descriptors()) or a gene of the task.
+  // 1 to 3 names, each a measure of the problem (a gait descriptor) or a gene of the task.
   std::vector<std::string> descriptors = {"front_duty", "hind_duty"};
   std::vector<int> bins = {10, 10};  // cells along each descriptor
   // Each descriptor's range, split into its bins; a value outside goes to the edge cell. Resolved
@@ -34,21 +36,27 @@ struct MapElitesConfig {
   // QD-score = sum over filled cells of (fitness - qd_offset): pick it at or below the worst
   // fitness so that every elite adds to the score (the analysis reads it from the job).
   double qd_offset = 0;
+  bool operator==(const MapElitesConfig&) const = default;
 };
 
-// A descriptor taken from an episode's metrics.
-struct GaitDescriptor {
-  const char* name;
-  const char* unit;
-  double lower, upper;  // the default range
-  const char* meaning;
-};
-std::span<const GaitDescriptor> map_elites_descriptors();
+// The keys of the `[map_elites]` table (fields.hpp) that need no more checks than their range;
+// descriptors, bins, lower and upper are read and checked by the job reader, and resolved from
+// the problem's measures and genes.
+void fields(const MapElitesConfig&, auto&& visit) {
+  visit("descriptors", &MapElitesConfig::descriptors);
+  visit("bins", &MapElitesConfig::bins);
+  visit("lower", &MapElitesConfig::lower);
+  visit("upper", &MapElitesConfig::upper);
+  visit("iso_sigma", &MapElitesConfig::iso_sigma, 0, 1);
+  visit("line_sigma", &MapElitesConfig::line_sigma, 0, 10);
+  visit("qd_offset", &MapElitesConfig::qd_offset, -1e12, 1e12);
+}
 
-// The default range of descriptor `name` for a task with genes `genes` (a gait descriptor's, or
-// the gene's bounds); nullopt if it is neither. `walker` says whether gait descriptors exist.
+// The default range of descriptor `name` for a problem with genes `genes` and measures
+// `measures` (the measure's range, or the gene's bounds); nullopt if it is neither.
 std::optional<std::pair<double, double>> descriptor_range(std::string_view name,
-                                                          const GeneSpec& genes, bool walker);
+                                                          const GeneSpec& genes,
+                                                          std::span<const Measure> measures);
 
 // The most cells an archive may have: each is logged with every generation.
 inline constexpr int kMaxMapElitesCells = 10'000;
@@ -57,6 +65,11 @@ inline constexpr int kMaxMapElitesCells = 10'000;
 int map_elites_cells(const MapElitesConfig& config);
 
 // The MAP-Elites island of the algorithm registry.
-std::unique_ptr<Algorithm> make_map_elites(const AlgorithmContext& context);
+struct MapElitesPlugin {
+  static constexpr const char* kName = "map_elites";
+  using Config = MapElitesConfig;
+  static std::unique_ptr<Algorithm> make(const AlgorithmContext& context,
+                                         const MapElitesConfig& config);
+};
 
 }  // namespace evowalk

@@ -4,530 +4,28 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <concepts>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <functional>
-#include <initializer_list>
+#include <map>
 #include <optional>
-#include <set>
-#include <sstream>
+#include <span>
+#include <type_traits>
 #include <vector>
 
 #include "check.hpp"
 #include "error.hpp"
-#include "map_elites.hpp"
+#include "job_reader.hpp"
+#include "measures.hpp"
 #include "names.hpp"
+#include "overrides.hpp"
+#include "tables.hpp"
 #include "text.hpp"
+#include "toml_reader.hpp"
 
+// The job reader: every table read through its field table (tables.hpp, and each algorithm's
+// beside it) with the checks that involve more than one key, and the job resolved back to TOML.
 namespace evowalk {
 namespace {
-
-// A TOML float that reads back as exactly v (always with a '.' or an exponent).
-std::string toml_float(double v) {
-  std::string t = to_text(v);
-  if (t.find_first_of(".eE") == std::string::npos) t += ".0";
-  return t;
-}
-
-std::string toml_string(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (u < 0x20 || u == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", u);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t above = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = above;
-    }
-  }
-  return row[b.size()];
-}
-
-// "; did you mean 'x'?" for the nearest of `known`, if it is near enough to be a typo.
-std::string suggestion(std::string_view key, const std::vector<std::string>& known) {
-  std::string best;
-  std::size_t best_distance = std::max<std::size_t>(3, key.size() / 3) + 1;
-  for (const auto& k : known) {
-    const std::size_t d = edit_distance(key, k);
-    if (d < best_distance) {
-      best_distance = d;
-      best = k;
-    }
-  }
-  return best.empty() ? "" : cat("; did you mean '", best, "'?");
-}
-
-// Keys added after the first logs were written are resolved only where one of them differs from
-// its default, or where every key is asked for (see ResolvedKeys).
-constexpr bool kAddedLater = true;
-
-// A key of a table; a name alone is a key there from the first logs on.
-struct Key {
-  Key(const char* key_name, bool later = false) : name(key_name), added_later(later) {}
-  const char* name;
-  bool added_later;
-};
-
-// An enum value and its name in job files.
-template <typename E>
-struct Choice {
-  E value;
-  std::string_view name;
-};
-// The values an enum key may take, in the order error messages list them.
-template <typename E>
-using Choices = std::vector<Choice<E>>;
-
-// The choices of an enum from its table of names (names.hpp), in table order.
-template <typename E, std::size_t N>
-Choices<E> choices(const std::array<Named<E>, N>& names) {
-  Choices<E> out;
-  for (const Named<E>& entry : names) out.push_back({entry.value, entry.name});
-  return out;
-}
-
-// Reads one TOML table, key by key, and reports every key it was not asked for as unknown.
-class TableReader {
- public:
-  TableReader(const toml::table* table, std::string prefix, std::string_view source)
-      : table_(table), prefix_(std::move(prefix)), source_(source) {}
-
-  [[noreturn]] void fail(const toml::node* node, std::string_view key,
-                         std::string_view message) const {
-    fail_at(node != nullptr ? &node->source() : nullptr, key, message);
-  }
-
-  // As fail, at `region` (a key's or a value's place in the text).
-  [[noreturn]] void fail_at(const toml::source_region* region, std::string_view key,
-                            std::string_view message) const {
-    std::string where(source_);
-    // A value from --set or from a sweep point is named by that, not by the file.
-    if (region != nullptr && region->path != nullptr && *region->path != source_) {
-      where = *region->path;  // a value given on the command line
-    } else if (region != nullptr && region->begin.line > 0) {
-      where = cat(where, ":", region->begin.line, ":", region->begin.column);
-    }
-    throw InputError(cat(where, ": ", prefix_, printable(key), ": ", message));
-  }
-
-  const toml::node* get(std::string_view key) {
-    known_.emplace_back(key);
-    return table_ == nullptr ? nullptr : table_->get(key);
-  }
-
-  // Reads `key` into `v`, which keeps its value if the key is absent: a number, an integer or an
-  // array of N numbers in [lo, hi], a boolean, a non-empty string, or one of `choices`.
-  void read(std::string_view key, double& v, double lo, double hi) {
-    if (const toml::node* node = get(key)) v = checked_number(node, key, lo, hi);
-  }
-  template <std::integral Int>  // int, std::uint64_t
-  void read(std::string_view key, Int& v, std::int64_t lo, std::int64_t hi) {
-    auto wide = static_cast<std::int64_t>(v);
-    read_exact(key, wide, cat("an integer in [", lo, ", ", hi, "]"),
-               [&](std::int64_t i) { return lo <= i && i <= hi; });
-    v = static_cast<Int>(wide);
-  }
-  template <std::size_t N>
-  void read(std::string_view key, std::array<double, N>& v, double lo, double hi) {
-    if (const toml::node* node = get(key)) v = checked_numbers<N>(node, key, lo, hi);
-  }
-  void read(std::string_view key, bool& v) {
-    read_exact(key, v, "true or false", [](bool) { return true; });
-  }
-  void read(std::string_view key, std::string& v) {
-    read_exact(key, v, "a non-empty string", [](const std::string& s) { return !s.empty(); });
-  }
-  template <typename E>
-  void read(std::string_view key, E& v, const Choices<E>& choices) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return;
-    std::vector<std::string_view> names;
-    for (const auto& c : choices) names.push_back(c.name);
-    const std::string name = checked_choice(node, key, names);
-    for (const auto& c : choices) {
-      if (c.name == name) v = c.value;
-    }
-  }
-  // Arrays of any length are read by their table's read function, with array or choices.
-  template <typename T, typename... Spec>
-  void read(std::string_view, std::vector<T>&, const Spec&...) {}
-
-  // An array of `size` entries, each one of `allowed`; empty if the key is absent or empty.
-  std::vector<std::string> choices(std::string_view key, std::size_t size,
-                                   const std::vector<std::string_view>& allowed) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return {};
-    const toml::array* array = node->as_array();
-    if (array != nullptr && array->empty()) return {};
-    if (array == nullptr || array->size() != size) {
-      fail(node, key, cat("expected an array of ", size, " names, got ", describe(*node)));
-    }
-    std::vector<std::string> out;
-    for (std::size_t i = 0; i < size; ++i) {
-      out.push_back(checked_choice(array->get(i), cat(key, "[", i, "]"), allowed));
-    }
-    return out;
-  }
-
-  // An array of 1 to `most` entries, each read by `element(node, key)` (which refuses what it
-  // cannot take); `fallback` if the key is absent. `size`, if given, is the length it must have.
-  template <typename T, typename Element>
-  std::vector<T> array(std::string_view key, std::vector<T> fallback, std::size_t most,
-                       std::optional<std::size_t> size, Element element) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return fallback;
-    const toml::array* array = node->as_array();
-    const bool fits = array != nullptr && !array->empty() && array->size() <= most &&
-                      (!size || array->size() == *size);
-    if (!fits) {
-      fail(node, key,
-           size
-               ? cat("expected an array of ", *size, " (one per descriptor), got ", describe(*node))
-               : cat("expected an array of 1 to ", most, ", got ", describe(*node)));
-    }
-    std::vector<T> out;
-    for (std::size_t i = 0; i < array->size(); ++i) {
-      out.push_back(element(array->get(i), cat(key, "[", i, "]")));
-    }
-    return out;
-  }
-
-  std::string checked_choice(const toml::node* node, std::string_view key,
-                             const std::vector<std::string_view>& allowed) const {
-    std::string options;
-    for (auto a : allowed) options += cat(options.empty() ? "" : ", ", "'", a, "'");
-    const auto value = node->value_exact<std::string>();
-    if (!value || std::find(allowed.begin(), allowed.end(), *value) == allowed.end()) {
-      fail(node, key, cat("expected one of ", options, ", got ", describe(*node)));
-    }
-    return *value;
-  }
-
-  const toml::table* table(std::string_view key) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return nullptr;
-    if (!node->is_table()) fail(node, key, cat("expected a table, got ", describe(*node)));
-    return node->as_table();
-  }
-
-  double checked_number(const toml::node* node, std::string_view key, double lo, double hi) const {
-    const auto value = node->is_number() ? node->value<double>() : std::nullopt;
-    if (!value || !std::isfinite(*value) || *value < lo || *value > hi) {
-      fail(node, key, cat("expected a number in [", lo, ", ", hi, "], got ", describe(*node)));
-    }
-    return *value;
-  }
-
-  template <std::size_t N>
-  std::array<double, N> checked_numbers(const toml::node* node, std::string_view key, double lo,
-                                        double hi) const {
-    const toml::array* array = node->as_array();
-    if (array == nullptr || array->size() != N) {
-      fail(node, key, cat("expected an array of ", N, " numbers, got ", describe(*node)));
-    }
-    std::array<double, N> out{};
-    for (std::size_t i = 0; i < N; ++i) {
-      out[i] = checked_number(array->get(i), cat(key, "[", i, "]"), lo, hi);
-    }
-    return out;
-  }
-
-  // Throws for the first key of the table that no reader asked for.
-  void finish() const {
-    if (table_ == nullptr) return;
-    for (auto&& [key, node] : *table_) {
-      if (std::find(known_.begin(), known_.end(), key.str()) == known_.end()) {
-        fail_at(&key.source(), key.str(), cat("unknown key", suggestion(key.str(), known_)));
-      }
-    }
-  }
-
-  static std::string describe(const toml::node& node) {
-    std::ostringstream out;
-    if (node.is_string()) {
-      out << "the string \"" << printable(*node.value<std::string>()) << "\"";
-    } else if (node.is_table()) {
-      out << "a table";
-    } else if (node.is_array()) {
-      out << "an array of " << node.as_array()->size();
-    } else {
-      node.visit([&](auto&& v) { out << v; });
-    }
-    return out.str();
-  }
-
- private:
-  // Reads `key` into `v` if it is there, as exactly a T that `ok` accepts.
-  template <typename T, typename Ok>
-  void read_exact(std::string_view key, T& v, std::string_view expected, Ok ok) {
-    const toml::node* node = get(key);
-    if (node == nullptr) return;
-    const auto value = node->value_exact<T>();
-    if (!value || !ok(*value)) {
-      fail(node, key, cat("expected ", expected, ", got ", describe(*node)));
-    }
-    v = *value;
-  }
-
-  const toml::table* table_;
-  std::string prefix_;
-  std::string_view source_;
-  std::vector<std::string> known_;
-};
-
-// The keys of each table, in the order they are read, and resolved but for the keys added later,
-// which are resolved after the others. visit(key, member, spec) for each: the spec is the range
-// lo, hi of a number, an integer or each number of an array; the choices of an enum; or nothing,
-// for a boolean, a string or an array read by hand. A range may depend on the keys before it in
-// `c`, the table as read so far.
-void fields(const RunConfig&, auto&& visit) {
-  visit("name", &RunConfig::name);
-  visit("seed", &RunConfig::seed, 0, std::int64_t{1} << 62);
-  visit("generations", &RunConfig::generations, 1, kMaxGenerations);
-  visit("fitness_threshold", &RunConfig::fitness_threshold, -1e12, 1e12);
-  visit("output", &RunConfig::output);
-  visit({"evaluations", kAddedLater}, &RunConfig::evaluations, 0, kMaxEvaluationBudget);
-}
-
-void fields(const TaskConfig& c, auto&& visit) {
-  Choices<std::optional<FunctionKind>> kinds = {{std::nullopt, "walker"}};
-  for (FunctionKind f : kFunctionKinds) kinds.push_back({f, function_kind_name(f)});
-  visit("kind", &TaskConfig::function, kinds);
-  visit("dimension", &TaskConfig::dimension, c.function ? function_min_dimension(*c.function) : 1,
-        100'000);
-}
-
-void fields(const AlgorithmConfig&, auto&& visit) {
-  Choices<AlgorithmKind> kinds;
-  for (std::string_view name : algorithm_kind_names()) {
-    kinds.push_back({*parse_algorithm_kind(name), name});
-  }
-  visit("kind", &AlgorithmConfig::kind, kinds);
-  visit({"islands", kAddedLater}, &AlgorithmConfig::islands, kinds);
-}
-
-void fields(const CmaesConfig&, auto&& visit) {
-  visit("sigma0", &CmaesConfig::sigma0, 1e-6, 10);
-  visit("separable", &CmaesConfig::separable);
-  visit({"restarts", kAddedLater}, &CmaesConfig::restarts, 0, kMaxCmaesRestarts);
-}
-
-void fields(const MapElitesConfig&, auto&& visit) {
-  visit("descriptors", &MapElitesConfig::descriptors);
-  visit("bins", &MapElitesConfig::bins);
-  visit("lower", &MapElitesConfig::lower);
-  visit("upper", &MapElitesConfig::upper);
-  visit("iso_sigma", &MapElitesConfig::iso_sigma, 0, 1);
-  visit("line_sigma", &MapElitesConfig::line_sigma, 0, 10);
-  visit("qd_offset", &MapElitesConfig::qd_offset, -1e12, 1e12);
-}
-
-void fields(const GaConfig&, auto&& visit) {
-  visit("population", &GaConfig::population, 2, kMaxWalkers);
-  visit("elitism", &GaConfig::elitism, 0, 10'000'000);
-  visit("tournament_size", &GaConfig::tournament_size, 1, 10'000'000);
-  visit("crossover", &GaConfig::crossover, choices(kCrossoverKindNames));
-  visit("mutation", &GaConfig::mutation, choices(kMutationKindNames));
-  visit("mutation_rate", &GaConfig::mutation_rate, 0, 1);
-  visit("mutation_sigma", &GaConfig::mutation_sigma, 0, 10);
-  visit("boost", &GaConfig::boost, 0, 1);
-  visit("boost_below", &GaConfig::boost_below, -1e12, 1e12);
-  visit("reevaluate_elites", &GaConfig::reevaluate_elites);
-}
-
-void fields(const IslandConfig&, auto&& visit) {
-  visit("count", &IslandConfig::count, 1, kMaxWalkers);
-  visit("topology", &IslandConfig::topology, choices(kTopologyNames));
-  visit("interval", &IslandConfig::interval, 1, 10'000'000);
-  visit("migrants", &IslandConfig::migrants, 0, 10'000'000);
-  visit("select", &IslandConfig::select, choices(kMigrantSelectNames));
-  visit("replace", &IslandConfig::replace, choices(kMigrantReplaceNames));
-  visit("tournament_size", &IslandConfig::tournament_size, 1, 10'000'000);
-  visit("random_degree", &IslandConfig::random_degree, 0, 1e6);
-}
-
-void fields(const ParallelConfig&, auto&& visit) {
-  visit("threads", &ParallelConfig::threads, 0, 4096);
-  visit({"writer_rank", kAddedLater}, &ParallelConfig::writer_rank, choices(kWriterRankNames));
-}
-
-void fields(const SimConfig&, auto&& visit) {
-  visit("timestep", &SimConfig::timestep, 1e-5, 0.05);
-  visit("solver_iterations", &SimConfig::solver_iterations, 1, 1000);
-  visit("max_time", &SimConfig::max_time, 0.01, 1e6);
-  visit("progress_window", &SimConfig::progress_window, 0, 1e6);
-  visit("progress_min", &SimConfig::progress_min, -1e3, 1e3);
-  visit("blowup_speed", &SimConfig::blowup_speed, 1, 1e6);
-}
-
-void fields(const FitnessConfig&, auto&& visit) {
-  visit({"kind", kAddedLater}, &FitnessConfig::kind, choices(kFitnessKindNames));
-  visit({"min_speed", kAddedLater}, &FitnessConfig::min_speed, 1e-6, 1e3);
-  visit({"cost_weight", kAddedLater}, &FitnessConfig::cost_weight, 0, 1e6);
-  visit({"gate_stride", kAddedLater}, &FitnessConfig::gate_stride, 0, 360);
-  visit("target_distance", &FitnessConfig::target_distance, 1e-3, 1e6);
-  visit("speed_cap", &FitnessConfig::speed_cap, 1e-6, 1e3);
-  visit("distance_weight", &FitnessConfig::distance_weight, 0, 1e3);
-  visit("speed_weight", &FitnessConfig::speed_weight, 0, 1e3);
-}
-
-void fields(const WalkerSpec&, auto&& visit) {
-  constexpr double kMinLength = 1e-3, kMaxLength = 100, kMinMass = 1e-3, kMaxMass = 1e4;
-  visit("body_size", &WalkerSpec::body_size, kMinLength, kMaxLength);
-  visit("body_mass", &WalkerSpec::body_mass, kMinMass, kMaxMass);
-  visit("head_radius", &WalkerSpec::head_radius, kMinLength, kMaxLength);
-  visit("head_length", &WalkerSpec::head_length, 0, kMaxLength);
-  visit("head_mass", &WalkerSpec::head_mass, kMinMass, kMaxMass);
-  visit("upper_leg_length", &WalkerSpec::upper_leg_length, kMinLength, kMaxLength);
-  visit("upper_leg_width", &WalkerSpec::upper_leg_width, kMinLength, kMaxLength);
-  visit("upper_leg_mass", &WalkerSpec::upper_leg_mass, kMinMass, kMaxMass);
-  visit("lower_leg_length", &WalkerSpec::lower_leg_length, kMinLength, kMaxLength);
-  visit("lower_leg_width", &WalkerSpec::lower_leg_width, kMinLength, kMaxLength);
-  visit("lower_leg_mass", &WalkerSpec::lower_leg_mass, kMinMass, kMaxMass);
-  visit("leg_attach", &WalkerSpec::leg_attach, -kMaxLength, kMaxLength);
-  visit("shoulder_limits", &WalkerSpec::shoulder_limits, -170, 170);
-  visit("elbow_limits", &WalkerSpec::elbow_limits, -170, 170);
-  visit("torque_limit", &WalkerSpec::torque_limit, 1e-3, 1e6);
-  visit("ground_friction", &WalkerSpec::ground_friction, 0, 100);
-  visit("leg_friction", &WalkerSpec::leg_friction, 0, 100);
-  visit("body_friction", &WalkerSpec::body_friction, 0, 100);
-}
-
-void fields(const TerrainConfig&, auto&& visit) {
-  visit("kind", &TerrainConfig::kind, choices(kTerrainKindNames));
-  visit("length", &TerrainConfig::length, 1, 10'000);
-  visit("width", &TerrainConfig::width, 1, 1'000);
-  visit("start", &TerrainConfig::start, 0, 1'000);
-  visit("resolution", &TerrainConfig::resolution, 0.01, 10);
-  visit("amplitude", &TerrainConfig::amplitude, 0, 10);
-  visit("wavelength", &TerrainConfig::wavelength, 0.05, 1'000);
-  visit("octaves", &TerrainConfig::octaves, 1, 8);
-  visit("angle", &TerrainConfig::angle, -45, 45);
-  visit("step_height", &TerrainConfig::step_height, 0.001, 10);
-  visit("step_depth", &TerrainConfig::step_depth, 0.01, 1'000);
-  visit("step_spacing", &TerrainConfig::step_spacing, 0.02, 1'000);
-  visit("obstacles", &TerrainConfig::obstacles, 0, 100'000);
-  visit("obstacle_size", &TerrainConfig::obstacle_size, 0.01, 100);
-  visit("obstacle_height", &TerrainConfig::obstacle_height, 0.001, 100);
-}
-
-void fields(const PerturbationConfig&, auto&& visit) {
-  visit("push_impulse", &PerturbationConfig::push_impulse, 0, 1e4);
-  visit("push_interval", &PerturbationConfig::push_interval, 1e-3, 1e6);
-  visit("target_noise", &PerturbationConfig::target_noise, 0, 90);
-  visit("friction", &PerturbationConfig::friction, 0, 100);
-  visit("mass", &PerturbationConfig::mass, 0.01, 100);
-}
-
-void fields(const ScenarioConfig&, auto&& visit) {
-  visit("count", &ScenarioConfig::count, 1, 10'000);
-  visit("mode", &ScenarioConfig::mode, choices(kScenarioModeNames));
-  visit("aggregate", &ScenarioConfig::aggregate, choices(kAggregateNames));
-  visit("quantile", &ScenarioConfig::quantile, 0, 1);
-  visit("seed", &ScenarioConfig::seed, 0, std::int64_t{1} << 62);
-}
-
-// Its scalar keys; [controller.ranges] is read and resolved by hand.
-void fields(const ControllerConfig&, auto&& visit) {
-  visit("kind", &ControllerConfig::kind, choices(kControllerKindNames));
-  visit("reach_tolerance", &ControllerConfig::reach_tolerance, 0.01, 90);
-  visit("sine_spring", &ControllerConfig::sine_spring, 0, 1e5);
-  visit("sine_damper", &ControllerConfig::sine_damper, 0, 1e4);
-}
-
-// The text of a value in resolved TOML; the range it was read in plays no part.
-std::string toml_value(double v, const auto&...) { return toml_float(v); }
-std::string toml_value(const std::string& s, const auto&...) { return toml_string(s); }
-std::string toml_value(std::integral auto v, const auto&...) { return to_text(v); }
-template <typename E>
-std::string toml_value(E v, const Choices<E>& choices) {
-  const auto it = std::find_if(choices.begin(), choices.end(),
-                               [&](const Choice<E>& c) { return c.value == v; });
-  EVOWALK_CHECK(it != choices.end());
-  return toml_string(std::string(it->name));
-}
-// An array, [a, b, c].
-template <typename Values>
-std::string toml_array(const Values& values, const auto&... spec) {
-  std::string out;
-  for (const auto& v : values) out += cat(out.empty() ? "" : ", ", toml_value(v, spec...));
-  return cat("[", out, "]");
-}
-template <std::size_t N>
-std::string toml_value(const std::array<double, N>& v, const auto&...) {
-  return toml_array(v);
-}
-template <typename T>
-std::string toml_value(const std::vector<T>& v, const auto&... spec) {
-  return toml_array(v, spec...);
-}
-
-// Reads the keys of `c` from `r`; after(key) runs right after each, for the checks that involve
-// the keys before it.
-template <typename Config>
-void read_keys(TableReader& r, Config& c,
-               const std::function<void(std::string_view)>& after = nullptr) {
-  fields(c, [&](Key key, auto member, const auto&... spec) {
-    r.read(key.name, c.*member, spec...);
-    if (after) after(key.name);
-  });
-}
-
-// Whether any key of `c` differs from its default.
-template <typename Config>
-bool differs_from_default(const Config& c) {
-  const Config fallback{};
-  bool differs = false;
-  fields(c, [&](Key, auto member, const auto&...) { differs |= !(c.*member == fallback.*member); });
-  return differs;
-}
-
-// Appends table `name` to resolved TOML `out` where the job uses it or `every` key is asked for:
-// its keys, then those added later where one of them differs from its default or `every`.
-template <typename Config>
-void write_table(std::string& out, std::string_view name, const Config& c, bool every,
-                 bool used = true) {
-  if (!every && !used) return;
-  out += cat(out.empty() ? "" : "\n", "[", name, "]\n");
-  const Config fallback{};
-  std::string later;
-  bool later_differs = false;
-  fields(c, [&](Key key, auto member, const auto&... spec) {
-    (key.added_later ? later : out) += cat(key.name, " = ", toml_value(c.*member, spec...), "\n");
-    later_differs |= key.added_later && !(c.*member == fallback.*member);
-  });
-  if (every || later_differs) out += later;
-}
-
-// Reads a table whose keys need no checks but their own.
-template <typename Config>
-Config read_table(TableReader r) {
-  Config c;
-  read_keys(r, c);
-  r.finish();
-  return c;
-}
 
 SimConfig read_sim(TableReader r) {
   SimConfig s;
@@ -678,45 +176,73 @@ RunConfig read_run(TableReader r) {
   return c;
 }
 
-GaConfig read_ga(TableReader r) {
+// The island-level settings (IslandSettings), from `[islands]` or from `[ga]`, where they were
+// first spelled; a key in both is refused. `spelled` gets each key's full name as given, for the
+// messages of the checks that involve it.
+IslandSettings read_island_settings(TableReader& ga, TableReader& islands,
+                                    std::map<std::string, std::string>& spelled) {
+  IslandSettings c;
+  fields(c, [&](Key key, auto member, const auto&... spec) {
+    const toml::node* in_ga = ga.get(key.name);
+    const toml::node* in_islands = islands.get(key.name);
+    if (in_ga != nullptr && in_islands != nullptr) {
+      islands.fail(in_islands, key.name,
+                   cat("is also given as ga.", key.name, "; give one (islands.", key.name,
+                       " is its newer spelling)"));
+    }
+    TableReader& from = in_ga != nullptr ? ga : islands;
+    from.read(key.name, c.*member, spec...);
+    spelled[key.name] = cat(in_islands != nullptr ? "islands." : "ga.", key.name);
+  });
+  if (c.elitism >= c.population) {
+    TableReader& from = spelled["elitism"] == "islands.elitism" ? islands : ga;
+    from.fail(from.get("elitism"), "elitism",
+              cat("must be smaller than ", spelled["population"], " (", c.population, "), got ",
+                  c.elitism));
+  }
+  return c;
+}
+
+GaConfig read_ga(TableReader r, const IslandSettings& island,
+                 const std::map<std::string, std::string>& spelled) {
   GaConfig c;
   read_keys(r, c, [&](std::string_view key) {
-    if (key == "elitism" && c.elitism >= c.population) {
-      r.fail(r.get("elitism"), "elitism",
-             cat("must be smaller than ga.population (", c.population, "), got ", c.elitism));
-    }
-    if (key == "tournament_size" && c.tournament_size > c.population) {
+    if (key == "tournament_size" && c.tournament_size > island.population) {
       r.fail(r.get("tournament_size"), "tournament_size",
-             cat("must not exceed ga.population (", c.population, "), got ", c.tournament_size));
+             cat("must not exceed ", spelled.at("population"), " (", island.population, "), got ",
+                 c.tournament_size));
     }
   });
   r.finish();
   return c;
 }
 
-IslandConfig read_islands(TableReader r, const GaConfig& ga) {
+IslandConfig read_islands(TableReader r, const IslandSettings& island,
+                          const std::map<std::string, std::string>& spelled) {
   IslandConfig c;
+  const std::string& population = spelled.at("population");
   read_keys(r, c, [&](std::string_view key) {
-    if (key == "count" && static_cast<long long>(c.count) * ga.population > kMaxWalkers) {
-      r.fail(
-          r.get("count"), "count",
-          cat(c.count, " islands of ga.population = ", ga.population, " make ",
-              static_cast<long long>(c.count) * ga.population, " walkers per generation; at most ",
-              kMaxWalkers, " are allowed (every rank holds about 1 kB per walker)"));
+    if (key == "count" && static_cast<long long>(c.count) * island.population > kMaxWalkers) {
+      r.fail(r.get("count"), "count",
+             cat(c.count, " islands of ", population, " = ", island.population, " make ",
+                 static_cast<long long>(c.count) * island.population,
+                 " walkers per generation; at most ", kMaxWalkers,
+                 " are allowed (every rank holds about 1 kB per walker)"));
     }
   });
   // An island may receive from several others at once: the immigrants must fit beside its
   // elites, which are never replaced.
   const long long incoming = static_cast<long long>(c.migrants) * max_in_degree(c);
-  if (incoming > ga.population - ga.elitism) {
+  if (incoming > island.population - island.elitism) {
     r.fail(r.get("migrants"), "migrants",
            cat("up to ", incoming, " immigrants per island (", c.migrants, " per edge, ",
-               max_in_degree(c), " incoming edges) do not fit in ga.population - ga.elitism = ",
-               ga.population - ga.elitism));
+               max_in_degree(c), " incoming edges) do not fit in ", population, " - ",
+               spelled.at("elitism"), " = ", island.population - island.elitism));
   }
-  if (c.tournament_size > ga.population) {
-    r.fail(r.get("tournament_size"), "tournament_size",
-           cat("must not exceed ga.population (", ga.population, "), got ", c.tournament_size));
+  if (c.tournament_size > island.population) {
+    r.fail(
+        r.get("tournament_size"), "tournament_size",
+        cat("must not exceed ", population, " (", island.population, "), got ", c.tournament_size));
   }
   r.finish();
   return c;
@@ -741,22 +267,21 @@ std::vector<std::string> first_genes(const GeneSpec& genes, std::size_t n) {
   return names;
 }
 
-// Descriptors name gait descriptors or genes of `genes`; ranges default to theirs.
-MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes, bool walker) {
+// Descriptors name measures of the problem (gait descriptors) or genes of `genes`; ranges
+// default to theirs.
+MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes,
+                                std::span<const Measure> measures) {
   MapElitesConfig c;
+  const bool walker = !measures.empty();
   std::string known;
-  if (walker) {
-    for (const GaitDescriptor& d : map_elites_descriptors()) {
-      known += cat(known.empty() ? "" : ", ", d.name);
-    }
-  }
+  for (const Measure& m : measures) known += cat(known.empty() ? "" : ", ", m.name);
   const std::string expected =
       walker ? cat("a gait descriptor (", known, ") or a gene name") : "a gene name (x0, x1, ...)";
   c.descriptors = r.array<std::string>(
       "descriptors", walker ? c.descriptors : first_genes(genes, 2), 3, {},
       [&](const toml::node* node, const std::string& key) {
         const auto name = node->value_exact<std::string>();
-        if (!name || !descriptor_range(*name, genes, walker)) {
+        if (!name || !descriptor_range(*name, genes, measures)) {
           r.fail(node, key, cat("expected ", expected, ", got ", TableReader::describe(*node)));
         }
         return *name;
@@ -782,7 +307,7 @@ MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes, bool walke
       });
   std::vector<double> lower, upper;
   for (const std::string& name : c.descriptors) {
-    const auto range = *descriptor_range(name, genes, walker);
+    const auto range = *descriptor_range(name, genes, measures);
     lower.push_back(range.first);
     upper.push_back(range.second);
   }
@@ -803,160 +328,7 @@ MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes, bool walke
   return c;
 }
 
-// toml++ parses a dotted key recursively, so a key of some ten thousand parts overflows the
-// stack before it could be refused (arrays and inline tables it limits itself, to 256 levels):
-// text is checked for its size and for the parts of its keys before it is parsed. Dots are
-// counted outside strings and comments, between the characters that end a key or a value.
-void check_shape(std::string_view text, std::string_view source) {
-  if (text.size() > kMaxJobBytes) {
-    throw InputError(cat(source, ": ", text.size(), " bytes; a job is at most ", kMaxJobBytes,
-                         " bytes (1 MiB)"));
-  }
-  enum class State { kPlain, kBasic, kLiteral, kMultiBasic, kMultiLiteral, kComment };
-  State state = State::kPlain;
-  int parts = 1;
-  std::size_t line = 1;
-  std::size_t line_start = 0;
-  auto at = [&](std::size_t i, std::string_view quote) {
-    return text.substr(i, quote.size()) == quote;
-  };
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (c == '\n') {
-      ++line;
-      line_start = i + 1;
-    }
-    switch (state) {
-      case State::kPlain:
-        if (c == '#') {
-          state = State::kComment;
-        } else if (c == '"') {
-          state = at(i, "\"\"\"") ? State::kMultiBasic : State::kBasic;
-          if (state == State::kMultiBasic) i += 2;
-        } else if (c == '\'') {
-          state = at(i, "'''") ? State::kMultiLiteral : State::kLiteral;
-          if (state == State::kMultiLiteral) i += 2;
-        } else if (c == '.') {
-          if (++parts > kMaxKeyParts) {
-            throw InputError(cat(source, ":", line, ":", i - line_start + 1,
-                                 ": a key of more than ", kMaxKeyParts,
-                                 " dotted parts; keys nest at most ", kMaxKeyParts, " deep"));
-          }
-        } else if (std::string_view("=,[]{}\n").find(c) != std::string_view::npos) {
-          parts = 1;
-        }
-        break;
-      case State::kBasic:
-      case State::kMultiBasic:
-        if (c == '\\') {
-          ++i;
-        } else if (state == State::kBasic && (c == '"' || c == '\n')) {
-          state = State::kPlain;
-        } else if (state == State::kMultiBasic && at(i, "\"\"\"")) {
-          state = State::kPlain;
-          i += 2;
-        }
-        break;
-      case State::kLiteral:
-        if (c == '\'' || c == '\n') state = State::kPlain;
-        break;
-      case State::kMultiLiteral:
-        if (at(i, "'''")) {
-          state = State::kPlain;
-          i += 2;
-        }
-        break;
-      case State::kComment:
-        if (c == '\n') {
-          state = State::kPlain;
-          parts = 1;
-        }
-        break;
-    }
-  }
-}
-
-toml::table parse_document(std::string_view text, std::string_view source) {
-  check_shape(text, source);
-  try {
-    return toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    const auto& where = e.source().begin;
-    throw InputError(
-        cat(source, ":", where.line, ":", where.column, ": not valid TOML: ", e.description()));
-  }
-}
-
-// The first '=' of an assignment that is not inside a quoted key part.
-std::size_t assignment_equals(std::string_view assignment) {
-  char quote = 0;
-  for (std::size_t i = 0; i < assignment.size(); ++i) {
-    const char c = assignment[i];
-    if (quote != 0) {
-      if (c == quote) quote = 0;
-    } else if (c == '"' || c == '\'') {
-      quote = c;
-    } else if (c == '=') {
-      return i;
-    }
-  }
-  return std::string_view::npos;
-}
-
-// Puts the one key path of `from` (a.b.c = value, as parsed) into `into`, replacing what is
-// there. Tables the job does not have come over whole, with their place in the assignment.
-void merge_assignment(toml::table& into, toml::table&& from, const std::string& prefix,
-                      const std::string& source) {
-  for (auto&& [part, node] : from) {
-    const std::string key = cat(prefix, prefix.empty() ? "" : ".", part.str());
-    const auto existing = into.find(part.str());
-    toml::table* inner = node.as_table();
-    if (existing != into.end() && inner != nullptr && !inner->is_inline()) {
-      if (!existing->second.is_table()) {
-        throw InputError(cat(source, ": '", printable(key), "' is not a table"));
-      }
-      merge_assignment(*existing->second.as_table(), std::move(*inner), key, source);
-    } else {
-      into.insert_or_assign(part, std::move(node));
-    }
-  }
-}
-
-// Applies "dotted.key=value" to the parsed document. The assignment is read as the TOML line
-// `dotted.key = value`, so keys may be quoted ("sweep.\"ga.population\"=[10, 20]") and numbers,
-// booleans, arrays and strings keep their type; a value that is not TOML is taken as a string.
-// `origin` names where the assignment comes from in error messages ("--set" or a sweep point).
-void apply_override(toml::table& root, const std::string& assignment,
-                    std::string_view origin = "--set") {
-  const std::string source = cat(origin, " ", printable(assignment));
-  const std::size_t eq = assignment_equals(assignment);
-  if (eq == std::string::npos || assignment.find_first_not_of(" \t") == eq) {
-    throw InputError(cat(source,
-                         ": expected KEY=VALUE with a dotted key, such as "
-                         "ga.mutation_rate=0.1"));
-  }
-  const std::string key = assignment.substr(0, eq);
-  const std::string value = assignment.substr(eq + 1);
-  check_shape(assignment, source);
-  auto parse = [&](const std::string& text) -> std::optional<toml::table> {
-    try {
-      return toml::parse(text, source);
-    } catch (const toml::parse_error&) {
-      return std::nullopt;
-    }
-  };
-  std::optional<toml::table> parsed = parse(cat(key, " = ", value));
-  if (!parsed) parsed = parse(cat(key, " = ", toml_string(value)));
-  if (!parsed) {
-    if (!parse(cat(key, " = 0"))) {
-      throw InputError(cat(source, ": '", printable(key),
-                           "' is not a key: dotted parts of letters, digits, _ and -, each "
-                           "possibly quoted, such as ga.mutation_rate"));
-    }
-    throw InputError(cat(source, ": the value is neither TOML nor a plain string"));
-  }
-  merge_assignment(root, std::move(*parsed), "", source);
-}
+}  // namespace
 
 // Reads every table of a job but [sweep], which read_sweep reads.
 Job read_job(const toml::table& root, std::string_view text, std::string_view source,
@@ -966,27 +338,28 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.text = std::string(text);
   job.overrides = overrides;
   TableReader top(&root, "", source);
-  job.run = read_run(TableReader(top.table("run"), "run.", source));
-  job.ga = read_ga(TableReader(top.table("ga"), "ga.", source));
-  job.islands = read_islands(TableReader(top.table("islands"), "islands.", source), job.ga);
-  job.algorithm =
-      read_algorithm(TableReader(top.table("algorithm"), "algorithm.", source), job.islands.count);
-  job.cmaes = read_table<CmaesConfig>(TableReader(top.table("cmaes"), "cmaes.", source));
-  job.parallel =
-      read_table<ParallelConfig>(TableReader(top.table("parallel"), "parallel.", source));
+  auto reader = [&](const char* table) {
+    return TableReader(top.table(table), cat(table, "."), source);
+  };
+  job.run = read_run(reader("run"));
+  // [ga] holds the GA's keys and, as first spelled, the island-level ones.
+  TableReader ga = reader("ga");
+  TableReader islands = reader("islands");
+  std::map<std::string, std::string> spelled;
+  job.island = read_island_settings(ga, islands, spelled);
+  job.islands = read_islands(islands, job.island, spelled);
+  job.algorithm = read_algorithm(reader("algorithm"), job.islands.count);
+  job.parallel = read_table<ParallelConfig>(reader("parallel"));
   // The walker comes first: the controller's admissible gene ranges depend on its joint limits.
-  job.eval.walker = read_walker(TableReader(top.table("walker"), "walker.", source));
-  job.eval.sim = read_sim(TableReader(top.table("sim"), "sim.", source));
-  job.eval.fitness = read_fitness(TableReader(top.table("fitness"), "fitness.", source));
-  job.eval.controller = read_controller(TableReader(top.table("controller"), "controller.", source),
-                                        job.eval.walker, source);
-  job.eval.terrain = read_terrain(TableReader(top.table("terrain"), "terrain.", source));
-  job.eval.perturbation =
-      read_perturbation(TableReader(top.table("perturbation"), "perturbation.", source));
-  job.eval.scenarios =
-      read_scenarios(TableReader(top.table("scenarios"), "scenarios.", source),
-                     static_cast<long long>(job.islands.count) * job.ga.population);
-  job.eval.task = read_table<TaskConfig>(TableReader(top.table("task"), "task.", source));
+  job.eval.walker = read_walker(reader("walker"));
+  job.eval.sim = read_sim(reader("sim"));
+  job.eval.fitness = read_fitness(reader("fitness"));
+  job.eval.controller = read_controller(reader("controller"), job.eval.walker, source);
+  job.eval.terrain = read_terrain(reader("terrain"));
+  job.eval.perturbation = read_perturbation(reader("perturbation"));
+  job.eval.scenarios = read_scenarios(
+      reader("scenarios"), static_cast<long long>(job.islands.count) * job.island.population);
+  job.eval.task = read_table<TaskConfig>(reader("task"));
   if (job.eval.task.function && job.eval.scenarios.count > 1) {
     top.fail(root.at_path("scenarios.count").node(), "scenarios.count",
              cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
@@ -994,111 +367,22 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   }
   job.eval.genes = job.eval.task.function ? function_gene_spec(job.eval.task)
                                           : gene_spec(job.eval.controller, job.eval.walker);
-  job.map_elites = read_map_elites(TableReader(top.table("map_elites"), "map_elites.", source),
-                                   job.eval.genes, !job.eval.task.function);
+  // Every registered algorithm's table, whichever islands run it: its field table, and the
+  // checks of those whose keys depend on others.
+  for_each_algorithm([&]<typename P, int I>() {
+    auto& config = std::get<I>(job.configs);
+    if constexpr (std::is_same_v<P, GaPlugin>) {
+      config = read_ga(ga, job.island, spelled);
+    } else if constexpr (std::is_same_v<P, MapElitesPlugin>) {
+      config = read_map_elites(reader(P::kName), job.eval.genes, task_measures(job.eval.task));
+    } else if constexpr (!std::is_same_v<typename P::Config, NoConfig>) {
+      config = read_table<typename P::Config>(reader(P::kName));
+    }
+  });
   top.table("sweep");  // known; read by read_sweep
   top.finish();
   return job;
 }
-
-// A sweep value as TOML text: numbers, booleans, strings, or arrays of numbers.
-std::string sweep_value_text(const toml::node& node, const TableReader& reader,
-                             const std::string& key) {
-  if (const auto i = node.value_exact<std::int64_t>()) return to_text(*i);
-  if (const auto d = node.value_exact<double>()) {
-    if (!std::isfinite(*d)) reader.fail(&node, key, "expected finite numbers");
-    return toml_float(*d);
-  }
-  if (const auto b = node.value_exact<bool>()) return to_text(*b);
-  if (const auto str = node.value_exact<std::string>()) return toml_string(*str);
-  if (const toml::array* array = node.as_array()) {
-    std::string out = "[";
-    for (std::size_t k = 0; k < array->size(); ++k) {
-      const toml::node& element = *array->get(k);
-      if (!element.is_number()) reader.fail(&element, key, "expected arrays of numbers only");
-      out += cat(k > 0 ? ", " : "", sweep_value_text(element, reader, key));
-    }
-    return out + "]";
-  }
-  reader.fail(&node, key, "expected numbers, booleans, strings or arrays of numbers");
-}
-
-struct FoundAxis {
-  bool from_file;  // false: from --set
-  toml::source_position position;
-  SweepAxis axis;
-};
-
-// Every axis below `table` (key prefix `prefix`), with where it was written.
-void collect_axes(const toml::table& table, const std::string& prefix, const TableReader& reader,
-                  std::string_view source, std::vector<FoundAxis>& out) {
-  for (auto&& [part, node] : table) {
-    const std::string key = cat(prefix, prefix.empty() ? "" : ".", part.str());
-    if (prefix.empty() && (key == "repeats" || key == "ranks_per_run")) continue;
-    if (const toml::table* inner = node.as_table()) {
-      collect_axes(*inner, key, reader, source, out);
-      continue;
-    }
-    const toml::array* values = node.as_array();
-    if (values == nullptr || values->empty()) {
-      reader.fail(&node, key, "expected a non-empty array of the values this key takes");
-    }
-    FoundAxis found{node.source().path != nullptr && *node.source().path == source,
-                    node.source().begin,
-                    {key, {}}};
-    std::set<std::string> seen;
-    for (const toml::node& value : *values) {
-      std::string text = sweep_value_text(value, reader, key);
-      if (!seen.insert(text).second) {
-        reader.fail(&value, key, cat("the value ", text, " is listed twice"));
-      }
-      found.axis.values.push_back(std::move(text));
-    }
-    out.push_back(std::move(found));
-  }
-}
-
-// Reads [sweep] against the job it varies: every axis must be a key of that job.
-SweepConfig read_sweep(const toml::table& sweep, const Job& base, std::string_view source) {
-  SweepConfig c;
-  c.enabled = true;
-  TableReader reader(&sweep, "sweep.", source);
-  reader.read("repeats", c.repeats, 1, 1000000);
-  reader.read("ranks_per_run", c.ranks_per_run, 1, 1 << 20);
-  std::vector<FoundAxis> found;
-  collect_axes(sweep, "", reader, source, found);
-  // In the order written in the file, then those given by --set.
-  std::stable_sort(found.begin(), found.end(), [](const FoundAxis& a, const FoundAxis& b) {
-    if (a.from_file != b.from_file) return a.from_file;
-    return a.position.line != b.position.line ? a.position.line < b.position.line
-                                              : a.position.column < b.position.column;
-  });
-  const auto keys = job_keys(resolved_toml(base, ResolvedKeys::kEveryKey));
-  std::vector<std::string> known;
-  for (const auto& entry : keys) known.push_back(entry.first);
-  for (auto& f : found) {
-    const std::string& key = f.axis.key;
-    const toml::node* node = sweep.at_path(key).node();
-    if (key == "run.seed") reader.fail(node, key, "vary the seed with sweep.repeats instead");
-    if (key == "run.name" || key == "run.output") {
-      reader.fail(node, key, "every point of a sweep shares the sweep's name and output");
-    }
-    if (keys.count(key) == 0) {
-      reader.fail(node, key, cat("not a key of the job", suggestion(key, known)));
-    }
-    c.axes.push_back(std::move(f.axis));
-  }
-  if (sweep_point_count(c) > kMaxSweepPoints) {
-    std::string shape;
-    for (const auto& axis : c.axes) shape += cat(axis.values.size(), " x ");
-    throw InputError(cat(source, ": sweep: ", shape, c.repeats, " repeat(s) make more than ",
-                         kMaxSweepPoints,
-                         " points, the most one sweep may have; split it into several sweeps"));
-  }
-  return c;
-}
-
-}  // namespace
 
 Job parse_job(std::string_view text, std::string_view source,
               const std::vector<std::string>& overrides) {
@@ -1112,75 +396,6 @@ Job parse_job(std::string_view text, std::string_view source,
   return job;
 }
 
-std::size_t sweep_point_count(const SweepConfig& sweep) {
-  std::size_t count = sweep.repeats;
-  for (const auto& axis : sweep.axes) {
-    // Checked: 16 axes of 16 values are 2^64 points, which would wrap to 0.
-    if (axis.values.size() > kMaxSweepPoints || count * axis.values.size() > kMaxSweepPoints) {
-      return kMaxSweepPoints + 1;
-    }
-    count *= axis.values.size();
-  }
-  return count;
-}
-
-std::vector<SweepPoint> sweep_points(const Job& job) {
-  EVOWALK_CHECK(job.sweep.enabled);
-  const auto& axes = job.sweep.axes;
-  const std::size_t count = sweep_point_count(job.sweep);
-  EVOWALK_CHECK(count <= kMaxSweepPoints);
-  // Directory names use the last part of each key, or the whole key where two axes share it.
-  std::vector<std::string> leaves;
-  for (const auto& axis : axes) leaves.push_back(axis.key.substr(axis.key.rfind('.') + 1));
-  std::vector<std::string> labels = leaves;
-  for (std::size_t a = 0; a < axes.size(); ++a) {
-    if (std::count(leaves.begin(), leaves.end(), leaves[a]) > 1) labels[a] = axes[a].key;
-  }
-  // The job without its sweep, parsed once; every point starts from a copy of it.
-  toml::table base = parse_document(job.text, job.path);
-  for (const auto& assignment : job.overrides) apply_override(base, assignment);
-  base.erase("sweep");
-  const auto repeats = job.sweep.repeats;
-  std::vector<SweepPoint> points;
-  points.reserve(count);
-  for (std::size_t c = 0; c < count / repeats; ++c) {
-    // Mixed-radix digits of c, the last axis fastest.
-    std::vector<std::size_t> digit(axes.size());
-    std::size_t rest = c;
-    for (std::size_t a = axes.size(); a-- > 0;) {
-      digit[a] = rest % axes[a].values.size();
-      rest /= axes[a].values.size();
-    }
-    for (int repeat = 0; repeat < job.sweep.repeats; ++repeat) {
-      SweepPoint point;
-      point.index = static_cast<int>(points.size());
-      point.repeat = repeat;
-      std::vector<std::string> assignments;
-      for (std::size_t a = 0; a < axes.size(); ++a) {
-        const std::string& value = axes[a].values[digit[a]];
-        point.parameters.emplace_back(axes[a].key, value);
-        assignments.push_back(cat(axes[a].key, "=", value));
-        std::string shown = value.front() == '"' ? value.substr(1, value.size() - 2) : value;
-        std::replace(shown.begin(), shown.end(), '/', '_');
-        shown.erase(std::remove(shown.begin(), shown.end(), ' '), shown.end());
-        point.dir += cat(labels[a], "=", shown, ",");
-      }
-      point.dir += cat("repeat=", repeat);
-      assignments.push_back(cat("run.seed=", job.run.seed + repeat));
-      try {
-        toml::table root = base;
-        for (const auto& assignment : assignments) apply_override(root, assignment, "sweep:");
-        point.job = read_job(root, "", job.path, job.overrides);
-      } catch (const InputError& e) {
-        throw InputError(cat(job.path, ": sweep point ", point.index, " (", point.dir,
-                             ") is invalid: ", e.what()));
-      }
-      points.push_back(std::move(point));
-    }
-  }
-  return points;
-}
-
 bool plain_name(std::string_view name) {
   if (name.empty() || name.size() > kMaxNameLength || name[0] == '.' || name[0] == '-') {
     return false;
@@ -1189,50 +404,6 @@ bool plain_name(std::string_view name) {
     return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
            std::string_view("._-+=,@").find(c) != std::string_view::npos;
   });
-}
-
-std::map<std::string, std::string> job_keys(const std::string& resolved) {
-  std::map<std::string, std::string> keys;
-  std::istringstream in(resolved);
-  std::string line;
-  std::string table;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    if (line[0] == '[') {
-      table = line.substr(1, line.find(']') - 1);
-      continue;
-    }
-    const std::size_t eq = line.find(" = ");
-    if (eq != std::string::npos) keys[table + "." + line.substr(0, eq)] = line.substr(eq + 3);
-  }
-  return keys;
-}
-
-JobDifference compare_jobs(const std::string& logged, const std::string& wanted) {
-  const auto a = job_keys(logged);
-  const auto b = job_keys(wanted);
-  std::set<std::string> keys;
-  for (const auto& [key, value] : a) {
-    const auto it = b.find(key);
-    if (it == b.end() || it->second != value) keys.insert(key);
-  }
-  for (const auto& [key, value] : b) {
-    if (a.count(key) == 0) keys.insert(key);
-  }
-  JobDifference d;
-  for (const auto& key : keys) {
-    if (key == "run.output" || key == "parallel.threads" || key == "parallel.writer_rank") {
-      d.neutral.push_back(key);
-    } else if (key == "run.generations" || key == "run.fitness_threshold" ||
-               key == "run.evaluations") {
-      d.extent.push_back(key);
-    } else {
-      d.other.push_back(key);
-    }
-  }
-  // The texts may differ where no key does (a comment, the order): treat that as another key.
-  if (keys.empty() && logged != wanted) d.other.push_back("(none by key; the texts differ)");
-  return d;
 }
 
 const char* reached_limit(const RunConfig& run, double best, std::int64_t spent,
@@ -1258,12 +429,6 @@ RunConfig run_limits(const std::string& resolved) {
   return c;
 }
 
-std::string key_list(const std::vector<std::string>& keys) {
-  std::string out;
-  for (const auto& key : keys) out += cat(out.empty() ? "" : ", ", key);
-  return out;
-}
-
 Job load_job(const std::string& path, const std::vector<std::string>& overrides) {
   if (std::filesystem::is_directory(path))
     throw InputError(cat(path, ": is a directory, not a job file"));
@@ -1282,35 +447,76 @@ Job load_job(const std::string& path, const std::vector<std::string>& overrides)
   return parse_job(text, path, overrides);
 }
 
-std::string resolved_toml(const Job& job, ResolvedKeys keys) {
-  const bool every = keys == ResolvedKeys::kEveryKey;
+namespace {
+
+// The tables of the resolved job, in order, each with its keys as (key, TOML value text). The
+// one list of tables: resolved_toml writes it, job_keys and so compare_jobs read it.
+std::vector<std::pair<std::string, TableText::Keys>> resolved_tables(const Job& job, bool every) {
+  std::vector<std::pair<std::string, TableText::Keys>> tables;
+  const auto table = [&](std::string name, const auto& config, bool used = true) {
+    if (!every && !used) return;
+    TableText text(every);
+    text.add(config);
+    tables.emplace_back(std::move(name), text.keys());
+  };
   const EvalSettings& e = job.eval;
   const AlgorithmConfig& a = job.algorithm;
-  std::string t;
-  write_table(t, "run", job.run, every);
-  write_table(t, "task", e.task, every, e.task.function.has_value());
-  write_table(t, "algorithm", a, every, differs_from_default(a));
-  write_table(t, "cmaes", job.cmaes, every, a.uses(AlgorithmKind::kCmaes));
-  write_table(t, "map_elites", job.map_elites, every, a.uses(AlgorithmKind::kMapElites));
-  write_table(t, "ga", job.ga, every);
-  write_table(t, "islands", job.islands, every);
-  write_table(t, "parallel", job.parallel, every);
-  write_table(t, "sim", e.sim, every);
-  write_table(t, "fitness", e.fitness, every);
-  write_table(t, "walker", e.walker, every);
-  write_table(t, "terrain", e.terrain, every, !e.terrain.plain());
-  write_table(t, "perturbation", e.perturbation, every, differs_from_default(e.perturbation));
-  write_table(t, "scenarios", e.scenarios, every, differs_from_default(e.scenarios));
-  write_table(t, "controller", e.controller, every);
-  t += "\n[controller.ranges]\n";
+  table("run", job.run);
+  table("task", e.task, e.task.function.has_value());
+  table("algorithm", a, differs_from_default(a));
+  // Each algorithm's own table where an island runs it; the GA's always, in [ga] below.
+  for_each_algorithm([&]<typename P, int I>() {
+    if constexpr (!std::is_same_v<P, GaPlugin> && !std::is_same_v<typename P::Config, NoConfig>) {
+      table(P::kName, std::get<I>(job.configs), a.uses(algorithm_kind<P>()));
+    }
+  });
+  // [ga]: the island-level settings as logs have always had them, around the GA's own keys.
+  TableText ga(every);
+  const auto reevaluation = [](const Key& key) {
+    return std::string_view(key.name) == "reevaluate_elites";
+  };
+  ga.add(job.island, [&](const Key& key) { return !reevaluation(key); });
+  ga.add(job.config<GaPlugin>());
+  ga.add(job.island, reevaluation);
+  tables.emplace_back("ga", ga.keys());
+  table("islands", job.islands);
+  table("parallel", job.parallel);
+  table("sim", e.sim);
+  table("fitness", e.fitness);
+  table("walker", e.walker);
+  table("terrain", e.terrain, !e.terrain.plain());
+  table("perturbation", e.perturbation, differs_from_default(e.perturbation));
+  table("scenarios", e.scenarios, differs_from_default(e.scenarios));
+  table("controller", e.controller);
   // The controller's genes, even where a function task evaluates others.
+  TableText::Keys ranges;
   const GeneSpec genes = gene_spec(e.controller, e.walker);
   for (int k = 0; k < genes.size(); ++k) {
     if (genes.block_of(k) != nullptr) continue;
     const Gene& gene = genes.genes[k];
-    t += cat(gene.name, " = ", toml_value(std::array{gene.lower, gene.upper}), "\n");
+    ranges.emplace_back(gene.name, toml_value(std::array{gene.lower, gene.upper}));
+  }
+  tables.emplace_back("controller.ranges", std::move(ranges));
+  return tables;
+}
+
+}  // namespace
+
+std::string resolved_toml(const Job& job, ResolvedKeys keys) {
+  std::string t;
+  for (const auto& [name, entries] : resolved_tables(job, keys == ResolvedKeys::kEveryKey)) {
+    t += cat(t.empty() ? "" : "\n", "[", name, "]\n");
+    for (const auto& [key, value] : entries) t += cat(key, " = ", value, "\n");
   }
   return t;
+}
+
+std::map<std::string, std::string> job_keys(const Job& job) {
+  std::map<std::string, std::string> keys;
+  for (const auto& [name, entries] : resolved_tables(job, true)) {
+    for (const auto& [key, value] : entries) keys[cat(name, ".", key)] = value;
+  }
+  return keys;
 }
 
 }  // namespace evowalk

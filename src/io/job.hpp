@@ -10,11 +10,10 @@
 #include <utility>
 #include <vector>
 
-#include "algorithm.hpp"
 #include "episode.hpp"
-#include "ga.hpp"
 #include "island.hpp"
 #include "names.hpp"
+#include "registry.hpp"
 
 namespace evowalk {
 
@@ -71,7 +70,7 @@ struct ParallelConfig {
 
 // The `[algorithm]` table: which search method makes each generation of each island.
 struct AlgorithmConfig {
-  AlgorithmKind kind = AlgorithmKind::kGa;
+  AlgorithmKind kind;                  // the registry's first, the GA
   std::vector<AlgorithmKind> islands;  // one per island, or empty: every island runs `kind`
 
   // The algorithm of island i.
@@ -86,7 +85,6 @@ struct AlgorithmConfig {
 // Limits on what a job may ask for, each refused with a message that names it.
 inline constexpr std::size_t kMaxJobBytes = std::size_t{1} << 20;  // size of a job file
 inline constexpr int kMaxKeyParts = 64;                  // dotted parts of one key (a.b.c is 3)
-inline constexpr int kMaxWalkers = 1'000'000;            // islands.count x ga.population
 inline constexpr std::size_t kMaxSweepPoints = 100'000;  // points of a sweep, repeats included
 inline constexpr std::size_t kMaxNameLength = 100;       // run.name
 
@@ -112,28 +110,19 @@ struct Job {
   std::vector<std::string> overrides;  // the --set assignments applied to it
   RunConfig run;
   AlgorithmConfig algorithm;
-  GaConfig ga;
-  CmaesConfig cmaes;  // lambda unused: an island of ga.population is one generation
-  MapElitesConfig map_elites;
+  IslandSettings island;     // population, elitism, reevaluation: every algorithm reads them
+  AlgorithmConfigs configs;  // each registered algorithm's own table, whichever islands run it
   IslandConfig islands;
   ParallelConfig parallel;
   EvalSettings eval;
   SweepConfig sweep;  // for a sweep, the fields above are those of its job before any point
-};
 
-// One point of a sweep: its parameters and its job, which is a single run.
-struct SweepPoint {
-  int index = 0;    // in the order of the product, the repeat varying fastest
-  std::string dir;  // its directory, such as "mutation_rate=0.05,population=30,repeat=2"
-  std::vector<std::pair<std::string, std::string>> parameters;  // (key, TOML value text)
-  int repeat = 0;
-  Job job;
+  // Plug-in P's own settings.
+  template <typename P>
+  const typename P::Config& config() const {
+    return config_of<P>(configs);
+  }
 };
-
-// Every point of a sweep job, each one validated like a job of its own; a point that would be
-// invalid throws InputError naming the point, the key and what was expected. The points' jobs
-// carry no text (the sweep's job has it). Linear in the number of points.
-std::vector<SweepPoint> sweep_points(const Job& job);
 
 // The number of points of a sweep job (the product of its axes' lengths times its repeats),
 // counted without building them; at most kMaxSweepPoints (the job reader refuses more).
@@ -143,10 +132,12 @@ std::size_t sweep_point_count(const SweepConfig& sweep);
 // not starting with '.' or '-'.
 bool plain_name(std::string_view name);
 
-// "table.key" -> value text of every key of a resolved job (resolved_toml's output).
-std::map<std::string, std::string> job_keys(const std::string& resolved);
+// "table.key" -> value text of every key of a job, as resolved_toml(job, kEveryKey) writes it
+// (controller.ranges.<gene> too).
+std::map<std::string, std::string> job_keys(const Job& job);
 
-// How a job differs from the job of an existing log, key by key (both resolved TOML): in keys
+// How a job differs from the job of an existing log, key by key (both resolved TOML, read as
+// jobs and compared through the field tables): in keys
 // that change nothing the log holds (run.output, parallel.threads, parallel.writer_rank: the log
 // is the same bits whatever the thread count and whoever evaluates), in the keys that only say
 // how far a run goes (run.generations, run.fitness_threshold, run.evaluations), or in any other.
