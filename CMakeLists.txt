@@ -89,6 +89,8 @@ evowalk_layer(io
   src/io/job.cpp
   src/io/lock.cpp
   src/io/runlog.cpp
+  src/io/runlog_format.cpp
+  src/io/runlog_reader.cpp
   src/io/trajectory.cpp)
 target_link_libraries(evowalk_io PUBLIC evowalk_evolution
   PRIVATE hdf5::hdf5 tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)

@@ -1,0 +1,354 @@
+#include "runlog_format.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <string_view>
+#include <utility>
+
+#include "check.hpp"
+#include "ga.hpp"
+#include "metrics.hpp"
+#include "text.hpp"
+#include "walker.hpp"
+
+namespace evowalk {
+
+const std::vector<RealMetric>& real_metrics() {
+  static const std::vector<RealMetric> metrics = [] {
+    std::vector<RealMetric> out = {{"fitness", "1", &EvalResult::fitness}};
+    for (const Metric& m : kMetrics) {
+      if (m.real != nullptr) out.push_back({m.name, m.unit, m.real});
+      for (int leg = 0; m.legs != nullptr && leg < kLegs; ++leg) {
+        out.push_back({cat(m.name, "_", kLegNames[leg]), m.unit, nullptr, leg, m.legs});
+      }
+    }
+    return out;
+  }();
+  return metrics;
+}
+
+double value_of(const RealMetric& m, const EvalResult& r) {
+  return m.leg >= 0 ? (r.*m.legs)[m.leg] : r.*m.member;
+}
+
+double& value_of(const RealMetric& m, EvalResult& r) {
+  return m.leg >= 0 ? (r.*m.legs)[m.leg] : r.*m.member;
+}
+
+std::string shape_text(const std::vector<hsize_t>& dims) {
+  std::string text = "(";
+  for (std::size_t a = 0; a < dims.size(); ++a) text += cat(a > 0 ? ", " : "", dims[a]);
+  return text + ")";
+}
+
+namespace {
+
+// The names of a logged enum's values 0, 1, ... (its table is in value order).
+template <typename Table>
+std::vector<std::string> value_names(const Table& table) {
+  std::vector<std::string> names;
+  for (std::string_view name : names_of(table)) names.emplace_back(name);
+  return names;
+}
+
+// The results a dataset of population/ or scenario/ holds a field of.
+const std::vector<EvalResult>& results_of(const LogDataset& d, const GenerationRecord& r) {
+  return d.presence == LogPresence::kScenarios ? r.scenario_results : r.results;
+}
+
+// One field of every result, into the buffer of its type.
+template <typename T, typename Field>
+const T* result_field(std::vector<T>& buffer, const std::vector<EvalResult>& results, Field field) {
+  buffer.resize(results.size());
+  std::transform(results.begin(), results.end(), buffer.begin(), field);
+  return buffer.data();
+}
+
+const void* fill_metric(const LogDataset& d, const GenerationRecord& r, const LogShape&,
+                        LogBuffers& b) {
+  const RealMetric& m = real_metrics()[static_cast<std::size_t>(d.metric)];
+  return result_field(b.reals, results_of(d, r),
+                      [&](const EvalResult& e) { return value_of(m, e); });
+}
+
+const void* fill_steps(const LogDataset& d, const GenerationRecord& r, const LogShape&,
+                       LogBuffers& b) {
+  return result_field(b.ints, results_of(d, r), [](const EvalResult& e) { return e.steps; });
+}
+
+const void* fill_termination(const LogDataset& d, const GenerationRecord& r, const LogShape&,
+                             LogBuffers& b) {
+  return result_field(b.bytes, results_of(d, r),
+                      [](const EvalResult& e) { return static_cast<std::int8_t>(e.termination); });
+}
+
+const void* fill_valid(const LogDataset& d, const GenerationRecord& r, const LogShape&,
+                       LogBuffers& b) {
+  return result_field(b.bytes, results_of(d, r), [](const EvalResult& e) {
+    return static_cast<std::int8_t>(e.valid ? 1 : 0);
+  });
+}
+
+const void* fill_parents(const LogDataset&, const GenerationRecord& r, const LogShape&,
+                         LogBuffers& b) {
+  b.ints.resize(2 * r.parents.size());
+  for (std::size_t j = 0; j < r.parents.size(); ++j) {
+    b.ints[2 * j] = r.parents[j][0];
+    b.ints[2 * j + 1] = r.parents[j][1];
+  }
+  return b.ints.data();
+}
+
+// Each island's state, padded with NaN to the widest.
+const void* fill_state(const LogDataset&, const GenerationRecord& r, const LogShape& s,
+                       LogBuffers& b) {
+  EVOWALK_CHECK(r.algorithm_state.size() == s.islands);
+  b.reals.assign(s.islands * s.state_width, std::numeric_limits<double>::quiet_NaN());
+  for (hsize_t i = 0; i < s.islands; ++i) {
+    EVOWALK_CHECK(std::ssize(r.algorithm_state[i]) == (*s.state_sizes)[i]);
+    std::copy(r.algorithm_state[i].begin(), r.algorithm_state[i].end(),
+              b.reals.begin() + static_cast<std::ptrdiff_t>(i * s.state_width));
+  }
+  return b.reals.data();
+}
+
+// Column c of migration/ (kMigrationColumns), one row per migrant.
+template <std::size_t c>
+const void* fill_migration(const LogDataset&, const GenerationRecord& r, const LogShape&,
+                           LogBuffers& b) {
+  if constexpr (c + 1 == kMigrationColumns.size()) {
+    b.reals.resize(r.migrations.size());
+    for (std::size_t k = 0; k < r.migrations.size(); ++k) b.reals[k] = r.migrations[k].fitness;
+    return b.reals.data();
+  } else {
+    b.ints.resize(r.migrations.size());
+    for (std::size_t k = 0; k < r.migrations.size(); ++k) {
+      const MigrationRecord& m = r.migrations[k];
+      const std::array<std::int64_t, 5> columns = {m.generation, m.source_island, m.source_index,
+                                                   m.target_island, m.target_index};
+      b.ints[k] = columns[c];
+    }
+    return b.ints.data();
+  }
+}
+
+template <std::size_t... c>
+std::array<LogFill, sizeof...(c)> migration_fills(std::index_sequence<c...>) {
+  return {&fill_migration<c>...};
+}
+
+constexpr std::array<const char*, 6> kMigrationMeanings = {
+    "the generation the migrant arrived in",
+    "the island it left",
+    "its index there, in the generation before",
+    "the island it joined",
+    "its index there",
+    "its fitness",
+};
+
+// A member of the record that holds the rows as they are logged: an array, or one value.
+template <auto member>
+const void* fill_array(const LogDataset&, const GenerationRecord& r, const LogShape&, LogBuffers&) {
+  return (r.*member).data();
+}
+
+template <auto member>
+const void* fill_value(const LogDataset&, const GenerationRecord& r, const LogShape&, LogBuffers&) {
+  return &(r.*member);
+}
+
+std::vector<LogDataset> make_log_datasets() {
+  using enum LogAxis;
+  constexpr auto kAlways = LogPresence::kAlways, kScenarios = LogPresence::kScenarios;
+  constexpr auto kWithState = LogPresence::kAlgorithmState;
+  constexpr auto kHeader = LogRows::kHeader, kGeneration = LogRows::kGeneration;
+  using T = LogType;
+  std::vector<LogDataset> t;
+  const auto add = [&](std::string name, LogType type, LogRows rows, std::vector<LogAxis> axes,
+                       LogPresence presence, std::int64_t since, std::string meaning,
+                       LogFill fill = nullptr) -> LogDataset& {
+    LogDataset& d = t.emplace_back();
+    d.name = std::move(name);
+    d.type = type;
+    d.rows = rows;
+    d.axes = std::move(axes);
+    d.presence = presence;
+    d.since = since;
+    d.meaning = std::move(meaning);
+    d.fill = fill;
+    return d;
+  };
+  add("job", T::kString, kHeader, {}, kAlways, 1, "the resolved job, as TOML");
+  add("provenance", T::kString, kHeader, {}, kAlways, 1,
+      "hosts, ranks, threads, library versions, command line and start time, as JSON");
+  add("genome/name", T::kString, kHeader, {kGene}, kAlways, 1, "each gene's name");
+  add("genome/unit", T::kString, kHeader, {kGene}, kAlways, 1, "each gene's unit (\"1\": none)");
+  add("genome/lower", T::kFloat64, kHeader, {kGene}, kAlways, 1, "each gene's lower bound");
+  add("genome/upper", T::kFloat64, kHeader, {kGene}, kAlways, 1, "each gene's upper bound");
+  add("algorithm/name", T::kString, kHeader, {kIsland}, kWithState, 3,
+      "each island's algorithm ([algorithm] kind)");
+  add("algorithm/state_size", T::kInt64, kHeader, {kIsland}, kWithState, 3,
+      "the values of each island's state (0 for an algorithm without state)");
+  const std::vector<std::string> terminations = value_names(kTerminationNames);
+  // The fields of a result, to population/ (the aggregate over the scenarios) or scenario/.
+  const auto results = [&](const std::string& group, const std::vector<LogAxis>& axes,
+                           LogPresence presence, std::int64_t since, const char* of) {
+    for (std::size_t k = 0; k < real_metrics().size(); ++k) {
+      const RealMetric& m = real_metrics()[k];
+      LogDataset& d =
+          add(group + m.name, T::kFloat64, kGeneration, axes, presence, since,
+              k == 0 ? cat("the fitness ", of) : cat("metric ", m.name, " ", of, " (metrics.hpp)"),
+              &fill_metric);
+      d.metric = static_cast<int>(k);
+      d.unit = m.unit;
+    }
+    add(group + "steps", T::kInt64, kGeneration, axes, presence, since, cat("physics steps ", of),
+        &fill_steps);
+    add(group + "termination", T::kInt8, kGeneration, axes, presence, since,
+        cat("why the episode ", of, " ended: codes of its names attribute"), &fill_termination)
+        .names = terminations;
+    add(group + "valid", T::kInt8, kGeneration, axes, presence, since,
+        cat("1 if the episode ", of, " stayed physical, else 0"), &fill_valid);
+  };
+  add("population/genome", T::kFloat64, kGeneration, {kIsland, kIndividual, kGene}, kAlways, 1,
+      "each individual's genes", &fill_array<&GenerationRecord::genomes>);
+  results("population/", {kIsland, kIndividual}, kAlways, 1, "of each individual");
+  add("population/origin", T::kInt8, kGeneration, {kIsland, kIndividual}, kAlways, 1,
+      "how each individual came to be: codes of its names attribute",
+      &fill_array<&GenerationRecord::origin>)
+      .names = value_names(kOriginNames);
+  add("population/parents", T::kInt64, kGeneration, {kIsland, kIndividual, kParent}, kAlways, 1,
+      "each individual's parents: rows of the generation before, -1 for none", &fill_parents);
+  results("scenario/", {kIsland, kIndividual, kScenario}, kScenarios, 2, "in each scenario");
+  add("scenario/seed", T::kUint64, kGeneration, {kScenario}, kScenarios, 2,
+      "each scenario's seed (terrain and pushes)", &fill_array<&GenerationRecord::scenario_seed>);
+  add("scenario/friction_scale", T::kFloat64, kGeneration, {kScenario}, kScenarios, 2,
+      "each scenario's friction, as a multiple of the job's",
+      &fill_array<&GenerationRecord::scenario_friction>);
+  add("scenario/mass_scale", T::kFloat64, kGeneration, {kScenario}, kScenarios, 2,
+      "each scenario's masses, as a multiple of the job's",
+      &fill_array<&GenerationRecord::scenario_mass>);
+  add("algorithm/state", T::kFloat64, kGeneration, {kIsland, kState}, kWithState, 3,
+      "each island's algorithm state after the generation, NaN-padded to the widest", &fill_state);
+  add("generation/best_fitness", T::kFloat64, kGeneration, {}, kAlways, 1,
+      "the best fitness over every island", &fill_value<&GenerationRecord::best_fitness>);
+  add("generation/island_best", T::kFloat64, kGeneration, {kIsland}, kAlways, 1,
+      "each island's best fitness", &fill_array<&GenerationRecord::island_best>);
+  add("generation/island_mean", T::kFloat64, kGeneration, {kIsland}, kAlways, 1,
+      "each island's mean fitness", &fill_array<&GenerationRecord::island_mean>);
+  add("generation/evaluations", T::kInt64, kGeneration, {}, kAlways, 1,
+      "the evaluations the generation performed", &fill_value<&GenerationRecord::evaluations>);
+  add("generation/wall_seconds", T::kFloat64, kGeneration, {}, kAlways, 1,
+      "its wall time on rank 0", &fill_value<&GenerationRecord::wall_seconds>);
+  add("generation/evaluation_seconds", T::kFloat64, kGeneration, {}, kAlways, 1,
+      "the part of it rank 0 spent evaluating (0 when it only wrote the log)",
+      &fill_value<&GenerationRecord::evaluation_seconds>);
+  const auto fills = migration_fills(std::make_index_sequence<kMigrationColumns.size()>());
+  for (std::size_t c = 0; c < kMigrationColumns.size(); ++c) {
+    add(cat("migration/", kMigrationColumns[c]),
+        c + 1 < kMigrationColumns.size() ? T::kInt64 : T::kFloat64, LogRows::kMigrant, {}, kAlways,
+        1, cat(kMigrationMeanings[c], "; one row per immigrant, in generation order"), fills[c]);
+  }
+  add("status", T::kString, kHeader, {}, kAlways, 1,
+      "running, complete, stopped or failed (fixed length)");
+  add("generations_completed", T::kInt64, kHeader, {}, kAlways, 1,
+      "the generations written whole; readers look at no row past them");
+  return t;
+}
+
+const char* type_text(LogType type) {
+  switch (type) {
+    case LogType::kFloat64:
+      return "float64";
+    case LogType::kInt64:
+      return "int64";
+    case LogType::kUint64:
+      return "uint64";
+    case LogType::kInt8:
+      return "int8";
+    case LogType::kString:
+      return "string";
+  }
+  return "unknown";
+}
+
+const char* axis_text(LogAxis axis) {
+  switch (axis) {
+    case LogAxis::kIsland:
+      return "i";
+    case LogAxis::kIndividual:
+      return "p";
+    case LogAxis::kGene:
+      return "k";
+    case LogAxis::kScenario:
+      return "s";
+    case LogAxis::kParent:
+      return "2";
+    case LogAxis::kState:
+      return "w";
+  }
+  return "?";
+}
+
+const char* presence_text(LogPresence presence) {
+  switch (presence) {
+    case LogPresence::kAlways:
+      return "every log";
+    case LogPresence::kScenarios:
+      return "more than one scenario";
+    case LogPresence::kAlgorithmState:
+      return "an algorithm with state";
+  }
+  return "unknown";
+}
+
+}  // namespace
+
+const std::vector<LogDataset>& log_datasets() {
+  static const std::vector<LogDataset> table = make_log_datasets();
+  return table;
+}
+
+bool log_holds(const LogDataset& d, hsize_t scenarios, bool algorithm_state) {
+  switch (d.presence) {
+    case LogPresence::kAlways:
+      return true;
+    case LogPresence::kScenarios:
+      return scenarios > 1;
+    case LogPresence::kAlgorithmState:
+      return algorithm_state;
+  }
+  return false;
+}
+
+std::vector<hsize_t> log_row(const LogDataset& d, const LogShape& shape) {
+  std::vector<hsize_t> row;
+  for (LogAxis axis : d.axes) {
+    const std::array<hsize_t, 6> extents = {
+        shape.islands, shape.population, shape.genes, shape.scenarios, 2, shape.state_width};
+    row.push_back(extents[static_cast<std::size_t>(axis)]);
+  }
+  return row;
+}
+
+std::string log_datasets_markdown() {
+  std::string text =
+      "| dataset | type | shape | in | since | meaning |\n"
+      "| --- | --- | --- | --- | --- | --- |\n";
+  for (const LogDataset& d : log_datasets()) {
+    std::vector<std::string> axes;
+    if (d.rows == LogRows::kGeneration) axes.emplace_back("g");
+    if (d.rows == LogRows::kMigrant) axes.emplace_back("m");
+    for (LogAxis axis : d.axes) axes.emplace_back(axis_text(axis));
+    std::string shape = "[";
+    for (std::size_t a = 0; a < axes.size(); ++a) shape += cat(a > 0 ? ", " : "", axes[a]);
+    shape += "]";
+    std::string meaning = d.meaning;
+    if (d.unit != nullptr) meaning += cat("; unit attribute \"", d.unit, "\"");
+    text += cat("| `", d.name, "` | ", type_text(d.type), " | ", shape, " | ",
+                presence_text(d.presence), " | ", d.since, " | ", meaning, " |\n");
+  }
+  return text;
+}
+
+}  // namespace evowalk

@@ -1,0 +1,121 @@
+#pragma once
+
+#include <hdf5.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "episode.hpp"
+#include "names.hpp"
+#include "runlog.hpp"
+
+// The run log's format, shared by its writer (runlog.cpp) and its readers (runlog_reader.cpp):
+// the one table of the datasets the writer writes, and the helpers both sides spell names with.
+namespace evowalk {
+
+inline constexpr const char* kSchema = "evowalk-run";
+inline constexpr std::size_t kStatusBytes = 16;  // fixed length of the status, NUL included
+inline constexpr hsize_t kMigrationChunkRows =
+    256;  // migrations have no fixed count per generation
+
+inline constexpr std::array<Named<RunStatus>, 4> kRunStatusNames = {{
+    {RunStatus::kRunning, "running"},
+    {RunStatus::kComplete, "complete"},
+    {RunStatus::kStopped, "stopped"},
+    {RunStatus::kFailed, "failed"},
+}};
+
+// A real-valued per-individual dataset population/<name>: the fitness, a real metric, or one
+// leg's value of a per-leg metric (metrics.hpp).
+struct RealMetric {
+  std::string name;
+  const char* unit;
+  double EvalResult::*member;
+  int leg = -1;  // >= 0: (r.*legs)[leg], and `member` is unused
+  std::array<double, kLegs> EvalResult::*legs = nullptr;
+};
+
+// In the order the datasets are created: the fitness, then kMetrics' reals (the counts are
+// datasets of their own).
+const std::vector<RealMetric>& real_metrics();
+
+double value_of(const RealMetric& m, const EvalResult& r);
+double& value_of(const RealMetric& m, EvalResult& r);
+
+// The migration/ columns; all but the last (fitness) are int64.
+inline constexpr std::array<const char*, 6> kMigrationColumns = {
+    "generation", "source_island", "source_index", "target_island", "target_index", "fitness"};
+
+// "(3, 4)".
+std::string shape_text(const std::vector<hsize_t>& dims);
+
+inline hsize_t unsigned_of(std::int64_t v) { return static_cast<hsize_t>(v); }
+inline hsize_t unsigned_of(int v) { return static_cast<hsize_t>(v); }
+
+// Which logs hold a dataset.
+enum class LogPresence {
+  kAlways,
+  kScenarios,       // more than one scenario per evaluation: the scenario/ group (version 2 on)
+  kAlgorithmState,  // an island's algorithm has state: the algorithm/ group (version 3 on)
+};
+
+// What a dataset's first axis counts: nothing (written whole when the log is created), the
+// generations (one row each, extended as they are appended) or the migrants (one row each).
+enum class LogRows { kHeader, kGeneration, kMigrant };
+
+// An axis of a dataset besides its first: islands, individuals per island, genes, scenarios,
+// the two parents, and an island's algorithm state (the widest island's size, NaN-padded).
+enum class LogAxis { kIsland, kIndividual, kGene, kScenario, kParent, kState };
+
+enum class LogType { kFloat64, kInt64, kUint64, kInt8, kString };
+
+// The extents of one log's axes.
+struct LogShape {
+  hsize_t islands = 0, population = 0, genes = 0, scenarios = 1, state_width = 0;
+  const std::vector<int>* state_sizes = nullptr;  // per island
+};
+
+// Buffers a generation's rows are put together in, reused from one generation to the next.
+struct LogBuffers {
+  std::vector<double> reals;
+  std::vector<std::int64_t> ints;
+  std::vector<std::int8_t> bytes;
+};
+
+struct LogDataset;
+// The rows of one generation of a dataset (of its migrants, for migration/), in the dataset's
+// type: pointing into the record, or into the buffers it filled.
+using LogFill = const void* (*)(const LogDataset&, const GenerationRecord&, const LogShape&,
+                                LogBuffers&);
+
+// One dataset of the log: what it is called, holds and means, in which logs. The writer creates
+// and appends every dataset of the table that its log holds, in table order, and nothing else.
+struct LogDataset {
+  std::string name;
+  LogType type;
+  LogRows rows;
+  std::vector<LogAxis> axes;  // after the first axis (all of them for a header dataset)
+  LogPresence presence;
+  std::int64_t since;   // the schema version that added it
+  std::string meaning;  // one line, for docs/log.md
+  LogFill fill = nullptr;
+  int metric = -1;                 // its entry of real_metrics(), if it is one
+  const char* unit = nullptr;      // its `unit` attribute
+  std::vector<std::string> names;  // its `names` attribute: the names of its codes 0, 1, ...
+};
+
+// Every dataset of the log, in the order the writer creates them.
+const std::vector<LogDataset>& log_datasets();
+
+// Whether a log with that many scenarios and (any) algorithm state holds dataset `d`.
+bool log_holds(const LogDataset& d, hsize_t scenarios, bool algorithm_state);
+
+// The extents of `d`'s axes after the first, in `shape`.
+std::vector<hsize_t> log_row(const LogDataset& d, const LogShape& shape);
+
+// The table as docs/log.md shows it (tests/test_runlog.cpp holds the page to it).
+std::string log_datasets_markdown();
+
+}  // namespace evowalk

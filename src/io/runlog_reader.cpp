@@ -1,0 +1,267 @@
+#include "runlog_reader.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+
+#include "ga.hpp"
+
+namespace evowalk {
+namespace {
+
+constexpr int kTerminations = static_cast<int>(kTerminationNames.size());
+
+constexpr auto kMigrant = static_cast<std::int8_t>(Origin::kMigrant);
+
+// The immigrants of generations 0 to g - 1: the rows of the migration table before generation
+// g's. Reads their origins a block of generations at a time.
+hsize_t migrants_before(LogReader& log, std::int64_t g) {
+  const hsize_t islands = unsigned_of(log.islands), population = unsigned_of(log.population);
+  h5::Dataset origin = log.open("population/origin", {islands, population});
+  constexpr hsize_t kBlock = 64;
+  std::vector<std::int8_t> values;
+  hsize_t migrants = 0;
+  for (hsize_t start = 0; start < unsigned_of(g); start += kBlock) {
+    const hsize_t n = std::min(kBlock, unsigned_of(g) - start);
+    values.resize(n * islands * population);
+    origin.read({start, 0, 0}, {n, islands, population}, values.data());
+    migrants += static_cast<hsize_t>(std::count(values.begin(), values.end(), kMigrant));
+  }
+  return migrants;
+}
+
+// Every result of generation g in `group`/ (population/, or scenario/ with its scenario axis):
+// one dataset per metric of shape (g, row...), entries in row-major order.
+std::vector<EvalResult> read_results(LogReader& log, const std::string& group,
+                                     const std::vector<hsize_t>& row, hsize_t g) {
+  hsize_t cells = 1;
+  for (hsize_t extent : row) cells *= extent;
+  std::vector<hsize_t> offset(row.size() + 1, 0), count = row;
+  offset[0] = g;
+  count.insert(count.begin(), 1);
+  std::vector<EvalResult> results(cells);
+  std::vector<double> reals(cells);
+  for (const RealMetric& m : real_metrics()) {
+    log.open(cat(group, "/", m.name), row).read(offset, count, reals.data());
+    for (hsize_t j = 0; j < cells; ++j) value_of(m, results[j]) = reals[j];
+  }
+  std::vector<std::int64_t> steps(cells);
+  log.open(group + "/steps", row).read(offset, count, steps.data());
+  std::vector<std::int8_t> termination(cells), valid(cells);
+  log.open(group + "/termination", row).read(offset, count, termination.data());
+  log.open(group + "/valid", row).read(offset, count, valid.data());
+  for (hsize_t j = 0; j < cells; ++j) {
+    if (termination[j] < 0 || termination[j] >= kTerminations) {
+      throw InputError(cat(log.path(), ": ", group, "/termination: value ",
+                           static_cast<int>(termination[j]), " (generation ", g, ", entry ", j,
+                           ") is not a termination reason"));
+    }
+    results[j].steps = steps[j];
+    results[j].termination = Termination(termination[j]);
+    results[j].valid = valid[j] != 0;
+  }
+  return results;
+}
+
+// The scenario/ datasets of generation g (a log with several scenarios).
+void read_scenarios(LogReader& log, hsize_t g, GenerationRecord& r) {
+  const hsize_t k = unsigned_of(log.scenarios);
+  r.scenario_results =
+      read_results(log, "scenario", {unsigned_of(log.islands), unsigned_of(log.population), k}, g);
+  r.scenario_seed.resize(k);
+  r.scenario_friction.resize(k);
+  r.scenario_mass.resize(k);
+  log.open("scenario/seed", {k}).read({g, 0}, {1, k}, r.scenario_seed.data());
+  log.open("scenario/friction_scale", {k}).read({g, 0}, {1, k}, r.scenario_friction.data());
+  log.open("scenario/mass_scale", {k}).read({g, 0}, {1, k}, r.scenario_mass.data());
+}
+
+}  // namespace
+
+GenerationRecord read_generation(LogReader& log, std::int64_t generation,
+                                 std::optional<hsize_t> first_migration) {
+  log.check_generation(generation);
+  const hsize_t g = unsigned_of(generation);
+  const hsize_t islands = unsigned_of(log.islands), population = unsigned_of(log.population);
+  const hsize_t genes = unsigned_of(log.genes), rows = islands * population;
+  GenerationRecord r;
+  r.generation = generation;
+  r.genomes.resize(static_cast<Eigen::Index>(rows), log.genes);
+  log.open("population/genome", {islands, population, genes})
+      .read({g, 0, 0, 0}, {1, islands, population, genes}, r.genomes.data());
+
+  r.results = read_results(log, "population", {islands, population}, g);
+  if (log.scenarios > 1) read_scenarios(log, g, r);
+  r.algorithm_state.assign(islands, {});
+  if (log.state_width > 0) {
+    const hsize_t w = log.state_width;
+    std::vector<double> state(islands * w);
+    log.open("algorithm/state", {islands, w}).read({g, 0, 0}, {1, islands, w}, state.data());
+    for (hsize_t i = 0; i < islands; ++i) {
+      const auto first = state.begin() + static_cast<std::ptrdiff_t>(i * w);
+      r.algorithm_state[i].assign(first, first + log.state_sizes[i]);
+    }
+  }
+  r.origin.resize(rows);
+  log.open("population/origin", {islands, population})
+      .read({g, 0, 0}, {1, islands, population}, r.origin.data());
+  std::vector<std::int64_t> parents(2 * rows);
+  log.open("population/parents", {islands, population, 2})
+      .read({g, 0, 0, 0}, {1, islands, population, 2}, parents.data());
+  r.parents.resize(rows);
+  for (hsize_t j = 0; j < rows; ++j) r.parents[j] = {parents[2 * j], parents[2 * j + 1]};
+
+  log.open("generation/best_fitness", {}).read({g}, {1}, &r.best_fitness);
+  r.island_best.resize(islands);
+  r.island_mean.resize(islands);
+  log.open("generation/island_best", {islands}).read({g, 0}, {1, islands}, r.island_best.data());
+  log.open("generation/island_mean", {islands}).read({g, 0}, {1, islands}, r.island_mean.data());
+  log.open("generation/evaluations", {}).read({g}, {1}, &r.evaluations);
+  log.open("generation/wall_seconds", {}).read({g}, {1}, &r.wall_seconds);
+  log.open("generation/evaluation_seconds", {}).read({g}, {1}, &r.evaluation_seconds);
+
+  // One migration row per immigrant, in generation order, and the immigrants of a generation are
+  // its individuals of origin migrant: so generation g's rows are the next ones after those of
+  // the generations before it. Rows past the complete generations' (of a generation being
+  // written, or one a full disk cut short) may hold anything, and are never looked at.
+  const auto count = static_cast<hsize_t>(std::count(r.origin.begin(), r.origin.end(), kMigrant));
+  const hsize_t first = first_migration ? *first_migration : migrants_before(log, generation);
+  if (count > 0) {
+    const hsize_t total = log.open("migration/generation", {}, false).dims()[0];
+    if (first + count > total) {
+      throw InputError(cat(log.path(), ": migration/: ", total, " rows, but generation ",
+                           generation, "'s immigrants need rows ", first, " to ", first + count - 1,
+                           ": the log is damaged"));
+    }
+    std::array<std::vector<std::int64_t>, 5> ints;
+    for (std::size_t c = 0; c < ints.size(); ++c) {
+      ints[c].resize(count);
+      log.open(cat("migration/", kMigrationColumns[c]), {}, false)
+          .read({first}, {count}, ints[c].data());
+    }
+    std::vector<double> fitness(count);
+    log.open("migration/fitness", {}, false).read({first}, {count}, fitness.data());
+    for (hsize_t k = 0; k < count; ++k) {
+      if (ints[0][k] != generation) {
+        throw InputError(cat(log.path(), ": migration/generation: row ", first + k, " is ",
+                             ints[0][k], ", expected ", generation, ": the log is damaged"));
+      }
+      r.migrations.push_back(
+          {ints[0][k], ints[1][k], ints[2][k], ints[3][k], ints[4][k], fitness[k]});
+    }
+  }
+  return r;
+}
+
+namespace {
+
+RunInfo read_logged_info(const std::string& path) {
+  LogReader log(path);
+  h5::File& file = log.file();
+  RunInfo info;
+  info.status = file.open("status").read_string();
+  if (!parse_name(kRunStatusNames, info.status)) {
+    throw InputError(cat(path, ": status is \"", printable(info.status),
+                         "\", not running, complete, stopped or failed: the log is damaged"));
+  }
+  info.generations = log.generations();
+  info.job_text = file.open("job").read_string();
+  info.provenance_json = file.open("provenance").read_string();
+  info.evowalk_version = file.string_attribute("evowalk_version");
+  info.git_commit = file.string_attribute("git_commit");
+  info.islands = log.islands;
+  info.population = log.population;
+  info.genes = log.genes;
+  info.scenarios = log.scenarios;
+  info.seed = file.uint_attribute("seed");
+  info.gene_names = file.open("genome/name").read_strings();
+  const auto g = unsigned_of(info.generations);
+  std::vector<double> best(g);
+  std::vector<double> wall(g);
+  std::vector<std::int64_t> evaluations(g);
+  if (g > 0) {
+    log.open("generation/best_fitness", {}).read({0}, {g}, best.data());
+    log.open("generation/wall_seconds", {}).read({0}, {g}, wall.data());
+    log.open("generation/evaluations", {}).read({0}, {g}, evaluations.data());
+  }
+  info.best_fitness = std::numeric_limits<double>::quiet_NaN();
+  for (double b : best) {
+    if (std::isnan(info.best_fitness) || b > info.best_fitness) info.best_fitness = b;
+  }
+  info.evaluations = std::accumulate(evaluations.begin(), evaluations.end(), std::int64_t{0});
+  info.wall_seconds = std::accumulate(wall.begin(), wall.end(), 0.0);
+  info.generation_best = std::move(best);
+  info.generation_evaluations = std::move(evaluations);
+  return info;
+}
+
+}  // namespace
+
+const char* hdf5_version() { return H5_VERS_INFO; }
+
+RunInfo read_run_info(const std::string& path) {
+  RunInfo info = read_logged_info(path);
+  // Asked once the reader above has closed the file: HDF5 refuses to open a file twice in one
+  // process with different flags.
+  info.left_open = h5::File::marked_open(path);
+  return info;
+}
+
+Genome read_genome(const std::string& path, std::int64_t g, int island, int index) {
+  LogReader log(path);
+  log.check_individual(g, island, index);
+  const hsize_t genes = unsigned_of(log.genes);
+  Genome genome(genes);
+  log.open("population/genome", {unsigned_of(log.islands), unsigned_of(log.population), genes})
+      .read({unsigned_of(g), unsigned_of(island), unsigned_of(index), 0}, {1, 1, 1, genes},
+            genome.data());
+  return genome;
+}
+
+double read_fitness(const std::string& path, std::int64_t g, int island, int index) {
+  LogReader log(path);
+  log.check_individual(g, island, index);
+  double fitness = 0;
+  log.open("population/fitness", {unsigned_of(log.islands), unsigned_of(log.population)})
+      .read({unsigned_of(g), unsigned_of(island), unsigned_of(index)}, {1, 1, 1}, &fitness);
+  return fitness;
+}
+
+GenerationRecord read_generation(const std::string& path, std::int64_t g) {
+  LogReader log(path);
+  return read_generation(log, g);
+}
+
+Location find_best(const std::string& path, std::optional<std::int64_t> generation,
+                   std::optional<int> island) {
+  LogReader log(path);
+  if (log.generations() == 0) {
+    throw InputError(cat(path, ": the log has no complete generation yet"));
+  }
+  if (generation) log.check_generation(*generation);
+  if (island) log.check_island(*island);
+  const std::int64_t g0 = generation.value_or(0);
+  const std::int64_t g1 = generation ? *generation + 1 : log.generations();
+  const int i0 = island.value_or(0);
+  const int i1 = island ? *island + 1 : log.islands;
+  const hsize_t population = unsigned_of(log.population);
+  const hsize_t count = unsigned_of(i1 - i0);
+  h5::Dataset fitness = log.open("population/fitness", {unsigned_of(log.islands), population});
+  // One generation at a time: memory stays flat however long the run.
+  std::vector<double> values(count * population);
+  std::optional<Location> best;
+  for (std::int64_t g = g0; g < g1; ++g) {
+    fitness.read({unsigned_of(g), unsigned_of(i0), 0}, {1, count, population}, values.data());
+    for (hsize_t k = 0; k < values.size(); ++k) {
+      const double f = values[k];
+      if (!best || f > best->fitness || (std::isnan(best->fitness) && !std::isnan(f))) {
+        best =
+            Location{g, i0 + static_cast<int>(k / population), static_cast<int>(k % population), f};
+      }
+    }
+  }
+  return *best;
+}
+
+}  // namespace evowalk
