@@ -12,12 +12,16 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "recorder.hpp"
+#include "runlog_format.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -436,6 +440,88 @@ TEST_F(RunLogTest, EveryDatasetHasItsShapeTypeAndChunking) {
   H5F_info2_t info;
   ASSERT_GE(H5Fget_info2(f.id(), &info), 0);
   EXPECT_GE(info.super.version, 2u);
+}
+
+// Every dataset of the file at `path`, by name.
+std::set<std::string> dataset_names(const std::string& path) {
+  Raw f(path);
+  std::set<std::string> names;
+  H5Ovisit2(
+      f.id(), H5_INDEX_NAME, H5_ITER_NATIVE,
+      [](hid_t, const char* name, const H5O_info_t* info, void* out) -> herr_t {
+        if (info->type == H5O_TYPE_DATASET) static_cast<std::set<std::string>*>(out)->insert(name);
+        return 0;
+      },
+      &names, H5O_INFO_BASIC);
+  return names;
+}
+
+// The datasets log_datasets() says a log of that many scenarios, with or without state, holds.
+std::set<std::string> table_names(hsize_t scenarios, bool state) {
+  std::set<std::string> names;
+  for (const evowalk::LogDataset& d : evowalk::log_datasets()) {
+    if (evowalk::log_holds(d, scenarios, state)) names.insert(d.name);
+  }
+  return names;
+}
+
+TEST_F(RunLogTest, TheLogHoldsTheDatasetsOfTheTableAndNoOther) {
+  const std::string plain = path("plain.h5");
+  write_log(plain);
+  EXPECT_EQ(dataset_names(plain), table_names(1, false));
+
+  // Two scenarios and a state on island 0 only: the scenario/ and algorithm/ groups too.
+  constexpr int kScenarios = 2;
+  RunHeader h = header();
+  h.scenarios = kScenarios;
+  h.algorithms = {"cmaes", "ga"};
+  h.state_sizes = {3, 0};
+  const std::string full = path("full.h5");
+  {
+    RunLog log = RunLog::create(full, h);
+    for (int g = 0; g < kGenerations; ++g) {
+      GenerationRecord r = record(g);
+      for (const EvalResult& e : r.results)
+        r.scenario_results.insert(r.scenario_results.end(), kScenarios, e);
+      r.scenario_seed = {11u + g, 12u + g};
+      r.scenario_friction = {0.5, 1.5};
+      r.scenario_mass = {1.0, 2.0};
+      r.algorithm_state = {{0.25 + g, 0.5, 0.75}, {}};
+      log.append(r);
+    }
+    log.set_status(RunStatus::kComplete);
+  }
+  EXPECT_EQ(dataset_names(full), table_names(kScenarios, true));
+  EXPECT_EQ(evowalk::read_generation(full, 2).algorithm_state[0],
+            (std::vector<double>{2.25, 0.5, 0.75}));
+  EXPECT_EQ(evowalk::read_generation(full, 1).scenario_seed, (std::vector<std::uint64_t>{12, 13}));
+}
+
+// docs/log.md shows the table as log_datasets_markdown() writes it, so that the page, and the
+// analysis's test that reads it (analysis/tests/test_every_dataset.py), follow the writer.
+TEST(LogDatasets, DocsLogMdShowsTheTable) {
+  const std::string page = std::string(EVOWALK_SOURCE_DIR) + "/docs/log.md";
+  std::ifstream in(page);
+  ASSERT_TRUE(in) << page;
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string table = evowalk::log_datasets_markdown();
+  if (text.str().find(table) == std::string::npos) {
+    const std::string expected = ::testing::TempDir() + "log_datasets.md";
+    std::ofstream(expected) << table;
+    ADD_FAILURE() << page << " does not hold the table of src/io/runlog_format.cpp: replace its "
+                  << "table with " << expected;
+  }
+}
+
+TEST(LogDatasets, EveryNameIsUniqueAndEveryGrowingDatasetIsFilled) {
+  std::set<std::string> names;
+  for (const evowalk::LogDataset& d : evowalk::log_datasets()) {
+    EXPECT_TRUE(names.insert(d.name).second) << d.name;
+    EXPECT_EQ(d.fill != nullptr, d.rows != evowalk::LogRows::kHeader) << d.name;
+    EXPECT_FALSE(d.meaning.empty()) << d.name;
+    EXPECT_EQ(d.meaning.find('|'), std::string::npos) << d.name;
+  }
 }
 
 TEST_F(RunLogTest, ValuesAreBitEqualToWhatWasWritten) {

@@ -5,7 +5,11 @@ The logs: tests/reference/*.h5 (written by an older evowalk, schema 2; ga.h5 wit
 and fresh ones written by this build (a plain run, one with three scenarios, CMA-ES, mixed
 algorithms and MAP-Elites, which have an algorithm/ group). A dataset or attribute that no rule
 below maps to what load_run returns fails the test, until analysis/load.py reads it (and a rule is
-added here) or it is listed in NOT_LOADED or NOT_LOADED_ATTRIBUTES with the reason."""
+added here) or it is listed in NOT_LOADED or NOT_LOADED_ATTRIBUTES with the reason.
+
+The datasets themselves are those of the writer's table (docs/log.md, which tests/test_runlog.cpp
+holds to src/io/runlog_format.cpp): each log holds exactly the table's datasets for its kind, and
+load_run opens those and no other."""
 
 import json
 
@@ -13,7 +17,7 @@ import h5py
 import numpy as np
 import pytest
 
-from analysis import load_run
+from analysis import load, load_run
 from conftest import REPOSITORY
 
 REFERENCE_LOGS = sorted((REPOSITORY / "tests" / "reference").glob("*.h5"))
@@ -28,6 +32,61 @@ NOT_LOADED_ATTRIBUTES = {
     ("population/fitness", "unit"): FITNESS_UNIT,
     ("scenario/fitness", "unit"): FITNESS_UNIT,
 }
+
+
+LOG_TABLE = REPOSITORY / "docs" / "log.md"
+# The table's "in" column: whether a log (an open h5py.File) holds the dataset.
+PRESENCE = {
+    "every log": lambda f: True,
+    "more than one scenario": lambda f: int(f.attrs.get("scenarios", 1)) > 1,
+    "an algorithm with state": lambda f: "algorithm" in f,
+}
+
+
+def table():
+    """The rows of docs/log.md's table: (dataset, in, since)."""
+    rows = []
+    for line in LOG_TABLE.read_text().splitlines():
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        if line.startswith("| `"):
+            rows.append((cells[0].strip("`"), cells[3], int(cells[4])))
+    return rows
+
+
+def table_datasets(f):
+    """The datasets the table says the log `f` holds, by its kind and schema version."""
+    version = int(f.attrs["schema_version"])
+    return {name for name, where, since in table() if PRESENCE[where](f) and since <= version}
+
+
+def opened_by_load_run(path, monkeypatch):
+    """The datasets load_run opens to read the log at `path`."""
+    opened = set()
+    dataset = load.RunLog._dataset
+
+    def recording(self, name):
+        opened.add(name)
+        return dataset(self, name)
+
+    with monkeypatch.context() as patch:
+        patch.setattr(load.RunLog, "_dataset", recording)
+        load_run(path)
+    with h5py.File(path, "r") as f:
+        return {name for name in opened if isinstance(f.get(name), h5py.Dataset)}
+
+
+def check_the_table(path, monkeypatch):
+    with h5py.File(path, "r") as f:
+        names = set()
+        f.visititems(lambda name, item: names.add(name)
+                     if isinstance(item, h5py.Dataset) else None)  # fmt: skip
+        expected = table_datasets(f)
+    assert names == expected, (f"{path}: not in docs/log.md: {sorted(names - expected)}; "
+                               f"in it, not in the log: {sorted(expected - names)}")  # fmt: skip
+    opened = opened_by_load_run(path, monkeypatch)
+    assert opened == expected, (f"{path}: load_run opens {sorted(opened - expected)} beyond the "
+                                f"table, and leaves {sorted(expected - opened)} of it "
+                                "unread")  # fmt: skip
 
 
 def text(value):
@@ -164,6 +223,32 @@ def check_every_dataset(path):
 def test_every_dataset_of_a_reference_log_is_read_bit_for_bit(path):
     names = check_every_dataset(path)
     assert any(name.startswith("population/") for name in names)
+
+
+@pytest.mark.parametrize("path", REFERENCE_LOGS, ids=[p.stem for p in REFERENCE_LOGS])
+def test_a_reference_log_holds_the_writers_table_and_load_run_reads_it(path, monkeypatch):
+    check_the_table(path, monkeypatch)
+
+
+@pytest.mark.parametrize("fixture", FRESH_LOGS)
+def test_a_fresh_log_holds_the_writers_table_and_load_run_reads_it(fixture, request,
+                                                                   monkeypatch):  # fmt: skip
+    check_the_table(request.getfixturevalue(fixture), monkeypatch)
+
+
+def test_the_table_has_every_kind_of_dataset():
+    rows = table()
+    assert len(rows) > 60
+    assert {where for _, where, _ in rows} == set(PRESENCE)
+    assert {"population/fitness", "scenario/seed", "algorithm/state", "migration/fitness",
+            "generation/best_fitness"} <= {name for name, _, _ in rows}  # fmt: skip
+
+
+def test_a_dataset_load_run_does_not_open_fails_the_table_check(small_run, monkeypatch):
+    monkeypatch.delitem(load.GENERATION_DATASETS, "wall_seconds")
+    with pytest.raises(AssertionError, match=r"leaves \['generation/wall_seconds'\]"):
+        check_the_table(small_run, monkeypatch)
+
 
 
 def test_the_reference_logs_are_all_there():

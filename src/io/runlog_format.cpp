@@ -157,6 +157,16 @@ const void* fill_value(const LogDataset&, const GenerationRecord& r, const LogSh
   return &(r.*member);
 }
 
+// The metrics that schema version 2 added (kMetrics' names); the others are there from version 1.
+constexpr std::array<std::string_view, 2> kMetricsOfVersion2 = {"duty_factor", "stride"};
+
+std::int64_t version_of_metric(const RealMetric& m) {
+  for (std::string_view added : kMetricsOfVersion2) {
+    if (std::string_view(m.name).starts_with(added)) return 2;
+  }
+  return 1;
+}
+
 std::vector<LogDataset> make_log_datasets() {
   using enum LogAxis;
   constexpr auto kAlways = LogPresence::kAlways, kScenarios = LogPresence::kScenarios;
@@ -196,7 +206,8 @@ std::vector<LogDataset> make_log_datasets() {
     for (std::size_t k = 0; k < real_metrics().size(); ++k) {
       const RealMetric& m = real_metrics()[k];
       LogDataset& d =
-          add(group + m.name, T::kFloat64, kGeneration, axes, presence, since,
+          add(group + m.name, T::kFloat64, kGeneration, axes, presence,
+              std::max(since, version_of_metric(m)),
               k == 0 ? cat("the fitness ", of) : cat("metric ", m.name, " ", of, " (metrics.hpp)"),
               &fill_metric);
       d.metric = static_cast<int>(k);
