@@ -129,28 +129,97 @@ class CmaesState:
     pending: np.ndarray  # [generation], int64: 0 without IPOP
 
 
-def decode_cmaes(rows, n, ipop_values=0):
-    """The CmaesState of logged state rows [generation, value] of an n-gene CMA-ES: mean (n),
-    sigma, p_sigma (n), p_c (n), C (the upper triangle column by column, n (n + 1) / 2 values,
-    or for sep-CMA its diagonal, n values), update count; then, for IPOP, `ipop_values` more:
-    restart, pending genotypes, the search's best fitness, its updates without a rise, and the
-    pending genotypes' slots (ipop_state_size). Which C it is follows from the row's size (for
-    n = 1 both are one value); raises ValueError if it fits neither."""
+@dataclass(frozen=True)
+class StateField:
+    """One field of an island's algorithm state, as algorithm/state's field_* attributes name it:
+    value k of occurrence r is at offset + r * stride + k of the island's state row, for k <
+    count and r < repeat (repeat above 1: a field of a record, such as an archive's cell)."""
+
+    name: str
+    offset: int
+    count: int
+    repeat: int = 1
+    stride: int = 0
+
+
+# The attributes of algorithm/state that name its fields, one entry per field of every island.
+STATE_FIELD_ATTRIBUTES = ("field_island", "field_name", "field_offset", "field_count",
+                          "field_repeat", "field_stride")  # fmt: skip
+
+
+def state_fields_in_order(layout):
+    """StateFields laid one after the other from (name, count) pairs, for the logs written before
+    algorithm/state named its fields (the layouts below rebuild what the writer wrote then)."""
+    fields, offset = [], 0
+    for name, count in layout:
+        fields.append(StateField(name, offset, count, 1, count))
+        offset += count
+    return fields
+
+
+def decode_state(rows, fields):
+    """Logged state rows [generation, value] by field name: [generation, count] for a field of
+    repeat 1, else [generation, repeat, count]. Raises ValueError for a field past the rows."""
     rows = np.asarray(rows, dtype=float)
-    width = rows.shape[1] - ipop_values
+    named = {}
+    for f in fields:
+        index = f.offset + f.stride * np.arange(f.repeat)[:, None] + np.arange(f.count)[None, :]
+        if index.size and (index.min() < 0 or index.max() >= rows.shape[1]):
+            raise ValueError(f"field {f.name} reaches value {index.max()} of a state of "
+                             f"{rows.shape[1]}")  # fmt: skip
+        values = rows[:, index]
+        named[f.name] = values[:, 0, :] if f.repeat == 1 else values
+    return named
+
+
+def cmaes_fields_of_old_logs(n, width, ipop_values=0):
+    """The fields of a CMA-ES state of `width` values and n genes in a log written before
+    algorithm/state named its fields: mean (n), sigma, p_sigma (n), p_c (n), C (the upper triangle
+    column by column, n (n + 1) / 2 values, or for sep-CMA its diagonal, n values), update count;
+    then, for IPOP, `ipop_values` more (ipop_state_size). Which C it is follows from the size (for
+    n = 1 both are one value); raises ValueError if it fits neither."""
+    base = width - ipop_values
     full, separable = 3 * n + 2 + n * (n + 1) // 2, 4 * n + 2
-    if width not in (full, separable):
+    if base not in (full, separable):
         extra = f" and {ipop_values} of IPOP" if ipop_values else ""
         raise ValueError(f"a CMA-ES state of {n} genes has {full} values (or {separable} if "
-                         f"separable){extra}, not {rows.shape[1]}")  # fmt: skip
-    sep = width == separable and width != full
+                         f"separable){extra}, not {width}")  # fmt: skip
+    covariance = ("covariance_diagonal", n) if base == separable != full else (
+        "covariance", n * (n + 1) // 2)  # fmt: skip
+    fields = state_fields_in_order([("mean", n), ("sigma", 1), ("p_sigma", n), ("p_c", n),
+                                    covariance, ("updates", 1)])  # fmt: skip
+    if ipop_values:
+        fields += [StateField(name, base + k, 1, 1, 1)
+                   for k, name in enumerate(("restart", "pending", "best", "stalled"))]  # fmt: skip
+        slots, slot = (ipop_values - 4) // (n + 2), n + 2
+        first = base + 4
+        fields += [StateField("slot/genotype", first, n, slots, slot),
+                   StateField("slot/fitness", first + n, 1, slots, slot),
+                   StateField("slot/injected", first + n + 1, 1, slots, slot)]  # fmt: skip
+    return fields
+
+
+def decode_cmaes(rows, n, ipop_values=0, fields=None):
+    """The CmaesState of logged state rows [generation, value] of an n-gene CMA-ES, by the fields
+    the log names (algorithm/state's attributes), or for a log without them by the layout of
+    cmaes_fields_of_old_logs with `ipop_values` of IPOP. Raises ValueError if the rows do not
+    hold such a state."""
+    rows = np.asarray(rows, dtype=float)
+    if fields is None:
+        fields = cmaes_fields_of_old_logs(n, rows.shape[1], ipop_values)
+    named = decode_state(rows, fields)
+    missing = {"mean", "sigma", "p_sigma", "p_c", "updates"} - set(named)
+    if missing or not {"covariance", "covariance_diagonal"} & set(named):
+        raise ValueError(f"a CMA-ES state names no {', '.join(sorted(missing)) or 'covariance'}")
     g = len(rows)
-    mean, sigma = rows[:, :n], rows[:, n]
-    p_sigma, p_c = rows[:, n + 1 : 2 * n + 1], rows[:, 2 * n + 1 : 3 * n + 1]
-    packed = rows[:, 3 * n + 1 : width - 1]
+    sep = "covariance_diagonal" in named
     if sep:
-        covariance = packed.copy()
+        covariance = named["covariance_diagonal"].copy()
     else:
+        packed = named["covariance"]
+        if packed.shape[1] != n * (n + 1) // 2:
+            raise ValueError(f"a CMA-ES covariance of {n} genes has {n * (n + 1) // 2} values, "
+                             f"not {packed.shape[1]}")  # fmt: skip
         covariance = np.zeros((g, n, n))
         upper_i, upper_j = [], []
         for j in range(n):  # column by column, rows 0..j of column j
@@ -158,12 +227,12 @@ def decode_cmaes(rows, n, ipop_values=0):
             upper_j += [j] * (j + 1)
         covariance[:, upper_i, upper_j] = packed
         covariance[:, upper_j, upper_i] = packed
-    updates = rows[:, width - 1].astype(np.int64)
-    if ipop_values:
-        restart, pending = rows[:, width].astype(np.int64), rows[:, width + 1].astype(np.int64)
-    else:
-        restart = pending = np.zeros(g, dtype=np.int64)
-    return CmaesState(mean, sigma, p_sigma, p_c, covariance, updates, sep, restart, pending)
+    zeros = np.zeros(g, dtype=np.int64)
+    restart = named["restart"][:, 0].astype(np.int64) if "restart" in named else zeros
+    pending = named["pending"][:, 0].astype(np.int64) if "pending" in named else zeros
+    return CmaesState(named["mean"].copy(), named["sigma"][:, 0].copy(), named["p_sigma"].copy(),
+                      named["p_c"].copy(), covariance, named["updates"][:, 0].astype(np.int64),
+                      sep, restart, pending)  # fmt: skip
 
 
 def ipop_state_size(n, population, restarts):
@@ -313,19 +382,42 @@ def cell_text(cell):
     return f"({', '.join(str(int(k)) for k in cell)})"
 
 
-def decode_map_elites(rows, grid, genes):
+def map_elites_fields_of_old_logs(grid, genes):
+    """The fields of a MAP-Elites archive over `grid` with `genes` genes in a log written before
+    algorithm/state named its fields: grid.cells cells in row-major order, each [fitness,
+    generation, index, descriptors, genome]."""
+    width = grid.cell_size(genes)
+    layout = [("fitness", 1), ("generation", 1), ("index", 1), ("descriptors", len(grid.names)),
+              ("genome", genes)]  # fmt: skip
+    return [StateField(f"cell/{f.name}", f.offset, f.count, grid.cells, width)
+            for f in state_fields_in_order(layout)]  # fmt: skip
+
+
+def decode_map_elites(rows, grid, genes, fields=None):
     """The MapElitesArchive of logged state rows [generation, value] of a MAP-Elites island
-    over `grid` with `genes` genes: grid.cells blocks in row-major order, each [fitness,
-    generation, index, descriptors, genome], every value of an empty cell NaN. Raises ValueError
-    if the rows are not that wide or a filled cell names no logged individual of its past."""
+    over `grid` with `genes` genes, by the fields the log names (algorithm/state's attributes),
+    or for a log without them by map_elites_fields_of_old_logs; every value of an empty cell NaN.
+    Raises ValueError if the rows are not that archive or a filled cell names no logged
+    individual of its past."""
     rows = np.asarray(rows, dtype=float)
     width = grid.cell_size(genes)
-    if rows.shape[1] != grid.cells * width:
-        raise ValueError(f"a MAP-Elites archive of {grid.cells} cells "
-                         f"({' x '.join(map(str, grid.bins))}) with {len(grid.names)} "
-                         f"descriptors and {genes} genes has {grid.cells * width} values "
-                         f"({grid.cells} x {width}), not {rows.shape[1]}")  # fmt: skip
-    cells = rows.reshape(len(rows), *grid.bins, width)
+    if fields is None:
+        if rows.shape[1] != grid.cells * width:
+            raise ValueError(f"a MAP-Elites archive of {grid.cells} cells "
+                             f"({' x '.join(map(str, grid.bins))}) with {len(grid.names)} "
+                             f"descriptors and {genes} genes has {grid.cells * width} values "
+                             f"({grid.cells} x {width}), not {rows.shape[1]}")  # fmt: skip
+        fields = map_elites_fields_of_old_logs(grid, genes)
+    named = decode_state(rows, fields)
+    expected = {"cell/fitness": 1, "cell/generation": 1, "cell/index": 1,
+                "cell/descriptors": len(grid.names), "cell/genome": genes}  # fmt: skip
+    shapes = {name: named[name].shape[1:] if name in named else None for name in expected}
+    if any(shapes[name] != (grid.cells, count) for name, count in expected.items()):
+        raise ValueError(f"the archive's fields {shapes} do not fit {grid.cells} cells "
+                         f"({' x '.join(map(str, grid.bins))}) of {len(grid.names)} descriptors "
+                         f"and {genes} genes")  # fmt: skip
+    cells = np.concatenate([named[name] for name in expected], axis=2)
+    cells = cells.reshape(len(rows), *grid.bins, width)
     fitness = cells[..., 0]
     filled = ~np.isnan(fitness)
     sources = cells[filled][:, 1:3]
@@ -413,6 +505,9 @@ class Run:
     algorithms: list = field(default_factory=list)
     # algorithm/state_size [island] (0: no state, as a GA's); zeros when there is no algorithm/.
     algorithm_state_size: np.ndarray | None = None
+    # Each island's StateFields, from algorithm/state's field_* attributes; empty for a log
+    # written before the log named them (the decoders then use the layouts of old logs).
+    algorithm_state_fields: dict = field(default_factory=dict)
     units: dict = field(default_factory=dict)  # metric -> unit
     # Per individual; None when loaded with population=False.
     genome: NamedArray | None = None  # [generation, island, individual, gene]
@@ -512,9 +607,11 @@ class Run:
         rows = self._state_rows(island, CMAES, "CMA-ES state")
         try:
             cmaes = self.job.get("cmaes", {})
-            ipop = ipop_state_size(len(self.gene_names), int(self.job["ga"]["population"]),
-                                   int(cmaes.get("restarts", 0)))  # fmt: skip
-            return decode_cmaes(rows, len(self.gene_names), ipop)
+            fields = self.algorithm_state_fields.get(island)
+            ipop = 0 if fields else ipop_state_size(len(self.gene_names),
+                                                    int(self.job["ga"]["population"]),
+                                                    int(cmaes.get("restarts", 0)))  # fmt: skip
+            return decode_cmaes(rows, len(self.gene_names), ipop, fields)
         except ValueError as error:
             message = f"{self.path}: algorithm/state of island {island}: {error}"
             raise AnalysisError(message) from None
@@ -539,7 +636,8 @@ class Run:
         rows = self._state_rows(island, MAP_ELITES, "MAP-Elites archive")
         grid = self.map_elites_grid
         try:
-            return decode_map_elites(rows, grid, len(self.gene_names))
+            fields = self.algorithm_state_fields.get(island)
+            return decode_map_elites(rows, grid, len(self.gene_names), fields)
         except ValueError as error:
             message = f"{self.path}: algorithm/state of island {island}: {error}"
             raise AnalysisError(message) from None
@@ -671,6 +769,27 @@ class RunLog:
             if len(values) != run.islands:
                 raise AnalysisError(f"{self.path}: algorithm/{name} has {len(values)} entries "
                                     f"for {run.islands} islands")  # fmt: skip
+        run.algorithm_state_fields = self._state_fields(run.islands)
+
+    def _state_fields(self, islands):
+        """Each island's StateFields from algorithm/state's field_* attributes ({} without)."""
+        attrs = self._dataset("algorithm/state").attrs
+        if STATE_FIELD_ATTRIBUTES[0] not in attrs:
+            return {}
+        columns = [attrs.get(name) for name in STATE_FIELD_ATTRIBUTES]
+        if any(c is None or len(c) != len(columns[0]) for c in columns):
+            names = ", ".join(STATE_FIELD_ATTRIBUTES)
+            raise AnalysisError(f"{self.path}: algorithm/state's attributes {names} are not one "
+                                "table")  # fmt: skip
+        fields = {}
+        island, name, *numbers = columns
+        for i, n, offset, count, repeat, stride in zip(island, name, *numbers):
+            if not 0 <= int(i) < islands:
+                raise AnalysisError(f"{self.path}: algorithm/state's field_island {int(i)} is "
+                                    f"not an island of 0 to {islands - 1}")  # fmt: skip
+            fields.setdefault(int(i), []).append(
+                StateField(_text(n), int(offset), int(count), int(repeat), int(stride)))
+        return fields
 
     def _read_algorithm_state(self, run):
         if "algorithm" not in self._file:

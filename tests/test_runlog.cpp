@@ -514,6 +514,23 @@ TEST(LogDatasets, DocsLogMdShowsTheTable) {
   }
 }
 
+TEST(LogDatasets, StateFieldsArePlacedOneAfterTheOtherAndRecordsInterleaved) {
+  // A mean of 2, a count, then 3 cells of (fitness, genome of 2).
+  const std::vector<evowalk::Algorithm::StateField> layout = {
+      {"mean", 2}, {"updates", 1}, {"cell/fitness", 1, 3}, {"cell/genome", 2, 3}};
+  const std::vector<evowalk::LoggedField> fields = evowalk::logged_fields(layout, 12);
+  ASSERT_EQ(fields.size(), 4u);
+  const std::vector<std::array<std::int64_t, 4>> placed = {
+      {0, 2, 1, 2}, {2, 1, 1, 1}, {3, 1, 3, 3}, {4, 2, 3, 3}};
+  for (std::size_t f = 0; f < fields.size(); ++f) {
+    EXPECT_EQ(fields[f].name, layout[f].name);
+    EXPECT_EQ((std::array<std::int64_t, 4>{fields[f].offset, fields[f].count, fields[f].repeat,
+                                           fields[f].stride}),
+              placed[f])
+        << fields[f].name;
+  }
+}
+
 TEST(LogDatasets, EveryNameIsUniqueAndEveryGrowingDatasetIsFilled) {
   std::set<std::string> names;
   for (const evowalk::LogDataset& d : evowalk::log_datasets()) {

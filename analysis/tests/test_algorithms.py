@@ -9,7 +9,8 @@ import pytest
 
 from analysis import load_run, plot, report, stats
 from analysis.errors import AnalysisError
-from analysis.load import Task, algorithms_of, decode_cmaes, ipop_state_size, task_of
+from analysis.load import (STATE_FIELD_ATTRIBUTES, StateField, Task, algorithms_of, decode_cmaes,
+                           ipop_state_size, task_of)  # fmt: skip
 from conftest import (CMAES_GENERATIONS, FUNCTION_DIMENSION, MIXED_ALGORITHMS, MIXED_GENERATIONS,
                       REPOSITORY)  # fmt: skip
 
@@ -187,3 +188,46 @@ def test_ipop_restarts_are_decoded_and_drawn(ipop_run):
     assert "IPOP restarts" in plot.sigma_figure(run).axes[0].get_title()
     rows = dict(report._sigma_rows(run))
     assert rows["CMA-ES IPOP restarts"].startswith(f"{cmaes.restart[-1]} of at most 2")
+
+
+def without_state_fields(path, tmp_path):
+    """A copy of the log at `path` as a writer before the state's field names wrote it."""
+    copy = tmp_path / path.parent.name / "run.h5"
+    copy.parent.mkdir()
+    copy.write_bytes(path.read_bytes())
+    with h5py.File(copy, "r+") as f:
+        for name in STATE_FIELD_ATTRIBUTES:
+            del f["algorithm/state"].attrs[name]
+    return copy
+
+
+@pytest.mark.parametrize("fixture", ["cmaes_run", "sep_cmaes_run", "ipop_run"])
+def test_cmaes_states_decode_by_name_as_old_logs_decode_by_offset(fixture, request, tmp_path):
+    path = request.getfixturevalue(fixture)
+    named, old = load_run(path), load_run(without_state_fields(path, tmp_path))
+    assert named.algorithm_state_fields and not old.algorithm_state_fields
+    fields = {f.name for f in named.algorithm_state_fields[0]}
+    assert {"mean", "sigma", "p_sigma", "p_c", "updates"} <= fields
+    assert ("covariance_diagonal" in fields) == (fixture == "sep_cmaes_run")
+    assert ("slot/genotype" in fields) == (fixture == "ipop_run")
+    by_name, by_offset = named.cmaes_state(0), old.cmaes_state(0)
+    for key, value in vars(by_name).items():
+        assert np.array_equal(value, vars(by_offset)[key], equal_nan=True), key
+    # The fields cover the state, and say where each value is.
+    assert sum(f.count * f.repeat for f in named.algorithm_state_fields[0]) == int(
+        named.algorithm_state_size[0])
+
+
+def test_map_elites_archives_decode_by_name_as_old_logs_decode_by_offset(map_elites_run, tmp_path):
+    named = load_run(map_elites_run)
+    old = load_run(without_state_fields(map_elites_run, tmp_path))
+    assert [f.name for f in named.algorithm_state_fields[0]] == [
+        "cell/fitness", "cell/generation", "cell/index", "cell/descriptors", "cell/genome"]
+    by_name, by_offset = named.map_elites_archive(0), old.map_elites_archive(0)
+    for key in ("fitness", "source_generation", "source_index", "descriptors", "genomes"):
+        assert np.array_equal(getattr(by_name, key), getattr(by_offset, key), equal_nan=True), key
+
+
+def test_a_field_past_the_state_is_refused():
+    with pytest.raises(ValueError, match="field mean reaches value 3 of a state of 3"):
+        decode_cmaes(np.zeros((1, 3)), 1, fields=[StateField("mean", 2, 2, 1, 2)])

@@ -160,6 +160,12 @@ def dataset_attribute(run, f, dataset, name):
     """What load_run returned for attribute `name` of `dataset`, or None. A scenario/ metric's
     unit and codes are its population/ twin's, which load_run keeps once."""
     group, _, leaf = dataset.partition("/")
+    if dataset == "algorithm/state" and name in load.STATE_FIELD_ATTRIBUTES:
+        fields = [(island, field) for island, fields in sorted(run.algorithm_state_fields.items())
+                  for field in fields]  # fmt: skip
+        column = name.removeprefix("field_")
+        return [island if column == "island" else getattr(field, column)
+                for island, field in fields]  # fmt: skip
     if group == "scenario" and leaf in f["population"]:
         twin = f[f"population/{leaf}"].attrs
         if name in twin and np.array_equal(f[dataset].attrs[name], twin[name]):

@@ -348,6 +348,7 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
   for (int i = 0; i < job.islands.count; ++i) {
     header.algorithms.emplace_back(algorithm_kind_name(job.algorithm.of_island(i)));
     header.state_sizes.push_back(algorithms[i]->state_size());
+    header.state_layouts.push_back(algorithms[i]->state_layout());
   }
   return header;
 }

@@ -4,6 +4,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -77,6 +78,17 @@ class Algorithm {
   virtual void restore(std::span<const double> state, std::int64_t generation) {
     (void)state, (void)generation;
   }
+
+  // The fields of state(), in order, which the log names: `count` values called `name`; fields
+  // named "record/field" with a `repeat` above 1 make a record, together with the fields beside
+  // them of that record, and the record repeats `repeat` times (a cell of an archive). Empty for
+  // an algorithm without state; the counts add up to state_size().
+  struct StateField {
+    std::string name;
+    int count = 1;
+    int repeat = 1;
+  };
+  virtual std::vector<StateField> state_layout() const { return {}; }
 };
 
 // The algorithm of `kind` for one island.

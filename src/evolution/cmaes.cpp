@@ -464,6 +464,31 @@ class CmaesAlgorithm final : public Algorithm {
     return out;
   }
 
+  // Cmaes::state()'s fields (the covariance as its upper triangle column by column, or as its
+  // diagonal for sep-CMA-ES), then IPOP's: the counts, and the unfinished update's slots.
+  std::vector<StateField> state_layout() const override {
+    const int n = genes_.size();
+    std::vector<StateField> fields = {
+        {"mean", n},
+        {"sigma", 1},
+        {"p_sigma", n},
+        {"p_c", n},
+        config_.separable ? StateField{"covariance_diagonal", n}
+                          : StateField{"covariance", n * (n + 1) / 2},
+        {"updates", 1},
+    };
+    if (config_.restarts == 0) return fields;
+    const int slots = pending_slots();
+    fields.insert(fields.end(), {{"restart", 1},
+                                 {"pending", 1},
+                                 {"best", 1},
+                                 {"stalled", 1},
+                                 {"slot/genotype", n, slots},
+                                 {"slot/fitness", 1, slots},
+                                 {"slot/injected", 1, slots}});
+    return fields;
+  }
+
   // Checks what a logged state can be after generation `generation` besides what
   // Cmaes::from_state checks: the mean in the unit box, a spread the box allows, update and stall
   // counts that the generation's evaluations can have made, and the unfinished update's slots.

@@ -138,6 +138,14 @@ class MapElites final : public Algorithm {
   }
 
   int state_size() const override { return static_cast<int>(archive_.size()); }
+  std::vector<StateField> state_layout() const override {
+    const auto cell_count = static_cast<int>(cells());
+    return {{"cell/fitness", 1, cell_count},
+            {"cell/generation", 1, cell_count},
+            {"cell/index", 1, cell_count},
+            {"cell/descriptors", static_cast<int>(sources_.size()), cell_count},
+            {"cell/genome", genes_.size(), cell_count}};
+  }
   std::vector<double> state() const override { return archive_; }
   // Each filled cell must hold an elite of a generation up to `generation`, of an index of the
   // island, whose descriptors fall in that very cell, and a valid genome.

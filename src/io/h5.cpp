@@ -265,6 +265,17 @@ void Dataset::attribute(const std::string& name, const std::vector<std::string>&
   }
 }
 
+void Dataset::attribute(const std::string& name, const std::vector<std::int64_t>& values) {
+  const hsize_t size = values.size();
+  Handle space(H5Screate_simple(1, &size, nullptr), H5Sclose);
+  Handle attr(
+      H5Acreate2(dset_.id(), name.c_str(), H5T_STD_I64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Aclose);
+  if (attr.id() < 0 || H5Awrite(attr.id(), H5T_NATIVE_INT64, values.data()) < 0) {
+    fail_write(cat("cannot write attribute ", name));
+  }
+}
+
 void Dataset::fail_write(const std::string& what) const {
   throw WriteError(file_, name_, what, reason_text());
 }

@@ -146,6 +146,8 @@ class Dataset {
   // Attaches a string attribute or a one-dimensional array of strings (before SWMR writing).
   void attribute(const std::string& name, const std::string& value);
   void attribute(const std::string& name, const std::vector<std::string>& values);
+  // Attaches a one-dimensional array of int64 (before SWMR writing).
+  void attribute(const std::string& name, const std::vector<std::int64_t>& values);
 
  private:
   friend class File;

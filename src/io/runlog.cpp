@@ -42,6 +42,30 @@ struct RunLog::Impl {
     }
     shape.state_sizes = &state_sizes;
   }
+  // Names the fields of every island's state in the attributes of algorithm/state (for readers
+  // that decode the state by name); a header without layouts names none.
+  void name_state_fields(const RunHeader& header) {
+    std::vector<std::int64_t> island, offset, count, repeat, stride;
+    std::vector<std::string> name;
+    for (std::size_t i = 0; i < header.state_layouts.size(); ++i) {
+      for (const LoggedField& f : logged_fields(header.state_layouts[i], state_sizes[i])) {
+        island.push_back(static_cast<std::int64_t>(i));
+        name.push_back(f.name);
+        offset.push_back(f.offset);
+        count.push_back(f.count);
+        repeat.push_back(f.repeat);
+        stride.push_back(f.stride);
+      }
+    }
+    if (name.empty()) return;
+    h5::Dataset& state = dataset("algorithm/state");
+    state.attribute(kStateFieldAttributes[0], island);
+    state.attribute(kStateFieldAttributes[1], name);
+    state.attribute(kStateFieldAttributes[2], offset);
+    state.attribute(kStateFieldAttributes[3], count);
+    state.attribute(kStateFieldAttributes[4], repeat);
+    state.attribute(kStateFieldAttributes[5], stride);
+  }
   h5::Dataset& dataset(const std::string& name) {
     const auto found = std::find_if(datasets.begin(), datasets.end(),
                                     [&](const Bound& b) { return b.spec->name == name; });
@@ -204,6 +228,7 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   }
 
   log->bind(true);
+  if (log->shape.state_width > 0) log->name_state_fields(header);
   log->status =
       file.create_fixed_string("status", kStatusBytes, run_status_name(RunStatus::kRunning));
   log->generations_completed = file.create_scalar<std::int64_t>("generations_completed", 0);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "algorithm.hpp"
 #include "episode.hpp"
 #include "genome.hpp"
 #include "island.hpp"
@@ -42,6 +43,9 @@ struct RunHeader {
   // Per island: its algorithm's name and the doubles of state it logs each generation.
   std::vector<std::string> algorithms;
   std::vector<int> state_sizes;
+  // Per island: the fields of its state (Algorithm::state_layout()), which the log names in the
+  // attributes of algorithm/state; none given, it names none.
+  std::vector<std::vector<Algorithm::StateField>> state_layouts;
   std::int64_t evaluation_budget = 0;  // run.evaluations, 0 for none
 };
 

@@ -240,7 +240,9 @@ std::vector<LogDataset> make_log_datasets() {
       "each scenario's masses, as a multiple of the job's",
       &fill_array<&GenerationRecord::scenario_mass>);
   add("algorithm/state", T::kFloat64, kGeneration, {kIsland, kState}, kWithState, 3,
-      "each island's algorithm state after the generation, NaN-padded to the widest", &fill_state);
+      "each island's algorithm state after the generation, NaN-padded to the widest; its field_* "
+      "attributes name its values",
+      &fill_state);
   add("generation/best_fitness", T::kFloat64, kGeneration, {}, kAlways, 1,
       "the best fitness over every island", &fill_value<&GenerationRecord::best_fitness>);
   add("generation/island_best", T::kFloat64, kGeneration, {kIsland}, kAlways, 1,
@@ -340,6 +342,38 @@ std::vector<hsize_t> log_row(const LogDataset& d, const LogShape& shape) {
     row.push_back(extents[static_cast<std::size_t>(axis)]);
   }
   return row;
+}
+
+std::vector<LoggedField> logged_fields(const std::vector<Algorithm::StateField>& layout,
+                                       int state_size) {
+  const auto record_of = [](const Algorithm::StateField& f) {
+    const auto slash = f.name.find('/');
+    return f.repeat > 1 && slash != std::string::npos ? f.name.substr(0, slash) : std::string();
+  };
+  std::vector<LoggedField> fields;
+  std::int64_t offset = 0;
+  for (std::size_t first = 0; first < layout.size();) {
+    // The fields of one record: this one, and those after it of the same record and repeat.
+    const std::string record = record_of(layout[first]);
+    std::size_t end = first + 1;
+    while (!record.empty() && end < layout.size() && record_of(layout[end]) == record &&
+           layout[end].repeat == layout[first].repeat) {
+      ++end;
+    }
+    std::int64_t size = 0;
+    for (std::size_t f = first; f < end; ++f) size += layout[f].count;
+    std::int64_t within = 0;
+    for (std::size_t f = first; f < end; ++f) {
+      const Algorithm::StateField& field = layout[f];
+      EVOWALK_CHECK(field.count >= 0 && field.repeat >= 1);
+      fields.push_back({field.name, offset + within, field.count, field.repeat, size});
+      within += field.count;
+    }
+    offset += size * layout[first].repeat;
+    first = end;
+  }
+  EVOWALK_CHECK(offset == state_size);
+  return fields;
 }
 
 std::string log_datasets_markdown() {

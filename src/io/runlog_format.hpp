@@ -115,6 +115,24 @@ bool log_holds(const LogDataset& d, hsize_t scenarios, bool algorithm_state);
 // The extents of `d`'s axes after the first, in `shape`.
 std::vector<hsize_t> log_row(const LogDataset& d, const LogShape& shape);
 
+// One field of an island's state as the log names it: value k of occurrence r is at
+// offset + r * stride + k of the island's state, for k < count and r < repeat.
+struct LoggedField {
+  std::string name;
+  std::int64_t offset, count, repeat, stride;
+};
+
+// The fields of a state_layout(), placed: a record (consecutive fields of one "record/" prefix
+// and one repeat above 1) is interleaved, its fields' stride the record's size. Checks that they
+// cover `state_size` values.
+std::vector<LoggedField> logged_fields(const std::vector<Algorithm::StateField>& layout,
+                                       int state_size);
+
+// The attributes of algorithm/state that name its fields: one entry per field of every island,
+// in island order.
+inline constexpr std::array<const char*, 6> kStateFieldAttributes = {
+    "field_island", "field_name", "field_offset", "field_count", "field_repeat", "field_stride"};
+
 // The table as docs/log.md shows it (tests/test_runlog.cpp holds the page to it).
 std::string log_datasets_markdown();
 
