@@ -1,6 +1,7 @@
 # What `cmake --install` puts under the prefix: the binary in bin/, the shipped jobs in
 # share/evowalk/jobs, the analysis as the package evowalk_analysis of the system interpreter, and
-# the user documentation in share/doc/evowalk. tests/install checks every file of it.
+# the user documentation in share/doc/evowalk. Each list is read from the source tree, not
+# written here; tests/install checks every file of it.
 
 include(GNUInstallDirs)
 
@@ -9,57 +10,22 @@ install(TARGETS evowalk RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS evowalk-main RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/evowalk)
 
 set(EVOWALK_INSTALL_JOBSDIR ${CMAKE_INSTALL_DATADIR}/evowalk/jobs)
-install(FILES
-  jobs/README.md
-  jobs/cmaes_sphere.toml
-  jobs/defaults.toml
-  jobs/islands_study.toml
-  jobs/map_elites.toml
-  jobs/mutation_population.toml
-  jobs/quickstart.toml
-  jobs/seed.toml
-  jobs/sine.toml
-  jobs/tiny_sweep.toml
-  jobs/topology_study.toml
-  DESTINATION ${EVOWALK_INSTALL_JOBSDIR})
-install(FILES jobs/slurm/README.md DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/slurm)
-install(PROGRAMS
-  jobs/slurm/run.sbatch
-  jobs/slurm/sweep-array.sbatch
-  DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/slurm)
-install(PROGRAMS
-  jobs/studies/cmaes_study.sh
-  jobs/studies/fault_campaign.py
-  jobs/studies/ipop_study.sh
-  jobs/studies/islands_study.sh
-  jobs/studies/map_elites_study.sh
-  jobs/studies/memory_study.sh
-  jobs/studies/mujoco_peer.py
-  jobs/studies/mutation_population.py
-  jobs/studies/runner_costs.py
-  jobs/studies/scaling.sh
-  jobs/studies/seed_study.sh
-  jobs/studies/sweep_balance.sh
-  jobs/studies/task_study.sh
-  jobs/studies/writer_overlap.sh
-  DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/studies)
-install(FILES jobs/studies/common.sh DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/studies)
-install(FILES
-  jobs/tasks/efficient.toml
-  jobs/tasks/flat_speed.toml
-  jobs/tasks/push_recovery.toml
-  jobs/tasks/rough_speed.toml
-  DESTINATION ${EVOWALK_INSTALL_JOBSDIR}/tasks)
+# Every file of jobs/ (job files, the task suite, the studies, the Slurm scripts), as it is in the
+# source tree, executables executable; but jobs/quickstart.sh, which builds evowalk from a
+# checkout and means nothing in an install. Read at install time, so a new file needs no line
+# here; tests/install fails for a file of jobs/ that is not installed.
+install(DIRECTORY jobs/ DESTINATION ${EVOWALK_INSTALL_JOBSDIR} USE_SOURCE_PERMISSIONS
+        REGEX "/jobs/quickstart\\.sh$" EXCLUDE REGEX "/__pycache__$" EXCLUDE)
 
-# jobs/README.md goes to jobs/ and the docs/ pages to docs/ beside README.md, where the links
-# between them point.
-install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# The user documentation, laid out as in the source tree (README.md, DEVELOPERS.md, docs/, and
+# the READMEs of jobs/, jobs/slurm/ and analysis/), so that the links between the pages resolve
+# in the install too: tests/install checks every one.
+file(GLOB evowalk_docs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
+install(FILES README.md DEVELOPERS.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES ${evowalk_docs} DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
 install(FILES jobs/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/jobs)
-install(FILES
-  docs/design.md
-  docs/guide.md
-  docs/results.md
-  DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
+install(FILES jobs/slurm/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/jobs/slurm)
+install(FILES analysis/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/analysis)
 
 # Where the system interpreter looks for packages, relative to its prefix: for Debian's
 # /usr/bin/python3, lib/python3.11/dist-packages, which is on its path for the prefix /usr/local.
@@ -84,25 +50,11 @@ if(NOT EVOWALK_INSTALL_PYTHONDIR)
   return()
 endif()
 
-# Not analysis/tests: they need the source tree and are no part of the package.
-install(FILES
-  analysis/__init__.py
-  analysis/__main__.py
-  analysis/animate.py
-  analysis/archive.py
-  analysis/cli.py
-  analysis/compare.py
-  analysis/dependencies.py
-  analysis/errors.py
-  analysis/load.py
-  analysis/lock.py
-  analysis/plot.py
-  analysis/report.py
-  analysis/significance.py
-  analysis/stats.py
-  analysis/sweep.py
-  analysis/watch.py
-  DESTINATION ${EVOWALK_INSTALL_PYTHONDIR}/evowalk_analysis)
+# Every module of analysis/ (not analysis/tests: they need the source tree and are no part of
+# the package).
+file(GLOB evowalk_analysis_modules CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/analysis/*.py)
+install(FILES ${evowalk_analysis_modules}
+        DESTINATION ${EVOWALK_INSTALL_PYTHONDIR}/evowalk_analysis)
 
 # The analysis finds the installed binary in evowalk_analysis/_installed.py. Its path is known
 # only at install time, since `cmake --install --prefix P` replaces the configured prefix.

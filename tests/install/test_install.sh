@@ -45,17 +45,18 @@ step 60 "$cmake" --install "$build" --prefix "$prefix"
 
 echo "== the layout" >&2
 # Every installed file, from the source tree's file or the install's own name for it.
-declare -A expected=(["$bin/evowalk"]=built ["$program"]=built ["$package/_installed.py"]=generated
-                     ["$doc/README.md"]=$source/README.md
-                     ["$doc/jobs/README.md"]=$source/jobs/README.md)
-# Every page of docs/, so that a page missing from cmake/install.cmake fails here.
-for file in "$source"/docs/*.md; do
-  expected["$doc/docs/${file##*/}"]=$file
+declare -A expected=(["$bin/evowalk"]=built ["$program"]=built ["$package/_installed.py"]=generated)
+# The user documentation, laid out as in the source tree: every page of docs/, and the pages the
+# others link to.
+for file in "$source"/README.md "$source"/DEVELOPERS.md "$source"/docs/*.md \
+            "$source"/jobs/README.md "$source"/jobs/slurm/README.md "$source"/analysis/README.md; do
+  expected["$doc/${file#"$source"/}"]=$file
 done
-for file in "$source"/jobs/*.toml "$source"/jobs/README.md "$source"/jobs/slurm/* \
-            "$source"/jobs/studies/* "$source"/jobs/tasks/*; do
+# Every file of jobs/, at any depth, but jobs/quickstart.sh (it builds a checkout: not shipped).
+while IFS= read -r -d '' file; do
   expected["$jobs/${file#"$source"/jobs/}"]=$file
-done
+done < <(find "$source/jobs" -type f ! -path "$source/jobs/quickstart.sh" \
+              ! -path '*/__pycache__/*' -print0)
 for file in "$source"/analysis/*.py; do
   expected["$package/${file##*/}"]=$file
 done
@@ -78,6 +79,24 @@ done
 extra=$(comm -13 <(printf '%s\n' "${!expected[@]}" | sort) \
                  <(find "$prefix" -type f -o -type l | sort))
 [ -z "$extra" ] || fail "installed but not shipped (or not yet in this test): $extra"
+# Every relative link of the installed pages resolves in the install, anchors included (the
+# checker of analysis/tests/test_docs.py, run over the prefix).
+step 30 "$python" - "$source/analysis/tests" "$doc" <<'EOF'
+import sys
+import types
+from pathlib import Path
+
+tests, doc = sys.argv[1:]
+sys.modules["conftest"] = types.SimpleNamespace(REPOSITORY=Path(doc))  # test_docs imports it
+sys.path.insert(0, tests)
+from test_docs import broken_links  # noqa: E402
+
+pages = sorted(Path(doc).rglob("*.md"))
+broken = [problem for page in pages for problem in broken_links(page)]
+if len(pages) < 6 or broken:
+    sys.exit("install test: FAILED: links of the installed documentation that do not resolve "
+             f"there ({len(pages)} pages): " + "; ".join(broken))
+EOF
 [ -x "$bin/evowalk" ] || fail "$bin/evowalk is not executable"
 line=$(cat "$package/_installed.py")
 [ "$line" = "EVOWALK = \"$bin/evowalk\"" ] ||
