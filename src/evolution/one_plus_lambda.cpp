@@ -82,6 +82,10 @@ class OnePlusLambda final : public Algorithm {
     return s;
   }
 
+  std::vector<StateField> state_layout() const override {
+    return {{"parent", genes_.size()}, {"parent_fitness", 1}, {"parent_index", 1}, {"sigma", 1}};
+  }
+
   void restore(std::span<const double> state, std::int64_t) override {
     EVOWALK_CHECK(std::ssize(state) == state_size());
     const int n = genes_.size();
