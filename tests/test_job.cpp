@@ -4,6 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <optional>
+#include <map>
+#include <iostream>
+#include <cstdlib>
+#include <cmath>
 #include <sstream>
 
 #include <array>
@@ -595,6 +600,85 @@ TEST(ShippedJobs, TheKeyReferenceHasARowForEveryKey) {
     if (key.rfind("controller.ranges.", 0) != 0) known.push_back(key);
   }
   EXPECT_EQ(documented, known);
+}
+
+// A number as jobs/README.md writes one: 0.3, -1e12, 1,000, 10^7, 2^50, 10^-6 or 1/240;
+// nullopt for anything else (prose, a key's name).
+std::optional<double> readme_number(std::string text) {
+  text.erase(std::remove(text.begin(), text.end(), ','), text.end());
+  if (!text.empty() && text[0] == '-') {
+    const auto magnitude = readme_number(text.substr(1));
+    return magnitude ? std::optional<double>(-*magnitude) : std::nullopt;
+  }
+  const auto plain = [](const std::string& t) -> std::optional<double> {
+    if (t.empty() || t.find_first_not_of("+-0123456789.e") != std::string::npos) return {};
+    char* end = nullptr;
+    const double v = std::strtod(t.c_str(), &end);
+    return end == t.c_str() + t.size() ? std::optional<double>(v) : std::nullopt;
+  };
+  for (char op : {'^', '/'}) {
+    const std::size_t at = text.find(op);
+    if (at == std::string::npos) continue;
+    const auto a = plain(text.substr(0, at)), b = plain(text.substr(at + 1));
+    if (!a || !b) return {};
+    return op == '^' ? std::pow(*a, *b) : *a / *b;
+  }
+  return plain(text);
+}
+
+// jobs/README.md's default and range of every key agree with its field table, wherever the
+// table writes them as a value ("0.3", "\"ga\"", "1 .. 10^7"; prose such as "population - 1" is
+// read by people, not here).
+TEST(ShippedJobs, TheKeyReferenceStatesTheDefaultsAndRangesOfTheFieldTables) {
+  std::map<std::string, KeySpec> specs;
+  for (const KeySpec& spec : key_specs()) specs[spec.key] = spec;
+  std::ifstream in(std::string(EVOWALK_SOURCE_DIR) + "/jobs/README.md");
+  std::string line, table;
+  bool in_keys = false;
+  int defaults = 0, ranges = 0;
+  while (std::getline(in, line)) {
+    if (line.rfind("### `[", 0) == 0) {
+      table = line.substr(6, line.find("]`") - 6);
+      in_keys = false;
+      continue;
+    }
+    if (line.rfind("| key | meaning | default | range |", 0) == 0) in_keys = true;
+    if (!in_keys || line.rfind("| ", 0) != 0 || line.rfind("| key |", 0) == 0) continue;
+    std::vector<std::string> cells;
+    for (std::size_t from = 2, bar; (bar = line.find(" | ", from)) != std::string::npos;
+         from = bar + 3) {
+      cells.push_back(line.substr(from, bar - from));
+    }
+    cells.push_back(line.substr(line.rfind(" | ") + 3, line.size() - line.rfind(" | ") - 5));
+    if (cells.size() != 4 || cells[0].find(", ") != std::string::npos) continue;
+    const auto it = specs.find(table + "." + cells[0]);
+    if (it == specs.end()) continue;
+    const KeySpec& spec = it->second;
+    const std::string& shown = cells[2];
+    const auto number = readme_number(shown);
+    if (number) {
+      EXPECT_EQ(*number, std::strtod(spec.fallback.c_str(), nullptr)) << spec.key;
+      ++defaults;
+    } else if (shown == spec.fallback || (shown.front() == '"' && shown.back() == '"') ||
+               shown == "true" || shown == "false") {
+      EXPECT_EQ(shown, spec.fallback) << spec.key;
+      ++defaults;
+    }
+    const std::string& range = cells[3];
+    const std::size_t dots = range.find(" .. ");
+    if (dots == std::string::npos || !spec.range) continue;
+    std::string upper = range.substr(dots + 4);
+    upper = upper.substr(0, std::min({upper.find(','), upper.find(';'), upper.find(' ')}));
+    const auto lo = readme_number(range.substr(0, dots)), hi = readme_number(upper);
+    if (!lo || !hi) continue;
+    EXPECT_EQ(*lo, (*spec.range)[0]) << spec.key << ": " << range;
+    EXPECT_EQ(*hi, (*spec.range)[1]) << spec.key << ": " << range;
+    ++ranges;
+  }
+  // Most keys state both as values: a table that stopped parsing would show here.
+  EXPECT_GE(defaults, 70);
+  EXPECT_GE(ranges, 50);
+  std::cout << defaults << " defaults and " << ranges << " ranges checked\n";
 }
 
 // The shipped jobs/defaults.toml documents every key at its default: it must stay true.

@@ -494,7 +494,7 @@ std::vector<std::pair<std::string, TableText::Keys>> resolved_tables(const Job& 
   for (int k = 0; k < genes.size(); ++k) {
     if (genes.block_of(k) != nullptr) continue;
     const Gene& gene = genes.genes[k];
-    ranges.emplace_back(gene.name, toml_value(std::array{gene.lower, gene.upper}));
+    ranges.push_back({gene.name, toml_value(std::array{gene.lower, gene.upper}), {}});
   }
   tables.emplace_back("controller.ranges", std::move(ranges));
   return tables;
@@ -506,7 +506,7 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
   std::string t;
   for (const auto& [name, entries] : resolved_tables(job, keys == ResolvedKeys::kEveryKey)) {
     t += cat(t.empty() ? "" : "\n", "[", name, "]\n");
-    for (const auto& [key, value] : entries) t += cat(key, " = ", value, "\n");
+    for (const TableText::Entry& e : entries) t += cat(e.key, " = ", e.value, "\n");
   }
   return t;
 }
@@ -514,9 +514,20 @@ std::string resolved_toml(const Job& job, ResolvedKeys keys) {
 std::map<std::string, std::string> job_keys(const Job& job) {
   std::map<std::string, std::string> keys;
   for (const auto& [name, entries] : resolved_tables(job, true)) {
-    for (const auto& [key, value] : entries) keys[cat(name, ".", key)] = value;
+    for (const TableText::Entry& e : entries) keys[cat(name, ".", e.key)] = e.value;
   }
   return keys;
+}
+
+std::vector<KeySpec> key_specs() {
+  std::vector<KeySpec> specs;
+  for (const auto& [name, entries] : resolved_tables(parse_job("", "the defaults"), true)) {
+    if (name == "controller.ranges") continue;
+    for (const TableText::Entry& e : entries) {
+      specs.push_back({cat(name, ".", e.key), e.value, e.range});
+    }
+  }
+  return specs;
 }
 
 }  // namespace evowalk

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -135,6 +136,16 @@ bool plain_name(std::string_view name);
 // "table.key" -> value text of every key of a job, as resolved_toml(job, kEveryKey) writes it
 // (controller.ranges.<gene> too).
 std::map<std::string, std::string> job_keys(const Job& job);
+
+// What the field tables say of one key of a job: its default as resolved TOML text and, for a
+// number or an integer, the range it is read in (at the defaults of the keys before it).
+struct KeySpec {
+  std::string key;  // "table.key"
+  std::string fallback;
+  std::optional<std::array<double, 2>> range;
+};
+// Every key but the controller's gene ranges, in resolved order.
+std::vector<KeySpec> key_specs();
 
 // How a job differs from the job of an existing log, key by key (both resolved TOML, read as
 // jobs and compared through the field tables): in keys

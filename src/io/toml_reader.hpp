@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -274,12 +275,18 @@ bool differs_from_default(const Config& c) {
   return differs;
 }
 
-// The keys of one table of the resolved job, as (key, TOML value text), in the order of the
-// field tables added: the keys added later after the others, and only where one of them differs
-// from its default or `every` key is asked for (see ResolvedKeys).
+// The keys of one table of the resolved job, as key, TOML value text and, for a number or an
+// integer, the range it is read in; in the order of the field tables added: the keys added later
+// after the others, and only where one of them differs from its default or `every` key is asked
+// for (see ResolvedKeys).
 class TableText {
  public:
-  using Keys = std::vector<std::pair<std::string, std::string>>;
+  struct Entry {
+    std::string key;
+    std::string value;
+    std::optional<std::array<double, 2>> range;
+  };
+  using Keys = std::vector<Entry>;
 
   explicit TableText(bool every) : every_(every) {}
 
@@ -289,7 +296,8 @@ class TableText {
     const Config fallback{};
     fields(c, [&](Key key, auto member, const auto&... spec) {
       if (!include(key)) return;
-      (key.added_later ? later_ : keys_).emplace_back(key.name, toml_value(c.*member, spec...));
+      Entry entry{key.name, toml_value(c.*member, spec...), range_of(spec...)};
+      (key.added_later ? later_ : keys_).push_back(std::move(entry));
       later_differs_ |= key.added_later && !(c.*member == fallback.*member);
     });
   }
@@ -305,6 +313,15 @@ class TableText {
   }
 
  private:
+  template <typename... Spec>
+  static std::optional<std::array<double, 2>> range_of(const Spec&... spec) {
+    if constexpr (sizeof...(Spec) == 2 && (std::is_arithmetic_v<Spec> && ...)) {
+      return std::array<double, 2>{static_cast<double>(spec)...};
+    } else {
+      return std::nullopt;
+    }
+  }
+
   bool every_;
   Keys keys_, later_;
   bool later_differs_ = false;
