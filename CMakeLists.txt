@@ -74,7 +74,7 @@ evowalk_layer(physics
   src/physics/walker.cpp)
 # Bullet (double precision: its define comes with the package) is the physics layer's alone.
 target_link_libraries(evowalk_physics PUBLIC evowalk_base OpenMP::OpenMP_CXX
-  nlohmann_json::nlohmann_json PRIVATE PkgConfig::BULLET)
+  PRIVATE PkgConfig::BULLET)
 
 evowalk_layer(evolution
   src/evolution/algorithm.cpp
@@ -98,6 +98,8 @@ target_link_libraries(evowalk_parallel PUBLIC evowalk_evolution PRIVATE MPI::MPI
 
 evowalk_layer(app
   src/app/cli.cpp
+  src/app/evaluate.cpp
+  src/app/info.cpp
   src/app/json.cpp
   src/app/memory.cpp
   src/app/recorder.cpp

@@ -36,6 +36,7 @@ evowalk_test(test_lock)
 evowalk_test(test_faults)
 evowalk_test(test_reference)
 evowalk_test(test_memory)
+evowalk_test(test_json)
 
 # The end-to-end tests read the HDF5 files the binary writes.
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -77,6 +78,7 @@ layer_wall(parallel_does_not_see_hdf5 hdf5.h TRUE evowalk_parallel)
 layer_wall(app_does_not_see_mpi mpi.h TRUE evowalk_app)
 target_link_libraries(test_sweep PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(test_memory PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(test_json PRIVATE nlohmann_json::nlohmann_json)
 
 # The per-core peer benchmark against MuJoCo, where it is built (libmujoco-dev installed).
 if(TARGET evowalk-peer-mujoco)

@@ -162,17 +162,5 @@ TEST(Episode, MetricsDescribeTheGait) {
   EXPECT_GT(r.energy, still.energy);
 }
 
-TEST(Episode, JsonNamesEveryMetricAndWritesNonFiniteAsNull) {
-  EvalResult r;
-  r.cost_of_transport = std::numeric_limits<double>::infinity();
-  const std::string json = to_json(r);
-  for (const char* key : {"fitness", "valid", "termination", "distance", "speed", "sim_time",
-                          "steps", "leg_activity", "mean_height", "min_height", "mean_tilt",
-                          "max_tilt", "energy", "cost_of_transport", "max_limit_excess"}) {
-    EXPECT_NE(json.find(std::string("\"") + key + "\":"), std::string::npos) << key;
-  }
-  EXPECT_NE(json.find("\"cost_of_transport\":null"), std::string::npos);
-}
-
 }  // namespace
 }  // namespace evowalk

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <map>
 
+#include "metrics.hpp"
+
 namespace evowalk {
 
 namespace {
@@ -23,6 +25,43 @@ nlohmann::ordered_json ended_by_json(bool complete, const RunConfig& run, double
 }
 
 }  // namespace
+
+nlohmann::ordered_json result_json(const EvalResult& r) {
+  nlohmann::ordered_json json = {{"fitness", json_number(r.fitness)},
+                                 {"valid", r.valid},
+                                 {"termination", termination_name(r.termination)}};
+  for (const Metric& m : kMetrics) {
+    if (m.real != nullptr) json[m.name] = json_number(r.*m.real);
+    if (m.count != nullptr) json[m.name] = r.*m.count;
+    if (m.legs != nullptr) {
+      nlohmann::ordered_json& legs = json[m.name] = nlohmann::ordered_json::array();
+      for (double v : r.*m.legs) legs.push_back(json_number(v));
+    }
+  }
+  return json;
+}
+
+std::string to_json(const EvalResult& r) { return result_json(r).dump(); }
+
+nlohmann::ordered_json bench_json(const BenchReport& r) {
+  nlohmann::ordered_json json = {
+      {"steps", r.steps},
+      {"threads", r.threads},
+      {"raw_steps_per_s", json_number(r.raw_steps_per_s)},
+      {"eval_steps_per_s", json_number(r.eval_steps_per_s)},
+      {"eval_over_raw", json_number(r.eval_over_raw)},
+      {"construction_us", json_number(r.construction_us)},
+      {"construction_share", json_number(r.construction_share)},
+      {"batch_1_thread", json_number(r.batch_1_thread)},
+      {"batch_n_threads", json_number(r.batch_n_threads)},
+      {"efficiency", json_number(r.efficiency)},
+  };
+  if (r.scenario) {
+    json["terrain"] = r.terrain;
+    json["scenario_step_cost"] = json_number(r.scenario_step_cost);
+  }
+  return json;
+}
 
 nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
   const RunTimings& t = s.timings;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "bench.hpp"
 #include "episode.hpp"
 #include "memory.hpp"
 #include "run.hpp"
@@ -12,6 +13,20 @@
 #include "sweep.hpp"
 
 namespace evowalk {
+
+// A number as JSON: null if it is not finite (JSON has no infinities or NaN).
+inline nlohmann::ordered_json json_number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
+}
+
+// The result as a JSON object (non-finite numbers as null): the verdict, then every metric
+// (kMetrics); and that object's text, as `evaluate --json` and a trajectory's `result` hold it.
+nlohmann::ordered_json result_json(const EvalResult& result);
+std::string to_json(const EvalResult& result);
+
+// The figures of `bench --json` (non-finite numbers as null); the job's terrain and its step cost
+// only where the job has a scenario of its own.
+nlohmann::ordered_json bench_json(const BenchReport& report);
 
 // What `run --summary-json` writes for a single run: the figures of the summary lines (status,
 // generations, evaluations, best fitness, wall time, steps, peak memory) and the time per

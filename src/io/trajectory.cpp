@@ -29,10 +29,10 @@ void TrajectoryRecorder::on_step(const StepView& view) {
 
 void TrajectoryRecorder::write(const std::string& path, const EvalSettings& settings,
                                const std::string& job_text, const Genome& genome,
-                               const Scenario& scenario, const EvalResult& result) const {
+                               const Scenario& scenario, const std::string& result_json) const {
   // Written beside the target and renamed into place, so a failed write never leaves a torn file.
   const std::string part = path + ".part";
-  write_file(part, settings, job_text, genome, scenario, result);
+  write_file(part, settings, job_text, genome, scenario, result_json);
   if (std::rename(part.c_str(), path.c_str()) != 0) {
     std::remove(part.c_str());
     throw std::runtime_error(cat(path, ": cannot move the trajectory into place"));
@@ -41,7 +41,8 @@ void TrajectoryRecorder::write(const std::string& path, const EvalSettings& sett
 
 void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings& settings,
                                     const std::string& job_text, const Genome& genome,
-                                    const Scenario& scenario, const EvalResult& result) const {
+                                    const Scenario& scenario,
+                                    const std::string& result_json) const {
   h5::File file = h5::File::create(path);
   const auto frames = static_cast<hsize_t>(time_.size());
   file.attribute("schema", std::string("evowalk-trajectory"));
@@ -52,7 +53,7 @@ void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings&
   file.attribute("controller", std::string(controller_kind_name(settings.controller.kind)));
   file.attribute("timestep", settings.sim.timestep);
   file.attribute("every", every_);
-  file.attribute("result", to_json(result));
+  file.attribute("result", result_json);
   file.write_string("job", job_text);
   file.attribute("scenario", std::int64_t{scenario.index});
   file.attribute("scenario_seed", scenario.seed);

@@ -24,14 +24,15 @@ class TrajectoryRecorder final : public StepObserver {
   const std::vector<std::int64_t>& active_leg() const { return active_leg_; }
 
   // Writes the trajectory with everything needed to replay and draw it (the scenario's ground
-  // and pushes included) to an HDF5 file.
+  // and pushes included) to an HDF5 file; `result_json` is the episode's result as JSON text,
+  // stored as it is (the app layer formats it).
   void write(const std::string& path, const EvalSettings& settings, const std::string& job_text,
-             const Genome& genome, const Scenario& scenario, const EvalResult& result) const;
+             const Genome& genome, const Scenario& scenario, const std::string& result_json) const;
 
  private:
   void write_file(const std::string& path, const EvalSettings& settings,
                   const std::string& job_text, const Genome& genome, const Scenario& scenario,
-                  const EvalResult& result) const;
+                  const std::string& result_json) const;
   std::int64_t every_;
   std::vector<std::int64_t> step_;
   std::vector<double> time_;

@@ -4,22 +4,13 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <vector>
-
-#include "text.hpp"
 
 namespace evowalk {
 namespace {
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-std::string fmt_fixed(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%10.3f", v);
-  return buf;
 }
 
 double median(std::vector<double> v) {
@@ -123,43 +114,6 @@ BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
   report.batch_n_threads = median(many);
   report.efficiency = median(efficiency);
   return report;
-}
-
-std::string format_bench(const BenchReport& r, bool json) {
-  if (json) {
-    return cat(
-        "{\"steps\":", r.steps, ",\"threads\":", r.threads,
-        ",\"raw_steps_per_s\":", r.raw_steps_per_s, ",\"eval_steps_per_s\":", r.eval_steps_per_s,
-        ",\"eval_over_raw\":", r.eval_over_raw, ",\"construction_us\":", r.construction_us,
-        ",\"construction_share\":", r.construction_share, ",\"batch_1_thread\":", r.batch_1_thread,
-        ",\"batch_n_threads\":", r.batch_n_threads, ",\"efficiency\":", r.efficiency,
-        r.scenario
-            ? cat(",\"terrain\":\"", r.terrain, "\",\"scenario_step_cost\":", r.scenario_step_cost)
-            : std::string(),
-        "}\n");
-  }
-  char buf[1024];
-  std::snprintf(buf, sizeof buf,
-                "evowalk bench (%d steps per world; medians over the repeats)\n"
-                "  raw Bullet stepping          %10.0f steps/s\n"
-                "  evaluation (controller etc.) %10.0f steps/s\n"
-                "  evaluation / raw             %10.3f  (median of the ratios of each repeat's "
-                "pair, not the ratio of the two medians)\n"
-                "  world construction           %10.1f us  (%.3f%% of a 5 s episode)\n"
-                "  batch, 1 thread              %10.0f steps/s\n"
-                "  batch, %d threads             %10.0f steps/s\n"
-                "  parallel efficiency          %10.3f  (median of the paired ratios, likewise)\n",
-                r.steps, r.raw_steps_per_s, r.eval_steps_per_s, r.eval_over_raw, r.construction_us,
-                100 * r.construction_share, r.batch_1_thread, r.threads, r.batch_n_threads,
-                r.efficiency);
-  std::string text = buf;
-  if (r.scenario) {
-    text += cat("  the job's scenario 0 / flat   ", fmt_fixed(r.scenario_step_cost),
-                "  (cost of a step on its ", r.terrain,
-                " ground with its perturbations, against the flat, unperturbed world above;"
-                " median of paired ratios)\n");
-  }
-  return text;
 }
 
 }  // namespace evowalk

@@ -38,6 +38,4 @@ struct BenchReport {
 BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
                       const BenchOptions& options);
 
-std::string format_bench(const BenchReport& report, bool json);
-
 }  // namespace evowalk

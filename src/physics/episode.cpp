@@ -4,8 +4,6 @@
 
 #include <btBulletDynamicsCommon.h>
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -430,22 +428,5 @@ EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const Ev
   a.fitness = aggregate(scenarios, fitness);
   return a;
 }
-
-nlohmann::ordered_json result_json(const EvalResult& r) {
-  nlohmann::ordered_json json = {{"fitness", json_number(r.fitness)},
-                                 {"valid", r.valid},
-                                 {"termination", termination_name(r.termination)}};
-  for (const Metric& m : kMetrics) {
-    if (m.real != nullptr) json[m.name] = json_number(r.*m.real);
-    if (m.count != nullptr) json[m.name] = r.*m.count;
-    if (m.legs != nullptr) {
-      nlohmann::ordered_json& legs = json[m.name] = nlohmann::ordered_json::array();
-      for (double v : r.*m.legs) legs.push_back(json_number(v));
-    }
-  }
-  return json;
-}
-
-std::string to_json(const EvalResult& r) { return result_json(r).dump(); }
 
 }  // namespace evowalk

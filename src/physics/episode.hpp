@@ -1,7 +1,5 @@
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -115,8 +113,8 @@ static_assert(in_value_order(kTerminationNames));
 const char* termination_name(Termination t);
 
 // The outcome of one evaluation: its verdict (fitness, valid, termination) and every metric.
-// Each metric is listed in kMetrics (metrics.hpp) too, which the JSON, the log and the text
-// expand.
+// Each metric is listed in kMetrics (metrics.hpp) too, which the log and every report (the app
+// layer's) expand.
 struct EvalResult {
   double fitness = 0;
   bool valid = true;  // false after a physics blow-up; fitness is then 0
@@ -220,14 +218,5 @@ std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
 // max_limit_excess the largest and min_height the smallest; every other metric the mean). One
 // scenario is its own aggregate.
 EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const EvalResult> results);
-
-// A number as JSON: null if it is not finite (JSON has no infinities or NaN).
-inline nlohmann::ordered_json json_number(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
-}
-
-// The result as a JSON object (non-finite numbers as null), and that object's text.
-nlohmann::ordered_json result_json(const EvalResult& result);
-std::string to_json(const EvalResult& result);
 
 }  // namespace evowalk

@@ -5,7 +5,7 @@
 
 #include "episode.hpp"
 
-// The metrics of an EvalResult, listed once: aggregate_results, to_json, the log's
+// The metrics of an EvalResult, listed once: aggregate_results, the app layer's reports, the log's
 // population/<metric> and scenario/<metric> datasets and `evowalk evaluate`'s text are expansions
 // of kMetrics. The verdict (fitness, valid, termination) is not a metric: each of those handles
 // it first, in its own way.
@@ -30,7 +30,7 @@ struct Metric {
                    int d)
       : name(n), unit(u), over(o), digits(d), count(m) {}
 
-  // The JSON key and the text's label; the log's dataset, or per leg one dataset
+  // The key of a report and the text's label; the log's dataset, or per leg one dataset
   // <name>_<leg name> (kLegNames) each.
   const char* name;
   const char* unit;  // the log's unit attribute (a count's dataset has none); "1": no unit
@@ -41,7 +41,7 @@ struct Metric {
   std::int64_t EvalResult::*count = nullptr;              // an integer (the log: int64)
 };
 
-// In EvalResult's order, which is the JSON's and the log's.
+// In EvalResult's order, which is the reports' and the log's.
 inline constexpr std::array<Metric, 14> kMetrics = {{
     {"distance", "m", &EvalResult::distance, OverScenarios::kMean, 4},
     {"speed", "m/s", &EvalResult::speed, OverScenarios::kMean, 4},
