@@ -76,6 +76,16 @@ layer_wall(evolution_does_not_see_io runlog.hpp TRUE evowalk_evolution)
 layer_wall(io_does_not_see_parallel transport.hpp TRUE evowalk_io)
 layer_wall(parallel_does_not_see_hdf5 hdf5.h TRUE evowalk_parallel)
 layer_wall(app_does_not_see_mpi mpi.h TRUE evowalk_app)
+# JSON is presentation, the app layer's: no file of src/physics includes nlohmann or mentions
+# JSON. nlohmann's header sits in a system directory, so this is read off the sources, not built;
+# the check itself must catch src/app, which writes JSON.
+function(no_json_wall name dir must_fail)
+  add_test(NAME layers.${name}
+           COMMAND ${CMAKE_COMMAND} -DDIR=${dir} -P ${CMAKE_CURRENT_SOURCE_DIR}/no_json.cmake)
+  set_tests_properties(layers.${name} PROPERTIES LABELS layers WILL_FAIL ${must_fail})
+endfunction()
+no_json_wall(json_check_catches_app ${PROJECT_SOURCE_DIR}/src/app TRUE)
+no_json_wall(physics_knows_no_json ${PROJECT_SOURCE_DIR}/src/physics FALSE)
 target_link_libraries(test_sweep PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(test_memory PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(test_json PRIVATE nlohmann_json::nlohmann_json)
