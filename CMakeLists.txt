@@ -69,9 +69,12 @@ evowalk_layer(physics
   src/physics/bench.cpp
   src/physics/controller.cpp
   src/physics/episode.cpp
+  src/physics/function_problem.cpp
+  src/physics/problem.cpp
   src/physics/scenario.cpp
   src/physics/terrain.cpp
-  src/physics/walker.cpp)
+  src/physics/walker.cpp
+  src/physics/walker_problem.cpp)
 # Bullet (double precision: its define comes with the package) is the physics layer's alone.
 target_link_libraries(evowalk_physics PUBLIC evowalk_base OpenMP::OpenMP_CXX
   PRIVATE PkgConfig::BULLET)
@@ -177,8 +180,9 @@ if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
   if(BULLET_FLOAT_FOUND)
     add_executable(evowalk-peer-mujoco-float bench/peer_mujoco.cpp
       src/base/functions.cpp src/base/genome.cpp
-      src/physics/controller.cpp src/physics/episode.cpp src/physics/scenario.cpp
-      src/physics/terrain.cpp src/physics/walker.cpp)
+      src/physics/controller.cpp src/physics/episode.cpp src/physics/function_problem.cpp
+      src/physics/problem.cpp src/physics/scenario.cpp src/physics/terrain.cpp
+      src/physics/walker.cpp src/physics/walker_problem.cpp)
     target_compile_definitions(evowalk-peer-mujoco-float PRIVATE EVOWALK_PEER_FLOAT
       EIGEN_DONT_PARALLELIZE)
     target_compile_options(evowalk-peer-mujoco-float PRIVATE -w)

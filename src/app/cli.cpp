@@ -23,6 +23,7 @@
 #include "job.hpp"
 #include "json.hpp"
 #include "memory.hpp"
+#include "problem.hpp"
 #include "run.hpp"
 #include "sweep.hpp"
 #include "text.hpp"
@@ -161,8 +162,9 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
   const double wall = std::max(s.wall_seconds, 1e-9);
   auto ms = [&](double seconds) { return 1000 * seconds / ran; };
   // A function task's fitness, -f, is small near the optimum: significant digits, not decimals.
-  const std::string best = job.eval.task.function ? fmt::format("{:.6g}", s.best_fitness)
-                                                  : fmt::format("{:.6f}", s.best_fitness);
+  const std::string best = problem_of(job.eval.task).fitness_digits() == FitnessDigits::kSignificant
+                               ? fmt::format("{:.6g}", s.best_fitness)
+                               : fmt::format("{:.6f}", s.best_fitness);
   std::fprintf(
       stderr,
       "evowalk: %s after %s, %s%s, %.1f s; best fitness %s%s\n"

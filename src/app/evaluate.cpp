@@ -14,6 +14,7 @@
 #include "job.hpp"
 #include "json.hpp"
 #include "metrics.hpp"
+#include "problem.hpp"
 #include "runlog.hpp"
 #include "text.hpp"
 #include "trajectory.hpp"
@@ -141,9 +142,9 @@ int run_evaluate(const EvaluateArgs& args) {
                 static_cast<long long>(logged->generation), logged->island, logged->index);
     std::printf("genome             %s\n", format_genome(genome).c_str());
   }
-  if (!args.trajectory.empty() && job.eval.task.function) {
-    throw InputError(cat("--trajectory: the job's task is the function ",
-                         function_kind_name(*job.eval.task.function),
+  const Problem& problem = problem_of(job.eval.task);
+  if (!args.trajectory.empty() && !problem.has_physics()) {
+    throw InputError(cat("--trajectory: the job's task is ", problem.describe(job.eval.task),
                          ", which has no physics to record"));
   }
   if (!args.trajectory.empty()) {

@@ -16,6 +16,7 @@
 #include "episode.hpp"
 #include "error.hpp"
 #include "map_elites.hpp"
+#include "problem.hpp"
 #include "terrain.hpp"
 #include "text.hpp"
 
@@ -200,13 +201,14 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
   const double k = job.eval.scenarios.count;
   const double units = walkers * k;
   const double mine = 1.0 / ranks;
-  const bool function = job.eval.task.function.has_value();
+  const Problem& problem = problem_of(job.eval.task);
+  const std::string gene_count = problem.gene_count_key(job.eval.task);
 
   const std::string populations = "populations and results";
   const std::string fewer_walkers =
       cat("fewer islands (islands.count = ", job.islands.count, ") or walkers per island (",
           "ga.population = ", job.ga.population, ")",
-          function ? cat(", or fewer genes (task.dimension = ", job.eval.task.dimension, ")") : "");
+          gene_count.empty() ? "" : cat(", or fewer genes (", gene_count, ")"));
   const std::string scenario_results = "scenario results";
   const std::string fewer_scenarios =
       cat("fewer scenarios (scenarios.count = ", job.eval.scenarios.count,
@@ -243,8 +245,7 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
   const std::string restarts =
       cmaes.restarts > 0 ? cat(", or fewer cmaes.restarts (", cmaes.restarts, ")") : "";
   const std::string fewer_genes =
-      function ? cat("fewer genes (task.dimension = ", job.eval.task.dimension, ")")
-               : std::string("fewer genes");
+      gene_count.empty() ? std::string("fewer genes") : cat("fewer genes (", gene_count, ")");
   const std::string cmaes_remedy =
       cmaes.separable ? cat(fewer_genes, ", or fewer CMA-ES islands", restarts)
                       : cat("set cmaes.separable = true (a diagonal covariance: memory and time "
@@ -306,7 +307,7 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
     add(terms, widest_name, kChunkCopies * state_row, widest_remedy);
   }
 
-  if (!function) {
+  if (problem.has_physics()) {
     const TerrainConfig& t = job.eval.terrain;
     const double boxes = terrain_boxes(t);
     if (!t.plain()) {

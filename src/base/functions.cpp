@@ -7,7 +7,7 @@
 #include "check.hpp"
 
 namespace evowalk {
-namespace {
+namespace benchmark {
 
 double sphere(std::span<const double> x) {
   double sum = 0.0;
@@ -55,7 +55,13 @@ double ellipsoid(std::span<const double> x) {
   return sum;
 }
 
-}  // namespace
+}  // namespace benchmark
+
+const BenchmarkFunction& benchmark_function(FunctionKind kind) {
+  const auto k = static_cast<std::size_t>(kind);
+  EVOWALK_CHECK(k < kFunctions.size());
+  return kFunctions[k];
+}
 
 const char* function_kind_name(FunctionKind kind) { return name_of(kFunctionKindNames, kind); }
 
@@ -63,41 +69,18 @@ std::optional<FunctionKind> parse_function_kind(std::string_view name) {
   return parse_name(kFunctionKindNames, name);
 }
 
-int function_min_dimension(FunctionKind kind) { return kind == FunctionKind::kRosenbrock ? 2 : 1; }
+int function_min_dimension(FunctionKind kind) { return benchmark_function(kind).min_dimension; }
 
 std::pair<double, double> function_bounds(FunctionKind kind) {
-  switch (kind) {
-    case FunctionKind::kSphere:
-    case FunctionKind::kEllipsoid:
-      return {-5.0, 5.0};
-    case FunctionKind::kRosenbrock:
-      return {-5.0, 10.0};
-    case FunctionKind::kRastrigin:
-      return {-5.12, 5.12};
-    case FunctionKind::kAckley:
-      return {-32.768, 32.768};
-  }
-  EVOWALK_CHECK(false);
-  return {0.0, 0.0};
+  const BenchmarkFunction& f = benchmark_function(kind);
+  return {f.lower, f.upper};
 }
 
 double function_value(FunctionKind kind, std::span<const double> x) {
-  EVOWALK_CHECK(std::ssize(x) >= function_min_dimension(kind));
+  const BenchmarkFunction& f = benchmark_function(kind);
+  EVOWALK_CHECK(std::ssize(x) >= f.min_dimension);
   for (double v : x) EVOWALK_CHECK(std::isfinite(v));
-  switch (kind) {
-    case FunctionKind::kSphere:
-      return sphere(x);
-    case FunctionKind::kRosenbrock:
-      return rosenbrock(x);
-    case FunctionKind::kRastrigin:
-      return rastrigin(x);
-    case FunctionKind::kAckley:
-      return ackley(x);
-    case FunctionKind::kEllipsoid:
-      return ellipsoid(x);
-  }
-  EVOWALK_CHECK(false);
-  return 0.0;
+  return f.formula(x);
 }
 
 }  // namespace evowalk

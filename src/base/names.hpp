@@ -59,6 +59,16 @@ constexpr std::array<E, N> values_of(const std::array<Named<E>, N>& table) {
   return values;
 }
 
+// The {value, name} of every entry of a table whose entries hold more (a registry): the enum's
+// name table, for whatever takes one.
+template <typename Entry, std::size_t N>
+constexpr std::array<Named<std::remove_cvref_t<decltype(Entry::value)>>, N> named_entries(
+    const std::array<Entry, N>& table) {
+  std::array<Named<std::remove_cvref_t<decltype(Entry::value)>>, N> names{};
+  for (std::size_t k = 0; k < N; ++k) names[k] = {table[k].value, table[k].name};
+  return names;
+}
+
 // True if entry k names the value k, for every k: what a table must be when a log stores the
 // values as numbers and lists the names by number.
 template <typename Table>

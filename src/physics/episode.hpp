@@ -71,13 +71,15 @@ struct FitnessConfig {
 // The `[task]` table: what an individual is evaluated on. kind = "walker" (the default) is the
 // quadruped in its physics; a benchmark function's name (functions.hpp) makes the genome a point
 // x of that function's box in `dimension` dimensions, scored without physics: fitness = -f(x),
-// so the optimum scores 0 and run.fitness_threshold = -1e-8 ends a run at f <= 1e-8.
+// so the optimum scores 0 and run.fitness_threshold = -1e-8 ends a run at f <= 1e-8. Each is a
+// Problem (problem.hpp), which problem_of picks.
 struct TaskConfig {
   std::optional<FunctionKind> function;  // nullopt: the walker
   int dimension = 10;                    // of a function task
 };
 
-// The genes of a function task: x0 .. x{dimension-1}, each in the function's box.
+// The genes of a function task: x0 .. x{dimension-1}, each in the function's box
+// (function_problem.cpp).
 GeneSpec function_gene_spec(const TaskConfig& task);
 
 // Everything one evaluation depends on: read-only, shared by all threads.
@@ -87,7 +89,7 @@ struct EvalSettings {
   SimConfig sim;
   FitnessConfig fitness;
   ControllerConfig controller;
-  GeneSpec genes;  // resolved from controller and walker
+  GeneSpec genes;  // resolved by the task's problem (problem.hpp) from the tables above
   TerrainConfig terrain;
   PerturbationConfig perturbation;
   ScenarioConfig scenarios;
@@ -173,8 +175,9 @@ Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k
 std::vector<Scenario> scenario_set(const EvalSettings& settings, std::uint64_t run_seed,
                                    std::int64_t generation);
 
-// Evaluates one genome (already validated) in a fresh world of `scenario`; `interrupt`, if given,
-// may end it early (see Interrupt).
+// Evaluates one genome (already validated) in `scenario` as the task's problem does (problem.hpp):
+// the walker in a fresh world of the scenario; `interrupt`, if given, may end it early (see
+// Interrupt).
 EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Scenario& scenario,
                     StepObserver* observer = nullptr, Interrupt* interrupt = nullptr);
 
