@@ -67,11 +67,14 @@ target_link_libraries(evowalk_base PUBLIC Eigen3::Eigen)
 
 evowalk_layer(physics
   src/physics/bench.cpp
-  src/physics/controller.cpp
+  src/physics/controllers.cpp
   src/physics/episode.cpp
   src/physics/function_problem.cpp
   src/physics/problem.cpp
   src/physics/scenario.cpp
+  src/physics/seed_controller.cpp
+  src/physics/sensors.cpp
+  src/physics/sine_controller.cpp
   src/physics/terrain.cpp
   src/physics/walker.cpp
   src/physics/walker_problem.cpp)
@@ -180,8 +183,9 @@ if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
   if(BULLET_FLOAT_FOUND)
     add_executable(evowalk-peer-mujoco-float bench/peer_mujoco.cpp
       src/base/functions.cpp src/base/genome.cpp
-      src/physics/controller.cpp src/physics/episode.cpp src/physics/function_problem.cpp
-      src/physics/problem.cpp src/physics/scenario.cpp src/physics/terrain.cpp
+      src/physics/controllers.cpp src/physics/episode.cpp src/physics/function_problem.cpp
+      src/physics/problem.cpp src/physics/scenario.cpp src/physics/seed_controller.cpp
+      src/physics/sensors.cpp src/physics/sine_controller.cpp src/physics/terrain.cpp
       src/physics/walker.cpp src/physics/walker_problem.cpp)
     target_compile_definitions(evowalk-peer-mujoco-float PRIVATE EVOWALK_PEER_FLOAT
       EIGEN_DONT_PARALLELIZE)

@@ -312,7 +312,7 @@ Motion run_mujoco(MujocoModel& mj, Damping damping, const evowalk::EvalSettings&
   mjModel* m = mj.model;
   m->opt.integrator = damping == Damping::kJointEuler ? mjINT_EULER : mjINT_IMPLICIT;
   mjData* d = mj_makeData(m);
-  std::array<double, kJoints> angles{};
+  evowalk::Senses senses;  // the seed controller reads the clock and the joint angles
   std::array<evowalk::JointDrive, kJoints> drives{};
   const bool in_joint = damping == Damping::kJointEuler;
   Motion motion;
@@ -324,8 +324,9 @@ Motion run_mujoco(MujocoModel& mj, Damping damping, const evowalk::EvalSettings&
     const double start_y = d->qpos[1];
     double lowest = start_y;
     for (int step = 0; step < steps; ++step) {
-      for (int j = 0; j < kJoints; ++j) angles[j] = d->qpos[mj.qpos[j]];
-      controller->update(step * s.sim.timestep, angles, drives);
+      for (int j = 0; j < kJoints; ++j) senses.angles[j] = d->qpos[mj.qpos[j]];
+      senses.time = step * s.sim.timestep;
+      controller->update(senses, drives);
       for (int j = 0; j < kJoints; ++j) {
         m->actuator_gainprm[j * mjNGAIN] = drives[j].spring;
         m->actuator_biasprm[j * mjNBIAS + 1] = -drives[j].spring;

@@ -4,6 +4,7 @@
 #include <numbers>
 
 #include "controller.hpp"
+#include "controllers.hpp"
 #include "episode.hpp"
 
 namespace evowalk {
@@ -82,13 +83,13 @@ TEST(SeedController, ElbowWaitsForTheShoulder) {
   std::array<double, kJoints> angles{};
   std::array<JointDrive, kJoints> drives{};
 
-  c->update(0.0, angles, drives);
+  c->update({0.0, angles}, drives);
   EXPECT_EQ(c->phase(0), LegPhase::kLift);
   EXPECT_DOUBLE_EQ(drives[0].target, back);
   EXPECT_DOUBLE_EQ(drives[1].target, bent);
 
   angles[0] = back;  // shoulder reached the back position: swing forward, elbow still bent
-  c->update(0.1, angles, drives);
+  c->update({0.1, angles}, drives);
   EXPECT_EQ(c->phase(0), LegPhase::kSwing);
   EXPECT_DOUBLE_EQ(drives[0].target, front);
   EXPECT_DOUBLE_EQ(drives[1].target, bent);
@@ -97,26 +98,26 @@ TEST(SeedController, ElbowWaitsForTheShoulder) {
   angles[0] = front + 10 * kDeg;
   angles[1] = straight;
   for (double t = 0.2; t < 1.0; t += 0.1) {
-    c->update(t, angles, drives);
+    c->update({t, angles}, drives);
     EXPECT_EQ(c->phase(0), LegPhase::kSwing);
     EXPECT_DOUBLE_EQ(drives[1].target, bent);
   }
 
   angles[0] = front + 2 * kDeg;  // within the 5 degree tolerance
-  c->update(1.0, angles, drives);
+  c->update({1.0, angles}, drives);
   EXPECT_EQ(c->phase(0), LegPhase::kStraighten);
   EXPECT_DOUBLE_EQ(drives[0].target, front);
   EXPECT_DOUBLE_EQ(drives[1].target, straight);
 
-  c->update(1.05, angles, drives);  // elbow already straight: pull back to the middle
+  c->update({1.05, angles}, drives);  // elbow already straight: pull back to the middle
   EXPECT_EQ(c->phase(0), LegPhase::kPullBack);
   EXPECT_DOUBLE_EQ(drives[0].target, g[seed_gene::kShoulderMiddle] * kDeg);
 
   angles[0] = g[seed_gene::kShoulderMiddle] * kDeg;
-  c->update(1.1, angles, drives);
+  c->update({1.1, angles}, drives);
   EXPECT_EQ(c->phase(0), LegPhase::kRest);
 
-  c->update(1.2, angles, drives);  // the next leg's turn
+  c->update({1.2, angles}, drives);  // the next leg's turn
   EXPECT_EQ(c->active_leg(), 1);
   EXPECT_EQ(c->phase(1), LegPhase::kLift);
 }
@@ -169,7 +170,7 @@ TEST(SineController, TargetsFollowTheOscillators) {
   std::array<JointDrive, kJoints> drives{};
   const double f = g[3 * kJoints];
   for (double t : {0.0, 0.3, 1.7}) {
-    c->update(t, angles, drives);
+    c->update({t, angles}, drives);
     for (std::size_t j = 0; j < kJoints; ++j) {
       const double expected =
           g[3 * j + 1] * kDeg +
@@ -201,6 +202,50 @@ TEST(GeneSpec, RangeOverridesApply) {
   const GeneSpec spec = gene_spec(config, WalkerSpec{});
   EXPECT_EQ(spec.genes[seed_gene::kLegTime].lower, 0.5);
   EXPECT_EQ(spec.genes[seed_gene::kLegTime].upper, 0.6);
+}
+
+TEST(ControllerRegistry, EveryKindDeclaresItsNameGenesAndSensors) {
+  ASSERT_EQ(kControllerKindNames.size(), kControllers.size());
+  for (const ControllerType& type : kControllers) {
+    EXPECT_STREQ(controller_kind_name(type.value), type.name);
+    EXPECT_EQ(&controller_type(type.value), &type);
+    // Every kind reads the clock or the joint angles at least; the gene spec is the kind's own.
+    EXPECT_TRUE(type.reads.has(Sensor::kClock) || type.reads.has(Sensor::kJointAngles));
+    AdmissibleRanges admissible;
+    const GeneSpec genes = default_gene_spec(type.value, WalkerSpec{}, &admissible);
+    ASSERT_EQ(admissible.size(), genes.genes.size()) << type.name;
+    Genome middle;
+    for (int k = 0; k < genes.size(); ++k) {
+      const PermutationBlock* block = genes.block_of(k);
+      const Gene& gene = genes.genes[k];
+      middle.push_back(block != nullptr ? k - block->first : (gene.lower + gene.upper) / 2);
+    }
+    ControllerConfig config;
+    config.kind = type.value;
+    EXPECT_NE(make_controller(config, middle), nullptr) << type.name;
+  }
+  EXPECT_EQ(controller_type(ControllerKind::kSeed).reads,
+            (SensorSet{Sensor::kClock, Sensor::kJointAngles}));
+  EXPECT_EQ(controller_type(ControllerKind::kSine).reads, SensorSet{Sensor::kClock});
+}
+
+TEST(Sensors, AControllerIsGivenWhatItReadsAndNothingElse) {
+  WalkerWorld world(WalkerSpec{}, 10);
+  for (int k = 0; k < 240; ++k) world.step(1.0 / 240.0);
+  Senses none;
+  read_senses(world, SensorSet{Sensor::kClock, Sensor::kJointAngles}, none);
+  EXPECT_EQ(none.velocities, (std::array<double, kJoints>{}));
+  EXPECT_EQ(none.feet, (std::array<bool, kLegs>{}));
+  EXPECT_EQ(none.tilt, 0.0);
+  Senses all;
+  read_senses(world, SensorSet{Sensor::kJointVelocities, Sensor::kFootContacts, Sensor::kBodyTilt},
+              all);
+  for (int j = 0; j < kJoints; ++j) EXPECT_EQ(all.velocities[j], world.joint_velocity(j));
+  EXPECT_EQ(all.feet, world.feet_on_ground());
+  // A second after the drop onto the ground: some foot down, the tilt a real angle.
+  EXPECT_NE(all.feet, (std::array<bool, kLegs>{}));
+  EXPECT_GE(all.tilt, 0.0);
+  EXPECT_LE(all.tilt, 180.0);
 }
 
 }  // namespace

@@ -6,11 +6,16 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "genome.hpp"
 #include "names.hpp"
+#include "sensors.hpp"
 #include "walker.hpp"
 
+// The controller seam: a controller turns what it senses into joint drives, once per step. Each
+// kind is a class of its own (seed_controller, sine_controller) that declares its genes and the
+// sensors it reads; the registry (controllers.hpp) lists the kinds.
 namespace evowalk {
 
 enum class ControllerKind { kSeed, kSine };
@@ -27,41 +32,6 @@ struct ControllerConfig {
   std::map<std::string, std::array<double, 2>> ranges;
 };
 
-inline constexpr std::array<Named<ControllerKind>, 2> kControllerKindNames = {{
-    {ControllerKind::kSeed, "seed"},
-    {ControllerKind::kSine, "sine"},
-}};
-const char* controller_kind_name(ControllerKind kind);
-// The kind called `name`, or nullopt.
-std::optional<ControllerKind> parse_controller_kind(std::string_view name);
-
-// The genes of a controller kind with their default ranges. `admissible`, if given, receives for
-// each gene the widest range a job file may set (joint limits for angles, positive gains).
-GeneSpec default_gene_spec(ControllerKind kind, const WalkerSpec& walker,
-                           std::vector<std::array<double, 2>>* admissible = nullptr);
-
-// The default gene spec of config.kind with config.ranges applied (already validated).
-GeneSpec gene_spec(const ControllerConfig& config, const WalkerSpec& walker);
-
-// Indices of the seed controller's genes, in the seed's order.
-namespace seed_gene {
-inline constexpr int kShoulderSpring = 0;
-inline constexpr int kShoulderDamper = 1;
-inline constexpr int kShoulderFront = 2;
-inline constexpr int kShoulderBack = 3;
-inline constexpr int kShoulderMiddle = 4;
-inline constexpr int kElbowSpring = 5;
-inline constexpr int kElbowDamper = 6;
-inline constexpr int kElbowFront = 7;
-inline constexpr int kElbowBack = 8;
-inline constexpr int kLegTime = 9;
-inline constexpr int kLegOrder = 10;  // genes 10-13
-inline constexpr int kCount = 14;
-}  // namespace seed_gene
-
-// The seed's test-UI defaults, with the leg order 0,1,2,3.
-Genome seed_default_genome();
-
 // Where the active leg of the seed controller is in its stroke.
 enum class LegPhase {
   kRest,        // start pose: shoulder middle, elbow straight
@@ -71,18 +41,48 @@ enum class LegPhase {
   kPullBack,    // straight leg back to the middle: the stroke that drags the body forward
 };
 
-// Turns joint angles into joint drives, once per step.
+// Turns what it senses into joint drives, once per step.
 class Controller {
  public:
   virtual ~Controller() = default;
-  // Sets the drive of every joint for the step that starts at time t (s).
-  virtual void update(double t, const std::array<double, kJoints>& angles,
-                      std::array<JointDrive, kJoints>& drives) = 0;
+  // Sets the drive of every joint for the step that starts at senses.time (s).
+  virtual void update(const Senses& senses, std::array<JointDrive, kJoints>& drives) = 0;
   // The leg whose turn it is, or -1 for a controller without turns.
   virtual int active_leg() const { return -1; }
   // The stroke phase of a leg (kRest for a controller without phases).
   virtual LegPhase phase(int /*leg*/) const { return LegPhase::kRest; }
 };
+
+// For each gene, the widest range a job file may set ([controller.ranges]).
+using AdmissibleRanges = std::vector<std::array<double, 2>>;
+
+// A kind of controller as the registry lists it: its name in job files, the sensors it reads, its
+// genes and how to make one.
+struct ControllerType {
+  ControllerKind value;
+  const char* name;
+  SensorSet reads;
+  // Its genes with their default ranges, for `walker`; `admissible`, if given, receives each
+  // gene's widest range (joint limits for angles, positive gains).
+  GeneSpec (*genes)(const WalkerSpec& walker, AdmissibleRanges* admissible);
+  // One for a genome already validated against its genes.
+  std::unique_ptr<Controller> (*make)(const ControllerConfig& config, const Genome& genome);
+};
+
+// The registry's entry of `kind`.
+const ControllerType& controller_type(ControllerKind kind);
+
+const char* controller_kind_name(ControllerKind kind);
+// The kind called `name`, or nullopt.
+std::optional<ControllerKind> parse_controller_kind(std::string_view name);
+
+// The genes of a controller kind with their default ranges. `admissible`, if given, receives for
+// each gene the widest range a job file may set (joint limits for angles, positive gains).
+GeneSpec default_gene_spec(ControllerKind kind, const WalkerSpec& walker,
+                           AdmissibleRanges* admissible = nullptr);
+
+// The default gene spec of config.kind with config.ranges applied (already validated).
+GeneSpec gene_spec(const ControllerConfig& config, const WalkerSpec& walker);
 
 // Builds the controller of config.kind for a genome already validated against its gene spec.
 std::unique_ptr<Controller> make_controller(const ControllerConfig& config, const Genome& genome);

@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "controller.hpp"
+#include "controllers.hpp"
 #include "functions.hpp"
 #include "genome.hpp"
 #include "names.hpp"

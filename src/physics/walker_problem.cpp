@@ -104,6 +104,7 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
   WalkerWorld world(walker, sim.solver_iterations, DriveMode::kSpringDamper,
                     scenario.terrain.get());
   const auto controller = make_controller(settings.controller, genome);
+  const SensorSet reads = controller_type(settings.controller.kind).reads;
   const bool seed_fitness = settings.fitness.kind == FitnessKind::kSeed;
   const std::int64_t push_steps =
       perturbation.push_impulse > 0
@@ -124,7 +125,8 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
     limits[j] = settings.walker.joint_limits_rad(j);
   }
 
-  std::array<double, kJoints> angles{};
+  Senses senses;
+  std::array<double, kJoints>& angles = senses.angles;  // the episode's own, kept every step
   std::array<double, kJoints> torques{};
   std::array<JointDrive, kJoints> drives{};
   std::array<double, kLegs> travel{};
@@ -147,7 +149,9 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
   std::int64_t step = 0;
   while (true) {
     const double t = static_cast<double>(step) * dt;
-    controller->update(t, angles, drives);
+    senses.time = t;
+    read_senses(world, reads, senses);
+    controller->update(senses, drives);
     if (noise > 0) {
       for (JointDrive& drive : drives) drive.target += noise * noise_random.normal();
     }

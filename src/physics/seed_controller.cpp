@@ -1,8 +1,8 @@
-#include "controller.hpp"
+#include "seed_controller.hpp"
 
-#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "check.hpp"
 
@@ -11,16 +11,16 @@ namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
+// A joint's spring and damper are bounded to what the torque limit and timestep can express.
+constexpr double kMaxSpring = 5000.0;
+constexpr double kMaxDamper = 500.0;
+
 struct GeneDefault {
   const char* name;
   const char* unit;
   double lower;
   double upper;
 };
-
-// A joint's spring and damper are bounded to what the torque limit and timestep can express.
-constexpr double kMaxSpring = 5000.0;
-constexpr double kMaxDamper = 500.0;
 
 std::vector<GeneDefault> seed_defaults() {
   return {
@@ -54,8 +54,9 @@ class SeedController final : public Controller {
     phases_.fill(LegPhase::kRest);
   }
 
-  void update(double t, const std::array<double, kJoints>& angles,
-              std::array<JointDrive, kJoints>& drives) override {
+  void update(const Senses& senses, std::array<JointDrive, kJoints>& drives) override {
+    const double t = senses.time;
+    const std::array<double, kJoints>& angles = senses.angles;
     // Outer machine: each leg in turn gets leg_time seconds, cycling through the order forever.
     const auto turn = static_cast<long long>(std::floor(t / leg_time_));
     const int leg = order_[turn % kLegs];
@@ -131,106 +132,31 @@ class SeedController final : public Controller {
   int active_ = -1;
 };
 
-// One oscillator per joint, target = offset + amplitude sin(2 pi f t + phase).
-class SineController final : public Controller {
- public:
-  SineController(const ControllerConfig& config, const Genome& g)
-      : spring_(config.sine_spring), damper_(config.sine_damper) {
-    for (std::size_t j = 0; j < kJoints; ++j) {
-      amplitude_[j] = g[3 * j] * kDegToRad;
-      offset_[j] = g[3 * j + 1] * kDegToRad;
-      phase_[j] = g[3 * j + 2] * kDegToRad;
-    }
-    omega_ = 2 * std::numbers::pi * g[3 * kJoints];
-  }
-
-  void update(double t, const std::array<double, kJoints>& /*angles*/,
-              std::array<JointDrive, kJoints>& drives) override {
-    for (std::size_t j = 0; j < kJoints; ++j) {
-      drives[j] = {offset_[j] + amplitude_[j] * std::sin(omega_ * t + phase_[j]), spring_, damper_};
-    }
-  }
-
- private:
-  double spring_;
-  double damper_;
-  double omega_ = 0;
-  std::array<double, kJoints> amplitude_{};
-  std::array<double, kJoints> offset_{};
-  std::array<double, kJoints> phase_{};
-};
-
 }  // namespace
 
-const char* controller_kind_name(ControllerKind kind) {
-  return name_of(kControllerKindNames, kind);
-}
+Genome seed_default_genome() { return {500, 80, -30, 40, 0, 500, 25, -80, 1, 1.2, 0, 1, 2, 3}; }
 
-std::optional<ControllerKind> parse_controller_kind(std::string_view name) {
-  return parse_name(kControllerKindNames, name);
-}
-
-GeneSpec default_gene_spec(ControllerKind kind, const WalkerSpec& walker,
-                           std::vector<std::array<double, 2>>* admissible) {
-  GeneSpec spec;
-  std::vector<std::array<double, 2>> bounds;
+GeneSpec seed_controller_genes(const WalkerSpec& walker, AdmissibleRanges* admissible) {
   const auto& sh = walker.shoulder_limits;
   const auto& el = walker.elbow_limits;
-  if (kind == ControllerKind::kSeed) {
-    for (const auto& d : seed_defaults()) spec.genes.push_back({d.name, d.unit, d.lower, d.upper});
-    bounds = {{0, kMaxSpring}, {0, kMaxDamper}, {sh[0], sh[1]}, {sh[0], sh[1]}, {sh[0], sh[1]},
-              {0, kMaxSpring}, {0, kMaxDamper}, {el[0], el[1]}, {el[0], el[1]}, {0.01, 60.0}};
-    for (int i = 0; i < kLegs; ++i) {
-      spec.genes.push_back({"leg_order_" + std::to_string(i), "leg", 0, kLegs - 1});
-      bounds.push_back({0, kLegs - 1});
-    }
-    spec.blocks.push_back({seed_gene::kLegOrder, kLegs, "leg_order"});
-  } else {
-    for (int j = 0; j < kJoints; ++j) {
-      const std::string joint = joint_name(j);
-      const bool shoulder = j % 2 == 0;
-      const auto& lim = shoulder ? sh : el;
-      spec.genes.push_back({joint + "_amplitude", "deg", 0, shoulder ? 45.0 : 60.0});
-      spec.genes.push_back(
-          {joint + "_offset", "deg", shoulder ? -20.0 : -90.0, shoulder ? 20.0 : 0.0});
-      spec.genes.push_back({joint + "_phase", "deg", 0, 360});
-      bounds.push_back({0, lim[1] - lim[0]});
-      bounds.push_back({lim[0], lim[1]});
-      bounds.push_back({-720, 720});
-    }
-    spec.genes.push_back({"frequency", "Hz", 0.25, 3.0});
-    bounds.push_back({0.01, 20.0});
+  GeneSpec spec;
+  for (const auto& d : seed_defaults()) spec.genes.push_back({d.name, d.unit, d.lower, d.upper});
+  AdmissibleRanges bounds = {{0, kMaxSpring}, {0, kMaxDamper}, {sh[0], sh[1]},  {sh[0], sh[1]},
+                             {sh[0], sh[1]},  {0, kMaxSpring}, {0, kMaxDamper}, {el[0], el[1]},
+                             {el[0], el[1]},  {0.01, 60.0}};
+  for (int i = 0; i < kLegs; ++i) {
+    spec.genes.push_back({"leg_order_" + std::to_string(i), "leg", 0, kLegs - 1});
+    bounds.push_back({0, kLegs - 1});
   }
-  // Default ranges never exceed the admissible ones, whatever the walker's joint limits.
-  for (std::size_t k = 0; k < spec.genes.size(); ++k) {
-    auto& gene = spec.genes[k];
-    gene.lower = std::clamp(gene.lower, bounds[k][0], bounds[k][1]);
-    gene.upper = std::clamp(gene.upper, bounds[k][0], bounds[k][1]);
-  }
+  spec.blocks.push_back({seed_gene::kLegOrder, kLegs, "leg_order"});
   if (admissible != nullptr) *admissible = std::move(bounds);
   return spec;
 }
 
-GeneSpec gene_spec(const ControllerConfig& config, const WalkerSpec& walker) {
-  GeneSpec spec = default_gene_spec(config.kind, walker);
-  for (const auto& [name, range] : config.ranges) {
-    const int k = spec.find(name);
-    EVOWALK_CHECK(k >= 0);
-    spec.genes[k].lower = range[0];
-    spec.genes[k].upper = range[1];
-  }
-  return spec;
-}
-
-Genome seed_default_genome() { return {500, 80, -30, 40, 0, 500, 25, -80, 1, 1.2, 0, 1, 2, 3}; }
-
-std::unique_ptr<Controller> make_controller(const ControllerConfig& config, const Genome& genome) {
-  if (config.kind == ControllerKind::kSeed) {
-    EVOWALK_CHECK(genome.size() == seed_gene::kCount);
-    return std::make_unique<SeedController>(config, genome);
-  }
-  EVOWALK_CHECK(genome.size() == 3 * kJoints + 1);
-  return std::make_unique<SineController>(config, genome);
+std::unique_ptr<Controller> make_seed_controller(const ControllerConfig& config,
+                                                 const Genome& genome) {
+  EVOWALK_CHECK(genome.size() == seed_gene::kCount);
+  return std::make_unique<SeedController>(config, genome);
 }
 
 }  // namespace evowalk
