@@ -72,7 +72,7 @@ target_link_libraries(evowalk_base PUBLIC Eigen3::Eigen)
 evowalk_layer(physics)
 # Bullet (double precision: its define comes with the package) is the physics layer's alone.
 target_link_libraries(evowalk_physics PUBLIC evowalk_base OpenMP::OpenMP_CXX
-  nlohmann_json::nlohmann_json PRIVATE PkgConfig::BULLET)
+  PRIVATE PkgConfig::BULLET)
 
 evowalk_layer(evolution)
 # The search methods know genomes and measures, never the walker that makes them.
@@ -157,10 +157,11 @@ if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
   # evowalk; its sources are not written for float, so their conversion warnings are off here.
   pkg_check_modules(BULLET_FLOAT QUIET IMPORTED_TARGET bullet)
   if(BULLET_FLOAT_FOUND)
-    add_executable(evowalk-peer-mujoco-float bench/peer_mujoco.cpp
-      src/base/functions.cpp src/base/genome.cpp
-      src/physics/controller.cpp src/physics/episode.cpp src/physics/scenario.cpp
-      src/physics/terrain.cpp src/physics/walker.cpp)
+    # Every source of the two layers but bench.cpp, which needs the io layer.
+    file(GLOB float_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/base/*.cpp
+         ${PROJECT_SOURCE_DIR}/src/physics/*.cpp)
+    list(REMOVE_ITEM float_sources ${PROJECT_SOURCE_DIR}/src/physics/bench.cpp)
+    add_executable(evowalk-peer-mujoco-float bench/peer_mujoco.cpp ${float_sources})
     target_compile_definitions(evowalk-peer-mujoco-float PRIVATE EVOWALK_PEER_FLOAT
       EIGEN_DONT_PARALLELIZE)
     target_compile_options(evowalk-peer-mujoco-float PRIVATE -w)

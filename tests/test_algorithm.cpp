@@ -1,6 +1,6 @@
 // The algorithm seam: the registry, CMA-ES as an island's algorithm (random keys for the leg
 // order, immigrants injected, its state resumed bit for bit), and the function tasks.
-#include "measures.hpp"
+#include "problem.hpp"
 #include "registry.hpp"
 
 #include <gtest/gtest.h>

@@ -14,7 +14,7 @@
 
 #include "error.hpp"
 #include "job.hpp"
-#include "measures.hpp"
+#include "problem.hpp"
 #include "registry.hpp"
 #include "test_support.hpp"
 
@@ -56,7 +56,7 @@ class Archive : public ::testing::Test {
     AlgorithmConfigs configs;
     config_of<MapElitesPlugin>(configs) = config;
     return make_algorithm(algorithm_kind<MapElitesPlugin>(),
-                          {spec, walker_measures(), ga, 9, island}, configs);
+                          {spec, problem_of(TaskConfig{}).measures(), ga, 9, island}, configs);
   }
 
   // A population of the given genomes and fitness, every result valid.
@@ -120,7 +120,8 @@ TEST_F(Archive, GaitDescriptorsComeFromTheEpisodeMetrics) {
   const auto a = make();
   EvalResult episode;
   episode.duty_factor = {0.25, 0.25, 0.75, 1.0};  // front 0.25: bin 1 of 4; hind 0.875: 1
-  const std::vector<Evaluation> results = {{true, measure_values(episode, TaskConfig{})}};
+  const std::vector<Evaluation> results = {
+      {true, problem_of(TaskConfig{}).measure_values(episode)}};
   a->tell(population({{0.5, 0.5, 0}}, {3}), results, 2);
   const std::vector<double> state = a->state();
   EXPECT_EQ(cell(state, 3), (std::vector<double>{3, 2, 0, 0.25, 0.875, 0.5, 0.5, 0}));

@@ -92,11 +92,18 @@ TEST(SweepGrid, RepeatsAloneAndOverridesOfTheSweep) {
   EXPECT_EQ(points[2].dir, "repeat=2");
   // --set reaches the sweep table as any other, and the points carry the other overrides.
   const Job set = parse_job("[sweep]\nga.population = [10]\n", "s.toml",
-                            {"sweep.island.population=[6, 8]", "ga.elitism=1", "sweep.repeats=2"});
+                            {"sweep.ga.population=[6, 8]", "ga.elitism=1", "sweep.repeats=2"});
   const auto p = sweep_points(set);
   ASSERT_EQ(p.size(), 4u);
   EXPECT_EQ(p[3].dir, "population=8,repeat=1");
   EXPECT_EQ(p[3].job.island.elitism, 1);
+  // The island-level settings are swept under their newer spelling too, to the same points.
+  const Job islands = parse_job("[sweep]\nislands.population = [6, 8]\n", "s.toml");
+  const auto q = sweep_points(islands);
+  ASSERT_EQ(q.size(), 2u);
+  EXPECT_EQ(q[1].dir, "population=8,repeat=0");
+  EXPECT_EQ(q[1].job.island.population, 8);
+  EXPECT_EQ(resolved_toml(q[1].job), resolved_toml(parse_job("[ga]\npopulation = 8\n", "g")));
 }
 
 // Any key may be swept, also one whose table a job at its defaults leaves out of its log.
@@ -125,11 +132,11 @@ TEST(SweepGrid, BadDefinitionsAreRefusedNamingTheKeyOrPoint) {
                   "s.toml:2:19: sweep.ga.mutaton_rate: not a key of the job; did you mean "
                   "'ga.mutation_rate'?");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = 10\n"),
-                  "sweep.island.population: expected a non-empty array");
+                  "sweep.ga.population: expected a non-empty array");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = []\n"),
-                  "sweep.island.population: expected a non-empty array");
+                  "sweep.ga.population: expected a non-empty array");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = [10, 20, 10]\n"),
-                  "sweep.island.population: the value 10 is listed twice");
+                  "sweep.ga.population: the value 10 is listed twice");
   EXPECT_CONTAINS(sweep_error("[sweep]\nrun.seed = [1, 2]\n"),
                   "sweep.run.seed: vary the seed with sweep.repeats");
   EXPECT_CONTAINS(sweep_error("[sweep]\nrun.name = [\"a\", \"b\"]\n"),
@@ -137,7 +144,7 @@ TEST(SweepGrid, BadDefinitionsAreRefusedNamingTheKeyOrPoint) {
   EXPECT_CONTAINS(sweep_error("[sweep]\nrepeats = 0\n"), "sweep.repeats: expected an integer");
   EXPECT_CONTAINS(sweep_error("sweep = 3\n"), "sweep: expected a table");
   EXPECT_CONTAINS(sweep_error("[sweep]\nga.population = [{a = 1}]\n"),
-                  "sweep.island.population: expected numbers, booleans, strings");
+                  "sweep.ga.population: expected numbers, booleans, strings");
   // A value that is invalid for its key: the point and the key are named.
   const std::string invalid = sweep_error("[ga]\nelitism = 2\n[sweep]\nga.population = [10, 2]\n");
   EXPECT_CONTAINS(invalid, "s.toml: sweep point 1 (population=2,repeat=0) is invalid:");
@@ -318,7 +325,7 @@ TEST(SweepRun, EveryPointSpendsTheBudgetAndARaisedBudgetExtendsThemAll) {
   ScratchDir dir;
   const std::string job =
       dir.file("sw.toml", kSweep) +
-      " --set sweep.island.population=[4,9] --set sweep.repeats=1 --set run.generations=100";
+      " --set sweep.ga.population=[4,9] --set sweep.repeats=1 --set run.generations=100";
   const std::string budget = " --set run.evaluations=40";
   ASSERT_EQ(run_evowalk("run " + job + budget + " --quiet --out " + dir.path("out")).code, 0);
   const Outcome info = run_evowalk("info --json " + dir.path("out/sw"));

@@ -17,37 +17,21 @@
 #include <optional>
 #include <vector>
 
-#include "bench.hpp"
 #include "error.hpp"
+#include "evaluate.hpp"
+#include "info.hpp"
 #include "job.hpp"
 #include "json.hpp"
-#include "lock.hpp"
 #include "memory.hpp"
-#include "metrics.hpp"
+#include "problem.hpp"
 #include "run.hpp"
-#include "runlog.hpp"
 #include "sweep.hpp"
 #include "sweep_points.hpp"
 #include "text.hpp"
-#include "trajectory.hpp"
 #include "transport.hpp"
 
 namespace evowalk {
 namespace {
-
-struct EvaluateArgs {
-  std::string genome;
-  std::string from;
-  std::int64_t generation = -1;
-  int island = -1;
-  int index = -1;
-  bool best = false;
-  std::string job;
-  bool json = false;
-  std::string trajectory;
-  std::int64_t every = 1;
-  int scenario = -1;  // -1: every scenario
-};
 
 struct RunArgs {
   std::string job;
@@ -64,236 +48,6 @@ struct CheckArgs {
   std::vector<std::string> set;
   bool count_points = false;
 };
-
-struct InfoArgs {
-  std::string path;
-  bool json = false;
-};
-
-struct BenchArgs {
-  std::string job;
-  std::string genome;
-  BenchOptions options;
-  bool json = false;
-};
-
-Job job_or_defaults(const std::string& path) {
-  if (!path.empty()) return load_job(path);
-  Job job;
-  job.path = "(defaults)";
-  job.eval = default_settings();
-  return job;
-}
-
-// The genome a command uses when none is given: the seed's defaults for the seed controller,
-// otherwise the middle of every range (permutations in order).
-Genome default_genome(const EvalSettings& s) {
-  if (s.controller.kind == ControllerKind::kSeed) {
-    Genome g = seed_default_genome();
-    try {
-      validate_genome(g, s.genes, "seed defaults");
-      return g;
-    } catch (const InputError&) {
-      // The job narrowed a range past the seed's default: fall through to the midpoints.
-    }
-  }
-  Genome g;
-  for (int k = 0; k < s.genes.size(); ++k) {
-    const Gene& gene = s.genes.genes[k];
-    const PermutationBlock* block = s.genes.block_of(k);
-    g.push_back(block != nullptr ? k - block->first : (gene.lower + gene.upper) / 2);
-  }
-  return g;
-}
-
-// The result as `evowalk evaluate` prints it: the verdict, then a line per metric (kMetrics).
-void print_result(const EvalResult& r) {
-  std::printf("%-19s%.6f%s\n", "fitness", r.fitness, r.valid ? "" : "  (invalid: blow-up)");
-  std::printf("%-19s%s\n", "termination", termination_name(r.termination));
-  bool legend = true;  // the leg names, after the first per-leg metric
-  for (const Metric& m : kMetrics) {
-    std::string line;
-    if (m.real != nullptr) line = fmt::format("{:.{}f}", r.*m.real, m.digits);
-    if (m.count != nullptr) line = fmt::format("{}", r.*m.count);
-    if (m.legs != nullptr) line = fmt::format("{:.{}f}", fmt::join(r.*m.legs, " "), m.digits);
-    if (std::string_view(m.unit) != "1") line += cat(" ", m.unit);
-    if (m.legs != nullptr && std::exchange(legend, false)) {
-      line += fmt::format(" ({})", fmt::join(kLegNames, ", "));
-    }
-    std::printf("%-19s%s\n", m.name, line.c_str());
-  }
-}
-
-// The individual `evaluate --from` names: --index K, or --best (of a generation, island or run).
-struct LoggedIndividual {
-  Job job;
-  Genome genome;
-  Location where;
-  std::uint64_t seed = 0;
-  std::vector<double> scenario_fitness;  // as logged, one per scenario
-};
-
-LoggedIndividual from_log(const EvaluateArgs& args) {
-  const RunInfo info = read_run_info(args.from);
-  LoggedIndividual out{parse_job(info.job_text, args.from + " (job)"), {}, {}, info.seed, {}};
-  const std::optional<std::int64_t> generation =
-      args.generation >= 0 ? std::optional(args.generation) : std::nullopt;
-  const std::optional<int> island = args.island >= 0 ? std::optional(args.island) : std::nullopt;
-  if (args.index >= 0) {
-    out.where.generation = generation.value_or(info.generations - 1);
-    out.where.island = island.value_or(0);
-    out.where.index = args.index;
-    out.where.fitness = read_fitness(args.from, out.where.generation, out.where.island, args.index);
-  } else {
-    out.where = find_best(args.from, generation, island);
-  }
-  out.genome = read_genome(args.from, out.where.generation, out.where.island, out.where.index);
-  if (info.scenarios == 1) {
-    out.scenario_fitness = {out.where.fitness};
-  } else {
-    const GenerationRecord record = read_generation(args.from, out.where.generation);
-    const std::ptrdiff_t row = std::ptrdiff_t{out.where.island} * info.population + out.where.index;
-    for (int s = 0; s < info.scenarios; ++s) {
-      out.scenario_fitness.push_back(record.scenario_results[row * info.scenarios + s].fitness);
-    }
-  }
-  return out;
-}
-
-bool same_bits(double a, double b) {
-  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
-}
-
-int run_evaluate(const EvaluateArgs& args) {
-  if (args.genome.empty() == args.from.empty()) {
-    throw InputError("evaluate: give exactly one of --genome and --from");
-  }
-  if (!args.from.empty() && (args.index >= 0) == args.best) {
-    throw InputError("evaluate --from: give exactly one of --index and --best");
-  }
-  if (!args.from.empty() && !args.job.empty()) {
-    throw InputError("evaluate --from: the job comes from the log; --job cannot be combined");
-  }
-  Job job;
-  Genome genome;
-  std::optional<Location> logged;
-  std::uint64_t from_log_seed = 0;
-  std::vector<double> logged_scenarios;
-  if (!args.from.empty()) {
-    LoggedIndividual individual = from_log(args);
-    job = std::move(individual.job);
-    genome = std::move(individual.genome);
-    logged = individual.where;
-    from_log_seed = individual.seed;
-    logged_scenarios = std::move(individual.scenario_fitness);
-  } else {
-    job = job_or_defaults(args.job);
-    genome = parse_genome(args.genome, job.eval.genes, "--genome");
-  }
-  if (logged && !args.json) {
-    std::printf("individual         generation %lld, island %d, index %d\n",
-                static_cast<long long>(logged->generation), logged->island, logged->index);
-    std::printf("genome             %s\n", format_genome(genome).c_str());
-  }
-  if (!args.trajectory.empty() && job.eval.task.function) {
-    throw InputError(cat("--trajectory: the job's task is the function ",
-                         function_kind_name(*job.eval.task.function),
-                         ", which has no physics to record"));
-  }
-  if (!args.trajectory.empty()) {
-    const auto dir = std::filesystem::absolute(args.trajectory).parent_path();
-    if (!std::filesystem::is_directory(dir)) {
-      throw InputError(cat("--trajectory: directory '", dir.string(), "' does not exist"));
-    }
-  }
-  const int count = job.eval.scenarios.count;
-  if (args.scenario >= count) {
-    throw InputError(cat("--scenario: ", args.scenario,
-                         " is out of range: the job has scenarios 0 to ", count - 1));
-  }
-  // The scenarios of the individual's generation (the set every generation shares, if fixed).
-  const std::uint64_t seed = logged ? from_log_seed : job.run.seed;
-  const std::int64_t generation =
-      logged ? logged->generation : std::max<std::int64_t>(0, args.generation);
-  std::vector<Scenario> scenarios = scenario_set(job.eval, seed, generation);
-  std::vector<int> chosen;
-  for (int k = 0; k < count; ++k) {
-    if (args.scenario < 0 || args.scenario == k) chosen.push_back(k);
-  }
-  TrajectoryRecorder recorder(args.every);
-  const bool record = !args.trajectory.empty();
-  const int recorded = chosen.front();  // the scenario a trajectory shows
-  std::vector<EvalResult> results;
-  for (int k : chosen) {
-    const bool observe = record && k == recorded;
-    results.push_back(evaluate(job.eval, genome, scenarios[k], observe ? &recorder : nullptr));
-  }
-  // Every scenario evaluated: their aggregate is the individual's result; one: its own.
-  const EvalResult r =
-      args.scenario < 0 ? aggregate_results(job.eval.scenarios, results) : results.front();
-  if (record) {
-    recorder.write(args.trajectory, job.eval, resolved_toml(job), genome, scenarios[recorded],
-                   results.front());
-  }
-  const double expected = !logged             ? 0
-                          : args.scenario < 0 ? logged->fitness
-                                              : logged_scenarios[args.scenario];
-  bool reproduced = logged && same_bits(expected, r.fitness);
-  std::vector<bool> scenario_reproduced;
-  for (std::size_t j = 0; j < results.size(); ++j) {
-    const auto k = chosen[j];
-    scenario_reproduced.push_back(logged && same_bits(logged_scenarios[k], results[j].fitness));
-    reproduced = reproduced && scenario_reproduced.back();
-  }
-  if (args.json) {
-    // The result's own object, extended with the scenarios and the check against the log.
-    nlohmann::ordered_json json = result_json(r);
-    if (count > 1) {
-      auto& list = json["scenarios"] = nlohmann::ordered_json::array();
-      for (std::size_t j = 0; j < results.size(); ++j) {
-        nlohmann::ordered_json entry = {{"scenario", chosen[j]},
-                                        {"fitness", json_number(results[j].fitness)}};
-        if (logged) {
-          entry["logged_fitness"] = json_number(logged_scenarios[chosen[j]]);
-          entry["reproduced"] = static_cast<bool>(scenario_reproduced[j]);
-        }
-        list.push_back(std::move(entry));
-      }
-    }
-    if (logged) {
-      json["logged_fitness"] = json_number(expected);
-      json["reproduced"] = reproduced;
-    }
-    std::printf("%s\n", json.dump().c_str());
-  } else {
-    if (count > 1) {
-      for (std::size_t j = 0; j < results.size(); ++j) {
-        const Scenario& scenario = scenarios[chosen[j]];
-        std::printf("scenario %-9d fitness %.6f  (friction x%.3f, mass x%.3f)%s\n", chosen[j],
-                    results[j].fitness, scenario.friction_scale, scenario.mass_scale,
-                    !logged                  ? ""
-                    : scenario_reproduced[j] ? "  reproduced"
-                                             : "  NOT reproduced");
-      }
-      std::printf("%s\n", args.scenario < 0 ? cat("aggregate          ",
-                                                  aggregate_name(job.eval.scenarios.aggregate),
-                                                  " over ", count, " scenarios:")
-                                                  .c_str()
-                                            : cat("scenario ", args.scenario, " alone:").c_str());
-    }
-    print_result(r);
-    if (logged) {
-      std::printf("logged fitness     %.17g (%s)\n", expected,
-                  reproduced ? "reproduced bit for bit" : "NOT reproduced");
-    }
-    if (record) {
-      std::printf("trajectory         %s (%lld frames%s)\n", args.trajectory.c_str(),
-                  static_cast<long long>(recorder.frames()),
-                  count > 1 ? cat(", scenario ", recorded).c_str() : "");
-    }
-  }
-  return logged && !reproduced ? 1 : 0;
-}
 
 int run_sweep_command(const Job& job, const RunArgs& args, const std::string& command_line,
                       Transport& transport) {
@@ -409,8 +163,9 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
   const double wall = std::max(s.wall_seconds, 1e-9);
   auto ms = [&](double seconds) { return 1000 * seconds / ran; };
   // A function task's fitness, -f, is small near the optimum: significant digits, not decimals.
-  const std::string best = job.eval.task.function ? fmt::format("{:.6g}", s.best_fitness)
-                                                  : fmt::format("{:.6f}", s.best_fitness);
+  const std::string best = problem_of(job.eval.task).fitness_digits() == FitnessDigits::kSignificant
+                               ? fmt::format("{:.6g}", s.best_fitness)
+                               : fmt::format("{:.6f}", s.best_fitness);
   std::fprintf(
       stderr,
       "evowalk: %s after %s, %s%s, %.1f s; best fitness %s%s\n"
@@ -510,150 +265,6 @@ int run_check(const CheckArgs& args) {
     }
   }
   std::printf("%s", resolved_toml(job, ResolvedKeys::kEveryKey).c_str());
-  return 0;
-}
-
-std::string fitness_text(std::optional<double> f) { return f ? cat(*f) : "-"; }
-
-// The memory estimate of the job a log holds, for the ranks and threads its provenance records;
-// null if the job cannot be read (a log of an older evowalk may hold keys this one refuses).
-nlohmann::ordered_json logged_memory_json(const std::string& path, const RunInfo& info) {
-  try {
-    const Job job = parse_job(info.job_text, path + " (job)");
-    int ranks = 1;
-    int threads = memory_threads(job, 1);
-    const auto provenance = nlohmann::json::parse(info.provenance_json, nullptr, false);
-    if (provenance.is_object()) {
-      const auto count = [&](const char* key, int fallback) {
-        const auto it = provenance.find(key);
-        return it != provenance.end() && it->is_number_integer() && it->get<int>() >= 1
-                   ? it->get<int>()
-                   : fallback;
-      };
-      ranks = count("ranks", ranks);
-      threads = count("threads", threads);
-    }
-    return memory_json(estimate_memory(job, ranks, threads));
-  } catch (const InputError&) {
-    return nullptr;
-  }
-}
-
-// The largest memory estimate over a stored sweep's points, with the point it is for.
-nlohmann::ordered_json sweep_memory_json(const StoredSweep& sweep) {
-  if (sweep.points.empty()) return nullptr;
-  const SweepMemory m = estimate_sweep_memory(sweep.points, sweep.job.sweep.ranks_per_run, 1);
-  nlohmann::ordered_json json = memory_json(m.estimate);
-  json["point"] = m.point;
-  json["dir"] = m.dir;
-  return json;
-}
-
-// "done/limit", or "done" where there is no limit (0).
-std::string planned(std::int64_t done, std::int64_t limit) {
-  return limit > 0 ? cat(done, "/", limit) : cat(done);
-}
-
-// A run's limit on generations, 0 where its budget alone decides (the default it then has).
-std::int64_t generation_limit(const RunConfig& run) {
-  return run.evaluations > 0 && run.generations == kMaxGenerations ? 0 : run.generations;
-}
-
-int run_info(const InfoArgs& args) {
-  if (std::filesystem::is_directory(args.path)) {
-    const StoredSweep sweep = read_sweep_dir(args.path);
-    if (args.json) {
-      nlohmann::ordered_json json = sweep_info_json(args.path, sweep);
-      json["memory_estimate"] = sweep_memory_json(sweep);
-      std::printf("%s\n", json.dump(2).c_str());
-      return 0;
-    }
-    std::printf("sweep %s: %zu points\n", sweep.job.run.name.c_str(), sweep.points.size());
-    std::printf("%-6s %-9s %-12s %-10s %-12s %-9s %s\n", "point", "status", "generations", "best",
-                "evaluations", "wall_s", "path");
-    std::map<std::string, int> totals;
-    for (std::size_t k = 0; k < sweep.points.size(); ++k) {
-      const PointState& s = sweep.states[k];
-      ++totals[s.status];
-      std::printf(
-          "%-6d %-9s %-12s %-10s %-12s %-9.1f %s%s\n", sweep.points[k].index, s.status.c_str(),
-          planned(s.generations, generation_limit(sweep.points[k].job.run)).c_str(),
-          fitness_text(s.best_fitness).substr(0, 8).c_str(),
-          planned(s.evaluations, sweep.points[k].job.run.evaluations).c_str(), s.wall_seconds,
-          sweep.points[k].dir.c_str(), s.error.empty() ? "" : cat("  ", s.error).c_str());
-    }
-    std::string line;
-    for (const auto& [status, n] : totals) line += cat(line.empty() ? "" : ", ", n, " ", status);
-    std::printf("%s\n", line.c_str());
-    return 0;
-  }
-  const RunInfo info = read_run_info(args.path);
-  std::string status = info.status;
-  std::string writer;
-  const std::string parent = std::filesystem::path(args.path).parent_path().string();
-  const std::string dir = parent.empty() ? "." : parent;
-  // A writer that failed recorded why in its lock file, also where the disk was too full for it
-  // to mark the log failed.
-  const std::string failure = recorded_failure(dir).value_or("");
-  if (info.status == "running") {
-    // The lock beside the log tells a live writer from one that was killed, or that failed.
-    const std::optional<LockHolder> holder = lock_holder(dir);
-    if (holder) {
-      writer = holder->text();
-    } else {
-      status = failure.empty() ? "interrupted" : "failed";
-    }
-  }
-  if (args.json) {
-    nlohmann::ordered_json json = run_info_json(args.path, info, status, writer);
-    json["failure"] = failure;
-    json["memory_estimate"] = logged_memory_json(args.path, info);
-    std::printf("%s\n", json.dump(2).c_str());
-    return 0;
-  }
-  std::string status_text = status;
-  if (!writer.empty()) status_text = cat("running (written by ", writer, ")");
-  if (status == "interrupted") {
-    status_text =
-        "interrupted (logged as running, but no process writes it: it was killed; run the same "
-        "command to resume it)";
-  }
-  if (status == "failed" && !failure.empty()) {
-    status_text = cat("failed ", failure);
-  }
-  std::printf("run:          %s\n", args.path.c_str());
-  std::printf("status:       %s\n", status_text.c_str());
-  std::printf("generations:  %lld\n", static_cast<long long>(info.generations));
-  std::printf(
-      "best fitness: %s\n",
-      fitness_text(std::isnan(info.best_fitness) ? std::nullopt : std::optional(info.best_fitness))
-          .c_str());
-  const RunConfig limits = run_limits(info.job_text);
-  std::string budget;
-  if (limits.evaluations > 0) {
-    const std::int64_t left = limits.evaluations - info.evaluations;
-    budget = cat(" of a budget of ", limits.evaluations,
-                 left > 0 ? cat(" (", left, " left)")
-                          : std::string(" (spent; its last generation is evaluated whole)"));
-  }
-  std::printf("evaluations:  %lld%s\n", static_cast<long long>(info.evaluations), budget.c_str());
-  const char* limit = reached_limit(limits, info.best_fitness, info.evaluations, info.generations);
-  if (status == "complete" && *limit != '\0') {
-    std::printf("ended by:     run.%s\n", limit);
-  }
-  std::printf("wall time:    %.1f s\n", info.wall_seconds);
-  std::printf("islands:      %d x %d walkers, %d genes, seed %llu\n", info.islands, info.population,
-              info.genes, static_cast<unsigned long long>(info.seed));
-  std::printf("evowalk:      %s (%s)\n", info.evowalk_version.c_str(), info.git_commit.c_str());
-  return 0;
-}
-
-int run_bench_command(const BenchArgs& args) {
-  const Job job = job_or_defaults(args.job);
-  const Genome genome = args.genome.empty() ? default_genome(job.eval)
-                                            : parse_genome(args.genome, job.eval.genes, "--genome");
-  const BenchReport report = run_bench(job.eval, genome, args.options);
-  std::fputs(format_bench(report, args.json).c_str(), stdout);
   return 0;
 }
 

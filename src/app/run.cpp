@@ -24,7 +24,7 @@
 #include "evaluator.hpp"
 #include "island.hpp"
 #include "lock.hpp"
-#include "measures.hpp"
+#include "problem.hpp"
 #include "recorder.hpp"
 #include "registry.hpp"
 #include "text.hpp"
@@ -250,7 +250,7 @@ fs::path run_directory(const Job& job, const RunOptions& options) {
 Algorithms make_algorithms(const Job& job) {
   Algorithms algorithms;
   for (int i = 0; i < job.islands.count; ++i) {
-    const AlgorithmContext context{job.eval.genes, task_measures(job.eval.task), job.island,
+    const AlgorithmContext context{job.eval.genes, problem_of(job.eval.task).measures(), job.island,
                                    job.run.seed, i};
     algorithms.push_back(make_algorithm(job.algorithm.of_island(i), context, job.configs));
   }
@@ -259,10 +259,11 @@ Algorithms make_algorithms(const Job& job) {
 
 // What the search is told of each walker of one island (Algorithm::tell).
 std::vector<Evaluation> evaluations(const std::vector<EvalResult>& results, const Job& job) {
+  const Problem& problem = problem_of(job.eval.task);
   std::vector<Evaluation> out;
   out.reserve(results.size());
   for (const EvalResult& r : results) {
-    out.push_back({r.valid, measure_values(r, job.eval.task)});
+    out.push_back({r.valid, problem.measure_values(r)});
   }
   return out;
 }

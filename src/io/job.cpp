@@ -15,9 +15,9 @@
 #include "check.hpp"
 #include "error.hpp"
 #include "job_reader.hpp"
-#include "measures.hpp"
 #include "names.hpp"
 #include "overrides.hpp"
+#include "problem.hpp"
 #include "tables.hpp"
 #include "text.hpp"
 #include "toml_reader.hpp"
@@ -360,13 +360,13 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.eval.scenarios = read_scenarios(
       reader("scenarios"), static_cast<long long>(job.islands.count) * job.island.population);
   job.eval.task = read_table<TaskConfig>(reader("task"));
-  if (job.eval.task.function && job.eval.scenarios.count > 1) {
+  const Problem& problem = problem_of(job.eval.task);
+  if (!problem.has_physics() && job.eval.scenarios.count > 1) {
     top.fail(root.at_path("scenarios.count").node(), "scenarios.count",
              cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
                  "\") has no physics to vary: it must be 1, got ", job.eval.scenarios.count));
   }
-  job.eval.genes = job.eval.task.function ? function_gene_spec(job.eval.task)
-                                          : gene_spec(job.eval.controller, job.eval.walker);
+  job.eval.genes = problem.genes(job.eval);
   // Every registered algorithm's table, whichever islands run it: its field table, and the
   // checks of those whose keys depend on others.
   for_each_algorithm([&]<typename P, int I>() {
@@ -374,7 +374,7 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
     if constexpr (std::is_same_v<P, GaPlugin>) {
       config = read_ga(ga, job.island, spelled);
     } else if constexpr (std::is_same_v<P, MapElitesPlugin>) {
-      config = read_map_elites(reader(P::kName), job.eval.genes, task_measures(job.eval.task));
+      config = read_map_elites(reader(P::kName), job.eval.genes, problem.measures());
     } else if constexpr (!std::is_same_v<typename P::Config, NoConfig>) {
       config = read_table<typename P::Config>(reader(P::kName));
     }

@@ -1,7 +1,5 @@
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -12,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "controller.hpp"
+#include "controllers.hpp"
 #include "functions.hpp"
 #include "genome.hpp"
 #include "names.hpp"
@@ -73,13 +71,15 @@ struct FitnessConfig {
 // The `[task]` table: what an individual is evaluated on. kind = "walker" (the default) is the
 // quadruped in its physics; a benchmark function's name (functions.hpp) makes the genome a point
 // x of that function's box in `dimension` dimensions, scored without physics: fitness = -f(x),
-// so the optimum scores 0 and run.fitness_threshold = -1e-8 ends a run at f <= 1e-8.
+// so the optimum scores 0 and run.fitness_threshold = -1e-8 ends a run at f <= 1e-8. Each is a
+// Problem (problem.hpp), which problem_of picks.
 struct TaskConfig {
   std::optional<FunctionKind> function;  // nullopt: the walker
   int dimension = 10;                    // of a function task
 };
 
-// The genes of a function task: x0 .. x{dimension-1}, each in the function's box.
+// The genes of a function task: x0 .. x{dimension-1}, each in the function's box
+// (function_problem.cpp).
 GeneSpec function_gene_spec(const TaskConfig& task);
 
 // Everything one evaluation depends on: read-only, shared by all threads.
@@ -89,7 +89,7 @@ struct EvalSettings {
   SimConfig sim;
   FitnessConfig fitness;
   ControllerConfig controller;
-  GeneSpec genes;  // resolved from controller and walker
+  GeneSpec genes;  // resolved by the task's problem (problem.hpp) from the tables above
   TerrainConfig terrain;
   PerturbationConfig perturbation;
   ScenarioConfig scenarios;
@@ -115,8 +115,8 @@ static_assert(in_value_order(kTerminationNames));
 const char* termination_name(Termination t);
 
 // The outcome of one evaluation: its verdict (fitness, valid, termination) and every metric.
-// Each metric is listed in kMetrics (metrics.hpp) too, which the JSON, the log and the text
-// expand.
+// Each metric is listed in kMetrics (metrics.hpp) too, which the log and every report (the app
+// layer's) expand.
 struct EvalResult {
   double fitness = 0;
   bool valid = true;  // false after a physics blow-up; fitness is then 0
@@ -175,8 +175,9 @@ Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k
 std::vector<Scenario> scenario_set(const EvalSettings& settings, std::uint64_t run_seed,
                                    std::int64_t generation);
 
-// Evaluates one genome (already validated) in a fresh world of `scenario`; `interrupt`, if given,
-// may end it early (see Interrupt).
+// Evaluates one genome (already validated) in `scenario` as the task's problem does (problem.hpp):
+// the walker in a fresh world of the scenario; `interrupt`, if given, may end it early (see
+// Interrupt).
 EvalResult evaluate(const EvalSettings& settings, const Genome& genome, const Scenario& scenario,
                     StepObserver* observer = nullptr, Interrupt* interrupt = nullptr);
 
@@ -220,14 +221,5 @@ std::vector<EvalResult> evaluate_batch(const EvalSettings& settings,
 // max_limit_excess the largest and min_height the smallest; every other metric the mean). One
 // scenario is its own aggregate.
 EvalResult aggregate_results(const ScenarioConfig& scenarios, std::span<const EvalResult> results);
-
-// A number as JSON: null if it is not finite (JSON has no infinities or NaN).
-inline nlohmann::ordered_json json_number(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
-}
-
-// The result as a JSON object (non-finite numbers as null), and that object's text.
-nlohmann::ordered_json result_json(const EvalResult& result);
-std::string to_json(const EvalResult& result);
 
 }  // namespace evowalk
