@@ -19,7 +19,6 @@
 #include <optional>
 #include <span>
 
-#include "algorithm.hpp"
 #include "error.hpp"
 #include "evaluator.hpp"
 #include "island.hpp"
