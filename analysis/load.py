@@ -55,9 +55,8 @@ GENERATION_DATASETS = {
 }
 
 
-# The algorithms an island can run ([algorithm] kind, or an entry of algorithm.islands); the
-# default when the job has no [algorithm] table.
-ALGORITHMS = ("ga", "random_search", "cmaes", "map_elites")
+# The algorithm of a job without an [algorithm] table. Which algorithms exist is evowalk's
+# registry's business: the log names each island's (algorithm/name), and its state's fields.
 DEFAULT_ALGORITHM = "ga"
 CMAES = "cmaes"
 MAP_ELITES = "map_elites"
@@ -500,7 +499,7 @@ class Run:
     origin_names: list  # origin code -> name: random, elite, offspring, migrant
     termination_names: list  # termination code -> name
     task: Task = Task(WALKER)  # from the job text
-    # Each island's algorithm (one of ALGORITHMS): algorithm/name where the log has it (schema
+    # Each island's algorithm (a name of evowalk's registry): algorithm/name where the log has it (schema
     # 3), else from the job text (algorithm.islands, else [algorithm] kind).
     algorithms: list = field(default_factory=list)
     # algorithm/state_size [island] (0: no state, as a GA's); zeros when there is no algorithm/.
