@@ -83,9 +83,7 @@ std::optional<MutationKind> parse_mutation_kind(std::string_view name) {
   return parse_name(kMutationKindNames, name);
 }
 
-void check_ga_config(const IslandSettings& settings, const GaConfig& config) {
-  EVOWALK_CHECK(settings.population >= 1);
-  EVOWALK_CHECK(settings.elitism >= 0 && settings.elitism <= settings.population);
+void check_ga_config(const GaConfig& config) {
   EVOWALK_CHECK(config.tournament_size >= 1);
   EVOWALK_CHECK(config.mutation_rate >= 0 && config.mutation_rate <= 1);
   EVOWALK_CHECK(std::isfinite(config.mutation_sigma) && config.mutation_sigma >= 0);
@@ -155,7 +153,7 @@ Population next_generation(const Population& prev, const GeneSpec& spec,
                            const IslandSettings& settings, const GaConfig& config,
                            std::uint64_t seed, std::uint64_t island, std::uint64_t generation) {
   EVOWALK_CHECK(generation >= 1);
-  check_ga_config(settings, config);
+  check_ga_config(config);
   Population next = with_elites(prev, spec, settings);
 
   double best = kMinusInf;
@@ -200,10 +198,14 @@ Population random_search_generation(const Population& prev, const GeneSpec& spec
 namespace {
 
 // An algorithm whose next generation is a function of the population alone (no state): its
-// generation 0 is random_population's, each next one `breed`'s.
-class GeneticAlgorithm final : public Algorithm {
+// generation 0 is random_population's, each next one `breed`'s, from the island's settings and
+// its own.
+template <typename Config,
+          Population (*breed)(const Population&, const GeneSpec&, const IslandSettings&,
+                              const Config&, std::uint64_t, std::uint64_t, std::uint64_t)>
+class Stateless final : public Algorithm {
  public:
-  GeneticAlgorithm(const AlgorithmContext& c, const GaConfig& config)
+  Stateless(const AlgorithmContext& c, const Config& config)
       : genes_(c.genes),
         settings_(c.island_settings),
         config_(config),
@@ -213,42 +215,31 @@ class GeneticAlgorithm final : public Algorithm {
     return random_population(genes_, settings_.population, seed_, island_);
   }
   Population next(const Population& evaluated, std::int64_t generation) override {
-    return next_generation(evaluated, genes_, settings_, config_, seed_, island_, generation);
+    return breed(evaluated, genes_, settings_, config_, seed_, island_, generation);
   }
 
  private:
   GeneSpec genes_;
   IslandSettings settings_;
-  GaConfig config_;
+  Config config_;
   std::uint64_t seed_, island_;
 };
 
-class RandomSearch final : public Algorithm {
- public:
-  explicit RandomSearch(const AlgorithmContext& c)
-      : genes_(c.genes), settings_(c.island_settings), seed_(c.seed), island_(c.island) {}
-  Population initial() override {
-    return random_population(genes_, settings_.population, seed_, island_);
-  }
-  Population next(const Population& evaluated, std::int64_t generation) override {
-    return random_search_generation(evaluated, genes_, settings_, seed_, island_, generation);
-  }
-
- private:
-  GeneSpec genes_;
-  IslandSettings settings_;
-  std::uint64_t seed_, island_;
-};
+Population random_search_breed(const Population& prev, const GeneSpec& spec,
+                               const IslandSettings& settings, const NoConfig&, std::uint64_t seed,
+                               std::uint64_t island, std::uint64_t generation) {
+  return random_search_generation(prev, spec, settings, seed, island, generation);
+}
 
 }  // namespace
 
 std::unique_ptr<Algorithm> GaPlugin::make(const AlgorithmContext& context, const GaConfig& config) {
-  return std::make_unique<GeneticAlgorithm>(context, config);
+  return std::make_unique<Stateless<GaConfig, next_generation>>(context, config);
 }
 
 std::unique_ptr<Algorithm> RandomSearchPlugin::make(const AlgorithmContext& context,
-                                                    const NoConfig&) {
-  return std::make_unique<RandomSearch>(context);
+                                                    const NoConfig& config) {
+  return std::make_unique<Stateless<NoConfig, random_search_breed>>(context, config);
 }
 
 }  // namespace evowalk

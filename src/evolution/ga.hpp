@@ -64,7 +64,7 @@ void fields(const GaConfig&, auto&& visit) {
 }
 
 // Aborts unless the configuration is internally consistent (the job-file reader checks input).
-void check_ga_config(const IslandSettings& settings, const GaConfig& config);
+void check_ga_config(const GaConfig& config);
 
 // Index of the winner of a tournament of `size` uniform draws with replacement from
 // 0..fitness.size()-1: the fittest wins, ties go to the earliest drawn, NaN counts as -inf.
