@@ -302,6 +302,22 @@ TEST(DamagedLog, ATruncatedLogIsRefusedAtOnceAndLeftAsItIs) {
   EXPECT_CONTAINS(resume.output, "cannot be resumed and is left as it is: --restart replaces it");
 }
 
+// A flipped bit in the job a log holds (a key this evowalk does not know): the resume refuses the
+// log as damaged, naming it, and leaves it as it is; info and evaluate do not read the job's keys.
+TEST(DamagedLog, ADamagedJobTextIsRefusedNamingTheLog) {
+  ScratchDir dir;
+  const std::string job = dir.file("f.toml", kJob);
+  std::string bytes = bytes_of(killed_log(dir, job));
+  const std::size_t at = bytes.find("tournament_size = ");
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 14] = 'z';  // tournament_sizz
+  const std::vector<int> codes = commands_on(dir, job, bytes);
+  EXPECT_EQ(codes.back(), 2);
+  const Outcome resume = run_evowalk("run " + job + " --out " + dir.path("d"));
+  EXPECT_CONTAINS(resume.output, "tournament_sizz: unknown key");
+  EXPECT_CONTAINS(resume.output, "cannot be resumed and is left as it is");
+}
+
 // A flipped bit in the object header of population/fitness (metadata with a checksum): the read
 // fails its checksum, which a SWMR reader retries; bounded, the refusal comes within seconds.
 TEST(DamagedLog, ADamagedObjectHeaderIsRefusedWithinSeconds) {

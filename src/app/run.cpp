@@ -184,17 +184,17 @@ std::optional<RunEnd> run_end_in(const RunInfo& log, const RunConfig& run) {
 // run.fitness_threshold, run.evaluations) continues the log if the log is the beginning of that
 // run, bit for bit as if it had been asked for from the start; any other difference is refused,
 // unless `restart`.
-Start decide_start(const Job& job, const std::string& resolved, const std::string& path,
-                   bool restart) {
+Start decide_start(const Job& job, const std::string& path, bool restart) {
   Start start;
   if (!fs::exists(path) || restart) return start;
+  JobDifference diff;
   try {
     start.info = read_run_info(path);
+    diff = compare_jobs(start.info.job_text, job);  // a job it cannot read is damage too
   } catch (const InputError& e) {
     refuse_damaged(path, e.what());
   }
   const RunInfo& log = start.info;
-  const JobDifference diff = compare_jobs(log.job_text, resolved);
   if (!diff.other.empty()) {
     throw InputError(
         cat(path, ": holds a run of a different job (keys that differ: ", key_list(diff.other),
@@ -580,7 +580,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   // Held by rank 0 until the run returns: nobody else may read the log to resume it meanwhile.
   RunDirectory taken;
   take_run_directory(dir, options, transport, taken);
-  const Start start = decide_start(job, resolved, summary.path, options.restart);
+  const Start start = decide_start(job, summary.path, options.restart);
   if (start.already_complete) return already_complete(summary, start.info);
   const int threads = job.parallel.threads > 0 ? job.parallel.threads : default_threads(transport);
   Algorithms algorithms = make_algorithms(job);

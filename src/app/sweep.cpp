@@ -151,7 +151,7 @@ Job stored_sweep_job(const fs::path& dir) {
 // points share (compare_jobs) and in the sweep's definition (its axes and repeats, as
 // "sweep.<key>" and "sweep.repeats"; ranks_per_run only says how the points are run).
 JobDifference compare_sweeps(const Job& stored, const Job& job) {
-  JobDifference d = compare_jobs(resolved_toml(stored), resolved_toml(job));
+  JobDifference d = compare_jobs(stored, job);
   std::map<std::string, std::vector<std::string>> a, b;
   for (const auto& axis : stored.sweep.axes) a[axis.key] = axis.values;
   for (const auto& axis : job.sweep.axes) b[axis.key] = axis.values;
@@ -209,8 +209,12 @@ void claim_sweep_dir(const fs::path& dir, const Job& job, const std::vector<Swee
 // sweep whose runs were extended has complete logs that are only the beginning of theirs).
 bool point_done(const fs::path& dir, const SweepPoint& point) {
   const PointState state = point_state((dir / point.dir).string());
-  return state.status == "complete" &&
-         compare_jobs(state.job_text, resolved_toml(point.job)).extent.empty();
+  if (state.status != "complete") return false;
+  try {
+    return compare_jobs(state.job_text, point.job).extent.empty();
+  } catch (const InputError&) {
+    return false;  // a job it cannot read: the point's run refuses the log, naming it
+  }
 }
 
 // `values` as rank 0 has them, on every rank.

@@ -1,3 +1,4 @@
+#include <map>
 #include <set>
 #include <string>
 
@@ -7,9 +8,11 @@
 // How a job differs from the job of a log, key by key, through the field tables.
 namespace evowalk {
 
-JobDifference compare_jobs(const std::string& logged, const std::string& wanted) {
-  const auto a = job_keys(parse_job(logged, "the log's job"));
-  const auto b = job_keys(parse_job(wanted, "the job"));
+namespace {
+
+// The keys of `a` and `b` that differ, sorted into JobDifference's three kinds.
+JobDifference difference(const std::map<std::string, std::string>& a,
+                         const std::map<std::string, std::string>& b) {
   std::set<std::string> keys;
   for (const auto& [key, value] : a) {
     const auto it = b.find(key);
@@ -29,8 +32,27 @@ JobDifference compare_jobs(const std::string& logged, const std::string& wanted)
       d.other.push_back(key);
     }
   }
+  return d;
+}
+
+}  // namespace
+
+JobDifference compare_jobs(const Job& logged, const Job& wanted) {
+  return difference(job_keys(logged), job_keys(wanted));
+}
+
+JobDifference compare_jobs(const std::string& logged, const Job& wanted) {
+  JobDifference d = compare_jobs(parse_job(logged, "the log's job"), wanted);
   // The texts may differ where no key does (a comment, the order): treat that as another key.
-  if (keys.empty() && logged != wanted) d.other.push_back("(none by key; the texts differ)");
+  if (d.none() && logged != resolved_toml(wanted)) {
+    d.other.push_back("(none by key; the texts differ)");
+  }
+  return d;
+}
+
+JobDifference compare_jobs(const std::string& logged, const std::string& wanted) {
+  JobDifference d = compare_jobs(parse_job(logged, "the log's job"), parse_job(wanted, "the job"));
+  if (d.none() && logged != wanted) d.other.push_back("(none by key; the texts differ)");
   return d;
 }
 

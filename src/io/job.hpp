@@ -159,6 +159,10 @@ struct JobDifference {
   bool none() const { return neutral.empty() && extent.empty() && other.empty(); }
 };
 JobDifference compare_jobs(const std::string& logged, const std::string& wanted);
+// The same of a log's job and a job as read (its text is resolved_toml's), and of two jobs as
+// read (which differ in their keys alone).
+JobDifference compare_jobs(const std::string& logged, const Job& wanted);
+JobDifference compare_jobs(const Job& logged, const Job& wanted);
 
 // "a, b, c".
 std::string key_list(const std::vector<std::string>& keys);
