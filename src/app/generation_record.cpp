@@ -1,0 +1,129 @@
+#include "generation_record.hpp"
+
+#include <Eigen/Core>
+#include <cmath>
+#include <limits>
+
+#include "island.hpp"
+
+namespace evowalk {
+namespace {
+
+// What the log keeps of each genome of generation `record` (one code per row, GenomeKept), under
+// `policy`: nothing to say for "all"; for "keys" every genome is regenerable but those its
+// algorithm did not make (migrants, elites carried over) and the generation's best, which are
+// stored; for "elites" each island's max(elitism, 1) fittest (elite_indices), its elites carried
+// over and the generation's best are stored, every other genome is dropped.
+std::vector<std::int8_t> genome_kept(GenomePolicy policy, const std::vector<Population>& islands,
+                                     int elitism, const GenerationRecord& record) {
+  if (policy == GenomePolicy::kAll) return {};
+  const int n = islands[0].size();
+  const auto code = [](GenomeKept kept) { return static_cast<std::int8_t>(kept); };
+  std::vector<std::int8_t> kept(
+      record.results.size(),
+      code(policy == GenomePolicy::kKeys ? GenomeKept::kRegenerable : GenomeKept::kDropped));
+  for (int i = 0; i < std::ssize(islands); ++i) {
+    const Population& pop = islands[i];
+    for (int p = 0; p < n; ++p) {
+      const bool made_elsewhere =
+          pop.origin[p] == Origin::kMigrant || pop.origin[p] == Origin::kElite;
+      if (made_elsewhere) kept[static_cast<std::size_t>(i * n + p)] = code(GenomeKept::kStored);
+    }
+    if (policy == GenomePolicy::kElites) {
+      Eigen::VectorXd fitness(n);
+      for (int p = 0; p < n; ++p)
+        fitness(p) = record.results[static_cast<std::size_t>(i * n + p)].fitness;
+      for (int p : elite_indices(fitness, std::max(elitism, 1))) {
+        kept[static_cast<std::size_t>(i * n + p)] = code(GenomeKept::kStored);
+      }
+    }
+  }
+  // The generation's best as find_best finds it: the first of the highest fitness, NaN never
+  // (unless every fitness is NaN).
+  std::size_t best = 0;
+  for (std::size_t row = 1; row < record.results.size(); ++row) {
+    const double f = record.results[row].fitness, b = record.results[best].fitness;
+    if (f > b || (std::isnan(b) && !std::isnan(f))) best = row;
+  }
+  kept[best] = code(GenomeKept::kStored);
+  return kept;
+}
+
+}  // namespace
+
+Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
+                   const GenerationResults& results, const std::vector<Scenario>& scenarios,
+                   const std::vector<std::unique_ptr<Algorithm>>& algorithms,
+                   std::vector<MigrationRecord> migrations, const EvaluationCost& cost,
+                   std::chrono::steady_clock::time_point generation_start, GenomePolicy policy,
+                   int elitism) {
+  Assembled a;
+  GenerationRecord& record = a.record;
+  record.generation = g;
+  record.migrations = std::move(migrations);
+  // Each scenario of each individual is one episode: K scenarios cost K evaluations.
+  record.evaluations = cost.units;
+  record.evaluation_seconds = cost.evaluation;
+  const int n = islands[0].size();
+  double best = -std::numeric_limits<double>::infinity();
+  double total = 0;
+  for (int i = 0; i < std::ssize(islands); ++i) {
+    const Population& pop = islands[i];
+    double island_sum = 0;
+    double island_best = -std::numeric_limits<double>::infinity();
+    for (int p = 0; p < n; ++p) {
+      const EvalResult& r = results.results[i][p];
+      record.results.push_back(r);
+      if (scenarios.size() > 1) {
+        const auto& cells = results.scenarios[i][p];
+        record.scenario_results.insert(record.scenario_results.end(), cells.begin(), cells.end());
+      }
+      record.origin.push_back(static_cast<std::int8_t>(pop.origin[p]));
+      record.parents.push_back(pop.parents[p]);
+      island_sum += r.fitness;
+      island_best = std::max(island_best, r.fitness);
+      a.invalid += r.valid ? 0 : 1;
+    }
+    record.island_best.push_back(island_best);
+    record.island_mean.push_back(island_sum / n);
+    record.algorithm_state.push_back(algorithms[i]->state());
+    best = std::max(best, island_best);
+    total += island_sum;
+  }
+  a.mean = total / (static_cast<double>(islands.size()) * n);
+  record.best_fitness = best;
+  if (scenarios.size() > 1) {
+    for (const Scenario& scenario : scenarios) {
+      record.scenario_seed.push_back(scenario.seed);
+      record.scenario_friction.push_back(scenario.friction_scale);
+      record.scenario_mass.push_back(scenario.mass_scale);
+    }
+  }
+  record.genome_kept = genome_kept(policy, islands, elitism, record);
+  // Under "keys" the writer needs the stored genomes alone, and a generation of 2,000 genes is
+  // hundreds of MB to copy to it; every other policy logs (latest/) every genome.
+  std::vector<int> stored;
+  for (int row = 0; row < std::ssize(record.genome_kept); ++row) {
+    if (record.genome_kept[row] == static_cast<std::int8_t>(GenomeKept::kStored)) {
+      stored.push_back(row);
+    }
+  }
+  const bool compact = policy == GenomePolicy::kKeys;
+  record.genomes.resize(compact ? std::ssize(stored) : std::ssize(islands) * n,
+                        islands[0].genomes.cols());
+  if (compact) {
+    for (std::size_t k = 0; k < stored.size(); ++k) {
+      record.genomes.row(static_cast<Eigen::Index>(k)) =
+          islands[stored[k] / n].genomes.row(stored[k] % n);
+    }
+  } else {
+    for (int i = 0; i < std::ssize(islands); ++i) {
+      record.genomes.middleRows(Eigen::Index{i} * n, n) = islands[i].genomes;
+    }
+  }
+  record.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - generation_start).count();
+  return a;
+}
+
+}  // namespace evowalk
