@@ -7,10 +7,12 @@ trained on 3 grounds, scored on 100 held-out ones). Every (task, arm, seed) is o
 task's budget (run.evaluations, or --budget), in OUT/TASK/ARM/seed-S; runs go JOBS at a time, one
 thread each, and a run already complete is skipped, so a stopped study resumes when run again.
 
-A run's score is its final best fitness; on sensing_heldout, the best walker's mean fitness on
-100 held-out grounds (`evowalk evaluate --from RUN --best --scenarios 100 --scenario-seed
-1000000 + S`). For each task the table gives every arm's median and IQR, and for each pair the
-two-sided Mann-Whitney U p-value and the Vargha-Delaney A12 (the first arm's scores larger).
+A run's score is its best walker's mean fitness on 100 held-out scenarios, which the search never
+saw (`evowalk evaluate --from RUN --best --scenarios 100 --scenario-seed 1000000 + S`): new
+grounds on sensing_rough and sensing_heldout, new push directions and friction on sensing_push.
+For each task the tables give every arm's median and IQR of that score and of the final best
+fitness (on the training scenarios), and for each pair of arms the two-sided Mann-Whitney U
+p-value and the Vargha-Delaney A12 (the first arm's scores larger).
 
 Usage: jobs/studies/sensing_study.py [--evowalk build/release/evowalk] [--out out/sensing]
        [--tasks push,heldout] [--arms sine_ga,cpg_ga] [--seeds 1:10] [--budget N] [--jobs 2]
@@ -34,6 +36,7 @@ except ImportError:  # installed (cmake --install), beside the package evowalk_a
 # Each arm: its controller and algorithm, as --set assignments.
 ARMS = {
     "sine_ga": ['controller.kind="sine"', 'algorithm.kind="ga"'],
+    "sine_cmaes": ['controller.kind="sine"', 'algorithm.kind="cmaes"'],
     "seed_ga": ['controller.kind="seed"', 'algorithm.kind="ga"'],
     "cpg_ga": ['controller.kind="cpg"', 'algorithm.kind="ga"'],
     "cpg_open_ga": ['controller.kind="cpg"', 'algorithm.kind="ga"',
@@ -59,7 +62,7 @@ def seeds_of(text):
 
 
 def run_one(args, task, arm, seed):
-    """Runs (or resumes, or skips) one run; returns its score."""
+    """Runs (or resumes, or skips) one run; returns its held-out score and its final best."""
     out = Path(args.out) / task / arm / f"seed-{seed}"
     command = [args.evowalk, "run", f"jobs/tasks/sensing_{task}.toml", "--quiet", "--out", str(out),
                "--set", f"run.seed={seed}"]
@@ -72,15 +75,27 @@ def run_one(args, task, arm, seed):
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed:\n{done.stdout}{done.stderr}")
     log = out / f"sensing_{task}" / "run.h5"
-    if task != "heldout":
-        return float(load_run(log, population=False).generation["best_fitness"].values.max())
+    best = float(load_run(log, population=False).generation["best_fitness"].values.max())
     held = subprocess.run([args.evowalk, "evaluate", "--from", str(log), "--best", "--json",
                            "--scenarios", str(HELD_OUT), "--scenario-seed",
                            str(HELD_OUT_SEED + seed)],
                           env=dict(os.environ, OMP_NUM_THREADS="1"), capture_output=True, text=True)
     if held.returncode != 0:
         raise SystemExit(f"held-out evaluation of {log} failed:\n{held.stdout}{held.stderr}")
-    return float(json.loads(held.stdout)["fitness"])
+    scenarios = json.loads(held.stdout)["scenarios"]
+    return sum(s["fitness"] for s in scenarios) / len(scenarios), best
+
+
+def print_table(title, seeds, arms, scores):
+    """Each arm's median and IQR of `scores` (arm -> values), then every pair's U, p and A12."""
+    print(f"\n{title}, seeds {seeds[0]}-{seeds[-1]}")
+    for arm in arms:
+        median, q1, q3 = significance.median_iqr(scores[arm])
+        print(f"  {arm:18s} median {median:.4f}  IQR [{q1:.4f}, {q3:.4f}]")
+    for a, b in itertools.combinations(arms, 2):
+        x, y = scores[a], scores[b]
+        u, p = significance.mann_whitney(x, y)
+        print(f"  {a} vs {b}: U = {u:.1f}, p = {p:.3g}, A12 = {significance.a12(x, y):.2f}")
 
 
 def main():
@@ -105,22 +120,18 @@ def main():
     work = list(itertools.product(tasks, arms, seeds))
     with ThreadPoolExecutor(args.jobs) as pool:
         scores = list(pool.map(lambda w: run_one(args, *w), work))
-    results = {}
-    for (task, arm, seed), score in zip(work, scores):
-        results.setdefault(task, {}).setdefault(arm, []).append(score)
+    held, best = {}, {}
+    for (task, arm, seed), (score, final) in zip(work, scores):
+        held.setdefault(task, {}).setdefault(arm, []).append(score)
+        best.setdefault(task, {}).setdefault(arm, []).append(final)
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "scores.json").write_text(json.dumps(
-        {"seeds": seeds, "budget": args.budget or "the task's", "scores": results}, indent=1))
+        {"seeds": seeds, "budget": args.budget or "the task's", "held_out": held,
+         "final_best": best}, indent=1))
     for task in tasks:
-        what = f"mean fitness on {HELD_OUT} held-out grounds" if task == "heldout" else "final best"
-        print(f"\n{task}: {what}, seeds {seeds[0]}-{seeds[-1]}")
-        for arm in arms:
-            median, q1, q3 = significance.median_iqr(results[task][arm])
-            print(f"  {arm:18s} median {median:.4f}  IQR [{q1:.4f}, {q3:.4f}]")
-        for a, b in itertools.combinations(arms, 2):
-            x, y = results[task][a], results[task][b]
-            u, p = significance.mann_whitney(x, y)
-            print(f"  {a} vs {b}: U = {u:.1f}, p = {p:.3g}, A12 = {significance.a12(x, y):.2f}")
+        print_table(f"{task}: mean fitness on {HELD_OUT} held-out scenarios", seeds, arms,
+                    held[task])
+        print_table(f"{task}: final best (training scenarios)", seeds, arms, best[task])
 
 
 if __name__ == "__main__":
