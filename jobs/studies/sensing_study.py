@@ -12,20 +12,27 @@ saw (`evowalk evaluate --from RUN --best --scenarios 100 --scenario-seed 1000000
 grounds on sensing_rough and sensing_heldout, new push directions and friction on sensing_push.
 For each task the tables give every arm's median and IQR of that score and of the final best
 fitness (on the training scenarios), and for each pair of arms the two-sided Mann-Whitney U
-p-value and the Vargha-Delaney A12 (the first arm's scores larger).
+p-value and the Vargha-Delaney A12 (the first arm's scores larger). With --ablate-feedback, each
+cpg arm's best walkers are scored again with their load feedback gene set to 0: what the
+feedback the search evolved does for the gait it found.
 
 Usage: jobs/studies/sensing_study.py [--evowalk build/release/evowalk] [--out out/sensing]
        [--tasks push,heldout] [--arms sine_ga,cpg_ga] [--seeds 1:10] [--budget N] [--jobs 2]
+       [--ablate-feedback]
 """
 
 import argparse
 import itertools
 import json
 import os
+import statistics
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import h5py
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 try:  # from the repository
@@ -76,14 +83,36 @@ def run_one(args, task, arm, seed):
         raise SystemExit(f"{' '.join(command)} failed:\n{done.stdout}{done.stderr}")
     log = out / f"sensing_{task}" / "run.h5"
     best = float(load_run(log, population=False).generation["best_fitness"].values.max())
-    held = subprocess.run([args.evowalk, "evaluate", "--from", str(log), "--best", "--json",
-                           "--scenarios", str(HELD_OUT), "--scenario-seed",
-                           str(HELD_OUT_SEED + seed)],
-                          env=dict(os.environ, OMP_NUM_THREADS="1"), capture_output=True, text=True)
+    return held_out_mean(args, ["--from", str(log), "--best"], seed), best
+
+
+def held_out_mean(args, walker, seed):
+    """The mean fitness of the walker that `walker` (evaluate's options) names over the HELD_OUT
+    scenarios keyed by HELD_OUT_SEED + seed."""
+    command = [args.evowalk, "evaluate", *walker, "--json", "--scenarios", str(HELD_OUT),
+               "--scenario-seed", str(HELD_OUT_SEED + seed)]
+    held = subprocess.run(command, env=dict(os.environ, OMP_NUM_THREADS="1"),
+                          capture_output=True, text=True)
     if held.returncode != 0:
-        raise SystemExit(f"held-out evaluation of {log} failed:\n{held.stdout}{held.stderr}")
+        raise SystemExit(f"{' '.join(command[:4])} failed:\n{held.stdout}{held.stderr}")
     scenarios = json.loads(held.stdout)["scenarios"]
-    return sum(s["fitness"] for s in scenarios) / len(scenarios), best
+    return sum(s["fitness"] for s in scenarios) / len(scenarios)
+
+
+def without_feedback(args, task, arm, seed):
+    """The held-out score of the run's best cpg walker with its load feedback gene set to 0."""
+    log = Path(args.out) / task / arm / f"seed-{seed}" / f"sensing_{task}" / "run.h5"
+    with h5py.File(log, "r") as f:
+        names = [n.decode() if isinstance(n, bytes) else str(n) for n in f["genome/name"][()]]
+        fitness = f["population/fitness"][()]
+        where = np.unravel_index(np.nanargmax(fitness), fitness.shape)
+        genome = f["population/genome"][where].copy()
+        job = f["job"][()]
+    genome[names.index("feedback")] = 0.0
+    job_file = log.with_name("feedback_off.toml")
+    job_file.write_text(job.decode() if isinstance(job, bytes) else str(job))
+    return held_out_mean(args, ["--job", str(job_file), "--genome",
+                                ",".join(repr(float(v)) for v in genome)], seed)
 
 
 def print_table(title, seeds, arms, scores):
@@ -107,6 +136,8 @@ def main():
     parser.add_argument("--seeds", default="1:10", help="FIRST:COUNT")
     parser.add_argument("--budget", type=int, default=0, help="evaluations (default: the task's)")
     parser.add_argument("--jobs", type=int, default=2, help="runs at a time")
+    parser.add_argument("--ablate-feedback", action="store_true",
+                        help="also score each cpg arm's best walkers with their load feedback 0")
     args = parser.parse_args()
     tasks = args.tasks.split(",")
     arms = args.arms.split(",")
@@ -132,6 +163,16 @@ def main():
         print_table(f"{task}: mean fitness on {HELD_OUT} held-out scenarios", seeds, arms,
                     held[task])
         print_table(f"{task}: final best (training scenarios)", seeds, arms, best[task])
+        for arm in arms if args.ablate_feedback else ():
+            if 'controller.kind="cpg"' not in ARMS[arm] or "feedback" in " ".join(ARMS[arm]):
+                continue
+            with ThreadPoolExecutor(args.jobs) as pool:
+                off = list(pool.map(lambda seed: without_feedback(args, task, arm, seed), seeds))
+            drops = [a - b for a, b in zip(held[task][arm], off)]
+            median, q1, q3 = significance.median_iqr(off)
+            print(f"  {arm} with its feedback set to 0: median {median:.4f}  IQR [{q1:.4f}, "
+                  f"{q3:.4f}]; paired drop median {statistics.median(drops):.4f}, lower on "
+                  f"{sum(d > 0 for d in drops)} of {len(drops)} seeds")
 
 
 if __name__ == "__main__":
