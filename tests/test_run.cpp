@@ -234,7 +234,7 @@ TEST(Run, SummaryAndInfoAsJsonAgreeWithTheLog) {
   EXPECT_GT(s["steps"].get<std::int64_t>(), 0);
   EXPECT_GT(s["peak_memory_mb"].get<double>(), 0);
   for (const char* part : {"evaluation", "waiting", "gather", "migration", "write", "writer",
-                           "breeding", "stop_check"}) {
+                           "breeding", "sharing", "stop_check"}) {
     ASSERT_TRUE(s["per_generation_ms"].contains(part)) << part;
     EXPECT_GE(s["per_generation_ms"][part].get<double>(), 0) << part;
   }
@@ -1254,6 +1254,41 @@ TEST(Cmaes, ReachesTheThresholdOnAFunctionTaskWithTheSameBitsOnRanksAndResumes) 
 // share would cost the others, which the sphere's evaluations of microseconds make certain once
 // a generation is written. Either way, and when a run goes on with another choice on another
 // number of ranks, the log has the bits of one process.
+// Each island is told and bred by its owner rank alone, which sends the genomes it bred to the
+// ranks that evaluate them, migrants to the owners of their targets, and states and the genomes
+// the log keeps to rank 0: 5 islands on 2 and 3 ranks (some owning two, rank 0 evaluating
+// nothing), every island sending a migrant to every other each generation, give the bits of
+// one process, for the GA logging every genome and for OpenAI-ES logging keys.
+TEST(Mpi, IslandsBredOnTheirOwnersGiveTheSameBits) {
+  ScratchDir dir;
+  const std::string sphere = dir.file("sphere.toml", kSphereJob) +
+                             " --set run.generations=6 --set islands.count=5"
+                             " --set islands.topology=\\\"full\\\" --set islands.interval=1"
+                             " --set islands.migrants=1 --set ga.elitism=2"
+                             " --set parallel.writer_rank=\\\"always\\\"";
+  const std::vector<std::string> variants = {
+      " --set algorithm.kind=\\\"ga\\\"",
+      " --set algorithm.kind=\\\"openai_es\\\" --set log.genomes=\\\"keys\\\""};
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    SCOPED_TRACE(variants[v]);
+    const std::string job = sphere + variants[v];
+    std::string serial_out = dir.path("serial");
+    serial_out += std::to_string(v);
+    const Outcome one = run_evowalk("run " + job + " --quiet --out " + serial_out);
+    ASSERT_EQ(one.code, 0) << one.output;
+    const auto serial = read_all(serial_out + "/sphere/run.h5");
+    for (int ranks : {2, 3}) {
+      std::string to = serial_out;
+      to += "on";
+      to += std::to_string(ranks);
+      const Outcome o =
+          run_evowalk("run " + job + " --quiet --out " + to, "OMP_NUM_THREADS=1 " + mpiexec(ranks));
+      ASSERT_EQ(o.code, 0) << o.output;
+      expect_same_run(serial, read_all(to + "/sphere/run.h5"));
+    }
+  }
+}
+
 TEST(Mpi, AWriterRankGivesTheSameBits) {
   ScratchDir dir;
   auto run = [&](const std::string& job, const std::string& out, int ranks) {

@@ -63,8 +63,9 @@ RESULT_BYTES = 200.0
 STOP_MS = 1.03
 
 
-def run(evowalk, out, name, islands, genes, generations, policy):
-    """One run on one rank; its figures per generation, and bytes per evaluation."""
+def run(evowalk, out, name, islands, genes, generations, policy, ranks=1, extra=()):
+    """One run on `ranks` ranks of one thread; its figures per generation on rank 0, and bytes
+    per evaluation."""
     out.mkdir(parents=True, exist_ok=True)
     job = out / f"{name}.toml"
     job.write_text(JOB.format(generations=generations, genes=genes, population=POPULATION,
@@ -72,9 +73,12 @@ def run(evowalk, out, name, islands, genes, generations, policy):
     summary = out / f"{name}.summary.json"
     command = [evowalk, "run", str(job), "--out", str(out), "--quiet", "--restart",
                "--set", f"run.name={name}", "--set", "parallel.threads=1",
-               "--summary-json", str(summary)]
-    done = subprocess.run(command, capture_output=True, text=True,
-                          env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
+               "--summary-json", str(summary), *extra]
+    env = {"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"}
+    if ranks > 1:
+        command = ["mpirun", "-n", str(ranks), "--oversubscribe", "--bind-to", "none", *command]
+        env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    done = subprocess.run(command, capture_output=True, text=True, env=env)
     if done.returncode != 0:
         sys.exit(f"log_costs.py: {name} failed:\n{done.stderr}")
     s = json.loads(summary.read_text())
@@ -86,7 +90,11 @@ def run(evowalk, out, name, islands, genes, generations, policy):
     with h5py.File(log, "r") as f_log:
         f_log.visititems(lambda n, d: sizes.__setitem__(n, d.id.get_storage_size())
                          if isinstance(d, h5py.Dataset) else None)
+        kept = f_log["population/genome_kept"][()] if "population/genome_kept" in f_log else None
     latest = sum(v for n, v in sizes.items() if n.startswith("latest/"))
+    # The rows whose genomes the log stores, per generation (every row under "all").
+    f["stored_rows"] = (float((kept == 1).sum()) / kept.shape[0] if kept is not None
+                        else float(islands * POPULATION))
     f["bytes_per_evaluation"] = (sum(sizes.values()) - latest) / s["evaluations"]
     f["latest_mb"] = latest / 1e6
     log.unlink()  # the largest are GBs
@@ -102,6 +110,8 @@ def main():
     parser.add_argument("--islands", default="32,128,256")
     parser.add_argument("--generations", type=int, default=4)
     parser.add_argument("--policies", default="all,keys,elites")
+    parser.add_argument("--sharing-islands", default="64,128,256",
+                        help="island counts of the 2-rank runs that measure the sharing")
     parser.add_argument("--reuse", action="store_true",
                         help="take the figures an earlier run of the study left in OUT")
     args = parser.parse_args()
@@ -115,6 +125,7 @@ def main():
     if args.reuse and saved.exists():
         figures = json.loads(saved.read_text())
         table = {(p, int(i)): m for p, i, m in figures["table"]}
+        sharing = {int(i): m for i, m in figures["sharing"]}
         rate = figures["rate"]
     else:
         table = {}
@@ -126,8 +137,17 @@ def main():
                 print(f"  {policy:<7} islands={i:<5} writer {m['writer']:.1f} ms, write "
                       f"{m['write']:.1f}, {m['bytes_per_evaluation']:.0f} B/evaluation",
                       file=sys.stderr)
+        sharing = {}
+        for i in [int(v) for v in args.sharing_islands.split(",")]:
+            runs = [run(evowalk, out, f"share_i{i}_{r}", i, genes, g, "keys", ranks=2,
+                        extra=("--set", 'parallel.writer_rank="always"'))
+                    for r in range(args.repeats)]
+            sharing[i] = m = runner_costs.medians(runs)
+            print(f"  keys on 2 ranks, islands={i:<5} sharing {m['sharing']:.1f} ms",
+                  file=sys.stderr)
         rate = runner_costs.walker_rate(evowalk, out, args.repeats)
         saved.write_text(json.dumps({"table": [[p, i, m] for (p, i), m in table.items()],
+                                     "sharing": [[i, m] for i, m in sharing.items()],
                                      "rate": rate}))
 
     print(f"per generation on rank 0, ms, {genes} genes, islands of {POPULATION}, 1 rank "
@@ -138,6 +158,27 @@ def main():
         print(f"{policy:<8} {i:>8} {m['wall']:>9.1f} {m['breeding']:>8.2f} "
               f"{m['migration']:>7.2f} {m['write']:>8.2f} {m['writer']:>9.1f} "
               f"{m['bytes_per_evaluation']:>9.0f} {m['latest_mb']:>10.1f}")
+    print()
+
+    # What rank 0 moves in the sharing of a generation, MB: on 2 ranks with rank 0 a writer rank
+    # it sends the genomes of its islands (I/2) to rank 1, which evaluates everything, and takes
+    # in the state and the stored rows of rank 1's islands (I/2).
+    state_mb = (3 * genes + 2) * 8 / 1e6
+    genome_mb = genes * 8 / 1e6
+
+    def moved_mb(i, stored_rows):
+        return i / 2 * POPULATION * genome_mb + i / 2 * state_mb + stored_rows / 2 * genome_mb
+
+    print(f"\nsharing per generation on rank 0, keys, 2 ranks (rank 0 a writer rank), median of "
+          f"{args.repeats} runs")
+    print(f"{'islands':>8} {'MB moved':>9} {'sharing ms':>11} {'breed':>8}")
+    share_islands = sorted(sharing)
+    share_mb = [moved_mb(i, sharing[i]["stored_rows"]) for i in share_islands]
+    for i, mb in zip(share_islands, share_mb):
+        print(f"{i:>8} {mb:>9.1f} {sharing[i]['sharing']:>11.2f} {sharing[i]['breeding']:>8.2f}")
+    share_a, share_b = runner_costs.fit_linear(share_mb,
+                                               [sharing[i]["sharing"] for i in share_islands])
+    print(f"  fit: sharing = {share_a:.2f} ms + {share_b:.3f} ms per MB moved")
     print()
 
     R, I = 1024, 1024
@@ -153,42 +194,48 @@ def main():
     common = {
         "evaluation, 30 episodes of 5 s on one thread": evaluation,
         "rank 0's share moved to the others (writer rank)": evaluation / (R - 1),
-        f"breeding every island ({genes} genes, fit)": breed_a + breed_b * I,
+        f"breeding its own island ({genes} genes, fit)": breed_a + breed_b * I / R,
         "migration (fit)": migr_a + migr_b * I,
         "gather: copies (runner_costs fit)": GATHER_MS_PER_MB * received / 1e6,
         "gather: network at 10 GB/s (assumed, not measured)": received / 10e9 * 1000,
         "stop check (runner_costs)": STOP_MS,
     }
     print(f"projection: {R} ranks, {I} islands of {POPULATION}, {genes} genes, 5 s episodes "
-          f"({rate:.0f} steps/s per thread measured here), ms per generation")
+          f"({rate:.0f} steps/s per thread measured here), each rank breeding its own island, "
+          f"ms per generation")
     for name, value in common.items():
         print(f"  {name:<58} {value:9.2f}")
     rest = sum(common.values())
-    # Breeding every island on every rank is this runner's design; with each rank breeding only
-    # its own island (not implemented) the log's share of a generation stands out.
-    own = rest - (breed_b * (I - 1))
     print(f"  {'policy':<10} {'B/eval':>8} {'GB/10^6 eval':>13} {'writer':>9} {'hand-over':>10} "
-          f"{'log wait':>9} {'generation':>11} {'efficiency':>11} {'own island':>11}")
+          f"{'to rank 0':>10} {'sharing':>9} {'log wait':>9} {'generation':>11} "
+          f"{'efficiency':>11}")
     for policy in policies:
         w_a, w_b = runner_costs.fit_linear(individuals,
                                            [table[(policy, i)]["writer"] for i in islands])
         h_a, h_b = runner_costs.fit_linear(individuals,
                                            [table[(policy, i)]["write"] for i in islands])
-        bytes_per = table[(policy, islands[-1])]["bytes_per_evaluation"]
+        last = table[(policy, islands[-1])]
+        bytes_per = last["bytes_per_evaluation"]
         writer = w_a + w_b * I * POPULATION
+        # Rank 0, a writer rank, takes in every other island's state and the rows the policy
+        # stores (measured per island on 1 rank), in shared memory as measured here and over a
+        # network at an assumed 10 GB/s; the others wait for it at the generation's end.
+        stored_per_island = last["stored_rows"] / islands[-1]
+        to_rank0 = (I - 1) * (state_mb + stored_per_island * genome_mb)
+        sharing_ms = share_a + share_b * to_rank0 + to_rank0 / 10e3 * 1000
         # The loop hands each generation over (bounded by what the 1-rank runs measured, which
         # includes their wait for a writer slower than their loop), and waits when the writer
         # takes longer than a generation.
         handover = min(h_a + h_b * I * POPULATION, writer)
-        wait = max(handover, writer - rest)
-        total = rest + wait
-        own_total = own + max(handover, writer - own)
+        before_log = rest + sharing_ms
+        wait = max(handover, writer - before_log)
+        total = before_log + wait
         print(f"  {policy:<10} {bytes_per:>8.0f} {bytes_per * 1e6 / 1e9:>13.2f} {writer:>9.0f} "
-              f"{handover:>10.1f} {wait:>9.1f} {total:>11.1f} {evaluation / total:>11.3f} "
-              f"{evaluation / own_total:>11.3f}")
-    print("  (writer: rank 0's writer thread per generation, fitted per individual; log wait: "
-          "what the loop loses to the log; own island: the efficiency if each rank bred only "
-          "its own island)")
+              f"{handover:>10.1f} {to_rank0:>10.1f} {sharing_ms:>9.1f} {wait:>9.1f} "
+              f"{total:>11.1f} {evaluation / total:>11.3f}")
+    print("  (writer: rank 0's writer thread per generation, fitted per individual; to rank 0: "
+          "MB of states and stored genomes rank 0 takes in; sharing: their cost, the fit above "
+          "plus the network; log wait: what the loop loses to the log)")
 
 
 if __name__ == "__main__":

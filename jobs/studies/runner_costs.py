@@ -4,13 +4,14 @@
 
 Every run evaluates a benchmark function (Rastrigin, 20 genes): an evaluation of microseconds, so
 that what a generation costs is the runner's alone (dealing, gathering the results, migration,
-breeding every island on every rank, the collective that agrees on a stop, and the log). Each
+breeding, the collective that agrees on a stop, and the log). Each
 run's figures come from its JSON summary (`evowalk run --summary-json`), per generation on
 rank 0, the median of REPEATS runs.
 
   islands series   1 rank, ISLANDS islands of 30: breeding, migration and the writer's time
-                   against the island count (every rank breeds every island, so these do not
-                   depend on R)
+                   against the island count. The projection charges breeding every island to
+                   every rank, as the runner did when this study was made; each rank now breeds
+                   the islands it owns alone, and jobs/studies/log_costs.py projects that
   ranks series     R = RANKS ranks of one thread, rank 0 evaluating its share, 32 islands of 30
                    and the largest island count: bytes gathered, gather and stop-check time
                    against R. More ranks than this machine's cores are oversubscribed: each has

@@ -1,6 +1,7 @@
 #include "generation_record.hpp"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -53,10 +54,8 @@ std::vector<std::int8_t> genome_kept(GenomePolicy policy, const std::vector<Popu
 
 Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
                    const GenerationResults& results, const std::vector<Scenario>& scenarios,
-                   const std::vector<std::unique_ptr<Algorithm>>& algorithms,
                    std::vector<MigrationRecord> migrations, const EvaluationCost& cost,
-                   std::chrono::steady_clock::time_point generation_start, GenomePolicy policy,
-                   int elitism) {
+                   GenomePolicy policy, int elitism) {
   Assembled a;
   GenerationRecord& record = a.record;
   record.generation = g;
@@ -86,7 +85,6 @@ Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
     }
     record.island_best.push_back(island_best);
     record.island_mean.push_back(island_sum / n);
-    record.algorithm_state.push_back(algorithms[i]->state());
     best = std::max(best, island_best);
     total += island_sum;
   }
@@ -100,30 +98,40 @@ Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
     }
   }
   record.genome_kept = genome_kept(policy, islands, elitism, record);
+  return a;
+}
+
+std::vector<bool> rows_to_log(const GenerationRecord& record, GenomePolicy policy) {
   // Under "keys" the writer needs the stored genomes alone, and a generation of 2,000 genes is
   // hundreds of MB to copy to it; every other policy logs (latest/) every genome.
-  std::vector<int> stored;
-  for (int row = 0; row < std::ssize(record.genome_kept); ++row) {
-    if (record.genome_kept[row] == static_cast<std::int8_t>(GenomeKept::kStored)) {
-      stored.push_back(row);
-    }
+  if (policy != GenomePolicy::kKeys) return {};
+  std::vector<bool> rows(record.genome_kept.size());
+  for (std::size_t row = 0; row < rows.size(); ++row) {
+    rows[row] = record.genome_kept[row] == static_cast<std::int8_t>(GenomeKept::kStored);
   }
-  const bool compact = policy == GenomePolicy::kKeys;
-  record.genomes.resize(compact ? std::ssize(stored) : std::ssize(islands) * n,
-                        islands[0].genomes.cols());
-  if (compact) {
-    for (std::size_t k = 0; k < stored.size(); ++k) {
-      record.genomes.row(static_cast<Eigen::Index>(k)) =
-          islands[stored[k] / n].genomes.row(stored[k] % n);
+  return rows;
+}
+
+void complete_record(GenerationRecord& record, const std::vector<Population>& islands,
+                     std::vector<std::vector<double>> states, GenomePolicy policy,
+                     std::chrono::steady_clock::time_point generation_start) {
+  record.algorithm_state = std::move(states);
+  const int n = islands[0].size();
+  const std::vector<bool> rows = rows_to_log(record, policy);
+  if (!rows.empty()) {
+    record.genomes.resize(std::count(rows.begin(), rows.end(), true), islands[0].genomes.cols());
+    Eigen::Index k = 0;
+    for (std::size_t row = 0; row < rows.size(); ++row) {
+      if (rows[row]) record.genomes.row(k++) = islands[row / n].genomes.row(row % n);
     }
   } else {
+    record.genomes.resize(std::ssize(islands) * n, islands[0].genomes.cols());
     for (int i = 0; i < std::ssize(islands); ++i) {
       record.genomes.middleRows(Eigen::Index{i} * n, n) = islands[i].genomes;
     }
   }
   record.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - generation_start).count();
-  return a;
 }
 
 }  // namespace evowalk

@@ -98,6 +98,7 @@ nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
         {"write", ms(t.write)},
         {"writer", ms(t.writer)},
         {"breeding", ms(t.breeding)},
+        {"sharing", ms(t.sharing)},
         {"stop_check", ms(t.stop_check)}}},
       {"write_final_ms", json_number(1000 * t.write_final)},
       {"rank0_evaluations", t.evaluated},
@@ -106,7 +107,7 @@ nlohmann::ordered_json run_summary_json(const Job& job, const RunSummary& s) {
       {"gathered_bytes", t.gathered_bytes},
       {"collectives", t.collectives},
       {"communication_fraction",
-       json_number((t.migration + t.gather + t.write + t.write_final) / wall)},
+       json_number((t.migration + t.gather + t.sharing + t.write + t.write_final) / wall)},
       {"overhead_fraction", json_number(1 - t.evaluation / wall)},
       {"peak_memory_mb", json_number(static_cast<double>(s.peak_rss_kb) / 1024)},
   };

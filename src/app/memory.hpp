@@ -8,9 +8,9 @@
 #include "sweep_points.hpp"
 
 // What a run needs in memory on one rank, estimated from its job before anything runs, and the
-// limit it must fit. Every rank breeds every island and holds every result, so the estimate
-// hardly shrinks with more ranks; rank 0, which also holds the log writer's queue, is the one
-// estimated.
+// limit it must fit. Every rank holds every island's population (whole on the islands it owns
+// and breeds, in part on the others) and every result, so the estimate hardly shrinks with more
+// ranks; rank 0, which also holds the log writer's queue, is the one estimated.
 namespace evowalk {
 
 // One part of a rank's memory: what holds it, its size with every copy the run keeps of it at

@@ -25,6 +25,7 @@
 #include "generation_record.hpp"
 #include "island.hpp"
 #include "lock.hpp"
+#include "owners.hpp"
 #include "problem.hpp"
 #include "recorder.hpp"
 #include "regenerate.hpp"
@@ -300,19 +301,27 @@ struct RunState {
   bool complete = false;      // the resumed log already holds the whole run
 };
 
-// Generation `generation` of every island, from the evaluated one before it.
-void breed(std::vector<Population>& islands, Algorithms& algorithms, std::int64_t generation) {
+// Generation `generation` of the islands this rank owns, from the evaluated one before it.
+void breed(std::vector<Population>& islands, Algorithms& algorithms, std::int64_t generation,
+           const Transport& transport) {
   for (std::size_t i = 0; i < islands.size(); ++i) {
+    if (owner_of(static_cast<int>(i), transport.size()) != transport.rank()) continue;
     islands[i] = algorithms[i]->next(islands[i], generation);
   }
 }
 
-// A new run: its log, and every island's generation 0.
-RunState begin_run(const RunHeader& header, const std::string& path, const Transport& transport,
-                   Algorithms& algorithms) {
+// A new run: its log, and generation 0 of the islands this rank owns (of the others, as many
+// individuals, whose origins share_origins brings).
+RunState begin_run(const Job& job, const RunHeader& header, const std::string& path,
+                   const Transport& transport, Algorithms& algorithms) {
   RunState state;
   if (transport.rank() == 0) state.log.emplace(RunLog::create(path, header));
-  for (auto& algorithm : algorithms) state.islands.push_back(algorithm->initial());
+  for (std::size_t i = 0; i < algorithms.size(); ++i) {
+    state.islands.push_back(
+        owner_of(static_cast<int>(i), transport.size()) == transport.rank()
+            ? algorithms[i]->initial()
+            : make_population(job.island.population, static_cast<int>(job.eval.genes.size())));
+  }
   return state;
 }
 
@@ -433,7 +442,7 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
     refuse_damaged(path, transport.rank() == 0 ? failure : "rank 0 cannot read the log");
   }
   state.complete = *reached_limit(job.run, last.best_fitness, spent, resume_from) != '\0';
-  if (!state.complete) breed(state.islands, algorithms, resume_from);
+  if (!state.complete) breed(state.islands, algorithms, resume_from, transport);
   state.first = static_cast<int>(resume_from);
   return state;
 }
@@ -545,9 +554,10 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   Algorithms algorithms = make_algorithms(job);
   const RunHeader header =
       make_header(job, resolved, options, threads, transport.size(), algorithms);
-  RunState state = start.resume_from > 0 ? resume_run(job, header, summary.path, start.resume_from,
-                                                      start.info.evaluations, transport, algorithms)
-                                         : begin_run(header, summary.path, transport, algorithms);
+  RunState state = start.resume_from > 0
+                       ? resume_run(job, header, summary.path, start.resume_from,
+                                    start.info.evaluations, transport, algorithms)
+                       : begin_run(job, header, summary.path, transport, algorithms);
   if (start.resume_from > 0) {
     summary.generations = start.resume_from;
     summary.evaluations_before = start.info.evaluations;
@@ -555,6 +565,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   LogRecorder* log = nullptr;
   Recorders recorders = make_recorders(state, options, transport, summary.path, log);
   Evaluator evaluator(job.eval, job.island.reevaluate_elites, threads, transport);
+  IslandExchange exchange(transport);
   // A stop on any rank gives up the generation being evaluated on every rank within
   // milliseconds, however long it is: it is not logged, and a resume evaluates it again.
   const std::unique_ptr<StopNotice> notice = transport.stop_notice();
@@ -573,6 +584,13 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       if (g == state.first || job.eval.scenarios.mode == ScenarioMode::kRedrawn) {
         scenarios = scenario_set(job.eval, job.run.seed, g);
       }
+      // The owners bred this generation: every rank learns its origins, and gets the genomes
+      // it is dealt.
+      const auto sharing_start = Clock::now();
+      exchange.share_origins(state.islands);
+      exchange.share_genomes(state.islands,
+                             evaluator.deal(g, state.islands, std::ssize(scenarios)));
+      lap(t.sharing, sharing_start);
       EvaluationCost cost;
       GenerationResults results =
           evaluator.evaluate(g, state.islands, state.previous, scenarios, cost);
@@ -585,16 +603,27 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       // Migrants arrive after evaluation and before the log: they are part of this generation's
       // state, and the next generation is made from it.
       const auto migration_start = Clock::now();
+      const bool migrating = is_migration_generation(job.islands, g);
+      if (migrating) exchange.keep_owned(state.islands);
       auto migrations = migrate_generation(state.islands, results, job, g);
+      if (migrating) exchange.share_migrants(state.islands, migrations);
       lap(t.migration, migration_start);
       const auto tell_start = Clock::now();
       for (std::size_t i = 0; i < algorithms.size(); ++i) {
+        if (owner_of(static_cast<int>(i), transport.size()) != transport.rank()) continue;
         algorithms[i]->tell(state.islands[i], evaluations(results.results[i], job), g);
       }
       lap(t.breeding, tell_start);
-      const Assembled a =
-          assemble(g, state.islands, results, scenarios, algorithms, std::move(migrations), cost,
-                   generation_start, job.log.genomes, job.island.elitism);
+      Assembled a = assemble(g, state.islands, results, scenarios, std::move(migrations), cost,
+                             job.log.genomes, job.island.elitism);
+      const auto gather_start = Clock::now();
+      std::vector<std::vector<double>> states = exchange.gather_for_log(
+          state.islands, algorithms, rows_to_log(a.record, job.log.genomes));
+      lap(t.sharing, gather_start);
+      if (transport.rank() == 0) {
+        complete_record(a.record, state.islands, std::move(states), job.log.genomes,
+                        generation_start);
+      }
       state.best_so_far = std::max(state.best_so_far, a.record.best_fitness);
       summary.evaluations += a.record.evaluations;
       const std::int64_t spent = summary.evaluations_before + summary.evaluations;
@@ -636,7 +665,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       }
       const auto breeding_start = Clock::now();
       state.previous = std::move(results);
-      breed(state.islands, algorithms, g + 1);
+      breed(state.islands, algorithms, g + 1, transport);
       lap(t.breeding, breeding_start);
     }
   } catch (const std::exception& e) {

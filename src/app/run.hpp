@@ -24,7 +24,9 @@ struct RunOptions {
 // between ranks: the figures behind the overhead line of the summary.
 struct RunTimings {
   double evaluation = 0;            // s, evaluating this rank's individuals
-  double breeding = 0;              // s, selection, crossover, mutation of every island
+  double breeding = 0;              // s, telling and breeding the islands this rank owns
+  double sharing = 0;               // s, sending what the owners of islands bred to the ranks
+                                    // that evaluate it, and the states and genomes rank 0 logs
   double waiting = 0;               // s, waiting for the slowest rank to finish evaluating
   double gather = 0;                // s, sharing the evaluation results between ranks
   double migration = 0;             // s, moving migrants between islands
@@ -78,8 +80,8 @@ class RunBusy : public InputError {
 // uninterrupted run; a complete one is left as it is; one that only asks for more generations
 // or a higher threshold is extended. A log of another job, or a damaged one, is refused
 // (InputError naming the keys that differ, or the damage) unless options.restart.
-// Under MPI every rank breeds every island and evaluates its share of each generation; rank 0
-// writes the log. The log's contents do not depend on the number of ranks or threads.
+// Under MPI each island is told and bred by its owner rank (owners.hpp), every rank evaluates its
+// share of each generation, and rank 0 writes the log. The log's contents do not depend on the number of ranks or threads.
 RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport);
 
 }  // namespace evowalk

@@ -48,6 +48,27 @@ Evaluator::Evaluator(const EvalSettings& settings, bool reevaluate_elites, int t
       threads_(threads),
       transport_(transport) {}
 
+Deal Evaluator::deal(std::int64_t generation, const std::vector<Population>& islands,
+                     std::ptrdiff_t scenarios) const {
+  Deal deal;
+  const int ranks = transport_.size();
+  // Rank 0 is left out while it only writes.
+  deal.first = ranks > 1 && !rank0_evaluates_ ? 1 : 0;
+  deal.dealt = ranks - deal.first;
+  deal.scenarios = scenarios;
+  deal.first_unit.resize(islands.size());
+  for (std::size_t i = 0; i < islands.size(); ++i) {
+    const Population& pop = islands[i];
+    deal.first_unit[i].assign(pop.size(), -1);
+    for (int p = 0; p < pop.size(); ++p) {
+      if (generation > 0 && reuse_elites_ && pop.origin[p] == Origin::kElite) continue;
+      deal.first_unit[i][p] = deal.units;
+      deal.units += scenarios;
+    }
+  }
+  return deal;
+}
+
 GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Population>& islands,
                                       const GenerationResults& previous,
                                       const std::vector<Scenario>& scenarios,
@@ -55,9 +76,9 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   const auto k_count = std::ssize(scenarios);
   const int ranks = transport_.size();
   const int rank = transport_.rank();
-  // Unit u goes to rank first + u mod dealt: rank 0 is left out while it only writes.
-  const int first = ranks > 1 && !rank0_evaluates_ ? 1 : 0;
-  const int dealt = ranks - first;
+  const Deal dealing = deal(generation, islands, k_count);
+  const int first = dealing.first;
+  const int dealt = dealing.dealt;
   GenerationResults out;
   out.results.resize(islands.size());
   out.scenarios.resize(islands.size());
@@ -71,12 +92,14 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   std::ptrdiff_t individuals = 0;
   for (const Population& pop : islands) individuals += pop.size();
   genomes.reserve(individuals);
+  units.reserve(dealing.units);
   for (int i = 0; i < std::ssize(islands); ++i) {
     const Population& pop = islands[i];
     out.results[i].resize(pop.size());
     if (k_count > 1) out.scenarios[i].resize(pop.size());
     for (int p = 0; p < pop.size(); ++p) {
-      if (generation > 0 && reuse_elites_ && pop.origin[p] == Origin::kElite) {
+      const std::int64_t unit = dealing.first_unit[i][p];
+      if (unit < 0) {
         const std::int64_t parent = pop.parents[p][0];
         out.results[i][p] = previous.results[i][parent];
         if (k_count > 1) out.scenarios[i][p] = previous.scenarios[i][parent];
@@ -84,7 +107,7 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
       }
       bool mine = false;
       for (std::ptrdiff_t k = 0; k < k_count; ++k) {
-        if (first + std::ssize(units) % dealt == rank) {
+        if (dealing.rank_of(unit + k) == rank) {
           if (!mine) genomes.push_back(pop.genome(p));
           mine = true;
           batch.push_back({&genomes.back(), &scenarios[k]});

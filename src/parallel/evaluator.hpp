@@ -32,6 +32,19 @@ struct EvaluationCost {
   std::int64_t collectives = 0;     // MPI collectives called
 };
 
+// Who evaluates what of one generation: unit u (an individual's scenario) goes to rank
+// first + u mod dealt.
+struct Deal {
+  // Per island and individual, the unit of its first scenario (its scenarios are consecutive),
+  // or -1 for an elite that keeps its parent's results.
+  std::vector<std::vector<std::int64_t>> first_unit;
+  std::int64_t units = 0;
+  std::ptrdiff_t scenarios = 1;
+  int first = 0;
+  int dealt = 1;
+  int rank_of(std::int64_t unit) const { return first + static_cast<int>(unit % dealt); }
+};
+
 // Deals a generation's (individual, scenario) episodes over the ranks and their threads and
 // shares the results, so that every rank ends with every result, the same bits whatever the
 // number of ranks and threads. Every island's individuals go into one deal: unit u (in island,
@@ -51,6 +64,11 @@ class Evaluator {
   GenerationResults evaluate(std::int64_t generation, std::vector<Population>& islands,
                              const GenerationResults& previous,
                              const std::vector<Scenario>& scenarios, EvaluationCost& cost);
+
+  // Who evaluates what of generation `generation` of `islands` in `scenarios` scenarios (only
+  // each individual's origin and parents are read): what evaluate() does.
+  Deal deal(std::int64_t generation, const std::vector<Population>& islands,
+            std::ptrdiff_t scenarios) const;
 
   // Lets a stop give a generation up part way: `requested` (cheap, thread-safe) says whether
   // this rank was asked to stop; `notice` tells the other ranks, and tells this one of theirs.

@@ -6,9 +6,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <vector>
+
+#include "check.hpp"
 
 namespace evowalk {
 
@@ -65,6 +68,28 @@ std::vector<unsigned char> allgather_on(MPI_Comm comm, const std::vector<unsigne
   MPI_Allgatherv(local.data(), count, MPI_BYTE, all.data(), counts.data(), offsets.data(), MPI_BYTE,
                  comm);
   return all;
+}
+
+void alltoall_on(MPI_Comm comm, const std::vector<unsigned char>& send,
+                 const std::vector<int>& send_counts, std::vector<unsigned char>& receive,
+                 std::vector<int>& receive_counts) {
+  int size = 0;
+  MPI_Comm_size(comm, &size);
+  EVOWALK_CHECK(std::ssize(send_counts) == size);
+  EVOWALK_CHECK(std::accumulate(send_counts.begin(), send_counts.end(), std::int64_t{0}) ==
+                std::ssize(send));
+  EVOWALK_CHECK(send.size() <= static_cast<std::size_t>(std::numeric_limits<int>::max()));
+  std::vector<int> send_offsets(size), receive_offsets(size);
+  std::exclusive_scan(send_counts.begin(), send_counts.end(), send_offsets.begin(), 0);
+  receive_counts.resize(size);
+  MPI_Alltoall(send_counts.data(), 1, MPI_INT, receive_counts.data(), 1, MPI_INT, comm);
+  const std::int64_t total =
+      std::accumulate(receive_counts.begin(), receive_counts.end(), std::int64_t{0});
+  EVOWALK_CHECK(total <= std::numeric_limits<int>::max());
+  std::exclusive_scan(receive_counts.begin(), receive_counts.end(), receive_offsets.begin(), 0);
+  receive.resize(static_cast<std::size_t>(total));
+  MPI_Alltoallv(send.data(), send_counts.data(), send_offsets.data(), MPI_BYTE, receive.data(),
+                receive_counts.data(), receive_offsets.data(), MPI_BYTE, comm);
 }
 
 unsigned any_bits_on(MPI_Comm comm, unsigned bits) {
@@ -220,6 +245,10 @@ class MpiGroup final : public Transport {
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return allgather_on(comm_, local);
   }
+  void alltoall(const std::vector<unsigned char>& send, const std::vector<int>& send_counts,
+                std::vector<unsigned char>& receive, std::vector<int>& receive_counts) override {
+    alltoall_on(comm_, send, send_counts, receive, receive_counts);
+  }
   unsigned any_bits(unsigned bits) override { return any_bits_on(comm_, bits); }
   void barrier() override { MPI_Barrier(comm_); }
   std::unique_ptr<Transport> split(int color) override {
@@ -250,6 +279,12 @@ std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node, int n
 
 std::vector<unsigned char> MpiTransport::allgather(const std::vector<unsigned char>& local) {
   return allgather_on(MPI_COMM_WORLD, local);
+}
+
+void MpiTransport::alltoall(const std::vector<unsigned char>& send,
+                            const std::vector<int>& send_counts,
+                            std::vector<unsigned char>& receive, std::vector<int>& receive_counts) {
+  alltoall_on(MPI_COMM_WORLD, send, send_counts, receive, receive_counts);
 }
 
 unsigned MpiTransport::any_bits(unsigned bits) { return any_bits_on(MPI_COMM_WORLD, bits); }

@@ -60,6 +60,12 @@ class Transport {
   virtual int ranks_sharing_memory() const = 0;
   // Every rank gives `local`; every rank gets all contributions concatenated in rank order.
   virtual std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) = 0;
+  // Every rank gives each rank r the send_counts[r] bytes of `send` that follow those of the
+  // ranks before r (its own come back to it), and gets from each rank r what r gave it: `receive`
+  // holds them in rank order, receive_counts[r] from rank r. The vectors' storage is reused, so
+  // that a caller who keeps them touches no fresh memory when the sizes repeat.
+  virtual void alltoall(const std::vector<unsigned char>& send, const std::vector<int>& send_counts,
+                        std::vector<unsigned char>& receive, std::vector<int>& receive_counts) = 0;
   // Every rank gets the bitwise or of every rank's `bits`.
   virtual unsigned any_bits(unsigned bits) = 0;
   // True on every rank if `flag` is true on any rank.
@@ -94,6 +100,11 @@ class SerialTransport final : public Transport {
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override {
     return local;
   }
+  void alltoall(const std::vector<unsigned char>& send, const std::vector<int>& send_counts,
+                std::vector<unsigned char>& receive, std::vector<int>& receive_counts) override {
+    receive.assign(send.begin(), send.end());
+    receive_counts = send_counts;
+  }
   unsigned any_bits(unsigned bits) override { return bits; }
   void barrier() override {}
   std::unique_ptr<Transport> split(int) override { return std::make_unique<SerialTransport>(); }
@@ -117,6 +128,8 @@ class MpiTransport final : public Transport {
   int ranks_on_node() const override { return on_node_; }
   int ranks_sharing_memory() const override { return node_size_; }
   std::vector<unsigned char> allgather(const std::vector<unsigned char>& local) override;
+  void alltoall(const std::vector<unsigned char>& send, const std::vector<int>& send_counts,
+                std::vector<unsigned char>& receive, std::vector<int>& receive_counts) override;
   unsigned any_bits(unsigned bits) override;
   void barrier() override;
   std::unique_ptr<Transport> split(int color) override;
