@@ -81,7 +81,8 @@ class RunBusy : public InputError {
 // or a higher threshold is extended. A log of another job, or a damaged one, is refused
 // (InputError naming the keys that differ, or the damage) unless options.restart.
 // Under MPI each island is told and bred by its owner rank (owners.hpp), every rank evaluates its
-// share of each generation, and rank 0 writes the log. The log's contents do not depend on the number of ranks or threads.
+// share of each generation, and rank 0 writes the log. The log's contents do not depend on the
+// number of ranks or threads.
 RunSummary run_job(const Job& job, const RunOptions& options, Transport& transport);
 
 }  // namespace evowalk
