@@ -17,12 +17,14 @@ set(EVOWALK_INSTALL_JOBSDIR ${CMAKE_INSTALL_DATADIR}/evowalk/jobs)
 install(DIRECTORY jobs/ DESTINATION ${EVOWALK_INSTALL_JOBSDIR} USE_SOURCE_PERMISSIONS
         REGEX "/jobs/quickstart\\.sh$" EXCLUDE REGEX "/__pycache__$" EXCLUDE)
 
-# The user documentation, laid out as in the source tree (README.md, DEVELOPERS.md, docs/, and
-# the READMEs of jobs/, jobs/slurm/ and analysis/), so that the links between the pages resolve
-# in the install too: tests/install checks every one.
+# The user documentation, laid out as in the source tree (README.md, DEVELOPERS.md, docs/ with
+# its images, and the READMEs of jobs/, jobs/slurm/ and analysis/), so that the links between
+# the pages resolve in the install too: tests/install checks every one.
 file(GLOB evowalk_docs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
+file(GLOB evowalk_doc_images CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/images/*.png)
 install(FILES README.md DEVELOPERS.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES ${evowalk_docs} DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
+install(FILES ${evowalk_doc_images} DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs/images)
 install(FILES jobs/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/jobs)
 install(FILES jobs/slurm/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/jobs/slurm)
 install(FILES analysis/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/analysis)

@@ -46,9 +46,9 @@ step 60 "$cmake" --install "$build" --prefix "$prefix"
 echo "== the layout" >&2
 # Every installed file, from the source tree's file or the install's own name for it.
 declare -A expected=(["$bin/evowalk"]=built ["$program"]=built ["$package/_installed.py"]=generated)
-# The user documentation, laid out as in the source tree: every page of docs/, and the pages the
-# others link to.
-for file in "$source"/README.md "$source"/DEVELOPERS.md "$source"/docs/*.md \
+# The user documentation, laid out as in the source tree: every page of docs/ and its images, and
+# the pages the others link to.
+for file in "$source"/README.md "$source"/DEVELOPERS.md "$source"/docs/*.md "$source"/docs/images/*.png \
             "$source"/jobs/README.md "$source"/jobs/slurm/README.md "$source"/analysis/README.md; do
   expected["$doc/${file#"$source"/}"]=$file
 done
