@@ -42,6 +42,7 @@ class Reader {
   template <typename T>
   void get(T* values, std::size_t count) {
     static_assert(std::is_trivially_copyable_v<T>);
+    if (count == 0) return;  // an empty buffer's data() may be null, which memcpy may not take
     EVOWALK_CHECK(offset_ + count * sizeof(T) <= size_);
     std::memcpy(values, data_ + offset_, count * sizeof(T));
     offset_ += count * sizeof(T);
