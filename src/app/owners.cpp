@@ -68,9 +68,7 @@ void read_rows(Reader& in, std::vector<Population>& islands) {
 
 }  // namespace
 
-bool IslandExchange::owns(std::size_t island) const {
-  return owner_of(static_cast<int>(island), transport_.size()) == transport_.rank();
-}
+bool IslandExchange::owns(std::size_t island) const { return owns_island(transport_, island); }
 
 void IslandExchange::exchange() {
   const auto ranks = static_cast<std::size_t>(transport_.size());

@@ -19,6 +19,11 @@ namespace evowalk {
 // The rank that tells and breeds island `island` of a run on `ranks` ranks.
 inline int owner_of(int island, int ranks) { return island % ranks; }
 
+// Whether this rank of `transport` tells and breeds island `island`.
+inline bool owns_island(const Transport& transport, std::size_t island) {
+  return owner_of(static_cast<int>(island), transport.size()) == transport.rank();
+}
+
 // What the ranks of a run send each other of the islands' owners' work (collective calls, in
 // the same order on every rank). It keeps its buffers from one generation to the next, so that
 // the exchanges of a long run touch no fresh memory once the first generations sized them.

@@ -305,7 +305,7 @@ struct RunState {
 void breed(std::vector<Population>& islands, Algorithms& algorithms, std::int64_t generation,
            const Transport& transport) {
   for (std::size_t i = 0; i < islands.size(); ++i) {
-    if (owner_of(static_cast<int>(i), transport.size()) != transport.rank()) continue;
+    if (!owns_island(transport, i)) continue;
     islands[i] = algorithms[i]->next(islands[i], generation);
   }
 }
@@ -318,7 +318,7 @@ RunState begin_run(const Job& job, const RunHeader& header, const std::string& p
   if (transport.rank() == 0) state.log.emplace(RunLog::create(path, header));
   for (std::size_t i = 0; i < algorithms.size(); ++i) {
     state.islands.push_back(
-        owner_of(static_cast<int>(i), transport.size()) == transport.rank()
+        owns_island(transport, i)
             ? algorithms[i]->initial()
             : make_population(job.island.population, static_cast<int>(job.eval.genes.size())));
   }
@@ -610,7 +610,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       lap(t.migration, migration_start);
       const auto tell_start = Clock::now();
       for (std::size_t i = 0; i < algorithms.size(); ++i) {
-        if (owner_of(static_cast<int>(i), transport.size()) != transport.rank()) continue;
+        if (!owns_island(transport, i)) continue;
         algorithms[i]->tell(state.islands[i], evaluations(results.results[i], job), g);
       }
       lap(t.breeding, tell_start);
