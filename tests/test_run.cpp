@@ -233,14 +233,17 @@ TEST(Run, SummaryAndInfoAsJsonAgreeWithTheLog) {
   EXPECT_EQ(s["threshold_reached"], logged.best_fitness >= 2.0);
   EXPECT_GT(s["steps"].get<std::int64_t>(), 0);
   EXPECT_GT(s["peak_memory_mb"].get<double>(), 0);
-  for (const char* part : {"evaluation", "waiting", "gather", "migration", "write", "writer",
-                           "breeding", "sharing", "stop_check"}) {
+  for (const char* part :
+       {"evaluation", "waiting", "gather", "migration", "write", "writer", "breeding", "sharing",
+        "sharing_wait", "sharing_transfer", "sharing_unpack", "stop_check"}) {
     ASSERT_TRUE(s["per_generation_ms"].contains(part)) << part;
     EXPECT_GE(s["per_generation_ms"][part].get<double>(), 0) << part;
   }
   EXPECT_GT(s["per_generation_ms"]["evaluation"].get<double>(), 0);
   EXPECT_GT(s["per_generation_ms"]["writer"].get<double>(), 0);
   EXPECT_EQ(s["writer_rank_from"], -1);  // one process evaluates everything
+  EXPECT_EQ(s["shared_bytes"], 0);       // nothing crosses
+  EXPECT_EQ(s["per_generation_ms"]["sharing_transfer"].get<double>(), 0);
   EXPECT_GE(s["write_final_ms"].get<double>(), 0);
 
   const Outcome info = run_evowalk("info --json " + log);
@@ -1310,6 +1313,13 @@ TEST(Mpi, AWriterRankGivesTheSameBits) {
     const nlohmann::json s = run(always, out, ranks);
     EXPECT_EQ(s["writer_rank_from"], 0);
     EXPECT_EQ(s["rank0_evaluations"], 0);
+    // Rank 0 takes in the genomes the others bred, which it logs; its wait and the transfer
+    // are parts of the sharing.
+    EXPECT_GE(s["shared_bytes"].get<std::int64_t>(), 4 * 4 * 5 * 14 * 8);
+    const nlohmann::json& ms = s["per_generation_ms"];
+    EXPECT_LE(ms["sharing_wait"].get<double>() + ms["sharing_transfer"].get<double>() +
+                  ms["sharing_unpack"].get<double>(),
+              ms["sharing"].get<double>());
     expect_same_run(serial_always, read_all(out + "/isl/run.h5"));
   }
   // Three generations with a writer rank on 3 ranks, the other two without one on 2.

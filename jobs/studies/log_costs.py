@@ -6,8 +6,9 @@ with GENES genes, fitted, and the 1,024-rank projection of runner_costs.py redon
 Every run is OpenAI-ES (the policy "keys" needs an algorithm that regenerates) on the sphere of
 GENES dimensions, one island of 30 per rank at scale, a migrant per island every generation:
 its evaluations take microseconds, so what a generation costs is the runner's and its log's.
-Figures are per generation on rank 0 from the runs' JSON summaries (`--summary-json`), the median
-of REPEATS runs; bytes per evaluation is the size of run.h5 over the evaluations logged.
+Figures are per warm generation on rank 0 from the runs' JSON summaries (`--summary-json`): the
+difference of a run of 3 x GENERATIONS generations and one of GENERATIONS, the median of REPEATS
+pairs; bytes per evaluation is the size of the longer run's run.h5 over its evaluations.
 
 The projection takes from runner_costs.py (docs/results.md, "Runner costs to 32 ranks") the terms
 that do not depend on the genes, since only results are gathered: the gather at 2.08 ms per MB
@@ -16,14 +17,21 @@ received, the stop check, the network assumed at 10 GB/s. It measures here the w
 writer thread's time and the loop's hand-over (`write`) per individual. The writer runs on rank 0,
 a writer rank at that scale: it costs the loop only what it takes beyond the others' evaluation.
 
+The sharing (each island is bred by its owner rank, which sends what others need: docs/design.md)
+is measured on 2 ranks, rank 0 a writer rank, at SHARING_ISLANDS islands, per warm generation
+(as every figure per generation here: the difference of runs of 3 x GENERATIONS and
+GENERATIONS generations), in its parts: waiting at the barriers, the
+transfer, unpacking what rank 0 takes in and packing what it sends. The projection charges rank
+0's unpacking of every other island's state and stored genomes, its packing of its own island,
+and the transfer at 10 GB/s or as measured here in shared memory, whichever is slower.
+
 Usage: jobs/studies/log_costs.py [--evowalk build/release/evowalk] [--out out/log_costs]
        [--repeats 3] [--genes 2000] [--islands 32,128,256] [--generations 4]
-       [--policies all,keys,elites]
+       [--policies all,keys,elites] [--sharing-islands 64,128,256] [--reuse]
 """
 
 import argparse
 import json
-import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -83,6 +91,8 @@ def run(evowalk, out, name, islands, genes, generations, policy, ranks=1, extra=
         sys.exit(f"log_costs.py: {name} failed:\n{done.stderr}")
     s = json.loads(summary.read_text())
     f = runner_costs.figures(s, generations)
+    f["shared_mb"] = s["shared_bytes"] / generations / 1e6
+    f["shared_mb_out"] = s["shared_bytes_out"] / generations / 1e6
     log = out / name / "run.h5"
     # What grows with the evaluations: every dataset's storage but latest/'s, whose two
     # generations a log holds whatever its length.
@@ -101,6 +111,26 @@ def run(evowalk, out, name, islands, genes, generations, policy, ranks=1, extra=
     return f
 
 
+# Figures of a whole run, not of a generation: taken from the longer run as they are.
+PER_RUN = ("write_final", "stored_rows", "bytes_per_evaluation", "latest_mb")
+
+
+def warm(evowalk, out, name, islands, genes, generations, policy, repeats, ranks=1, extra=()):
+    """Rank 0's figures per warm generation: the difference of runs of 3 x GENERATIONS and
+    GENERATIONS generations over 2 x GENERATIONS, the median of REPEATS pairs (the whole-run
+    figures from the longer run). A run's first generations size its buffers, and on this
+    virtual machine fresh memory costs more than the copies into it, so the average over a
+    short run is mostly that, which a long run pays once."""
+    short, long = generations, 3 * generations
+    pairs = []
+    for r in range(repeats):
+        f = [run(evowalk, out, f"{name}_g{g}_{r}", islands, genes, g, policy, ranks, extra)
+             for g in (short, long)]
+        pairs.append({k: f[1][k] if k in PER_RUN else (f[1][k] * long - f[0][k] * short)
+                      / (long - short) for k in f[0]})
+    return runner_costs.medians(pairs)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--evowalk", default="build/release/evowalk")
@@ -108,7 +138,8 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--genes", type=int, default=2000)
     parser.add_argument("--islands", default="32,128,256")
-    parser.add_argument("--generations", type=int, default=4)
+    parser.add_argument("--generations", type=int, default=4,
+                        help="the shorter run's; the longer runs 3 times as many")
     parser.add_argument("--policies", default="all,keys,elites")
     parser.add_argument("--sharing-islands", default="64,128,256",
                         help="island counts of the 2-rank runs that measure the sharing")
@@ -131,27 +162,27 @@ def main():
         table = {}
         for policy in policies:
             for i in islands:
-                runs = [run(evowalk, out, f"{policy}_i{i}_{r}", i, genes, g, policy)
-                        for r in range(args.repeats)]
-                table[(policy, i)] = m = runner_costs.medians(runs)
+                table[(policy, i)] = m = warm(evowalk, out, f"{policy}_i{i}", i, genes, g,
+                                              policy, args.repeats)
                 print(f"  {policy:<7} islands={i:<5} writer {m['writer']:.1f} ms, write "
                       f"{m['write']:.1f}, {m['bytes_per_evaluation']:.0f} B/evaluation",
                       file=sys.stderr)
         sharing = {}
         for i in [int(v) for v in args.sharing_islands.split(",")]:
-            runs = [run(evowalk, out, f"share_i{i}_{r}", i, genes, g, "keys", ranks=2,
-                        extra=("--set", 'parallel.writer_rank="always"'))
-                    for r in range(args.repeats)]
-            sharing[i] = m = runner_costs.medians(runs)
-            print(f"  keys on 2 ranks, islands={i:<5} sharing {m['sharing']:.1f} ms",
-                  file=sys.stderr)
+            sharing[i] = m = warm(evowalk, out, f"share_i{i}", i, genes, g, "keys",
+                                  args.repeats, ranks=2,
+                                  extra=("--set", 'parallel.writer_rank="always"'))
+            m["pack"] = (m["sharing"] - m["sharing_wait"] - m["sharing_transfer"]
+                         - m["sharing_unpack"])
+            print(f"  keys on 2 ranks, islands={i:<5} sharing {m['sharing']:.1f} ms a generation "
+                  f"once warm", file=sys.stderr)
         rate = runner_costs.walker_rate(evowalk, out, args.repeats)
         saved.write_text(json.dumps({"table": [[p, i, m] for (p, i), m in table.items()],
                                      "sharing": [[i, m] for i, m in sharing.items()],
                                      "rate": rate}))
 
-    print(f"per generation on rank 0, ms, {genes} genes, islands of {POPULATION}, 1 rank "
-          f"(median of {args.repeats} runs of {g} generations)")
+    print(f"per warm generation on rank 0, ms, {genes} genes, islands of {POPULATION}, 1 rank "
+          f"(median of {args.repeats} differences of runs of {3 * g} and {g} generations)")
     print(f"{'policy':<8} {'islands':>8} {'wall':>9} {'breed':>8} {'migr':>7} {'write':>8} "
           f"{'writer':>9} {'B/eval':>9} {'latest MB':>10}")
     for (policy, i), m in table.items():
@@ -160,28 +191,36 @@ def main():
               f"{m['bytes_per_evaluation']:>9.0f} {m['latest_mb']:>10.1f}")
     print()
 
-    # What rank 0 moves in the sharing of a generation, MB: on 2 ranks with rank 0 a writer rank
-    # it sends the genomes of its islands (I/2) to rank 1, which evaluates everything, and takes
-    # in the state and the stored rows of rank 1's islands (I/2).
-    state_mb = (3 * genes + 2) * 8 / 1e6
-    genome_mb = genes * 8 / 1e6
-
-    def moved_mb(i, stored_rows):
-        return i / 2 * POPULATION * genome_mb + i / 2 * state_mb + stored_rows / 2 * genome_mb
-
-    print(f"\nsharing per generation on rank 0, keys, 2 ranks (rank 0 a writer rank), median of "
-          f"{args.repeats} runs")
-    print(f"{'islands':>8} {'MB moved':>9} {'sharing ms':>11} {'breed':>8}")
+    # Rank 0's sharing once warm, on 2 ranks with rank 0 a writer rank: it sends the genomes of
+    # its islands (I/2) to rank 1, which evaluates everything, and takes in the state and the
+    # stored rows of rank 1's islands (I/2). Its parts: the wait at the barriers, the transfer
+    # (the collectives, in shared memory here), the unpacking of what came and the packing of
+    # what went (the rest).
     share_islands = sorted(sharing)
-    share_mb = [moved_mb(i, sharing[i]["stored_rows"]) for i in share_islands]
-    for i, mb in zip(share_islands, share_mb):
-        print(f"{i:>8} {mb:>9.1f} {sharing[i]['sharing']:>11.2f} {sharing[i]['breeding']:>8.2f}")
-    share_a, share_b = runner_costs.fit_linear(share_mb,
-                                               [sharing[i]["sharing"] for i in share_islands])
-    print(f"  fit: sharing = {share_a:.2f} ms + {share_b:.3f} ms per MB moved")
+    rows = [sharing[i] for i in share_islands]
+    print(f"\nsharing per warm generation on rank 0, keys, 2 ranks (rank 0 a writer rank), ms, "
+          f"median of {args.repeats} differences of runs of {3 * g} and {g} generations")
+    print(f"{'islands':>8} {'MB in':>7} {'MB out':>7} {'sharing':>8} {'wait':>7} {'transfer':>9} "
+          f"{'unpack':>7} {'pack':>7} {'breed':>8}")
+    for i, m in zip(share_islands, rows):
+        print(f"{i:>8} {m['shared_mb']:>7.1f} {m['shared_mb_out']:>7.1f} {m['sharing']:>8.2f} "
+              f"{m['sharing_wait']:>7.2f} {m['sharing_transfer']:>9.2f} "
+              f"{m['sharing_unpack']:>7.2f} {m['pack']:>7.2f} {m['breeding']:>8.2f}")
+    mb_in = [m["shared_mb"] for m in rows]
+    mb_out = [m["shared_mb_out"] for m in rows]
+    unpack_a, unpack_b = runner_costs.fit_linear(mb_in, [m["sharing_unpack"] for m in rows])
+    pack_a, pack_b = runner_costs.fit_linear(mb_out, [m["pack"] for m in rows])
+    transfer_a, transfer_b = runner_costs.fit_linear(
+        [x + y for x, y in zip(mb_in, mb_out)], [m["sharing_transfer"] for m in rows])
+    print(f"  fits: unpack = {unpack_a:.2f} ms + {unpack_b:.3f} ms per MB in; pack = "
+          f"{pack_a:.2f} ms + {pack_b:.3f} ms per MB out; transfer (shared memory) = "
+          f"{transfer_a:.2f} ms + {transfer_b:.3f} ms per MB in or out "
+          f"({1 / max(transfer_b, 1e-9):.1f} GB/s)")
     print()
 
     R, I = 1024, 1024
+    state_mb = (3 * genes + 2) * 8 / 1e6  # OpenAI-ES's: mean, Adam's m and v, step and count
+    genome_mb = genes * 8 / 1e6
     evaluation = 1000 * POPULATION * 5 * 240 / rate
     received = (R - 1) / R * I * POPULATION * RESULT_BYTES
     individuals = [i * POPULATION for i in islands]
@@ -218,11 +257,17 @@ def main():
         bytes_per = last["bytes_per_evaluation"]
         writer = w_a + w_b * I * POPULATION
         # Rank 0, a writer rank, takes in every other island's state and the rows the policy
-        # stores (measured per island on 1 rank), in shared memory as measured here and over a
-        # network at an assumed 10 GB/s; the others wait for it at the generation's end.
+        # stores (measured per island on 1 rank), and sends the genomes of its own island to the
+        # ranks dealt them; the others wait for it at the generation's end. Its packing and
+        # unpacking as fitted above, the transfer over a network at an assumed 10 GB/s or in
+        # shared memory as measured here, whichever is slower.
         stored_per_island = last["stored_rows"] / islands[-1]
         to_rank0 = (I - 1) * (state_mb + stored_per_island * genome_mb)
-        sharing_ms = share_a + share_b * to_rank0 + to_rank0 / 10e3 * 1000
+        from_rank0 = POPULATION * genome_mb
+        transfer_ms = max((to_rank0 + from_rank0) / 10e3 * 1000,
+                          transfer_a + transfer_b * (to_rank0 + from_rank0))
+        sharing_ms = (max(0.0, unpack_a + unpack_b * to_rank0)
+                      + max(0.0, pack_a + pack_b * from_rank0) + transfer_ms)
         # The loop hands each generation over (bounded by what the 1-rank runs measured, which
         # includes their wait for a writer slower than their loop), and waits when the writer
         # takes longer than a generation.
@@ -234,8 +279,9 @@ def main():
               f"{handover:>10.1f} {to_rank0:>10.1f} {sharing_ms:>9.1f} {wait:>9.1f} "
               f"{total:>11.1f} {evaluation / total:>11.3f}")
     print("  (writer: rank 0's writer thread per generation, fitted per individual; to rank 0: "
-          "MB of states and stored genomes rank 0 takes in; sharing: their cost, the fit above "
-          "plus the network; log wait: what the loop loses to the log)")
+          "MB of states and stored genomes rank 0 takes in; sharing: rank 0's packing and "
+          "unpacking as fitted above and the transfer at 10 GB/s or as measured here, whichever "
+          "is slower; log wait: what the loop loses to the log)")
 
 
 if __name__ == "__main__":

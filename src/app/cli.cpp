@@ -173,7 +173,8 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
       "evowalk: per generation on rank 0: evaluation %.1f ms, waiting for other ranks "
       "%.2f ms, gather %.3f ms (%.1f kB in), migration %.3f ms, log write %.2f ms "
       "(%.2f ms on the writer thread, behind the loop; %.1f ms at the end), breeding %.2f ms, "
-      "sharing bred islands %.3f ms, stop check %.3f ms\n"
+      "sharing bred islands %.3f ms (%.3f waiting, %.3f in transfer, %.3f unpacking %.1f kB "
+      "in), stop check %.3f ms\n"
       "evowalk: migration + gather + sharing + write %.2f%% of wall time; all but evaluation "
       "%.2f%%; peak memory %.1f MB\n"
       "evowalk: log: %s%s\n",
@@ -183,7 +184,8 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
       static_cast<long long>(t.steps), static_cast<double>(t.steps) / wall, ms(t.evaluation),
       ms(t.waiting), ms(t.gather), static_cast<double>(t.gathered_bytes) / ran / 1000,
       ms(t.migration), ms(t.write), ms(t.writer), 1000 * t.write_final, ms(t.breeding),
-      ms(t.sharing), ms(t.stop_check),
+      ms(t.sharing), ms(t.sharing_wait), ms(t.sharing_transfer), ms(t.sharing_unpack),
+      static_cast<double>(t.shared_bytes) / ran / 1000, ms(t.stop_check),
       100 * (t.migration + t.gather + t.sharing + t.write + t.write_final) / wall,
       100 * (1 - t.evaluation / wall), static_cast<double>(s.peak_rss_kb) / 1024, s.path.c_str(),
       s.status == RunStatus::kStopped ? " (stopped: run the same command to resume)" : "");

@@ -1,5 +1,6 @@
 #include "owners.hpp"
 
+#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>
@@ -66,9 +67,20 @@ void read_rows(Reader& in, std::vector<Population>& islands) {
   }
 }
 
+double seconds_since(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
 }  // namespace
 
 bool IslandExchange::owns(std::size_t island) const { return owns_island(transport_, island); }
+
+void IslandExchange::wait_for_all() {
+  const auto start = std::chrono::steady_clock::now();
+  transport_.barrier();
+  cost_.wait += seconds_since(start);
+  ++cost_.collectives;
+}
 
 void IslandExchange::exchange() {
   const auto ranks = static_cast<std::size_t>(transport_.size());
@@ -80,12 +92,21 @@ void IslandExchange::exchange() {
     send_counts_[r] = static_cast<int>(to_[r].size());
     to_[r].clear();
   }
+  wait_for_all();
+  const auto start = std::chrono::steady_clock::now();
   transport_.alltoall(send_, send_counts_, received_, received_counts_);
+  cost_.transfer += seconds_since(start);
+  ++cost_.collectives;
+  const auto own = static_cast<std::size_t>(transport_.rank());
+  cost_.bytes_in += static_cast<std::int64_t>(received_.size()) - received_counts_[own];
+  cost_.bytes_out += static_cast<std::int64_t>(send_.size()) - send_counts_[own];
 }
 
 void IslandExchange::take_rows(std::vector<Population>& islands) {
+  const auto start = std::chrono::steady_clock::now();
   Reader in(received_.data(), received_.size());
   read_rows(in, islands);
+  cost_.unpack += seconds_since(start);
 }
 
 void IslandExchange::share_origins(std::vector<Population>& islands) {
@@ -100,7 +121,14 @@ void IslandExchange::share_origins(std::vector<Population>& islands) {
     put(send_, pop.parents.data(), pop.parents.size());
     put(send_, pop.fitness.data(), static_cast<std::size_t>(pop.fitness.size()));
   }
+  wait_for_all();
+  const auto start = std::chrono::steady_clock::now();
   const std::vector<unsigned char> all = transport_.allgather(send_);
+  cost_.transfer += seconds_since(start);
+  ++cost_.collectives;
+  cost_.bytes_in += static_cast<std::int64_t>(all.size() - send_.size());
+  cost_.bytes_out += static_cast<std::int64_t>(send_.size()) * (transport_.size() - 1);
+  const auto unpacking = std::chrono::steady_clock::now();
   Reader in(all.data(), all.size());
   while (!in.done()) {
     const auto island = static_cast<std::size_t>(in.get<std::int32_t>());
@@ -112,6 +140,7 @@ void IslandExchange::share_origins(std::vector<Population>& islands) {
     in.get(pop.parents.data(), pop.parents.size());
     in.get(pop.fitness.data(), static_cast<std::size_t>(pop.fitness.size()));
   }
+  cost_.unpack += seconds_since(unpacking);
 }
 
 void IslandExchange::share_genomes(std::vector<Population>& islands, const Deal& deal) {
@@ -203,6 +232,7 @@ std::vector<std::vector<double>> IslandExchange::gather_for_log(
   if (writer) message.clear();
   exchange();
   if (!writer) return states;
+  const auto unpacking = std::chrono::steady_clock::now();
   std::size_t offset = 0;
   for (int r = 0; r < ranks; ++r) {
     const auto count = static_cast<std::size_t>(received_counts_[r]);
@@ -219,6 +249,7 @@ std::vector<std::vector<double>> IslandExchange::gather_for_log(
     }
     read_rows(in, islands);
   }
+  cost_.unpack += seconds_since(unpacking);
   return states;
 }
 

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -15,6 +16,16 @@
 // between ranks is below; with one rank nothing does.
 
 namespace evowalk {
+
+// What the exchanges of a run cost this rank, summed over its generations.
+struct ExchangeCost {
+  double wait = 0;               // s, at a barrier before each exchange, for the slowest rank
+  double transfer = 0;           // s, in the exchanges' collectives themselves
+  double unpack = 0;             // s, taking in what was received
+  std::int64_t bytes_in = 0;     // received from the other ranks
+  std::int64_t bytes_out = 0;    // sent to the other ranks (each rank's copy of an allgather)
+  std::int64_t collectives = 0;  // MPI collectives called, the barriers included
+};
 
 // The rank that tells and breeds island `island` of a run on `ranks` ranks.
 inline int owner_of(int island, int ranks) { return island % ranks; }
@@ -55,10 +66,16 @@ class IslandExchange {
       std::vector<Population>& islands, const std::vector<std::unique_ptr<Algorithm>>& algorithms,
       const std::vector<bool>& kept);
 
+  // What the exchanges so far cost. The rest of their time (the sharing's, in RunTimings) is
+  // packing what crosses.
+  const ExchangeCost& cost() const { return cost_; }
+
  private:
   bool owns(std::size_t island) const;
   // Sends each rank r what to_[r] holds (then cleared) and receives into received_.
   void exchange();
+  // Waits for every rank at a barrier, so that what the collective after it takes is its own.
+  void wait_for_all();
   // Takes in the (island, individual, genes...) rows of received_.
   void take_rows(std::vector<Population>& islands);
 
@@ -67,6 +84,7 @@ class IslandExchange {
   std::vector<unsigned char> send_, received_;
   std::vector<int> send_counts_, received_counts_;
   std::vector<Population::GenomeMatrix> before_migration_;  // keep_owned's
+  ExchangeCost cost_;
 };
 
 }  // namespace evowalk

@@ -606,8 +606,9 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       const bool migrating = is_migration_generation(job.islands, g);
       if (migrating) exchange.keep_owned(state.islands);
       auto migrations = migrate_generation(state.islands, results, job, g);
+      const auto migrants_start = lap(t.migration, migration_start);
       if (migrating) exchange.share_migrants(state.islands, migrations);
-      lap(t.migration, migration_start);
+      lap(t.sharing, migrants_start);
       const auto tell_start = Clock::now();
       for (std::size_t i = 0; i < algorithms.size(); ++i) {
         if (!owns_island(transport, i)) continue;
@@ -681,6 +682,13 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
     throw;
   }
   lap(t.write_final, finish_start);
+  const ExchangeCost& shared = exchange.cost();
+  t.sharing_wait = shared.wait;
+  t.sharing_transfer = shared.transfer;
+  t.sharing_unpack = shared.unpack;
+  t.shared_bytes = shared.bytes_in;
+  t.shared_bytes_out = shared.bytes_out;
+  t.collectives += shared.collectives;
   notice->close();
   if (log != nullptr) t.writer = log->writer_seconds();
   return finish_summary(summary, state.best_so_far, run_start);

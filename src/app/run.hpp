@@ -23,23 +23,29 @@ struct RunOptions {
 // Where the time of a run went, summed over the generations this process ran, and what crossed
 // between ranks: the figures behind the overhead line of the summary.
 struct RunTimings {
-  double evaluation = 0;            // s, evaluating this rank's individuals
-  double breeding = 0;              // s, telling and breeding the islands this rank owns
-  double sharing = 0;               // s, sending what the owners of islands bred to the ranks
-                                    // that evaluate it, and the states and genomes rank 0 logs
-  double waiting = 0;               // s, waiting for the slowest rank to finish evaluating
-  double gather = 0;                // s, sharing the evaluation results between ranks
-  double migration = 0;             // s, moving migrants between islands
-  double write = 0;                 // s, the loop's share of the log (rank 0): handing each
-                                    // generation to the writer, waiting for it when it lags
-  double write_final = 0;           // s, at the end, waiting for the writer to write what it
-                                    // still held (rank 0; once per run, not in `write`)
-  double writer = 0;                // s, the writer thread's own writes, behind the loop (rank 0)
-  double stop_check = 0;            // s, the collective that agrees on a stop
-  std::int64_t steps = 0;           // simulated by the evaluations of every rank
-  std::int64_t evaluated = 0;       // (individual, scenario) episodes this rank evaluated
-  std::int64_t gathered_bytes = 0;  // received by this rank from the result gathers
-  std::int64_t collectives = 0;     // MPI collectives called (0 without MPI)
+  double evaluation = 0;              // s, evaluating this rank's individuals
+  double breeding = 0;                // s, telling and breeding the islands this rank owns
+  double sharing = 0;                 // s, sending what the owners of islands bred to the ranks
+                                      // that evaluate it, each migrant to its target's owner, and
+                                      // the states and genomes rank 0 logs
+  double sharing_wait = 0;            // s, of `sharing`: at barriers, waiting for the slowest rank
+  double sharing_transfer = 0;        // s, of `sharing`: in its collectives
+  double sharing_unpack = 0;          // s, of `sharing`: taking in what came (the rest is packing)
+  double waiting = 0;                 // s, waiting for the slowest rank to finish evaluating
+  double gather = 0;                  // s, sharing the evaluation results between ranks
+  double migration = 0;               // s, moving migrants between islands
+  double write = 0;                   // s, the loop's share of the log (rank 0): handing each
+                                      // generation to the writer, waiting for it when it lags
+  double write_final = 0;             // s, at the end, waiting for the writer to write what it
+                                      // still held (rank 0; once per run, not in `write`)
+  double writer = 0;                  // s, the writer thread's own writes, behind the loop (rank 0)
+  double stop_check = 0;              // s, the collective that agrees on a stop
+  std::int64_t steps = 0;             // simulated by the evaluations of every rank
+  std::int64_t evaluated = 0;         // (individual, scenario) episodes this rank evaluated
+  std::int64_t gathered_bytes = 0;    // received by this rank from the result gathers
+  std::int64_t shared_bytes = 0;      // received by this rank in the sharing
+  std::int64_t shared_bytes_out = 0;  // sent by this rank in the sharing
+  std::int64_t collectives = 0;       // MPI collectives called (0 without MPI)
 };
 
 struct RunSummary {
