@@ -230,12 +230,13 @@ def check_output(path):
         )
 
 
-def animate(run, where, out_path, evowalk, fps=FPS, every=None, dpi=DPI):
-    """Replays the individual at `where` and writes its animation; returns the frame count."""
+def animate(run, where, out_path, evowalk, fps=FPS, every=None, dpi=DPI, keep=None):
+    """Replays the individual at `where` and writes its animation; returns the frame count. The
+    trajectory recorded for it is kept at `keep` if given."""
     check_output(out_path)
     every = every or default_every(run, where, fps)
     with tempfile.TemporaryDirectory(prefix="evowalk-animate-") as scratch:
-        trajectory_path = Path(scratch) / "trajectory.h5"
+        trajectory_path = Path(keep) if keep else Path(scratch) / "trajectory.h5"
         record(evowalk, run.path, where, every, trajectory_path)
         trajectory = load_trajectory(trajectory_path)
     hud = f"generation {where.generation}  island {where.island}  individual {where.index}"

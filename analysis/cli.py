@@ -129,15 +129,15 @@ def _report(args):
         stats.require_generations(run)
         out = _output(args.output or run.path.with_name("report.html"))
         if args.no_animation:
-            gif, note = None, None
+            gif, sensed, note = None, None, None
         elif run.is_function:
             # Nothing to replay: a note in the page (not on stderr: nothing went wrong).
-            gif, note = None, report.function_note(run)
+            gif, sensed, note = None, None, report.function_note(run)
         else:
-            gif, note = _best_gif(run, args)
+            gif, sensed, note = _best_gif(run, args)
             if note:
                 print(f"{PROG}: note: {note}", file=sys.stderr)
-        page = report.run_report(run, gif, args.dpi, animation_note=note)
+        page = report.run_report(run, gif, args.dpi, animation_note=note, sensed=sensed)
     try:
         Path(out).write_text(page)
     except OSError as error:
@@ -145,22 +145,33 @@ def _report(args):
     print(f"wrote {out}")
 
 
+def _sensors_of(trajectory):
+    """The sensors of a trajectory, or None if it has none (recorded by an evowalk before them)."""
+    try:
+        return sensors.load_sensors(trajectory)
+    except AnalysisError:
+        return None
+
+
 def _best_gif(run, args):
-    """The animation of the run's best individual as GIF data, and None; or, if it cannot be
-    made (no evowalk binary, a failed replay), None and a note saying why and how to get it."""
+    """The animation of the run's best individual as GIF data, the sensors of that replay, and
+    None; or, if it cannot be made (no evowalk binary, a failed replay), None, None and a note
+    saying why and how to get it."""
     try:
         evowalk = animate.find_evowalk(args.evowalk)
         with tempfile.TemporaryDirectory(prefix="evowalk-report-") as scratch:
             gif = Path(scratch) / "best.gif"
-            animate.animate(run, stats.best_location(run), gif, evowalk, args.fps, args.every)
-            return gif.read_bytes(), None
+            trajectory = Path(scratch) / "best.h5"
+            animate.animate(run, stats.best_location(run), gif, evowalk, args.fps, args.every,
+                            keep=trajectory)  # fmt: skip
+            return gif.read_bytes(), _sensors_of(trajectory), None
     except AnalysisError as error:
         note = (
             f"the report has no animation of the best walker: {error}. Once evowalk can replay "
             f"the log, run `{COMMAND} report {args.target}` again (or `{COMMAND} animate "
             f"{args.target} --best` for the animation alone)"
         )
-        return None, note
+        return None, None, note
 
 
 def _compare(args):

@@ -11,7 +11,7 @@ try:
 except ImportError as error:
     raise missing_modules(__name__, error) from None
 
-from . import plot, stats
+from . import plot, sensors, stats
 from .load import cell_text
 from .sweep import cost, table
 
@@ -28,12 +28,13 @@ pre { background: #f6f6f6; padding: 1em; overflow-x: auto; }
 """
 
 
-def run_report(run, animation_gif=None, dpi=plot.DPI, animation_note=None):
+def run_report(run, animation_gif=None, dpi=plot.DPI, animation_note=None, sensed=None):
     """The page of a run: key figures, the fitness (for a function task: f = -fitness) and
     diversity plots, the step size of each CMA-ES island if any, the coverage and QD-score of
     the MAP-Elites islands and each one's final archive if any, the gait-metric plots (the
     walker's only), and the animation of the best walker (GIF data) if given, or else
-    `animation_note` (why there is none, and how to get it) if given."""
+    `animation_note` (why there is none, and how to get it) if given; then what the best walker
+    sensed in that replay (`sensed`, sensors.Sensors), if given."""
     stats.require_generations(run)
     sections = [
         "<h2>Key figures</h2>",
@@ -67,6 +68,11 @@ def run_report(run, animation_gif=None, dpi=plot.DPI, animation_note=None):
         sections += [heading, _image("animation", "gif", animation_gif)]
     elif animation_note is not None:
         sections += [heading, _note("animation-note", animation_note)]
+    if sensed is not None:
+        title = f"the best walker's sensors ({sensed.controller} controller)"
+        figure = sensors.sensors_figure(sensed, title)
+        sections += ["<h2>What the best walker sensed</h2>",
+                     _image("sensors", "png", plot.png_bytes(figure, dpi))]  # fmt: skip
     sections += ["<h2>Job</h2>", f"<pre>{html.escape(run.job_text)}</pre>"]
     return _page(f"evowalk run {run.name}", sections)
 

@@ -31,13 +31,33 @@ def test_run_report_embeds_every_plot_and_the_animation(cli, small_run, tmp_path
     page = out.read_text()
     images = embedded(page)
     assert {name: kind for name, (kind, _) in images.items()} == {
-        "fitness": "png", "diversity": "png", "metrics": "png", "animation": "gif"}
+        "fitness": "png", "diversity": "png", "metrics": "png", "animation": "gif",
+        "sensors": "png"}  # fmt: skip
     assert page.count("data:image/") == len(images)
     assert images["animation"][1].n_frames > 1
     assert "src=\"http" not in page and "<script" not in page  # nothing fetched from elsewhere
     run = load_run(small_run)
     assert f"{np.nanmax(run.fitness.values):.6f}" in page
     assert "<td>status</td><td>complete</td>" in page
+
+
+def test_a_closed_loop_report_shows_what_the_best_walker_sensed(cli, evowalk, tmp_path):
+    from conftest import QUICKSTART, run_evowalk, settings
+
+    run_evowalk(evowalk, "run", QUICKSTART, "--out", tmp_path, "--quiet",
+                "--set", "run.name=cpg", "--set", "run.generations=2",
+                "--set", 'controller.kind="cpg"', *settings(sim__max_time=2))  # fmt: skip
+    out = tmp_path / "report.html"
+    result = cli("report", tmp_path / "cpg" / "run.h5", "-o", out, "--every", 60, "--dpi", 30)
+    assert result.code == 0, result.err
+    page = out.read_text()
+    images = embedded(page)
+    assert {"animation", "sensors"} <= set(images)
+    assert "<h2>What the best walker sensed</h2>" in page
+    # One panel per group of sensors, 8 of them, each PANEL_HEIGHT inches high.
+    from analysis.sensors import PANEL_HEIGHT, PANELS
+
+    assert images["sensors"][1].size[1] == pytest.approx(30 * PANEL_HEIGHT * len(PANELS), rel=0.05)
 
 
 def test_run_report_without_animation(cli, small_run, tmp_path):
@@ -112,7 +132,7 @@ def test_a_walker_report_with_a_cmaes_island_adds_the_sigma_plot(cli, mixed_run,
     images = embedded(page)
     assert {name: kind for name, (kind, _) in images.items()} == {
         "fitness": "png", "diversity": "png", "sigma": "png", "metrics": "png",
-        "animation": "gif"}  # fmt: skip
+        "animation": "gif", "sensors": "png"}  # fmt: skip
     assert images["animation"][1].n_frames > 1
     assert ("<td>algorithm</td><td>island 0 cmaes, island 1 ga, island 2 random_search</td>"
             in page)  # fmt: skip
