@@ -1803,6 +1803,7 @@ INSTANTIATE_TEST_SUITE_P(Controllers, EveryController, ::testing::ValuesIn([] {
 // A genome policy ([log] genomes) with an algorithm it suits.
 struct PolicyCase {
   std::string algorithm, policy;
+  std::string damaged_mean = "";  // how a state whose mean left the box is refused ("keys")
 };
 
 class GenomePolicies : public ::testing::TestWithParam<PolicyCase> {};
@@ -1939,16 +1940,18 @@ TEST_P(GenomePolicies, KeepEveryFitnessAndReplayWithTheSameBitsOnRanksAndResumes
   EXPECT_CONTAINS(replay.output, "algorithm/state of island " +
                                      std::to_string(in_two->second / population) +
                                      " in generation 1");
-  EXPECT_CONTAINS(replay.output, "mean is not in the unit box");
+  EXPECT_CONTAINS(replay.output, c.damaged_mean);
 }
 
-INSTANTIATE_TEST_SUITE_P(Log, GenomePolicies,
-                         ::testing::Values(PolicyCase{"openai_es", "keys"},
-                                           PolicyCase{"pgpe", "keys"}, PolicyCase{"ga", "elites"},
-                                           PolicyCase{"openai_es", "elites"}),
-                         [](const ::testing::TestParamInfo<PolicyCase>& param) {
-                           return param.param.algorithm + "_" + param.param.policy;
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Log, GenomePolicies,
+    ::testing::Values(PolicyCase{"openai_es", "keys", "mean is not in the unit box"},
+                      PolicyCase{"pgpe", "keys", "mean is not in the unit box"},
+                      PolicyCase{"cmaes", "keys", "its mean leaves the unit box"},
+                      PolicyCase{"ga", "elites"}, PolicyCase{"openai_es", "elites"}),
+    [](const ::testing::TestParamInfo<PolicyCase>& param) {
+      return param.param.algorithm + "_" + param.param.policy;
+    });
 
 // "keys" with an algorithm that cannot make its genomes again is refused, naming the key.
 TEST(GenomePolicy, KeysWithAnAlgorithmThatCannotRegenerateIsRefused) {

@@ -438,6 +438,11 @@ class CmaesAlgorithm final : public Algorithm {
     return draw(generation);
   }
 
+  Genome regenerate(int p, std::int64_t generation) const override {
+    EVOWALK_CHECK(p >= 0 && p < lambda0_ && generation >= 0);
+    return individual(generation, p);
+  }
+
   // Without restarts: Cmaes::state(). With them, after it: the restart r, the number of
   // genotypes of the unfinished update, the search's best fitness, the iterations since it
   // improved, then (2^restarts - 1) lambda slots of pending_slot_size for the unfinished update
@@ -640,13 +645,18 @@ class CmaesAlgorithm final : public Algorithm {
     stalled_ = 0;
   }
 
-  // Generation g: lambda0 samples of the current distribution, decoded.
+  // Individual p of generation g: sample p of the current distribution, repaired and decoded.
+  Genome individual(std::int64_t generation, int p) const {
+    Eigen::VectorXd y = search_.sample(seed_, island_, generation, p);
+    repair_into_unit_box(y);
+    return decode_genotype(y, genes_);
+  }
+
+  // Generation g: lambda0 samples of the current distribution.
   Population draw(std::int64_t generation) const {
     Population pop = make_population(lambda0_, genes_.size());
     for (int p = 0; p < lambda0_; ++p) {
-      Eigen::VectorXd y = search_.sample(seed_, island_, generation, p);
-      repair_into_unit_box(y);
-      pop.set_genome(p, decode_genotype(y, genes_));
+      pop.set_genome(p, individual(generation, p));
       pop.origin[p] = Origin::kOffspring;
     }
     return pop;

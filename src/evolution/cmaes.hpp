@@ -151,8 +151,14 @@ struct AlgorithmContext;
 // population 2^r. An island still evaluates its population of walkers per generation, so one
 // update of restart r spans 2^r generations, all sampled from the same distribution; the
 // genotypes of the unfinished update are part of the logged state.
+//
+// A generation's samples are a function of the distribution and their keys, so the log may keep
+// the state instead of the genomes (`[log] genomes = "keys"`): generation g is made again from
+// the state logged with g - 1. Only sep-CMA-ES keeps that state small (O(n) against the full
+// covariance's n(n+1)/2) for a genome of thousands of genes.
 struct CmaesPlugin {
   static constexpr const char* kName = "cmaes";
+  static constexpr bool kRegenerates = true;  // generation g from the state of g - 1
   using Config = CmaesConfig;
   static std::unique_ptr<Algorithm> make(const AlgorithmContext& context,
                                          const CmaesConfig& config);
