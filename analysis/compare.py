@@ -8,7 +8,7 @@ import numpy as np
 
 from . import significance, stats
 from .errors import AnalysisError
-from .load import load_run
+from .load import LEGS, load_run
 from .sweep import cells, load_sweep
 
 # The metrics compare knows: name -> what the table calls it ({threshold}, {grid} filled in).
@@ -137,7 +137,8 @@ def _descriptor(run, name):
     """Descriptor `name` of every logged walker [generation, island, individual]: a gait
     descriptor from the metrics as a MAP-Elites island computes it, or a gene."""
     metric = {"speed": "speed", "height": "mean_height", "tilt": "mean_tilt"}
-    legs = {"front_duty": ("front_left", "front_right"), "hind_duty": ("hind_left", "hind_right")}
+    legs = {"front_duty": ("front_left", "front_right"), "hind_duty": ("hind_left", "hind_right"),
+            **{f"{leg}_duty": (leg, leg) for leg in LEGS}}
     if name in legs:
         a, b = (np.asarray(run.metrics[f"duty_factor_{leg}"].values) for leg in legs[name])
         return (a + b) / 2

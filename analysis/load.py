@@ -64,9 +64,10 @@ CMAES = "cmaes"
 MAP_ELITES = "map_elites"
 # The walker's gait descriptors a MAP-Elites archive can be laid over (besides genes), and their
 # units: the mean duty factor of the two front legs and of the two hind legs, the speed, the mean
-# body height and the mean tilt.
+# body height, the mean tilt, and each leg's duty factor.
+LEGS = ("front_left", "front_right", "hind_left", "hind_right")
 GAIT_DESCRIPTORS = {"front_duty": "", "hind_duty": "", "speed": "m/s", "height": "m",
-                    "tilt": "deg"}  # fmt: skip
+                    "tilt": "deg", **{f"{leg}_duty": "" for leg in LEGS}}  # fmt: skip
 # The tasks of [task] kind: the walker (the default when the job has no [task] table), or a
 # benchmark function of x0..x{dimension-1}, of which the fitness is -f(x).
 WALKER = "walker"
@@ -279,8 +280,8 @@ def map_elites_grid(job, gene_names, gene_units):
     if missing:
         raise ValueError(f"[map_elites] has no {', '.join(missing)}")
     names = tuple(str(name) for name in table["descriptors"])
-    if not 1 <= len(names) <= 3:
-        raise ValueError(f"map_elites.descriptors names {len(names)} descriptors, not 1 to 3")
+    if not 1 <= len(names) <= 4:
+        raise ValueError(f"map_elites.descriptors names {len(names)} descriptors, not 1 to 4")
     columns = {key: table[key] for key in ("bins", "lower", "upper")}
     for key, values in columns.items():
         if len(values) != len(names):

@@ -388,14 +388,13 @@ def draw_archive(ax, run, island, generation=None):
     each cell's fitness (for a function task: f = -fitness in logarithmic colours, lower is
     better) over the descriptors' ranges, empty cells blank and the best cell outlined in red.
     The first descriptor runs along x, the second along y (one descriptor: a strip; three: each
-    cell of the first two shows the best over the third); the top and right axes count cells."""
+    cell of the first two shows the best over the third; four: nested, as Cully et al. draw a
+    gait map, each cell of the first two a grid of the third along x and the fourth along y);
+    the top and right axes count the cells of the first two."""
     generation = stats.checked_generation(run, generation)
     archive = run.map_elites_archive(island)
     grid = archive.grid
-    fitness = archive.fitness[generation]
-    if len(grid.bins) == 3:
-        fitness = np.fmax.reduce(fitness, axis=2)  # NaN only where all three are empty
-    image = fitness[None, :] if len(grid.bins) == 1 else fitness.T  # [y, x]
+    image = _archive_image(archive.fitness[generation], grid.bins)
     function = run.is_function
     if function:
         image = _f(image)  # NaN stays NaN
@@ -418,12 +417,19 @@ def draw_archive(ax, run, island, generation=None):
             bar.ax.yaxis.set_minor_formatter(_minor_log_labels())
     best = archive.best(generation)
     if best is not None:
-        width = (x_range[1] - x_range[0]) / grid.bins[0]
-        height = (y_range[1] - y_range[0]) / (grid.bins[1] if len(grid.bins) > 1 else 1)
-        row = best.cell[1] if len(grid.bins) > 1 else 0
-        ax.add_patch(Rectangle((x_range[0] + best.cell[0] * width, y_range[0] + row * height),
+        column, row = _archive_pixel(best.cell, grid.bins)
+        width = (x_range[1] - x_range[0]) / image.shape[1]
+        height = (y_range[1] - y_range[0]) / image.shape[0]
+        ax.add_patch(Rectangle((x_range[0] + column * width, y_range[0] + row * height),
                                width, height, fill=False, edgecolor="red", lw=2,
                                zorder=3))  # fmt: skip
+    if len(grid.bins) == 4:  # the outer cells' edges
+        for k in range(1, grid.bins[0]):
+            ax.axvline(x_range[0] + k * (x_range[1] - x_range[0]) / grid.bins[0], color="0.4",
+                       lw=0.8)  # fmt: skip
+        for k in range(1, grid.bins[1]):
+            ax.axhline(y_range[0] + k * (y_range[1] - y_range[0]) / grid.bins[1], color="0.4",
+                       lw=0.8)  # fmt: skip
     ax.set_xlabel(_descriptor_label(grid, 0))
     _cell_axis(ax, "x", x_range, grid.bins[0])
     if len(grid.bins) > 1:
@@ -437,7 +443,32 @@ def draw_archive(ax, run, island, generation=None):
              f"{archive.qd_score[generation]:.4g}; red outline: the best cell")  # fmt: skip
     if len(grid.bins) == 3:
         title += f"\ncolour: the best over {_descriptor_label(grid, 2)}"
+    if len(grid.bins) == 4:
+        title += (f"\nwithin each cell: {_descriptor_label(grid, 2)} along x, "
+                  f"{_descriptor_label(grid, 3)} along y")  # fmt: skip
     ax.set_title(title, fontsize="medium")
+
+
+def _archive_image(fitness, bins):
+    """An archive's fitness [cells along each descriptor] as the image draw_archive shows,
+    [y, x]: see there."""
+    if len(bins) == 1:
+        return fitness[None, :]
+    if len(bins) == 3:
+        fitness = np.fmax.reduce(fitness, axis=2)  # NaN only where all three are empty
+    if len(bins) == 4:
+        b0, b1, b2, b3 = bins
+        return fitness.transpose(1, 3, 0, 2).reshape(b1 * b3, b0 * b2)
+    return fitness.T
+
+
+def _archive_pixel(cell, bins):
+    """The (column, row) of draw_archive's image that shows `cell`."""
+    if len(bins) == 1:
+        return cell[0], 0
+    if len(bins) == 4:
+        return cell[0] * bins[2] + cell[2], cell[1] * bins[3] + cell[3]
+    return cell[0], cell[1]
 
 
 def _descriptor_label(grid, k):

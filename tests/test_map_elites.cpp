@@ -127,6 +127,20 @@ TEST_F(Archive, GaitDescriptorsComeFromTheEpisodeMetrics) {
   EXPECT_EQ(cell(state, 3), (std::vector<double>{3, 2, 0, 0.25, 0.875, 0.5, 0.5, 0}));
 }
 
+TEST_F(Archive, EachLegsDutyFactorIsADescriptor) {
+  config.descriptors = {"front_right_duty", "hind_left_duty"};
+  const auto a = make();
+  EvalResult episode;
+  // Front right 0.3: bin 1 of 4; hind left 0.6: bin 1 of 2; cell 1 x 2 + 1. The pairs' means
+  // (0.6 and 0.35) would make it cell 4.
+  episode.duty_factor = {0.9, 0.3, 0.6, 0.1};
+  const std::vector<Evaluation> results = {
+      {true, problem_of(TaskConfig{}).measure_values(episode)}};
+  a->tell(population({{0.5, 0.5, 0}}, {3}), results, 2);
+  const std::vector<double> state = a->state();
+  EXPECT_EQ(cell(state, 3), (std::vector<double>{3, 2, 0, 0.3, 0.6, 0.5, 0.5, 0}));
+}
+
 TEST_F(Archive, TheNextGenerationVariesItsElitesAndIsRandomWhileTheArchiveIsEmpty) {
   const auto a = make();
   const Population first = a->initial();
@@ -233,10 +247,14 @@ TEST(MapElitesJob, BadTablesAreRefusedNamingTheKey) {
   const std::vector<Case> cases = {
       {"descriptors = [\"gallop\"]",
        "map_elites.descriptors[0]: expected a gait descriptor "
-       "(front_duty, hind_duty, speed, height, tilt) or a gene name"},
-      {"descriptors = []", "map_elites.descriptors: expected an array of 1 to 3"},
-      {"descriptors = [\"speed\", \"tilt\", \"height\", \"front_duty\"]",
-       "map_elites.descriptors: expected an array of 1 to 3"},
+       "(front_duty, hind_duty, speed, height, tilt, front_left_duty, front_right_duty, "
+       "hind_left_duty, hind_right_duty) or a gene name"},
+      {"descriptors = []", "map_elites.descriptors: expected an array of 1 to 4"},
+      {"descriptors = [\"speed\", \"tilt\", \"height\", \"front_duty\", \"hind_duty\"]",
+       "map_elites.descriptors: expected an array of 1 to 4"},
+      {"descriptors = [\"front_left_duty\", \"front_right_duty\", \"hind_left_duty\", "
+       "\"hind_right_duty\"]\nbins = [10, 10, 11, 10]",
+       "map_elites.bins[2]: expected an integer in [1, 10]"},
       {"descriptors = [\"speed\", \"speed\"]", "names \"speed\" twice"},
       {"bins = [10]", "map_elites.bins: expected an array of 2 (one per descriptor)"},
       {"bins = [10, 101]", "map_elites.bins[1]: expected an integer in [1, 100]"},

@@ -610,6 +610,52 @@ def test_the_illumination_of_a_map_elites_run_is_its_archive(map_elites_run):
     assert np.array_equal(cells[archive.filled[-1]], archive.fitness[-1][archive.filled[-1]])
 
 
+LEG_DUTIES = ("front_left_duty", "front_right_duty", "hind_left_duty", "hind_right_duty")
+
+
+def test_the_four_legs_duty_factors_span_an_archive_drawn_nested(cli, evowalk, tmp_path):
+    # A MAP-Elites island over each leg's duty factor, 4-D: the walkers it logged, put in its
+    # grid from their duty_factor_<leg> metrics, give back its archive exactly, and `archive`
+    # draws it as a nested grid.
+    from conftest import QUICKSTART, run_evowalk, settings
+
+    descriptors = "[" + ",".join(f'"{d}"' for d in LEG_DUTIES) + "]"
+    run_evowalk(
+        evowalk, "run", QUICKSTART, "--out", tmp_path, "--quiet", "--set", "run.name=legs",
+        "--set", "run.generations=3", "--set", 'algorithm.kind="map_elites"',
+        "--set", f"map_elites.descriptors={descriptors}",
+        "--set", "map_elites.bins=[3,2,2,3]",
+        *settings(islands__count=1, ga__population=8, sim__max_time=1.5),
+    )  # fmt: skip
+    run = load_run(tmp_path / "legs" / "run.h5")
+    grid = run.map_elites_grid
+    assert grid.names == LEG_DUTIES and grid.bins == (3, 2, 2, 3) and grid.cells == 36
+    archive = run.map_elites_archive(0)
+    cells = compare.illumination(run, grid)
+    assert archive.filled[-1].sum() >= 2
+    assert np.array_equal(~np.isnan(cells), archive.filled[-1])
+    assert np.array_equal(cells[archive.filled[-1]], archive.fitness[-1][archive.filled[-1]])
+    out = tmp_path / "legs.png"
+    result = cli("archive", run.path, "-o", out, "--dpi", 30)
+    assert result.code == 0, result.err
+    assert out.stat().st_size > 0
+
+
+def test_a_nested_archive_image_shows_every_cell_once_where_its_pixel_is():
+    from analysis.plot import _archive_image, _archive_pixel
+
+    bins = (2, 3, 4, 5)
+    fitness = np.arange(np.prod(bins), dtype=float).reshape(bins)
+    image = _archive_image(fitness, bins)
+    assert image.shape == (3 * 5, 2 * 4)
+    seen = set()
+    for cell in np.ndindex(bins):
+        column, row = _archive_pixel(cell, bins)
+        assert image[row, column] == fitness[cell]
+        seen.add((row, column))
+    assert len(seen) == image.size
+
+
 def test_the_illumination_of_any_run_holds_the_best_walker_of_each_cell(map_elites_walker_run):
     # Island 1 runs the GA: its walkers fill the grid too, and island 0's archive is part of it.
     run = load_run(map_elites_walker_run)

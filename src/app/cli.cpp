@@ -173,7 +173,7 @@ int run_run(const RunArgs& args, const std::string& command_line, Transport& tra
       "evowalk: per generation on rank 0: evaluation %.1f ms, waiting for other ranks "
       "%.2f ms, gather %.3f ms (%.1f kB in), migration %.3f ms, log write %.2f ms "
       "(%.2f ms on the writer thread, behind the loop; %.1f ms at the end), breeding %.2f ms, "
-      "sharing bred islands %.3f ms (%.3f waiting, %.3f in transfer, %.3f unpacking %.1f kB "
+      "sharing bred islands %.3f ms (%.3f waiting, %.3f in transfer, %.3f unpacking, %.1f kB "
       "in), stop check %.3f ms\n"
       "evowalk: migration + gather + sharing + write %.2f%% of wall time; all but evaluation "
       "%.2f%%; peak memory %.1f MB\n"

@@ -23,7 +23,8 @@ class Algorithm;
 
 // The `[map_elites]` table.
 struct MapElitesConfig {
-  // 1 to 3 names, each a measure of the problem (a gait descriptor) or a gene of the task.
+  // 1 to kMaxDescriptors names, each a measure of the problem (a gait descriptor) or a gene of
+  // the task.
   std::vector<std::string> descriptors = {"front_duty", "hind_duty"};
   std::vector<int> bins = {10, 10};  // cells along each descriptor
   // Each descriptor's range, split into its bins; a value outside goes to the edge cell. Resolved
@@ -60,6 +61,9 @@ std::optional<std::pair<double, double>> descriptor_range(std::string_view name,
 
 // The most cells an archive may have: each is logged with every generation.
 inline constexpr int kMaxMapElitesCells = 10'000;
+
+// The most descriptors an archive may span: the walker's four legs' duty factors.
+inline constexpr int kMaxDescriptors = 4;
 
 // Cells of the archive: the product of the bins.
 int map_elites_cells(const MapElitesConfig& config);

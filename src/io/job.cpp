@@ -323,7 +323,7 @@ MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes,
   const std::string expected =
       walker ? cat("a gait descriptor (", known, ") or a gene name") : "a gene name (x0, x1, ...)";
   c.descriptors = r.array<std::string>(
-      "descriptors", walker ? c.descriptors : first_genes(genes, 2), 3, {},
+      "descriptors", walker ? c.descriptors : first_genes(genes, 2), kMaxDescriptors, {},
       [&](const toml::node* node, const std::string& key) {
         const auto name = node->value_exact<std::string>();
         if (!name || !descriptor_range(*name, genes, measures)) {
@@ -338,9 +338,9 @@ MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes,
              cat("names \"", c.descriptors[k], "\" twice: descriptors must differ"));
     }
   }
-  const int per_descriptor = d == 1 ? 1000 : d == 2 ? 100 : 20;
+  const int per_descriptor = d == 1 ? 1000 : d == 2 ? 100 : d == 3 ? 20 : 10;
   c.bins = r.array<int>(
-      "bins", std::vector<int>(d, std::min(10, per_descriptor)), 3, d,
+      "bins", std::vector<int>(d, std::min(10, per_descriptor)), kMaxDescriptors, d,
       [&](const toml::node* node, const std::string& key) {
         const auto bins = node->value_exact<std::int64_t>();
         if (!bins || *bins < 1 || *bins > per_descriptor) {
@@ -359,8 +359,8 @@ MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes,
   auto number = [&](const toml::node* node, const std::string& key) {
     return r.checked_number(node, key, -1e12, 1e12);
   };
-  c.lower = r.array<double>("lower", lower, 3, d, number);
-  c.upper = r.array<double>("upper", upper, 3, d, number);
+  c.lower = r.array<double>("lower", lower, kMaxDescriptors, d, number);
+  c.upper = r.array<double>("upper", upper, kMaxDescriptors, d, number);
   for (std::size_t k = 0; k < d; ++k) {
     if (!(c.lower[k] < c.upper[k])) {
       r.fail(r.get("upper"), "upper",

@@ -99,6 +99,11 @@ constexpr Measure kGait[] = {
     {"speed", "m/s", -0.5, 2.0, "mean forward speed"},
     {"height", "m", 0, 1.0, "mean height of the body's centre of mass"},
     {"tilt", "deg", 0, 180, "mean angle between the body's up axis and the vertical"},
+    // Each leg's own duty factor, as Cully et al. (Nature, 2015) describe a hexapod's gaits.
+    {"front_left_duty", "1", 0, 1, "duty factor of the front left leg"},
+    {"front_right_duty", "1", 0, 1, "duty factor of the front right leg"},
+    {"hind_left_duty", "1", 0, 1, "duty factor of the hind left leg"},
+    {"hind_right_duty", "1", 0, 1, "duty factor of the hind right leg"},
 };
 
 }  // namespace
@@ -106,8 +111,15 @@ constexpr Measure kGait[] = {
 std::span<const Measure> WalkerProblem::measures() const { return kGait; }
 
 std::vector<double> WalkerProblem::measure_values(const EvalResult& r) const {
-  return {(r.duty_factor[0] + r.duty_factor[1]) / 2, (r.duty_factor[2] + r.duty_factor[3]) / 2,
-          r.speed, r.mean_height, r.mean_tilt};
+  return {(r.duty_factor[0] + r.duty_factor[1]) / 2,
+          (r.duty_factor[2] + r.duty_factor[3]) / 2,
+          r.speed,
+          r.mean_height,
+          r.mean_tilt,
+          r.duty_factor[0],
+          r.duty_factor[1],
+          r.duty_factor[2],
+          r.duty_factor[3]};
 }
 
 EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& genome,

@@ -16,8 +16,8 @@ class WalkerProblem final : public Problem {
   bool has_physics() const override { return true; }
   std::string gene_count_key(const TaskConfig& /*task*/) const override { return ""; }
   FitnessDigits fitness_digits() const override { return FitnessDigits::kDecimals; }
-  // front_duty, hind_duty (the mean duty factors of the front and the hind legs), speed, height
-  // and tilt.
+  // front_duty, hind_duty (the mean duty factors of the front and the hind legs), speed, height,
+  // tilt, and each leg's duty factor (front_left_duty, ..., hind_right_duty).
   std::span<const Measure> measures() const override;
   std::vector<double> measure_values(const EvalResult& result) const override;
 };
