@@ -373,5 +373,112 @@ TEST(SensorDelay, TheControllerSeesWhatWasMeasuredDelayStepsBefore) {
   }
 }
 
+// Damage ([damage]): a leg's lower segment missing or short, a joint locked or weak.
+
+EvalSettings damaged_settings(DamageKind kind, DamagedLeg leg = DamagedLeg::kFrontLeft) {
+  EvalSettings s = default_settings();
+  s.sim.max_time = 8;
+  s.damage.kind = kind;
+  s.damage.leg = leg;
+  return s;
+}
+
+TEST(Damage, EachKindChangesTheEpisodeAndReplaysBitForBit) {
+  const Genome& g = kWalker;
+  const EvalResult whole = evaluate(damaged_settings(DamageKind::kNone), g);
+  for (const auto& [kind, name] : kDamageKindNames) {
+    if (kind == DamageKind::kNone) continue;
+    SCOPED_TRACE(name);
+    const EvalSettings s = damaged_settings(kind, DamagedLeg::kHindRight);
+    const EvalResult a = evaluate(s, g);
+    expect_same_bits(a, evaluate(s, g));
+    EXPECT_TRUE(a.valid);
+    EXPECT_NE(bits(a.energy), bits(whole.energy));
+    // Another leg damaged the same way is another episode.
+    EXPECT_NE(bits(evaluate(damaged_settings(kind), g).energy), bits(a.energy));
+  }
+}
+
+TEST(Damage, ALockedJointStaysAtItsAngleAndExertsNoTorque) {
+  EvalSettings s = damaged_settings(DamageKind::kLocked, DamagedLeg::kFrontRight);
+  s.damage.joint = DamagedJoint::kElbow;
+  s.damage.angle = -40;
+  const int j = s.damage.joint_index();
+  TrajectoryRecorder t(1);
+  evaluate(s, kWalker, &t);
+  const auto& angle = t.joint_angle();
+  const auto& torque = t.joint_torque();
+  double worst = 0, moved = 0;
+  // After the first half second, which brings the straight leg to its lock.
+  for (std::int64_t f = 120; f < t.frames(); ++f) {
+    const std::size_t at = static_cast<std::size_t>(f * kJoints + j);
+    worst = std::max(worst, std::abs(angle[at] * 180 / std::numbers::pi + 40));
+    EXPECT_EQ(torque[at], 0.0) << "frame " << f;
+    moved = std::max(moved, std::abs(angle[static_cast<std::size_t>(f * kJoints + 1)] -
+                                     angle[static_cast<std::size_t>(120 * kJoints + 1)]));
+  }
+  EXPECT_LT(worst, 2.0);  // degrees: the hinge's limit holds it, softly
+  EXPECT_GT(moved, 0.1);  // the front left elbow still walks (rad)
+}
+
+TEST(Damage, AWeakMotorExertsAtMostItsFractionOfTheTorqueLimit) {
+  EvalSettings s = damaged_settings(DamageKind::kWeak, DamagedLeg::kHindLeft);
+  s.damage.joint = DamagedJoint::kShoulder;
+  s.damage.fraction = 0.1;
+  const int j = s.damage.joint_index();
+  TrajectoryRecorder t(1);
+  evaluate(s, kWalker, &t);
+  double weak = 0, strong = 0;
+  for (std::int64_t f = 0; f < t.frames(); ++f) {
+    for (int k = 0; k < kJoints; ++k) {
+      const double torque = std::abs(t.joint_torque()[static_cast<std::size_t>(f * kJoints + k)]);
+      (k == j ? weak : strong) = std::max(k == j ? weak : strong, torque);
+    }
+  }
+  const double limit = 0.1 * s.walker.torque_limit;
+  EXPECT_LE(weak, limit * (1 + 1e-9));
+  EXPECT_GT(weak, 0.5 * limit);    // it pushes as hard as it may
+  EXPECT_GT(strong, 2.0 * limit);  // the others as hard as theirs
+}
+
+TEST(Damage, AShortOrMissingLowerSegmentIsShorterInTheWorldAndItsPictures) {
+  const WalkerSpec spec;
+  for (DamageKind kind : {DamageKind::kShort, DamageKind::kMissingLower}) {
+    DamageConfig d;
+    d.kind = kind;
+    d.leg = DamagedLeg::kFrontRight;
+    d.fraction = 0.5;
+    const double expected =
+        kind == DamageKind::kShort ? 0.5 * spec.lower_leg_length : spec.lower_leg_width;
+    EXPECT_DOUBLE_EQ(lower_segment(spec, d, 1).length, expected);
+    EXPECT_DOUBLE_EQ(lower_segment(spec, d, 1).mass,
+                     spec.lower_leg_mass * expected / spec.lower_leg_length);
+    EXPECT_EQ(lower_segment(spec, d, 0).length, spec.lower_leg_length);
+    const auto prims = walker_primitives(spec, d);
+    for (const Primitive& p : prims) {
+      if (p.body == 2 + 2 * 1) {
+        EXPECT_DOUBLE_EQ(2 * p.size[1], expected);
+      } else if (p.body == 2 + 2 * 0) {
+        EXPECT_DOUBLE_EQ(2 * p.size[1], spec.lower_leg_length);
+      }
+    }
+    // In the world the elbow stays where it was: the short segment's centre is higher.
+    const WalkerWorld whole(spec, 10), hurt(spec, 10, DriveMode::kSpringDamper, nullptr, d);
+    EXPECT_EQ(whole.position(3), hurt.position(3));  // the front right upper segment
+    EXPECT_NEAR(hurt.position(4)[1] - hurt.position(3)[1], -(spec.upper_leg_length + expected) / 2,
+                1e-12);
+  }
+}
+
+TEST(Damage, NoneIsTheWholeWalkerBitForBit) {
+  EvalSettings s = damaged_settings(DamageKind::kNone);
+  const EvalResult whole = evaluate(s, kWalker);
+  // Keys that only matter for a damage leave a whole walker as it is.
+  s.damage.leg = DamagedLeg::kHindRight;
+  s.damage.fraction = 0.2;
+  s.damage.angle = 30;
+  expect_same_bits(whole, evaluate(s, kWalker));
+}
+
 }  // namespace
 }  // namespace evowalk

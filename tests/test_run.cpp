@@ -1040,6 +1040,44 @@ TEST(Scenarios, EveryScenarioIsLoggedAndTheLogDoesNotDependOnRanksThreadsOrResum
 }
 
 // evaluate --from replays every scenario of a logged individual, or one, bit for bit.
+// A damaged walker's run: the damage is in the logged job, so the log does not depend on the
+// ranks and its walkers replay damaged, bit for bit, and are drawn damaged.
+TEST(Damage, ARunOfADamagedWalkerReplaysAndIsTheSameOnRanks) {
+  ScratchDir dir;
+  const std::string job = dir.file("tiny.toml", kTinyJob +
+                                                    "[damage]\nkind = \"short\"\n"
+                                                    "leg = \"hind_left\"\nfraction = 0.5\n") +
+                          " --set run.generations=2";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const std::string log = dir.path("a/tiny/run.h5");
+  const auto a = read_all(log);
+  EXPECT_TRUE(contains(evowalk::read_run_info(log).job_text, "[damage]\nkind = \"short\""));
+  ASSERT_NO_FATAL_FAILURE(expect_same_bits_on_three_ranks(a, job, dir, "tiny"));
+  const Outcome best =
+      run_evowalk("evaluate --from " + log + " --best --trajectory " + dir.path("t.h5"));
+  ASSERT_EQ(best.code, 0) << best.output;
+  EXPECT_CONTAINS(best.output, "reproduced bit for bit");
+  // The hind left lower segment (body 6) is drawn at half its length: half extents 0.1 m.
+  const auto t = read_all(dir.path("t.h5"));
+  const auto body = values<std::int64_t>(t.at("shapes/body"));
+  const auto size = values<double>(t.at("shapes/size"));
+  for (std::size_t k = 0; k < body.size(); ++k) {
+    if (body[k] == 6) {
+      EXPECT_DOUBLE_EQ(size[3 * k + 1], 0.1);
+    } else if (body[k] == 8) {
+      EXPECT_DOUBLE_EQ(size[3 * k + 1], 0.2);
+    }
+  }
+  // The same run of a whole walker is another.
+  ASSERT_EQ(run_evowalk("run " + dir.file("whole.toml", kTinyJob) +
+                        " --set run.generations=2 --quiet --out " + dir.path("w"))
+                .code,
+            0);
+  EXPECT_NE(read_all(dir.path("w/tiny/run.h5")).at("population/fitness").bytes,
+            a.at("population/fitness").bytes);
+}
+
 TEST(Scenarios, EvaluateFromReplaysEachScenarioBitForBit) {
   ScratchDir dir;
   const std::string job = dir.file("sc.toml", kScenarioJob);

@@ -436,5 +436,39 @@ sensor_delay = 6
   expect_refused(bad);
 }
 
+TEST(JobTables, DamageIsReadCheckedAndResolved) {
+  const Job job = parse_job(
+      "[damage]\nkind = \"locked\"\nleg = \"hind_left\"\n"
+      "joint = \"shoulder\"\nangle = -20.0\n",
+      "d.toml");
+  const DamageConfig& d = job.eval.damage;
+  EXPECT_EQ(d.kind, DamageKind::kLocked);
+  EXPECT_EQ(d.leg, DamagedLeg::kHindLeft);
+  EXPECT_EQ(d.joint_index(), 4);
+  EXPECT_EQ(d.angle, -20.0);
+  const std::string resolved = resolved_toml(job);
+  EXPECT_NE(resolved.find("[damage]\nkind = \"locked\"\nleg = \"hind_left\""), std::string::npos)
+      << resolved;
+  EXPECT_EQ(resolved_toml(parse_job(resolved, "r.toml")), resolved);
+  // A whole walker's job resolves as it did before the table existed.
+  EXPECT_EQ(resolved_toml(parse_job("[damage]\nkind = \"none\"\n", "n.toml")),
+            resolved_toml(parse_job("", "e.toml")));
+
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"[damage]\nkind = \"broken\"",
+       "damage.kind: expected one of 'none', 'missing_lower', 'locked', 'weak', 'short'"},
+      {"[damage]\nleg = \"middle\"", "damage.leg: expected one of 'front_left'"},
+      {"[damage]\nkind = \"weak\"\nfraction = 1.5", "damage.fraction: expected a number in [0, 1]"},
+      {"[damage]\nkind = \"locked\"\njoint = \"elbow\"\nangle = 30.0",
+       "damage.angle: a locked elbow is held within its limits [-120, 10] deg, got 30"},
+      {"[damage]\nkind = \"short\"\nfraction = 0.1",
+       "damage.fraction: leaves a lower segment of 0.04 m, shorter than it is wide (0.06 m)"},
+      {"[task]\nkind = \"sphere\"\n[damage]\nkind = \"weak\"",
+       "damage.kind: a function task (task.kind = \"sphere\") has no walker to damage"},
+      {"[damage]\nstrength = 0.5", "damage.strength"},
+  };
+  expect_refused(bad);
+}
+
 }  // namespace
 }  // namespace evowalk

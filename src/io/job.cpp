@@ -1,5 +1,6 @@
 #include "job.hpp"
 
+#include <fmt/format.h>
 #include <toml++/toml.h>
 #include <algorithm>
 #include <array>
@@ -85,6 +86,32 @@ PerturbationConfig read_perturbation(TableReader r) {
   }
   r.finish();
   return p;
+}
+
+// The walker's damage; `walker` for the limits a locked joint's angle must keep to.
+DamageConfig read_damage(TableReader r, const WalkerSpec& walker) {
+  DamageConfig d;
+  read_keys(r, d);
+  if (d.kind == DamageKind::kLocked) {
+    const auto& limits =
+        d.joint == DamagedJoint::kShoulder ? walker.shoulder_limits : walker.elbow_limits;
+    if (d.angle < limits[0] || d.angle > limits[1]) {
+      r.fail(
+          r.get("angle"), "angle",
+          cat("a locked ", d.joint == DamagedJoint::kShoulder ? "shoulder" : "elbow",
+              " is held within its limits [", limits[0], ", ", limits[1], "] deg, got ", d.angle));
+    }
+  }
+  if (d.kind == DamageKind::kShort &&
+      d.fraction * walker.lower_leg_length < walker.lower_leg_width) {
+    r.fail(
+        r.get("fraction"), "fraction",
+        cat("leaves a lower segment of ", fmt::format("{:g}", d.fraction * walker.lower_leg_length),
+            " m, shorter than it is wide (", walker.lower_leg_width,
+            " m): that is damage.kind = \"missing_lower\""));
+  }
+  r.finish();
+  return d;
 }
 
 // `walkers`: individuals per generation over all islands.
@@ -421,6 +448,7 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.eval.controller = read_controller(reader("controller"), job.eval.walker, source);
   job.eval.terrain = read_terrain(reader("terrain"));
   job.eval.perturbation = read_perturbation(reader("perturbation"));
+  job.eval.damage = read_damage(reader("damage"), job.eval.walker);
   job.eval.scenarios = read_scenarios(
       reader("scenarios"), static_cast<long long>(job.islands.count) * job.island.population);
   job.eval.task = read_table<TaskConfig>(reader("task"));
@@ -429,6 +457,11 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
     top.fail(root.at_path("scenarios.count").node(), "scenarios.count",
              cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
                  "\") has no physics to vary: it must be 1, got ", job.eval.scenarios.count));
+  }
+  if (!problem.has_physics() && job.eval.damage.kind != DamageKind::kNone) {
+    top.fail(root.at_path("damage.kind").node(), "damage.kind",
+             cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
+                 "\") has no walker to damage: it must be \"none\""));
   }
   job.eval.genes = problem.genes(job.eval);
   // Every registered algorithm's table, whichever islands run it: its field table, and the
@@ -563,6 +596,7 @@ std::vector<std::pair<std::string, TableText::Keys>> resolved_tables(const Job& 
   table("terrain", e.terrain, !e.terrain.plain());
   table("perturbation", e.perturbation, differs_from_default(e.perturbation));
   table("scenarios", e.scenarios, differs_from_default(e.scenarios));
+  table("damage", e.damage, differs_from_default(e.damage));
   table("controller", e.controller);
   // The controller's genes, even where a function task evaluates others; of a network's
   // thousands of weights, only those whose range differs from the default.

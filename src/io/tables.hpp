@@ -119,6 +119,14 @@ void fields(const TerrainConfig&, auto&& visit) {
   visit("obstacle_height", &TerrainConfig::obstacle_height, 0.001, 100);
 }
 
+void fields(const DamageConfig&, auto&& visit) {
+  visit("kind", &DamageConfig::kind, choices(kDamageKindNames));
+  visit("leg", &DamageConfig::leg, choices(kDamagedLegNames));
+  visit("joint", &DamageConfig::joint, choices(kDamagedJointNames));
+  visit("angle", &DamageConfig::angle, -180, 180);
+  visit("fraction", &DamageConfig::fraction, 0, 1);
+}
+
 void fields(const PerturbationConfig&, auto&& visit) {
   visit("push_impulse", &PerturbationConfig::push_impulse, 0, 1e4);
   visit("push_interval", &PerturbationConfig::push_interval, 1e-3, 1e6);

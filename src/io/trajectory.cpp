@@ -110,7 +110,7 @@ void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings&
   for (int j = 0; j < kJoints; ++j) joints.emplace_back(joint_name(j));
   file.write_strings("joints/name", joints);
 
-  const auto prims = walker_primitives(settings.walker);
+  const auto prims = walker_primitives(settings.walker, settings.damage);
   std::vector<std::int64_t> prim_body, prim_kind;
   std::vector<double> prim_offset, prim_size;
   for (const auto& p : prims) {

@@ -93,6 +93,7 @@ struct EvalSettings {
   TerrainConfig terrain;
   PerturbationConfig perturbation;
   ScenarioConfig scenarios;
+  DamageConfig damage;
 };
 
 // Default settings (the seed controller, every table at its defaults).

@@ -132,7 +132,18 @@ const char* joint_name(int joint) {
   return kNames[joint];
 }
 
-std::vector<Primitive> walker_primitives(const WalkerSpec& s) {
+LowerSegment lower_segment(const WalkerSpec& spec, const DamageConfig& damage, int leg) {
+  const LowerSegment whole{spec.lower_leg_length, spec.lower_leg_mass};
+  if (damage.leg_index() != leg) return whole;
+  double scale = 1.0;
+  if (damage.kind == DamageKind::kShort) scale = damage.fraction;
+  if (damage.kind == DamageKind::kMissingLower) {
+    scale = std::min(1.0, spec.lower_leg_width / spec.lower_leg_length);
+  }
+  return {whole.length * scale, whole.mass * scale};
+}
+
+std::vector<Primitive> walker_primitives(const WalkerSpec& s, const DamageConfig& damage) {
   const double c = body_com_offset(s);
   std::vector<Primitive> prims;
   prims.push_back({Primitive::Kind::kBox,
@@ -148,16 +159,17 @@ std::vector<Primitive> walker_primitives(const WalkerSpec& s) {
                      1 + 2 * leg,
                      {0, 0, 0},
                      {s.upper_leg_width / 2, s.upper_leg_length / 2, s.upper_leg_width / 2}});
+    const double lower = lower_segment(s, damage, leg).length;
     prims.push_back({Primitive::Kind::kBox,
                      2 + 2 * leg,
                      {0, 0, 0},
-                     {s.lower_leg_width / 2, s.lower_leg_length / 2, s.lower_leg_width / 2}});
+                     {s.lower_leg_width / 2, lower / 2, s.lower_leg_width / 2}});
   }
   return prims;
 }
 
 WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMode mode,
-                         const Terrain* terrain)
+                         const Terrain* terrain, const DamageConfig& damage)
     : spec_(spec) {
   // Small pools: a walker has a handful of contact pairs, and the default pools of 4096 entries
   // would dominate the cost of building a world for every evaluation.
@@ -202,6 +214,16 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
   auto* lower_box = new btBoxShape(lower_half);
   shapes_.emplace_back(upper_box);
   shapes_.emplace_back(lower_box);
+  // The damaged leg's lower segment, where the damage changes it.
+  const int damaged = damage.leg_index();
+  const LowerSegment damaged_lower = lower_segment(spec, damage, damaged);
+  const btVector3 damaged_half(spec.lower_leg_width / 2, damaged_lower.length / 2,
+                               spec.lower_leg_width / 2);
+  btBoxShape* damaged_box = lower_box;
+  if (damaged_lower.length != spec.lower_leg_length) {
+    damaged_box = new btBoxShape(damaged_half);
+    shapes_.emplace_back(damaged_box);
+  }
 
   // Start pose: legs straight down, feet just above the ground.
   const double leg_length = spec.upper_leg_length + spec.lower_leg_length;
@@ -233,24 +255,40 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
     bodies_[ui] = make_body(
         spec.upper_leg_mass, upper_box, box_inertia(spec.upper_leg_mass, upper_half),
         shoulder - btVector3(0, spec.upper_leg_length / 2, 0), spec.leg_friction, kLegGroup);
+    const bool hurt = leg == damaged;
+    const LowerSegment lower =
+        hurt ? damaged_lower : LowerSegment{spec.lower_leg_length, spec.lower_leg_mass};
     bodies_[li] =
-        make_body(spec.lower_leg_mass, lower_box, box_inertia(spec.lower_leg_mass, lower_half),
-                  elbow - btVector3(0, spec.lower_leg_length / 2, 0), spec.leg_friction, kLegGroup);
+        make_body(lower.mass, hurt ? damaged_box : lower_box,
+                  box_inertia(lower.mass, hurt ? damaged_half : lower_half),
+                  elbow - btVector3(0, lower.length / 2, 0), spec.leg_friction, kLegGroup);
     auto shoulder_hinge = std::make_unique<btHingeConstraint>(
         *bodies_[0], *bodies_[ui], attach - btVector3(c, 0, 0),
         btVector3(0, spec.upper_leg_length / 2, 0), kHingeAxis, kHingeAxis);
     auto elbow_hinge = std::make_unique<btHingeConstraint>(
         *bodies_[ui], *bodies_[li], btVector3(0, -spec.upper_leg_length / 2, 0),
-        btVector3(0, spec.lower_leg_length / 2, 0), kHingeAxis, kHingeAxis);
+        btVector3(0, lower.length / 2, 0), kHingeAxis, kHingeAxis);
     shoulder_hinge->setLimit(-sh_hi, -sh_lo);
     elbow_hinge->setLimit(-el_hi, -el_lo);
+    // A locked joint: its hinge's limits closed on the angle (Bullet's sign is the opposite).
+    double torque_limit[2] = {spec.torque_limit, spec.torque_limit};
+    if (hurt && damage.strikes_joint()) {
+      const int j = static_cast<int>(damage.joint);
+      if (damage.kind == DamageKind::kLocked) {
+        const double at = damage.angle * std::numbers::pi / 180.0;
+        (j == 0 ? shoulder_hinge : elbow_hinge)->setLimit(-at, -at);
+        torque_limit[j] = 0.0;
+      } else {
+        torque_limit[j] = spec.torque_limit * damage.fraction;
+      }
+    }
     world_->addConstraint(shoulder_hinge.get(), true);
     world_->addConstraint(elbow_hinge.get(), true);
     if (mode == DriveMode::kSpringDamper) {
       auto shoulder_drive = std::make_unique<DriveConstraint>(
-          *bodies_[0], *bodies_[ui], spec.torque_limit, std::array{sh_lo, sh_hi});
+          *bodies_[0], *bodies_[ui], torque_limit[0], std::array{sh_lo, sh_hi});
       auto elbow_drive = std::make_unique<DriveConstraint>(
-          *bodies_[ui], *bodies_[li], spec.torque_limit, std::array{el_lo, el_hi});
+          *bodies_[ui], *bodies_[li], torque_limit[1], std::array{el_lo, el_hi});
       world_->addConstraint(shoulder_drive.get(), false);
       world_->addConstraint(elbow_drive.get(), false);
       drives_[2 * leg] = std::move(shoulder_drive);

@@ -4,6 +4,7 @@
 #include <memory>
 #include <vector>
 
+#include "damage.hpp"
 #include "terrain.hpp"
 
 // Bullet is the physics library's own: its headers are included by the physics sources alone
@@ -77,8 +78,15 @@ const char* body_name(int body);
 // Name of joint j: "<leg>_shoulder" or "<leg>_elbow".
 const char* joint_name(int joint);
 
-// The primitives that make up the walker's bodies, in body order.
-std::vector<Primitive> walker_primitives(const WalkerSpec& spec);
+// The primitives that make up the walker's bodies, in body order, as `damage` leaves them.
+std::vector<Primitive> walker_primitives(const WalkerSpec& spec, const DamageConfig& damage = {});
+
+// The length and mass of leg `leg`'s lower segment as `damage` leaves them.
+struct LowerSegment {
+  double length;
+  double mass;
+};
+LowerSegment lower_segment(const WalkerSpec& spec, const DamageConfig& damage, int leg);
 
 // Spring-damper command for one joint: torque toward `target` (rad).
 struct JointDrive {
@@ -96,11 +104,16 @@ enum class DriveMode { kSpringDamper, kBulletMotor };
 // A fresh, self-contained Bullet world holding one walker on the ground: the plane y = 0, or
 // `terrain` (which must outlive the world; its heights are read, never written, so many worlds
 // on many threads may share one). It owns every Bullet object it uses; nothing mutable is shared
-// with other worlds, so each thread may own one.
+// with other worlds, so each thread may own one. The walker is built as `damage` leaves it: a
+// shorter lower segment (short, or a stump where it is missing) keeps the elbow where it was,
+// and the walker starts as a whole one would, its shorter leg clear of the ground; a locked joint
+// has its hinge's limits closed on the angle and no drive torque; a weak one a lower torque
+// limit.
 class WalkerWorld {
  public:
   WalkerWorld(const WalkerSpec& spec, int solver_iterations,
-              DriveMode mode = DriveMode::kSpringDamper, const Terrain* terrain = nullptr);
+              DriveMode mode = DriveMode::kSpringDamper, const Terrain* terrain = nullptr,
+              const DamageConfig& damage = {});
   ~WalkerWorld();
   WalkerWorld(const WalkerWorld&) = delete;
   WalkerWorld& operator=(const WalkerWorld&) = delete;

@@ -132,8 +132,8 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
   walker.ground_friction *= scenario.friction_scale;
   walker.body_mass *= scenario.mass_scale;
   walker.head_mass *= scenario.mass_scale;
-  WalkerWorld world(walker, sim.solver_iterations, DriveMode::kSpringDamper,
-                    scenario.terrain.get());
+  WalkerWorld world(walker, sim.solver_iterations, DriveMode::kSpringDamper, scenario.terrain.get(),
+                    settings.damage);
   const auto controller = make_controller(settings.controller, settings.walker, genome);
   const SensorSet reads = controller_reads(settings.controller);
   // An observer is shown every sensor; the controller is given the same values of those it reads.
@@ -285,7 +285,12 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
   }
   r.distance = x - start_x;
   r.speed = r.distance / r.sim_time;
-  r.cost_of_transport = r.distance > 0 ? r.energy / (walker.total_mass() * kGravity * r.distance)
+  // A shorter or missing lower segment weighs less (a whole walker's mass is summed as before).
+  const double damaged = lower_segment(walker, settings.damage, settings.damage.leg_index()).mass;
+  const double mass = damaged == walker.lower_leg_mass
+                          ? walker.total_mass()
+                          : walker.total_mass() - walker.lower_leg_mass + damaged;
+  r.cost_of_transport = r.distance > 0 ? r.energy / (mass * kGravity * r.distance)
                                        : std::numeric_limits<double>::infinity();
   r.fitness = fitness_of(settings.fitness, walker, r);
   return r;
