@@ -226,14 +226,16 @@ def main():
     individuals = [i * POPULATION for i in islands]
     # Breeding and migration do not depend on the policy, but on 1 rank the writer thread
     # competes with them for the cores: fitted to the least of the policies' at each count.
-    breed_a, breed_b = runner_costs.fit_linear(
-        islands, [min(table[(p, i)]["breeding"] for p in policies) for i in islands])
+    # Breeding is work per island: its cost per island is the ratio of the sums (a line through
+    # the origin), so that the noise of a fitted intercept does not become one island's cost.
+    bred = [min(table[(p, i)]["breeding"] for p in policies) for i in islands]
+    breed_per_island = sum(bred) / sum(islands)
     migr_a, migr_b = runner_costs.fit_linear(
         islands, [min(table[(p, i)]["migration"] for p in policies) for i in islands])
     common = {
         "evaluation, 30 episodes of 5 s on one thread": evaluation,
         "rank 0's share moved to the others (writer rank)": evaluation / (R - 1),
-        f"breeding its own island ({genes} genes, fit)": breed_a + breed_b * I / R,
+        f"breeding its own island ({genes} genes, per island)": breed_per_island * I / R,
         "migration (fit)": migr_a + migr_b * I,
         "gather: copies (runner_costs fit)": GATHER_MS_PER_MB * received / 1e6,
         "gather: network at 10 GB/s (assumed, not measured)": received / 10e9 * 1000,
