@@ -113,11 +113,10 @@ std::vector<bool> rows_to_log(const GenerationRecord& record, GenomePolicy polic
 }
 
 void complete_record(GenerationRecord& record, const std::vector<Population>& islands,
-                     std::vector<std::vector<double>> states, GenomePolicy policy,
+                     std::vector<std::vector<double>> states, const std::vector<bool>& rows,
                      std::chrono::steady_clock::time_point generation_start) {
   record.algorithm_state = std::move(states);
   const int n = islands[0].size();
-  const std::vector<bool> rows = rows_to_log(record, policy);
   if (!rows.empty()) {
     record.genomes.resize(std::count(rows.begin(), rows.end(), true), islands[0].genomes.cols());
     Eigen::Index k = 0;

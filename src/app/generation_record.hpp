@@ -30,10 +30,10 @@ Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
 // "keys" writes the stored ones alone, "all" and "elites" (whose latest/ holds them) every one.
 std::vector<bool> rows_to_log(const GenerationRecord& record, GenomePolicy policy);
 
-// Completes what assemble() made with each island's algorithm state and the genomes of
-// rows_to_log, from `islands`, and the generation's wall time since `generation_start`.
+// Completes what assemble() made with each island's algorithm state and the genomes of `rows`
+// (rows_to_log's), from `islands`, and the generation's wall time since `generation_start`.
 void complete_record(GenerationRecord& record, const std::vector<Population>& islands,
-                     std::vector<std::vector<double>> states, GenomePolicy policy,
+                     std::vector<std::vector<double>> states, const std::vector<bool>& rows,
                      std::chrono::steady_clock::time_point generation_start);
 
 }  // namespace evowalk

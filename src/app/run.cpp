@@ -618,12 +618,12 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
       Assembled a = assemble(g, state.islands, results, scenarios, std::move(migrations), cost,
                              job.log.genomes, job.island.elitism);
       const auto gather_start = Clock::now();
-      std::vector<std::vector<double>> states = exchange.gather_for_log(
-          state.islands, algorithms, rows_to_log(a.record, job.log.genomes));
+      const std::vector<bool> logged_rows = rows_to_log(a.record, job.log.genomes);
+      std::vector<std::vector<double>> states =
+          exchange.gather_for_log(state.islands, algorithms, logged_rows);
       lap(t.sharing, gather_start);
       if (transport.rank() == 0) {
-        complete_record(a.record, state.islands, std::move(states), job.log.genomes,
-                        generation_start);
+        complete_record(a.record, state.islands, std::move(states), logged_rows, generation_start);
       }
       state.best_so_far = std::max(state.best_so_far, a.record.best_fitness);
       summary.evaluations += a.record.evaluations;

@@ -215,8 +215,7 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
   shapes_.emplace_back(upper_box);
   shapes_.emplace_back(lower_box);
   // The damaged leg's lower segment, where the damage changes it.
-  const int damaged = damage.leg_index();
-  const LowerSegment damaged_lower = lower_segment(spec, damage, damaged);
+  const LowerSegment damaged_lower = lower_segment(spec, damage, damage.leg_index());
   const btVector3 damaged_half(spec.lower_leg_width / 2, damaged_lower.length / 2,
                                spec.lower_leg_width / 2);
   btBoxShape* damaged_box = lower_box;
@@ -255,9 +254,8 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
     bodies_[ui] = make_body(
         spec.upper_leg_mass, upper_box, box_inertia(spec.upper_leg_mass, upper_half),
         shoulder - btVector3(0, spec.upper_leg_length / 2, 0), spec.leg_friction, kLegGroup);
-    const bool hurt = leg == damaged;
-    const LowerSegment lower =
-        hurt ? damaged_lower : LowerSegment{spec.lower_leg_length, spec.lower_leg_mass};
+    const bool hurt = leg == damage.leg_index();
+    const LowerSegment lower = lower_segment(spec, damage, leg);
     bodies_[li] =
         make_body(lower.mass, hurt ? damaged_box : lower_box,
                   box_inertia(lower.mass, hurt ? damaged_half : lower_half),
