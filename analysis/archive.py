@@ -45,10 +45,15 @@ def table(run, island, generation, command):
     best = archive.best(generation)
     lines = [f"{run.path}: island {island}'s MAP-Elites archive after generation {generation} "
              f"(generations 0 to {run.generations - 1} logged)"]  # fmt: skip
-    for name, unit, bins, low, high in zip(grid.names, grid.units, grid.bins, grid.lower,
-                                           grid.upper):  # fmt: skip
-        lines.append(f"descriptor {name}{f' ({unit})' if unit else ''}: [{low:g}, {high:g}] in "
-                     f"{bins} cells of {(high - low) / bins:g}")  # fmt: skip
+    for k, (name, unit, low, high) in enumerate(zip(grid.names, grid.units, grid.lower,
+                                                    grid.upper)):  # fmt: skip
+        where = (" (a CVT's cells)" if grid.is_cvt
+                 else f" in {grid.bins[k]} cells of {(high - low) / grid.bins[k]:g}")  # fmt: skip
+        lines.append(f"descriptor {name}{f' ({unit})' if unit else ''}: [{low:g}, {high:g}]"
+                     f"{where}")  # fmt: skip
+    if grid.is_cvt:
+        lines.append(f"cells: a centroidal Voronoi tessellation of {grid.cells} cells, each the "
+                     "region nearest to its centre (archive/centre)")  # fmt: skip
     lines += [
         f"coverage: {len(elites)} of {grid.cells} cells filled "
         f"({100 * len(elites) / grid.cells:.1f}%)",
@@ -66,7 +71,7 @@ def table(run, island, generation, command):
     ]
     if not run.is_function:
         lines.append(f"animate one: {command} animate {run.path} --island {island} --cell "
-                     f"{','.join('ijk'[: len(grid.names)])}")  # fmt: skip
+                     f"{'c' if grid.is_cvt else ','.join('ijkl'[: len(grid.bins)])}")  # fmt: skip
     header = ["cell", *grid.names, "fitness", "generation", "index"]
     rows = [
         [cell_text(e.cell), *(f"{v:.6g}" for v in e.descriptors), f"{e.fitness:.6g}",

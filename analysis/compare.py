@@ -110,6 +110,8 @@ def grid_text(grid):
     (10 x 10 cells)."""
     axes = " x ".join(f"{name} [{low:g}, {high:g}]"
                       for name, low, high in zip(grid.names, grid.lower, grid.upper))  # fmt: skip
+    if grid.is_cvt:
+        return f"{axes} (a CVT of {grid.cells} cells)"
     return f"{axes} ({' x '.join(map(str, grid.bins))} cells)"
 
 
@@ -121,12 +123,9 @@ def illumination(run, grid):
     run's is its islands' archives merged)."""
     fitness = np.asarray(run.fitness.values, dtype=float)
     keep = (np.asarray(run.metrics["valid"].values) != 0) & np.isfinite(fitness)
-    cell = np.zeros(fitness.shape, dtype=np.int64)
-    for name, bins, low, high in zip(grid.names, grid.bins, grid.lower, grid.upper):
-        values = _descriptor(run, name)
-        keep &= np.isfinite(values)
-        at = np.clip(np.floor((values - low) / (high - low) * bins), 0, bins - 1)
-        cell = cell * bins + np.where(np.isfinite(at), at, 0).astype(np.int64)
+    values = np.stack([_descriptor(run, name) for name in grid.names], axis=-1)
+    keep &= np.all(np.isfinite(values), axis=-1)
+    cell = grid.cell_index(np.where(np.isfinite(values), values, 0.0))
     best = np.full(grid.cells, -np.inf)
     np.maximum.at(best, cell[keep], fitness[keep])
     best[np.isneginf(best)] = np.nan

@@ -19,7 +19,8 @@ from .lock import Writer, writer_alive
 
 SCHEMA = "evowalk-run"
 ORIGIN_MIGRANT = 3  # population/origin of an immigrant
-SCHEMA_VERSION = 5  # the newest this analysis reads (3 added algorithm/, 4 the budget, 5 [log])
+# The newest this analysis reads (3 added algorithm/, 4 the budget, 5 [log], 6 archive/).
+SCHEMA_VERSION = 6
 # Version 2 added the scenario/ group, present when every evaluation runs several scenarios.
 OLDEST_SCHEMA_VERSION = 1
 
@@ -174,6 +175,50 @@ def decode_state(rows, fields):
     return named
 
 
+# The columns of archive/ besides its values, one row per changed cell.
+ARCHIVE_COLUMNS = ("generation", "island", "cell")
+
+
+def rebuild_archive(changes, island, cells, cell_size, generations):
+    """One island's archive after each of `generations` generations [generation, cells *
+    cell_size] from the archive/ datasets as read (`changes`: archive/changes [generation,
+    island] and archive/generation, island, cell, value): every cell NaN, then the rows of
+    generations 0 to g in order. Raises ValueError if the rows are not the changes the counts
+    say."""
+    counts = np.asarray(changes["changes"], dtype=np.int64)[:generations]
+    ends = np.cumsum(counts.sum(axis=1))
+    total = int(ends[-1]) if len(ends) else 0
+    if any(len(changes[name]) < total for name in ARCHIVE_COLUMNS + ("value",)):
+        raise ValueError(f"archive/ has fewer rows than the {total} changes archive/changes "
+                         "counts")  # fmt: skip
+    if np.any(counts < 0) or np.any(counts[:, island] > cells):
+        raise ValueError(f"archive/changes holds a count below 0 or above the {cells} cells")
+    rows = np.repeat(np.arange(len(counts)), counts.sum(axis=1))
+    expected_island = np.concatenate(
+        [np.repeat(np.arange(counts.shape[1]), row) for row in counts] or [np.zeros(0, int)])
+    generation = np.asarray(changes["generation"][:total])
+    where = np.asarray(changes["island"][:total])
+    cell = np.asarray(changes["cell"][:total])
+    bad = (generation != rows) | (where != expected_island)
+    mine = where == island
+    bad |= mine & ((cell < 0) | (cell >= cells))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(f"archive/ row {k} is generation {generation[k]}, island {where[k]}, "
+                         f"cell {cell[k]}: not a change archive/changes counts")  # fmt: skip
+    values = np.asarray(changes["value"][:total])[:, :cell_size]
+    state = np.full((cells, cell_size), np.nan)
+    out = np.empty((generations, cells * cell_size))
+    start = 0
+    for g in range(generations):
+        end = int(ends[g])
+        take = np.nonzero(mine[start:end])[0] + start
+        state[cell[take]] = values[take]
+        out[g] = state.reshape(-1)
+        start = end
+    return out
+
+
 def cmaes_fields_of_old_logs(n, width, ipop_values=0):
     """The fields of a CMA-ES state of `width` values and n genes in a log written before
     algorithm/state named its fields: mean (n), sigma, p_sigma (n), p_c (n), C (the upper triangle
@@ -255,14 +300,43 @@ class MapElitesGrid:
 
     names: tuple  # each descriptor: a gait descriptor (GAIT_DESCRIPTORS) or a gene's name
     units: tuple  # each descriptor's unit, "" if it has none
-    bins: tuple  # cells along each descriptor
+    bins: tuple  # cells along each descriptor; a CVT's: (cells,), one index per cell
     lower: tuple
     upper: tuple
     qd_offset: float  # QD-score = sum over the filled cells of (fitness - qd_offset)
+    # A CVT (map_elites.cells above 0): its centres [cell, descriptor] from archive/centre, each
+    # cell the region nearest to its centre; None for a grid.
+    centres: np.ndarray | None = field(default=None, compare=False)
 
     @property
     def cells(self):
         return math.prod(self.bins)
+
+    @property
+    def is_cvt(self):
+        return self.centres is not None
+
+    def cell_index(self, values):
+        """The flat cell index of descriptor values [..., descriptor] (finite), as a MAP-Elites
+        island finds it: a grid's bins (a value outside its range in the edge bin, row-major), or
+        a CVT's nearest centre by the squared distance summed over the descriptors in order, ties
+        to the lower index."""
+        values = np.asarray(values, dtype=float)
+        if not self.is_cvt:
+            cell = np.zeros(values.shape[:-1], dtype=np.int64)
+            for k, (bins, low, high) in enumerate(zip(self.bins, self.lower, self.upper)):
+                at = np.clip(np.floor((values[..., k] - low) / (high - low) * bins), 0, bins - 1)
+                cell = cell * bins + np.where(np.isfinite(at), at, 0).astype(np.int64)
+            return cell
+        flat = values.reshape(-1, values.shape[-1])
+        cell = np.empty(len(flat), dtype=np.int64)
+        for start in range(0, len(flat), 256):
+            chunk = flat[start : start + 256]
+            distance = np.zeros((len(chunk), len(self.centres)))
+            for k in range(flat.shape[1]):
+                distance += (chunk[:, None, k] - self.centres[None, :, k]) ** 2
+            cell[start : start + len(chunk)] = np.argmin(distance, axis=1)
+        return cell.reshape(values.shape[:-1])
 
     def cell_size(self, genes):
         """The values of one cell in algorithm/state: fitness, generation, index, the descriptors
@@ -270,9 +344,10 @@ class MapElitesGrid:
         return 3 + len(self.names) + genes
 
 
-def map_elites_grid(job, gene_names, gene_units):
+def map_elites_grid(job, gene_names, gene_units, centres=None):
     """The MapElitesGrid of a parsed job's [map_elites] table (as the resolved job writes it,
-    every key given); raises ValueError if the table is missing or does not hold together."""
+    every key given), with `centres` [cell, descriptor] for a CVT (archive/centre of a MAP-Elites
+    island); raises ValueError if the table is missing or does not hold together."""
     table = job.get("map_elites")
     if not isinstance(table, dict):
         raise ValueError("the job has no [map_elites] table")
@@ -291,6 +366,13 @@ def map_elites_grid(job, gene_names, gene_units):
     lower, upper = tuple(map(float, columns["lower"])), tuple(map(float, columns["upper"]))
     if min(bins) < 1 or any(not low < high for low, high in zip(lower, upper)):
         raise ValueError("every descriptor needs at least one bin and lower below upper")
+    cvt_cells = int(table.get("cells", 0))
+    if cvt_cells > 0:
+        if centres is None or np.shape(centres) != (cvt_cells, len(names)):
+            raise ValueError(f"a CVT of {cvt_cells} cells needs its centres ({cvt_cells} x "
+                             f"{len(names)}, archive/centre), got "
+                             f"{None if centres is None else np.shape(centres)}")  # fmt: skip
+        bins = (cvt_cells,)
     # A gene's unit as genome/unit writes it: "1" for none.
     units = {name: "" if unit == "1" else unit for name, unit in zip(gene_names, gene_units)}
     return MapElitesGrid(
@@ -300,6 +382,7 @@ def map_elites_grid(job, gene_names, gene_units):
         lower=lower,
         upper=upper,
         qd_offset=float(table.get("qd_offset", 0.0)),
+        centres=np.asarray(centres, dtype=float) if cvt_cells > 0 else None,
     )
 
 
@@ -523,8 +606,21 @@ class Run:
     scenario_metrics: dict | None = None
     scenario_settings: dict | None = None
     # algorithm/state [generation, island, state], NaN-padded to the widest island's state; None
-    # when the log has no algorithm/ group (no island's algorithm has state) or population=False.
+    # when the log has no algorithm/state (no island's algorithm has state besides an archive)
+    # or population=False.
     algorithm_state: NamedArray | None = None
+    # Each island's archive (schema 6): algorithm/archive_cells and archive_cell_size [island]
+    # (zeros for none, and for logs before 6, which held archives in algorithm/state), the
+    # StateFields of one cell (archive/value's attributes; offsets within the cell), and
+    # archive/ as read (changes [generation, island], generation, island, cell, value), None
+    # without archives or with population=False. _state_rows rebuilds an island's archive.
+    archive_cells: np.ndarray | None = None
+    archive_cell_size: np.ndarray | None = None
+    # archive/centre [island, cell, descriptor]: the point each cell stands for (a grid's bin
+    # centres, a CVT's centres), NaN-padded; None without archive/.
+    archive_centres: np.ndarray | None = None
+    archive_cell_fields: dict = field(default_factory=dict)
+    archive_changes: dict | None = None
     # The process writing the log when it was read (writer_alive), None if there was none.
     writer: Writer | None = None
     # The root attributes of a run with a budget of evaluations (schema 4): the budget
@@ -583,8 +679,13 @@ class Run:
     @property
     def map_elites_grid(self):
         """The MapElitesGrid of the job's [map_elites] table (see map_elites_grid)."""
+        centres = None
+        if self.archive_centres is not None and self.map_elites_islands:
+            cells = int(self.job.get("map_elites", {}).get("cells", 0))
+            dims = len(self.job.get("map_elites", {}).get("descriptors", []))
+            centres = self.archive_centres[self.map_elites_islands[0], :cells, :dims]
         try:
-            return map_elites_grid(self.job, self.gene_names, self.gene_units)
+            return map_elites_grid(self.job, self.gene_names, self.gene_units, centres)
         except (TypeError, ValueError) as error:
             raise AnalysisError(f"{self.path}: the job's [map_elites] is unreadable "
                                 f"({error})") from None  # fmt: skip
@@ -609,18 +710,40 @@ class Run:
         if self.algorithms[island] != algorithm:
             raise AnalysisError(f"{self.path}: island {island} runs {self.algorithms[island]}, "
                                 f"not {algorithm}: it has no {what}")  # fmt: skip
-        if self.algorithm_state is None:
+        cells = int(self.archive_cells[island]) if self.archive_cells is not None else 0
+        if (self.algorithm_state is None and cells == 0) or (cells and not self.archive_changes):
             raise AnalysisError(f"{self.path}: no algorithm state was read (load_run with "
                                 "population=True reads it)")  # fmt: skip
         size = int(self.algorithm_state_size[island])
-        return self.algorithm_state.values[:, island, :size]
+        rows = (self.algorithm_state.values[:, island, :size] if self.algorithm_state is not None
+                else np.zeros((self.generations, 0)))  # fmt: skip
+        if cells == 0:
+            return rows
+        try:
+            archive = rebuild_archive(self.archive_changes, island, cells,
+                                      int(self.archive_cell_size[island]), self.generations)
+        except ValueError as error:
+            raise AnalysisError(f"{self.path}: archive/ of island {island}: {error}") from None
+        return np.concatenate([rows, archive], axis=1)
+
+    def _state_fields(self, island):
+        """The StateFields of an island's whole state as _state_rows gives it: algorithm/state's,
+        then its archive's cells' (offsets past the state); None for a log that names none."""
+        fields = self.algorithm_state_fields.get(island)
+        cell = self.archive_cell_fields.get(island)
+        if cell is None:
+            return fields
+        size, cells = int(self.algorithm_state_size[island]), int(self.archive_cells[island])
+        stride = int(self.archive_cell_size[island])
+        return (fields or []) + [StateField(f.name, size + f.offset, f.count, cells, stride)
+                                 for f in cell]  # fmt: skip
 
     def cmaes_state(self, island):
         """The CmaesState of a CMA-ES island over the complete generations (see decode_cmaes)."""
         rows = self._state_rows(island, CMAES, "CMA-ES state")
         try:
             cmaes = self.job.get("cmaes", {})
-            fields = self.algorithm_state_fields.get(island)
+            fields = self._state_fields(island)
             ipop = 0 if fields else ipop_state_size(len(self.gene_names),
                                                     int(self.job["ga"]["population"]),
                                                     int(cmaes.get("restarts", 0)))  # fmt: skip
@@ -649,7 +772,7 @@ class Run:
         rows = self._state_rows(island, MAP_ELITES, "MAP-Elites archive")
         grid = self.map_elites_grid
         try:
-            fields = self.algorithm_state_fields.get(island)
+            fields = self._state_fields(island)
             return decode_map_elites(rows, grid, len(self.gene_names), fields)
         except ValueError as error:
             message = f"{self.path}: algorithm/state of island {island}: {error}"
@@ -783,30 +906,51 @@ class RunLog:
             if len(values) != run.islands:
                 raise AnalysisError(f"{self.path}: algorithm/{name} has {len(values)} entries "
                                     f"for {run.islands} islands")  # fmt: skip
-        run.algorithm_state_fields = self._state_fields(run.islands)
+        run.algorithm_state_fields = {}
+        if "algorithm/state" in self._file:
+            run.algorithm_state_fields = self._fields_of("algorithm/state", run.islands)
+        if "algorithm/archive_cells" in self._file:
+            run.archive_cells = np.asarray(self._read("algorithm/archive_cells"), dtype=np.int64)
+            run.archive_cell_size = np.asarray(self._read("algorithm/archive_cell_size"),
+                                               dtype=np.int64)  # fmt: skip
+            if len(run.archive_cells) != run.islands or len(run.archive_cell_size) != run.islands:
+                raise AnalysisError(f"{self.path}: algorithm/archive_cells and archive_cell_size "
+                                    f"need {run.islands} entries, one per island")  # fmt: skip
+            run.archive_cell_fields = self._fields_of("archive/value", run.islands)
+            run.archive_centres = self._read("archive/centre")
+            if run.archive_centres.ndim != 3 or len(run.archive_centres) != run.islands:
+                raise AnalysisError(f"{self.path}: archive/centre has shape "
+                                    f"{run.archive_centres.shape}, expected ({run.islands}, "
+                                    "cells, descriptors)")  # fmt: skip
 
-    def _state_fields(self, islands):
-        """Each island's StateFields from algorithm/state's field_* attributes ({} without)."""
-        attrs = self._dataset("algorithm/state").attrs
+    def _fields_of(self, dataset, islands):
+        """Each island's StateFields from the field_* attributes of `dataset` ({}
+        without)."""
+        attrs = self._dataset(dataset).attrs
         if STATE_FIELD_ATTRIBUTES[0] not in attrs:
             return {}
         columns = [attrs.get(name) for name in STATE_FIELD_ATTRIBUTES]
         if any(c is None or len(c) != len(columns[0]) for c in columns):
             names = ", ".join(STATE_FIELD_ATTRIBUTES)
-            raise AnalysisError(f"{self.path}: algorithm/state's attributes {names} are not one "
+            raise AnalysisError(f"{self.path}: {dataset}'s attributes {names} are not one "
                                 "table")  # fmt: skip
         fields = {}
         island, name, *numbers = columns
         for i, n, offset, count, repeat, stride in zip(island, name, *numbers):
             if not 0 <= int(i) < islands:
-                raise AnalysisError(f"{self.path}: algorithm/state's field_island {int(i)} is "
+                raise AnalysisError(f"{self.path}: {dataset}'s field_island {int(i)} is "
                                     f"not an island of 0 to {islands - 1}")  # fmt: skip
             fields.setdefault(int(i), []).append(
                 StateField(_text(n), int(offset), int(count), int(repeat), int(stride)))
         return fields
 
     def _read_algorithm_state(self, run):
-        if "algorithm" not in self._file:
+        if "archive" in self._file:
+            names = ("changes",) + ARCHIVE_COLUMNS + ("value",)
+            run.archive_changes = {name: self._read(f"archive/{name}") for name in names[1:]}
+            run.archive_changes["changes"] = self._read("archive/changes", run.generations,
+                                                        (run.islands,))  # fmt: skip
+        if "algorithm/state" not in self._file:
             return
         width = self._dataset("algorithm/state").shape[-1]
         if run.algorithm_state_size.max(initial=0) > width or run.algorithm_state_size.min() < 0:

@@ -394,6 +394,9 @@ def draw_archive(ax, run, island, generation=None):
     generation = stats.checked_generation(run, generation)
     archive = run.map_elites_archive(island)
     grid = archive.grid
+    if grid.is_cvt:
+        _draw_cvt_archive(ax, run, island, archive, generation)
+        return
     image = _archive_image(archive.fitness[generation], grid.bins)
     function = run.is_function
     if function:
@@ -449,6 +452,48 @@ def draw_archive(ax, run, island, generation=None):
     ax.set_title(title, fontsize="medium")
 
 
+def _draw_cvt_archive(ax, run, island, archive, generation):
+    """draw_archive's picture of a CVT archive: each filled cell a dot at its centre on the
+    first two descriptors, coloured by its fitness (the best drawn last, on top, and ringed in
+    red); with more descriptors, the cells whose centres fall behind each other show the best."""
+    grid = archive.grid
+    fitness = archive.fitness[generation]
+    filled = np.isfinite(fitness)
+    order = np.argsort(np.where(filled, fitness, -np.inf), kind="stable")[-filled.sum():]
+    order = order if filled.any() else order[:0]
+    function = run.is_function
+    shown_values = _f(fitness[order]) if function else fitness[order]
+    cmap = colormaps["viridis_r" if function else "viridis"]
+    y = 1 if len(grid.names) > 1 else None
+    centres = grid.centres
+    xs = centres[order, 0]
+    ys = centres[order, y] if y is not None else np.zeros(len(order))
+    size = max(2.0, 4000.0 / grid.cells)
+    if len(order):
+        norm = LogNorm() if function and np.all(shown_values > 0) else Normalize()
+        shown = ax.scatter(xs, ys, c=shown_values, s=size, cmap=cmap, norm=norm, linewidths=0)
+        bar = ax.figure.colorbar(shown, ax=ax, pad=0.02)
+        bar.set_label("f = -fitness (log)" if function else "fitness")
+        best = order[-1]
+        ax.scatter([centres[best, 0]], [centres[best, y] if y is not None else 0.0], s=8 * size,
+                   facecolors="none", edgecolors="red", linewidths=1.5, zorder=3)  # fmt: skip
+    ax.set_xlim(grid.lower[0], grid.upper[0])
+    ax.set_xlabel(_descriptor_label(grid, 0))
+    if y is not None:
+        ax.set_ylim(grid.lower[y], grid.upper[y])
+        ax.set_ylabel(_descriptor_label(grid, y))
+    else:
+        ax.set_yticks([])
+    count = int(filled.sum())
+    title = (f"{run.island_label(island)}: archive after generation {generation}\n{count} of "
+             f"{grid.cells} CVT cells filled ({100 * count / grid.cells:.1f}%), QD-score "
+             f"{archive.qd_score[generation]:.4g}\ndots: the filled cells' centres; red ring: "
+             "the best")  # fmt: skip
+    if len(grid.names) > 2:
+        title += f"\n{len(grid.names) - 2} more descriptors behind: the best cell drawn on top"
+    ax.set_title(title, fontsize="medium")
+
+
 def _archive_image(fitness, bins):
     """An archive's fitness [cells along each descriptor] as the image draw_archive shows,
     [y, x]: see there."""
@@ -472,10 +517,10 @@ def _archive_pixel(cell, bins):
 
 
 def _descriptor_label(grid, k):
-    """ "speed (m/s): 10 cells over [-0.5, 2]"."""
+    """ "speed (m/s): 10 cells over [-0.5, 2]"; a CVT's: "speed (m/s) over [-0.5, 2]"."""
     unit = f" ({grid.units[k]})" if grid.units[k] else ""
-    return (f"{grid.names[k]}{unit}: {grid.bins[k]} cells over [{grid.lower[k]:g}, "
-            f"{grid.upper[k]:g}]")  # fmt: skip
+    cells = "" if grid.is_cvt else f": {grid.bins[k]} cells"
+    return f"{grid.names[k]}{unit}{cells} over [{grid.lower[k]:g}, {grid.upper[k]:g}]"
 
 
 def _cell_axis(ax, axis, value_range, bins):

@@ -22,6 +22,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "runlog.hpp"
@@ -863,46 +864,57 @@ population = 10
 elitism = 0
 )";
 
+// Damage to a change of the archive is refused, in the generation resumed from (which the step
+// from the generation before sees) and in an earlier one whose cell no later change overwrote
+// (which only the check of each elite against its logged fitness sees).
 TEST(DamagedState, DamageToAMapElitesArchiveIsRefusedAndTheLogKept) {
   ScratchDir dir;
   const std::string job = dir.file("me.toml", kArchiveJob);
   const std::string ref = dir.path("ref");
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + ref).code, 0);
+  const auto a = read_all(ref + "/me/run.h5");
+  const auto generation = values<std::int64_t>(a.at("archive/generation"));
+  const auto cell = values<std::int64_t>(a.at("archive/cell"));
+  // The first change of generation 5, and the earliest change that is still its cell's last.
+  const auto last_row =
+      static_cast<hsize_t>(std::find(generation.begin(), generation.end(), 5) - generation.begin());
+  ASSERT_LT(last_row, generation.size());
+  hsize_t old_row = generation.size();
+  for (hsize_t r = 0; r < generation.size() && old_row == generation.size(); ++r) {
+    if (std::find(cell.begin() + static_cast<std::ptrdiff_t>(r) + 1, cell.end(), cell[r]) ==
+        cell.end()) {
+      old_row = r;
+    }
+  }
+  ASSERT_LT(generation[old_row], 5);
   // Cell layout: fitness, generation, index, 2 descriptors, 4 genes.
-  constexpr std::size_t kWidth = 9;
-  const auto first_filled = [](const std::vector<double>& s) {
-    std::size_t c = 0;
-    while (std::isnan(s[c * kWidth])) ++c;
-    return c;
-  };
-  const std::vector<std::pair<std::string, std::function<void(std::vector<double>&)>>> damages = {
-      {"an elite of a later generation",
-       [&](std::vector<double>& s) { s[first_filled(s) * kWidth + 1] = 9; }},
-      {"descriptors of another cell",
-       [&](std::vector<double>& s) {
-         double& d = s[first_filled(s) * kWidth + 3];
-         d = d > 0 ? -4.5 : 4.5;
-       }},
-      {"the last bit of a fitness",
-       [&](std::vector<double>& s) {
-         double& f = s[first_filled(s) * kWidth];
-         f = std::bit_cast<double>(std::bit_cast<std::uint64_t>(f) ^ 1);
-       }},
-      {"a genome out of range",
-       [&](std::vector<double>& s) { s[first_filled(s) * kWidth + 5] = 1e9; }},
-  };
-  for (const auto& [name, change] : damages) {
+  const std::vector<std::tuple<std::string, hsize_t, std::function<void(std::vector<double>&)>>>
+      damages = {
+          {"an elite of a later generation", last_row, [](std::vector<double>& c) { c[1] = 9; }},
+          {"descriptors of another cell", last_row,
+           [](std::vector<double>& c) { c[3] = c[3] > 0 ? -4.5 : 4.5; }},
+          {"the last bit of a fitness", last_row,
+           [](std::vector<double>& c) {
+             c[0] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(c[0]) ^ 1);
+           }},
+          {"a genome out of range", last_row, [](std::vector<double>& c) { c[5] = 1e9; }},
+          {"the last bit of an older change's fitness", old_row,
+           [](std::vector<double>& c) {
+             c[0] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(c[0]) ^ 1);
+           }},
+      };
+  for (const auto& [name, row, change] : damages) {
     SCOPED_TRACE(name);
     const std::string out = dir.path("d");
     fs::remove_all(out);
     fs::copy(ref, out, fs::copy_options::recursive);
     const std::string log = out + "/me/run.h5";
-    change_state(log, 5, 0, change);
+    evowalk::testing::change_archive_row(log, row, change);
     const std::string damaged = bytes_of(log);
     const Outcome o =
         run_evowalk("run " + job + " --quiet --out " + out + " --set run.generations=8");
     EXPECT_EQ(o.code, 2) << o.output;
-    EXPECT_CONTAINS(o.output, log + ": algorithm/state of island 0 in generation 5: ");
+    EXPECT_CONTAINS(o.output, log + ": the archive (archive/) of island 0 in generation 5: ");
     EXPECT_EQ(bytes_of(log), damaged);
   }
 }

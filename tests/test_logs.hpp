@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <functional>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -180,6 +182,68 @@ std::vector<T> values(const Dataset& d) {
   std::vector<T> v(d.bytes.size() / sizeof(T));
   std::memcpy(v.data(), d.bytes.data(), d.bytes.size());
   return v;
+}
+
+// Every island's archive after every complete generation of a log, rebuilt from archive/ as its
+// readers must (every cell NaN, then each row in order) and laid out as algorithm/state held
+// archives before they were logged as changes: values[(g * islands + i) * dims[2] + k].
+struct ArchiveStates {
+  std::vector<std::size_t> dims;  // generations, islands, the largest archive's values
+  std::vector<double> values;
+};
+
+inline ArchiveStates archive_states(const std::map<std::string, Dataset>& log) {
+  const auto changes = values<std::int64_t>(log.at("archive/changes"));
+  const auto cells = values<std::int64_t>(log.at("algorithm/archive_cells"));
+  const auto sizes = values<std::int64_t>(log.at("algorithm/archive_cell_size"));
+  const auto cell = values<std::int64_t>(log.at("archive/cell"));
+  const auto value = values<double>(log.at("archive/value"));
+  const std::size_t width = log.at("archive/value").dims[1], islands = cells.size();
+  std::size_t widest = 0;
+  for (std::size_t i = 0; i < islands; ++i) {
+    widest = std::max(widest, static_cast<std::size_t>(cells[i] * sizes[i]));
+  }
+  const std::size_t generations = changes.size() / islands;
+  ArchiveStates out{{generations, islands, widest},
+                    std::vector<double>(generations * islands * widest,
+                                        std::numeric_limits<double>::quiet_NaN())};
+  std::vector<double> now(islands * widest, std::numeric_limits<double>::quiet_NaN());
+  std::size_t row = 0;
+  for (std::size_t g = 0; g < generations; ++g) {
+    for (std::size_t i = 0; i < islands; ++i) {
+      for (std::int64_t k = 0; k < changes[g * islands + i]; ++k, ++row) {
+        const auto c = static_cast<std::size_t>(cell[row] * sizes[i]);
+        std::copy_n(value.begin() + static_cast<std::ptrdiff_t>(row * width), sizes[i],
+                    now.begin() + static_cast<std::ptrdiff_t>(i * widest + c));
+      }
+    }
+    std::copy(now.begin(), now.end(),
+              out.values.begin() + static_cast<std::ptrdiff_t>(g * islands * widest));
+  }
+  return out;
+}
+
+// Row `row` of archive/value (one changed cell), changed by `change`.
+inline void change_archive_row(const std::string& log, hsize_t row,
+                               const std::function<void(std::vector<double>&)>& change) {
+  const hid_t file = H5Fopen(log.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0) << log;
+  const hid_t dset = H5Dopen2(file, "archive/value", H5P_DEFAULT);
+  const hid_t space = H5Dget_space(dset);
+  hsize_t dims[2] = {};
+  H5Sget_simple_extent_dims(space, dims, nullptr);
+  ASSERT_LT(row, dims[0]);
+  const hsize_t start[2] = {row, 0}, count[2] = {1, dims[1]};
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  const hid_t memory = H5Screate_simple(2, count, nullptr);
+  std::vector<double> values(dims[1]);
+  EXPECT_GE(H5Dread(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, values.data()), 0);
+  change(values);
+  EXPECT_GE(H5Dwrite(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, values.data()), 0);
+  H5Sclose(memory);
+  H5Sclose(space);
+  H5Dclose(dset);
+  H5Fclose(file);
 }
 
 // What a log holds that no rerun reproduces, so that two runs of the same job differ in it: left

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -12,9 +13,11 @@
 #include <string>
 #include <vector>
 
+#include "cvt.hpp"
 #include "error.hpp"
 #include "job.hpp"
 #include "problem.hpp"
+#include "random.hpp"
 #include "registry.hpp"
 #include "test_support.hpp"
 
@@ -209,6 +212,95 @@ TEST_F(Archive, ResumesFromItsLoggedStateBitForBitAndFills) {
   EXPECT_EQ(filled, 8);
 }
 
+// The k-d tree answers what a scan of every centre answers, ties to the lowest index included
+// (on a lattice of centres, with repeated centres, every query point on a lattice too).
+TEST(Cvt, TheNearestCentreIsTheOneAScanOfEveryCentreFinds) {
+  for (int d = 1; d <= 4; ++d) {
+    SCOPED_TRACE(d);
+    RandomStream stream(3, 0, 0, static_cast<std::uint64_t>(d), Purpose::kTest);
+    std::vector<double> centres;
+    for (int c = 0; c < 300; ++c) {
+      for (int k = 0; k < d; ++k) {
+        // Half the centres on a coarse lattice, where ties are common; a few repeated.
+        const double v = c % 2 == 0 ? std::floor(stream.uniform() * 4) / 4 : stream.uniform();
+        centres.push_back(c % 37 == 36 ? centres[static_cast<std::size_t>(k)] : v);
+      }
+    }
+    const NearestCentre nearest(centres, d);
+    for (int q = 0; q < 2000; ++q) {
+      std::vector<double> x(static_cast<std::size_t>(d));
+      for (double& v : x) v = q % 2 == 0 ? std::floor(stream.uniform() * 9) / 8 : stream.uniform();
+      int best = -1;
+      double best_distance = std::numeric_limits<double>::infinity();
+      for (int c = 0; c < 300; ++c) {
+        double sum = 0;
+        for (int k = 0; k < d; ++k) {
+          const double gap =
+              x[static_cast<std::size_t>(k)] - centres[static_cast<std::size_t>(c * d + k)];
+          sum += gap * gap;
+        }
+        if (sum < best_distance) best = c, best_distance = sum;
+      }
+      ASSERT_EQ(nearest(x.data()), best) << q;
+    }
+  }
+}
+
+// The centres are a pure function of their keys, lie in the box, and after Lloyd's iterations
+// cut it into cells of about equal volume: fresh uniform points fall about evenly in them, far
+// more evenly than in the cells of the random points they started from.
+TEST(Cvt, CentresAreAPureFunctionOfTheirKeysAndCutTheBoxEvenly) {
+  const std::vector<double> lower = {0, -2}, upper = {1, 2};
+  const auto centres = cvt_centres(50, lower, upper, 5000, 30, 7);
+  EXPECT_EQ(bits(centres), bits(cvt_centres(50, lower, upper, 5000, 30, 7)));
+  EXPECT_NE(bits(centres), bits(cvt_centres(50, lower, upper, 5000, 30, 8)));
+  ASSERT_EQ(centres.size(), 100u);
+  for (std::size_t c = 0; c < 50; ++c) {
+    EXPECT_TRUE(centres[2 * c] > 0 && centres[2 * c] < 1);
+    EXPECT_TRUE(centres[2 * c + 1] > -2 && centres[2 * c + 1] < 2);
+  }
+  // The spread of the cells' shares of 50,000 fresh points: largest over smallest.
+  const auto spread = [&](const std::vector<double>& at) {
+    const NearestCentre nearest(at, 2);
+    std::vector<int> counts(50, 0);
+    RandomStream stream(11, 0, 0, 0, Purpose::kTest);
+    for (int s = 0; s < 50'000; ++s) {
+      const double x[2] = {stream.uniform(0, 1), stream.uniform(-2, 2)};
+      ++counts[static_cast<std::size_t>(nearest(x))];
+    }
+    const auto [least, most] = std::minmax_element(counts.begin(), counts.end());
+    return static_cast<double>(*most) / std::max(*least, 1);
+  };
+  const double lloyd = spread(centres);
+  const double random = spread(cvt_centres(50, lower, upper, 5000, 0, 7));
+  EXPECT_LT(lloyd, 2.5);         // 2.24 here; cells on the box's edges differ most
+  EXPECT_GT(random, 3 * lloyd);  // 7.9
+}
+
+// A CVT archive: an individual goes to the cell of the nearest centre, which cell_centres()
+// gives as the log stores them; a grid's centres are its bins'.
+TEST_F(Archive, ACvtArchivePutsAnIndividualInTheCellOfTheNearestCentre) {
+  EXPECT_EQ(make()->cell_centres()[0], 0.125);  // bin (0, 0) of 4 x 2 over [0, 1]^2
+  EXPECT_EQ(make()->cell_centres()[1], 0.25);
+  EXPECT_EQ(make()->cell_centres()[3 * 2 + 1], 0.75);  // cell 3: bins (1, 1)
+  config.cells = 20;
+  config.cvt_samples = 2000;
+  const auto a = make();
+  ASSERT_EQ(a->archive(), (Algorithm::Archive{20, kWidth}));
+  const std::vector<double> centres = a->cell_centres();
+  ASSERT_EQ(centres.size(), 40u);
+  EXPECT_EQ(bits(centres), bits(cvt_centres(20, config.lower, config.upper, 2000, 20, 9)));
+  EXPECT_EQ(bits(centres), bits(make(1)->cell_centres()));  // every island's cells are the same
+  Population pop = population({{0.3, 0.7, 0.5}, {0.9, 0.05, 0.0}}, {1.0, 2.0});
+  a->tell(pop, std::vector<Evaluation>(2), 0);
+  const std::vector<double> state = a->state();
+  const NearestCentre nearest(centres, 2);
+  for (int p = 0; p < 2; ++p) {
+    const double x[2] = {pop.genome(p)[0], pop.genome(p)[1]};
+    EXPECT_EQ(cell(state, nearest(x))[0], pop.fitness[p]);
+  }
+}
+
 TEST(MapElitesJob, IsReadWithItsDefaultsAndResolved) {
   const Job walker = parse_job("[algorithm]\nkind = \"map_elites\"\n", "m.toml");
   EXPECT_EQ(walker.config<MapElitesPlugin>().descriptors,
@@ -263,6 +355,11 @@ TEST(MapElitesJob, BadTablesAreRefusedNamingTheKey) {
       {"upper = [1.0, \"x\"]", "map_elites.upper[1]: expected a number"},
       {"iso_sigma = -0.1", "map_elites.iso_sigma: expected a number in [0, 1]"},
       {"bin = [3, 3]", "map_elites.bin: unknown key"},
+      {"cells = -1", "map_elites.cells: expected an integer in [0, 1000000]"},
+      {"cells = 2000\ncvt_samples = 1000",
+       "map_elites.cvt_samples: is 1000, but a CVT of 2000 cells (map_elites.cells) is made from "
+       "at least as many points"},
+      {"cvt_iterations = 1001", "map_elites.cvt_iterations: expected an integer in [0, 1000]"},
   };
   for (const Case& c : cases) {
     EXPECT_NE(error_of([&] { parse_job(head + c.table + "\n", "bad.toml"); }).find(c.message),

@@ -1510,8 +1510,9 @@ migrants = 2
 // generation in the cell is fitter. Returns the filled cells of each island's last archive.
 std::vector<int> check_archives(const std::map<std::string, evowalk::testing::Dataset>& a, int bins,
                                 double lower, double upper) {
-  const auto dims = a.at("algorithm/state").dims;
-  const auto state = values<double>(a.at("algorithm/state"));
+  const auto archives = evowalk::testing::archive_states(a);
+  const auto& dims = archives.dims;
+  const auto& state = archives.values;
   const auto genome = values<double>(a.at("population/genome"));
   const auto fitness = values<double>(a.at("population/fitness"));
   const auto gdims = a.at("population/genome").dims;  // generation, island, individual, gene
@@ -1564,13 +1565,62 @@ TEST(MapElites, FillsAnArchiveOfLoggedIndividualsWithTheSameBitsOnRanksAndResume
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
             0);
   const std::string log = dir.path("a/qd/run.h5");
-  EXPECT_EQ(schema_version(log), 3);
+  EXPECT_EQ(schema_version(log), 6);
   const auto a = read_all(log);
   EXPECT_EQ(a.at("algorithm/name").text, "map_elites\nmap_elites\n");
+  EXPECT_FALSE(a.count("algorithm/state"));  // the archive is all of MAP-Elites' state
   const std::vector<int> filled = check_archives(a, 8, -5.12, 5.12);
   for (int f : filled) EXPECT_GE(f, 32);  // of 64 cells
   EXPECT_FALSE(values<std::int64_t>(a.at("migration/generation")).empty());
 
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "qd", 12);
+}
+
+// CVT-MAP-Elites (map_elites.cells): the log holds the centres, each the same on every island,
+// and every elite of every generation is in the cell of the centre nearest to its descriptors
+// (ties to the lower index); the log grows by insertions, not cells x generations; and it is the
+// same bits on any ranks and threads and after a stop and resume.
+TEST(MapElites, ACvtArchiveFillsTheCellsOfTheNearestCentresWithTheSameBitsOnRanksAndResumes) {
+  ScratchDir dir;
+  std::string text = kMapElitesJob;
+  text.replace(text.find("bins = [8, 8]\n"), 14,
+               "bins = [8, 8]\ncells = 200\ncvt_samples = 4000\n");
+  const std::string job = dir.file("cvt.toml", text);
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const auto a = read_all(dir.path("a/qd/run.h5"));
+  const auto centres = values<double>(a.at("archive/centre"));
+  ASSERT_EQ(a.at("archive/centre").dims, (std::vector<hsize_t>{2, 200, 2}));
+  EXPECT_TRUE(std::equal(centres.begin(), centres.begin() + 400, centres.begin() + 400));
+  const auto archives = evowalk::testing::archive_states(a);
+  const std::size_t width = 3 + 2 + 4;
+  ASSERT_EQ(archives.dims[2], 200 * width);
+  const auto nearest = [&](const double* x) {
+    std::size_t best = 0;
+    double best_distance = std::numeric_limits<double>::infinity();
+    for (std::size_t c = 0; c < 200; ++c) {
+      double sum = 0;
+      for (std::size_t k = 0; k < 2; ++k)
+        sum += (x[k] - centres[2 * c + k]) * (x[k] - centres[2 * c + k]);
+      if (sum < best_distance) best = c, best_distance = sum;
+    }
+    return best;
+  };
+  std::size_t filled = 0;
+  for (std::size_t g = 0; g < archives.dims[0]; ++g) {
+    for (std::size_t i = 0; i < 2; ++i) {
+      for (std::size_t c = 0; c < 200; ++c) {
+        const double* cell = &archives.values[(g * 2 + i) * archives.dims[2] + c * width];
+        if (std::isnan(cell[0])) continue;
+        EXPECT_EQ(nearest(cell + 3), c) << g << " " << i;
+        if (g + 1 == archives.dims[0]) ++filled;
+      }
+    }
+  }
+  EXPECT_GE(filled, 100u);  // of 400
+  // One row per insertion: fewer than the individuals evaluated, far fewer than cells x
+  // generations.
+  EXPECT_LT(a.at("archive/cell").dims[0], 30u * 2 * 12);
   expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "qd", 12);
 }
 
@@ -1605,8 +1655,9 @@ max_time = 1.5
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a")).code, 0);
   const std::string log = dir.path("a/w/run.h5");
   const auto a = read_all(log);
-  const auto dims = a.at("algorithm/state").dims;
-  const auto state = values<double>(a.at("algorithm/state"));
+  const auto archives = evowalk::testing::archive_states(a);
+  const auto& dims = archives.dims;
+  const auto& state = archives.values;
   const std::size_t width = 3 + 2 + a.at("population/genome").dims[3];
   ASSERT_EQ(dims[2], 16 * width);
   const auto front = values<double>(a.at("population/duty_factor_front_left"));
@@ -1655,19 +1706,30 @@ TEST(DamagedState, IsRefusedNamingTheIslandAndGenerationAndTheLogIsKept) {
     std::string job, name;
     hsize_t at;
     double value;
-    std::string problem;
+    std::string where, problem;
   };
-  for (const Case& c : {Case{qd, "qd", 2, 0.5, "not a MAP-Elites archive: cell 0"},
-                        Case{sphere, "sphere", 10, -1.0, "not a CMA-ES state: its step size"}}) {
+  for (const Case& c :
+       {Case{qd, "qd", 2, 0.5, "the archive (archive/)", "not a MAP-Elites archive: cell "},
+        Case{sphere, "sphere", 10, -1.0, "algorithm/state", "not a CMA-ES state: its step size"}}) {
     SCOPED_TRACE(c.name);
     const std::string out = " --quiet --out " + dir.path("out");
     ASSERT_EQ(run_evowalk("run " + c.job + out).code, 0);
     const std::string log = dir.path("out/" + c.name + "/run.h5");
-    damage_state(log, 2, c.at, c.value);
+    if (c.name == "qd") {
+      // The elite's index in the last change of island 0's archive.
+      const auto island = values<std::int64_t>(read_all(log).at("archive/island"));
+      const auto last = std::find(island.rbegin(), island.rend(), 0);
+      ASSERT_NE(last, island.rend());
+      evowalk::testing::change_archive_row(
+          log, static_cast<hsize_t>(island.rend() - last - 1),
+          [&](std::vector<double>& cell) { cell[c.at] = c.value; });
+    } else {
+      damage_state(log, 2, c.at, c.value);
+    }
     const auto before = read_all(log);
     const Outcome o = run_evowalk("run " + c.job + out + " --set run.generations=5");
     EXPECT_EQ(o.code, 2) << o.output;
-    EXPECT_TRUE(contains(o.output, "algorithm/state of island 0 in generation 2")) << o.output;
+    EXPECT_TRUE(contains(o.output, c.where + " of island 0 in generation 2")) << o.output;
     EXPECT_TRUE(contains(o.output, c.problem)) << o.output;
     EXPECT_TRUE(contains(o.output, "cannot be resumed and is left as it is")) << o.output;
     expect_same_run(before, read_all(log));
@@ -1752,7 +1814,7 @@ TEST_P(EveryAlgorithm, SpendsItsBudgetWithTheSameBitsOnRanksResumesAndExtensions
   std::int64_t spent = 0;
   for (std::int64_t e : evaluations) spent += e;
   EXPECT_CONTAINS(o.output, std::to_string(spent) + " evaluations of a budget of 75");
-  EXPECT_EQ(schema_version(log), 4);
+  EXPECT_EQ(schema_version(log), a.count("archive/changes") ? 6 : 4);
   const auto attributes = evowalk::testing::read_attributes(log);
   std::int64_t budget = 0;
   std::memcpy(&budget, attributes.at(".@evaluation_budget").data(), sizeof budget);

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -22,6 +23,7 @@
 
 #include "recorder.hpp"
 #include "runlog_format.hpp"
+#include "test_logs.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -456,19 +458,31 @@ std::set<std::string> dataset_names(const std::string& path) {
   return names;
 }
 
-// The datasets log_datasets() says a log of that many scenarios, with or without state, holds.
-std::set<std::string> table_names(hsize_t scenarios, bool state) {
+// The datasets log_datasets() says a log of that shape holds.
+std::set<std::string> table_names(const evowalk::LogShape& shape) {
   std::set<std::string> names;
   for (const evowalk::LogDataset& d : evowalk::log_datasets()) {
-    if (evowalk::log_holds(d, scenarios, state)) names.insert(d.name);
+    if (evowalk::log_holds(d, shape)) names.insert(d.name);
   }
   return names;
+}
+
+// A log of that many scenarios, with or without a state besides an archive, and with or without
+// an archive.
+evowalk::LogShape shape_of(hsize_t scenarios, bool state, bool archive = false,
+                           evowalk::GenomePolicy policy = evowalk::GenomePolicy::kAll) {
+  evowalk::LogShape shape;
+  shape.scenarios = scenarios;
+  shape.state_width = state ? 1 : 0;
+  shape.archive_width = archive ? 1 : 0;
+  shape.genome_policy = policy;
+  return shape;
 }
 
 TEST_F(RunLogTest, TheLogHoldsTheDatasetsOfTheTableAndNoOther) {
   const std::string plain = path("plain.h5");
   write_log(plain);
-  EXPECT_EQ(dataset_names(plain), table_names(1, false));
+  EXPECT_EQ(dataset_names(plain), table_names(shape_of(1, false)));
 
   // Two scenarios and a state on island 0 only: the scenario/ and algorithm/ groups too.
   constexpr int kScenarios = 2;
@@ -491,10 +505,64 @@ TEST_F(RunLogTest, TheLogHoldsTheDatasetsOfTheTableAndNoOther) {
     }
     log.set_status(RunStatus::kComplete);
   }
-  EXPECT_EQ(dataset_names(full), table_names(kScenarios, true));
+  EXPECT_EQ(dataset_names(full), table_names(shape_of(kScenarios, true)));
   EXPECT_EQ(evowalk::read_generation(full, 2).algorithm_state[0],
             (std::vector<double>{2.25, 0.5, 0.75}));
   EXPECT_EQ(evowalk::read_generation(full, 1).scenario_seed, (std::vector<std::uint64_t>{12, 13}));
+}
+
+// An island's archive (here 4 cells of 2 values after 1 value of other state) is logged as the
+// cells each generation changed, in archive/, and read back whole after every generation, also
+// from a log rewritten to resume, which then goes on logging only what changes.
+TEST_F(RunLogTest, AnArchiveIsLoggedAsTheCellsEachGenerationChanged) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  RunHeader h = header();
+  h.algorithms = {"map_elites", "ga"};
+  h.state_sizes = {1 + 4 * 2, 0};
+  h.archives = {{4, 2}, {}};
+  std::vector<std::vector<double>> states = {{0.5, kNaN, kNaN, 1, 2, kNaN, kNaN, kNaN, kNaN}};
+  states.push_back(states.back());
+  states.back()[0] = 0.25;
+  states.back()[7] = 3, states.back()[8] = 4;  // cell 3
+  states.push_back(states.back());
+  states.back()[3] = 5, states.back()[4] = -0.0;  // cell 1 again, and only a sign bit apart
+  const std::string file = path("archive.h5");
+  const auto write = [&](RunLog& log, int from) {
+    for (int g = from; g < kGenerations; ++g) {
+      GenerationRecord r = record(g);
+      r.algorithm_state = {states[static_cast<std::size_t>(g)], {}};
+      log.append(r);
+    }
+  };
+  {
+    RunLog log = RunLog::create(file, h);
+    write(log, 0);
+  }
+  EXPECT_EQ(dataset_names(file), table_names(shape_of(1, true, true)));
+  const auto expect_archive = [&](const std::string& at) {
+    const auto a = evowalk::testing::read_all(at);
+    using evowalk::testing::values;
+    EXPECT_EQ(values<std::int64_t>(a.at("archive/changes")),
+              (std::vector<std::int64_t>{1, 0, 1, 0, 1, 0}));
+    EXPECT_EQ(values<std::int64_t>(a.at("archive/cell")), (std::vector<std::int64_t>{1, 3, 1}));
+    EXPECT_EQ(values<std::int64_t>(a.at("archive/generation")),
+              (std::vector<std::int64_t>{0, 1, 2}));
+    EXPECT_EQ(values<double>(a.at("algorithm/state")).size(), kGenerations * 2u);
+    for (int g = 0; g < kGenerations; ++g) {
+      const auto read = evowalk::read_generation(at, g).algorithm_state;
+      const auto& written = states[static_cast<std::size_t>(g)];
+      ASSERT_EQ(read[0].size(), written.size());
+      EXPECT_EQ(std::memcmp(read[0].data(), written.data(), sizeof(double) * written.size()), 0)
+          << g;
+      EXPECT_TRUE(read[1].empty());
+    }
+  };
+  expect_archive(file);
+  {
+    RunLog log = RunLog::resume(file, h, 1);
+    write(log, 1);
+  }
+  expect_archive(file);
 }
 
 // Row r of generation g under the test's genome policy: stored where (g + r) % 3 == 0,
@@ -544,10 +612,7 @@ TEST_F(RunLogTest, AGenomePolicyStoresTheKeptGenomesAndRefusesTheOthers) {
       }
       log.set_status(RunStatus::kComplete);
     }
-    std::set<std::string> expected;
-    for (const evowalk::LogDataset& d : evowalk::log_datasets()) {
-      if (evowalk::log_holds(d, 1, false, policy)) expected.insert(d.name);
-    }
+    const std::set<std::string> expected = table_names(shape_of(1, false, false, policy));
     EXPECT_EQ(dataset_names(file), expected);
     EXPECT_FALSE(expected.count("population/genome"));
     EXPECT_EQ(expected.count("latest/genome"), keys ? 0u : 1u);
@@ -918,7 +983,7 @@ TEST_F(RunLogTest, BadFilesAreInputErrorsNamingTheProblem) {
       {text, "not an HDF5 file"},
       {bare, "not an evowalk run log (no schema attribute)"},
       {trajectory, "schema is \"evowalk-trajectory\", expected \"evowalk-run\""},
-      {future, "unsupported schema_version 99 (this evowalk reads 1 to 5)"},
+      {future, "unsupported schema_version 99 (this evowalk reads 1 to 6)"},
   };
   for (const auto& [file, problem] : cases) {
     for (const std::string& e :

@@ -43,6 +43,11 @@ std::string error_of(F f) {
 
 // The bits of a double, for bitwise comparisons that also tell NaNs and signed zeros apart.
 inline std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+inline std::vector<std::uint64_t> bits(const std::vector<double>& values) {
+  std::vector<std::uint64_t> out;
+  for (double v : values) out.push_back(bits(v));
+  return out;
+}
 
 // Pearson's chi-square statistic of observed `counts` against probabilities `p` over `total`.
 inline double chi_square(const std::vector<double>& counts, const std::vector<double>& p,

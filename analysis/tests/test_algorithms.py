@@ -10,7 +10,7 @@ import pytest
 from analysis import load_run, plot, report, stats
 from analysis.errors import AnalysisError
 from analysis.load import (STATE_FIELD_ATTRIBUTES, StateField, Task, algorithms_of, decode_cmaes,
-                           ipop_state_size, task_of)  # fmt: skip
+                           ipop_state_size, rebuild_archive, task_of)  # fmt: skip
 from conftest import (CMAES_GENERATIONS, FUNCTION_DIMENSION, MIXED_ALGORITHMS, MIXED_GENERATIONS,
                       REPOSITORY)  # fmt: skip
 
@@ -218,10 +218,33 @@ def test_cmaes_states_decode_by_name_as_old_logs_decode_by_offset(fixture, reque
         named.algorithm_state_size[0])
 
 
+def as_old_map_elites_log(path, tmp_path):
+    """A copy of the MAP-Elites log at `path` as a writer before schema 6 and the state's field
+    names wrote it: the archive whole in algorithm/state every generation, no archive/."""
+    copy = tmp_path / path.parent.name / "run.h5"
+    copy.parent.mkdir()
+    copy.write_bytes(path.read_bytes())
+    with h5py.File(copy, "r+") as f:
+        cells, size = int(f["algorithm/archive_cells"][0]), int(f["algorithm/archive_cell_size"][0])
+        generations = int(f["generations_completed"][()])
+        changes = {name: f[f"archive/{name}"][()]
+                   for name in ("changes", "generation", "island", "cell", "value")}  # fmt: skip
+        state = rebuild_archive(changes, 0, cells, size, generations)
+        for name in ("archive", "algorithm/archive_cells", "algorithm/archive_cell_size",
+                     "algorithm/state_size"):  # fmt: skip
+            del f[name]
+        f["algorithm/state_size"] = np.array([cells * size], dtype=np.int64)
+        f["algorithm/state"] = state[:, None, :]
+        f.attrs["schema_version"] = np.int64(3)
+    return copy
+
+
 def test_map_elites_archives_decode_by_name_as_old_logs_decode_by_offset(map_elites_run, tmp_path):
     named = load_run(map_elites_run)
-    old = load_run(without_state_fields(map_elites_run, tmp_path))
-    assert [f.name for f in named.algorithm_state_fields[0]] == [
+    old = load_run(as_old_map_elites_log(map_elites_run, tmp_path))
+    assert old.schema_version == 3 and old.archive_cells is None and not old.algorithm_state_fields
+    assert named.algorithm_state is None and int(named.archive_cells[0]) == 64
+    assert [f.name for f in named.archive_cell_fields[0]] == [
         "cell/fitness", "cell/generation", "cell/index", "cell/descriptors", "cell/genome"]
     by_name, by_offset = named.map_elites_archive(0), old.map_elites_archive(0)
     for key in ("fitness", "source_generation", "source_index", "descriptors", "genomes"):

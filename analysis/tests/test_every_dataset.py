@@ -40,6 +40,8 @@ PRESENCE = {
     "every log": lambda f: True,
     "more than one scenario": lambda f: int(f.attrs.get("scenarios", 1)) > 1,
     "an algorithm with state": lambda f: "algorithm" in f,
+    "an algorithm with state besides an archive": lambda f: "algorithm/state" in f,
+    "an algorithm with an archive": lambda f: "algorithm/archive_cells" in f,
     "every genome kept": lambda f: "genome_policy" not in f.attrs,
     "some genomes kept": lambda f: "genome_policy" in f.attrs,
     "only elites' genomes kept": lambda f: text(f.attrs.get("genome_policy", "")) == "elites",
@@ -130,7 +132,12 @@ def loaded(run, name):
     if group == "algorithm":
         state = run.algorithm_state.values if run.algorithm_state is not None else None
         return {"name": run.algorithms, "state_size": run.algorithm_state_size,
-                "state": state}.get(leaf)  # fmt: skip
+                "state": state, "archive_cells": run.archive_cells,
+                "archive_cell_size": run.archive_cell_size}.get(leaf)  # fmt: skip
+    if name == "archive/centre":
+        return run.archive_centres
+    if group == "archive" and run.archive_changes is not None:
+        return run.archive_changes.get(leaf)
     return None
 
 
@@ -170,8 +177,10 @@ def dataset_attribute(run, f, dataset, name):
     """What load_run returned for attribute `name` of `dataset`, or None. A scenario/ metric's
     unit and codes are its population/ twin's, which load_run keeps once."""
     group, _, leaf = dataset.partition("/")
-    if dataset == "algorithm/state" and name in load.STATE_FIELD_ATTRIBUTES:
-        fields = [(island, field) for island, fields in sorted(run.algorithm_state_fields.items())
+    named_fields = {"algorithm/state": run.algorithm_state_fields,
+                    "archive/value": run.archive_cell_fields}  # fmt: skip
+    if dataset in named_fields and name in load.STATE_FIELD_ATTRIBUTES:
+        fields = [(island, field) for island, fields in sorted(named_fields[dataset].items())
                   for field in fields]  # fmt: skip
         column = name.removeprefix("field_")
         return [island if column == "island" else getattr(field, column)
@@ -280,7 +289,11 @@ def test_every_dataset_of_a_fresh_log_is_read_bit_for_bit(fixture, request):
     if fixture == "scenario_run":
         assert any(name.startswith("scenario/") for name in names)
     if fixture in ("cmaes_run", "mixed_run", "map_elites_run"):
-        assert {"algorithm/name", "algorithm/state", "algorithm/state_size"} <= set(names)
+        assert {"algorithm/name", "algorithm/state_size"} <= set(names)
+    if fixture in ("cmaes_run", "mixed_run"):
+        assert "algorithm/state" in names
+    if fixture == "map_elites_run":
+        assert {"archive/changes", "archive/value", "algorithm/archive_cells"} <= set(names)
 
 
 def test_an_unread_dataset_fails_the_check(small_run, tmp_path):

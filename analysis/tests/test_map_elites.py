@@ -554,8 +554,12 @@ def cell_of(values, grid):
 
 def test_a_real_archive_holds_the_best_of_each_cell_so_far(map_elites_run):
     run = load_run(map_elites_run)
-    assert run.algorithms == ["map_elites"] and run.schema_version == 3
-    assert list(run.algorithm_state_size) == [64 * (3 + 2 + 4)]
+    assert run.algorithms == ["map_elites"] and run.schema_version == 6
+    assert list(run.algorithm_state_size) == [0]  # the archive is all of its state
+    assert (list(run.archive_cells), list(run.archive_cell_size)) == ([64], [3 + 2 + 4])
+    # archive/ holds one row per insertion: no more than the individuals evaluated.
+    changes = run.archive_changes
+    assert changes["changes"].sum() == len(changes["cell"]) <= run.generations * run.population
     grid = run.map_elites_grid
     assert (grid.names, grid.bins) == (("x0", "x1"), (8, 8))
     assert (grid.lower, grid.upper) == (tuple(run.lower[:2]), tuple(run.upper[:2]))
@@ -714,3 +718,57 @@ def test_compare_coverage_and_qd_score_on_a_grid(cli, map_elites_walker_run, sma
     assert re.search(rf"^a +2 +{shifted:.6g} ", result.out, re.M), result.out
     result = cli("compare", *two_groups(small_run), "--qd-offset", 1, "-o", tmp_path / "x.png")
     assert result.code == 2 and "--qd-offset applies to --metric qd_score only" in result.err
+
+
+def test_a_damaged_change_of_the_archive_is_refused(map_elites_run, tmp_path):
+    copy = tmp_path / "run.h5"
+    shutil.copyfile(map_elites_run, copy)
+    with h5py.File(copy, "r+") as f:
+        f["archive/generation"][1] = 99
+    with pytest.raises(AnalysisError, match=rf"^{copy}: archive/ of island 0: archive/ row 1 is "
+                       r"generation 99, island 0, cell \d+: not a change archive/changes "
+                       r"counts$"):  # fmt: skip
+        load_run(copy).map_elites_archive(0)
+    with h5py.File(copy, "r+") as f:
+        f["archive/generation"][1] = f["archive/generation"][0]
+        f["archive/changes"][0, 0] = 10**6
+    with pytest.raises(AnalysisError, match="fewer rows than the"):
+        load_run(copy).coverage(0)
+
+
+def test_a_cvt_archive_puts_each_elite_in_its_nearest_centres_cell(cli, evowalk, tmp_path):
+    # CVT-MAP-Elites on the walker over the four legs' duty factors: the log holds the centres,
+    # every elite's descriptors are nearest to its cell's centre as the analysis finds it, the
+    # walkers it logged give back its archive exactly, and `archive` draws and lists it.
+    from conftest import QUICKSTART, run_evowalk, settings
+
+    descriptors = "[" + ",".join(f'"{d}"' for d in LEG_DUTIES) + "]"
+    run_evowalk(
+        evowalk, "run", QUICKSTART, "--out", tmp_path, "--quiet", "--set", "run.name=cvt",
+        "--set", "run.generations=3", "--set", 'algorithm.kind="map_elites"',
+        "--set", f"map_elites.descriptors={descriptors}", "--set", "map_elites.cells=60",
+        "--set", "map_elites.cvt_samples=3000",
+        *settings(islands__count=1, ga__population=8, sim__max_time=1.5),
+    )  # fmt: skip
+    run = load_run(tmp_path / "cvt" / "run.h5")
+    grid = run.map_elites_grid
+    assert grid.is_cvt and grid.cells == 60 and grid.bins == (60,)
+    assert grid.centres.shape == (60, 4)
+    assert np.all((grid.centres > 0) & (grid.centres < 1))
+    archive = run.map_elites_archive(0)
+    elites = archive.elites(run.generations - 1)
+    assert len(elites) >= 2
+    for elite in elites:
+        assert grid.cell_index(elite.descriptors) == elite.cell[0]
+    cells = compare.illumination(run, grid)
+    assert np.array_equal(~np.isnan(cells), archive.filled[-1])
+    assert np.array_equal(cells[archive.filled[-1]], archive.fitness[-1][archive.filled[-1]])
+    assert "a CVT of 60 cells" in compare.grid_text(grid)
+    out = tmp_path / "cvt.png"
+    result = cli("archive", run.path, "-o", out, "--dpi", 30)
+    assert result.code == 0, result.err
+    assert png_size(out)[0] > 0
+    text = cli("archive", run.path, "--text")
+    assert text.code == 0, text.err
+    assert "a centroidal Voronoi tessellation of 60 cells" in text.out
+    assert f"--cell c" in text.out

@@ -287,6 +287,8 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
     header.algorithms.emplace_back(algorithm_kind_name(job.algorithm.of_island(i)));
     header.state_sizes.push_back(algorithms[i]->state_size());
     header.state_layouts.push_back(algorithms[i]->state_layout());
+    header.archives.push_back(algorithms[i]->archive());
+    header.cell_centres.push_back(algorithms[i]->cell_centres());
   }
   return header;
 }
@@ -357,6 +359,34 @@ bool same_bits(std::span<const double> a, std::span<const double> b) {
   });
 }
 
+// Each filled cell of the archive at the end of `state` (island `island`'s after generation g)
+// must hold the fitness the log gives the individual it names, bit for bit: the archive is
+// rebuilt from the changes of every generation, and a damaged change of an earlier generation
+// shows here, where the step from generation g - 1 that restore_algorithms replays cannot see it.
+void check_archive_elites(const std::string& path, std::int64_t g, int island,
+                          const std::vector<double>& state, const Algorithm& algorithm) {
+  const Algorithm::Archive a = algorithm.archive();
+  const std::vector<double> fitness = read_island_fitness(path, island, g + 1);
+  const auto population = std::ssize(fitness) / (g + 1);
+  const auto first = std::ssize(state) - std::ptrdiff_t{a.cells} * a.cell_size;
+  for (int c = 0; c < a.cells; ++c) {
+    const double* cell = state.data() + first + std::ptrdiff_t{c} * a.cell_size;
+    if (std::isnan(cell[0])) continue;
+    const double from = cell[1], index = cell[2];
+    const bool named = from >= 0 && from <= static_cast<double>(g) && index >= 0 &&
+                       index < static_cast<double>(population) && from == std::floor(from) &&
+                       index == std::floor(index);
+    const auto row =
+        named ? static_cast<std::ptrdiff_t>(from) * population + static_cast<std::ptrdiff_t>(index)
+              : 0;
+    if (!named || std::bit_cast<std::uint64_t>(cell[0]) !=
+                      std::bit_cast<std::uint64_t>(fitness[static_cast<std::size_t>(row)])) {
+      throw InputError(cat("cell ", c, " holds fitness ", cell[0], " for generation ", from,
+                           ", index ", index, ", which the log does not give that individual"));
+    }
+  }
+}
+
 // Restores every island's algorithm from the state logged with generation `g` (the last of the
 // log), and checks that state is what the island's state before it (logged with g - 1, or a new
 // island's for g = 0) becomes when told generation g as logged: a damage restore() cannot see
@@ -368,11 +398,16 @@ void restore_algorithms(const Job& job, const std::string& path, std::int64_t g,
   std::optional<GenerationRecord> before;
   Algorithms replay = make_algorithms(job);
   for (std::size_t i = 0; i < algorithms.size(); ++i) {
+    const bool archive = algorithms[i]->archive().cells > 0;
     const auto where = [&](std::int64_t generation) {
-      return cat(path, ": algorithm/state of island ", i, " in generation ", generation, ": ");
+      return cat(path, ": ", archive ? "the archive (archive/)" : "algorithm/state", " of island ",
+                 i, " in generation ", generation, ": ");
     };
     try {
       algorithms[i]->restore(last.algorithm_state[i], g);
+      if (archive) {
+        check_archive_elites(path, g, static_cast<int>(i), last.algorithm_state[i], *algorithms[i]);
+      }
     } catch (const InputError& e) {
       throw InputError(cat(where(g), e.what()));
     }

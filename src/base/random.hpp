@@ -25,6 +25,7 @@ enum class Purpose : std::uint64_t {
   kArchive = 12,   // MAP-Elites: the elites drawn and their variation
   // Noise on what a controller senses.
   kSensorNoise = 13,
+  kCentroids = 14,  // the points a CVT archive's cells are made from
   kTest = 100,
 };
 

@@ -91,6 +91,24 @@ class Algorithm {
   };
   virtual std::vector<StateField> state_layout() const { return {}; }
 
+  // The part of state() that is an archive: its last cells * cell_size values, cells of which a
+  // generation changes a few (an elite inserted), so that the log keeps each generation's
+  // changed cells (archive/) rather than all of them. An empty cell is all NaN, as every cell of
+  // a new archive is. {0, 0}: no archive. The cells' fields are the last of state_layout(), and
+  // a filled cell's first three values are its elite's fitness, generation and index on the
+  // island (which a resume checks against the log).
+  struct Archive {
+    int cells = 0;
+    int cell_size = 0;
+    bool operator==(const Archive&) const = default;
+  };
+  virtual Archive archive() const { return {}; }
+
+  // The point of descriptor space each cell of the archive stands for, row-major (cells x
+  // descriptors): a grid's bin centres, a CVT's centres. Logged once (archive/centre), so that a
+  // reader maps descriptors to cells without the code that made them; empty without an archive.
+  virtual std::vector<double> cell_centres() const { return {}; }
+
   // Individual `p` of generation `generation` as initial() (generation 0, on a new object) or
   // next() made it, from the state alone: after restore() of generation - 1's state, as the
   // log's `[log] genomes = "keys"` policy needs to leave out the genomes it can make again. Only

@@ -8,6 +8,7 @@
 #include "algorithm.hpp"
 #include "check.hpp"
 #include "cmaes.hpp"
+#include "cvt.hpp"
 #include "error.hpp"
 #include "random.hpp"
 #include "text.hpp"
@@ -34,6 +35,11 @@ class MapElites final : public Algorithm {
         island_(c.island),
         width_(3 + std::ssize(config_.descriptors) + genes_.size()),
         archive_(map_elites_cells(config_) * width_, std::numeric_limits<double>::quiet_NaN()) {
+    if (config_.cells > 0) {
+      centres_ = cvt_centres(config_.cells, config_.lower, config_.upper, config_.cvt_samples,
+                             config_.cvt_iterations, c.seed);
+      nearest_.emplace(centres_, static_cast<int>(config_.descriptors.size()));
+    }
     for (const std::string& name : config_.descriptors) {
       std::ptrdiff_t source = genes_.find(name);
       if (source < 0) {
@@ -60,16 +66,14 @@ class MapElites final : public Algorithm {
       const double fitness = evaluated.fitness[p];
       if (!r.valid || !std::isfinite(fitness)) continue;
       const Genome genome = evaluated.genome(p);
-      int cell = 0;
       bool finite = true;
       for (std::ptrdiff_t k = 0; k < d_count; ++k) {
         const std::ptrdiff_t source = sources_[k];
         d[k] = source >= 0 ? genome[source] : r.measures[-1 - source];
         finite = finite && std::isfinite(d[k]);
-        cell = cell * config_.bins[k] +
-               bin_of(d[k], config_.lower[k], config_.upper[k], config_.bins[k]);
       }
       if (!finite) continue;
+      const std::ptrdiff_t cell = cell_of(d.data());
       double* block = archive_.data() + cell * width_;
       if (!std::isnan(block[0]) && !(fitness > block[0])) continue;
       block[0] = fitness;
@@ -120,6 +124,25 @@ class MapElites final : public Algorithm {
             {"cell/genome", genes_.size(), cell_count}};
   }
   std::vector<double> state() const override { return archive_; }
+  Archive archive() const override { return {static_cast<int>(cells()), static_cast<int>(width_)}; }
+  std::vector<double> cell_centres() const override {
+    if (!centres_.empty()) return centres_;
+    // The grid's: bin b of descriptor k is centred at lower + (b + 1/2) (upper - lower) / bins.
+    const auto d = std::ssize(sources_);
+    std::vector<double> centres(static_cast<std::size_t>(cells() * d));
+    for (std::ptrdiff_t c = 0; c < cells(); ++c) {
+      std::ptrdiff_t rest = c;
+      for (std::ptrdiff_t k = d - 1; k >= 0; --k) {
+        const int bins = config_.bins[static_cast<std::size_t>(k)];
+        const auto b = static_cast<double>(rest % bins);
+        rest /= bins;
+        const double lower = config_.lower[static_cast<std::size_t>(k)];
+        const double upper = config_.upper[static_cast<std::size_t>(k)];
+        centres[static_cast<std::size_t>(c * d + k)] = lower + (b + 0.5) * (upper - lower) / bins;
+      }
+    }
+    return centres;
+  }
   // Each filled cell must hold an elite of a generation up to `generation`, of an index of the
   // island, whose descriptors fall in that very cell, and a valid genome.
   void restore(std::span<const double> state, std::int64_t generation) override {
@@ -141,11 +164,7 @@ class MapElites final : public Algorithm {
                              " is neither empty nor a fitness, a generation up to ", generation,
                              ", an index below ", population_, " and finite descriptors"));
       }
-      std::ptrdiff_t home = 0;
-      for (std::ptrdiff_t k = 0; k < d_count; ++k) {
-        home = home * config_.bins[k] +
-               bin_of(cell[3 + k], config_.lower[k], config_.upper[k], config_.bins[k]);
-      }
+      const std::ptrdiff_t home = cell_of(&cell[3]);
       if (home != c) {
         throw InputError(cat("not a MAP-Elites archive: the elite in cell ", c,
                              " has the descriptors of cell ", home));
@@ -168,6 +187,19 @@ class MapElites final : public Algorithm {
 
   std::ptrdiff_t cells() const { return std::ssize(archive_) / width_; }
 
+  // The cell of finite descriptor values `d`: the nearest centre's of a CVT, else the grid's
+  // (row-major over the descriptors, the first slowest; a value outside its range in the edge
+  // bin).
+  std::ptrdiff_t cell_of(const double* d) const {
+    if (nearest_) return (*nearest_)(d);
+    std::ptrdiff_t cell = 0;
+    for (std::size_t k = 0; k < sources_.size(); ++k) {
+      cell = cell * config_.bins[k] +
+             bin_of(d[k], config_.lower[k], config_.upper[k], config_.bins[k]);
+    }
+    return cell;
+  }
+
   GeneSpec genes_;
   MapElitesConfig config_;
   int population_;
@@ -175,6 +207,8 @@ class MapElites final : public Algorithm {
   std::ptrdiff_t width_;                 // doubles per cell
   std::vector<std::ptrdiff_t> sources_;  // per descriptor: a gene index, or -1 - the measure's
   std::vector<double> archive_;
+  std::vector<double> centres_;           // a CVT's, cells x descriptors; empty for a grid
+  std::optional<NearestCentre> nearest_;  // over centres_
 };
 
 }  // namespace
@@ -193,6 +227,7 @@ std::optional<std::pair<double, double>> descriptor_range(std::string_view name,
 }
 
 int map_elites_cells(const MapElitesConfig& config) {
+  if (config.cells > 0) return config.cells;
   int cells = 1;
   for (int b : config.bins) cells *= b;
   return cells;

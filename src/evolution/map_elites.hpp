@@ -21,6 +21,12 @@ namespace evowalk {
 struct AlgorithmContext;
 class Algorithm;
 
+// The most cells a grid archive may have (bins of at most 1,000, 100, 20 or 10 for 1 to 4
+// descriptors), and a CVT archive; and the most points its centres may be made from.
+inline constexpr int kMaxMapElitesCells = 10'000;
+inline constexpr int kMaxCvtCells = 1'000'000;
+inline constexpr int kMaxCvtSamples = 10'000'000;
+
 // The `[map_elites]` table.
 struct MapElitesConfig {
   // 1 to kMaxDescriptors names, each a measure of the problem (a gait descriptor) or a gene of
@@ -37,6 +43,13 @@ struct MapElitesConfig {
   // QD-score = sum over filled cells of (fitness - qd_offset): pick it at or below the worst
   // fitness so that every elite adds to the score (the analysis reads it from the job).
   double qd_offset = 0;
+  // 0: the archive is the grid of `bins`. Above 0: CVT-MAP-Elites, an archive of that many
+  // cells over the descriptors' ranges (bins unused), each the region nearest to its centre; the
+  // centres are cvt_centres() of cvt_samples points drawn from the run's seed, after at most
+  // cvt_iterations of Lloyd's iterations, the same for every island.
+  int cells = 0;
+  int cvt_samples = 100'000;
+  int cvt_iterations = 20;
   bool operator==(const MapElitesConfig&) const = default;
 };
 
@@ -51,6 +64,9 @@ void fields(const MapElitesConfig&, auto&& visit) {
   visit("iso_sigma", &MapElitesConfig::iso_sigma, 0, 1);
   visit("line_sigma", &MapElitesConfig::line_sigma, 0, 10);
   visit("qd_offset", &MapElitesConfig::qd_offset, -1e12, 1e12);
+  visit({"cells", kAddedLater}, &MapElitesConfig::cells, 0, kMaxCvtCells);
+  visit({"cvt_samples", kAddedLater}, &MapElitesConfig::cvt_samples, 1, kMaxCvtSamples);
+  visit({"cvt_iterations", kAddedLater}, &MapElitesConfig::cvt_iterations, 0, 1000);
 }
 
 // The default range of descriptor `name` for a problem with genes `genes` and measures
@@ -59,13 +75,10 @@ std::optional<std::pair<double, double>> descriptor_range(std::string_view name,
                                                           const GeneSpec& genes,
                                                           std::span<const Measure> measures);
 
-// The most cells an archive may have: each is logged with every generation.
-inline constexpr int kMaxMapElitesCells = 10'000;
-
 // The most descriptors an archive may span: the walker's four legs' duty factors.
 inline constexpr int kMaxDescriptors = 4;
 
-// Cells of the archive: the product of the bins.
+// Cells of the archive: `cells` for a CVT, else the product of the bins.
 int map_elites_cells(const MapElitesConfig& config);
 
 // The MAP-Elites island of the algorithm registry.

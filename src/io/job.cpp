@@ -396,6 +396,11 @@ MapElitesConfig read_map_elites(TableReader r, const GeneSpec& genes,
     }
   }
   read_keys(r, c);
+  if (c.cells > 0 && c.cvt_samples < c.cells) {
+    r.fail(r.get("cvt_samples"), "cvt_samples",
+           cat("is ", c.cvt_samples, ", but a CVT of ", c.cells,
+               " cells (map_elites.cells) is made from at least as many points"));
+  }
   r.finish();
   return c;
 }

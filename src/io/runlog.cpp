@@ -1,7 +1,9 @@
 #include "runlog.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 #include <system_error>
 
@@ -34,22 +36,39 @@ struct RunLog::Impl {
     shape.population = static_cast<hsize_t>(header.population);
     shape.genes = static_cast<hsize_t>(header.genes.size());
     shape.scenarios = static_cast<hsize_t>(header.scenarios);
+    archives = header.archives;
+    archives.resize(header.islands);
     state_sizes = header.state_sizes;
     state_sizes.resize(header.islands, 0);
     shape.state_width = 0;
-    for (int size : state_sizes) {
+    shape.archive_width = 0;
+    for (int i = 0; i < header.islands; ++i) {
+      const Algorithm::Archive& a = archives[static_cast<std::size_t>(i)];
+      int& size = state_sizes[static_cast<std::size_t>(i)];
+      size -= a.cells * a.cell_size;
+      EVOWALK_CHECK(size >= 0 && (a.cells > 0) == (a.cell_size > 0));
       shape.state_width = std::max(shape.state_width, static_cast<hsize_t>(size));
+      if (a.cells > 0) {
+        shape.archive_width = std::max(shape.archive_width, static_cast<hsize_t>(a.cell_size));
+      }
     }
     shape.state_sizes = &state_sizes;
+    shape.archives = &archives;
     shape.genome_policy = header.genome_policy;
+    archive_before.clear();
+    for (const Algorithm::Archive& a : archives) {
+      archive_before.emplace_back(static_cast<std::size_t>(a.cells) * a.cell_size,
+                                  std::numeric_limits<double>::quiet_NaN());
+    }
   }
-  // Names the fields of every island's state in the attributes of algorithm/state (for readers
-  // that decode the state by name); a header without layouts names none.
+  // Names the fields of every island's state in the attributes of algorithm/state, and those of
+  // its archive's cells in archive/value's (for readers that decode the state by name); a header
+  // without layouts names none.
   void name_state_fields(const RunHeader& header) {
-    std::vector<std::int64_t> island, offset, count, repeat, stride;
-    std::vector<std::string> name;
-    for (std::size_t i = 0; i < header.state_layouts.size(); ++i) {
-      for (const LoggedField& f : logged_fields(header.state_layouts[i], state_sizes[i])) {
+    struct Named {
+      std::vector<std::int64_t> island, offset, count, repeat, stride;
+      std::vector<std::string> name;
+      void add(std::size_t i, const LoggedField& f) {
         island.push_back(static_cast<std::int64_t>(i));
         name.push_back(f.name);
         offset.push_back(f.offset);
@@ -57,15 +76,61 @@ struct RunLog::Impl {
         repeat.push_back(f.repeat);
         stride.push_back(f.stride);
       }
+      void attach(h5::Dataset& d) const {
+        if (name.empty()) return;
+        d.attribute(kStateFieldAttributes[0], island);
+        d.attribute(kStateFieldAttributes[1], name);
+        d.attribute(kStateFieldAttributes[2], offset);
+        d.attribute(kStateFieldAttributes[3], count);
+        d.attribute(kStateFieldAttributes[4], repeat);
+        d.attribute(kStateFieldAttributes[5], stride);
+      }
+    } state, cell;
+    for (std::size_t i = 0; i < header.state_layouts.size(); ++i) {
+      const int size = header.state_sizes[i];
+      const SplitFields split =
+          split_fields(logged_fields(header.state_layouts[i], size), size, archives[i]);
+      for (const LoggedField& f : split.state) state.add(i, f);
+      for (const LoggedField& f : split.cell) cell.add(i, f);
     }
-    if (name.empty()) return;
-    h5::Dataset& state = dataset("algorithm/state");
-    state.attribute(kStateFieldAttributes[0], island);
-    state.attribute(kStateFieldAttributes[1], name);
-    state.attribute(kStateFieldAttributes[2], offset);
-    state.attribute(kStateFieldAttributes[3], count);
-    state.attribute(kStateFieldAttributes[4], repeat);
-    state.attribute(kStateFieldAttributes[5], stride);
+    if (shape.state_width > 0) state.attach(dataset("algorithm/state"));
+    if (shape.archive_width > 0) cell.attach(dataset("archive/value"));
+  }
+  // The cells of every island's archive that generation `r` changed, into buffers.archive.
+  void find_archive_changes(const GenerationRecord& r) {
+    ArchiveChanges& c = buffers.archive;
+    c = {};
+    if (shape.archive_width == 0) return;
+    const auto width = static_cast<std::ptrdiff_t>(shape.archive_width);
+    for (std::size_t i = 0; i < archives.size(); ++i) {
+      const Algorithm::Archive& a = archives[i];
+      const std::vector<double>& state = r.algorithm_state[i];
+      EVOWALK_CHECK(std::ssize(state) == state_sizes[i] + std::ssize(archive_before[i]));
+      std::int64_t changed = 0;
+      for (int cell = 0; cell < a.cells; ++cell) {
+        const double* now = state.data() + state_sizes[i] + std::ptrdiff_t{cell} * a.cell_size;
+        const double* before = archive_before[i].data() + std::ptrdiff_t{cell} * a.cell_size;
+        if (std::memcmp(now, before, sizeof(double) * static_cast<std::size_t>(a.cell_size)) == 0) {
+          continue;
+        }
+        c.generation.push_back(r.generation);
+        c.island.push_back(static_cast<std::int64_t>(i));
+        c.cell.push_back(cell);
+        c.values.insert(c.values.end(), now, now + a.cell_size);
+        c.values.resize(c.values.size() + static_cast<std::size_t>(width - a.cell_size),
+                        std::numeric_limits<double>::quiet_NaN());
+        ++changed;
+      }
+      c.per_island.push_back(changed);
+    }
+  }
+  // After generation `r` was written whole: its archives are what the next one changes.
+  void keep_archives(const GenerationRecord& r) {
+    for (std::size_t i = 0; i < archives.size(); ++i) {
+      if (archive_before[i].empty()) continue;
+      const auto first = r.algorithm_state[i].begin() + state_sizes[i];
+      std::copy(first, r.algorithm_state[i].end(), archive_before[i].begin());
+    }
   }
   h5::Dataset& dataset(const std::string& name) {
     const auto found = std::find_if(datasets.begin(), datasets.end(),
@@ -79,10 +144,14 @@ struct RunLog::Impl {
   std::string path;     // where the log lives (the file may have been written under another name)
   bool broken = false;  // a write failed: HDF5 can no longer be trusted to write this file
   LogShape shape;
-  std::vector<int> state_sizes;  // per island; all 0: no algorithm/ group
+  std::vector<int> state_sizes;              // per island, besides its archive
+  std::vector<Algorithm::Archive> archives;  // per island
+  // Per island, its archive after the last generation written (all NaN before the first).
+  std::vector<std::vector<double>> archive_before;
   std::int64_t generations = 0;
   hsize_t migration_rows = 0;
-  hsize_t kept_rows = 0;  // of kept/
+  hsize_t kept_rows = 0;     // of kept/
+  hsize_t archive_rows = 0;  // of archive/
   struct Bound {
     const LogDataset* spec;
     h5::Dataset dataset;
@@ -113,8 +182,7 @@ void RunLog::Impl::bind(bool create) {
     unnamed.clear();
   };
   for (const LogDataset& d : log_datasets()) {
-    if (d.rows == LogRows::kHeader ||
-        !log_holds(d, shape.scenarios, shape.state_width > 0, shape.genome_policy)) {
+    if (d.rows == LogRows::kHeader || !log_holds(d, shape)) {
       continue;
     }
     if (!unnamed.empty() &&
@@ -127,7 +195,9 @@ void RunLog::Impl::bind(bool create) {
     }
     const std::vector<hsize_t> row = log_row(d, shape);
     const hsize_t chunk =
-        d.rows == LogRows::kMigrant || d.rows == LogRows::kKept ? kMigrationChunkRows : 1;
+        d.rows == LogRows::kMigrant || d.rows == LogRows::kKept || d.rows == LogRows::kArchiveChange
+            ? kMigrationChunkRows
+            : 1;
     h5::Dataset created;
     // Genes and states are doubles that barely compress: under a genome policy other than
     // "all", which exists to spare the writer, they are stored as they are (latest/, kept/genome,
@@ -175,6 +245,41 @@ std::string write_failure(const h5::WriteError& e) {
 
 }  // namespace
 
+namespace {
+
+// Every island's cell centres as archive/centre holds them: islands x cells x dimensions, each
+// the largest island's, NaN-padded.
+struct CentreTable {
+  hsize_t cells = 0, dims = 0;
+  std::vector<double> values;
+};
+
+CentreTable centre_table(const RunHeader& header) {
+  CentreTable t;
+  const auto islands = static_cast<std::size_t>(header.islands);
+  std::vector<hsize_t> cells(islands, 0), dims(islands, 0);
+  for (std::size_t i = 0; i < std::min(islands, header.archives.size()); ++i) {
+    cells[i] = static_cast<hsize_t>(header.archives[i].cells);
+    if (i < header.cell_centres.size() && cells[i] > 0) {
+      EVOWALK_CHECK(header.cell_centres[i].size() % cells[i] == 0);
+      dims[i] = header.cell_centres[i].size() / cells[i];
+    }
+    t.cells = std::max(t.cells, cells[i]);
+    t.dims = std::max(t.dims, dims[i]);
+  }
+  t.values.assign(islands * t.cells * t.dims, std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t i = 0; i < islands; ++i) {
+    for (hsize_t c = 0; c < cells[i]; ++c) {
+      for (hsize_t k = 0; k < dims[i]; ++k) {
+        t.values[(i * t.cells + c) * t.dims + k] = header.cell_centres[i][c * dims[i] + k];
+      }
+    }
+  }
+  return t;
+}
+
+}  // namespace
+
 RunLog RunLog::create(const std::string& path, const RunHeader& header) {
   // Built beside its final name and moved into place with its header complete, so that a kill or
   // a failure at any moment leaves either no log or a readable one.
@@ -204,10 +309,13 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   // The oldest version that holds what this log holds, so such logs are laid out as before.
   const bool budget = header.evaluation_budget > 0;
   const bool some_genomes = header.genome_policy != GenomePolicy::kAll;
-  file.attribute("schema_version", std::int64_t{some_genomes                 ? 5
-                                                : budget                     ? 4
-                                                : log->shape.state_width > 0 ? 3
-                                                                             : 2});
+  const bool archive = log->shape.archive_width > 0;
+  const bool state = archive || log->shape.state_width > 0;
+  file.attribute("schema_version", std::int64_t{archive        ? 6
+                                                : some_genomes ? 5
+                                                : budget       ? 4
+                                                : state        ? 3
+                                                               : 2});
   file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
   file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
   file.attribute("seed", header.seed);
@@ -239,14 +347,25 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   file.write_strings("genome/unit", units);
   file.write("genome/lower", lower, {lower.size()});
   file.write("genome/upper", upper, {upper.size()});
-  if (log->shape.state_width > 0) {
+  if (state) {
     file.write_strings("algorithm/name", header.algorithms);
-    const std::vector<std::int64_t> sizes(header.state_sizes.begin(), header.state_sizes.end());
+    const std::vector<std::int64_t> sizes(log->state_sizes.begin(), log->state_sizes.end());
     file.write("algorithm/state_size", sizes, {sizes.size()});
+  }
+  if (archive) {
+    std::vector<std::int64_t> cells, cell_sizes;
+    for (const Algorithm::Archive& a : log->archives) {
+      cells.push_back(a.cells);
+      cell_sizes.push_back(a.cell_size);
+    }
+    file.write("algorithm/archive_cells", cells, {cells.size()});
+    file.write("algorithm/archive_cell_size", cell_sizes, {cell_sizes.size()});
+    const CentreTable centres = centre_table(header);
+    file.write("archive/centre", centres.values, {log->shape.islands, centres.cells, centres.dims});
   }
 
   log->bind(true);
-  if (log->shape.state_width > 0) log->name_state_fields(header);
+  if (state) log->name_state_fields(header);
   log->status =
       file.create_fixed_string("status", kStatusBytes, run_status_name(RunStatus::kRunning));
   log->generations_completed = file.create_scalar<std::int64_t>("generations_completed", 0);
@@ -261,6 +380,7 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
   // mark, so the complete generations are copied to a fresh file that then takes the old one's
   // place; the copy also drops a half-written generation.
   const std::string part = path + ".part";
+  std::vector<std::vector<double>> archive_before;  // the copy's, after its last generation
   try {
     LogReader old(path);
     if (old.islands != header.islands || old.population != header.population ||
@@ -273,11 +393,24 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
       throw InputError(cat(path, ": the log holds ", old.scenarios,
                            " scenarios per evaluation, the run has ", header.scenarios));
     }
-    const std::vector<std::int64_t> sizes(header.state_sizes.begin(), header.state_sizes.end());
+    std::vector<std::int64_t> sizes(header.state_sizes.begin(), header.state_sizes.end());
+    sizes.resize(unsigned_of(header.islands), 0);
+    std::vector<Algorithm::Archive> archives = header.archives;
+    archives.resize(unsigned_of(header.islands));
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      sizes[i] -= std::int64_t{archives[i].cells} * archives[i].cell_size;
+    }
     const bool stateless =
         std::all_of(sizes.begin(), sizes.end(), [](std::int64_t size) { return size == 0; });
-    if (old.state_sizes != sizes && !(old.state_sizes.empty() && stateless)) {
-      throw InputError(cat(path, ": the log's algorithm states do not fit the run's algorithms"));
+    if ((old.state_sizes != sizes && !(old.state_sizes.empty() && stateless)) ||
+        old.archives != archives) {
+      const bool archived = std::any_of(archives.begin(), archives.end(),
+                                        [](const Algorithm::Archive& a) { return a.cells > 0; });
+      throw InputError(cat(path, ": the log's algorithm states do not fit the run's algorithms",
+                           archived && old.archive_width == 0
+                               ? " (a log before schema version 6 holds an archive whole in "
+                                 "algorithm/state; this evowalk logs it in archive/)"
+                               : ""));
     }
     if (old.file().exists("algorithm/name")) {
       const std::vector<std::string> names = old.file().open("algorithm/name").read_strings();
@@ -289,6 +422,22 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
         }
         throw InputError(cat(path, ": algorithm/name says the islands run ", logged,
                              ", but the log's job runs ", wanted));
+      }
+    }
+    if (old.archive_width > 0) {
+      const CentreTable centres = centre_table(header);
+      h5::Dataset logged = old.file().open("archive/centre");
+      std::vector<double> values(centres.values.size());
+      const bool fits = logged.dims() == std::vector<hsize_t>{unsigned_of(header.islands),
+                                                              centres.cells, centres.dims};
+      if (fits) {
+        logged.read({0, 0, 0}, logged.dims(), values.data());
+      }
+      if (!fits ||
+          std::memcmp(values.data(), centres.values.data(), sizeof(double) * values.size()) != 0) {
+        throw InputError(cat(path,
+                             ": archive/centre: the log's archive cells are not those the "
+                             "run's job makes"));
       }
     }
     const std::int64_t n = generations.value_or(old.generations());
@@ -303,6 +452,7 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
       migrations += record.migrations.size();
       copy.write(record);
     }
+    archive_before = std::move(copy.impl_->archive_before);
     // Only a copy that is whole on disk may take the old log's place.
     copy.close();
   } catch (const h5::WriteError& e) {
@@ -331,6 +481,10 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
   log->migration_rows = log->dataset("migration/generation").dims()[0];
   if (header.genome_policy != GenomePolicy::kAll) {
     log->kept_rows = log->dataset("kept/generation").dims()[0];
+  }
+  if (log->shape.archive_width > 0) {
+    log->archive_rows = log->dataset("archive/generation").dims()[0];
+    log->archive_before = std::move(archive_before);
   }
   return RunLog(std::move(log));
 }
@@ -380,6 +534,10 @@ void RunLog::write(const GenerationRecord& r) {
   const auto g = static_cast<hsize_t>(log.generations);
   const hsize_t moved = r.migrations.size();
   const hsize_t stored = stored_rows(r.genome_kept).size();
+  EVOWALK_CHECK(r.algorithm_state.size() == shape.islands ||
+                shape.state_width + shape.archive_width == 0);
+  log.find_archive_changes(r);
+  const hsize_t changed = log.buffers.archive.cell.size();
   for (Impl::Bound& bound : log.datasets) {
     const LogDataset& d = *bound.spec;
     hsize_t first = g, count = 1, extent = g + 1;
@@ -389,6 +547,9 @@ void RunLog::write(const GenerationRecord& r) {
         break;
       case LogRows::kKept:
         first = log.kept_rows, count = stored, extent = first + count;
+        break;
+      case LogRows::kArchiveChange:
+        first = log.archive_rows, count = changed, extent = first + count;
         break;
       case LogRows::kLatest:
         // The other row holds the last complete generation until this one is complete.
@@ -426,6 +587,8 @@ void RunLog::write(const GenerationRecord& r) {
   log.generations += 1;
   log.migration_rows += moved;
   log.kept_rows += stored;
+  log.archive_rows += changed;
+  log.keep_archives(r);
 }
 
 void RunLog::set_status(RunStatus status) {

@@ -25,8 +25,10 @@ namespace evowalk {
 // budget_rule (present only where the run has a budget of evaluations; a log without one keeps
 // the version it had before), version 5 the genome policy (`[log] genomes` other than "all": the
 // root attribute genome_policy, population/genome_kept, the kept/ group in place of
-// population/genome, and for "elites" the latest/ group); readers take versions 1 to 5.
-inline constexpr std::int64_t kRunLogSchemaVersion = 5;
+// population/genome, and for "elites" the latest/ group), version 6 the archive/ group (an
+// island's archive, such as MAP-Elites', as the cells each generation changed, in place of its
+// whole archive in algorithm/state every generation); readers take versions 1 to 6.
+inline constexpr std::int64_t kRunLogSchemaVersion = 6;
 inline constexpr std::int64_t kOldestRunLogSchemaVersion = 1;
 
 // What the log holds of one individual's genome (population/genome_kept).
@@ -59,8 +61,13 @@ struct RunHeader {
   std::vector<std::string> algorithms;
   std::vector<int> state_sizes;
   // Per island: the fields of its state (Algorithm::state_layout()), which the log names in the
-  // attributes of algorithm/state; none given, it names none.
+  // attributes of algorithm/state (and of archive/value, an archive's); none given, it names none.
   std::vector<std::vector<Algorithm::StateField>> state_layouts;
+  // Per island: the archive at the end of its state (Algorithm::archive()), which the log keeps
+  // as the cells each generation changed; none given, no island has one.
+  std::vector<Algorithm::Archive> archives;
+  // Per island: its archive's cell centres (Algorithm::cell_centres()), empty without one.
+  std::vector<std::vector<double>> cell_centres;
   std::int64_t evaluation_budget = 0;               // run.evaluations, 0 for none
   GenomePolicy genome_policy = GenomePolicy::kAll;  // log.genomes
 };
@@ -92,8 +99,8 @@ struct GenerationRecord {
   double wall_seconds = 0;                           // wall time of this generation
   double evaluation_seconds = 0;                     // the part of it spent evaluating
   std::vector<MigrationRecord> migrations;           // migrations into this generation
-  // Per island, the state its algorithm makes the next generation from (Algorithm::state());
-  // empty for an algorithm without state.
+  // Per island, the state its algorithm makes the next generation from (Algorithm::state()),
+  // its archive included; empty for an algorithm without state.
   std::vector<std::vector<double>> algorithm_state;
 };
 
@@ -194,6 +201,11 @@ Genome read_genome(const std::string& path, std::int64_t g, int island, int inde
 
 // The logged fitness of one individual; range errors as read_genome.
 double read_fitness(const std::string& path, std::int64_t g, int island, int index);
+
+// The logged fitness of every individual of `island` in generations 0 to `generations` - 1,
+// generation-major; range errors as read_genome.
+std::vector<double> read_island_fitness(const std::string& path, int island,
+                                        std::int64_t generations);
 
 // Everything logged about generation `g` (genomes, results, origin, parents, statistics,
 // migrations); range errors as read_genome.

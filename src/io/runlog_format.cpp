@@ -99,17 +99,25 @@ const void* fill_parents(const LogDataset&, const GenerationRecord& r, const Log
   return b.ints.data();
 }
 
-// Each island's state, padded with NaN to the widest.
+// Each island's state but its archive, padded with NaN to the widest.
 const void* fill_state(const LogDataset&, const GenerationRecord& r, const LogShape& s,
                        LogBuffers& b) {
   EVOWALK_CHECK(r.algorithm_state.size() == s.islands);
   b.reals.assign(s.islands * s.state_width, std::numeric_limits<double>::quiet_NaN());
   for (hsize_t i = 0; i < s.islands; ++i) {
-    EVOWALK_CHECK(std::ssize(r.algorithm_state[i]) == (*s.state_sizes)[i]);
-    std::copy(r.algorithm_state[i].begin(), r.algorithm_state[i].end(),
+    const auto fixed = static_cast<std::ptrdiff_t>((*s.state_sizes)[i]);
+    EVOWALK_CHECK(std::ssize(r.algorithm_state[i]) >= fixed);
+    std::copy(r.algorithm_state[i].begin(), r.algorithm_state[i].begin() + fixed,
               b.reals.begin() + static_cast<std::ptrdiff_t>(i * s.state_width));
   }
   return b.reals.data();
+}
+
+// A column of the archive changes the writer put together (LogBuffers::archive).
+template <auto member>
+const void* fill_archive(const LogDataset&, const GenerationRecord&, const LogShape&,
+                         LogBuffers& b) {
+  return (b.archive.*member).data();
 }
 
 // The genomes of the stored rows, one kept/ row each.
@@ -234,7 +242,15 @@ std::vector<LogDataset> make_log_datasets() {
   add("algorithm/name", T::kString, kHeader, {kIsland}, kWithState, 3,
       "each island's algorithm ([algorithm] kind)");
   add("algorithm/state_size", T::kInt64, kHeader, {kIsland}, kWithState, 3,
-      "the values of each island's state (0 for an algorithm without state)");
+      "the values of each island's state in algorithm/state (0 for an algorithm without state)");
+  add("algorithm/archive_cells", T::kInt64, kHeader, {kIsland}, LogPresence::kArchive, 6,
+      "the cells of each island's archive (0 for none): the end of its state, in archive/");
+  add("algorithm/archive_cell_size", T::kInt64, kHeader, {kIsland}, LogPresence::kArchive, 6,
+      "the values of one cell of each island's archive");
+  add("archive/centre", T::kFloat64, kHeader, {kIsland, kArchiveCells, kDescriptors},
+      LogPresence::kArchive, 6,
+      "the point of descriptor space each cell of each island's archive stands for (a grid's bin "
+      "centres, a CVT's centres), NaN-padded");
   const std::vector<std::string> terminations = value_names(kTerminationNames);
   // The fields of a result, to population/ (the aggregate over the scenarios) or scenario/.
   const auto results = [&](const std::string& group, const std::vector<LogAxis>& axes,
@@ -293,10 +309,29 @@ std::vector<LogDataset> make_log_datasets() {
   add("scenario/mass_scale", T::kFloat64, kGeneration, {kScenario}, kScenarios, 2,
       "each scenario's masses, as a multiple of the job's",
       &fill_array<&GenerationRecord::scenario_mass>);
-  add("algorithm/state", T::kFloat64, kGeneration, {kIsland, kState}, kWithState, 3,
-      "each island's algorithm state after the generation, NaN-padded to the widest; its field_* "
-      "attributes name its values",
+  add("algorithm/state", T::kFloat64, kGeneration, {kIsland, kState}, LogPresence::kFixedState, 3,
+      "each island's algorithm state after the generation (its archive aside), NaN-padded to the "
+      "widest; its field_* attributes name its values",
       &fill_state);
+  add("archive/changes", T::kInt64, kGeneration, {kIsland}, LogPresence::kArchive, 6,
+      "the cells of each island's archive the generation changed: its rows of archive/",
+      &fill_archive<&ArchiveChanges::per_island>);
+  constexpr std::array<const char*, 3> archive_columns = {"generation", "island", "cell"};
+  const std::array<LogFill, 3> archive_fills = {&fill_archive<&ArchiveChanges::generation>,
+                                                &fill_archive<&ArchiveChanges::island>,
+                                                &fill_archive<&ArchiveChanges::cell>};
+  for (std::size_t c = 0; c < archive_columns.size(); ++c) {
+    add(cat("archive/", archive_columns[c]), T::kInt64, LogRows::kArchiveChange, {},
+        LogPresence::kArchive, 6,
+        cat("the ", archive_columns[c],
+            " of a changed archive cell; one row each, by generation, island and cell"),
+        archive_fills[c]);
+  }
+  add("archive/value", T::kFloat64, LogRows::kArchiveChange, {kCell}, LogPresence::kArchive, 6,
+      "the changed cell's values after the generation, NaN-padded to the widest cell; its field_* "
+      "attributes name them. An island's archive after generation g: every cell NaN, then each "
+      "row of generations 0 to g in order",
+      &fill_archive<&ArchiveChanges::values>);
   add("generation/best_fitness", T::kFloat64, kGeneration, {}, kAlways, 1,
       "the best fitness over every island", &fill_value<&GenerationRecord::best_fitness>);
   add("generation/island_best", T::kFloat64, kGeneration, {kIsland}, kAlways, 1,
@@ -361,6 +396,12 @@ const char* axis_text(LogAxis axis) {
       return "2";
     case LogAxis::kState:
       return "w";
+    case LogAxis::kCell:
+      return "v";
+    case LogAxis::kArchiveCells:
+      return "c";
+    case LogAxis::kDescriptors:
+      return "d";
   }
   return "?";
 }
@@ -373,6 +414,10 @@ const char* presence_text(LogPresence presence) {
       return "more than one scenario";
     case LogPresence::kAlgorithmState:
       return "an algorithm with state";
+    case LogPresence::kFixedState:
+      return "an algorithm with state besides an archive";
+    case LogPresence::kArchive:
+      return "an algorithm with an archive";
     case LogPresence::kEveryGenome:
       return "every genome kept";
     case LogPresence::kSomeGenomes:
@@ -390,14 +435,19 @@ const std::vector<LogDataset>& log_datasets() {
   return table;
 }
 
-bool log_holds(const LogDataset& d, hsize_t scenarios, bool algorithm_state, GenomePolicy policy) {
+bool log_holds(const LogDataset& d, const LogShape& shape) {
+  const GenomePolicy policy = shape.genome_policy;
   switch (d.presence) {
     case LogPresence::kAlways:
       return true;
     case LogPresence::kScenarios:
-      return scenarios > 1;
+      return shape.scenarios > 1;
     case LogPresence::kAlgorithmState:
-      return algorithm_state;
+      return shape.state_width > 0 || shape.archive_width > 0;
+    case LogPresence::kFixedState:
+      return shape.state_width > 0;
+    case LogPresence::kArchive:
+      return shape.archive_width > 0;
     case LogPresence::kEveryGenome:
       return policy == GenomePolicy::kAll;
     case LogPresence::kSomeGenomes:
@@ -419,8 +469,16 @@ std::vector<hsize_t> stored_rows(const std::vector<std::int8_t>& genome_kept) {
 std::vector<hsize_t> log_row(const LogDataset& d, const LogShape& shape) {
   std::vector<hsize_t> row;
   for (LogAxis axis : d.axes) {
-    const std::array<hsize_t, 6> extents = {
-        shape.islands, shape.population, shape.genes, shape.scenarios, 2, shape.state_width};
+    // The extents of the axes of the datasets that grow; a header dataset's are its writer's.
+    const std::array<hsize_t, 9> extents = {shape.islands,
+                                            shape.population,
+                                            shape.genes,
+                                            shape.scenarios,
+                                            2,
+                                            shape.state_width,
+                                            shape.archive_width,
+                                            0,
+                                            0};
     row.push_back(extents[static_cast<std::size_t>(axis)]);
   }
   return row;
@@ -458,6 +516,24 @@ std::vector<LoggedField> logged_fields(const std::vector<Algorithm::StateField>&
   return fields;
 }
 
+SplitFields split_fields(const std::vector<LoggedField>& fields, int state_size,
+                         const Algorithm::Archive& archive) {
+  const std::int64_t fixed =
+      state_size - static_cast<std::int64_t>(archive.cells) * archive.cell_size;
+  EVOWALK_CHECK(fixed >= 0);
+  SplitFields split;
+  for (const LoggedField& f : fields) {
+    if (f.offset < fixed) {
+      split.state.push_back(f);
+      continue;
+    }
+    // A field of the archive is one of its cells' record (state_layout()'s last fields).
+    EVOWALK_CHECK(f.repeat == archive.cells && f.stride == archive.cell_size);
+    split.cell.push_back({f.name, f.offset - fixed, f.count, f.repeat, f.stride});
+  }
+  return split;
+}
+
 std::string log_datasets_markdown() {
   std::string text =
       "| dataset | type | shape | in | since | meaning |\n"
@@ -468,6 +544,7 @@ std::string log_datasets_markdown() {
     if (d.rows == LogRows::kMigrant) axes.emplace_back("m");
     if (d.rows == LogRows::kKept) axes.emplace_back("n");
     if (d.rows == LogRows::kLatest) axes.emplace_back("2");
+    if (d.rows == LogRows::kArchiveChange) axes.emplace_back("a");
     for (LogAxis axis : d.axes) axes.emplace_back(axis_text(axis));
     std::string shape = "[";
     for (std::size_t a = 0; a < axes.size(); ++a) shape += cat(a > 0 ? ", " : "", axes[a]);

@@ -59,6 +59,8 @@ enum class LogPresence {
   kAlways,
   kScenarios,       // more than one scenario per evaluation: the scenario/ group (version 2 on)
   kAlgorithmState,  // an island's algorithm has state: the algorithm/ group (version 3 on)
+  kFixedState,      // an island's algorithm has state besides an archive: algorithm/state
+  kArchive,         // an island's algorithm has an archive: the archive/ group (version 6 on)
   kEveryGenome,     // log.genomes = "all": population/genome
   kSomeGenomes,     // any other genome policy: population/genome_kept and kept/ (version 5 on)
   kEliteGenomes,    // log.genomes = "elites": latest/, the last generation whole for resume
@@ -67,20 +69,45 @@ enum class LogPresence {
 // What a dataset's first axis counts: nothing (written whole when the log is created), the
 // generations (one row each, extended as they are appended), the migrants (one row each),
 // the kept genomes (one row each, under a genome policy other than "all"), or the two latest
-// generations (two rows, each overwritten every other generation).
-enum class LogRows { kHeader, kGeneration, kMigrant, kKept, kLatest };
+// generations (two rows, each overwritten every other generation), or the changed cells of the
+// islands' archives (one row each).
+enum class LogRows { kHeader, kGeneration, kMigrant, kKept, kLatest, kArchiveChange };
 
 // An axis of a dataset besides its first: islands, individuals per island, genes, scenarios,
-// the two parents, and an island's algorithm state (the widest island's size, NaN-padded).
-enum class LogAxis { kIsland, kIndividual, kGene, kScenario, kParent, kState };
+// the two parents, an island's algorithm state besides its archive (the widest island's size,
+// NaN-padded), the values of one cell of an archive (the widest island's cell, NaN-padded), the
+// cells of an archive and the dimensions of a cell's centre (the largest island's, NaN-padded;
+// in header datasets only).
+enum class LogAxis {
+  kIsland,
+  kIndividual,
+  kGene,
+  kScenario,
+  kParent,
+  kState,
+  kCell,
+  kArchiveCells,
+  kDescriptors
+};
 
 enum class LogType { kFloat64, kInt64, kUint64, kInt8, kString };
 
 // The extents of one log's axes.
 struct LogShape {
-  hsize_t islands = 0, population = 0, genes = 0, scenarios = 1, state_width = 0;
-  const std::vector<int>* state_sizes = nullptr;  // per island
+  hsize_t islands = 0, population = 0, genes = 0, scenarios = 1;
+  hsize_t state_width = 0;                        // the widest island's state besides its archive
+  hsize_t archive_width = 0;                      // the widest island's archive cell
+  const std::vector<int>* state_sizes = nullptr;  // per island, besides its archive
+  const std::vector<Algorithm::Archive>* archives = nullptr;  // per island
   GenomePolicy genome_policy = GenomePolicy::kAll;
+};
+
+// The cells of the islands' archives that one generation changed, island by island and in
+// cell order within an island, as archive/ logs them.
+struct ArchiveChanges {
+  std::vector<std::int64_t> per_island;  // how many cells of each island changed
+  std::vector<std::int64_t> generation, island, cell;
+  std::vector<double> values;  // each changed cell's values after the change, NaN-padded
 };
 
 // Buffers a generation's rows are put together in, reused from one generation to the next.
@@ -88,6 +115,7 @@ struct LogBuffers {
   std::vector<double> reals;
   std::vector<std::int64_t> ints;
   std::vector<std::int8_t> bytes;
+  ArchiveChanges archive;  // put together before the datasets are written
 };
 
 struct LogDataset;
@@ -115,9 +143,8 @@ struct LogDataset {
 // Every dataset of the log, in the order the writer creates them.
 const std::vector<LogDataset>& log_datasets();
 
-// Whether a log with that many scenarios and (any) algorithm state holds dataset `d`.
-bool log_holds(const LogDataset& d, hsize_t scenarios, bool algorithm_state,
-               GenomePolicy policy = GenomePolicy::kAll);
+// Whether a log of that shape holds dataset `d`.
+bool log_holds(const LogDataset& d, const LogShape& shape);
 
 // The rows kept/ holds of a generation under its genome policy: those `genome_kept` says are
 // stored, in row order.
@@ -144,8 +171,17 @@ struct LoggedField {
 std::vector<LoggedField> logged_fields(const std::vector<Algorithm::StateField>& layout,
                                        int state_size);
 
-// The attributes of algorithm/state that name its fields: one entry per field of every island,
-// in island order.
+// The state's fields of an island with `archive` (Algorithm::archive()) split in two: those of
+// algorithm/state (the first `state_size` - cells x cell_size values), and those of one archive
+// cell in archive/value (offsets within the cell, repeat the cells, stride the cell's size).
+struct SplitFields {
+  std::vector<LoggedField> state, cell;
+};
+SplitFields split_fields(const std::vector<LoggedField>& fields, int state_size,
+                         const Algorithm::Archive& archive);
+
+// The attributes of algorithm/state (and of archive/value) that name its fields: one entry per
+// field of every island, in island order.
 inline constexpr std::array<const char*, 6> kStateFieldAttributes = {
     "field_island", "field_name", "field_offset", "field_count", "field_repeat", "field_stride"};
 

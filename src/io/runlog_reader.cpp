@@ -93,6 +93,103 @@ std::vector<std::int8_t> LogReader::genome_kept(std::int64_t g) {
   return codes;
 }
 
+void LogReader::read_archive_shape() {
+  const auto n = unsigned_of(islands);
+  std::array<std::vector<std::int64_t>, 2> columns;
+  constexpr std::array<const char*, 2> kNames = {"algorithm/archive_cells",
+                                                 "algorithm/archive_cell_size"};
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    h5::Dataset d = file_.open(kNames[c]);
+    if (d.dims() != std::vector<hsize_t>{n}) {
+      throw InputError(
+          cat(path(), ": ", kNames[c], ": shape ", shape_text(d.dims()), ", expected (", n, ")"));
+    }
+    columns[c].resize(n);
+    d.read({0}, {n}, columns[c].data());
+  }
+  constexpr std::int64_t kMostValues = std::int64_t{1} << 31;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t cells = columns[0][i], size = columns[1][i];
+    if (cells < 0 || size < 0 || (cells > 0) != (size > 0) || cells * size >= kMostValues) {
+      throw InputError(cat(path(), ": island ", i, "'s archive has ", cells, " cells of ", size,
+                           " values: the log is damaged"));
+    }
+    archives[i] = {static_cast<int>(cells), static_cast<int>(size)};
+    if (cells > 0) archive_width = std::max(archive_width, static_cast<hsize_t>(size));
+  }
+}
+
+const std::vector<std::vector<double>>& LogReader::archives_after(std::int64_t g) {
+  check_generation(g);
+  const hsize_t n = unsigned_of(islands);
+  if (archive_width > 0 && archive_changes_.empty()) {
+    archive_changes_.resize(unsigned_of(generations_) * n);
+    open("archive/changes", {n})
+        .read({0, 0}, {unsigned_of(generations_), n}, archive_changes_.data());
+  }
+  if (g < archives_generation_ || archives_.empty()) {
+    archives_.clear();
+    for (const Algorithm::Archive& a : archives) {
+      archives_.emplace_back(static_cast<std::size_t>(a.cells) * a.cell_size,
+                             std::numeric_limits<double>::quiet_NaN());
+    }
+    archives_generation_ = -1;
+    archive_row_ = 0;
+  }
+  if (archive_width == 0) return archives_;
+  const hsize_t total = open("archive/generation", {}, false).dims()[0];
+  std::array<std::vector<std::int64_t>, 3> where;
+  constexpr std::array<const char*, 3> kColumns = {"archive/generation", "archive/island",
+                                                   "archive/cell"};
+  std::vector<double> values;
+  for (std::int64_t at = archives_generation_ + 1; at <= g; ++at) {
+    const auto first = static_cast<std::ptrdiff_t>(unsigned_of(at) * n);
+    hsize_t count = 0;
+    for (hsize_t i = 0; i < n; ++i) {
+      const std::int64_t changed = archive_changes_[static_cast<std::size_t>(first) + i];
+      const std::int64_t most = archives[i].cells;
+      if (changed < 0 || changed > most) {
+        throw InputError(cat(path(), ": archive/changes of generation ", at, ", island ", i, " is ",
+                             changed, ", expected 0 to ", most, ": the log is damaged"));
+      }
+      count += unsigned_of(changed);
+    }
+    if (count == 0) continue;
+    if (archive_row_ + count > total) {
+      throw InputError(cat(path(), ": archive/: ", total, " rows, but generation ", at,
+                           "'s changes need rows ", archive_row_, " to ", archive_row_ + count - 1,
+                           ": the log is damaged"));
+    }
+    for (std::size_t c = 0; c < where.size(); ++c) {
+      where[c].resize(count);
+      open(kColumns[c], {}, false).read({archive_row_}, {count}, where[c].data());
+    }
+    values.resize(count * archive_width);
+    open("archive/value", {archive_width}, false)
+        .read({archive_row_, 0}, {count, archive_width}, values.data());
+    hsize_t k = 0;
+    for (hsize_t i = 0; i < n; ++i) {
+      const Algorithm::Archive& a = archives[i];
+      const std::int64_t changed = archive_changes_[static_cast<std::size_t>(first) + i];
+      for (std::int64_t j = 0; j < changed; ++j, ++k) {
+        const std::int64_t cell = where[2][k];
+        if (where[0][k] != at || where[1][k] != static_cast<std::int64_t>(i) || cell < 0 ||
+            cell >= a.cells) {
+          throw InputError(cat(path(), ": archive/ row ", archive_row_ + k, " is generation ",
+                               where[0][k], ", island ", where[1][k], ", cell ", cell,
+                               ", expected generation ", at, ", island ", i, " and a cell below ",
+                               a.cells, ": the log is damaged"));
+        }
+        std::copy_n(values.begin() + static_cast<std::ptrdiff_t>(k * archive_width), a.cell_size,
+                    archives_[i].begin() + static_cast<std::ptrdiff_t>(cell * a.cell_size));
+      }
+    }
+    archive_row_ += count;
+  }
+  archives_generation_ = g;
+  return archives_;
+}
+
 hsize_t LogReader::first_kept(std::int64_t g) {
   if (kept_before_.empty()) {
     kept_before_.push_back(0);
@@ -179,6 +276,13 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation,
     for (hsize_t i = 0; i < islands; ++i) {
       const auto first = state.begin() + static_cast<std::ptrdiff_t>(i * w);
       r.algorithm_state[i].assign(first, first + log.state_sizes[i]);
+    }
+  }
+  if (log.archive_width > 0) {
+    const std::vector<std::vector<double>>& archives = log.archives_after(generation);
+    for (hsize_t i = 0; i < islands; ++i) {
+      r.algorithm_state[i].insert(r.algorithm_state[i].end(), archives[i].begin(),
+                                  archives[i].end());
     }
   }
   r.origin.resize(rows);
@@ -332,6 +436,20 @@ double read_fitness(const std::string& path, std::int64_t g, int island, int ind
   double fitness = 0;
   log.open("population/fitness", {unsigned_of(log.islands), unsigned_of(log.population)})
       .read({unsigned_of(g), unsigned_of(island), unsigned_of(index)}, {1, 1, 1}, &fitness);
+  return fitness;
+}
+
+std::vector<double> read_island_fitness(const std::string& path, int island,
+                                        std::int64_t generations) {
+  LogReader log(path);
+  log.check_island(island);
+  if (generations > 0) log.check_generation(generations - 1);
+  const hsize_t n = unsigned_of(generations), population = unsigned_of(log.population);
+  std::vector<double> fitness(n * population);
+  if (n > 0) {
+    log.open("population/fitness", {unsigned_of(log.islands), population})
+        .read({0, unsigned_of(island), 0}, {n, 1, population}, fitness.data());
+  }
   return fitness;
 }
 

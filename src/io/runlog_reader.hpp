@@ -53,6 +53,8 @@ class LogReader {
         state_width = std::max(state_width, static_cast<hsize_t>(size));
       }
     }
+    archives.resize(static_cast<std::size_t>(islands));
+    if (version >= 6 && file_.exists("algorithm/archive_cells")) read_archive_shape();
     if (file_.has_attribute(kGenomePolicyAttribute)) {
       const std::string policy = file_.string_attribute(kGenomePolicyAttribute);
       const std::optional<GenomePolicy> parsed = parse_name(kGenomePolicyNames, policy);
@@ -122,6 +124,12 @@ class LogReader {
     }
   }
 
+  // The archive of every island after generation g (empty for an island without one): every
+  // cell NaN, then archive/'s rows of generations 0 to g. Kept from one call to the next, so
+  // that reading the generations in order reads each row once. Throws InputError if archive/
+  // lacks the rows archive/changes counts or a row is not the change it should be.
+  const std::vector<std::vector<double>>& archives_after(std::int64_t g);
+
   // Generation g's rows of kept/ start at the returned row (under a genome policy other than
   // "all"), counted from population/genome_kept once; throws InputError if kept/ lacks them.
   hsize_t first_kept(std::int64_t g);
@@ -133,8 +141,10 @@ class LogReader {
   GenomePolicy genome_policy = GenomePolicy::kAll;
   int genes = 0;
   int scenarios = 1;
-  std::vector<std::int64_t> state_sizes;  // per island; empty: no algorithm/ group
-  hsize_t state_width = 0;                // the largest of them
+  std::vector<std::int64_t> state_sizes;     // per island; empty: no algorithm/ group
+  hsize_t state_width = 0;                   // the largest of them
+  std::vector<Algorithm::Archive> archives;  // per island: {0, 0} for none
+  hsize_t archive_width = 0;                 // the largest cell
 
  private:
   static h5::File open_checked(const std::string& path) {
@@ -153,8 +163,17 @@ class LogReader {
     return static_cast<int>(value);
   }
 
+  // algorithm/archive_cells and archive_cell_size, checked.
+  void read_archive_shape();
+
   h5::File file_;
   std::int64_t generations_ = 0;
+  // archives_after's: the archives after generation archives_generation_ (-1: none read yet),
+  // the next row of archive/, and archive/changes of every complete generation.
+  std::vector<std::vector<double>> archives_;
+  std::int64_t archives_generation_ = -1;
+  hsize_t archive_row_ = 0;
+  std::vector<std::int64_t> archive_changes_;
   std::vector<hsize_t> kept_before_;  // kept/ rows before each complete generation, and in all
 };
 
