@@ -30,8 +30,9 @@ STATE = "state"  # the axis of algorithm/state: an island's state, NaN-padded to
 POPULATION_AXES = (GENERATION, ISLAND, INDIVIDUAL)
 SCENARIO = "scenario"
 SCENARIO_AXES = POPULATION_AXES + (SCENARIO,)
-# The per-scenario datasets that describe a scenario, not an individual in it.
-_SCENARIO_SETTINGS = ("seed", "friction_scale", "mass_scale")
+# The per-scenario datasets that describe a scenario, not an individual in it; damaged_leg only
+# in logs of a damage whose leg each scenario draws ([damage] leg = "drawn", schema 6).
+_SCENARIO_SETTINGS = ("seed", "friction_scale", "mass_scale", "damaged_leg")
 
 MIGRATION_COLUMNS = (
     ("generation", np.int64),
@@ -584,6 +585,8 @@ class Run:
     migrations: np.ndarray  # one record per migrant, fields MIGRATION_COLUMNS
     origin_names: list  # origin code -> name: random, elite, offspring, migrant
     termination_names: list  # termination code -> name
+    # scenario/damaged_leg's codes -> leg names ([damage] leg = "drawn"); empty without it.
+    damaged_leg_names: list = field(default_factory=list)
     task: Task = Task(WALKER)  # from the job text
     # Each island's algorithm (a name of evowalk's registry): algorithm/name where the log has it (schema
     # 3), else from the job text (algorithm.islands, else [algorithm] kind).
@@ -1020,7 +1023,9 @@ class RunLog:
         for name in [m for m in self._dataset("scenario") if m not in _SCENARIO_SETTINGS]:
             values = self._read(f"scenario/{name}", n, row + (k,))
             run.scenario_metrics[name] = NamedArray(values, SCENARIO_AXES)
-        for name in _SCENARIO_SETTINGS:
+        if "damaged_leg" in self._dataset("scenario"):
+            run.damaged_leg_names = self._names("scenario/damaged_leg")
+        for name in [m for m in _SCENARIO_SETTINGS if m in self._dataset("scenario")]:
             run.scenario_settings[name] = NamedArray(
                 self._read(f"scenario/{name}", n, (k,)), (GENERATION, SCENARIO)
             )

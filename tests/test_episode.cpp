@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -396,6 +397,39 @@ TEST(Damage, EachKindChangesTheEpisodeAndReplaysBitForBit) {
     EXPECT_NE(bits(a.energy), bits(whole.energy));
     // Another leg damaged the same way is another episode.
     EXPECT_NE(bits(evaluate(damaged_settings(kind), g).energy), bits(a.energy));
+  }
+}
+
+// leg = "drawn": each scenario draws its leg from a stream of its own, so its seed, friction,
+// masses and ground are what they are without the draw; the four legs are drawn about equally;
+// and a scenario's episode is the one of a job that names its drawn leg.
+TEST(Damage, EachScenarioDrawsItsLegAndNothingElseChanges) {
+  EvalSettings whole = damaged_settings(DamageKind::kNone);
+  whole.scenarios.count = 200;
+  whole.scenarios.mode = ScenarioMode::kRedrawn;
+  whole.perturbation.friction = {0.5, 1.5};
+  EvalSettings drawn = whole;
+  drawn.damage.kind = DamageKind::kMissingLower;
+  drawn.damage.leg = DamagedLeg::kDrawn;
+  std::array<int, 4> counts{};
+  const std::vector<Scenario> plain = scenario_set(whole, 5, 3);
+  const std::vector<Scenario> set = scenario_set(drawn, 5, 3);
+  for (std::size_t k = 0; k < set.size(); ++k) {
+    EXPECT_EQ(plain[k].damaged_leg, -1);
+    EXPECT_EQ(set[k].seed, plain[k].seed);
+    EXPECT_EQ(bits(set[k].friction_scale), bits(plain[k].friction_scale));
+    ASSERT_TRUE(set[k].damaged_leg >= 0 && set[k].damaged_leg < 4);
+    ++counts[static_cast<std::size_t>(set[k].damaged_leg)];
+  }
+  for (int c : counts) EXPECT_GT(c, 30);  // of 200: 50 expected
+  // Scenario k's walker is damaged on its drawn leg, as a job naming that leg damages it.
+  EvalSettings named = drawn;
+  named.scenarios.count = 1;
+  for (std::size_t k = 0; k < 3; ++k) {
+    named.damage.leg = static_cast<DamagedLeg>(set[k].damaged_leg);
+    Scenario alone = set[k];
+    alone.damaged_leg = -1;
+    expect_same_bits(evaluate(drawn, kWalker, set[k]), evaluate(named, kWalker, alone));
   }
 }
 

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -1257,6 +1258,55 @@ std::int64_t schema_version(const std::string& log) {
   std::memcpy(&version, bytes.data(), sizeof version);
   return version;
 }
+
+// [damage] leg = "drawn": each scenario's damage strikes a leg of its own, which the log keeps
+// in scenario/damaged_leg; the log is the same bits on any ranks and after a stop, and a scenario
+// of a logged walker replays bit for bit, drawn with the shortened leg it drew.
+TEST(Damage, ALegDrawnPerScenarioIsLoggedTheSameOnRanksAndReplays) {
+  ScratchDir dir;
+  const std::string job =
+      dir.file("sc.toml", kScenarioJob +
+                              "mode = \"redrawn\"\n\n[damage]\nkind = \"short\"\nleg = "
+                              "\"drawn\"\nfraction = 0.5\n");
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  const std::string log = dir.path("a/sc/run.h5");
+  const auto a = read_all(log);
+  EXPECT_EQ(schema_version(log), 6);
+  ASSERT_EQ(a.at("scenario/damaged_leg").dims, (std::vector<hsize_t>{4, 3}));
+  const auto legs = values<std::int8_t>(a.at("scenario/damaged_leg"));
+  std::set<int> drawn;
+  for (std::int8_t leg : legs) {
+    EXPECT_TRUE(leg >= 0 && leg < 4);
+    drawn.insert(leg);
+  }
+  EXPECT_GE(drawn.size(), 2u);  // of 12 draws
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "sc", 1);
+  const Outcome one =
+      run_evowalk("evaluate --from " + log +
+                  " --generation 2 --index 4 --scenario 1 --trajectory " + dir.path("t.h5"));
+  ASSERT_EQ(one.code, 0) << one.output;
+  EXPECT_CONTAINS(one.output, "reproduced bit for bit");
+  // The drawn leg's lower segment (body 2 + 2 leg) is half its length, half extent 0.1 m.
+  const int leg = legs[2 * 3 + 1];
+  const auto t = read_all(dir.path("t.h5"));
+  const auto body = values<std::int64_t>(t.at("shapes/body"));
+  const auto size = values<double>(t.at("shapes/size"));
+  int shortened = 0;
+  for (std::size_t k = 0; k < body.size(); ++k) {
+    if (body[k] >= 2 && body[k] % 2 == 0 && body[k] <= 8) {
+      const bool struck = body[k] == 2 + 2 * leg;
+      EXPECT_DOUBLE_EQ(size[3 * k + 1], struck ? 0.1 : 0.2) << body[k];
+      shortened += struck ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(shortened, 1);
+  // Without a scenario set the draw is refused, naming the key.
+  const Outcome refused = run_evowalk("check " + job + " --set scenarios.count=1");
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_CONTAINS(refused.output, "damage.leg: \"drawn\" draws the leg of each scenario");
+}
+
 
 // CMA-ES reaches the threshold on a function task; its state is logged every generation (schema
 // 3), and the log is the same bits on 1 or 3 ranks, with 1 or 2 threads, resumed or not, which

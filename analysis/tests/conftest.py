@@ -101,6 +101,20 @@ SCENARIO_GENERATIONS = 2
 
 
 @pytest.fixture(scope="session")
+def drawn_damage_run(evowalk, tmp_path_factory):
+    """SMALL with a short lower segment on a leg each of 3 redrawn scenarios draws ([damage]
+    leg = "drawn"), 2 generations of 2 s episodes: a log with scenario/damaged_leg."""
+    out = tmp_path_factory.mktemp("drawn_damage")
+    run_evowalk(
+        evowalk, "run", QUICKSTART, "--out", out, "--quiet", "--set", "run.name=drawn",
+        "--set", "run.generations=2", "--set", "scenarios.count=3",
+        "--set", 'scenarios.mode="redrawn"', "--set", 'damage.kind="short"',
+        "--set", 'damage.leg="drawn"', *settings(sim__max_time=2),
+    )  # fmt: skip
+    return out / "drawn" / "run.h5"
+
+
+@pytest.fixture(scope="session")
 def scenario_run(evowalk, tmp_path_factory):
     """A finished run of SMALL (2 islands of 8, 2 s episodes here) in which every walker is
     evaluated in SCENARIOS scenarios (a fixed set, frictions drawn from [0.6, 1.4], the mean

@@ -22,7 +22,7 @@ from conftest import REPOSITORY
 
 REFERENCE_LOGS = sorted((REPOSITORY / "tests" / "reference").glob("*.h5"))
 FRESH_LOGS = ["small_run", "scenario_run", "cmaes_run", "mixed_run", "map_elites_run",
-              "budget_run", "keys_run", "elites_run"]
+              "budget_run", "keys_run", "elites_run", "drawn_damage_run"]
 
 # Datasets load_run does not read, each with the reason. None today: every dataset is read.
 NOT_LOADED = {}
@@ -45,6 +45,7 @@ PRESENCE = {
     "every genome kept": lambda f: "genome_policy" not in f.attrs,
     "some genomes kept": lambda f: "genome_policy" in f.attrs,
     "only elites' genomes kept": lambda f: text(f.attrs.get("genome_policy", "")) == "elites",
+    "a damaged leg drawn per scenario": lambda f: "damaged_leg" in f.get("scenario", {}),
 }
 
 
@@ -185,6 +186,8 @@ def dataset_attribute(run, f, dataset, name):
         column = name.removeprefix("field_")
         return [island if column == "island" else getattr(field, column)
                 for island, field in fields]  # fmt: skip
+    if dataset == "scenario/damaged_leg" and name == "names":
+        return run.damaged_leg_names
     if group == "scenario" and leaf in f["population"]:
         twin = f[f"population/{leaf}"].attrs
         if name in twin and np.array_equal(f[dataset].attrs[name], twin[name]):

@@ -95,6 +95,9 @@ Assembled assemble(std::int64_t g, const std::vector<Population>& islands,
       record.scenario_seed.push_back(scenario.seed);
       record.scenario_friction.push_back(scenario.friction_scale);
       record.scenario_mass.push_back(scenario.mass_scale);
+      if (scenario.damaged_leg >= 0) {
+        record.scenario_damaged_leg.push_back(static_cast<std::int8_t>(scenario.damaged_leg));
+      }
     }
   }
   record.genome_kept = genome_kept(policy, islands, elitism, record);

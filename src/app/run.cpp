@@ -283,6 +283,7 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
   header.genes = job.eval.genes;
   header.evaluation_budget = job.run.evaluations;
   header.genome_policy = job.log.genomes;
+  header.drawn_damage = job.eval.damage.drawn();
   for (int i = 0; i < job.islands.count; ++i) {
     header.algorithms.emplace_back(algorithm_kind_name(job.algorithm.of_island(i)));
     header.state_sizes.push_back(algorithms[i]->state_size());

@@ -26,6 +26,7 @@ enum class Purpose : std::uint64_t {
   // Noise on what a controller senses.
   kSensorNoise = 13,
   kCentroids = 14,  // the points a CVT archive's cells are made from
+  kDamage = 15,     // the leg a scenario's damage strikes
   kTest = 100,
 };
 

@@ -468,6 +468,11 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
              cat("a function task (task.kind = \"", function_kind_name(*job.eval.task.function),
                  "\") has no walker to damage: it must be \"none\""));
   }
+  if (job.eval.damage.drawn() && job.eval.scenarios.count < 2) {
+    top.fail(root.at_path("damage.leg").node(), "damage.leg",
+             "\"drawn\" draws the leg of each scenario, and the log keeps each one in its "
+             "scenario/ group: scenarios.count must be at least 2");
+  }
   job.eval.genes = problem.genes(job.eval);
   // Every registered algorithm's table, whichever islands run it: its field table, and the
   // checks of those whose keys depend on others.

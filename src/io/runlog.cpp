@@ -55,6 +55,7 @@ struct RunLog::Impl {
     shape.state_sizes = &state_sizes;
     shape.archives = &archives;
     shape.genome_policy = header.genome_policy;
+    shape.drawn_damage = header.drawn_damage;
     archive_before.clear();
     for (const Algorithm::Archive& a : archives) {
       archive_before.emplace_back(static_cast<std::size_t>(a.cells) * a.cell_size,
@@ -311,11 +312,11 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   const bool some_genomes = header.genome_policy != GenomePolicy::kAll;
   const bool archive = log->shape.archive_width > 0;
   const bool state = archive || log->shape.state_width > 0;
-  file.attribute("schema_version", std::int64_t{archive        ? 6
-                                                : some_genomes ? 5
-                                                : budget       ? 4
-                                                : state        ? 3
-                                                               : 2});
+  file.attribute("schema_version", std::int64_t{archive || header.drawn_damage ? 6
+                                                : some_genomes                 ? 5
+                                                : budget                       ? 4
+                                                : state                        ? 3
+                                                                               : 2});
   file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
   file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
   file.attribute("seed", header.seed);
@@ -521,7 +522,8 @@ void RunLog::write(const GenerationRecord& r) {
     EVOWALK_CHECK(r.scenario_results.size() == rows * shape.scenarios &&
                   r.scenario_seed.size() == shape.scenarios &&
                   r.scenario_friction.size() == shape.scenarios &&
-                  r.scenario_mass.size() == shape.scenarios);
+                  r.scenario_mass.size() == shape.scenarios &&
+                  r.scenario_damaged_leg.size() == (shape.drawn_damage ? shape.scenarios : 0));
   }
   EVOWALK_CHECK(shape.genome_policy == GenomePolicy::kAll ? r.genome_kept.empty()
                                                           : r.genome_kept.size() == rows);

@@ -27,7 +27,8 @@ namespace evowalk {
 // root attribute genome_policy, population/genome_kept, the kept/ group in place of
 // population/genome, and for "elites" the latest/ group), version 6 the archive/ group (an
 // island's archive, such as MAP-Elites', as the cells each generation changed, in place of its
-// whole archive in algorithm/state every generation); readers take versions 1 to 6.
+// whole archive in algorithm/state every generation) and scenario/damaged_leg (each scenario's
+// drawn damaged leg); readers take versions 1 to 6.
 inline constexpr std::int64_t kRunLogSchemaVersion = 6;
 inline constexpr std::int64_t kOldestRunLogSchemaVersion = 1;
 
@@ -68,7 +69,8 @@ struct RunHeader {
   std::vector<Algorithm::Archive> archives;
   // Per island: its archive's cell centres (Algorithm::cell_centres()), empty without one.
   std::vector<std::vector<double>> cell_centres;
-  std::int64_t evaluation_budget = 0;               // run.evaluations, 0 for none
+  bool drawn_damage = false;           // `[damage] leg = "drawn"`: each scenario's leg is logged
+  std::int64_t evaluation_budget = 0;  // run.evaluations, 0 for none
   GenomePolicy genome_policy = GenomePolicy::kAll;  // log.genomes
 };
 
@@ -91,6 +93,8 @@ struct GenerationRecord {
   std::vector<EvalResult> scenario_results;
   std::vector<std::uint64_t> scenario_seed;
   std::vector<double> scenario_friction, scenario_mass;
+  // Each scenario's damaged leg under `[damage] leg = "drawn"`; empty otherwise.
+  std::vector<std::int8_t> scenario_damaged_leg;
   std::vector<std::int8_t> origin;                   // Origin (ga.hpp) values, one per row
   std::vector<std::array<std::int64_t, 2>> parents;  // rows of the previous generation, or -1
   std::vector<double> island_best, island_mean;      // per island

@@ -309,6 +309,11 @@ std::vector<LogDataset> make_log_datasets() {
   add("scenario/mass_scale", T::kFloat64, kGeneration, {kScenario}, kScenarios, 2,
       "each scenario's masses, as a multiple of the job's",
       &fill_array<&GenerationRecord::scenario_mass>);
+  add("scenario/damaged_leg", T::kInt8, kGeneration, {kScenario}, LogPresence::kDrawnDamage, 6,
+      "the leg each scenario's damage strikes (`[damage] leg = \"drawn\"`): codes of its names "
+      "attribute",
+      &fill_array<&GenerationRecord::scenario_damaged_leg>)
+      .names = {"front_left", "front_right", "hind_left", "hind_right"};
   add("algorithm/state", T::kFloat64, kGeneration, {kIsland, kState}, LogPresence::kFixedState, 3,
       "each island's algorithm state after the generation (its archive aside), NaN-padded to the "
       "widest; its field_* attributes name its values",
@@ -424,6 +429,8 @@ const char* presence_text(LogPresence presence) {
       return "some genomes kept";
     case LogPresence::kEliteGenomes:
       return "only elites' genomes kept";
+    case LogPresence::kDrawnDamage:
+      return "a damaged leg drawn per scenario";
   }
   return "unknown";
 }
@@ -454,6 +461,8 @@ bool log_holds(const LogDataset& d, const LogShape& shape) {
       return policy != GenomePolicy::kAll;
     case LogPresence::kEliteGenomes:
       return policy == GenomePolicy::kElites;
+    case LogPresence::kDrawnDamage:
+      return shape.drawn_damage;
   }
   return false;
 }

@@ -64,6 +64,7 @@ enum class LogPresence {
   kEveryGenome,     // log.genomes = "all": population/genome
   kSomeGenomes,     // any other genome policy: population/genome_kept and kept/ (version 5 on)
   kEliteGenomes,    // log.genomes = "elites": latest/, the last generation whole for resume
+  kDrawnDamage,     // `[damage] leg = "drawn"`: scenario/damaged_leg (version 6 on)
 };
 
 // What a dataset's first axis counts: nothing (written whole when the log is created), the
@@ -100,6 +101,7 @@ struct LogShape {
   const std::vector<int>* state_sizes = nullptr;  // per island, besides its archive
   const std::vector<Algorithm::Archive>* archives = nullptr;  // per island
   GenomePolicy genome_policy = GenomePolicy::kAll;
+  bool drawn_damage = false;
 };
 
 // The cells of the islands' archives that one generation changed, island by island and in

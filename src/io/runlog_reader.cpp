@@ -75,6 +75,16 @@ void read_scenarios(LogReader& log, hsize_t g, GenerationRecord& r) {
   log.open("scenario/seed", {k}).read({g, 0}, {1, k}, r.scenario_seed.data());
   log.open("scenario/friction_scale", {k}).read({g, 0}, {1, k}, r.scenario_friction.data());
   log.open("scenario/mass_scale", {k}).read({g, 0}, {1, k}, r.scenario_mass.data());
+  if (log.file().exists("scenario/damaged_leg")) {
+    r.scenario_damaged_leg.resize(k);
+    log.open("scenario/damaged_leg", {k}).read({g, 0}, {1, k}, r.scenario_damaged_leg.data());
+    for (std::int8_t leg : r.scenario_damaged_leg) {
+      if (leg < 0 || leg > 3) {
+        throw InputError(cat(log.path(), ": scenario/damaged_leg of generation ", g, " holds ",
+                             int{leg}, ", not a leg (0 to 3): the log is damaged"));
+      }
+    }
+  }
 }
 
 }  // namespace

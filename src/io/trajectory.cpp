@@ -97,6 +97,7 @@ void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings&
   file.attribute("scenario_seed", scenario.seed);
   file.attribute("friction_scale", scenario.friction_scale);
   file.attribute("mass_scale", scenario.mass_scale);
+  if (settings.damage.drawn()) file.attribute("damaged_leg", std::int64_t{scenario.damaged_leg});
 
   std::vector<std::string> gene_names;
   for (const auto& g : settings.genes.genes) gene_names.push_back(g.name);
@@ -110,7 +111,8 @@ void TrajectoryRecorder::write_file(const std::string& path, const EvalSettings&
   for (int j = 0; j < kJoints; ++j) joints.emplace_back(joint_name(j));
   file.write_strings("joints/name", joints);
 
-  const auto prims = walker_primitives(settings.walker, settings.damage);
+  const auto prims =
+      walker_primitives(settings.walker, settings.damage.in_scenario(scenario.damaged_leg));
   std::vector<std::int64_t> prim_body, prim_kind;
   std::vector<double> prim_offset, prim_size;
   for (const auto& p : prims) {

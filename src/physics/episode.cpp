@@ -55,7 +55,7 @@ Scenario scenario_of(const EvalSettings& settings, std::uint64_t run_seed, int k
                      std::int64_t generation) {
   const std::uint64_t base = settings.scenarios.seed != 0 ? settings.scenarios.seed : run_seed;
   return make_scenario(settings.terrain, settings.perturbation, settings.scenarios, base, k,
-                       generation);
+                       generation, settings.damage.drawn());
 }
 
 std::vector<Scenario> scenario_set(const EvalSettings& settings, std::uint64_t run_seed,

@@ -23,7 +23,7 @@ std::optional<Aggregate> parse_aggregate(std::string_view name) {
 
 Scenario make_scenario(const TerrainConfig& terrain, const PerturbationConfig& perturbation,
                        const ScenarioConfig& scenarios, std::uint64_t base_seed, int k,
-                       std::int64_t generation) {
+                       std::int64_t generation, bool draws_leg) {
   const std::int64_t g = scenarios.mode == ScenarioMode::kRedrawn ? generation : 0;
   RandomStream random(base_seed, k, g, 0, Purpose::kScenario);
   Scenario s;
@@ -33,6 +33,11 @@ Scenario make_scenario(const TerrainConfig& terrain, const PerturbationConfig& p
   s.mass_scale = random.uniform(perturbation.mass[0], perturbation.mass[1]);
   if (!terrain.plain()) {
     s.terrain = std::make_shared<const Terrain>(make_terrain(terrain, s.seed));
+  }
+  if (draws_leg) {
+    // A stream of its own, so that the scenario's other draws are what they were without it.
+    RandomStream leg(base_seed, k, g, 0, Purpose::kDamage);
+    s.damaged_leg = static_cast<int>(leg.next_u64() % 4);
   }
   return s;
 }

@@ -82,12 +82,16 @@ struct Scenario {
   double friction_scale = 1.0;
   double mass_scale = 1.0;
   std::shared_ptr<const Terrain> terrain;  // null: the plane y = 0
+  // The leg a `[damage] leg = "drawn"` strikes in this scenario (0 to 3, drawn uniformly from
+  // the stream (base seed, k, g, 0, kDamage) whatever the damage), -1 where none is drawn.
+  int damaged_leg = -1;
 };
 
-// Scenario k of the set of `generation` (ignored for fixed sets) under `base_seed`.
+// Scenario k of the set of `generation` (ignored for fixed sets) under `base_seed`; with
+// `draws_leg`, the leg its damage strikes too.
 Scenario make_scenario(const TerrainConfig& terrain, const PerturbationConfig& perturbation,
                        const ScenarioConfig& scenarios, std::uint64_t base_seed, int k,
-                       std::int64_t generation);
+                       std::int64_t generation, bool draws_leg = false);
 
 // The aggregate of `values` (one per scenario, in scenario order; not empty).
 double aggregate(const ScenarioConfig& scenarios, std::span<const double> values);

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <vector>
 
+#include "check.hpp"
 #include "metrics.hpp"
 #include "random.hpp"
 
@@ -132,8 +133,11 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
   walker.ground_friction *= scenario.friction_scale;
   walker.body_mass *= scenario.mass_scale;
   walker.head_mass *= scenario.mass_scale;
+  EVOWALK_CHECK(!settings.damage.drawn() ||
+                (scenario.damaged_leg >= 0 && scenario.damaged_leg < 4));
+  const DamageConfig damage = settings.damage.in_scenario(scenario.damaged_leg);
   WalkerWorld world(walker, sim.solver_iterations, DriveMode::kSpringDamper, scenario.terrain.get(),
-                    settings.damage);
+                    damage);
   const auto controller = make_controller(settings.controller, settings.walker, genome);
   const SensorSet reads = controller_reads(settings.controller);
   // An observer is shown every sensor; the controller is given the same values of those it reads.
@@ -286,7 +290,7 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
   r.distance = x - start_x;
   r.speed = r.distance / r.sim_time;
   // A shorter or missing lower segment weighs less (a whole walker's mass is summed as before).
-  const double damaged = lower_segment(walker, settings.damage, settings.damage.leg_index()).mass;
+  const double damaged = lower_segment(walker, damage, damage.leg_index()).mass;
   const double mass = damaged == walker.lower_leg_mass
                           ? walker.total_mass()
                           : walker.total_mass() - walker.lower_leg_mass + damaged;
