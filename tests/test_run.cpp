@@ -1307,7 +1307,6 @@ TEST(Damage, ALegDrawnPerScenarioIsLoggedTheSameOnRanksAndReplays) {
   EXPECT_CONTAINS(refused.output, "damage.leg: \"drawn\" draws the leg of each scenario");
 }
 
-
 // CMA-ES reaches the threshold on a function task; its state is logged every generation (schema
 // 3), and the log is the same bits on 1 or 3 ranks, with 1 or 2 threads, resumed or not, which
 // only holds if the logged state restores the search exactly.
