@@ -110,7 +110,8 @@ def costs(args):
 
 def coverage(args):
     """Coverage and QD-score of a map run against its evaluations, at `points` generations."""
-    with h5py.File(args.map, "r") as f:
+    # swmr: a live map run can be followed as it grows.
+    with h5py.File(args.map, "r", swmr=True) as f:
         cells = int(f["algorithm/archive_cells"][0])
         n = int(f["generations_completed"][()])
         spent = np.cumsum(f["generation/evaluations"][:n])
