@@ -669,23 +669,7 @@ migrants = 1
 // The row of algorithm/state for generation g and `island`, rewritten by `change`.
 void change_state(const std::string& log, hsize_t g, hsize_t island,
                   const std::function<void(std::vector<double>&)>& change) {
-  const hid_t file = H5Fopen(log.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-  ASSERT_GE(file, 0) << log;
-  const hid_t dset = H5Dopen2(file, "algorithm/state", H5P_DEFAULT);
-  const hid_t space = H5Dget_space(dset);
-  hsize_t dims[3] = {};
-  H5Sget_simple_extent_dims(space, dims, nullptr);
-  const hsize_t start[3] = {g, island, 0}, count[3] = {1, 1, dims[2]};
-  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
-  const hid_t memory = H5Screate_simple(3, count, nullptr);
-  std::vector<double> row(dims[2]);
-  EXPECT_GE(H5Dread(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, row.data()), 0);
-  change(row);
-  EXPECT_GE(H5Dwrite(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, row.data()), 0);
-  H5Sclose(memory);
-  H5Sclose(space);
-  H5Dclose(dset);
-  H5Fclose(file);
+  evowalk::testing::change_values(log, "algorithm/state", {g, island, 0}, change);
 }
 
 // Rewrites every island's name in algorithm/name (fixed-length strings) to `name`.

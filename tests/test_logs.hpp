@@ -223,20 +223,23 @@ inline ArchiveStates archive_states(const std::map<std::string, Dataset>& log) {
   return out;
 }
 
-// Row `row` of archive/value (one changed cell), changed by `change`.
-inline void change_archive_row(const std::string& log, hsize_t row,
-                               const std::function<void(std::vector<double>&)>& change) {
+// The values of `dataset` (doubles) at `start` along its first axes, whole along its last,
+// changed in place by `change`: a damaged log.
+inline void change_values(const std::string& log, const char* dataset, std::vector<hsize_t> start,
+                          const std::function<void(std::vector<double>&)>& change) {
   const hid_t file = H5Fopen(log.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   ASSERT_GE(file, 0) << log;
-  const hid_t dset = H5Dopen2(file, "archive/value", H5P_DEFAULT);
+  const hid_t dset = H5Dopen2(file, dataset, H5P_DEFAULT);
   const hid_t space = H5Dget_space(dset);
-  hsize_t dims[2] = {};
-  H5Sget_simple_extent_dims(space, dims, nullptr);
-  ASSERT_LT(row, dims[0]);
-  const hsize_t start[2] = {row, 0}, count[2] = {1, dims[1]};
-  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
-  const hid_t memory = H5Screate_simple(2, count, nullptr);
-  std::vector<double> values(dims[1]);
+  std::vector<hsize_t> dims(start.size()), count(start.size(), 1);
+  ASSERT_EQ(H5Sget_simple_extent_ndims(space), static_cast<int>(start.size())) << dataset;
+  H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+  ASSERT_LT(start[0], dims[0]) << dataset;
+  count.back() = dims.back();
+  start.back() = 0;
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+  const hid_t memory = H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr);
+  std::vector<double> values(dims.back());
   EXPECT_GE(H5Dread(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, values.data()), 0);
   change(values);
   EXPECT_GE(H5Dwrite(dset, H5T_NATIVE_DOUBLE, memory, space, H5P_DEFAULT, values.data()), 0);
@@ -244,6 +247,12 @@ inline void change_archive_row(const std::string& log, hsize_t row,
   H5Sclose(space);
   H5Dclose(dset);
   H5Fclose(file);
+}
+
+// Row `row` of archive/value (one changed cell), changed by `change`.
+inline void change_archive_row(const std::string& log, hsize_t row,
+                               const std::function<void(std::vector<double>&)>& change) {
+  change_values(log, "archive/value", {row, 0}, change);
 }
 
 // What a log holds that no rerun reproduces, so that two runs of the same job differ in it: left
