@@ -1,6 +1,7 @@
 #include "runlog.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -434,8 +435,11 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
       if (fits) {
         logged.read({0, 0, 0}, logged.dims(), values.data());
       }
-      if (!fits ||
-          std::memcmp(values.data(), centres.values.data(), sizeof(double) * values.size()) != 0) {
+      const auto same_bits = [](double a, double b) {
+        return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+      };
+      if (!fits || !std::equal(values.begin(), values.end(), centres.values.begin(),
+                               centres.values.end(), same_bits)) {
         throw InputError(cat(path,
                              ": archive/centre: the log's archive cells are not those the "
                              "run's job makes"));
