@@ -459,8 +459,8 @@ def _draw_cvt_archive(ax, run, island, archive, generation):
     grid = archive.grid
     fitness = archive.fitness[generation]
     filled = np.isfinite(fitness)
-    order = np.argsort(np.where(filled, fitness, -np.inf), kind="stable")[-filled.sum():]
-    order = order if filled.any() else order[:0]
+    cells = np.nonzero(filled)[0]
+    order = cells[np.argsort(fitness[cells], kind="stable")]  # the best last
     function = run.is_function
     shown_values = _f(fitness[order]) if function else fitness[order]
     cmap = colormaps["viridis_r" if function else "viridis"]

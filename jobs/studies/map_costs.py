@@ -52,6 +52,17 @@ def storage(log):
     return sizes, rows, evaluations
 
 
+def launch(name, command, ranks, **env):
+    """Runs `command` on `ranks` ranks (mpirun above 1), exiting with its output if it fails."""
+    env = {"PATH": "/usr/bin:/bin", "OMPI_ALLOW_RUN_AS_ROOT": "1",
+           "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1", **env}  # fmt: skip
+    if ranks > 1:
+        command = ["mpirun", "-n", str(ranks), "--oversubscribe", "--bind-to", "none", *command]
+    done = subprocess.run(command, capture_output=True, text=True, env=env)
+    if done.returncode != 0:
+        sys.exit(f"map_costs.py: {name} failed:\n{done.stderr}")
+
+
 def run(args, policy, evaluations):
     """One run of the job to `evaluations`; its log's storage and the summary's figures."""
     name = f"map_{policy}_{evaluations}"
@@ -61,14 +72,7 @@ def run(args, policy, evaluations):
     command = [args.evowalk, "run", args.job, "--out", str(out), "--quiet", "--restart",
                "--set", f"run.name={name}", "--set", f"run.evaluations={evaluations}",
                "--set", f'log.genomes="{policy}"', "--summary-json", str(summary)]  # fmt: skip
-    env = {"PATH": "/usr/bin:/bin", "OMPI_ALLOW_RUN_AS_ROOT": "1",
-           "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}  # fmt: skip
-    if args.ranks > 1:
-        command = ["mpirun", "-n", str(args.ranks), "--oversubscribe", "--bind-to", "none",
-                   *command]  # fmt: skip
-    done = subprocess.run(command, capture_output=True, text=True, env=env)
-    if done.returncode != 0:
-        sys.exit(f"map_costs.py: {name} failed:\n{done.stderr}")
+    launch(name, command, args.ranks)
     s = json.loads(summary.read_text())
     sizes, rows, spent = storage(out / name / "run.h5")
     return {"sizes": sizes, "rows": rows, "evaluations": spent,
@@ -182,14 +186,9 @@ def stand_in(args, population, generations):
     job = out / f"{name}.toml"
     job.write_text(STAND_IN.format(name=name, generations=generations, population=population))
     summary = out / f"{name}.summary.json"
-    command = ["mpirun", "-n", "2", "--oversubscribe", "--bind-to", "none", args.evowalk, "run",
-               str(job), "--out", str(out), "--quiet", "--restart", "--set", "parallel.threads=1",
-               "--summary-json", str(summary)]  # fmt: skip
-    env = {"PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1", "OMPI_ALLOW_RUN_AS_ROOT": "1",
-           "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}  # fmt: skip
-    done = subprocess.run(command, capture_output=True, text=True, env=env)
-    if done.returncode != 0:
-        sys.exit(f"map_costs.py: {name} failed:\n{done.stderr}")
+    command = [args.evowalk, "run", str(job), "--out", str(out), "--quiet", "--restart",
+               "--set", "parallel.threads=1", "--summary-json", str(summary)]  # fmt: skip
+    launch(name, command, 2, OMP_NUM_THREADS="1")
     ms = json.loads(summary.read_text())["per_generation_ms"]
     # Rank 0's own: its waits at the exchanges' barriers are for the other rank, not work.
     ms["sharing"] -= ms["sharing_wait"]
