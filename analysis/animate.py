@@ -244,6 +244,59 @@ def animate(run, where, out_path, evowalk, fps=FPS, every=None, dpi=DPI, keep=No
     return len(trajectory.time)
 
 
+def record_trial(evowalk, adaptation, trial, every, out_path):
+    """Replays an adaptation (`evowalk adapt --replay`), recording trial `trial`'s episode."""
+    command = [str(evowalk), "adapt", "--replay", str(adaptation.path), "--trajectory",
+               str(out_path), "--trajectory-trial", str(trial), "--trajectory-every", str(every)]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        message = (done.stderr.strip() or done.stdout.strip() or "no output").replace("\n", "; ")
+        raise AnalysisError(
+            f"{adaptation.path}: evowalk adapt --replay failed (exit {done.returncode}): "
+            f"{message}", exit_code=1 if done.returncode == 1 else 2,
+        )  # fmt: skip
+
+
+def animate_adaptation(adaptation, out_path, evowalk, fps=FPS, every=None, dpi=DPI):
+    """The damaged walker before adaptation (trial 0: for ite and best, the map's best elite,
+    unadapted) beside it after (the best trial), replayed from the adaptation's log; returns the
+    frame count."""
+    check_output(out_path)
+    trials = (0, adaptation.best_trial)
+    if every is None:
+        timestep = float(adaptation.job["sim"]["timestep"])
+        steps = int(np.max(adaptation.trials["steps"][list(trials)]))
+        every = max(max(1, round(1.0 / (fps * timestep))), math.ceil(steps / (MAX_FRAMES - 1)))
+    with tempfile.TemporaryDirectory(prefix="evowalk-animate-") as scratch:
+        recorded = []
+        for k, trial in enumerate(trials):
+            path = Path(scratch) / f"trial{k}.h5"
+            record_trial(evowalk, adaptation, trial, every, path)
+            recorded.append(load_trajectory(path))
+    damage = adaptation.damage_text()
+    titles = (f"before: trial 0 ({damage})", f"after: trial {trials[1]} of {adaptation.count}")
+    scenes = [_Scene(t, title) for t, title in zip(recorded, titles)]
+    frames = max(len(t.time) for t in recorded)
+    if Path(out_path).suffix.lower() == ".mp4":
+        raise AnalysisError(f"{out_path}: an adaptation's before and after is written as .gif")
+    images = []
+    for frame in range(frames):
+        pair = []
+        for scene, t in zip(scenes, recorded):
+            scene.draw(min(frame, len(t.time) - 1))
+            pair.append(scene.image(dpi).convert("RGB"))
+        joined = Image.new("RGB", (sum(i.width for i in pair), max(i.height for i in pair)))
+        joined.paste(pair[0], (0, 0))
+        joined.paste(pair[1], (pair[0].width, 0))
+        images.append(joined.convert("P", palette=Image.ADAPTIVE))
+    try:
+        images[0].save(out_path, save_all=True, append_images=images[1:],
+                       duration=round(1000 / fps), loop=0)  # fmt: skip
+    except OSError as error:
+        raise AnalysisError(f"{out_path}: cannot write the animation ({error})") from None
+    return frames
+
+
 def render(trajectory, title, out_path, fps=FPS, dpi=DPI):
     """Draws each frame of the trajectory with a camera following the body, to GIF or MP4."""
     scene = _Scene(trajectory, title)

@@ -7,7 +7,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from . import animate, archive, compare, plot, report, sensors, stats, watch
+from . import adaptation, animate, archive, compare, plot, report, sensors, stats, watch
 from .errors import AnalysisError
 from .load import load_run
 from .sweep import load_sweep, write_cell_csv, write_csv
@@ -76,6 +76,13 @@ def _sweep(args):
 
 
 def _animate(args):
+    if adaptation.is_adaptation_log(args.run):
+        a = adaptation.load_adaptation(args.run)
+        out = _output(args.output or a.path.with_name(f"{a.path.stem}_before_after.gif"))
+        evowalk = animate.find_evowalk(args.evowalk)
+        frames = animate.animate_adaptation(a, out, evowalk, args.fps, args.every, args.dpi)
+        print(f"wrote {out} ({frames} frames: before and after, side by side)")
+        return
     run = load_run(args.run)
     if run.is_function:
         raise AnalysisError(f"{run.path}: the task is the function {run.task}: there is no walker "
@@ -87,6 +94,14 @@ def _animate(args):
     evowalk = animate.find_evowalk(args.evowalk)
     frames = animate.animate(run, where, out, evowalk, args.fps, args.every, args.dpi)
     print(f"wrote {out} ({frames} frames)")
+
+
+def _adaptation(args):
+    a = adaptation.load_adaptation(args.adaptation)
+    out = _output(args.output or a.path.with_suffix(".png"))
+    figure = plot.new_figure((13, 5))
+    plot.save(adaptation.adaptation_figure(a, figure), out, args.dpi)
+    print(f"wrote {out}")
 
 
 def _sensors(args):
@@ -326,8 +341,20 @@ def _parser():
     sub.add_argument("--y", metavar="KEY", help="swept key along y (default: ga.population)")
     dpi_option(sub)
 
-    summary = "Replay an individual with evowalk and animate the walker in 3D."
-    sub = verb("animate", _animate, summary, "run", "RUN.h5")
+    summary = (
+        "An adaptation (evowalk adapt --out): each trial's fitness on the damaged walker against "
+        "the model's prediction, and the map with the trials on it (a 4-descriptor map as a "
+        "nested grid)."
+    )
+    sub = verb("adaptation", _adaptation, summary, "adaptation", "ADAPT.h5")
+    sub.add_argument("-o", "--output", metavar="FILE", help="image (default: ADAPT.png)")
+    dpi_option(sub)
+
+    summary = (
+        "Replay an individual with evowalk and animate the walker in 3D; given an adaptation's "
+        "log, the damaged walker before and after adaptation side by side."
+    )
+    sub = verb("animate", _animate, summary, "run", "RUN.h5|ADAPT.h5")
     which = sub.add_mutually_exclusive_group()
     which.add_argument(
         "--best", action="store_true",

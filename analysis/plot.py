@@ -32,6 +32,7 @@ from .sweep import (
 )
 
 DPI = 100
+NESTED_BINS = 5  # per descriptor, in the nested grid of a 4-descriptor map
 # Figure sizes in inches: the run figure, its parts on their own, one sweep heatmap, ...
 RUN_SIZE = (12.0, 16.0)  # a walker's run
 FUNCTION_RUN_SIZE = (12.0, 7.0)  # a function task's run: no gait panels
@@ -452,6 +453,54 @@ def draw_archive(ax, run, island, generation=None):
     ax.set_title(title, fontsize="medium")
 
 
+def nested_grid(points, values, lower, upper, bins=NESTED_BINS):
+    """The paper's picture of a 4-D map as a 2-D image: descriptors 0 and 1 choose the outer
+    square, 2 and 3 the pixel within it (bins per descriptor). Each pixel holds the highest value
+    of the points in it (NaN where none). Returns (image of (bins^2, bins^2), each point's (row,
+    column) in it)."""
+    points = np.asarray(points, dtype=float)
+    scaled = (points - lower) / (np.asarray(upper) - lower)
+    index = np.clip(np.floor(scaled * bins).astype(int), 0, bins - 1)
+    rows = index[:, 1] * bins + index[:, 3]
+    cols = index[:, 0] * bins + index[:, 2]
+    image = np.full((bins * bins, bins * bins), np.nan)
+    for r, c, v in zip(rows, cols, values):
+        if np.isnan(image[r, c]) or v > image[r, c]:
+            image[r, c] = v
+    return image, rows, cols
+
+
+def draw_nested(ax, names, image, bins=NESTED_BINS, label="fitness", norm=None):
+    """Draws nested_grid's image with the outer squares' lines and the axes named."""
+    shown = ax.imshow(image, origin="lower", cmap=colormaps["viridis"], norm=norm,
+                      interpolation="nearest", extent=(0, bins * bins, 0, bins * bins))  # fmt: skip
+    for k in range(1, bins):
+        ax.axhline(k * bins, color="white", linewidth=1.2)
+        ax.axvline(k * bins, color="white", linewidth=1.2)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_xlabel(f"{names[0]} (outer) / {names[2]} (inner)")
+    ax.set_ylabel(f"{names[1]} (outer) / {names[3]} (inner)")
+    bar = ax.figure.colorbar(shown, ax=ax, pad=0.02)
+    bar.set_label(label)
+    return shown
+
+
+def _draw_nested_cvt(ax, run, island, archive, generation, cells):
+    """A 4-descriptor CVT archive as Cully et al. draw a gait map: the nested grid of its filled
+    cells' centres (about cells^(1/4) bins per descriptor, at most 10), each square the best."""
+    grid = archive.grid
+    bins = int(min(10, max(2, math.ceil(grid.cells**0.25))))
+    fitness = archive.fitness[generation][cells]
+    image, _, _ = nested_grid(grid.centres[cells], fitness, grid.lower, grid.upper, bins)
+    draw_nested(ax, [_descriptor_label(grid, k) for k in range(4)], image, bins)
+    count = len(cells)
+    ax.set_title(f"{run.island_label(island)}: archive after generation {generation}\n{count} of "
+                 f"{grid.cells} CVT cells filled ({100 * count / grid.cells:.1f}%), QD-score "
+                 f"{archive.qd_score[generation]:.4g}\nnested grid of {bins}^4 squares: each the "
+                 "best of the cells whose centres fall in it", fontsize="medium")  # fmt: skip
+
+
 def _draw_cvt_archive(ax, run, island, archive, generation):
     """draw_archive's picture of a CVT archive: each filled cell a dot at its centre on the
     first two descriptors, coloured by its fitness (the best drawn last, on top, and ringed in
@@ -460,6 +509,9 @@ def _draw_cvt_archive(ax, run, island, archive, generation):
     fitness = archive.fitness[generation]
     filled = np.isfinite(fitness)
     cells = np.nonzero(filled)[0]
+    if len(grid.names) == 4:
+        _draw_nested_cvt(ax, run, island, archive, generation, cells)
+        return
     order = cells[np.argsort(fitness[cells], kind="stable")]  # the best last
     function = run.is_function
     shown_values = _f(fitness[order]) if function else fitness[order]

@@ -38,6 +38,8 @@ evowalk_test(test_faults)
 evowalk_test(test_reference)
 evowalk_test(test_memory)
 evowalk_test(test_json)
+evowalk_test(test_trial_and_error)
+evowalk_test(test_adapt)
 
 # The end-to-end tests read the HDF5 files the binary writes.
 find_package(HDF5 REQUIRED COMPONENTS C)
@@ -47,6 +49,7 @@ target_link_libraries(test_run PRIVATE hdf5::hdf5)
 target_link_libraries(test_sweep PRIVATE hdf5::hdf5)
 target_link_libraries(test_faults PRIVATE hdf5::hdf5)
 target_link_libraries(test_reference PRIVATE hdf5::hdf5)
+target_link_libraries(test_adapt PRIVATE hdf5::hdf5)
 # The MPI tests launch the binary with the mpiexec that belongs to the MPI evowalk links.
 target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")

@@ -17,6 +17,7 @@
 #include <optional>
 #include <vector>
 
+#include "adapt.hpp"
 #include "error.hpp"
 #include "evaluate.hpp"
 #include "info.hpp"
@@ -375,6 +376,58 @@ int run_cli(int argc, char** argv) {
       ->check(CLI::Range(0, 4096));
   bench_cmd->add_flag("--json", bench_args.json, "Print the figures as one JSON object");
 
+  AdaptArgs adapt_args;
+  CLI::App* adapt_cmd = app.add_subcommand(
+      "adapt", "Adapt a damaged walker with a behaviour map (Intelligent Trial and Error)");
+  adapt_cmd->add_option("map", adapt_args.map, "The map: a MAP-Elites run's run.h5");
+  adapt_cmd
+      ->add_option(
+          "--damage", adapt_args.damage,
+          "The damage: KIND[,key=value...] of [damage] (missing_lower, locked, weak, "
+          "short or none; leg, joint, angle, fraction), e.g. locked,leg=hind_left,angle=30")
+      ->type_name("SPEC");
+  adapt_cmd->add_option("--set", adapt_args.set,
+                        "Override another key of the map's job for the damaged walker's world");
+  adapt_cmd
+      ->add_option("--method", adapt_args.method,
+                   "ite (the map and a Gaussian process), best (the map's best, unadapted), "
+                   "random (elites drawn from the map) or ga (the GA from scratch)")
+      ->capture_default_str();
+  adapt_cmd->add_option("--trials", adapt_args.trials, "The most trials")->capture_default_str();
+  adapt_cmd->add_option("--out", adapt_args.out, "Log the adaptation to this new HDF5 file");
+  adapt_cmd->add_option("--island", adapt_args.island, "The map's island")->capture_default_str();
+  adapt_cmd->add_option("--generation", adapt_args.generation,
+                        "The map after this generation (default: the last)");
+  adapt_cmd->add_option("--seed", adapt_args.seed, "Keys the draws of random and ga")
+      ->capture_default_str();
+  adapt_cmd->add_option("--ga-population", adapt_args.ga_population, "The GA baseline's population")
+      ->capture_default_str();
+  adapt_cmd
+      ->add_option("--length", adapt_args.settings.gp.length,
+                   "The kernel's length scale in the unit box of the descriptors")
+      ->capture_default_str();
+  adapt_cmd->add_option("--variance", adapt_args.settings.gp.variance, "The kernel's variance")
+      ->capture_default_str();
+  adapt_cmd->add_option("--noise", adapt_args.settings.gp.noise, "The variance of a trial's noise")
+      ->capture_default_str();
+  adapt_cmd
+      ->add_option("--kappa", adapt_args.settings.kappa,
+                   "The weight of the sd in the upper confidence bound")
+      ->capture_default_str();
+  adapt_cmd
+      ->add_option("--alpha", adapt_args.settings.alpha,
+                   "Stop once the best trial reaches alpha x the best prediction")
+      ->capture_default_str();
+  adapt_cmd->add_option("--replay", adapt_args.replay,
+                        "Run a logged adaptation again and check it bit for bit");
+  adapt_cmd->add_flag("--json", adapt_args.json, "Print the result as one JSON object");
+  adapt_cmd->add_option("--trajectory", adapt_args.trajectory,
+                        "Record a trial's episode (its first scenario) for replay and animation");
+  adapt_cmd->add_option("--trajectory-trial", adapt_args.trajectory_trial,
+                        "The trial --trajectory records, from 0 (default: the best)");
+  adapt_cmd->add_option("--trajectory-every", adapt_args.trajectory_every,
+                        "Record every n-th step (default 1)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {
@@ -390,6 +443,10 @@ int run_cli(int argc, char** argv) {
 
   try {
     if (*evaluate_cmd) return run_evaluate(eval_args);
+    if (*adapt_cmd) {
+      for (int i = 0; i < argc; ++i) adapt_args.command_line += cat(i > 0 ? " " : "", argv[i]);
+      return run_adapt(adapt_args);
+    }
     if (*run_cmd) {
       std::string command_line;
       for (int i = 0; i < argc; ++i) command_line += cat(i > 0 ? " " : "", argv[i]);

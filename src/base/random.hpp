@@ -27,6 +27,7 @@ enum class Purpose : std::uint64_t {
   kSensorNoise = 13,
   kCentroids = 14,  // the points a CVT archive's cells are made from
   kDamage = 15,     // the leg a scenario's damage strikes
+  kAdapt = 16,      // the trials `evowalk adapt` draws for its random baseline
   kTest = 100,
 };
 

@@ -576,4 +576,13 @@ std::uint64_t File::uint_attribute(const std::string& name) {
   return value;
 }
 
+double File::double_attribute(const std::string& name) {
+  Handle attr = open_attribute(name, H5T_FLOAT, "a number");
+  double value = 0;
+  if (H5Aread(attr.id(), H5T_NATIVE_DOUBLE, &value) < 0) {
+    throw InputError(cat(path_, ": cannot read attribute ", name, reason()));
+  }
+  return value;
+}
+
 }  // namespace evowalk::h5

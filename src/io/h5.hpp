@@ -245,6 +245,7 @@ class File {
   std::string string_attribute(const std::string& name);
   std::int64_t int_attribute(const std::string& name);
   std::uint64_t uint_attribute(const std::string& name);
+  double double_attribute(const std::string& name);
 
   // The path the file was opened or created with.
   const std::string& path() const { return path_; }

@@ -211,6 +211,16 @@ double read_fitness(const std::string& path, std::int64_t g, int island, int ind
 std::vector<double> read_island_fitness(const std::string& path, int island,
                                         std::int64_t generations);
 
+// The archive of `island` after generation `g` as its algorithm keeps it (Algorithm::archive):
+// cells x cell_size values, every value of an empty cell NaN. Throws InputError if the island
+// keeps no archive in archive/ (a log of schema 6 on), and range errors as read_genome.
+struct LoggedArchive {
+  int cells = 0;
+  int cell_size = 0;
+  std::vector<double> values;
+};
+LoggedArchive read_archive(const std::string& path, int island, std::int64_t g);
+
 // Everything logged about generation `g` (genomes, results, origin, parents, statistics,
 // migrations); range errors as read_genome.
 GenerationRecord read_generation(const std::string& path, std::int64_t g);

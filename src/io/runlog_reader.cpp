@@ -463,6 +463,19 @@ std::vector<double> read_island_fitness(const std::string& path, int island,
   return fitness;
 }
 
+LoggedArchive read_archive(const std::string& path, int island, std::int64_t g) {
+  LogReader log(path);
+  log.check_island(island);
+  log.check_generation(g);
+  const Algorithm::Archive shape = log.archives[static_cast<std::size_t>(island)];
+  if (shape.cells == 0) {
+    throw InputError(cat(path, ": island ", island,
+                         " keeps no archive in archive/ (a MAP-Elites island, in a log of schema "
+                         "6 on)"));
+  }
+  return {shape.cells, shape.cell_size, log.archives_after(g)[static_cast<std::size_t>(island)]};
+}
+
 GenerationRecord read_generation(const std::string& path, std::int64_t g) {
   LogReader log(path);
   return read_generation(log, g);

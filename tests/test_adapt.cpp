@@ -1,0 +1,255 @@
+// `evowalk adapt` end to end: a real map built by `evowalk run`, adapted to on a damaged walker by
+// the real binary, its log read back.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "adapt_log.hpp"
+#include "job.hpp"
+#include "runlog.hpp"
+#include "test_logs.hpp"
+#include "test_support.hpp"
+
+namespace evowalk {
+namespace {
+
+using testing::bits;
+using testing::Outcome;
+using testing::run_evowalk;
+using testing::ScratchDir;
+
+// A small gait map: CVT-MAP-Elites over the four legs' duty factors, the sine controller, 2 s
+// episodes, 4 generations of 24.
+const std::string kMapJob = R"([run]
+name = "map"
+seed = 3
+generations = 4
+fitness_threshold = 1e9
+
+[algorithm]
+kind = "map_elites"
+
+[map_elites]
+descriptors = ["front_left_duty", "front_right_duty", "hind_left_duty", "hind_right_duty"]
+cells = 40
+cvt_samples = 2000
+
+[controller]
+kind = "sine"
+
+[ga]
+population = 24
+elitism = 0
+
+[log]
+genomes = "elites"
+
+[sim]
+max_time = 2.0
+
+[fitness]
+kind = "speed"
+)";
+
+class Adapt : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string job = dir_.file("map.toml", kMapJob);
+    const Outcome made = run_evowalk("run " + job + " --quiet --out " + dir_.path("out"));
+    ASSERT_EQ(made.code, 0) << made.output;
+    map_ = dir_.path("out/map/run.h5");
+  }
+
+  Outcome adapt(const std::string& args, const std::string& env = "OMP_NUM_THREADS=2") {
+    return run_evowalk("adapt " + map_ + " " + args + " 2>&1", env);
+  }
+
+  // The map's elites, as the archive after the last generation holds them.
+  LoggedArchive archive() const {
+    return read_archive(map_, 0, read_run_info(map_).generations - 1);
+  }
+
+  ScratchDir dir_;
+  std::string map_;
+};
+
+TEST_F(Adapt, TheMapsBestOnTheIntactWalkerReproducesItsLoggedFitness) {
+  const std::string out = dir_.path("best.h5");
+  const Outcome r = adapt("--damage none --method best --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const AdaptLog log = read_adapt_log(out);
+  const LoggedArchive a = archive();
+  double best = -1e300;
+  std::int64_t best_cell = -1;
+  std::size_t filled = 0;
+  for (std::int64_t c = 0; c < a.cells; ++c) {
+    const double f = a.values[static_cast<std::size_t>(c * a.cell_size)];
+    if (std::isnan(f)) continue;
+    ++filled;
+    if (f > best) best = f, best_cell = c;
+  }
+  ASSERT_EQ(log.inputs.cells.size(), filled);
+  ASSERT_EQ(log.trials.trials(), 1);
+  EXPECT_EQ(log.inputs.cells[static_cast<std::size_t>(log.trials.map_row[0])], best_cell);
+  // The trial is the elite's own evaluation again: the same bits as the map logged.
+  EXPECT_EQ(bits(log.trials.results[0].fitness), bits(best));
+  EXPECT_CONTAINS(r.output, "damage             none");
+}
+
+TEST_F(Adapt, TrialAndErrorIsLoggedReplaysBitForBitAndStartsFromTheMapsBest) {
+  const std::string damage = "--damage missing_lower,leg=front_left";
+  const std::string out = dir_.path("ite.h5"), best = dir_.path("best.h5");
+  const Outcome r = adapt(damage + " --trials 12 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(adapt(damage + " --method best --out " + best).code, 0);
+  const AdaptLog log = read_adapt_log(out), unadapted = read_adapt_log(best);
+  const AdaptTrials& t = log.trials;
+  ASSERT_GE(t.trials(), 1);
+  ASSERT_LE(t.trials(), 12);
+  // The first trial is the map's best, unadapted, as the baseline tries it, to the bit.
+  EXPECT_EQ(t.map_row[0], unadapted.trials.map_row[0]);
+  EXPECT_EQ(bits(t.results[0].fitness), bits(unadapted.trials.results[0].fitness));
+  EXPECT_EQ(bits(t.predicted_mean[0]),
+            bits(log.inputs.fitness[static_cast<std::size_t>(t.map_row[0])]));
+  // Each trial a cell of its own; the model after each trial over every cell of the map.
+  std::set<std::int64_t> rows(t.map_row.begin(), t.map_row.end());
+  EXPECT_EQ(rows.size(), t.map_row.size());
+  EXPECT_EQ(t.model_mean.size(), t.map_row.size() * log.inputs.cells.size());
+  double top = -1e300;
+  for (const EvalResult& result : t.results) top = std::max(top, result.fitness);
+  if (t.stop == AdaptStop::kReached) {
+    EXPECT_GE(top, log.inputs.settings.alpha * t.best_prediction.back());
+  } else {
+    EXPECT_EQ(t.trials(), 12);
+    EXPECT_LT(top, log.inputs.settings.alpha * t.best_prediction.back());
+  }
+  // The damage is in the job the trials ran, and every trial was the damaged walker's.
+  const Job job = parse_job(log.inputs.job_text, "log");
+  EXPECT_EQ(job.eval.damage.kind, DamageKind::kMissingLower);
+  // Replayed from the log alone, on one thread: every bit again.
+  const Outcome replay = run_evowalk("adapt --replay " + out + " 2>&1", "OMP_NUM_THREADS=1");
+  EXPECT_EQ(replay.code, 0) << replay.output;
+  EXPECT_CONTAINS(replay.output, "reproduced bit for bit");
+}
+
+TEST_F(Adapt, AReplayOfADamagedLogFailsNamingWhatDiffers) {
+  const std::string out = dir_.path("ite.h5");
+  ASSERT_EQ(
+      adapt("--damage weak,leg=hind_right,joint=shoulder,fraction=0.2 --trials 4 --out " + out)
+          .code,
+      0);
+  // Change the model's first prediction.
+  hid_t file = H5Fopen(out.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  hid_t dset = H5Dopen2(file, "model/mean", H5P_DEFAULT);
+  std::vector<double> values(
+      static_cast<std::size_t>(H5Sget_simple_extent_npoints(H5Dget_space(dset))));
+  H5Dread(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+  values[0] += 1e-9;
+  H5Dwrite(dset, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+  H5Dclose(dset);
+  H5Fclose(file);
+  const Outcome replay = run_evowalk("adapt --replay " + out + " 2>&1");
+  EXPECT_EQ(replay.code, 1) << replay.output;
+  EXPECT_CONTAINS(replay.output, "NOT reproduced: model/mean differs");
+}
+
+TEST_F(Adapt, RandomTrialsAreDistinctElitesDrawnFromTheSeed) {
+  const std::string damage = "--damage short,leg=hind_left,fraction=0.3 --method random ";
+  ASSERT_EQ(adapt(damage + "--trials 8 --seed 5 --out " + dir_.path("a.h5")).code, 0);
+  ASSERT_EQ(adapt(damage + "--trials 8 --seed 5 --out " + dir_.path("b.h5")).code, 0);
+  ASSERT_EQ(adapt(damage + "--trials 8 --seed 6 --out " + dir_.path("c.h5")).code, 0);
+  const AdaptLog a = read_adapt_log(dir_.path("a.h5")), b = read_adapt_log(dir_.path("b.h5")),
+                 c = read_adapt_log(dir_.path("c.h5"));
+  ASSERT_EQ(a.trials.trials(), 8);
+  EXPECT_EQ(std::set<std::int64_t>(a.trials.map_row.begin(), a.trials.map_row.end()).size(), 8u);
+  EXPECT_EQ(a.trials.map_row, b.trials.map_row);
+  EXPECT_NE(a.trials.map_row, c.trials.map_row);
+  // More trials than elites: every elite once, then done.
+  const std::size_t elites = a.inputs.cells.size();
+  ASSERT_EQ(adapt(damage + "--trials 1000 --out " + dir_.path("all.h5")).code, 0);
+  const AdaptLog all = read_adapt_log(dir_.path("all.h5"));
+  EXPECT_EQ(static_cast<std::size_t>(all.trials.trials()), elites);
+  EXPECT_EQ(all.trials.stop, AdaptStop::kExhausted);
+}
+
+TEST_F(Adapt, TheGaFromScratchSpendsEveryTrialAndReplays) {
+  const std::string out = dir_.path("ga.h5");
+  const Outcome r = adapt(
+      "--damage locked,leg=front_right,joint=elbow,angle=-30 --method ga --trials 11 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const AdaptLog log = read_adapt_log(out);
+  ASSERT_EQ(log.trials.trials(), 11);
+  for (std::int64_t row : log.trials.map_row) EXPECT_EQ(row, -1);
+  EXPECT_EQ(log.trials.stop, AdaptStop::kTrials);
+  const Outcome replay = run_evowalk("adapt --replay " + out + " 2>&1", "OMP_NUM_THREADS=1");
+  EXPECT_EQ(replay.code, 0) << replay.output;
+  EXPECT_CONTAINS(replay.output, "reproduced bit for bit");
+}
+
+TEST_F(Adapt, BadInputIsRefusedNamingItAndNothingIsOverwritten) {
+  const auto refused = [&](const std::string& args, const std::string& message) {
+    const Outcome r = adapt(args);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+    EXPECT_CONTAINS(r.output, message);
+  };
+  refused("--damage broken", "damage.kind");
+  refused("--damage leg=front_left", "must start with the kind");
+  refused("--damage locked,hind_left", "is not key=value");
+  refused("--damage weak,fraction=3", "damage.fraction");
+  refused("", "--damage is required");
+  refused("--damage none --method magic", "--method: 'magic' is not one of ite, best, random, ga");
+  refused("--damage none --trials 0", "--trials: 0 is out of range");
+  refused("--damage none --alpha 1.5", "--alpha");
+  refused("--damage none --set controller.kind=seed",
+          "controller.ranges.frequency: no such gene for controller kind 'seed'");
+  refused("--damage none --island 3", "island 3 is out of range");
+  const std::string kept = dir_.file("kept.h5", "not to be lost");
+  refused("--damage none --out " + kept, "exists");
+  std::ifstream in(kept);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "not to be lost");
+  // A run without an archive is no map.
+  const std::string ga_job = dir_.file("ga.toml",
+                                       "[run]\nname = \"ga\"\ngenerations = 1\n"
+                                       "[ga]\npopulation = 4\nelitism = 1\n"
+                                       "[sim]\nmax_time = 0.5\n");
+  ASSERT_EQ(run_evowalk("run " + ga_job + " --quiet --out " + dir_.path("ga")).code, 0);
+  const Outcome no_map = run_evowalk("adapt " + dir_.path("ga/ga/run.h5") + " --damage none 2>&1");
+  EXPECT_EQ(no_map.code, 2);
+  EXPECT_CONTAINS(no_map.output, "keeps no archive");
+  // A damaged walker whose genes are not the map's: a map of a network, adapted with another.
+  const std::string mlp_job = dir_.file("mlp.toml", kMapJob);
+  const std::string mlp_args =
+      " --quiet --set run.name=mlp --set controller.kind=mlp "
+      "--set controller.hidden=[4] --set controller.inputs=[\\\"clock\\\"]";
+  ASSERT_EQ(run_evowalk("run " + mlp_job + mlp_args + " --out " + dir_.path("mlp")).code, 0);
+  const Outcome other = run_evowalk("adapt " + dir_.path("mlp/mlp/run.h5") +
+                                    " --damage none --set controller.hidden=[5] 2>&1");
+  EXPECT_EQ(other.code, 2);
+  EXPECT_CONTAINS(other.output, "genes differ from the map's");
+  const Outcome not_adapt = run_evowalk("adapt --replay " + map_ + " 2>&1");
+  EXPECT_EQ(not_adapt.code, 2);
+  EXPECT_CONTAINS(not_adapt.output, "not an evowalk adaptation log");
+}
+
+TEST_F(Adapt, RecordsATrialsEpisodeAsATrajectory) {
+  const std::string out = dir_.path("ite.h5"), path = dir_.path("after.h5");
+  ASSERT_EQ(adapt("--damage missing_lower,leg=hind_left --trials 3 --out " + out).code, 0);
+  const Outcome r =
+      run_evowalk("adapt --replay " + out + " --trajectory " + path + " --trajectory-trial 0 2>&1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_CONTAINS(r.output, "(trial 0, ");
+  const testing::Log t = testing::read_all(path);
+  EXPECT_TRUE(t.count("position"));
+  EXPECT_CONTAINS(t.at("job").text, "missing_lower");
+}
+
+}  // namespace
+}  // namespace evowalk
