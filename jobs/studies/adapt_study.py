@@ -17,7 +17,7 @@ p < 0.01. Every adaptation is logged in OUT/map-SEED/DAMAGE/METHOD.h5 and skippe
 
 Usage: jobs/studies/adapt_study.py --maps out/adapt_maps [--evowalk build/release/evowalk]
        [--out out/adapt_study] [--trials 20] [--damages all] [--jobs 2] [--json FILE]
-       [--alpha 0.9] [--kappa 0.05] [--length 0.4] [--variance 1]
+       [--alpha 0.9] [--kappa 0.05] [--length 0.2] [--variance 1]
 """
 
 import argparse
@@ -119,7 +119,7 @@ def main():
     parser.add_argument("--json")
     parser.add_argument("--alpha", type=float, default=0.9)
     parser.add_argument("--kappa", type=float, default=0.05)
-    parser.add_argument("--length", type=float, default=0.4)
+    parser.add_argument("--length", type=float, default=0.2)
     parser.add_argument("--variance", type=float, default=1.0)
     args = parser.parse_args()
     damages = list(DAMAGES) if args.damages == "all" else args.damages.split(",")

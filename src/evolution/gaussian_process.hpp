@@ -12,7 +12,9 @@
 namespace evowalk {
 
 struct GpSettings {
-  double length = 0.4;    // rho, in units of the (normalised) descriptor space
+  // rho, in units of the (normalised) descriptor space; Cully et al. use 0.4 over six duty
+  // factors, docs/results.md tunes 0.2 for a map over the quadruped's four
+  double length = 0.2;
   double variance = 1.0;  // the kernel's value at distance 0
   double noise = 1e-3;    // variance of an observation's noise
   bool operator==(const GpSettings&) const = default;
