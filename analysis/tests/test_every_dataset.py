@@ -50,12 +50,14 @@ PRESENCE = {
 
 
 def table():
-    """The rows of docs/log.md's table: (dataset, in, since)."""
+    """The rows of docs/log.md's table of the run log, its first: (dataset, in, since)."""
     rows = []
     for line in LOG_TABLE.read_text().splitlines():
         cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
         if line.startswith("| `"):
             rows.append((cells[0].strip("`"), cells[3], int(cells[4])))
+        elif rows and not line.startswith("|"):
+            break  # the end of the table (the adaptation log's comes later)
     return rows
 
 
