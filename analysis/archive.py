@@ -20,13 +20,13 @@ def cell_location(run, island, cell, generation=None):
     """The stats.Location of the elite of `cell` (one index per descriptor) in the archive of
     `island` after `generation` (default: the last): the logged individual it is."""
     generation = stats.checked_generation(run, generation)
-    archive = run.map_elites_archive(island)
+    archive = run.map_elites_archive_after(island, generation)
     try:
-        elite = archive.elite(generation, cell)
+        elite = archive.elite(0, cell)
     except ValueError as error:
         raise AnalysisError(f"{run.path}: island {island}'s archive: {error}") from None
     if elite is None:
-        filled = int(archive.filled[generation].sum())
+        filled = int(archive.filled[0].sum())
         raise AnalysisError(f"{run.path}: cell {cell_text(cell)} of island {island}'s archive is "
                             f"empty after generation {generation}: it has no elite ({filled} of "
                             f"{archive.grid.cells} cells are filled; archive --text lists "
@@ -39,10 +39,10 @@ def table(run, island, generation, command):
     its descriptors, coverage, QD-score and best cell, how to replay an elite (`command` is how
     the analysis is run), then one row per filled cell in row-major order: its indices, the
     elite's descriptor values, fitness, and the generation and index it was logged at."""
-    archive = run.map_elites_archive(island)
+    archive = run.map_elites_archive_after(island, generation)
     grid = archive.grid
-    elites = archive.elites(generation)
-    best = archive.best(generation)
+    elites = archive.elites(0)
+    best = archive.best(0)
     lines = [f"{run.path}: island {island}'s MAP-Elites archive after generation {generation} "
              f"(generations 0 to {run.generations - 1} logged)"]  # fmt: skip
     for k, (name, unit, low, high) in enumerate(zip(grid.names, grid.units, grid.lower,
@@ -57,7 +57,7 @@ def table(run, island, generation, command):
     lines += [
         f"coverage: {len(elites)} of {grid.cells} cells filled "
         f"({100 * len(elites) / grid.cells:.1f}%)",
-        f"QD-score: {archive.qd_score[generation]:.6g} (the sum over the filled cells of fitness "
+        f"QD-score: {archive.qd_score[0]:.6g} (the sum over the filled cells of fitness "
         f"- qd_offset, qd_offset = {grid.qd_offset:g})",
     ]
     if best is None:

@@ -180,12 +180,10 @@ def decode_state(rows, fields):
 ARCHIVE_COLUMNS = ("generation", "island", "cell")
 
 
-def rebuild_archive(changes, island, cells, cell_size, generations):
-    """One island's archive after each of `generations` generations [generation, cells *
-    cell_size] from the archive/ datasets as read (`changes`: archive/changes [generation,
-    island] and archive/generation, island, cell, value): every cell NaN, then the rows of
-    generations 0 to g in order. Raises ValueError if the rows are not the changes the counts
-    say."""
+def _archive_rows(changes, island, cells, generations):
+    """The archive/ rows of `generations` generations, checked against the counts: (the row each
+    generation ends at, whether each row is the island's, each row's cell). Raises ValueError if
+    the rows are not the changes the counts say."""
     counts = np.asarray(changes["changes"], dtype=np.int64)[:generations]
     ends = np.cumsum(counts.sum(axis=1))
     total = int(ends[-1]) if len(ends) else 0
@@ -207,8 +205,23 @@ def rebuild_archive(changes, island, cells, cell_size, generations):
         k = int(np.argmax(bad))
         raise ValueError(f"archive/ row {k} is generation {generation[k]}, island {where[k]}, "
                          f"cell {cell[k]}: not a change archive/changes counts")  # fmt: skip
+    return ends, mine, cell
+
+
+def rebuild_archive(changes, island, cells, cell_size, generations, last_only=False):
+    """One island's archive after each of `generations` generations [generation, cells *
+    cell_size] from the archive/ datasets as read (`changes`: archive/changes [generation,
+    island] and archive/generation, island, cell, value): every cell NaN, then the rows of
+    generations 0 to g in order; with last_only, the archive after the last of them alone [1,
+    cells * cell_size]. Raises ValueError if the rows are not the changes the counts say."""
+    ends, mine, cell = _archive_rows(changes, island, cells, generations)
+    total = int(ends[-1]) if len(ends) else 0
     values = np.asarray(changes["value"][:total])[:, :cell_size]
     state = np.full((cells, cell_size), np.nan)
+    if last_only:
+        take = np.nonzero(mine)[0]
+        state[cell[take]] = values[take]  # later rows of a cell overwrite earlier ones
+        return state.reshape(1, -1)
     out = np.empty((generations, cells * cell_size))
     start = 0
     for g in range(generations):
@@ -218,6 +231,31 @@ def rebuild_archive(changes, island, cells, cell_size, generations):
         out[g] = state.reshape(-1)
         start = end
     return out
+
+
+def archive_totals(changes, island, cells, generations, qd_offset):
+    """One island's coverage and QD-score after each of `generations` generations, both
+    [generation], from the archive/ rows without rebuilding the archive: each row's first value
+    (a filled cell's fitness) replaces what its cell held. The memory is the cells' fitness alone,
+    whatever the generations; ValueError as rebuild_archive."""
+    ends, mine, cell = _archive_rows(changes, island, cells, generations)
+    total = int(ends[-1]) if len(ends) else 0
+    fitness_of_row = np.asarray(changes["value"][:total, 0]) if total else np.zeros(0)
+    held = np.full(cells, np.nan)
+    coverage, score = np.empty(generations), np.empty(generations)
+    filled, points = 0, 0.0
+    start = 0
+    for g in range(generations):
+        end = int(ends[g])
+        take = np.nonzero(mine[start:end])[0] + start
+        before, after = held[cell[take]], fitness_of_row[take]
+        filled += int(np.count_nonzero(~np.isnan(after)) - np.count_nonzero(~np.isnan(before)))
+        points += float(np.nansum(after - qd_offset) - np.nansum(before - qd_offset))
+        held[cell[take]] = after
+        coverage[g] = filled / cells
+        score[g] = points if filled else 0.0
+        start = end
+    return coverage, score
 
 
 def cmaes_fields_of_old_logs(n, width, ipop_values=0):
@@ -479,12 +517,12 @@ def map_elites_fields_of_old_logs(grid, genes):
             for f in state_fields_in_order(layout)]  # fmt: skip
 
 
-def decode_map_elites(rows, grid, genes, fields=None):
+def decode_map_elites(rows, grid, genes, fields=None, first_generation=0):
     """The MapElitesArchive of logged state rows [generation, value] of a MAP-Elites island
     over `grid` with `genes` genes, by the fields the log names (algorithm/state's attributes),
     or for a log without them by map_elites_fields_of_old_logs; every value of an empty cell NaN.
-    Raises ValueError if the rows are not that archive or a filled cell names no logged
-    individual of its past."""
+    Row r is the archive after generation first_generation + r. Raises ValueError if the rows
+    are not that archive or a filled cell names no logged individual of its past."""
     rows = np.asarray(rows, dtype=float)
     width = grid.cell_size(genes)
     if fields is None:
@@ -508,11 +546,13 @@ def decode_map_elites(rows, grid, genes, fields=None):
     filled = ~np.isnan(fitness)
     sources = cells[filled][:, 1:3]
     valid = np.all((sources >= 0) & (sources == np.round(sources)), axis=1)
-    valid &= sources[:, 0] <= np.nonzero(filled)[0]  # an elite of generation g or before
+    # an elite of generation g or before
+    valid &= sources[:, 0] <= np.nonzero(filled)[0] + first_generation
     if not valid.all():
         where = np.argwhere(filled)[np.argmin(valid)]
         generation, index = sources[np.argmin(valid)]
-        raise ValueError(f"cell {cell_text(where[1:])} after generation {where[0]} names "
+        raise ValueError(f"cell {cell_text(where[1:])} after generation "
+                         f"{where[0] + first_generation} names "
                          f"generation {generation:g}, index {index:g}: no individual logged by "
                          "then")  # fmt: skip
     source = np.where(filled[..., None], cells[..., 1:3], -1).astype(np.int64)
@@ -704,9 +744,9 @@ class Run:
             return f"island {island} ({self.algorithms[island]})"
         return f"island {island}"
 
-    def _state_rows(self, island, algorithm, what):
+    def _state_rows(self, island, algorithm, what, rebuild=True):
         """The logged state rows [generation, value] of an island that runs `algorithm` (else an
-        AnalysisError saying it has no `what`)."""
+        AnalysisError saying it has no `what`); with rebuild False, only those checks."""
         if not 0 <= island < self.islands:
             raise AnalysisError(f"{self.path}: island {island} is out of range: the log has "
                                 f"islands 0 to {self.islands - 1}")  # fmt: skip
@@ -717,6 +757,8 @@ class Run:
         if (self.algorithm_state is None and cells == 0) or (cells and not self.archive_changes):
             raise AnalysisError(f"{self.path}: no algorithm state was read (load_run with "
                                 "population=True reads it)")  # fmt: skip
+        if not rebuild:
+            return None
         size = int(self.algorithm_state_size[island])
         rows = (self.algorithm_state.values[:, island, :size] if self.algorithm_state is not None
                 else np.zeros((self.generations, 0)))  # fmt: skip
@@ -781,15 +823,60 @@ class Run:
             message = f"{self.path}: algorithm/state of island {island}: {error}"
             raise AnalysisError(message) from None
 
+    def map_elites_archive_after(self, island, generation):
+        """The MapElitesArchive of a MAP-Elites island after `generation` alone: one row, which
+        a map's archive of schema 6 rebuilds from archive/'s rows without the archive of every
+        generation (for a map of 10^4 cells and as many generations, tens of GB)."""
+        if not 0 <= generation < self.generations:
+            raise AnalysisError(f"{self.path}: generation {generation} is out of range: the log "
+                                f"has generations 0 to {self.generations - 1}")  # fmt: skip
+        cells = int(self.archive_cells[island]) if self.archive_cells is not None else 0
+        if cells == 0 or not self.archive_changes:
+            rows = self._state_rows(island, MAP_ELITES, "MAP-Elites archive")
+            rows = rows[generation : generation + 1]
+        else:
+            self._state_rows(island, MAP_ELITES, "MAP-Elites archive", rebuild=False)
+            size = int(self.algorithm_state_size[island])
+            state = (self.algorithm_state.values[generation : generation + 1, island, :size]
+                     if self.algorithm_state is not None else np.zeros((1, 0)))  # fmt: skip
+            try:
+                archive = rebuild_archive(self.archive_changes, island, cells,
+                                          int(self.archive_cell_size[island]), generation + 1,
+                                          last_only=True)  # fmt: skip
+            except ValueError as error:
+                raise AnalysisError(f"{self.path}: archive/ of island {island}: {error}") from None
+            rows = np.concatenate([state, archive], axis=1)
+        try:
+            return decode_map_elites(rows, self.map_elites_grid, len(self.gene_names),
+                                     self._state_fields(island), generation)  # fmt: skip
+        except ValueError as error:
+            message = f"{self.path}: algorithm/state of island {island}: {error}"
+            raise AnalysisError(message) from None
+
     def coverage(self, island):
         """The fraction of a MAP-Elites island's cells filled, after each generation
         [generation]."""
-        return NamedArray(self.map_elites_archive(island).coverage, (GENERATION,))
+        return NamedArray(self._archive_totals(island)[0], (GENERATION,))
 
     def qd_score(self, island):
         """A MAP-Elites island's QD-score, the sum over its filled cells of (fitness -
         map_elites.qd_offset), after each generation [generation]."""
-        return NamedArray(self.map_elites_archive(island).qd_score, (GENERATION,))
+        return NamedArray(self._archive_totals(island)[1], (GENERATION,))
+
+    def _archive_totals(self, island):
+        """(coverage, QD-score) of a MAP-Elites island: from archive/'s rows where the log keeps
+        them (schema 6), never rebuilding the archive of every generation, which a map of 10^4
+        cells over 10^4 generations would not fit in memory; else from the decoded archive."""
+        cells = int(self.archive_cells[island]) if self.archive_cells is not None else 0
+        if cells == 0 or not self.archive_changes:
+            archive = self.map_elites_archive(island)
+            return archive.coverage, archive.qd_score
+        self._state_rows(island, MAP_ELITES, "MAP-Elites archive", rebuild=False)
+        try:
+            return archive_totals(self.archive_changes, island, cells, self.generations,
+                                  self.map_elites_grid.qd_offset)  # fmt: skip
+        except ValueError as error:
+            raise AnalysisError(f"{self.path}: archive/ of island {island}: {error}") from None
 
 
 def load_run(path, population=True):

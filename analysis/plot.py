@@ -393,12 +393,13 @@ def draw_archive(ax, run, island, generation=None):
     gait map, each cell of the first two a grid of the third along x and the fourth along y);
     the top and right axes count the cells of the first two."""
     generation = stats.checked_generation(run, generation)
-    archive = run.map_elites_archive(island)
+    # The archive after that generation alone: row 0.
+    archive = run.map_elites_archive_after(island, generation)
     grid = archive.grid
     if grid.is_cvt:
         _draw_cvt_archive(ax, run, island, archive, generation)
         return
-    image = _archive_image(archive.fitness[generation], grid.bins)
+    image = _archive_image(archive.fitness[0], grid.bins)
     function = run.is_function
     if function:
         image = _f(image)  # NaN stays NaN
@@ -419,7 +420,7 @@ def draw_archive(ax, run, island, generation=None):
         bar.set_label("f = -fitness (log)" if function else "fitness")
         if function:
             bar.ax.yaxis.set_minor_formatter(_minor_log_labels())
-    best = archive.best(generation)
+    best = archive.best(0)
     if best is not None:
         column, row = _archive_pixel(best.cell, grid.bins)
         width = (x_range[1] - x_range[0]) / image.shape[1]
@@ -441,10 +442,10 @@ def draw_archive(ax, run, island, generation=None):
         _cell_axis(ax, "y", y_range, grid.bins[1])
     else:
         ax.set_yticks([])
-    filled = int(archive.filled[generation].sum())
+    filled = int(archive.filled[0].sum())
     title = (f"{run.island_label(island)}: archive after generation {generation}\n{filled} of "
              f"{grid.cells} cells filled ({100 * filled / grid.cells:.1f}%), QD-score "
-             f"{archive.qd_score[generation]:.4g}; red outline: the best cell")  # fmt: skip
+             f"{archive.qd_score[0]:.4g}; red outline: the best cell")  # fmt: skip
     if len(grid.bins) == 3:
         title += f"\ncolour: the best over {_descriptor_label(grid, 2)}"
     if len(grid.bins) == 4:
@@ -491,13 +492,13 @@ def _draw_nested_cvt(ax, run, island, archive, generation, cells):
     cells' centres (about cells^(1/4) bins per descriptor, at most 10), each square the best."""
     grid = archive.grid
     bins = int(min(10, max(2, math.ceil(grid.cells**0.25))))
-    fitness = archive.fitness[generation][cells]
+    fitness = archive.fitness[0][cells]
     image, _, _ = nested_grid(grid.centres[cells], fitness, grid.lower, grid.upper, bins)
     draw_nested(ax, [_descriptor_label(grid, k) for k in range(4)], image, bins)
     count = len(cells)
     ax.set_title(f"{run.island_label(island)}: archive after generation {generation}\n{count} of "
                  f"{grid.cells} CVT cells filled ({100 * count / grid.cells:.1f}%), QD-score "
-                 f"{archive.qd_score[generation]:.4g}\nnested grid of {bins}^4 squares: each the "
+                 f"{archive.qd_score[0]:.4g}\nnested grid of {bins}^4 squares: each the "
                  "best of the cells whose centres fall in it", fontsize="medium")  # fmt: skip
 
 
@@ -506,7 +507,7 @@ def _draw_cvt_archive(ax, run, island, archive, generation):
     first two descriptors, coloured by its fitness (the best drawn last, on top, and ringed in
     red); with more descriptors, the cells whose centres fall behind each other show the best."""
     grid = archive.grid
-    fitness = archive.fitness[generation]
+    fitness = archive.fitness[0]
     filled = np.isfinite(fitness)
     cells = np.nonzero(filled)[0]
     if len(grid.names) == 4:
@@ -539,7 +540,7 @@ def _draw_cvt_archive(ax, run, island, archive, generation):
     count = int(filled.sum())
     title = (f"{run.island_label(island)}: archive after generation {generation}\n{count} of "
              f"{grid.cells} CVT cells filled ({100 * count / grid.cells:.1f}%), QD-score "
-             f"{archive.qd_score[generation]:.4g}\ndots: the filled cells' centres; red ring: "
+             f"{archive.qd_score[0]:.4g}\ndots: the filled cells' centres; red ring: "
              "the best")  # fmt: skip
     if len(grid.names) > 2:
         title += f"\n{len(grid.names) - 2} more descriptors behind: the best cell drawn on top"

@@ -176,9 +176,9 @@ def _map_elites_rows(run):
     rows = [("MAP-Elites descriptors", f"{descriptors}: {grid.cells} cells; QD-score offset "
                                        f"{grid.qd_offset:g}")]  # fmt: skip
     for i in run.map_elites_islands:
-        archive = run.map_elites_archive(i)
+        archive = run.map_elites_archive_after(i, run.generations - 1)
         filled = int(archive.filled[-1].sum())
-        best = archive.best(run.generations - 1)
+        best = archive.best(0)
         where = f"island {i} " if run.islands > 1 else ""
         value = (f"{filled} of {grid.cells} cells filled ({100 * filled / grid.cells:.1f}%), "
                  f"QD-score {archive.qd_score[-1]:.6g}")  # fmt: skip

@@ -772,3 +772,22 @@ def test_a_cvt_archive_puts_each_elite_in_its_nearest_centres_cell(cli, evowalk,
     assert text.code == 0, text.err
     assert "a centroidal Voronoi tessellation of 60 cells" in text.out
     assert f"--cell c" in text.out
+
+
+def test_coverage_and_qd_score_come_from_the_rows_as_the_rebuilt_archive_gives_them(
+    map_elites_run, monkeypatch
+):
+    # A schema-6 log's totals are summed from archive/'s rows, never from the archive of every
+    # generation; they are what the rebuilt archive says, and a damaged row is refused as there.
+    run = load_run(map_elites_run)
+    archive = run.map_elites_archive(0)
+    assert archive.coverage[-1] > 0
+    assert np.array_equal(run.coverage(0).values, archive.coverage)
+    assert np.allclose(run.qd_score(0).values, archive.qd_score, rtol=1e-12, atol=1e-9)
+    rebuilt = []
+    monkeypatch.setattr("analysis.load.rebuild_archive", lambda *a: rebuilt.append(a))
+    run.coverage(0), run.qd_score(0)
+    assert rebuilt == []
+    run.archive_changes = dict(run.archive_changes, cell=np.full_like(run.archive_changes["cell"], -3))
+    with pytest.raises(AnalysisError, match="not a change archive/changes counts"):
+        run.coverage(0)
