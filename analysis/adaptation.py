@@ -61,14 +61,14 @@ class Adaptation:
         d = self.damage
         kind = d.get("kind", "none")
         if kind == "none":
-            return "no damage"
+            return "none"
         text = f"{kind} of the {d.get('leg', 'front_left')} leg"
         if kind in ("locked", "weak"):
             text += f", {d.get('joint', 'elbow')}"
         if kind == "locked":
-            text += f" at {d.get('angle', 0)} deg"
+            text += f" at {d.get('angle', 0):g} deg"
         if kind in ("weak", "short"):
-            text += f", fraction {d.get('fraction', 0.5)}"
+            text += f", fraction {d.get('fraction', 0.5):g}"
         return text
 
 
@@ -93,34 +93,57 @@ def load_adaptation(path):
         raise AnalysisError(f"{path}: no such file")
     if not h5py.is_hdf5(path):
         raise AnalysisError(f"{path}: not an HDF5 file, expected an evowalk adaptation log")
-    with h5py.File(path, "r") as f:
-        schema = f.attrs.get("schema")
-        schema = schema.decode() if isinstance(schema, bytes) else schema
-        if schema != SCHEMA:
-            raise AnalysisError(f"{path}: not an evowalk adaptation log (schema {schema!r})")
-        version = int(f.attrs["schema_version"])
-        if version != SCHEMA_VERSION:
-            raise AnalysisError(f"{path}: schema_version {version}, this analysis reads "
-                                f"{SCHEMA_VERSION}")  # fmt: skip
-        text = lambda name: _text(f.attrs[name])  # noqa: E731
-        settings = {k: float(f.attrs[k]) for k in ("length", "variance", "noise", "kappa", "alpha")}
-        settings.update({k: int(f.attrs[k]) for k in ("max_trials", "seed", "ga_population")})
-        job = tomllib.loads(_text(f["job"][()]))
-        trials = {name: f[f"trial/{name}"][()] for name in f["trial"]}
-        rows = len(f["map/cell"])
-        if "model" in f and f["model/mean"].shape != (len(trials["fitness"]), rows):
-            raise AnalysisError(f"{path}: model/mean has shape {f['model/mean'].shape}, expected "
-                                f"({len(trials['fitness'])}, {rows})")  # fmt: skip
-        return Adaptation(
-            path=path, method=text("method"), stop=text("stop"), settings=settings, job=job,
-            damage=job.get("damage", {}), map_path=text("map"),
-            descriptors=[_text(n) for n in f["map/descriptor_name"][()]],
-            lower=f["map/lower"][()], upper=f["map/upper"][()], map_cell=f["map/cell"][()],
-            map_descriptors=f["map/descriptors"][()], map_fitness=f["map/fitness"][()],
-            trials=trials,
-            model_mean=f["model/mean"][()] if "model" in f else None,
-            model_sd=f["model/sd"][()] if "model" in f else None,
-        )  # fmt: skip
+    try:
+        with h5py.File(path, "r") as f:
+            return _read(path, f)
+    except (KeyError, ValueError, tomllib.TOMLDecodeError) as error:
+        raise AnalysisError(f"{path}: not a readable adaptation log ({error})") from None
+
+
+def _read(path, f):
+    """load_adaptation's reading of the open file `f`, each dataset's shape checked."""
+    schema = _text(f.attrs.get("schema", ""))
+    if schema != SCHEMA:
+        raise AnalysisError(f"{path}: not an evowalk adaptation log (schema {schema!r})")
+    version = int(f.attrs["schema_version"])
+    if version != SCHEMA_VERSION:
+        raise AnalysisError(f"{path}: schema_version {version}, this analysis reads "
+                            f"{SCHEMA_VERSION}")  # fmt: skip
+    settings = {k: float(f.attrs[k]) for k in ("length", "variance", "noise", "kappa", "alpha")}
+    settings.update({k: int(f.attrs[k]) for k in ("max_trials", "seed", "ga_population")})
+    bad = [k for k in ("length", "variance", "noise") if not settings[k] > 0]
+    bad += [k for k in ("max_trials",) if settings[k] < 1]
+    if bad or not 0 < settings["alpha"] <= 1 or not settings["kappa"] >= 0:
+        raise AnalysisError(f"{path}: the settings {settings} are out of range")
+    job = tomllib.loads(_text(f["job"][()]))
+    cells, d = f["map/cell"].shape[0], f["map/descriptor_name"].shape[0]
+    k = f["genome/name"].shape[0]
+    t = f["trial/fitness"].shape[0]
+    expected = {"map/descriptors": (cells, d), "map/fitness": (cells,), "map/genome": (cells, k),
+                "map/lower": (d,), "map/upper": (d,), "trial/genome": (t, k)}  # fmt: skip
+    expected.update({f"trial/{name}": (t,) for name in f["trial"] if name != "genome"})
+    if "model" in f or "model/mean" in f:
+        expected.update({"model/mean": (t, cells), "model/sd": (t, cells)})
+    for name, shape in expected.items():
+        if name not in f or f[name].shape != shape:
+            found = f[name].shape if name in f else "missing"
+            raise AnalysisError(f"{path}: {name}: shape {found}, expected {shape}")
+    if cells < 1 or d < 1 or t < 1:
+        raise AnalysisError(f"{path}: {cells} elites, {d} descriptors and {t} trials: an "
+                            "adaptation has at least one of each")  # fmt: skip
+    trials = {name: f[f"trial/{name}"][()] for name in f["trial"]}
+    if np.any((trials["map_row"] < -1) | (trials["map_row"] >= cells)):
+        raise AnalysisError(f"{path}: trial/map_row holds a row outside -1 to {cells - 1}")
+    return Adaptation(
+        path=path, method=_text(f.attrs["method"]), stop=_text(f.attrs["stop"]),
+        settings=settings, job=job, damage=job.get("damage", {}), map_path=_text(f.attrs["map"]),
+        descriptors=[_text(n) for n in f["map/descriptor_name"][()]],
+        lower=f["map/lower"][()], upper=f["map/upper"][()], map_cell=f["map/cell"][()],
+        map_descriptors=f["map/descriptors"][()], map_fitness=f["map/fitness"][()],
+        trials=trials,
+        model_mean=f["model/mean"][()] if "model" in f else None,
+        model_sd=f["model/sd"][()] if "model" in f else None,
+    )  # fmt: skip
 
 
 def adaptation_figure(a, figure):

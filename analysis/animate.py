@@ -259,9 +259,11 @@ def record_trial(evowalk, adaptation, trial, every, out_path):
 
 def animate_adaptation(adaptation, out_path, evowalk, fps=FPS, every=None, dpi=DPI):
     """The damaged walker before adaptation (trial 0: for ite and best, the map's best elite,
-    unadapted) beside it after (the best trial), replayed from the adaptation's log; returns the
-    frame count."""
+    unadapted; for random and ga their first trial) beside it after (the best trial), replayed
+    from the adaptation's log, as one GIF; returns the frame count."""
     check_output(out_path)
+    if Path(out_path).suffix.lower() == ".mp4":
+        raise AnalysisError(f"{out_path}: an adaptation's before and after is written as .gif")
     trials = (0, adaptation.best_trial)
     if every is None:
         timestep = float(adaptation.job["sim"]["timestep"])
@@ -274,11 +276,13 @@ def animate_adaptation(adaptation, out_path, evowalk, fps=FPS, every=None, dpi=D
             record_trial(evowalk, adaptation, trial, every, path)
             recorded.append(load_trajectory(path))
     damage = adaptation.damage_text()
-    titles = (f"before: trial 0 ({damage})", f"after: trial {trials[1]} of {adaptation.count}")
+    # For ite and best trial 0 is the map's best elite, unadapted; for the others a first try.
+    first = ("the map's best, unadapted" if adaptation.method in ("ite", "best")
+             else f"{adaptation.method}'s first trial")  # fmt: skip
+    titles = (f"before: trial 0, {first}\n{damage}",
+              f"after: trial {trials[1]}, the best of {adaptation.count} ({adaptation.method})")
     scenes = [_Scene(t, title) for t, title in zip(recorded, titles)]
     frames = max(len(t.time) for t in recorded)
-    if Path(out_path).suffix.lower() == ".mp4":
-        raise AnalysisError(f"{out_path}: an adaptation's before and after is written as .gif")
     images = []
     for frame in range(frames):
         pair = []

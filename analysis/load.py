@@ -219,8 +219,11 @@ def rebuild_archive(changes, island, cells, cell_size, generations, last_only=Fa
     values = np.asarray(changes["value"][:total])[:, :cell_size]
     state = np.full((cells, cell_size), np.nan)
     if last_only:
-        take = np.nonzero(mine)[0]
-        state[cell[take]] = values[take]  # later rows of a cell overwrite earlier ones
+        # Each cell's last row: numpy leaves open which of repeated indices an assignment keeps.
+        take = np.nonzero(mine)[0][::-1]
+        _, first_of_reversed = np.unique(cell[take], return_index=True)
+        take = take[first_of_reversed]
+        state[cell[take]] = values[take]
         return state.reshape(1, -1)
     out = np.empty((generations, cells * cell_size))
     start = 0

@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -106,12 +108,13 @@ TEST_F(Adapt, TheMapsBestOnTheIntactWalkerReproducesItsLoggedFitness) {
 TEST_F(Adapt, TrialAndErrorIsLoggedReplaysBitForBitAndStartsFromTheMapsBest) {
   const std::string damage = "--damage missing_lower,leg=front_left";
   const std::string out = dir_.path("ite.h5"), best = dir_.path("best.h5");
-  const Outcome r = adapt(damage + " --trials 12 --out " + out);
+  // alpha 1: done only once a trial is the best the model predicts, so the model chooses trials.
+  const Outcome r = adapt(damage + " --trials 12 --alpha 1 --out " + out);
   ASSERT_EQ(r.code, 0) << r.output;
   ASSERT_EQ(adapt(damage + " --method best --out " + best).code, 0);
   const AdaptLog log = read_adapt_log(out), unadapted = read_adapt_log(best);
   const AdaptTrials& t = log.trials;
-  ASSERT_GE(t.trials(), 1);
+  ASSERT_GE(t.trials(), 3);
   ASSERT_LE(t.trials(), 12);
   // The first trial is the map's best, unadapted, as the baseline tries it, to the bit.
   EXPECT_EQ(t.map_row[0], unadapted.trials.map_row[0]);
@@ -139,10 +142,79 @@ TEST_F(Adapt, TrialAndErrorIsLoggedReplaysBitForBitAndStartsFromTheMapsBest) {
   EXPECT_CONTAINS(replay.output, "reproduced bit for bit");
 }
 
+// Overwrites element `index` of dataset `name` of `path` with `value`.
+template <typename T>
+void change_element(const std::string& path, const std::string& name, hsize_t index, T value) {
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  hid_t dset = H5Dopen2(file, name.c_str(), H5P_DEFAULT);
+  hid_t space = H5Dget_space(dset);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(H5Sget_simple_extent_ndims(space)));
+  H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+  std::vector<hsize_t> at(dims.size(), 0);
+  at.back() = index;  // the first row
+  const hsize_t one[] = {1, 1, 1};
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, at.data(), nullptr, one, nullptr);
+  hid_t memory = H5Screate_simple(1, one, nullptr);
+  const hid_t type = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : H5T_NATIVE_INT64;
+  EXPECT_GE(H5Dwrite(dset, type, memory, space, H5P_DEFAULT, &value), 0);
+  H5Sclose(memory), H5Sclose(space), H5Dclose(dset), H5Fclose(file);
+}
+
+void change_attribute(const std::string& path, const std::string& name, double value) {
+  hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  hid_t attribute = H5Aopen(file, name.c_str(), H5P_DEFAULT);
+  EXPECT_GE(H5Awrite(attribute, H5T_NATIVE_DOUBLE, &value), 0);
+  H5Aclose(attribute), H5Fclose(file);
+}
+
+TEST_F(Adapt, ADamagedLogIsRefusedOrNotReproducedNamingWhatIsWrong) {
+  const std::string out = dir_.path("ite.h5");
+  ASSERT_EQ(adapt("--damage missing_lower,leg=hind_right --trials 5 --alpha 1 --out " + out).code,
+            0);
+  const auto damaged = [&](const std::string& name, auto change, int code,
+                           const std::string& message) {
+    const std::string copy = dir_.path(name + ".h5");
+    std::filesystem::copy_file(out, copy);
+    change(copy);
+    const Outcome r = run_evowalk("adapt --replay " + copy + " 2>&1");
+    EXPECT_EQ(r.code, code) << name << "\n" << r.output;
+    EXPECT_CONTAINS(r.output, message);
+  };
+  damaged(
+      "length", [](const std::string& p) { change_attribute(p, "length", std::nan("")); }, 2,
+      "--length (length): nan must be a positive number");
+  damaged(
+      "fitness",
+      [](const std::string& p) {
+        change_element(p, "map/fitness", 0, std::numeric_limits<double>::infinity());
+      },
+      2, "map/fitness holds a value that is not finite");
+  damaged(
+      "row",
+      [](const std::string& p) { change_element<std::int64_t>(p, "trial/map_row", 1, 99999); }, 2,
+      "trial/map_row holds 99999");
+  damaged(
+      "cell", [](const std::string& p) { change_element<std::int64_t>(p, "trial/cell", 0, 12345); },
+      2, "trial/cell[0] is 12345");
+  damaged(
+      "speed", [](const std::string& p) { change_element(p, "trial/speed", 1, 99.0); }, 1,
+      "NOT reproduced: trial 1: trial/speed differs");
+  damaged(
+      "upper", [](const std::string& p) { change_element(p, "map/upper", 2, 0.0); }, 2,
+      "map/lower and map/upper");
+  // Options of a fresh adaptation are refused with --replay, named.
+  const Outcome mixed = run_evowalk("adapt --replay " + out + " --alpha 0.5 --trials 3 2>&1");
+  EXPECT_EQ(mixed.code, 2);
+  EXPECT_CONTAINS(mixed.output, "--trials, --alpha cannot be combined");
+}
+
 TEST_F(Adapt, AReplayOfADamagedLogFailsNamingWhatDiffers) {
   const std::string out = dir_.path("ite.h5");
   ASSERT_EQ(
-      adapt("--damage weak,leg=hind_right,joint=shoulder,fraction=0.2 --trials 4 --out " + out)
+      adapt("--damage weak,leg=hind_right,joint=shoulder,fraction=0.2 --trials 4 --alpha 1 --out " +
+            out)
           .code,
       0);
   // Change the model's first prediction.
@@ -206,11 +278,13 @@ TEST_F(Adapt, BadInputIsRefusedNamingItAndNothingIsOverwritten) {
   refused("--damage weak,fraction=3", "damage.fraction");
   refused("", "--damage is required");
   refused("--damage none --method magic", "--method: 'magic' is not one of ite, best, random, ga");
-  refused("--damage none --trials 0", "--trials: 0 is out of range");
+  refused("--damage none --trials 0", "--trials (max_trials): 0 is out of range");
+  refused("--damage none --noise 1e-300", "--noise (noise)");
+  refused("--damage none --generation -5", "--generation: -5 is not a generation");
   refused("--damage none --alpha 1.5", "--alpha");
   refused("--damage none --set controller.kind=seed",
           "controller.ranges.frequency: no such gene for controller kind 'seed'");
-  refused("--damage none --island 3", "island 3 is out of range");
+  refused("--damage none --island 3", "--island: 3 is out of range");
   const std::string kept = dir_.file("kept.h5", "not to be lost");
   refused("--damage none --out " + kept, "exists");
   std::ifstream in(kept);

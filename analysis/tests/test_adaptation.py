@@ -118,3 +118,27 @@ def test_a_file_that_is_no_adaptation_log_is_refused(cli, gait_map, tmp_path):
         f.attrs["schema_version"] = 99
     result = cli("adaptation", broken)
     assert result.code == 2 and "schema_version 99" in result.err
+
+
+def _replace_job(f):
+    del f["job"]
+    f["job"] = "not = [toml"
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda f: f.attrs.__setitem__("length", np.nan), "out of range"),
+    (lambda f: f.attrs.__delitem__("kappa"), "not a readable adaptation log"),
+    (lambda f: f.__delitem__("model/sd"), "model/sd: shape missing"),
+    (lambda f: f["trial/map_row"].__setitem__(0, 10**6), "trial/map_row holds a row outside"),
+    (_replace_job, "not a readable adaptation log"),
+])  # fmt: skip
+def test_a_damaged_adaptation_log_is_refused_naming_what_is_wrong(ite_log, tmp_path, damage,
+                                                                  message):  # fmt: skip
+    import shutil
+
+    copy = tmp_path / "damaged.h5"
+    shutil.copy(ite_log[0], copy)
+    with h5py.File(copy, "r+") as f:
+        damage(f)
+    with pytest.raises(AnalysisError, match=message):
+        adaptation.load_adaptation(copy)

@@ -791,3 +791,15 @@ def test_coverage_and_qd_score_come_from_the_rows_as_the_rebuilt_archive_gives_t
     run.archive_changes = dict(run.archive_changes, cell=np.full_like(run.archive_changes["cell"], -3))
     with pytest.raises(AnalysisError, match="not a change archive/changes counts"):
         run.coverage(0)
+
+
+def test_the_archive_after_one_generation_is_that_row_of_the_whole_history(map_elites_run):
+    run = load_run(map_elites_run)
+    history = run.map_elites_archive(0)
+    for g in range(run.generations):
+        one = run.map_elites_archive_after(0, g)
+        assert np.array_equal(one.fitness[0], history.fitness[g], equal_nan=True)
+        assert np.array_equal(one.genomes[0], history.genomes[g], equal_nan=True)
+        assert np.array_equal(one.source_index[0], history.source_index[g])
+    with pytest.raises(AnalysisError, match="generation 99 is out of range"):
+        run.map_elites_archive_after(0, 99)

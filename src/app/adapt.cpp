@@ -21,6 +21,7 @@
 #include "error.hpp"
 #include "job.hpp"
 #include "json.hpp"
+#include "metrics.hpp"
 #include "problem.hpp"
 #include "random.hpp"
 #include "registry.hpp"
@@ -32,7 +33,6 @@ namespace evowalk {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr int kMaxTrials = 100'000;
 
 // `--damage KIND[,key=value...]` as overrides of the job's [damage] table.
 std::vector<std::string> damage_overrides(const std::string& spec) {
@@ -56,6 +56,12 @@ std::vector<std::string> damage_overrides(const std::string& spec) {
     start = end + 1;
   }
   return out;
+}
+
+std::vector<std::string> gene_names(const Job& job) {
+  std::vector<std::string> names;
+  for (const Gene& g : job.eval.genes.genes) names.push_back(g.name);
+  return names;
 }
 
 // One trial: the genome on the damaged walker in the scenarios of the map run's generation 0 (a
@@ -160,6 +166,7 @@ class Adaptation {
         break;
       }
     }
+    if (out_.stop == AdaptStop::kTrials && search.next() < 0) out_.stop = AdaptStop::kExhausted;
   }
 
   // Distinct rows of the map in the order a partial Fisher-Yates shuffle keyed by the seed
@@ -253,55 +260,45 @@ AdaptInputs read_map(const AdaptArgs& args, const RunInfo& info, const Job& map_
   return in;
 }
 
-void check_args(const AdaptArgs& a) {
-  if (a.trials < 1 || a.trials > kMaxTrials) {
-    throw InputError(cat("--trials: ", a.trials, " is out of range (1 .. ", kMaxTrials, ")"));
-  }
-  if (a.ga_population < 2 || a.ga_population > 10'000) {
-    throw InputError(cat("--ga-population: ", a.ga_population, " is out of range (2 .. 10000)"));
-  }
-  const GpSettings& gp = a.settings.gp;
-  const std::array<std::pair<const char*, double>, 3> positive = {
-      {{"--length", gp.length}, {"--variance", gp.variance}, {"--noise", gp.noise}}};
-  for (const auto& [name, value] : positive) {
-    if (!(value > 0) || !std::isfinite(value)) {
-      throw InputError(cat(name, ": ", value, " must be a positive number"));
-    }
-  }
-  if (!(a.settings.kappa >= 0) || !std::isfinite(a.settings.kappa)) {
-    throw InputError(cat("--kappa: ", a.settings.kappa, " must be 0 or more"));
-  }
-  if (!(a.settings.alpha > 0 && a.settings.alpha <= 1)) {
-    throw InputError(cat("--alpha: ", a.settings.alpha, " is out of range (0, 1]"));
-  }
-}
-
 // A fresh adaptation's inputs and damaged job, from the map and the command line.
 std::pair<AdaptInputs, Job> prepare(const AdaptArgs& args) {
-  check_args(args);
+  AdaptInputs settings;
+  settings.settings = args.settings;
+  settings.trials = args.trials;
+  settings.seed = args.seed;
+  settings.ga_population = args.ga_population;
+  if (const std::string problem = adapt_settings_problem(settings); !problem.empty()) {
+    throw InputError(problem);
+  }
   const std::optional<AdaptMethod> method = parse_name(kAdaptMethodNames, args.method);
   if (!method) {
     throw InputError(cat("--method: '", args.method, "' is not one of ",
                          fmt::format("{}", fmt::join(names_of(kAdaptMethodNames), ", "))));
   }
+  if (args.generation < -1) {
+    throw InputError(cat("--generation: ", args.generation, " is not a generation"));
+  }
   const RunInfo info = read_run_info(args.map);
+  if (args.island < 0 || args.island >= info.islands) {
+    throw InputError(cat("--island: ", args.island, " is out of range: the map has islands 0 to ",
+                         info.islands - 1));
+  }
   const Job map_job = parse_job(info.job_text, args.map + " (job)");
   AdaptInputs in = read_map(args, info, map_job);
   std::vector<std::string> overrides = damage_overrides(args.damage);
   overrides.insert(overrides.end(), args.set.begin(), args.set.end());
   Job job = parse_job(info.job_text, args.map + " (job)", overrides);
-  std::vector<std::string> names;
-  for (const Gene& g : job.eval.genes.genes) names.push_back(g.name);
-  if (names != in.gene_names) {
+  if (gene_names(job) != in.gene_names) {
+    std::vector<std::string> names = gene_names(job);
     throw InputError(cat("--set: the damaged walker's genes differ from the map's (", names.size(),
                          " against ", in.gene_names.size(), "): its controller must be the map's"));
   }
   in.job_text = resolved_toml(job);
   in.method = *method;
-  in.settings = args.settings;
-  in.trials = args.trials;
-  in.seed = args.seed;
-  in.ga_population = args.ga_population;
+  in.settings = settings.settings;
+  in.trials = settings.trials;
+  in.seed = settings.seed;
+  in.ga_population = settings.ga_population;
   return {std::move(in), std::move(job)};
 }
 
@@ -389,11 +386,21 @@ std::string difference(const AdaptTrials& logged, const AdaptTrials& again) {
     return cat(logged.trials(), " trials logged, ", again.trials(), " made again");
   }
   for (int j = 0; j < logged.trials(); ++j) {
-    const double a = logged.results[j].fitness, b = again.results[j].fitness;
+    const EvalResult &x = logged.results[j], &y = again.results[j];
+    const double a = x.fitness, b = y.fitness;
     if (logged.map_row[j] != again.map_row[j] || !same_bits({&a, 1}, {&b, 1})) {
       return cat("trial ", j, ": logged map row ", logged.map_row[j], " fitness ",
                  fmt::format("{:.17g}", a), ", made again ", again.map_row[j], " ",
                  fmt::format("{:.17g}", b));
+    }
+    if (x.valid != y.valid || x.termination != y.termination) {
+      return cat("trial ", j, ": its verdict (valid, termination) differs");
+    }
+    for (const Metric& m : kMetrics) {
+      const bool same = m.count != nullptr  ? x.*m.count == y.*m.count
+                        : m.real != nullptr ? same_bits({&(x.*m.real), 1}, {&(y.*m.real), 1})
+                                            : same_bits(x.*m.legs, y.*m.legs);
+      if (!same) return cat("trial ", j, ": trial/", m.name, " differs");
     }
   }
   const std::array<
@@ -417,10 +424,13 @@ int run_adapt(const AdaptArgs& args) {
   if (args.map.empty() == args.replay.empty()) {
     throw InputError("adapt: give exactly one of MAP and --replay");
   }
-  if (!args.replay.empty() && !(args.damage.empty() && args.set.empty() && args.out.empty())) {
-    throw InputError(
-        "adapt --replay: the adaptation comes from its log; --damage, --set and "
-        "--out cannot be combined");
+  if (!args.replay.empty() && !args.fresh_options.empty()) {
+    throw InputError(cat("adapt --replay: the adaptation comes from its log; ",
+                         fmt::format("{}", fmt::join(args.fresh_options, ", ")),
+                         " cannot be combined with it"));
+  }
+  if (args.trajectory_trial < -1) {
+    throw InputError(cat("--trajectory-trial: ", args.trajectory_trial, " is not a trial"));
   }
   if (args.map.size() > 0 && args.damage.empty()) {
     throw InputError("adapt: --damage is required (KIND[,key=value...], or none)");
@@ -433,6 +443,9 @@ int run_adapt(const AdaptArgs& args) {
     in = std::move(log.inputs);
     logged = std::move(log.trials);
     job = parse_job(in.job_text, args.replay + " (job)");
+    if (gene_names(job) != in.gene_names) {
+      throw InputError(cat(args.replay, ": genome/name is not the genes of the log's job"));
+    }
   } else {
     std::tie(in, job) = prepare(args);
   }

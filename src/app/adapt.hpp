@@ -28,6 +28,9 @@ struct AdaptArgs {
   int trajectory_trial = -1;          // that trial, from 0; -1: the best
   std::int64_t trajectory_every = 1;  // record every n-th step
   std::string command_line;           // for the log
+  // The options given that make a fresh adaptation (--damage, --method, ...), which a replay
+  // refuses: it takes them from its log.
+  std::vector<std::string> fresh_options;
 };
 
 // Runs the adaptation (or replays one) and prints it; returns the exit code (1 where a replay

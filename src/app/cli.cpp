@@ -445,6 +445,11 @@ int run_cli(int argc, char** argv) {
     if (*evaluate_cmd) return run_evaluate(eval_args);
     if (*adapt_cmd) {
       for (int i = 0; i < argc; ++i) adapt_args.command_line += cat(i > 0 ? " " : "", argv[i]);
+      for (const char* name : {"--damage", "--set", "--method", "--trials", "--out", "--island",
+                               "--generation", "--seed", "--ga-population", "--length",
+                               "--variance", "--noise", "--kappa", "--alpha"}) {
+        if (adapt_cmd->get_option(name)->count() > 0) adapt_args.fresh_options.push_back(name);
+      }
       return run_adapt(adapt_args);
     }
     if (*run_cmd) {

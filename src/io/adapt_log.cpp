@@ -1,5 +1,6 @@
 #include "adapt_log.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -62,6 +63,16 @@ class Reader {
     return out;
   }
 
+  // The length of one-dimensional dataset `name`.
+  std::size_t length(const std::string& name) {
+    const std::vector<hsize_t> dims = file_.open(name).dims();
+    if (dims.size() != 1) {
+      throw InputError(
+          cat(file_.path(), ": ", name, ": shape ", shape_text(dims), ", expected one dimension"));
+    }
+    return static_cast<std::size_t>(dims[0]);
+  }
+
   std::vector<std::string> strings(const std::string& name, std::size_t count) {
     std::vector<std::string> out = file_.open(name).read_strings();
     if (out.size() != count) {
@@ -111,7 +122,63 @@ double& setting(TrialAndErrorSettings& s, const SettingField& f) {
   return f.top != nullptr ? s.*f.top : s.gp.*f.gp;
 }
 
+// What is wrong with the map of `in` as a log holds it, or "".
+std::string map_problem(const AdaptInputs& in) {
+  const std::size_t d = in.descriptors.size(), k = in.gene_names.size();
+  if (in.cells.empty()) return "map/cell holds no elite";
+  if (d < 1 || d > 4) return cat("map/descriptor_name names ", d, " descriptors, not 1 to 4");
+  if (k < 1) return "genome/name names no gene";
+  for (std::size_t j = 0; j < d; ++j) {
+    if (!(std::isfinite(in.lower[j]) && std::isfinite(in.upper[j]) && in.lower[j] < in.upper[j])) {
+      return cat("map/lower and map/upper: descriptor ", in.descriptors[j], " has the range [",
+                 in.lower[j], ", ", in.upper[j], "], not a finite lower < upper");
+    }
+  }
+  for (std::size_t c = 0; c < in.cells.size(); ++c) {
+    if (in.cells[c] < 0 || (c > 0 && in.cells[c] <= in.cells[c - 1])) {
+      return cat("map/cell[", c, "] is ", in.cells[c], ": the cells must ascend from 0");
+    }
+  }
+  const auto finite = [](const std::vector<double>& v) {
+    return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+  };
+  if (!finite(in.fitness)) return "map/fitness holds a value that is not finite";
+  if (!finite(in.descriptor_values)) return "map/descriptors holds a value that is not finite";
+  if (!finite(in.genomes)) return "map/genome holds a value that is not finite";
+  return "";
+}
+
 }  // namespace
+
+std::string adapt_settings_problem(const AdaptInputs& in) {
+  if (in.trials < 1 || in.trials > kMaxAdaptTrials) {
+    return cat("--trials (max_trials): ", in.trials, " is out of range (1 .. ", kMaxAdaptTrials,
+               ")");
+  }
+  if (in.ga_population < 2 || in.ga_population > 10'000) {
+    return cat("--ga-population (ga_population): ", in.ga_population,
+               " is out of range (2 .. 10000)");
+  }
+  const GpSettings& gp = in.settings.gp;
+  const std::array<std::pair<const char*, double>, 2> positive = {
+      {{"--length (length)", gp.length}, {"--variance (variance)", gp.variance}}};
+  for (const auto& [name, value] : positive) {
+    if (!(value > 0) || !std::isfinite(value)) {
+      return cat(name, ": ", value, " must be a positive number");
+    }
+  }
+  // Below this the kernel matrix of two elites of equal descriptors is too near singular.
+  if (!(gp.noise >= 1e-9 * gp.variance) || !std::isfinite(gp.noise)) {
+    return cat("--noise (noise): ", gp.noise, " must be at least 1e-9 x the variance");
+  }
+  if (!(in.settings.kappa >= 0) || !std::isfinite(in.settings.kappa)) {
+    return cat("--kappa (kappa): ", in.settings.kappa, " must be 0 or more");
+  }
+  if (!(in.settings.alpha > 0 && in.settings.alpha <= 1)) {
+    return cat("--alpha (alpha): ", in.settings.alpha, " is out of range (0, 1]");
+  }
+  return "";
+}
 
 void write_adapt_log(const std::string& path, const AdaptInputs& in, const AdaptTrials& out) {
   std::error_code error;
@@ -214,22 +281,31 @@ AdaptLog read_adapt_log(const std::string& path) {
   in.job_text = file.open("job").read_string();
   in.map_job_text = file.open("map_job").read_string();
   out.command = file.open("command").read_string();
-  const std::size_t k = file.open("genome/name").dims().at(0);
+  const std::size_t k = r.length("genome/name");
   in.gene_names = r.strings("genome/name", k);
-  const std::size_t d = file.open("map/descriptor_name").dims().at(0);
+  const std::size_t d = r.length("map/descriptor_name");
   in.descriptors = r.strings("map/descriptor_name", d);
   in.lower = r.read<double>("map/lower", {d});
   in.upper = r.read<double>("map/upper", {d});
-  const hsize_t cells = file.open("map/cell").dims().at(0);
+  const hsize_t cells = r.length("map/cell");
   in.cells = r.read<std::int64_t>("map/cell", {cells});
   in.descriptor_values = r.read<double>("map/descriptors", {cells, d});
   in.fitness = r.read<double>("map/fitness", {cells});
   in.genomes = r.read<double>("map/genome", {cells, k});
-  const hsize_t t = file.open("trial/fitness").dims().at(0);
+  const hsize_t t = r.length("trial/fitness");
+  if (t < 1) throw InputError(cat(path, ": trial/fitness holds no trial"));
   out.map_row = r.read<std::int64_t>("trial/map_row", {t});
   for (std::int64_t row : out.map_row) {
     if (row < -1 || row >= static_cast<std::int64_t>(cells)) {
       throw InputError(cat(path, ": trial/map_row holds ", row, ", expected -1 to ", cells - 1));
+    }
+  }
+  const auto trial_cell = r.read<std::int64_t>("trial/cell", {t});
+  for (std::size_t j = 0; j < t; ++j) {
+    const std::int64_t row = out.map_row[j];
+    if (trial_cell[j] != (row < 0 ? -1 : in.cells[static_cast<std::size_t>(row)])) {
+      throw InputError(cat(path, ": trial/cell[", j, "] is ", trial_cell[j],
+                           ", not the cell of its trial/map_row ", row));
     }
   }
   out.genomes = r.read<double>("trial/genome", {t, k});
@@ -267,9 +343,15 @@ AdaptLog read_adapt_log(const std::string& path) {
   out.predicted_mean = r.read<double>("trial/predicted_mean", {t});
   out.predicted_sd = r.read<double>("trial/predicted_sd", {t});
   out.best_prediction = r.read<double>("trial/best_prediction", {t});
-  if (file.exists("model/mean")) {
+  if (file.exists("model/mean") || file.exists("model/sd")) {
     out.model_mean = r.read<double>("model/mean", {t, cells});
     out.model_sd = r.read<double>("model/sd", {t, cells});
+  }
+  for (const std::string& problem : {adapt_settings_problem(in), map_problem(in)}) {
+    if (!problem.empty()) throw InputError(cat(path, ": ", problem));
+  }
+  if (std::ssize(out.map_row) > in.trials) {
+    throw InputError(cat(path, ": ", t, " trials, more than max_trials (", in.trials, ")"));
   }
   return log;
 }

@@ -69,6 +69,13 @@ struct AdaptInputs {
   bool operator==(const AdaptInputs&) const = default;
 };
 
+// The most trials an adaptation may make.
+inline constexpr int kMaxAdaptTrials = 100'000;
+
+// What is wrong with the settings of `in`, or "": each problem names the option and, in
+// brackets, the log's attribute ("--trials (max_trials): 0 is out of range (1 .. 100000)").
+std::string adapt_settings_problem(const AdaptInputs& in);
+
 // What an adaptation did, trial by trial.
 struct AdaptTrials {
   std::vector<std::int64_t> map_row;  // the trial's row of the inputs' cells; -1 for a GA trial
