@@ -8,6 +8,8 @@ every damage of DAMAGES. For each (map, damage) `evowalk adapt` runs:
 - random and ga at equal cost: as many trials as ite spent there, elites drawn uniformly from
   the map, or the GA from scratch on the damaged walker (seeded by the map's seed);
 - random_max and ga_max: the same at TRIALS trials.
+With --ceiling, also every elite of the map once (random at as many trials as the map has
+elites): the best the map holds for that damage, which ite's score is reported against.
 A (map, damage)'s score under a method is the best fitness of its trials (the flat_speed task:
 body lengths per second). The tables give each method's median and IQR per damage and over all,
 ite's trials, and ite against each other method: two-sided Mann-Whitney U p-value and the
@@ -16,7 +18,7 @@ median at least twice best's; at most TRIALS trials, median at most 10; ahead of
 p < 0.01. Every adaptation is logged in OUT/map-SEED/DAMAGE/METHOD.h5 and skipped when run again.
 
 Usage: jobs/studies/adapt_study.py --maps out/adapt_maps [--evowalk build/release/evowalk]
-       [--out out/adapt_study] [--trials 20] [--damages all] [--jobs 2] [--json FILE]
+       [--out out/adapt_study] [--trials 20] [--damages all] [--jobs 2] [--json FILE] [--ceiling]
        [--alpha 0.9] [--kappa 0.05] [--length 0.2] [--variance 1]
 """
 
@@ -100,6 +102,9 @@ def run_condition(args, seed, log, damage):
         trials = args.trials if method.endswith("_max") else spent
         results[method] = score(adapt(args, log, where / f"{method}.h5", damage, method, trials,
                                       seed))  # fmt: skip
+    if args.ceiling:
+        results["ceiling"] = score(adapt(args, log, where / "ceiling.h5", damage, "random_max",
+                                         100_000, seed))  # fmt: skip
     return results
 
 
@@ -121,6 +126,7 @@ def main():
     parser.add_argument("--kappa", type=float, default=0.05)
     parser.add_argument("--length", type=float, default=0.2)
     parser.add_argument("--variance", type=float, default=1.0)
+    parser.add_argument("--ceiling", action="store_true")
     args = parser.parse_args()
     damages = list(DAMAGES) if args.damages == "all" else args.damages.split(",")
     for d in damages:
@@ -165,6 +171,11 @@ def main():
         "ite ahead of ga, p < 0.01": bool(np.median(ite) > np.median(rows["all"]["ga"])
                                          and tests["ga"]["p"] < 0.01),  # fmt: skip
     }
+    if args.ceiling:
+        ceiling = np.array([r["ceiling"][0] for r in results])
+        share = np.array(ite) / ceiling
+        print(f"\nthe best elite of the map for each damage (every elite tried): "
+              f"{fmt_median(ceiling)}; ite reaches {fmt_median(share)} of it")  # fmt: skip
     print(f"\nite / best per condition (best > 0, {ratio.size} of {best.size}): median "
           f"{np.median(ratio):.2f}; ite trials: median {np.median(trials):g}, max {max(trials)}")
     for goal, met in goals.items():
