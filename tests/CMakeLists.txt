@@ -49,7 +49,7 @@ target_link_libraries(test_run PRIVATE hdf5::hdf5)
 target_link_libraries(test_sweep PRIVATE hdf5::hdf5)
 target_link_libraries(test_faults PRIVATE hdf5::hdf5)
 target_link_libraries(test_reference PRIVATE hdf5::hdf5)
-target_link_libraries(test_adapt PRIVATE hdf5::hdf5)
+target_link_libraries(test_adapt PRIVATE hdf5::hdf5 nlohmann_json::nlohmann_json)
 # The MPI tests launch the binary with the mpiexec that belongs to the MPI evowalk links.
 target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -311,6 +313,27 @@ TEST_F(Adapt, BadInputIsRefusedNamingItAndNothingIsOverwritten) {
   const Outcome not_adapt = run_evowalk("adapt --replay " + map_ + " 2>&1");
   EXPECT_EQ(not_adapt.code, 2);
   EXPECT_CONTAINS(not_adapt.output, "not an evowalk adaptation log");
+}
+
+TEST_F(Adapt, InfoSummarisesAnAdaptationsLog) {
+  const std::string out = dir_.path("random.h5");
+  ASSERT_EQ(
+      adapt("--damage short,leg=front_left,fraction=0.4 --method random --trials 3 --out " + out)
+          .code,
+      0);
+  const AdaptLog log = read_adapt_log(out);
+  const Outcome text = run_evowalk("info " + out + " 2>&1");
+  EXPECT_EQ(text.code, 0) << text.output;
+  EXPECT_CONTAINS(text.output, "method:       random, 3 trials at most; stopped: trials");
+  EXPECT_CONTAINS(text.output, "damage:       short of the front_left leg, fraction 0.4");
+  const Outcome json = run_evowalk("info --json " + out);
+  ASSERT_EQ(json.code, 0) << json.output;
+  const auto parsed = nlohmann::json::parse(json.output);
+  EXPECT_EQ(parsed.at("trials"), 3);
+  EXPECT_EQ(parsed.at("elites"), log.inputs.cells.size());
+  double best = -1e300;
+  for (const EvalResult& r : log.trials.results) best = std::max(best, r.fitness);
+  EXPECT_EQ(parsed.at("best_fitness").get<double>(), best);
 }
 
 TEST_F(Adapt, RecordsATrialsEpisodeAsATrajectory) {

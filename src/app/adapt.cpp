@@ -420,6 +420,43 @@ std::string difference(const AdaptTrials& logged, const AdaptTrials& again) {
 
 }  // namespace
 
+int print_adapt_info(const std::string& path, bool json) {
+  const AdaptLog log = read_adapt_log(path);
+  const AdaptInputs& in = log.inputs;
+  const AdaptTrials& t = log.trials;
+  const Job job = parse_job(in.job_text, path + " (job)");
+  const int best = best_trial(t);
+  const double intact = *std::max_element(in.fitness.begin(), in.fitness.end());
+  if (json) {
+    const nlohmann::ordered_json out = {{"adaptation", path},
+                                        {"method", name_of(kAdaptMethodNames, in.method)},
+                                        {"max_trials", in.trials},
+                                        {"stop", name_of(kAdaptStopNames, t.stop)},
+                                        {"map", in.map_path},
+                                        {"map_island", in.map_island},
+                                        {"map_generation", in.map_generation},
+                                        {"elites", in.cells.size()},
+                                        {"map_best_fitness", json_number(intact)},
+                                        {"damage", damage_text(job.eval.damage)},
+                                        {"trials", t.trials()},
+                                        {"best_trial", best},
+                                        {"best_fitness", json_number(t.results[best].fitness)},
+                                        {"wall_seconds", json_number(t.wall_seconds)}};
+    std::printf("%s\n", out.dump(2).c_str());
+    return 0;
+  }
+  std::printf("adaptation:   %s\n", path.c_str());
+  std::printf("method:       %s, %d trials at most; stopped: %s\n",
+              name_of(kAdaptMethodNames, in.method), in.trials, name_of(kAdaptStopNames, t.stop));
+  std::printf("map:          %s, island %d after generation %lld (%zu elites, the best %.6g)\n",
+              in.map_path.c_str(), in.map_island, static_cast<long long>(in.map_generation),
+              in.cells.size(), intact);
+  std::printf("damage:       %s\n", damage_text(job.eval.damage).c_str());
+  std::printf("trials:       %d in %.1f s; the best, trial %d: fitness %.6g\n", t.trials(),
+              t.wall_seconds, best, t.results[best].fitness);
+  return 0;
+}
+
 int run_adapt(const AdaptArgs& args) {
   if (args.map.empty() == args.replay.empty()) {
     throw InputError("adapt: give exactly one of MAP and --replay");

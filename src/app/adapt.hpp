@@ -33,6 +33,10 @@ struct AdaptArgs {
   std::vector<std::string> fresh_options;
 };
 
+// `evowalk info ADAPT.h5`: prints the summary of an adaptation's log (one JSON object with
+// `json`); returns the exit code.
+int print_adapt_info(const std::string& path, bool json);
+
 // Runs the adaptation (or replays one) and prints it; returns the exit code (1 where a replay
 // does not reproduce its log bit for bit).
 int run_adapt(const AdaptArgs& args);

@@ -349,9 +349,10 @@ int run_cli(int argc, char** argv) {
                       "Print only the number of points (1 for a job without [sweep])");
 
   InfoArgs info_args;
-  CLI::App* info_cmd =
-      app.add_subcommand("info", "Summarise a run (RUN.h5) or a sweep (its directory)");
-  info_cmd->add_option("path", info_args.path, "A run.h5 or a sweep directory")->required();
+  CLI::App* info_cmd = app.add_subcommand(
+      "info", "Summarise a run (RUN.h5), a sweep (its directory) or an adaptation (ADAPT.h5)");
+  info_cmd->add_option("path", info_args.path, "A run.h5, a sweep directory or an adaptation's log")
+      ->required();
   info_cmd->add_flag("--json", info_args.json, "Print the summary as one JSON object");
 
   BenchArgs bench_args;

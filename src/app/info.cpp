@@ -9,6 +9,8 @@
 #include <optional>
 #include <vector>
 
+#include "adapt.hpp"
+#include "adapt_log.hpp"
 #include "error.hpp"
 #include "job.hpp"
 #include "json.hpp"
@@ -98,6 +100,7 @@ int run_info(const InfoArgs& args) {
     std::printf("%s\n", line.c_str());
     return 0;
   }
+  if (is_adapt_log(args.path)) return print_adapt_info(args.path, args.json);
   const RunInfo info = read_run_info(args.path);
   std::string status = info.status;
   std::string writer;

@@ -248,6 +248,17 @@ void write_adapt_log(const std::string& path, const AdaptInputs& in, const Adapt
   file.close();
 }
 
+bool is_adapt_log(const std::string& path) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error) || !h5::File::is_hdf5(path)) return false;
+  try {
+    h5::File file = h5::File::open_read(path);
+    return file.has_attribute("schema") && file.string_attribute("schema") == kAdaptSchema;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
 AdaptLog read_adapt_log(const std::string& path) {
   std::error_code error;
   if (!std::filesystem::exists(path, error)) throw InputError(cat(path, ": no such file"));

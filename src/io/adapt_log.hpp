@@ -101,6 +101,10 @@ struct AdaptLog {
   AdaptTrials trials;
 };
 
+// Whether `path` is an HDF5 file of the adaptation log's schema (for commands that take a run log
+// or an adaptation's).
+bool is_adapt_log(const std::string& path);
+
 // Reads an adaptation's log back; throws InputError naming the file and what is wrong if it is
 // not an adaptation log of a version this evowalk reads, or is damaged.
 AdaptLog read_adapt_log(const std::string& path);
