@@ -73,7 +73,7 @@ GAIT_DESCRIPTORS = {"front_duty": "", "hind_duty": "", "speed": "m/s", "height":
 # The tasks of [task] kind: the walker (the default when the job has no [task] table), or a
 # benchmark function of x0..x{dimension-1}, of which the fitness is -f(x).
 WALKER = "walker"
-FUNCTIONS = ("sphere", "rosenbrock", "rastrigin", "ackley", "ellipsoid")
+FUNCTIONS = ("sphere", "rosenbrock", "rastrigin", "ackley", "ellipsoid", "lp_sphere")
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -109,13 +110,31 @@ TEST(Functions, ConventionalBounds) {
   EXPECT_EQ(function_bounds(FunctionKind::kRastrigin), std::make_pair(-5.12, 5.12));
   EXPECT_EQ(function_bounds(FunctionKind::kAckley), std::make_pair(-32.768, 32.768));
   EXPECT_EQ(function_bounds(FunctionKind::kEllipsoid), std::make_pair(-5.0, 5.0));
+  EXPECT_EQ(function_bounds(FunctionKind::kLinearProjectionSphere), std::make_pair(-100.0, 100.0));
+}
+
+// pyribs' examples/sphere.py: objective 100 (1 - sum (x - 2.048)^2 / (n 7.168^2)), which is
+// 100 - f; measures the sums of each half, a coordinate beyond 5.12 in size taken as 5.12 / x.
+TEST(Functions, TheLinearProjectionSphereIsPyribs) {
+  const FunctionKind kind = FunctionKind::kLinearProjectionSphere;
+  EXPECT_EQ(std::string(function_kind_name(kind)), "lp_sphere");
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(100);
+  EXPECT_NEAR(100 - function_value(kind, zero), 91.837, 5e-4);  // pyribs: about 91.84 at x0
+  // The worst corner of [-5.12, 5.12]^n scores 0.
+  EXPECT_NEAR(100 - function_value(kind, Eigen::VectorXd::Constant(6, -5.12)), 0.0, 1e-12);
+  const std::vector<double> x = {1.0, 6.0, -10.0, 2.0, 5.12};
+  std::array<double, 2> m{};
+  benchmark_function(kind).measure(x, m);
+  EXPECT_EQ(m[0], 1.0 + 5.12 / 6.0);           // the first half: x0, x1
+  EXPECT_EQ(m[1], 5.12 / -10.0 + 2.0 + 5.12);  // the rest; 5.12 itself stays
+  EXPECT_EQ(benchmark_function(kind).measures, 2);
 }
 
 TEST(Functions, ZeroAtTheOptimum) {
   for (FunctionKind kind : kFunctionKinds) {
     for (int n : {1, 2, 3, 10, 30}) {
       if (n < function_min_dimension(kind)) continue;
-      const double at = kind == FunctionKind::kRosenbrock ? 1.0 : 0.0;
+      const double at = benchmark_function(kind).optimum;
       const Eigen::VectorXd optimum = Eigen::VectorXd::Constant(n, at);
       EXPECT_EQ(function_value(kind, optimum), 0.0) << function_kind_name(kind) << " n=" << n;
       // The optimum lies inside the box, and a nearby point is worse.

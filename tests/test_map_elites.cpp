@@ -301,6 +301,53 @@ TEST_F(Archive, ACvtArchivePutsAnIndividualInTheCellOfTheNearestCentre) {
   }
 }
 
+TEST_F(Archive, StartingAtTheCentreDrawsGenerationZeroAndAnEmptyArchivesBatchesAboutIt) {
+  config.start = MapElitesStart::kCentre;
+  config.iso_sigma = 0.01;
+  const auto a = make(2);
+  const Population first = a->initial();
+  for (int p = 0; p < first.size(); ++p) {
+    RandomStream stream(9, 2, 0, static_cast<std::uint64_t>(p), Purpose::kInitial);
+    const Genome g = first.genome(p);
+    for (std::size_t k = 0; k < g.size(); ++k) {
+      const Gene& gene = spec.genes[k];
+      const double unit = 0.5 + 0.01 * stream.normal();
+      EXPECT_EQ(bits(g[k]), bits(gene.lower + unit * (gene.upper - gene.lower))) << p << " " << k;
+    }
+  }
+  // Nothing valid told: the next batch is again about the centre, from its own streams.
+  std::vector<Evaluation> invalid(5);
+  for (Evaluation& e : invalid) e.valid = false;
+  a->tell(first, invalid, 0);
+  const Population next = a->next(first, 1);
+  for (int p = 0; p < next.size(); ++p) {
+    EXPECT_NEAR(next.genome(p)[0], 0.5, 0.06);  // 6 sd of 0.01 of a box of 1
+    EXPECT_NEAR(next.genome(p)[1], 0.5, 0.06);
+    EXPECT_NEAR(next.genome(p)[2], 0.0, 0.12);
+  }
+}
+
+TEST(MapElitesJob, TheLinearProjectionSphereGivesItsMeasuresAsDescriptors) {
+  const Job job = parse_job(
+      "[task]\nkind = \"lp_sphere\"\ndimension = 100\n[algorithm]\nkind = \"map_elites\"\n"
+      "[map_elites]\ndescriptors = [\"m0\", \"m1\"]\nbins = [100, 100]\nstart = \"centre\"\n",
+      "lp.toml");
+  const MapElitesConfig& c = job.config<MapElitesPlugin>();
+  EXPECT_EQ(c.lower, (std::vector<double>{-256, -256}));
+  EXPECT_EQ(c.upper, (std::vector<double>{256, 256}));
+  EXPECT_EQ(c.start, MapElitesStart::kCentre);
+  EXPECT_NE(resolved_toml(job).find("start = \"centre\""), std::string::npos);
+  // The default start leaves the resolved job as it was before the key.
+  EXPECT_EQ(
+      resolved_toml(parse_job("[algorithm]\nkind = \"map_elites\"\n", "m.toml")).find("start ="),
+      std::string::npos);
+  EXPECT_NE(error_of([] {
+              parse_job("[algorithm]\nkind = \"map_elites\"\n[map_elites]\nstart = \"edge\"\n",
+                        "bad.toml");
+            }).find("map_elites.start"),
+            std::string::npos);
+}
+
 TEST(MapElitesJob, IsReadWithItsDefaultsAndResolved) {
   const Job walker = parse_job("[algorithm]\nkind = \"map_elites\"\n", "m.toml");
   EXPECT_EQ(walker.config<MapElitesPlugin>().descriptors,

@@ -42,6 +42,14 @@ TEST(Problem, EveryBenchmarkFunctionIsAProblemOfItsOwn) {
     const EvalResult r = evaluate(s, x);
     EXPECT_EQ(r.fitness, -f.formula(x));
     EXPECT_EQ(r.steps, 0);
+    // Its measures, the linear-projection sphere's two, reach a search as descriptors.
+    ASSERT_EQ(std::ssize(problem.measures()), f.measures) << f.name;
+    const std::vector<double> values = problem.measure_values(r);
+    ASSERT_EQ(std::ssize(values), f.measures);
+    if (f.measures > 0) {
+      EXPECT_STREQ(problem.measures()[1].name, "m1");
+      EXPECT_EQ(values, (std::vector<double>{0.5, -1.0 + 2.0}));
+    }
   }
 }
 

@@ -5,6 +5,7 @@ report, animate --cell, and the other commands on such logs."""
 import json
 import re
 import shutil
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -803,3 +804,30 @@ def test_the_archive_after_one_generation_is_that_row_of_the_whole_history(map_e
         assert np.array_equal(one.source_index[0], history.source_index[g])
     with pytest.raises(AnalysisError, match="generation 99 is out of range"):
         run.map_elites_archive_after(0, 99)
+
+
+def test_the_linear_projection_spheres_archive_holds_its_measures(evowalk, tmp_path):
+    # pyribs' sphere benchmark end to end: each elite's descriptors are the measures of its
+    # genome (pyribs' clipping of a coordinate beyond 5.12 to 5.12 / x), its fitness 100 minus
+    # pyribs' objective, and generation 0 lies about the box's centre.
+    from conftest import run_evowalk
+
+    job = tmp_path / "lp.toml"
+    job.write_text((Path(__file__).resolve().parents[2] / "jobs" / "lp_sphere_map_elites.toml")
+                   .read_text())  # fmt: skip
+    run_evowalk(evowalk, "run", job, "--out", tmp_path, "--quiet", "--set", "run.generations=3",
+                "--set", "task.dimension=10", "--set", "ga.population=20",
+                "--set", "map_elites.lower=[-25.6,-25.6]", "--set", "map_elites.upper=[25.6,25.6]",
+                "--set", "map_elites.iso_sigma=0.05", "--set", 'log.genomes="all"')  # fmt: skip
+    run = load_run(tmp_path / "lp_sphere_map_elites" / "run.h5")
+    assert run.task.kind == "lp_sphere"
+    elites = run.map_elites_archive_after(0, run.generations - 1).elites(0)
+    assert len(elites) >= 5
+    for elite in elites:
+        x = elite.genome
+        clipped = np.where(np.abs(x) > 5.12, 5.12 / x, x)
+        assert np.allclose(elite.descriptors, [clipped[:5].sum(), clipped[5:].sum()], rtol=1e-12)
+        objective = 100 * (1 - np.sum((x - 2.048) ** 2) / (10 * 7.168**2))
+        assert np.isclose(100 + elite.fitness, objective, rtol=1e-12)
+    first = run.genome.values[0, 0]
+    assert np.all(np.abs(first) < 200 * 0.05 * 6)  # 6 sd of the centre's noise, 0.05 of 200

@@ -55,6 +55,26 @@ double ellipsoid(std::span<const double> x) {
   return sum;
 }
 
+namespace {
+constexpr double kShift = 5.12 * 0.4;     // pyribs' optimum
+constexpr double kWorst = 5.12 + kShift;  // the farthest coordinate of [-5.12, 5.12] from it
+}  // namespace
+
+double linear_projection_sphere(std::span<const double> x) {
+  double sum = 0.0;
+  for (double v : x) sum += (v - kShift) * (v - kShift);
+  return 100.0 * sum / (static_cast<double>(x.size()) * kWorst * kWorst);
+}
+
+void linear_projection_measures(std::span<const double> x, std::span<double> out) {
+  const std::size_t half = x.size() / 2;
+  out[0] = out[1] = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double v = std::abs(x[i]) > 5.12 ? 5.12 / x[i] : x[i];
+    out[i < half ? 0 : 1] += v;
+  }
+}
+
 }  // namespace benchmark
 
 const BenchmarkFunction& benchmark_function(FunctionKind kind) {

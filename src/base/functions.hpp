@@ -20,7 +20,14 @@ enum class FunctionKind {
   kRastrigin,   // sum x_i^2 + 10 (1 - cos(2 pi x_i)); optimum at 0, a local one at every integer
   kAckley,      // 20 (1 - exp(-0.2 rms(x))) + e - exp(mean cos(2 pi x_i)); optimum at 0
   kEllipsoid,   // sum 10^(6 i / (n - 1)) x_i^2 (condition number 1e6); optimum at 0
+  // pyribs' sphere with linear-projection measures (its examples/sphere.py): 100 sum (x_i -
+  // 2.048)^2 / (n 7.168^2), so that 100 - f is pyribs' objective; optimum at 2.048
+  kLinearProjectionSphere,
 };
+
+// The most measures a benchmark function reports (behaviour descriptors for quality-diversity
+// methods, beside its value).
+inline constexpr int kMaxFunctionMeasures = 2;
 
 // The formulas (functions.cpp), each of x of at least its minimum dimension.
 namespace benchmark {
@@ -29,13 +36,21 @@ double rosenbrock(std::span<const double> x);
 double rastrigin(std::span<const double> x);
 double ackley(std::span<const double> x);
 double ellipsoid(std::span<const double> x);
+double linear_projection_sphere(std::span<const double> x);
+// Its two measures: the sums of the first and of the second half of x, each coordinate outside
+// [-5.12, 5.12] taken as 5.12 / x_i (pyribs' clipping).
+void linear_projection_measures(std::span<const double> x, std::span<double> out);
 }  // namespace benchmark
 
 // One benchmark function: its kind, its name in job files (`[task] kind`), the smallest dimension
-// it is defined for, the conventional search box [lower, upper] of every coordinate and its
-// formula. The boxes: [-5, 5] for sphere and ellipsoid (as in the BBOB suite), [-5, 10] for
-// Rosenbrock, [-5.12, 5.12] for Rastrigin and [-32.768, 32.768] for Ackley (the last three as in
-// the Virtual Library of Simulation Experiments of Surjanovic & Bingham).
+// it is defined for, the conventional search box [lower, upper] of every coordinate, its
+// formula, the coordinate of its optimum (the same in every dimension) and the measures it
+// reports (none but for the linear-projection sphere). The boxes: [-5, 5] for sphere and
+// ellipsoid (as in the BBOB suite), [-5, 10] for Rosenbrock, [-5.12, 5.12] for Rastrigin and
+// [-32.768, 32.768] for Ackley (the last three as in the Virtual Library of Simulation
+// Experiments of Surjanovic & Bingham); [-100, 100] for the linear-projection sphere, whose
+// search pyribs leaves unbounded, so wide that a search of steps 0.5 near the optimum never
+// meets it.
 struct BenchmarkFunction {
   FunctionKind value;
   const char* name;
@@ -43,15 +58,20 @@ struct BenchmarkFunction {
   double lower;
   double upper;
   double (*formula)(std::span<const double> x);
+  double optimum = 0;
+  int measures = 0;
+  void (*measure)(std::span<const double> x, std::span<double> out) = nullptr;
 };
 
 // Every benchmark function, in value order: a new one is its kind, its formula and a line here.
-inline constexpr std::array<BenchmarkFunction, 5> kFunctions = {{
+inline constexpr std::array<BenchmarkFunction, 6> kFunctions = {{
     {FunctionKind::kSphere, "sphere", 1, -5.0, 5.0, benchmark::sphere},
-    {FunctionKind::kRosenbrock, "rosenbrock", 2, -5.0, 10.0, benchmark::rosenbrock},
+    {FunctionKind::kRosenbrock, "rosenbrock", 2, -5.0, 10.0, benchmark::rosenbrock, 1.0},
     {FunctionKind::kRastrigin, "rastrigin", 1, -5.12, 5.12, benchmark::rastrigin},
     {FunctionKind::kAckley, "ackley", 1, -32.768, 32.768, benchmark::ackley},
     {FunctionKind::kEllipsoid, "ellipsoid", 1, -5.0, 5.0, benchmark::ellipsoid},
+    {FunctionKind::kLinearProjectionSphere, "lp_sphere", 2, -100.0, 100.0,
+     benchmark::linear_projection_sphere, 2.048, 2, benchmark::linear_projection_measures},
 }};
 static_assert(in_value_order(kFunctions));
 
@@ -65,7 +85,8 @@ inline constexpr std::array<FunctionKind, kFunctions.size()> kFunctionKinds =
 // The table's entry of `kind`.
 const BenchmarkFunction& benchmark_function(FunctionKind kind);
 
-// "sphere", "rosenbrock", "rastrigin", "ackley" or "ellipsoid", as job files spell them.
+// "sphere", "rosenbrock", "rastrigin", "ackley", "ellipsoid" or "lp_sphere", as job files spell
+// them.
 const char* function_kind_name(FunctionKind kind);
 // The kind of that name, or nullopt if there is none.
 std::optional<FunctionKind> parse_function_kind(std::string_view name);

@@ -52,7 +52,17 @@ class MapElites final : public Algorithm {
     }
   }
 
-  Population initial() override { return random_population(genes_, population_, seed_, island_); }
+  Population initial() override {
+    if (config_.start == MapElitesStart::kRandom) {
+      return random_population(genes_, population_, seed_, island_);
+    }
+    Population pop = make_population(population_, genes_.size());
+    for (int p = 0; p < population_; ++p) {
+      RandomStream stream(seed_, island_, 0, p, Purpose::kInitial);
+      pop.set_genome(p, about_centre(stream));
+    }
+    return pop;
+  }
 
   // Each individual with a valid result goes to the cell of its descriptors if that is empty or
   // holds a lower fitness (equal fitness keeps the elite already there), in index order.
@@ -97,7 +107,8 @@ class MapElites final : public Algorithm {
     for (int p = 0; p < population_; ++p) {
       RandomStream stream(seed_, island_, generation, p, Purpose::kArchive);
       if (filled.empty()) {
-        pop.set_genome(p, random_genome(genes_, stream));
+        pop.set_genome(p, config_.start == MapElitesStart::kRandom ? random_genome(genes_, stream)
+                                                                   : about_centre(stream));
         continue;
       }
       const Eigen::VectorXd x = elite(filled, stream);
@@ -186,6 +197,15 @@ class MapElites final : public Algorithm {
   }
 
   std::ptrdiff_t cells() const { return std::ssize(archive_) / width_; }
+
+  // The box's centre + iso_sigma N(0, I) in the unit box, repaired into it: pyribs' x0 + N(0,
+  // sigma^2) of an empty archive (the line term of two equal parents is 0).
+  Genome about_centre(RandomStream& stream) const {
+    Eigen::VectorXd x(genes_.size());
+    for (Eigen::Index k = 0; k < x.size(); ++k) x(k) = 0.5 + config_.iso_sigma * stream.normal();
+    repair_into_unit_box(x);
+    return decode_genotype(x, genes_);
+  }
 
   // The cell of finite descriptor values `d`: the nearest centre's of a CVT, else the grid's
   // (row-major over the descriptors, the first slowest; a value outside its range in the edge

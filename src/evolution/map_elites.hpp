@@ -1,5 +1,7 @@
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <span>
@@ -10,6 +12,7 @@
 #include "fields.hpp"
 #include "genome.hpp"
 #include "measure.hpp"
+#include "names.hpp"
 
 // MAP-Elites (Mouret & Clune, "Illuminating search spaces by mapping elites", 2015): an archive
 // of cells over behaviour descriptors, each holding the fittest individual seen whose
@@ -26,6 +29,14 @@ class Algorithm;
 inline constexpr int kMaxMapElitesCells = 10'000;
 inline constexpr int kMaxCvtCells = 1'000'000;
 inline constexpr int kMaxCvtSamples = 10'000'000;
+
+// Where generation 0 comes from: uniform in the genes' box, or about the box's centre (as
+// pyribs' emitters start from x0: centre + iso_sigma N(0, I) in the unit box).
+enum class MapElitesStart : std::int8_t { kRandom = 0, kCentre = 1 };
+inline constexpr std::array<Named<MapElitesStart>, 2> kMapElitesStartNames = {{
+    {MapElitesStart::kRandom, "random"},
+    {MapElitesStart::kCentre, "centre"},
+}};
 
 // The `[map_elites]` table.
 struct MapElitesConfig {
@@ -50,6 +61,8 @@ struct MapElitesConfig {
   int cells = 0;
   int cvt_samples = 100'000;
   int cvt_iterations = 20;
+  // Generation 0, and any generation while the archive is empty.
+  MapElitesStart start = MapElitesStart::kRandom;
   bool operator==(const MapElitesConfig&) const = default;
 };
 
@@ -67,6 +80,7 @@ void fields(const MapElitesConfig&, auto&& visit) {
   visit({"cells", kAddedLater}, &MapElitesConfig::cells, 0, kMaxCvtCells);
   visit({"cvt_samples", kAddedLater}, &MapElitesConfig::cvt_samples, 1, kMaxCvtSamples);
   visit({"cvt_iterations", kAddedLater}, &MapElitesConfig::cvt_iterations, 0, 1000);
+  visit({"start", kAddedLater}, &MapElitesConfig::start, choices(kMapElitesStartNames));
 }
 
 // The default range of descriptor `name` for a problem with genes `genes` and measures

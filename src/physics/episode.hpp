@@ -137,6 +137,9 @@ struct EvalResult {
   double energy = 0;             // J, sum of |torque x joint velocity| dt over all joints
   double cost_of_transport = 0;  // energy / (m g distance); +inf without forward progress
   double max_limit_excess = 0;   // deg, worst excursion of any joint past its limits
+  // A benchmark function's measures (kFunctions), its behaviour descriptors: no metric, and no
+  // column of the log (a MAP-Elites archive keeps its elites' descriptors).
+  std::array<double, kMaxFunctionMeasures> function_measures{};
 };
 
 // A read-only view of an episode after each step, for recorders and tests.

@@ -1,5 +1,7 @@
 #include "function_problem.hpp"
 
+#include <array>
+
 #include "check.hpp"
 #include "text.hpp"
 
@@ -28,7 +30,29 @@ EvalResult FunctionProblem::evaluate(const EvalSettings& /*settings*/, const Gen
   // No physics: the episode's metrics stay at zero.
   EvalResult result;
   result.fitness = -function_value(kind_, genome);
+  const BenchmarkFunction& f = benchmark_function(kind_);
+  if (f.measure != nullptr) f.measure(genome, result.function_measures);
   return result;
+}
+
+namespace {
+// The linear-projection sphere's measures, with pyribs' ranges for 100 dimensions: 50
+// coordinates of at most 5.12 each (give map_elites.lower and upper for another dimension).
+constexpr std::array<Measure, 2> kProjectionMeasures = {{
+    {"m0", "1", -256.0, 256.0,
+     "the sum of the first half of x, a coordinate outside [-5.12, 5.12] taken as 5.12 / x"},
+    {"m1", "1", -256.0, 256.0, "the same of the second half"},
+}};
+}  // namespace
+
+std::span<const Measure> FunctionProblem::measures() const {
+  if (benchmark_function(kind_).measures == 0) return {};
+  return kProjectionMeasures;
+}
+
+std::vector<double> FunctionProblem::measure_values(const EvalResult& result) const {
+  const auto n = static_cast<std::size_t>(benchmark_function(kind_).measures);
+  return {result.function_measures.begin(), result.function_measures.begin() + n};
 }
 
 std::string FunctionProblem::gene_count_key(const TaskConfig& task) const {

@@ -5,7 +5,8 @@
 namespace evowalk {
 
 // A benchmark function of kFunctions: the genome is a point x of the function's box in
-// task.dimension dimensions, scored without physics as fitness = -f(x); no metric.
+// task.dimension dimensions, scored without physics as fitness = -f(x); no metric. The
+// linear-projection sphere reports its two measures (m0, m1) for quality-diversity methods.
 class FunctionProblem final : public Problem {
  public:
   explicit FunctionProblem(FunctionKind kind) : kind_(kind) {}
@@ -17,8 +18,8 @@ class FunctionProblem final : public Problem {
   bool has_physics() const override { return false; }
   std::string gene_count_key(const TaskConfig& task) const override;
   FitnessDigits fitness_digits() const override { return FitnessDigits::kSignificant; }
-  std::span<const Measure> measures() const override { return {}; }
-  std::vector<double> measure_values(const EvalResult&) const override { return {}; }
+  std::span<const Measure> measures() const override;
+  std::vector<double> measure_values(const EvalResult& result) const override;
 
  private:
   FunctionKind kind_;
