@@ -78,8 +78,6 @@ class TrialRunner {
     return aggregate_results(job_.eval.scenarios, results);
   }
 
-  const Scenario& first_scenario() const { return scenarios_.front(); }
-
  private:
   const Job& job_;
   std::vector<Scenario> scenarios_;
@@ -288,8 +286,7 @@ std::pair<AdaptInputs, Job> prepare(const AdaptArgs& args) {
   std::vector<std::string> overrides = damage_overrides(args.damage);
   overrides.insert(overrides.end(), args.set.begin(), args.set.end());
   Job job = parse_job(info.job_text, args.map + " (job)", overrides);
-  if (gene_names(job) != in.gene_names) {
-    std::vector<std::string> names = gene_names(job);
+  if (const std::vector<std::string> names = gene_names(job); names != in.gene_names) {
     throw InputError(cat("--set: the damaged walker's genes differ from the map's (", names.size(),
                          " against ", in.gene_names.size(), "): its controller must be the map's"));
   }
