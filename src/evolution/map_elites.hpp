@@ -95,6 +95,10 @@ inline constexpr int kMaxDescriptors = 4;
 // Cells of the archive: `cells` for a CVT, else the product of the bins.
 int map_elites_cells(const MapElitesConfig& config);
 
+class RandomStream;
+// One of `filled` (not empty), drawn uniformly with one uniform number of `stream`.
+std::ptrdiff_t draw_elite(const std::vector<std::ptrdiff_t>& filled, RandomStream& stream);
+
 // The MAP-Elites island of the algorithm registry.
 struct MapElitesPlugin {
   static constexpr const char* kName = "map_elites";
