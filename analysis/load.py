@@ -20,7 +20,7 @@ from .lock import Writer, writer_alive
 SCHEMA = "evowalk-run"
 ORIGIN_MIGRANT = 3  # population/origin of an immigrant
 # The newest this analysis reads (3 added algorithm/, 4 the budget, 5 [log], 6 archive/).
-SCHEMA_VERSION = 6
+SCHEMA_VERSION = 7
 # Version 2 added the scenario/ group, present when every evaluation runs several scenarios.
 OLDEST_SCHEMA_VERSION = 1
 
@@ -64,6 +64,9 @@ GENERATION_DATASETS = {
 DEFAULT_ALGORITHM = "ga"
 CMAES = "cmaes"
 MAP_ELITES = "map_elites"
+# The algorithms that fill a MAP-Elites archive (the job's [map_elites] cells), which the log
+# keeps in archive/ and the analysis draws alike.
+ARCHIVE_ALGORITHMS = (MAP_ELITES, "cma_me", "cma_mae")
 # The walker's gait descriptors a MAP-Elites archive can be laid over (besides genes), and their
 # units: the mean duty factor of the two front legs and of the two hind legs, the speed, the mean
 # body height, the mean tilt, and each leg's duty factor.
@@ -680,6 +683,10 @@ class Run:
     # regenerable one again), `kept` holds kept/ as read (generation, island, index, genome) and
     # `latest` latest/ under "elites" (generation [2], genome [2, island, individual, gene]).
     genome_policy: str = "all"
+    # What the log keeps of each algorithm state ([log] state, schema 7): "all", or "latest",
+    # whose states are latest/state [3, island, state] (row g % 3: generation g) and
+    # latest/state_generation [3], in `latest`, and `algorithm_state` None.
+    state_policy: str = "all"
     genome_kept: NamedArray | None = None  # [generation, island, individual]
     genome_kept_names: list = field(default_factory=list)
     kept: dict | None = None
@@ -719,8 +726,8 @@ class Run:
 
     @property
     def map_elites_islands(self):
-        """The islands that run MAP-Elites, in order."""
-        return [i for i, name in enumerate(self.algorithms) if name == MAP_ELITES]
+        """The islands that fill a MAP-Elites archive (MAP-Elites, CMA-ME, CMA-MAE), in order."""
+        return [i for i, name in enumerate(self.algorithms) if name in ARCHIVE_ALGORITHMS]
 
     @property
     def map_elites_grid(self):
@@ -748,14 +755,18 @@ class Run:
         return f"island {island}"
 
     def _state_rows(self, island, algorithm, what, rebuild=True):
-        """The logged state rows [generation, value] of an island that runs `algorithm` (else an
-        AnalysisError saying it has no `what`); with rebuild False, only those checks."""
+        """The logged state rows [generation, value] of an island that runs `algorithm`, or one
+        of a tuple of them (else an AnalysisError saying it has no `what`); with rebuild False,
+        only those checks. An archive's rows are its cells alone (_archive_fields names them):
+        the state beside it (CMA-ME's emitters) may be logged for the latest generations only."""
         if not 0 <= island < self.islands:
             raise AnalysisError(f"{self.path}: island {island} is out of range: the log has "
                                 f"islands 0 to {self.islands - 1}")  # fmt: skip
-        if self.algorithms[island] != algorithm:
+        algorithms = algorithm if isinstance(algorithm, tuple) else (algorithm,)
+        if self.algorithms[island] not in algorithms:
+            names = ", ".join(algorithms[:-1]) + " or " * (len(algorithms) > 1) + algorithms[-1]
             raise AnalysisError(f"{self.path}: island {island} runs {self.algorithms[island]}, "
-                                f"not {algorithm}: it has no {what}")  # fmt: skip
+                                f"not {names}: it has no {what}")  # fmt: skip
         cells = int(self.archive_cells[island]) if self.archive_cells is not None else 0
         if (self.algorithm_state is None and cells == 0) or (cells and not self.archive_changes):
             raise AnalysisError(f"{self.path}: no algorithm state was read (load_run with "
@@ -768,23 +779,20 @@ class Run:
         if cells == 0:
             return rows
         try:
-            archive = rebuild_archive(self.archive_changes, island, cells,
-                                      int(self.archive_cell_size[island]), self.generations)
+            return rebuild_archive(self.archive_changes, island, cells,
+                                   int(self.archive_cell_size[island]), self.generations)
         except ValueError as error:
             raise AnalysisError(f"{self.path}: archive/ of island {island}: {error}") from None
-        return np.concatenate([rows, archive], axis=1)
 
     def _state_fields(self, island):
-        """The StateFields of an island's whole state as _state_rows gives it: algorithm/state's,
-        then its archive's cells' (offsets past the state); None for a log that names none."""
-        fields = self.algorithm_state_fields.get(island)
+        """The StateFields of an island's state as _state_rows gives it: algorithm/state's, or
+        for an island with an archive (schema 6 on) its cells' alone; None for a log that names
+        none."""
         cell = self.archive_cell_fields.get(island)
         if cell is None:
-            return fields
-        size, cells = int(self.algorithm_state_size[island]), int(self.archive_cells[island])
-        stride = int(self.archive_cell_size[island])
-        return (fields or []) + [StateField(f.name, size + f.offset, f.count, cells, stride)
-                                 for f in cell]  # fmt: skip
+            return self.algorithm_state_fields.get(island)
+        cells, stride = int(self.archive_cells[island]), int(self.archive_cell_size[island])
+        return [StateField(f.name, f.offset, f.count, cells, stride) for f in cell]
 
     def cmaes_state(self, island):
         """The CmaesState of a CMA-ES island over the complete generations (see decode_cmaes)."""
@@ -817,7 +825,7 @@ class Run:
     def map_elites_archive(self, island):
         """The MapElitesArchive of a MAP-Elites island over the complete generations (see
         decode_map_elites), over the job's map_elites_grid."""
-        rows = self._state_rows(island, MAP_ELITES, "MAP-Elites archive")
+        rows = self._state_rows(island, ARCHIVE_ALGORITHMS, "MAP-Elites archive")
         grid = self.map_elites_grid
         try:
             fields = self._state_fields(island)
@@ -835,20 +843,16 @@ class Run:
                                 f"has generations 0 to {self.generations - 1}")  # fmt: skip
         cells = int(self.archive_cells[island]) if self.archive_cells is not None else 0
         if cells == 0 or not self.archive_changes:
-            rows = self._state_rows(island, MAP_ELITES, "MAP-Elites archive")
+            rows = self._state_rows(island, ARCHIVE_ALGORITHMS, "MAP-Elites archive")
             rows = rows[generation : generation + 1]
         else:
-            self._state_rows(island, MAP_ELITES, "MAP-Elites archive", rebuild=False)
-            size = int(self.algorithm_state_size[island])
-            state = (self.algorithm_state.values[generation : generation + 1, island, :size]
-                     if self.algorithm_state is not None else np.zeros((1, 0)))  # fmt: skip
+            self._state_rows(island, ARCHIVE_ALGORITHMS, "MAP-Elites archive", rebuild=False)
             try:
-                archive = rebuild_archive(self.archive_changes, island, cells,
-                                          int(self.archive_cell_size[island]), generation + 1,
-                                          last_only=True)  # fmt: skip
+                rows = rebuild_archive(self.archive_changes, island, cells,
+                                       int(self.archive_cell_size[island]), generation + 1,
+                                       last_only=True)  # fmt: skip
             except ValueError as error:
                 raise AnalysisError(f"{self.path}: archive/ of island {island}: {error}") from None
-            rows = np.concatenate([state, archive], axis=1)
         try:
             return decode_map_elites(rows, self.map_elites_grid, len(self.gene_names),
                                      self._state_fields(island), generation)  # fmt: skip
@@ -874,7 +878,7 @@ class Run:
         if cells == 0 or not self.archive_changes:
             archive = self.map_elites_archive(island)
             return archive.coverage, archive.qd_score
-        self._state_rows(island, MAP_ELITES, "MAP-Elites archive", rebuild=False)
+        self._state_rows(island, ARCHIVE_ALGORITHMS, "MAP-Elites archive", rebuild=False)
         try:
             return archive_totals(self.archive_changes, island, cells, self.generations,
                                   self.map_elites_grid.qd_offset)  # fmt: skip
@@ -970,6 +974,7 @@ class RunLog:
                                else None),
             budget_rule=_text(attrs["budget_rule"]) if "budget_rule" in attrs else None,
             genome_policy=_text(attrs.get("genome_policy", "all")),
+            state_policy=_text(attrs.get("state_policy", "all")),
         )  # fmt: skip
         self._read_algorithms(run)
         if population:
@@ -1000,8 +1005,9 @@ class RunLog:
                 raise AnalysisError(f"{self.path}: algorithm/{name} has {len(values)} entries "
                                     f"for {run.islands} islands")  # fmt: skip
         run.algorithm_state_fields = {}
-        if "algorithm/state" in self._file:
-            run.algorithm_state_fields = self._fields_of("algorithm/state", run.islands)
+        for name in ("algorithm/state", "latest/state"):
+            if name in self._file:
+                run.algorithm_state_fields = self._fields_of(name, run.islands)
         if "algorithm/archive_cells" in self._file:
             run.archive_cells = np.asarray(self._read("algorithm/archive_cells"), dtype=np.int64)
             run.archive_cell_size = np.asarray(self._read("algorithm/archive_cell_size"),
@@ -1043,6 +1049,9 @@ class RunLog:
             run.archive_changes = {name: self._read(f"archive/{name}") for name in names[1:]}
             run.archive_changes["changes"] = self._read("archive/changes", run.generations,
                                                         (run.islands,))  # fmt: skip
+        if "latest/state" in self._file:
+            run.latest = dict(run.latest or {}, state=self._read("latest/state"),
+                              state_generation=self._read("latest/state_generation"))  # fmt: skip
         if "algorithm/state" not in self._file:
             return
         width = self._dataset("algorithm/state").shape[-1]

@@ -59,7 +59,8 @@ void score(Population& pop, const GeneSpec& spec) {
 TEST(Registry, NamesEveryAlgorithmAndParsesThemBack) {
   const std::vector<std::string_view> names = algorithm_kind_names();
   EXPECT_EQ(names, (std::vector<std::string_view>{"ga", "random_search", "cmaes", "map_elites",
-                                                  "one_plus_lambda", "openai_es", "pgpe"}));
+                                                  "one_plus_lambda", "openai_es", "pgpe", "cma_me",
+                                                  "cma_mae"}));
   for (std::string_view name : names) {
     const auto kind = parse_algorithm_kind(name);
     ASSERT_TRUE(kind) << name;

@@ -523,6 +523,22 @@ TEST(CompareJobs, SortsTheKeysThatDiffer) {
   EXPECT_EQ(
       compare_jobs(resolved({"run.evaluations=1000"}), resolved({"run.evaluations=2000"})).extent,
       (std::vector<std::string>{"run.evaluations"}));
+  // The table of an algorithm no island runs changes no run; one an island runs, or builds on
+  // (CMA-ME on [map_elites]), does.
+  const auto job = [](const std::vector<std::string>& overrides) {
+    return parse_job("", "job.toml", overrides);
+  };
+  EXPECT_EQ(compare_jobs(job({}), job({"cmaes.sigma0=0.5"})).neutral,
+            (std::vector<std::string>{"cmaes.sigma0"}));
+  EXPECT_EQ(compare_jobs(job({"algorithm.kind=\"cmaes\""}),
+                         job({"algorithm.kind=\"cmaes\"", "cmaes.sigma0=0.5"}))
+                .other,
+            (std::vector<std::string>{"cmaes.sigma0"}));
+  EXPECT_EQ(compare_jobs(
+                job({"algorithm.kind=\"cma_me\"", "ga.population=30"}),
+                job({"algorithm.kind=\"cma_me\"", "ga.population=30", "map_elites.qd_offset=-1"}))
+                .other,
+            (std::vector<std::string>{"map_elites.qd_offset"}));
 }
 
 // run.evaluations: absent from the resolved job unless set (so a job without a budget resolves

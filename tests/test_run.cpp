@@ -30,6 +30,7 @@
 
 namespace {
 
+using evowalk::testing::bits;
 using evowalk::testing::evowalk_command;
 using evowalk::testing::expect_generations_kept;
 using evowalk::testing::expect_same_run;
@@ -1843,6 +1844,15 @@ void expect_replay_and_resume_after_a_kill(const Log& a, const std::string& log,
 
 class EveryAlgorithm : public ::testing::TestWithParam<std::string_view> {};
 
+// What `algorithm` needs of the budget job besides its kind: the CMA-ME family splits the
+// population of 6 into emitters of 2.
+std::string settings_for(std::string_view algorithm) {
+  if (algorithm == "cma_me" || algorithm == "cma_mae") {
+    return " --set " + std::string(algorithm) + ".emitters=3";
+  }
+  return "";
+}
+
 // The contract every registered algorithm keeps, run with a budget: it stops with the generation
 // that spends the budget, says so in the log, info and the summary, and keeps every guarantee:
 // the same bits on 3 ranks of 2 threads, after a stop and resume, after kill -9 and resume, and
@@ -1851,7 +1861,7 @@ class EveryAlgorithm : public ::testing::TestWithParam<std::string_view> {};
 TEST_P(EveryAlgorithm, SpendsItsBudgetWithTheSameBitsOnRanksResumesAndExtensions) {
   ScratchDir dir;
   const std::string job = dir.file("budget.toml", kBudgetJob) + " --set algorithm.kind=\\\"" +
-                          std::string(GetParam()) + "\\\"";
+                          std::string(GetParam()) + "\\\"" + settings_for(GetParam());
   const std::string summary = dir.path("summary.json");
   const Outcome o =
       run_evowalk("run " + job + " --quiet --out " + dir.path("a") + " --summary-json " + summary,
@@ -1911,6 +1921,70 @@ INSTANTIATE_TEST_SUITE_P(Budget, EveryAlgorithm,
                          [](const ::testing::TestParamInfo<std::string_view>& param) {
                            return std::string(param.param);
                          });
+
+// `[log] state = "latest"` keeps the three latest generations' algorithm states (latest/state,
+// row g % 3) in place of every generation's (algorithm/state), and changes nothing else: the
+// same bits as the job that logs every state, on 3 ranks, after a stop, after kill -9 and
+// resume, and in replay; schema 7 and the state_policy attribute say so.
+TEST(StatePolicy, LatestKeepsTheLastStatesAndTheRunTheSameBits) {
+  ScratchDir dir;
+  const std::string every = dir.file("budget.toml", kBudgetJob) +
+                            " --set algorithm.kind=\\\"cma_mae\\\"" + settings_for("cma_mae");
+  const std::string job = every + " --set log.state=\\\"latest\\\"";
+  ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1").code,
+            0);
+  ASSERT_EQ(run_evowalk("run " + every + " --quiet --out " + dir.path("w")).code, 0);
+  const std::string log = dir.path("a/budget/run.h5");
+  const auto a = read_all(log);
+  const auto whole = read_all(dir.path("w/budget/run.h5"));
+  EXPECT_EQ(schema_version(log), 7);
+  EXPECT_EQ(evowalk::testing::read_attributes(log).count(".@state_policy"), 1u);
+  EXPECT_FALSE(a.count("algorithm/state"));
+  ASSERT_TRUE(a.count("latest/state") && whole.count("algorithm/state"));
+  EXPECT_EQ(bits(values<double>(a.at("population/fitness"))),
+            bits(values<double>(whole.at("population/fitness"))));
+  EXPECT_EQ(bits(values<double>(a.at("archive/value"))),
+            bits(values<double>(whole.at("archive/value"))));
+  // Row g % 3 holds generation g's state, for the last three generations.
+  const auto held = values<std::int64_t>(a.at("latest/state_generation"));
+  const auto latest = values<double>(a.at("latest/state"));
+  const auto all = values<double>(whole.at("algorithm/state"));
+  const std::size_t generations = a.at("generation/best_fitness").dims[0];
+  const std::size_t width = latest.size() / 3;
+  ASSERT_EQ(all.size(), generations * width);
+  for (std::size_t g = generations - 3; g < generations; ++g) {
+    EXPECT_EQ(held[g % 3], static_cast<std::int64_t>(g));
+    EXPECT_EQ(bits(std::vector<double>(latest.begin() + (g % 3) * width,
+                                       latest.begin() + (g % 3 + 1) * width)),
+              bits(std::vector<double>(all.begin() + g * width, all.begin() + (g + 1) * width)))
+        << "generation " << g;
+  }
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "budget", 3);
+  expect_replay_and_resume_after_a_kill(a, log, job, dir);
+}
+
+// A function task's measures (the linear-projection sphere's) are not logged: a resume makes
+// them again from the genomes, so MAP-Elites and CMA-ME over them continue with the same bits.
+TEST(FunctionTasks, TheLinearProjectionSphereResumesWithTheSameBits) {
+  ScratchDir dir;
+  for (const char* kind : {"map_elites", "cma_me"}) {
+    const std::string job =
+        dir.file(std::string(kind) + ".toml",
+                 "[run]\nname = \"lp\"\ngenerations = 8\nfitness_threshold = 1e9\n[task]\n"
+                 "kind = \"lp_sphere\"\ndimension = 10\n[algorithm]\nkind = \"" +
+                     std::string(kind) +
+                     "\"\n[map_elites]\ndescriptors = [\"m0\", \"m1\"]\nbins = [10, 10]\n"
+                     "lower = [-30, -30]\nupper = [30, 30]\n[cma_me]\nemitters = 4\n[ga]\n"
+                     "population = 16\n");
+    const std::string out = " --quiet --out " + dir.path(kind);
+    ASSERT_EQ(run_evowalk("run " + job + out + "/a").code, 0);
+    ASSERT_EQ(run_evowalk("run " + job + out + "/b --set run.generations=5").code, 0);
+    const Outcome extended = run_evowalk("run " + job + out + "/b");
+    ASSERT_EQ(extended.code, 0) << kind << ": " << extended.output;
+    expect_same_run(read_all(dir.path(std::string(kind) + "/a/lp/run.h5")),
+                    read_all(dir.path(std::string(kind) + "/b/lp/run.h5")));
+  }
+}
 
 class EveryController : public ::testing::TestWithParam<std::string_view> {};
 

@@ -983,7 +983,7 @@ TEST_F(RunLogTest, BadFilesAreInputErrorsNamingTheProblem) {
       {text, "not an HDF5 file"},
       {bare, "not an evowalk run log (no schema attribute)"},
       {trajectory, "schema is \"evowalk-trajectory\", expected \"evowalk-run\""},
-      {future, "unsupported schema_version 99 (this evowalk reads 1 to 6)"},
+      {future, "unsupported schema_version 99 (this evowalk reads 1 to 7)"},
   };
   for (const auto& [file, problem] : cases) {
     for (const std::string& e :

@@ -188,6 +188,17 @@ def cmaes_run(evowalk, tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def latest_state_run(evowalk, tmp_path_factory):
+    """CMA-MAE on the 4-D sphere over x0 x x1 in 8 x 8 cells, 2 emitters of 4, 8 generations,
+    logging only the latest states (`[log] state = "latest"`): a schema-7 log with latest/state."""
+    return function_run(
+        evowalk, tmp_path_factory.mktemp("latest"), "latest", 'algorithm.kind="cma_mae"',
+        'map_elites.descriptors=["x0","x1"]', "map_elites.bins=[8,8]", "task.dimension=4",
+        "run.generations=8", "cma_mae.emitters=2", 'log.state="latest"',
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="session")
 def sep_cmaes_run(evowalk, tmp_path_factory):
     """As cmaes_run with sep-CMA (cmaes.separable = true): C logged as its diagonal."""
     return function_run(evowalk, tmp_path_factory.mktemp("sep"), "sep", "cmaes.separable=true")

@@ -43,7 +43,7 @@ BAD_LOGS = {
     ),
     "schema version": (
         lambda run, tmp: copy_of(run, tmp, lambda f: f.attrs.modify("schema_version", 99)),
-        "unsupported schema_version 99 (this analysis reads 1 to 6)",
+        "unsupported schema_version 99 (this analysis reads 1 to 7)",
     ),
 }
 

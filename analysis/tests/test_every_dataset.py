@@ -22,7 +22,7 @@ from conftest import REPOSITORY
 
 REFERENCE_LOGS = sorted((REPOSITORY / "tests" / "reference").glob("*.h5"))
 FRESH_LOGS = ["small_run", "scenario_run", "cmaes_run", "mixed_run", "map_elites_run",
-              "budget_run", "keys_run", "elites_run", "drawn_damage_run"]
+              "budget_run", "keys_run", "elites_run", "drawn_damage_run", "latest_state_run"]
 
 # Datasets load_run does not read, each with the reason. None today: every dataset is read.
 NOT_LOADED = {}
@@ -46,6 +46,8 @@ PRESENCE = {
     "some genomes kept": lambda f: "genome_policy" in f.attrs,
     "only elites' genomes kept": lambda f: text(f.attrs.get("genome_policy", "")) == "elites",
     "a damaged leg drawn per scenario": lambda f: "damaged_leg" in f.get("scenario", {}),
+    "an algorithm with state besides an archive, only the latest kept":
+        lambda f: text(f.attrs.get("state_policy", "")) == "latest",
 }
 
 
@@ -173,7 +175,8 @@ def root_attribute(run, name):
             "population": run.population, "genes": len(run.gene_names),
             "scenarios": run.scenarios, "evaluation_budget": run.evaluation_budget,
             "budget_rule": run.budget_rule,
-            "genome_policy": run.genome_policy}.get(name)  # fmt: skip
+            "genome_policy": run.genome_policy,
+            "state_policy": run.state_policy}.get(name)  # fmt: skip
 
 
 def dataset_attribute(run, f, dataset, name):
@@ -181,6 +184,7 @@ def dataset_attribute(run, f, dataset, name):
     unit and codes are its population/ twin's, which load_run keeps once."""
     group, _, leaf = dataset.partition("/")
     named_fields = {"algorithm/state": run.algorithm_state_fields,
+                    "latest/state": run.algorithm_state_fields,
                     "archive/value": run.archive_cell_fields}  # fmt: skip
     if dataset in named_fields and name in load.STATE_FIELD_ATTRIBUTES:
         fields = [(island, field) for island, fields in sorted(named_fields[dataset].items())

@@ -284,8 +284,8 @@ def test_the_archive_of_a_log(walker_log):
 
 def test_islands_without_an_archive_are_refused(walker_log, tmp_path):
     run = load_run(walker_log)
-    with pytest.raises(AnalysisError, match="island 1 runs ga, not map_elites: it has no "
-                       "MAP-Elites archive"):  # fmt: skip
+    with pytest.raises(AnalysisError, match="island 1 runs ga, not map_elites, cma_me or cma_mae: "
+                       "it has no MAP-Elites archive"):  # fmt: skip
         run.coverage(1)
     with pytest.raises(AnalysisError, match="island 2 is out of range"):
         run.qd_score(2)
@@ -438,8 +438,8 @@ def test_many_map_elites_islands_draw_the_first_archives(tmp_path):
 def test_archive_errors(cli, walker_log, tmp_path):
     result = cli("archive", walker_log, "--island", 1)
     assert result.code == 2
-    assert result.err == (f"analysis: {walker_log}: island 1 runs ga, not map_elites: it has no "
-                          "MAP-Elites archive\n")  # fmt: skip
+    assert result.err == (f"analysis: {walker_log}: island 1 runs ga, not map_elites, cma_me or "
+                          "cma_mae: it has no MAP-Elites archive\n")  # fmt: skip
     result = cli("archive", walker_log, "--generation", 3, "--text")
     assert result.code == 2 and "generation 3 is out of range: the log has generations 0 to 2" in (
         result.err)
@@ -490,8 +490,8 @@ def test_animate_cell_replays_the_elite_of_the_cell(cli, walker_log, replayed):
      "has 2 descriptors (front_duty, hind_duty): one index each"),
     (["--cell", "2,0"], "island 0's archive: cell (2, 0) is out of range: the archive has cells "
      "0 to 1 along front_duty, 0 to 2 along hind_duty"),
-    (["--cell", "0,0", "--island", 1], "island 1 runs ga, not map_elites: it has no MAP-Elites "
-     "archive"),
+    (["--cell", "0,0", "--island", 1], "island 1 runs ga, not map_elites, cma_me or cma_mae: it "
+     "has no MAP-Elites archive"),
 ])  # fmt: skip
 def test_animate_cell_errors(cli, walker_log, replayed, args, message):
     result = cli("animate", walker_log, *args)
@@ -831,3 +831,40 @@ def test_the_linear_projection_spheres_archive_holds_its_measures(evowalk, tmp_p
         assert np.isclose(100 + elite.fitness, objective, rtol=1e-12)
     first = run.genome.values[0, 0]
     assert np.all(np.abs(first) < 200 * 0.05 * 6)  # 6 sd of the centre's noise, 0.05 of 200
+
+
+@pytest.mark.parametrize("kind", ["cma_me", "cma_mae"])
+def test_cma_me_and_cma_mae_archives_read_and_draw_as_map_elites(cli, evowalk, kind, tmp_path):
+    # The CMA-ME family fills the [map_elites] archive: the analysis reads it from archive/ as
+    # MAP-Elites' (coverage, QD-score, the archive after a generation, the figure), also when
+    # the emitters' state is logged for the latest generations only (no algorithm/state).
+    from conftest import function_run
+
+    path = function_run(
+        evowalk, tmp_path, kind, f'algorithm.kind="{kind}"', 'map_elites.descriptors=["x0","x1"]',
+        "map_elites.bins=[8,8]", "task.dimension=4", "run.generations=12", f"{kind}.emitters=2",
+        'log.state="latest"', "map_elites.qd_offset=-200",
+    )  # fmt: skip
+    run = load_run(path)
+    assert run.algorithms == [kind] and run.map_elites_islands == [0]
+    assert run.schema_version == 7 and run.algorithm_state is None
+    archive = run.map_elites_archive(0)
+    last = run.map_elites_archive_after(0, run.generations - 1)
+    assert 0 < archive.coverage[-1] <= 1
+    assert np.array_equal(run.coverage(0).values, archive.coverage)
+    assert np.allclose(run.qd_score(0).values, archive.qd_score, rtol=1e-12, atol=1e-9)
+    assert np.array_equal(last.fitness[-1], archive.fitness[-1], equal_nan=True)
+    # Each cell's elite is a logged individual, and none of the last generation beats it.
+    fitness = run.fitness.values[:, 0]
+    for elite in archive.elites(run.generations - 1):
+        assert elite.fitness == fitness[elite.generation, elite.index]
+    grid = run.map_elites_grid
+    genome = run.genome.values[-1, 0]
+    for p in range(run.population):
+        if not np.isnan(genome[p, 0]):  # "elites": only the last generation's genomes are whole
+            cell = cell_of(genome[p, :2], grid)
+            assert archive.fitness[(-1, *cell)] >= fitness[-1, p]
+    out = tmp_path / "plot.png"
+    result = cli("plot", path, "-o", out, "--dpi", 30)
+    assert result.code == 0, result.err
+    assert png_size(out)[0] > 0

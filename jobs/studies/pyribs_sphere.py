@@ -3,8 +3,8 @@
 
 Each ALGORITHM runs jobs/lp_sphere_map_elites.toml (the 100-D linear-projection sphere, a 100 x
 100 archive, 540 solutions an iteration for 10,000 iterations) with its own settings, once per
-seed, as OUT/ALGORITHM-seedS/run.h5, two runs at a time; a complete run is skipped when the
-script runs again. For each algorithm the table gives the mean and sd over the seeds of the final
+seed, as OUT/ALGORITHM-seedS/run.h5, two runs at a time; a complete run is skipped, and a cut
+short one resumed, when the script runs again. For each algorithm the table gives the mean and sd over the seeds of the final
 QD-score (pyribs': the sum of its 0-100 objective over the filled cells) and coverage, against
 pyribs' mean of 20 trials (docs/examples/sphere.md), and whether each is within 5% of pyribs'.
 
@@ -13,6 +13,7 @@ Usage: jobs/studies/pyribs_sphere.py [--evowalk build/release/evowalk] [--out ou
 """
 
 import argparse
+import os
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -30,10 +31,21 @@ except ImportError:  # installed (cmake --install), beside the package evowalk_a
 JOB = REPOSITORY / "jobs" / "lp_sphere_map_elites.toml"
 # Each algorithm: its --set assignments on the job, and pyribs' (QD-score, coverage %) over 20
 # trials at 10,000 iterations.
+# CMA-ME and CMA-MAE are pyribs' 15 emitters of 36 samples, sigma0 0.5 (0.0025 of the box), with
+# only the latest generations' emitter states logged (680 kB a generation otherwise).
 ALGORITHMS = {
     "map_elites": ([], (416_111.64, 50.72)),
     "line_map_elites": (["map_elites.line_sigma=0.2"], (491_013.92, 60.44)),
-}
+    "cma_me": (['algorithm.kind="cma_me"', "cma_me.emitters=15", "cma_me.sigma0=0.0025",
+                'log.state="latest"'], (456_678.01, 55.84)),
+    "cma_mae": (['algorithm.kind="cma_mae"', "cma_mae.emitters=15", "cma_mae.sigma0=0.0025",
+                 "cma_mae.learning_rate=0.01", "cma_mae.threshold_min=-100",
+                 'log.state="latest"'], (633_368.55, 81.02)),
+}  # fmt: skip
+# The same with pyribs' rank-one covariance update (c1^2 for c1), which its table was made with.
+for _name in ("cma_me", "cma_mae"):
+    _sets, _reference = ALGORITHMS[_name]
+    ALGORITHMS[_name + "_pyribs"] = (_sets + [f'{_name}.rank_one="pyribs"'], _reference)
 
 
 def run(args, algorithm, seed):
@@ -45,7 +57,9 @@ def run(args, algorithm, seed):
         command += ["--set", assignment]
     path = Path(args.out) / name / "run.h5"
     if not (path.exists() and load_run(path, population=False).status == "complete"):
-        done = subprocess.run(command, capture_output=True, text=True)
+        # One thread a trial: the trials run side by side.
+        environment = dict(os.environ, OMP_NUM_THREADS="1")
+        done = subprocess.run(command, capture_output=True, text=True, env=environment)
         if done.returncode != 0:
             sys.exit(f"pyribs_sphere.py: {' '.join(command)} failed:\n{done.stderr}")
     log = load_run(path)

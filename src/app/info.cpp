@@ -164,6 +164,12 @@ int run_info(const InfoArgs& args) {
                     ? "stored where the state cannot regenerate them"
                     : "stored for each island's elites and each generation's best only");
   }
+  if (info.state_policy != "all") {
+    std::printf(
+        "states:       log.state = \"%s\" (the algorithm's, for the latest generations "
+        "only)\n",
+        info.state_policy.c_str());
+  }
   std::printf("evowalk:      %s (%s)\n", info.evowalk_version.c_str(), info.git_commit.c_str());
   return 0;
 }

@@ -154,6 +154,7 @@ nlohmann::ordered_json run_info_json(const std::string& path, const RunInfo& inf
       {"population", info.population},
       {"genes", info.genes},
       {"genome_policy", info.genome_policy},
+      {"state_policy", info.state_policy},
       {"scenarios", info.scenarios},
       {"seed", info.seed},
       {"evowalk_version", info.evowalk_version},

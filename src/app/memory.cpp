@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "check.hpp"
+#include "cma_me.hpp"
 #include "episode.hpp"
 #include "error.hpp"
 #include "map_elites.hpp"
@@ -97,6 +98,9 @@ double terrain_boxes(const TerrainConfig& t) {
 struct IslandKinds {
   double cmaes = 0;
   double map_elites = 0;
+  double cma_me = 0;     // CMA-ME and CMA-MAE islands
+  double emitters = 0;   // over all of them
+  double annealing = 0;  // CMA-MAE islands, which keep a threshold per cell
 };
 
 IslandKinds island_kinds(const Job& job) {
@@ -104,6 +108,15 @@ IslandKinds island_kinds(const Job& job) {
   const auto add = [&](AlgorithmKind kind, double islands) {
     if (kind == algorithm_kind<CmaesPlugin>()) kinds.cmaes += islands;
     if (kind == algorithm_kind<MapElitesPlugin>()) kinds.map_elites += islands;
+    if (kind == algorithm_kind<CmaMePlugin>()) {
+      kinds.cma_me += islands;
+      kinds.emitters += islands * job.config<CmaMePlugin>().emitters;
+    }
+    if (kind == algorithm_kind<CmaMaePlugin>()) {
+      kinds.cma_me += islands;
+      kinds.annealing += islands;
+      kinds.emitters += islands * job.config<CmaMaePlugin>().emitters;
+    }
   };
   if (job.algorithm.islands.empty()) {
     add(job.algorithm.kind, job.islands.count);
@@ -279,17 +292,37 @@ MemoryEstimate estimate_memory(const Job& job, int ranks, int threads) {
     widest_name = covariance;
     widest_remedy = cmaes_remedy;
   }
-  if (kinds.map_elites > 0) {
+  if (kinds.map_elites + kinds.cma_me > 0) {
     const double width =
         3 + static_cast<double>(job.config<MapElitesPlugin>().descriptors.size()) + n;
     const double state = cells * width;
     // The archive of each island, and the list of its filled cells while it breeds.
-    add(terms, archives, kinds.map_elites * (1 + kRecordCopies) * state * 8 + cells * 8,
+    add(terms, archives,
+        (kinds.map_elites + kinds.cma_me) * (1 + kRecordCopies) * state * 8 + cells * 8,
         archive_remedy);
     if (state > widest) {
       widest = state;
       widest_name = archives;
       widest_remedy = archive_remedy;
+    }
+  }
+  if (kinds.cma_me > 0) {
+    // Each emitter is a full CMA-ES (C, B, C^{-1/2} and the vectors, as a CMA-ES island's) and
+    // its state; CMA-MAE keeps a threshold per cell; a told generation's genotypes, cells and
+    // descriptors.
+    const double emitter = 3 * n + 3 + n * (n + 1) / 2;
+    const std::string remedy =
+        cat("fewer emitters (cma_me.emitters, cma_mae.emitters) or ", fewer_genes);
+    add(terms, "algorithm states (CMA-ME emitters)",
+        kinds.emitters * (3 * n * n * 8 + 4 * n * 8 + kRecordCopies * emitter * 8) +
+            kinds.annealing * (1 + kRecordCopies) * cells * 8 +
+            population * (2 * n * 8 + 3 * kVectorBytes),
+        remedy);
+    const double fixed = kinds.emitters / kinds.cma_me * emitter + cells;
+    if (fixed > widest) {
+      widest = fixed;
+      widest_name = "algorithm states (CMA-ME emitters)";
+      widest_remedy = remedy;
     }
   }
   // The writer's buffer of real values holds a state row or a metric's row, whichever is longer.

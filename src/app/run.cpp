@@ -283,6 +283,7 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
   header.genes = job.eval.genes;
   header.evaluation_budget = job.run.evaluations;
   header.genome_policy = job.log.genomes;
+  header.state_policy = job.log.state;
   header.drawn_damage = job.eval.damage.drawn();
   for (int i = 0; i < job.islands.count; ++i) {
     header.algorithms.emplace_back(algorithm_kind_name(job.algorithm.of_island(i)));
@@ -333,6 +334,7 @@ void islands_of(const Job& job, const GenerationRecord& record, std::vector<Popu
                 GenerationResults& results) {
   const int n = job.island.population;
   const int k_count = job.eval.scenarios.count;
+  const Problem& problem = problem_of(job.eval.task);
   islands.clear();
   results.results.assign(job.islands.count, {});
   results.scenarios.assign(job.islands.count, {});
@@ -345,6 +347,7 @@ void islands_of(const Job& job, const GenerationRecord& record, std::vector<Popu
       pop.origin[p] = static_cast<Origin>(record.origin[row]);
       pop.parents[p] = record.parents[row];
       results.results[i].push_back(record.results[row]);
+      problem.restore_unlogged(pop.genome(p), results.results[i].back());
       if (k_count > 1) {
         const auto cells = record.scenario_results.begin() + row * k_count;
         results.scenarios[i].emplace_back(cells, cells + k_count);
@@ -399,10 +402,14 @@ void restore_algorithms(const Job& job, const std::string& path, std::int64_t g,
   std::optional<GenerationRecord> before;
   Algorithms replay = make_algorithms(job);
   for (std::size_t i = 0; i < algorithms.size(); ++i) {
-    const bool archive = algorithms[i]->archive().cells > 0;
+    const Algorithm::Archive shape = algorithms[i]->archive();
+    const bool archive = shape.cells > 0;
+    const bool fixed = algorithms[i]->state_size() > shape.cells * shape.cell_size;
+    const char* what = !archive ? "algorithm/state"
+                       : fixed  ? "the archive (archive/) and algorithm/state"
+                                : "the archive (archive/)";
     const auto where = [&](std::int64_t generation) {
-      return cat(path, ": ", archive ? "the archive (archive/)" : "algorithm/state", " of island ",
-                 i, " in generation ", generation, ": ");
+      return cat(path, ": ", what, " of island ", i, " in generation ", generation, ": ");
     };
     try {
       algorithms[i]->restore(last.algorithm_state[i], g);
@@ -446,6 +453,18 @@ void require_whole(const std::string& path, const GenerationRecord& record) {
   }
 }
 
+// Refuses a generation to resume from whose algorithm state, or the state before it that checks
+// it, the log no longer holds (log.state = "latest" keeps the three latest).
+void require_states(const std::string& path, std::int64_t g) {
+  for (std::int64_t k = std::max<std::int64_t>(g - 1, 0); k <= g; ++k) {
+    if (!holds_state(path, k)) {
+      throw InputError(cat(path, ": the algorithm state of generation ", k,
+                           ", which the run continues from, is not in the log (latest/state "
+                           "holds only the latest generations)"));
+    }
+  }
+}
+
 // Continues from the log's last complete generation, migrants and algorithm states included:
 // the next populations are a pure function of it and of the stream keys, so the resumed run is
 // the same bits as an uninterrupted one.
@@ -458,6 +477,7 @@ RunState resume_run(const Job& job, const RunHeader& header, const std::string& 
     last = read_generation(path, resume_from - 1);
     regenerate_genomes(job, path, last);
     require_whole(path, last);
+    require_states(path, resume_from - 1);
     state.best_so_far = find_best(path, std::nullopt, std::nullopt).fitness;
     islands_of(job, last, state.islands, state.previous);
     restore_algorithms(job, path, resume_from - 1, last, state.islands, state.previous, algorithms);

@@ -43,11 +43,26 @@ std::vector<std::string_view> algorithm_kind_names() {
   return names;
 }
 
+bool algorithm_reads(AlgorithmKind kind, AlgorithmKind table) {
+  bool reads = kind == table;
+  for_each_algorithm([&]<typename P, int I>() {
+    if constexpr (requires { typename P::BuildsOn; }) {
+      if (kind.index == I && algorithm_kind<typename P::BuildsOn>() == table) reads = true;
+    }
+  });
+  return reads;
+}
+
 std::unique_ptr<Algorithm> make_algorithm(AlgorithmKind kind, const AlgorithmContext& context,
                                           const AlgorithmConfigs& configs) {
   std::unique_ptr<Algorithm> algorithm;
   for_each_algorithm([&]<typename P, int I>() {
-    if (kind.index == I) algorithm = P::make(context, std::get<I>(configs));
+    if (kind.index != I) return;
+    if constexpr (requires { typename P::BuildsOn; }) {
+      algorithm = P::make(context, std::get<I>(configs), config_of<typename P::BuildsOn>(configs));
+    } else {
+      algorithm = P::make(context, std::get<I>(configs));
+    }
   });
   EVOWALK_CHECK(algorithm != nullptr);
   return algorithm;

@@ -28,8 +28,9 @@ constexpr double kMinEigenvalueRatio = 1e-14;
 // definite: the rounding of an update or a decomposition stays many orders of magnitude below.
 constexpr double kNegativeEigenvalueRatio = 1.5e-8;
 
-// The strategy parameters of the tutorial's Table 1 for n genes and config.lambda samples, with
-// the sep-CMA-ES learning rates if config.separable.
+// The strategy parameters of the tutorial's Table 1 for n genes and the mu best of
+// config.lambda samples recombined with weights log(base) - log(i), with the sep-CMA-ES learning
+// rates if config.separable.
 struct Parameters {
   std::vector<double> weights;  // recombination weights of the mu best, positive, sum 1
   double mu_eff;                // variance effective selection mass 1 / sum w_i^2
@@ -42,12 +43,11 @@ struct Parameters {
   double max_injected_length;   // Mahalanobis length an injected step is clipped to
 };
 
-Parameters parameters(int n, const CmaesConfig& config) {
+Parameters parameters(int n, const CmaesConfig& config, int mu, double base) {
   const double dim = n;
-  const int mu = config.lambda / 2;
   Parameters p;
   p.weights.resize(mu);
-  const double log_half = std::log((config.lambda + 1.0) / 2.0);
+  const double log_half = std::log(base);
   for (int i = 0; i < mu; ++i) {
     p.weights[i] = log_half - std::log(i + 1.0);
   }
@@ -179,19 +179,31 @@ Eigen::VectorXd Cmaes::sample(std::uint64_t seed, std::uint64_t island, std::uin
 
 void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
                    const std::vector<double>& fitness, const std::vector<bool>& injected) {
-  const int n = dimension();
   const int lambda = config_.lambda;
-  EVOWALK_CHECK(std::ssize(genotypes) == lambda);
   EVOWALK_CHECK(std::ssize(fitness) == lambda);
-  EVOWALK_CHECK(std::ssize(injected) == lambda);
-  const Parameters p = parameters(n, config_);
-  const auto mu = std::ssize(p.weights);
-
   // The mu fittest first; stable, so ties keep the order of their indices.
   std::vector<int> order(lambda);
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
                    [&](int a, int b) { return rank_key(fitness[a]) > rank_key(fitness[b]); });
+  const int mu = lambda / 2;
+  recombine(genotypes, order, injected, mu, (lambda + 1.0) / 2.0);
+}
+
+void Cmaes::update_ranked(const std::vector<Eigen::VectorXd>& genotypes, std::span<const int> order,
+                          const std::vector<bool>& injected, int parents) {
+  EVOWALK_CHECK(parents >= 1 && parents <= config_.lambda);
+  EVOWALK_CHECK(std::ssize(order) == config_.lambda);
+  recombine(genotypes, order, injected, parents, parents + 0.5);
+}
+
+void Cmaes::recombine(const std::vector<Eigen::VectorXd>& genotypes, std::span<const int> order,
+                      const std::vector<bool>& injected, int parents, double base) {
+  const int n = dimension();
+  const Parameters p = parameters(n, config_, parents, base);
+  EVOWALK_CHECK(std::ssize(genotypes) == config_.lambda);
+  EVOWALK_CHECK(std::ssize(injected) == config_.lambda);
+  const auto mu = std::ssize(p.weights);
 
   // Their steps y = (x - mean) / sigma, in ranking order; injected ones clipped.
   Eigen::MatrixXd y(n, mu);
@@ -234,6 +246,7 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
   // triangle and mirrored, so C stays exactly symmetric.
   const double delta = h_sigma ? 0.0 : p.c_c * (2.0 - p.c_c);
   const double keep = 1.0 + p.c_1 * delta - p.c_1 - p.c_mu;
+  const double c_rank_one = config_.pyribs_rank_one ? p.c_1 * p.c_1 : p.c_1;
   const auto rank_mu = [&](int i, int j) {
     double sum = 0.0;
     for (int k = 0; k < mu; ++k) sum += p.weights[k] * y(i, k) * y(j, k);
@@ -241,12 +254,12 @@ void Cmaes::update(const std::vector<Eigen::VectorXd>& genotypes,
   };
   if (config_.separable) {
     for (int i = 0; i < n; ++i) {
-      c_(i, 0) = keep * c_(i, 0) + p.c_1 * p_c_(i) * p_c_(i) + p.c_mu * rank_mu(i, i);
+      c_(i, 0) = keep * c_(i, 0) + c_rank_one * p_c_(i) * p_c_(i) + p.c_mu * rank_mu(i, i);
     }
   } else {
     for (int j = 0; j < n; ++j) {
       for (int i = 0; i <= j; ++i) {
-        c_(i, j) = keep * c_(i, j) + p.c_1 * p_c_(i) * p_c_(j) + p.c_mu * rank_mu(i, j);
+        c_(i, j) = keep * c_(i, j) + c_rank_one * p_c_(i) * p_c_(j) + p.c_mu * rank_mu(i, j);
         c_(j, i) = c_(i, j);
       }
     }
@@ -306,6 +319,9 @@ bool Cmaes::decompose(Eigen::VectorXd* eigenvalues_out) {
   const double largest = eigenvalues.maxCoeff();
   if (!(eigenvalues.allFinite() && largest > 0.0)) return false;
   if (eigenvalues_out != nullptr) *eigenvalues_out = eigenvalues;
+  const double smallest = eigenvalues.minCoeff();
+  largest_eigenvalue_ = largest;
+  condition_ = smallest > 0.0 ? largest / smallest : std::numeric_limits<double>::infinity();
   const double floor = kMinEigenvalueRatio * largest;
   d_.resize(n);
   for (int i = 0; i < n; ++i) d_(i) = std::sqrt(std::max(eigenvalues(i), floor));

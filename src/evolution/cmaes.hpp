@@ -29,6 +29,10 @@ struct CmaesConfig {
   // IPOP-CMA-ES (Auger & Hansen 2005): at most this many restarts, each from a fresh uniform
   // mean with lambda doubled, once a search stalls; 0: one search, no restarts.
   int restarts = 0;
+  // The rank-one update's rate as pyribs' CMA-ES has it since its 2021 refactor, c_1^2 for the
+  // tutorial's c_1 (its rank-one term multiplied by c_1 twice): only to reproduce pyribs'
+  // published numbers (CMA-ME's `rank_one = "pyribs"`); no job key of [cmaes].
+  bool pyribs_rank_one = false;
   bool operator==(const CmaesConfig&) const = default;
 };
 
@@ -96,6 +100,20 @@ class Cmaes {
   void update(const std::vector<Eigen::VectorXd>& genotypes, const std::vector<double>& fitness,
               const std::vector<bool>& injected);
 
+  // The same update from a ranking made elsewhere (CMA-ME's, by what each sample did to an
+  // archive): order[k] is the index of the genotype ranked k-th, best first, and the first
+  // `parents` of them (1 to lambda) are recombined with weights log(parents + 1/2) - log(i),
+  // normalised, the strategy parameters following from their mu_eff (pyribs' "filter" selection
+  // recombines as many as the archive took). With parents = lambda / 2 for an even lambda it is
+  // update() bit for bit.
+  void update_ranked(const std::vector<Eigen::VectorXd>& genotypes, std::span<const int> order,
+                     const std::vector<bool>& injected, int parents);
+
+  // C's largest eigenvalue over its smallest as last decomposed (infinite if that is not
+  // positive), and its largest, for the stopping tests of pyribs' CMA-ES.
+  double condition() const { return condition_; }
+  double largest_eigenvalue() const { return largest_eigenvalue_; }
+
   // The state as one vector: mean (n), sigma, p_sigma (n), p_c (n), C (its diagonal if
   // separable, else its upper triangle column by column: n(n+1)/2) and the update count.
   std::vector<double> state() const;
@@ -107,6 +125,10 @@ class Cmaes {
   // eigenvalues as computed; false, leaving d_ and inv_sqrt_c_ as they were, if C cannot be
   // decomposed (no finite, positive largest eigenvalue).
   bool decompose(Eigen::VectorXd* eigenvalues = nullptr);
+  // The update of the mean, paths, step size and covariance from the `parents` best genotypes
+  // in `order`, with weights log(base) - log(i).
+  void recombine(const std::vector<Eigen::VectorXd>& genotypes, std::span<const int> order,
+                 const std::vector<bool>& injected, int parents, double base);
 
   CmaesConfig config_;
   // State.
@@ -121,6 +143,7 @@ class Cmaes {
   Eigen::MatrixXd b_;
   Eigen::VectorXd d_;
   Eigen::MatrixXd inv_sqrt_c_;
+  double condition_ = 1, largest_eigenvalue_ = 1;
 };
 
 // The genome a genotype of the unit box stands for: each real gene scaled from [0, 1] to its

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "algorithm.hpp"
+#include "cma_me.hpp"
 #include "cmaes.hpp"
 #include "ga.hpp"
 #include "map_elites.hpp"
@@ -33,7 +34,9 @@
 // which the job reader calls where an island runs it, so that `check` refuses the job too. One
 // whose every individual is a pure function of its logged state and its stream key also says
 // `static constexpr bool kRegenerates = true;` and overrides Algorithm::regenerate, so a log can
-// leave those genomes out (`[log] genomes`).
+// leave those genomes out (`[log] genomes`). One that builds on another's settings (CMA-ME on
+// MAP-Elites' archive) says `using BuildsOn = OtherPlugin;` and takes them as a third argument of
+// make; the resolved job then writes the other's table wherever it runs.
 namespace evowalk {
 
 template <typename... Plugins>
@@ -43,8 +46,9 @@ struct PluginList {
 
 // One line per algorithm, in the order job files, errors and logs list them. The first is the
 // default.
-using AlgorithmRegistry = PluginList<GaPlugin, RandomSearchPlugin, CmaesPlugin, MapElitesPlugin,
-                                     OnePlusLambdaPlugin, OpenAiEsPlugin, PgpePlugin>;
+using AlgorithmRegistry =
+    PluginList<GaPlugin, RandomSearchPlugin, CmaesPlugin, MapElitesPlugin, OnePlusLambdaPlugin,
+               OpenAiEsPlugin, PgpePlugin, CmaMePlugin, CmaMaePlugin>;
 
 template <typename List>
 struct ConfigsOf;
@@ -99,6 +103,10 @@ const char* algorithm_kind_name(AlgorithmKind kind);
 std::optional<AlgorithmKind> parse_algorithm_kind(std::string_view name);
 // Every name, in registry order (for job-file errors).
 std::vector<std::string_view> algorithm_kind_names();
+
+// Whether an island running `kind` reads the settings of `table`: it is that algorithm, or one
+// that builds on it (BuildsOn).
+bool algorithm_reads(AlgorithmKind kind, AlgorithmKind table);
 
 // Whether plug-in `kind` declares kRegenerates: its genomes can be made again from its state.
 bool algorithm_regenerates(AlgorithmKind kind);

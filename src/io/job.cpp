@@ -428,6 +428,12 @@ Job read_job(const toml::table& root, std::string_view text, std::string_view so
   job.algorithm = read_algorithm(reader("algorithm"), job.islands.count);
   job.parallel = read_table<ParallelConfig>(reader("parallel"));
   job.log = read_table<LogConfig>(reader("log"));
+  if (job.log.genomes == GenomePolicy::kKeys && job.log.state == StatePolicy::kLatest) {
+    top.fail(root.at_path("log.state").node(), "log.state",
+             "\"latest\" keeps only the latest generations' algorithm states, and log.genomes = "
+             "\"keys\" makes every generation's genomes again from the state before it: choose "
+             "log.state = \"all\", or log.genomes = \"all\" or \"elites\"");
+  }
   if (job.log.genomes == GenomePolicy::kKeys) {
     for (int i = 0; i < job.islands.count; ++i) {
       const AlgorithmKind kind = job.algorithm.of_island(i);
@@ -582,10 +588,17 @@ std::vector<std::pair<std::string, TableText::Keys>> resolved_tables(const Job& 
   table("run", job.run);
   table("task", e.task, e.task.function.has_value());
   table("algorithm", a, differs_from_default(a));
-  // Each algorithm's own table where an island runs it; the GA's always, in [ga] below.
+  // Each algorithm's own table where an island runs it or one that builds on it; the GA's
+  // always, in [ga] below.
+  const auto read_by_an_island = [&](AlgorithmKind kind) {
+    for (int i = 0; i < job.islands.count; ++i) {
+      if (algorithm_reads(a.of_island(i), kind)) return true;
+    }
+    return false;
+  };
   for_each_algorithm([&]<typename P, int I>() {
     if constexpr (!std::is_same_v<P, GaPlugin> && !std::is_same_v<typename P::Config, NoConfig>) {
-      table(P::kName, std::get<I>(job.configs), a.uses(algorithm_kind<P>()));
+      table(P::kName, std::get<I>(job.configs), read_by_an_island(algorithm_kind<P>()));
     }
   });
   // [ga]: the island-level settings as logs have always had them, around the GA's own keys.

@@ -82,9 +82,20 @@ inline constexpr std::array<Named<GenomePolicy>, 3> kGenomePolicyNames = {{
     {GenomePolicy::kElites, "elites"},
 }};
 
+// What the log keeps of each island's algorithm state besides its archive (`[log] state`).
+enum class StatePolicy : std::uint8_t {
+  kAll = 0,     // every generation's (algorithm/state)
+  kLatest = 1,  // the two latest generations' (latest/state), all a resume needs
+};
+inline constexpr std::array<Named<StatePolicy>, 2> kStatePolicyNames = {{
+    {StatePolicy::kAll, "all"},
+    {StatePolicy::kLatest, "latest"},
+}};
+
 // The `[log]` table.
 struct LogConfig {
   GenomePolicy genomes = GenomePolicy::kAll;
+  StatePolicy state = StatePolicy::kAll;
 };
 
 // The `[algorithm]` table: which search method makes each generation of each island.
@@ -169,7 +180,8 @@ std::vector<KeySpec> key_specs();
 // How a job differs from the job of an existing log, key by key (both resolved TOML, read as
 // jobs and compared through the field tables): in keys
 // that change nothing the log holds (run.output, parallel.threads, parallel.writer_rank: the log
-// is the same bits whatever the thread count and whoever evaluates), in the keys that only say
+// is the same bits whatever the thread count and whoever evaluates; the table of an algorithm no
+// island of either job reads), in the keys that only say
 // how far a run goes (run.generations, run.fitness_threshold, run.evaluations), or in any other.
 struct JobDifference {
   std::vector<std::string> neutral;

@@ -56,6 +56,7 @@ struct RunLog::Impl {
     shape.state_sizes = &state_sizes;
     shape.archives = &archives;
     shape.genome_policy = header.genome_policy;
+    shape.state_policy = header.state_policy;
     shape.drawn_damage = header.drawn_damage;
     archive_before.clear();
     for (const Algorithm::Archive& a : archives) {
@@ -95,7 +96,10 @@ struct RunLog::Impl {
       for (const LoggedField& f : split.state) state.add(i, f);
       for (const LoggedField& f : split.cell) cell.add(i, f);
     }
-    if (shape.state_width > 0) state.attach(dataset("algorithm/state"));
+    if (shape.state_width > 0) {
+      state.attach(
+          dataset(shape.state_policy == StatePolicy::kAll ? "algorithm/state" : "latest/state"));
+    }
     if (shape.archive_width > 0) cell.attach(dataset("archive/value"));
   }
   // The cells of every island's archive that generation `r` changed, into buffers.archive.
@@ -205,8 +209,9 @@ void RunLog::Impl::bind(bool create) {
     // "all", which exists to spare the writer, they are stored as they are (latest/, kept/genome,
     // algorithm/state); "all" keeps the layout its logs have always had.
     const bool raw =
-        shape.genome_policy != GenomePolicy::kAll &&
-        (d.rows == LogRows::kLatest || d.name == "kept/genome" || d.name == "algorithm/state");
+        d.rows == LogRows::kLatestState ||
+        (shape.genome_policy != GenomePolicy::kAll &&
+         (d.rows == LogRows::kLatest || d.name == "kept/genome" || d.name == "algorithm/state"));
     switch (d.type) {
       case LogType::kFloat64:
         created = file.create_extendible<double>(d.name, row, chunk, !raw);
@@ -313,11 +318,13 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   const bool some_genomes = header.genome_policy != GenomePolicy::kAll;
   const bool archive = log->shape.archive_width > 0;
   const bool state = archive || log->shape.state_width > 0;
-  file.attribute("schema_version", std::int64_t{archive || header.drawn_damage ? 6
-                                                : some_genomes                 ? 5
-                                                : budget                       ? 4
-                                                : state                        ? 3
-                                                                               : 2});
+  const bool latest_state = header.state_policy != StatePolicy::kAll && log->shape.state_width > 0;
+  file.attribute("schema_version", std::int64_t{latest_state                     ? 7
+                                                : archive || header.drawn_damage ? 6
+                                                : some_genomes                   ? 5
+                                                : budget                         ? 4
+                                                : state                          ? 3
+                                                                                 : 2});
   file.attribute("evowalk_version", std::string(EVOWALK_VERSION));
   file.attribute("git_commit", std::string(EVOWALK_GIT_COMMIT));
   file.attribute("seed", header.seed);
@@ -333,6 +340,10 @@ RunLog RunLog::create_at(const std::string& file_path, const std::string& path,
   if (some_genomes) {
     file.attribute(kGenomePolicyAttribute,
                    std::string(name_of(kGenomePolicyNames, header.genome_policy)));
+  }
+  if (latest_state) {
+    file.attribute(kStatePolicyAttribute,
+                   std::string(name_of(kStatePolicyNames, header.state_policy)));
   }
   file.write_string("job", header.job_text);
   file.write_string("provenance", header.provenance_json);
@@ -560,6 +571,9 @@ void RunLog::write(const GenerationRecord& r) {
       case LogRows::kLatest:
         // The other row holds the last complete generation until this one is complete.
         first = g % kLatestRows, extent = kLatestRows;
+        break;
+      case LogRows::kLatestState:
+        first = g % kLatestStateRows, extent = kLatestStateRows;
         break;
       case LogRows::kHeader:
       case LogRows::kGeneration:

@@ -28,8 +28,9 @@ namespace evowalk {
 // population/genome, and for "elites" the latest/ group), version 6 the archive/ group (an
 // island's archive, such as MAP-Elites', as the cells each generation changed, in place of its
 // whole archive in algorithm/state every generation) and scenario/damaged_leg (each scenario's
-// drawn damaged leg); readers take versions 1 to 6.
-inline constexpr std::int64_t kRunLogSchemaVersion = 6;
+// drawn damaged leg), version 7 the state policy (`[log] state = "latest"`: the root attribute
+// state_policy and latest/state in place of algorithm/state); readers take versions 1 to 7.
+inline constexpr std::int64_t kRunLogSchemaVersion = 7;
 inline constexpr std::int64_t kOldestRunLogSchemaVersion = 1;
 
 // What the log holds of one individual's genome (population/genome_kept).
@@ -72,6 +73,7 @@ struct RunHeader {
   bool drawn_damage = false;           // `[damage] leg = "drawn"`: each scenario's leg is logged
   std::int64_t evaluation_budget = 0;  // run.evaluations, 0 for none
   GenomePolicy genome_policy = GenomePolicy::kAll;  // log.genomes
+  StatePolicy state_policy = StatePolicy::kAll;     // log.state
 };
 
 // How a run with a budget of evaluations ends, as the log's budget_rule attribute says it.
@@ -186,6 +188,7 @@ struct RunInfo {
   std::vector<double> generation_best;  // generation/best_fitness of every complete generation
   std::vector<std::int64_t> generation_evaluations;  // generation/evaluations of each of them
   std::string genome_policy;  // log.genomes as the log says it: "all", "keys" or "elites"
+  std::string state_policy;   // log.state: "all" or "latest"
   // The file is still marked open by its writer: a live run, or one killed before it closed the
   // log (even after it wrote status "complete"), which the run directory's free lock tells.
   bool left_open = false;
@@ -224,6 +227,10 @@ LoggedArchive read_archive(const std::string& path, int island, std::int64_t g);
 // Everything logged about generation `g` (genomes, results, origin, parents, statistics,
 // migrations); range errors as read_genome.
 GenerationRecord read_generation(const std::string& path, std::int64_t g);
+
+// Whether the log at `path` still holds generation g's algorithm state (always, but under
+// log.state = "latest", which keeps the latest generations').
+bool holds_state(const std::string& path, std::int64_t g);
 
 struct Location {
   std::int64_t generation;

@@ -318,6 +318,15 @@ std::vector<LogDataset> make_log_datasets() {
       "each island's algorithm state after the generation (its archive aside), NaN-padded to the "
       "widest; its field_* attributes name its values",
       &fill_state);
+  add("latest/state_generation", T::kInt64, LogRows::kLatestState, {}, LogPresence::kLatestState, 7,
+      "the generation each row of latest/state holds (row g % 3: generation g)",
+      &fill_latest_generation);
+  add("latest/state", T::kFloat64, LogRows::kLatestState, {kIsland, kState},
+      LogPresence::kLatestState, 7,
+      "algorithm/state of the three latest generations alone (`[log] state = \"latest\"`), "
+      "each row overwritten every third generation, so a resume continues from the last complete "
+      "one; its field_* attributes name its values",
+      &fill_state);
   add("archive/changes", T::kInt64, kGeneration, {kIsland}, LogPresence::kArchive, 6,
       "the cells of each island's archive the generation changed: its rows of archive/",
       &fill_archive<&ArchiveChanges::per_island>);
@@ -429,6 +438,8 @@ const char* presence_text(LogPresence presence) {
       return "some genomes kept";
     case LogPresence::kEliteGenomes:
       return "only elites' genomes kept";
+    case LogPresence::kLatestState:
+      return "an algorithm with state besides an archive, only the latest kept";
     case LogPresence::kDrawnDamage:
       return "a damaged leg drawn per scenario";
   }
@@ -452,7 +463,9 @@ bool log_holds(const LogDataset& d, const LogShape& shape) {
     case LogPresence::kAlgorithmState:
       return shape.state_width > 0 || shape.archive_width > 0;
     case LogPresence::kFixedState:
-      return shape.state_width > 0;
+      return shape.state_width > 0 && shape.state_policy == StatePolicy::kAll;
+    case LogPresence::kLatestState:
+      return shape.state_width > 0 && shape.state_policy == StatePolicy::kLatest;
     case LogPresence::kArchive:
       return shape.archive_width > 0;
     case LogPresence::kEveryGenome:
@@ -553,6 +566,7 @@ std::string log_datasets_markdown() {
     if (d.rows == LogRows::kMigrant) axes.emplace_back("m");
     if (d.rows == LogRows::kKept) axes.emplace_back("n");
     if (d.rows == LogRows::kLatest) axes.emplace_back("2");
+    if (d.rows == LogRows::kLatestState) axes.emplace_back("3");
     if (d.rows == LogRows::kArchiveChange) axes.emplace_back("a");
     for (LogAxis axis : d.axes) axes.emplace_back(axis_text(axis));
     std::string shape = "[";

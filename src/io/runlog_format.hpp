@@ -64,6 +64,7 @@ enum class LogPresence {
   kEveryGenome,     // log.genomes = "all": population/genome
   kSomeGenomes,     // any other genome policy: population/genome_kept and kept/ (version 5 on)
   kEliteGenomes,    // log.genomes = "elites": latest/, the last generation whole for resume
+  kLatestState,     // log.state = "latest" and a state besides an archive: latest/state (7 on)
   kDrawnDamage,     // `[damage] leg = "drawn"`: scenario/damaged_leg (version 6 on)
 };
 
@@ -71,8 +72,11 @@ enum class LogPresence {
 // generations (one row each, extended as they are appended), the migrants (one row each),
 // the kept genomes (one row each, under a genome policy other than "all"), or the two latest
 // generations (two rows, each overwritten every other generation), or the changed cells of the
-// islands' archives (one row each).
-enum class LogRows { kHeader, kGeneration, kMigrant, kKept, kLatest, kArchiveChange };
+// islands' archives (one row each), or the three latest generations' states (three rows, each
+// overwritten every third generation: a resume from the last complete generation checks its
+// state against the one before, which a generation cut short cannot have touched).
+enum class LogRows { kHeader, kGeneration, kMigrant, kKept, kLatest, kArchiveChange, kLatestState };
+inline constexpr hsize_t kLatestStateRows = 3;
 
 // An axis of a dataset besides its first: islands, individuals per island, genes, scenarios,
 // the two parents, an island's algorithm state besides its archive (the widest island's size,
@@ -101,6 +105,7 @@ struct LogShape {
   const std::vector<int>* state_sizes = nullptr;  // per island, besides its archive
   const std::vector<Algorithm::Archive>* archives = nullptr;  // per island
   GenomePolicy genome_policy = GenomePolicy::kAll;
+  StatePolicy state_policy = StatePolicy::kAll;
   bool drawn_damage = false;
 };
 
@@ -156,6 +161,7 @@ std::vector<hsize_t> stored_rows(const std::vector<std::int8_t>& genome_kept);
 inline constexpr hsize_t kLatestRows = 2;
 // The root attribute that names the genome policy (absent: "all").
 inline constexpr const char* kGenomePolicyAttribute = "genome_policy";
+inline constexpr const char* kStatePolicyAttribute = "state_policy";
 
 // The extents of `d`'s axes after the first, in `shape`.
 std::vector<hsize_t> log_row(const LogDataset& d, const LogShape& shape);

@@ -215,6 +215,13 @@ hsize_t LogReader::first_kept(std::int64_t g) {
   return kept_before_[static_cast<std::size_t>(g)];
 }
 
+bool LogReader::holds_state(std::int64_t g) {
+  if (state_policy == StatePolicy::kAll || state_width == 0) return true;
+  std::int64_t held = -1;
+  open("latest/state_generation", {}, false).read({unsigned_of(g) % kLatestStateRows}, {1}, &held);
+  return held == g;
+}
+
 namespace {
 
 // Generation g's genomes under a genome policy other than "all": the stored ones from kept/
@@ -281,8 +288,13 @@ GenerationRecord read_generation(LogReader& log, std::int64_t generation,
   r.algorithm_state.assign(islands, {});
   if (log.state_width > 0) {
     const hsize_t w = log.state_width;
-    std::vector<double> state(islands * w);
-    log.open("algorithm/state", {islands, w}).read({g, 0, 0}, {1, islands, w}, state.data());
+    std::vector<double> state(islands * w, std::numeric_limits<double>::quiet_NaN());
+    if (log.state_policy == StatePolicy::kAll) {
+      log.open("algorithm/state", {islands, w}).read({g, 0, 0}, {1, islands, w}, state.data());
+    } else if (log.holds_state(generation)) {
+      log.open("latest/state", {islands, w}, false)
+          .read({g % kLatestStateRows, 0, 0}, {1, islands, w}, state.data());
+    }
     for (hsize_t i = 0; i < islands; ++i) {
       const auto first = state.begin() + static_cast<std::ptrdiff_t>(i * w);
       r.algorithm_state[i].assign(first, first + log.state_sizes[i]);
@@ -369,6 +381,7 @@ RunInfo read_logged_info(const std::string& path) {
   info.seed = file.uint_attribute("seed");
   info.gene_names = file.open("genome/name").read_strings();
   info.genome_policy = name_of(kGenomePolicyNames, log.genome_policy);
+  info.state_policy = name_of(kStatePolicyNames, log.state_policy);
   const auto g = unsigned_of(info.generations);
   std::vector<double> best(g);
   std::vector<double> wall(g);
@@ -479,6 +492,12 @@ LoggedArchive read_archive(const std::string& path, int island, std::int64_t g) 
 GenerationRecord read_generation(const std::string& path, std::int64_t g) {
   LogReader log(path);
   return read_generation(log, g);
+}
+
+bool holds_state(const std::string& path, std::int64_t g) {
+  LogReader log(path);
+  log.check_generation(g);
+  return log.holds_state(g);
 }
 
 Location find_best(const std::string& path, std::optional<std::int64_t> generation,

@@ -64,6 +64,15 @@ class LogReader {
       }
       genome_policy = *parsed;
     }
+    if (file_.has_attribute(kStatePolicyAttribute)) {
+      const std::string policy = file_.string_attribute(kStatePolicyAttribute);
+      const std::optional<StatePolicy> parsed = parse_name(kStatePolicyNames, policy);
+      if (!parsed || *parsed == StatePolicy::kAll || version < 7) {
+        throw InputError(cat(path, ": attribute ", kStatePolicyAttribute, " is \"", policy,
+                             "\", expected \"latest\" (in a log of version 7 on)"));
+      }
+      state_policy = *parsed;
+    }
     generations_ = file_.open("generations_completed").read_scalar<std::int64_t>();
     if (generations_ < 0) {
       throw InputError(cat(path, ": generations_completed is negative (", generations_, ")"));
@@ -130,6 +139,10 @@ class LogReader {
   // lacks the rows archive/changes counts or a row is not the change it should be.
   const std::vector<std::vector<double>>& archives_after(std::int64_t g);
 
+  // Whether the log still holds generation g's algorithm state: always under log.state = "all",
+  // while latest/state holds it under "latest".
+  bool holds_state(std::int64_t g);
+
   // Generation g's rows of kept/ start at the returned row (under a genome policy other than
   // "all"), counted from population/genome_kept once; throws InputError if kept/ lacks them.
   hsize_t first_kept(std::int64_t g);
@@ -139,6 +152,7 @@ class LogReader {
   int islands = 0;
   int population = 0;
   GenomePolicy genome_policy = GenomePolicy::kAll;
+  StatePolicy state_policy = StatePolicy::kAll;  // kLatest: latest/state, not algorithm/state
   int genes = 0;
   int scenarios = 1;
   std::vector<std::int64_t> state_sizes;     // per island; empty: no algorithm/ group

@@ -57,6 +57,7 @@ void fields(const ParallelConfig&, auto&& visit) {
 
 void fields(const LogConfig&, auto&& visit) {
   visit("genomes", &LogConfig::genomes, choices(kGenomePolicyNames));
+  visit({"state", kAddedLater}, &LogConfig::state, choices(kStatePolicyNames));
 }
 
 void fields(const SimConfig&, auto&& visit) {

@@ -30,8 +30,7 @@ EvalResult FunctionProblem::evaluate(const EvalSettings& /*settings*/, const Gen
   // No physics: the episode's metrics stay at zero.
   EvalResult result;
   result.fitness = -function_value(kind_, genome);
-  const BenchmarkFunction& f = benchmark_function(kind_);
-  if (f.measure != nullptr) f.measure(genome, result.function_measures);
+  restore_unlogged(genome, result);
   return result;
 }
 
@@ -53,6 +52,11 @@ std::span<const Measure> FunctionProblem::measures() const {
 std::vector<double> FunctionProblem::measure_values(const EvalResult& result) const {
   const auto n = static_cast<std::size_t>(benchmark_function(kind_).measures);
   return {result.function_measures.begin(), result.function_measures.begin() + n};
+}
+
+void FunctionProblem::restore_unlogged(const Genome& genome, EvalResult& result) const {
+  const BenchmarkFunction& f = benchmark_function(kind_);
+  if (f.measure != nullptr) f.measure(genome, result.function_measures);
 }
 
 std::string FunctionProblem::gene_count_key(const TaskConfig& task) const {

@@ -20,6 +20,7 @@ class FunctionProblem final : public Problem {
   FitnessDigits fitness_digits() const override { return FitnessDigits::kSignificant; }
   std::span<const Measure> measures() const override;
   std::vector<double> measure_values(const EvalResult& result) const override;
+  void restore_unlogged(const Genome& genome, EvalResult& result) const override;
 
  private:
   FunctionKind kind_;

@@ -46,6 +46,12 @@ class Problem {
   // a result, in that order.
   virtual std::span<const Measure> measures() const = 0;
   virtual std::vector<double> measure_values(const EvalResult& result) const = 0;
+  // Fills in what an evaluation of `genome` reports but the log does not keep, so that a result
+  // read back from a log tells a search what the evaluation told it: a function's measures, a
+  // pure function of the genome. The walker's measures are logged metrics: nothing to do.
+  virtual void restore_unlogged(const Genome& genome, EvalResult& result) const {
+    (void)genome, (void)result;
+  }
 };
 
 // The problem of `task`: the walker, or the benchmark function it names (kFunctions).
