@@ -338,11 +338,11 @@ void CmaMePlugin::check(const IslandSettings& island, const CmaMeConfig& config)
 std::unique_ptr<Algorithm> CmaMaePlugin::make(const AlgorithmContext& context,
                                               const CmaMaeConfig& config,
                                               const MapElitesConfig& archive) {
-  return std::make_unique<CmaMe>(context,
-                                 EmitterSettings{kName, config.emitters, config.sigma0, true,
-                                                 config.rank_one, config.learning_rate,
-                                                 config.threshold_min},
-                                 archive);
+  return std::make_unique<CmaMe>(
+      context,
+      EmitterSettings{kName, config.emitters, config.sigma0, true, config.rank_one,
+                      config.learning_rate, config.threshold_min},
+      archive);
 }
 
 void CmaMaePlugin::check(const IslandSettings& island, const CmaMaeConfig& config) {
