@@ -81,9 +81,11 @@ class CmaMe final : public Algorithm {
     std::vector<bool> injected(population_);
     std::vector<std::ptrdiff_t> cells(population_, -1);
     std::vector<std::vector<double>> descriptors(population_);
+    std::vector<Genome> genomes(population_);
     for (int p = 0; p < population_; ++p) {
+      genomes[p] = evaluated.genome(p);
       if (evaluated.origin[p] == Origin::kMigrant) {
-        genotypes[p] = encode_genome(evaluated.genome(p), genes_);
+        genotypes[p] = encode_genome(genomes[p], genes_);
         injected[p] = true;
       } else {
         genotypes[p] = emitters_[p / batch_].sample(seed_, island_, generation, p);
@@ -91,7 +93,7 @@ class CmaMe final : public Algorithm {
       }
       descriptors[p].resize(archive_.descriptor_count());
       if (std::isfinite(evaluated.fitness[p]) &&
-          archive_.descriptors(evaluated.genome(p), results[p], descriptors[p])) {
+          archive_.descriptors(genomes[p], results[p], descriptors[p])) {
         cells[p] = archive_.cell_of(descriptors[p].data());
       }
     }
@@ -99,8 +101,7 @@ class CmaMe final : public Algorithm {
     if (settings_.annealing) anneal(evaluated.fitness, cells, judged);
     for (int p = 0; p < population_; ++p) {
       if (cells[p] < 0) continue;
-      archive_.offer(cells[p], evaluated.fitness[p], generation, p, descriptors[p],
-                     evaluated.genome(p));
+      archive_.offer(cells[p], evaluated.fitness[p], generation, p, descriptors[p], genomes[p]);
     }
     for (int e = 0; e < settings_.emitters; ++e) {
       update_emitter(e, genotypes, injected, judged, generation);
