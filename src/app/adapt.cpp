@@ -5,7 +5,6 @@
 #include <omp.h>
 
 #include <algorithm>
-#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +17,7 @@
 #include <utility>
 
 #include "adapt_log.hpp"
+#include "bits.hpp"
 #include "error.hpp"
 #include "job.hpp"
 #include "json.hpp"
@@ -371,12 +371,6 @@ void print(const AdaptInputs& in, const AdaptTrials& t, const Job& job, bool jso
   std::printf("stopped            %s\n", why);
 }
 
-bool same_bits(std::span<const double> a, std::span<const double> b) {
-  return std::equal(a.begin(), a.end(), b.begin(), b.end(), [](double x, double y) {
-    return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y);
-  });
-}
-
 // What of a replay differs from its log: "" if nothing.
 std::string difference(const AdaptTrials& logged, const AdaptTrials& again) {
   if (logged.trials() != again.trials()) {
@@ -385,7 +379,7 @@ std::string difference(const AdaptTrials& logged, const AdaptTrials& again) {
   for (int j = 0; j < logged.trials(); ++j) {
     const EvalResult &x = logged.results[j], &y = again.results[j];
     const double a = x.fitness, b = y.fitness;
-    if (logged.map_row[j] != again.map_row[j] || !same_bits({&a, 1}, {&b, 1})) {
+    if (logged.map_row[j] != again.map_row[j] || !same_bits(a, b)) {
       return cat("trial ", j, ": logged map row ", logged.map_row[j], " fitness ",
                  fmt::format("{:.17g}", a), ", made again ", again.map_row[j], " ",
                  fmt::format("{:.17g}", b));
@@ -395,7 +389,7 @@ std::string difference(const AdaptTrials& logged, const AdaptTrials& again) {
     }
     for (const Metric& m : kMetrics) {
       const bool same = m.count != nullptr  ? x.*m.count == y.*m.count
-                        : m.real != nullptr ? same_bits({&(x.*m.real), 1}, {&(y.*m.real), 1})
+                        : m.real != nullptr ? same_bits(x.*m.real, y.*m.real)
                                             : same_bits(x.*m.legs, y.*m.legs);
       if (!same) return cat("trial ", j, ": trial/", m.name, " differs");
     }

@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <bit>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -10,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "bits.hpp"
 #include "error.hpp"
 #include "job.hpp"
 #include "json.hpp"
@@ -110,10 +110,6 @@ LoggedIndividual from_log(const EvaluateArgs& args) {
     }
   }
   return out;
-}
-
-bool same_bits(double a, double b) {
-  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
 }
 
 }  // namespace

@@ -8,7 +8,6 @@
 #include <toml++/toml.h>
 #include <Eigen/Core>
 #include <algorithm>
-#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -20,6 +19,7 @@
 #include <optional>
 #include <span>
 
+#include "bits.hpp"
 #include "error.hpp"
 #include "evaluator.hpp"
 #include "generation_record.hpp"
@@ -30,6 +30,7 @@
 #include "recorder.hpp"
 #include "regenerate.hpp"
 #include "registry.hpp"
+#include "resume_checks.hpp"
 #include "text.hpp"
 
 namespace evowalk {
@@ -357,40 +358,6 @@ void islands_of(const Job& job, const GenerationRecord& record, std::vector<Popu
   }
 }
 
-bool same_bits(std::span<const double> a, std::span<const double> b) {
-  return std::equal(a.begin(), a.end(), b.begin(), b.end(), [](double x, double y) {
-    return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y);
-  });
-}
-
-// Each filled cell of the archive at the end of `state` (island `island`'s after generation g)
-// must hold the fitness the log gives the individual it names, bit for bit: the archive is
-// rebuilt from the changes of every generation, and a damaged change of an earlier generation
-// shows here, where the step from generation g - 1 that restore_algorithms replays cannot see it.
-void check_archive_elites(const std::string& path, std::int64_t g, int island,
-                          const std::vector<double>& state, const Algorithm& algorithm) {
-  const Algorithm::Archive a = algorithm.archive();
-  const std::vector<double> fitness = read_island_fitness(path, island, g + 1);
-  const auto population = std::ssize(fitness) / (g + 1);
-  const auto first = std::ssize(state) - std::ptrdiff_t{a.cells} * a.cell_size;
-  for (int c = 0; c < a.cells; ++c) {
-    const double* cell = state.data() + first + std::ptrdiff_t{c} * a.cell_size;
-    if (std::isnan(cell[0])) continue;
-    const double from = cell[1], index = cell[2];
-    const bool named = from >= 0 && from <= static_cast<double>(g) && index >= 0 &&
-                       index < static_cast<double>(population) && from == std::floor(from) &&
-                       index == std::floor(index);
-    const auto row =
-        named ? static_cast<std::ptrdiff_t>(from) * population + static_cast<std::ptrdiff_t>(index)
-              : 0;
-    if (!named || std::bit_cast<std::uint64_t>(cell[0]) !=
-                      std::bit_cast<std::uint64_t>(fitness[static_cast<std::size_t>(row)])) {
-      throw InputError(cat("cell ", c, " holds fitness ", cell[0], " for generation ", from,
-                           ", index ", index, ", which the log does not give that individual"));
-    }
-  }
-}
-
 // Restores every island's algorithm from the state logged with generation `g` (the last of the
 // log), and checks that state is what the island's state before it (logged with g - 1, or a new
 // island's for g = 0) becomes when told generation g as logged: a damage restore() cannot see
@@ -437,30 +404,6 @@ void restore_algorithms(const Job& job, const std::string& path, std::int64_t g,
       const std::string from = g > 0 ? cat("generation ", g - 1, "'s state") : "a new island";
       throw InputError(cat(where(g), "not the state that ", from, " takes from generation ", g,
                            "'s walkers as logged"));
-    }
-  }
-}
-
-// Refuses a generation to resume from whose genomes are not all there (a log under
-// log.genomes = "elites" whose latest/ does not hold it).
-void require_whole(const std::string& path, const GenerationRecord& record) {
-  for (Eigen::Index row = 0; row < record.genomes.rows(); ++row) {
-    if (record.genomes.row(row).hasNaN()) {
-      throw InputError(cat(path, ": generation ", record.generation,
-                           ", which the run continues from, lacks the genome of row ", row,
-                           " (latest/ does not hold it)"));
-    }
-  }
-}
-
-// Refuses a generation to resume from whose algorithm state, or the state before it that checks
-// it, the log no longer holds (log.state = "latest" keeps the three latest).
-void require_states(const std::string& path, std::int64_t g) {
-  for (std::int64_t k = std::max<std::int64_t>(g - 1, 0); k <= g; ++k) {
-    if (!holds_state(path, k)) {
-      throw InputError(cat(path, ": the algorithm state of generation ", k,
-                           ", which the run continues from, is not in the log (latest/state "
-                           "holds only the latest generations)"));
     }
   }
 }

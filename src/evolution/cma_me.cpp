@@ -30,9 +30,6 @@ constexpr double kMaxCondition = 1e14;
 constexpr double kMinArea = 1e-11;
 constexpr double kMinRankingRange = 1e-12;
 
-// How far rounding may carry a mean past the unit box it averages points of.
-constexpr double kBoxRounding = 1e-9;
-
 // What a generation's sample did to the archive as it was before the generation.
 struct Judgement {
   int status = 0;             // 2: a new cell, 1: beat the cell's threshold, 0: neither
@@ -166,8 +163,7 @@ class CmaMe final : public Algorithm {
     for (int e = 0; e < settings_.emitters; ++e) {
       const std::span<const double> slice = state.subspan(e * emitter_size(), emitter_size());
       Cmaes search = Cmaes::from_state(genes_.size(), es_config(), slice.first(search_size));
-      const Eigen::VectorXd& mean = search.mean();
-      if (!((mean.array() >= -kBoxRounding).all() && (mean.array() <= 1 + kBoxRounding).all())) {
+      if (!mean_in_unit_box(search.mean())) {
         refuse(cat("emitter ", e, "'s mean leaves the unit box"));
       }
       const double r = slice[search_size];

@@ -102,6 +102,12 @@ bool repair_into_unit_box(Eigen::VectorXd& y) {
   return repaired;
 }
 
+bool mean_in_unit_box(const Eigen::VectorXd& mean) {
+  // How far rounding may carry a mean past the unit box it averages points of.
+  constexpr double kBoxRounding = 1e-9;
+  return (mean.array() >= -kBoxRounding).all() && (mean.array() <= 1 + kBoxRounding).all();
+}
+
 Cmaes::Cmaes(int n, const CmaesConfig& config, const Eigen::VectorXd& mean)
     : config_(config), mean_(mean), sigma_(config.sigma0) {
   EVOWALK_CHECK(n >= 1);
@@ -396,9 +402,6 @@ int stall_limit(int n, int lambda) { return 10 + static_cast<int>(std::ceil(30.0
 // is below this (TolX).
 constexpr double kTolX = 1e-12;
 
-// How far rounding may carry a mean past the unit box it averages points of.
-constexpr double kBoxRounding = 1e-9;
-
 // The largest spread sigma sqrt(C_ii) of a logged search, as a multiple of sigma0: pycma's
 // TolUpSigma. In the unit box clamped samples shorten the steps of a wide search, which then
 // shrinks: a spread far beyond the box's width is damage.
@@ -608,7 +611,7 @@ class CmaesAlgorithm final : public Algorithm {
   // the box, up to rounding) and its spread within kMaxSpread.
   void check_search(const Cmaes& search, const char* what) const {
     const Eigen::VectorXd& mean = search.mean();
-    if (!((mean.array() >= -kBoxRounding).all() && (mean.array() <= 1 + kBoxRounding).all())) {
+    if (!mean_in_unit_box(mean)) {
       throw InputError(cat("not ", what, " state: its mean leaves the unit box (from ",
                            mean.minCoeff(), " to ", mean.maxCoeff(), ")"));
     }

@@ -55,6 +55,10 @@ int cmaes_default_lambda(int n);
 // that do not matter, lost whole runs. Aborts if a coordinate is not finite.
 bool repair_into_unit_box(Eigen::VectorXd& y);
 
+// Whether a logged mean lies in the unit box, up to the rounding that may carry a weighted mean
+// of points of the box past it: what a restored state's mean must satisfy.
+bool mean_in_unit_box(const Eigen::VectorXd& mean);
+
 // A (mu/mu_w, lambda)-CMA-ES with the tutorial's defaults: positive recombination weights
 // log((lambda+1)/2) - log(i) for the best mu = floor(lambda/2), cumulative step-size adaptation
 // with the h_sigma stall rule, rank-one and rank-mu covariance updates. It searches a

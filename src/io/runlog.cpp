@@ -1,13 +1,13 @@
 #include "runlog.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cstring>
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
 #include <system_error>
 
+#include "bits.hpp"
 #include "check.hpp"
 #include "error.hpp"
 #include "ga.hpp"
@@ -446,11 +446,7 @@ RunLog RunLog::resume(const std::string& path, const RunHeader& header,
       if (fits) {
         logged.read({0, 0, 0}, logged.dims(), values.data());
       }
-      const auto same_bits = [](double a, double b) {
-        return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
-      };
-      if (!fits || !std::equal(values.begin(), values.end(), centres.values.begin(),
-                               centres.values.end(), same_bits)) {
+      if (!fits || !same_bits(values, centres.values)) {
         throw InputError(cat(path,
                              ": archive/centre: the log's archive cells are not those the "
                              "run's job makes"));
