@@ -102,12 +102,6 @@ bool repair_into_unit_box(Eigen::VectorXd& y) {
   return repaired;
 }
 
-bool mean_in_unit_box(const Eigen::VectorXd& mean) {
-  // How far rounding may carry a mean past the unit box it averages points of.
-  constexpr double kBoxRounding = 1e-9;
-  return (mean.array() >= -kBoxRounding).all() && (mean.array() <= 1 + kBoxRounding).all();
-}
-
 Cmaes::Cmaes(int n, const CmaesConfig& config, const Eigen::VectorXd& mean)
     : config_(config), mean_(mean), sigma_(config.sigma0) {
   EVOWALK_CHECK(n >= 1);

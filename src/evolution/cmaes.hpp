@@ -55,9 +55,11 @@ int cmaes_default_lambda(int n);
 // that do not matter, lost whole runs. Aborts if a coordinate is not finite.
 bool repair_into_unit_box(Eigen::VectorXd& y);
 
-// Whether a logged mean lies in the unit box, up to the rounding that may carry a weighted mean
-// of points of the box past it: what a restored state's mean must satisfy.
-bool mean_in_unit_box(const Eigen::VectorXd& mean);
+// Whether a logged mean lies in the unit box, up to the rounding (1e-9) that may carry a
+// weighted mean of points of the box past it: what a restored state's mean must satisfy.
+inline bool mean_in_unit_box(const Eigen::VectorXd& mean) {
+  return (mean.array() >= -1e-9).all() && (mean.array() <= 1 + 1e-9).all();
+}
 
 // A (mu/mu_w, lambda)-CMA-ES with the tutorial's defaults: positive recombination weights
 // log((lambda+1)/2) - log(i) for the best mu = floor(lambda/2), cumulative step-size adaptation

@@ -1,7 +1,6 @@
 #include "openai_es.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -9,6 +8,7 @@
 #include <vector>
 
 #include "algorithm.hpp"
+#include "bits.hpp"
 #include "check.hpp"
 #include "cmaes.hpp"
 #include "error.hpp"
@@ -196,7 +196,7 @@ class OpenAiEs final : public Algorithm {
     if (!((mean.array() >= 0).all() && (mean.array() <= 1).all())) {
       refuse("its mean is not in the unit box");
     }
-    if (std::bit_cast<std::uint64_t>(sigma) != std::bit_cast<std::uint64_t>(config_.sigma)) {
+    if (!same_bits(sigma, config_.sigma)) {
       refuse(cat("its sigma is ", sigma, ", not openai_es.sigma = ", config_.sigma));
     }
     if (!m.allFinite()) refuse("Adam's first moment is not finite");
