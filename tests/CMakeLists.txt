@@ -23,6 +23,7 @@ evowalk_test(test_controller)
 evowalk_test(test_episode)
 evowalk_test(test_problem)
 evowalk_test(test_terrain)
+evowalk_test(test_ground_contact)
 evowalk_test(test_cli)
 evowalk_test(test_ga)
 evowalk_test(test_cmaes)
@@ -57,6 +58,7 @@ target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTA
 target_compile_definitions(test_faults PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_reference PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_link_libraries(test_walker PRIVATE PkgConfig::BULLET)
+target_link_libraries(test_ground_contact PRIVATE PkgConfig::BULLET)
 
 # The walls between the layers (CMakeLists.txt): each case is a source that sees what one layer
 # sees and includes what that layer must not; building it must fail for want of the header. The

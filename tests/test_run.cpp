@@ -2023,6 +2023,31 @@ INSTANTIATE_TEST_SUITE_P(Controllers, EveryController, ::testing::ValuesIn([] {
                            return std::string(param.param);
                          });
 
+// evowalk's own ground contacts ([terrain] collision = "vertices") keep the guarantees: the log
+// records the choice, and its bits hold on 3 ranks of 2 threads, after a stop, after kill -9 and
+// in replay, on rough ground with pushes; Bullet's triangles give other bits.
+TEST(GroundContacts, VerticesKeepTheSameBitsOnRanksAfterAKillAndInReplay) {
+  ScratchDir dir;
+  const std::string ground =
+      "\n[perturbation]\npush_impulse = 2.0\npush_interval = 0.5\n"
+      "[terrain]\nkind = \"rough\"\namplitude = 0.1\nlength = 10.0\nwidth = 4.0\n";
+  const std::string job =
+      dir.file("budget.toml", kBudgetJob + ground + "collision = \"vertices\"\n");
+  const Outcome o =
+      run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const std::string log = dir.path("a/budget/run.h5");
+  EXPECT_NE(evowalk::read_run_info(log).job_text.find("collision = \"vertices\""),
+            std::string::npos);
+  const auto a = read_all(log);
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "budget", 3);
+  expect_replay_and_resume_after_a_kill(a, log, job, dir);
+  const std::string triangles = dir.file("triangles.toml", kBudgetJob + ground);
+  ASSERT_EQ(run_evowalk("run " + triangles + " --quiet --out " + dir.path("t")).code, 0);
+  EXPECT_NE(read_all(dir.path("t/budget/run.h5")).at("population/fitness").bytes,
+            a.at("population/fitness").bytes);
+}
+
 // A genome policy ([log] genomes) with an algorithm it suits.
 struct PolicyCase {
   std::string algorithm, policy;

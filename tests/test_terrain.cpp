@@ -122,17 +122,28 @@ TEST(Terrain, AGridOfZerosHoldsTheWalkerWhereThePlaneDoes) {
   still.back() = 1.0;
   const EvalResult plane = evaluate(s, still);
   s.terrain = rough(0.0);
-  const Scenario grid = scenario_of(s, 1, 0, 0);
-  ASSERT_TRUE(grid.terrain && grid.terrain->has_grid());
-  const EvalResult on_grid = evaluate(s, still, grid);
-  EXPECT_NEAR(on_grid.mean_height, plane.mean_height, 2e-3);
-  EXPECT_NEAR(on_grid.min_height, plane.min_height, 2e-3);
+  for (const TerrainCollision c : {TerrainCollision::kTriangles, TerrainCollision::kVertices}) {
+    s.terrain.collision = c;
+    const Scenario grid = scenario_of(s, 1, 0, 0);
+    ASSERT_TRUE(grid.terrain && grid.terrain->has_grid());
+    const EvalResult on_grid = evaluate(s, still, grid);
+    EXPECT_NEAR(on_grid.mean_height, plane.mean_height, 2e-3)
+        << kTerrainCollisionNames[static_cast<int>(c)].name;
+    EXPECT_NEAR(on_grid.min_height, plane.min_height, 2e-3)
+        << kTerrainCollisionNames[static_cast<int>(c)].name;
+  }
 }
 
-TEST(Scenario, EpisodesOnRoughGroundReplayBitForBitAndDependOnTheScenario) {
+// The sine walker's settings on rough ground 0.15 m high that starts 0.2 m ahead of it.
+EvalSettings on_rough_ground() {
   EvalSettings s = sine_settings();
   s.terrain = rough(0.15);
   s.terrain.start = 0.2;
+  return s;
+}
+
+TEST(Scenario, EpisodesOnRoughGroundReplayBitForBitAndDependOnTheScenario) {
+  EvalSettings s = on_rough_ground();
   s.perturbation.push_impulse = 4;
   s.perturbation.push_interval = 1;
   s.perturbation.target_noise = 2;
@@ -144,6 +155,19 @@ TEST(Scenario, EpisodesOnRoughGroundReplayBitForBitAndDependOnTheScenario) {
   EXPECT_EQ(bits(a.mean_tilt), bits(b.mean_tilt));
   const EvalResult other = evaluate(s, g, scenario_of(s, 9, 1, 0));
   EXPECT_NE(bits(a.energy), bits(other.energy));
+}
+
+TEST(Scenario, GridContactsOfVerticesReplayBitForBitAndDifferFromBulletsTriangles) {
+  EvalSettings s = on_rough_ground();
+  const Genome g = random_genomes(s.genes, 1, 5)[0];
+  const EvalResult triangles = evaluate(s, g, scenario_of(s, 9, 0, 0));
+  s.terrain.collision = TerrainCollision::kVertices;
+  const EvalResult a = evaluate(s, g, scenario_of(s, 9, 0, 0));
+  const EvalResult b = evaluate(s, g, scenario_of(s, 9, 0, 0));
+  EXPECT_EQ(bits(a.fitness), bits(b.fitness));
+  EXPECT_EQ(bits(a.energy), bits(b.energy));
+  EXPECT_EQ(bits(a.mean_height), bits(b.mean_height));
+  EXPECT_NE(bits(a.energy), bits(triangles.energy));
 }
 
 class PushCounter final : public StepObserver {

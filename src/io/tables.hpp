@@ -118,6 +118,7 @@ void fields(const TerrainConfig&, auto&& visit) {
   visit("obstacles", &TerrainConfig::obstacles, 0, 100'000);
   visit("obstacle_size", &TerrainConfig::obstacle_size, 0.01, 100);
   visit("obstacle_height", &TerrainConfig::obstacle_height, 0.001, 100);
+  visit({"collision", kAddedLater}, &TerrainConfig::collision, choices(kTerrainCollisionNames));
 }
 
 void fields(const DamageConfig&, auto&& visit) {

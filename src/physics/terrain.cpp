@@ -117,6 +117,7 @@ double Terrain::grid_height(double x, double z) const {
 
 Terrain make_terrain(const TerrainConfig& c, std::uint64_t seed) {
   Terrain t;
+  t.collision = c.collision;
   if (c.kind == TerrainKind::kRough || c.kind == TerrainKind::kSlope) fill_grid(t, c, seed);
   if (c.kind == TerrainKind::kSteps) {
     EVOWALK_CHECK(c.step_spacing > 0);

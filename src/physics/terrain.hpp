@@ -23,6 +23,16 @@ const char* terrain_kind_name(TerrainKind kind);
 // The kind called `name`, or nullopt.
 std::optional<TerrainKind> parse_terrain_kind(std::string_view name);
 
+// How the walker's segments collide with a height grid: by Bullet's heightfield, a convex-triangle
+// test against each triangle under a segment's bounds (the first choice, and the default), or by
+// evowalk's own contacts of each corner and end with the triangle under it (ground_contact.hpp).
+enum class TerrainCollision : std::int8_t { kTriangles = 0, kVertices = 1 };
+
+inline constexpr std::array<Named<TerrainCollision>, 2> kTerrainCollisionNames = {{
+    {TerrainCollision::kTriangles, "triangles"},
+    {TerrainCollision::kVertices, "vertices"},
+}};
+
 // The `[terrain]` table. Lengths in m, angles in degrees. The walker starts at x = 0 facing +x
 // on flat ground; every kind leaves the ground flat (y = 0) for x < start, then:
 // - rough: smooth value noise of `octaves` octaves, the first of `wavelength` and peak height
@@ -32,7 +42,8 @@ std::optional<TerrainKind> parse_terrain_kind(std::string_view name);
 // - steps: slabs `step_height` high and `step_depth` long across the whole width, one every
 //   `step_spacing`, the first at x = start.
 // Any kind may scatter `obstacles` boxes (`obstacle_size` square, `obstacle_height` high) over
-// x in [start, length], z in [-width / 2, width / 2].
+// x in [start, length], z in [-width / 2, width / 2]. `collision` says how a grid (rough and
+// sloped ground) meets the walker.
 struct TerrainConfig {
   TerrainKind kind = TerrainKind::kFlat;
   double length = 60.0;      // along +x from the start
@@ -49,6 +60,7 @@ struct TerrainConfig {
   int obstacles = 0;
   double obstacle_size = 0.2;
   double obstacle_height = 0.05;
+  TerrainCollision collision = TerrainCollision::kTriangles;
 
   // Whether the ground is the plane y = 0 and nothing else (the default).
   bool plain() const { return kind == TerrainKind::kFlat && obstacles == 0; }
@@ -70,6 +82,7 @@ struct Terrain {
   std::vector<double> heights;  // nz rows of nx points: heights[iz * nx + ix]
   double min_height = 0, max_height = 0;
   std::vector<TerrainBox> boxes;
+  TerrainCollision collision = TerrainCollision::kTriangles;  // of the grid with the walker
 
   bool has_grid() const { return !heights.empty(); }
   // Ground height at (x, z) of the grid, bilinear between grid points (0 off the grid or without

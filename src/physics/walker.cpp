@@ -5,10 +5,10 @@
 #include <limits>
 #include <numbers>
 
-#include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
 #include <btBulletDynamicsCommon.h>
 
 #include "check.hpp"
+#include "ground_contact.hpp"
 
 namespace evowalk {
 namespace {
@@ -178,6 +178,11 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
   info.m_defaultMaxCollisionAlgorithmPoolSize = 64;
   collision_config_ = std::make_unique<btDefaultCollisionConfiguration>(info);
   dispatcher_ = std::make_unique<btCollisionDispatcher>(collision_config_.get());
+  if (terrain != nullptr && terrain->has_grid() &&
+      terrain->collision == TerrainCollision::kVertices) {
+    grid_contacts_ = std::make_unique<GridContacts>(*terrain);
+    grid_contacts_->use_in(*dispatcher_);
+  }
   broadphase_ = std::make_unique<btDbvtBroadphase>();
   solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
   world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
@@ -333,15 +338,8 @@ void WalkerWorld::add_ground(const Terrain* terrain) {
   if (terrain == nullptr || !terrain->has_grid()) {
     add(new btStaticPlaneShape(btVector3(0, 1, 0), 0), btVector3(0, 0, 0));
   } else {
-    const Terrain& t = *terrain;
-    // Bullet centres the grid on its bounding box: the shape's origin sits at the middle of the
-    // grid and halfway between its lowest and highest point. A flat grid gets some thickness.
-    const double lo = t.min_height - 0.01;
-    const double hi = t.max_height + 0.01;
-    auto* grid = new btHeightfieldTerrainShape(t.nx, t.nz, t.heights.data(), lo, hi, 1, false);
-    grid->setLocalScaling(btVector3(t.cell, 1, t.cell));
-    add(grid,
-        btVector3(t.x0 + (t.nx - 1) * t.cell / 2, (lo + hi) / 2, t.z0 + (t.nz - 1) * t.cell / 2));
+    GridShape grid = grid_shape(*terrain);
+    add(grid.shape.release(), grid.position);
   }
   if (terrain == nullptr) return;
   for (const TerrainBox& box : terrain->boxes) {

@@ -20,6 +20,8 @@ class btSequentialImpulseConstraintSolver;
 
 namespace evowalk {
 
+class GridContacts;
+
 // The Bullet evowalk was built with, as its version number (such as 325 for 3.25), and whether
 // it computes in double precision (it must: evowalk's results are those of double precision).
 int bullet_version();
@@ -164,6 +166,7 @@ class WalkerWorld {
   void update_joint_angles();
 
   WalkerSpec spec_;
+  std::unique_ptr<GridContacts> grid_contacts_;  // under terrain.collision = "vertices"
   std::unique_ptr<btDefaultCollisionConfiguration> collision_config_;
   std::unique_ptr<btCollisionDispatcher> dispatcher_;
   std::unique_ptr<btBroadphaseInterface> broadphase_;
