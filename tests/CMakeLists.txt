@@ -4,6 +4,7 @@ include(GoogleTest)
 # One test executable per module; each test case is its own CTest test. A case that calls
 # GTEST_SKIP is reported by CTest as skipped, not passed: gtest_discover_tests (CMake 3.25)
 # gives every case SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]", GoogleTest's line for a skip.
+# Further arguments are more test properties (LABELS hosts).
 function(evowalk_test name)
   add_executable(${name} ${name}.cpp)
   target_compile_options(${name} PRIVATE ${EVOWALK_WARNINGS})
@@ -13,7 +14,7 @@ function(evowalk_test name)
     EVOWALK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(${name} evowalk)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT 600)
+                       PROPERTIES TIMEOUT 600 ${ARGN})
 endfunction()
 
 evowalk_test(test_genome)
@@ -35,6 +36,8 @@ evowalk_test(test_run)
 evowalk_test(test_island)
 evowalk_test(test_names)
 evowalk_test(test_sweep)
+# Two hosts on this machine (network namespaces): `ctest -L hosts`.
+evowalk_test(test_hosts LABELS hosts)
 evowalk_test(test_lock)
 evowalk_test(test_faults)
 evowalk_test(test_reference)
@@ -57,6 +60,7 @@ target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABL
 target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_faults PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_reference PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+target_link_libraries(test_hosts PRIVATE hdf5::hdf5)
 target_link_libraries(test_walker PRIVATE PkgConfig::BULLET)
 target_link_libraries(test_ground_contact PRIVATE PkgConfig::BULLET)
 

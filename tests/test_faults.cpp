@@ -80,9 +80,7 @@ std::vector<std::string> run_argv(const std::string& job, const std::vector<std:
   return argv;
 }
 
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
+using evowalk::testing::contains;
 
 // --- Two launches on one run or one sweep -------------------------------------------------
 

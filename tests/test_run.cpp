@@ -64,9 +64,7 @@ elitism = 2
 max_time = 6.0
 )";
 
-bool contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
+using evowalk::testing::contains;
 
 TEST(Run, WritesTheLogOfEveryGeneration) {
   ScratchDir dir;

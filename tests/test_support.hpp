@@ -105,6 +105,11 @@ struct Outcome {
 };
 inline constexpr int kTimedOut = -2;
 
+// Whether `part` occurs in `text`.
+inline bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
 // The contents of a file under /proc, or "" if it cannot be read: the process may end between
 // finding it and reading it (the read then fails with ESRCH, which an ifstream would throw).
 inline std::string read_proc_file(const std::string& path) {

@@ -132,6 +132,11 @@ nlohmann::ordered_json sweep_summary_json(const SweepSummary& s, int ranks, int 
       {"point_seconds", json_number(s.point_seconds)},
       {"ranks", ranks},
       {"ranks_per_run", ranks_per_run},
+      {"queue",
+       {{"shared", s.shared_queue},
+        {"takes", s.queue_takes},
+        {"mean_seconds", json_number(s.queue_takes > 0 ? s.queue_seconds / s.queue_takes : 0)},
+        {"max_seconds", json_number(s.queue_max_seconds)}}},
   };
 }
 

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <limits>
@@ -43,9 +44,24 @@ double seconds_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-std::string provenance_json(const RunOptions& options, int threads, int ranks) {
+// The host name of every rank's node, each once, in the order of the first rank on it.
+std::vector<std::string> hosts_of(Transport& transport) {
   char host[256] = {};
   gethostname(host, sizeof host - 1);
+  std::vector<unsigned char> name(host, host + std::strlen(host) + 1);  // each ends with its NUL
+  const std::vector<unsigned char> all = transport.allgather(name);
+  std::vector<std::string> hosts;
+  for (auto at = all.begin(); at != all.end();) {
+    const auto end = std::find(at, all.end(), '\0');
+    std::string next(at, end);
+    if (std::find(hosts.begin(), hosts.end(), next) == hosts.end()) hosts.push_back(next);
+    at = end == all.end() ? end : end + 1;
+  }
+  return hosts;
+}
+
+std::string provenance_json(const RunOptions& options, int threads, int ranks,
+                            const std::vector<std::string>& hosts) {
   char start[64];
   const std::time_t now = std::time(nullptr);
   std::tm utc{};
@@ -59,7 +75,7 @@ std::string provenance_json(const RunOptions& options, int threads, int ranks) {
        fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
       {"tomlplusplus", fmt::format("{}.{}.{}", TOML_LIB_MAJOR, TOML_LIB_MINOR, TOML_LIB_PATCH)},
       {"openmp", _OPENMP}};
-  const nlohmann::ordered_json provenance = {{"hosts", nlohmann::json::array({host})},
+  const nlohmann::ordered_json provenance = {{"hosts", hosts},
                                              {"ranks", ranks},
                                              {"threads", threads},
                                              {"command_line", options.command_line},
@@ -273,10 +289,11 @@ std::vector<Evaluation> evaluations(const std::vector<EvalResult>& results, cons
 }
 
 RunHeader make_header(const Job& job, const std::string& resolved, const RunOptions& options,
-                      int threads, int ranks, const Algorithms& algorithms) {
+                      int threads, int ranks, const std::vector<std::string>& hosts,
+                      const Algorithms& algorithms) {
   RunHeader header;
   header.job_text = resolved;
-  header.provenance_json = provenance_json(options, threads, ranks);
+  header.provenance_json = provenance_json(options, threads, ranks, hosts);
   header.seed = job.run.seed;
   header.islands = job.islands.count;
   header.population = job.island.population;
@@ -551,8 +568,8 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   if (start.already_complete) return already_complete(summary, start.info);
   const int threads = job.parallel.threads > 0 ? job.parallel.threads : default_threads(transport);
   Algorithms algorithms = make_algorithms(job);
-  const RunHeader header =
-      make_header(job, resolved, options, threads, transport.size(), algorithms);
+  const RunHeader header = make_header(job, resolved, options, threads, transport.size(),
+                                       hosts_of(transport), algorithms);
   RunState state = start.resume_from > 0
                        ? resume_run(job, header, summary.path, start.resume_from,
                                     start.info.evaluations, transport, algorithms)

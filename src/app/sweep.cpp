@@ -397,19 +397,43 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   // whose points end early takes more of them. (With --only-point every rank runs that one.)
   const std::vector<int> order =
       options.only_point ? std::vector<int>{*options.only_point} : longest_first(points, todo);
-  const std::unique_ptr<SharedCounter> queue =
+  std::unique_ptr<SharedCounter> queue =
       options.only_point ? std::make_unique<LocalCounter>() : world.counter();
+  summary.shared_queue = queue != nullptr;
+  if (queue == nullptr) {
+    // Without a count the ranks can share, each group takes every groups-th point in turn.
+    const int groups = (world.size() + group_size - 1) / group_size;
+    queue = std::make_unique<StridedCounter>(color, groups);
+    if (world.rank() == 0) {
+      std::fprintf(stderr,
+                   "evowalk: warning: MPI offers no one-sided communication among these ranks, so "
+                   "the %d groups take the sweep's points in turn (every %d-th), not each the next "
+                   "free one, and may end at different times. With Open MPI across nodes over "
+                   "TCP, `mpirun --mca osc pt2pt,sm,rdma` turns on the one-sided component "
+                   "Debian leaves off.\n",
+                   groups, groups);
+    }
+  }
 
   int complete = 0;
   int stopped = 0;
   int failed = 0;
   int elsewhere = 0;
   double point_seconds = 0;
+  int takes = 0;  // of a point from the queue, each took take_seconds / takes on average
+  double take_seconds = 0, take_max_seconds = 0;
   for (;;) {
     // A stop that arrived between points leaves the remaining ones for the requeue.
     if (group->any(stop_requested())) break;
     std::vector<int> taken;
-    if (leader) taken.push_back(static_cast<int>(queue->next()));
+    if (leader) {
+      const auto asked = std::chrono::steady_clock::now();
+      taken.push_back(static_cast<int>(queue->next()));
+      const double waited = seconds_since(asked);
+      ++takes;
+      take_seconds += waited;
+      take_max_seconds = std::max(take_max_seconds, waited);
+    }
     taken = from_rank_zero(*group, taken);
     if (taken[0] >= std::ssize(order)) break;
     const SweepPoint& point = points[order[taken[0]]];
@@ -465,21 +489,28 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
   queue->close();
 
   // Every group's counts, for the summary and the exit code.
-  const double counts[5] = {leader ? static_cast<double>(complete) : 0,
+  const double counts[8] = {leader ? static_cast<double>(complete) : 0,
                             leader ? static_cast<double>(stopped) : 0,
-                            leader ? static_cast<double>(failed) : 0, leader ? point_seconds : 0,
-                            leader ? static_cast<double>(elsewhere) : 0};
+                            leader ? static_cast<double>(failed) : 0,
+                            leader ? point_seconds : 0,
+                            leader ? static_cast<double>(elsewhere) : 0,
+                            static_cast<double>(takes),
+                            take_seconds,
+                            take_max_seconds};
   std::vector<unsigned char> local(sizeof counts);
   std::memcpy(local.data(), counts, sizeof counts);
   const std::vector<unsigned char> all = world.allgather(local);
   for (std::size_t r = 0; r < all.size() / sizeof counts; ++r) {
-    double c[5];
+    double c[8];
     std::memcpy(c, all.data() + r * sizeof counts, sizeof counts);
     summary.complete += static_cast<int>(c[0]);
     summary.stopped += static_cast<int>(c[1]);
     summary.failed += static_cast<int>(c[2]);
     summary.point_seconds += c[3];
     summary.elsewhere += static_cast<int>(c[4]);
+    summary.queue_takes += static_cast<int>(c[5]);
+    summary.queue_seconds += c[6];
+    summary.queue_max_seconds = std::max(summary.queue_max_seconds, c[7]);
   }
   summary.complete += skipped;
   summary.points = options.only_point ? 1 : n;

@@ -42,6 +42,11 @@ struct SweepSummary {
   int elsewhere = 0;         // skipped: another launch sharing the sweep was running them
   double wall_seconds = 0;   // of the whole sweep, from the first check to the last point
   double point_seconds = 0;  // the wall times of the points this call ran, summed
+  // How the groups took their points: from a count they share (else each every n-th in turn),
+  // how often, and how long taking one took, summed over every take and at most.
+  bool shared_queue = true;
+  int queue_takes = 0;
+  double queue_seconds = 0, queue_max_seconds = 0;
 };
 
 // Runs the points of a sweep job. The ranks are split into groups of sweep.ranks_per_run; each

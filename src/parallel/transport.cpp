@@ -107,18 +107,35 @@ std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node, int n
 // alone (ranks_per_run = 1: its run makes no call that progresses the window).
 class MpiCounter final : public SharedCounter {
  public:
-  explicit MpiCounter(MPI_Comm comm) {
+  // The counter on `comm`, or null on every rank if a rank cannot make its window (collective).
+  static std::unique_ptr<MpiCounter> make(MPI_Comm comm) {
+    auto counter = std::unique_ptr<MpiCounter>(new MpiCounter);
     int rank = 0;
     MPI_Comm_rank(comm, &rank);
     const MPI_Aint bytes = rank == 0 ? sizeof(std::int64_t) : 0;
-    MPI_Win_allocate(bytes, sizeof(std::int64_t), MPI_INFO_NULL, comm, &base_, &window_);
+    // A window the library cannot make (no one-sided component reaches every rank) is an error
+    // to recover from, not the end of the job.
+    MPI_Errhandler fatal;
+    MPI_Comm_get_errhandler(comm, &fatal);
+    MPI_Comm_set_errhandler(comm, MPI_ERRORS_RETURN);
+    const int made = MPI_Win_allocate(bytes, sizeof(std::int64_t), MPI_INFO_NULL, comm,
+                                      &counter->base_, &counter->window_);
+    MPI_Comm_set_errhandler(comm, fatal);
+    MPI_Errhandler_free(&fatal);
+    int everywhere = made == MPI_SUCCESS ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, &everywhere, 1, MPI_INT, MPI_LAND, comm);
+    if (everywhere == 0) {
+      if (made == MPI_SUCCESS) MPI_Win_free(&counter->window_);
+      return nullptr;
+    }
     if (rank == 0) {
       const std::int64_t zero = 0;
-      MPI_Win_lock(MPI_LOCK_EXCLUSIVE, 0, 0, window_);
-      MPI_Put(&zero, 1, MPI_INT64_T, 0, 0, 1, MPI_INT64_T, window_);
-      MPI_Win_unlock(0, window_);
+      MPI_Win_lock(MPI_LOCK_EXCLUSIVE, 0, 0, counter->window_);
+      MPI_Put(&zero, 1, MPI_INT64_T, 0, 0, 1, MPI_INT64_T, counter->window_);
+      MPI_Win_unlock(0, counter->window_);
     }
     MPI_Barrier(comm);  // nobody counts before it is zero
+    return counter;
   }
   void close() override {
     if (window_ != MPI_WIN_NULL) MPI_Win_free(&window_);
@@ -136,6 +153,8 @@ class MpiCounter final : public SharedCounter {
   }
 
  private:
+  MpiCounter() = default;
+
   std::int64_t* base_ = nullptr;
   MPI_Win window_ = MPI_WIN_NULL;
 };
@@ -254,7 +273,7 @@ class MpiGroup final : public Transport {
   std::unique_ptr<Transport> split(int color) override {
     return split_on(comm_, color, on_node_, node_size_);
   }
-  std::unique_ptr<SharedCounter> counter() override { return std::make_unique<MpiCounter>(comm_); }
+  std::unique_ptr<SharedCounter> counter() override { return MpiCounter::make(comm_); }
   std::unique_ptr<StopNotice> stop_notice() override {
     return std::make_unique<MpiStopNotice>(comm_);
   }
@@ -295,9 +314,7 @@ std::unique_ptr<Transport> MpiTransport::split(int color) {
   return split_on(MPI_COMM_WORLD, color, on_node_, node_size_);
 }
 
-std::unique_ptr<SharedCounter> MpiTransport::counter() {
-  return std::make_unique<MpiCounter>(MPI_COMM_WORLD);
-}
+std::unique_ptr<SharedCounter> MpiTransport::counter() { return MpiCounter::make(MPI_COMM_WORLD); }
 
 std::unique_ptr<StopNotice> MpiTransport::stop_notice() {
   return std::make_unique<MpiStopNotice>(MPI_COMM_WORLD);

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <utility>
 #include <vector>
 
 namespace evowalk {
@@ -75,7 +76,9 @@ class Transport {
   // of their own, ranked in the order of this one.
   virtual std::unique_ptr<Transport> split(int color) = 0;
   // A counter shared by every rank of this transport, held by its rank 0 (collective, as is the
-  // counter's close()).
+  // counter's close()); on every rank null where the MPI library offers no one-sided
+  // communication among them (Debian's Open MPI across nodes without RDMA hardware: its only
+  // one-sided component for TCP, pt2pt, is turned off in its openmpi-mca-params.conf).
   virtual std::unique_ptr<SharedCounter> counter() = 0;
   // A stop notice among the ranks of this transport (collective).
   virtual std::unique_ptr<StopNotice> stop_notice() = 0;
@@ -88,6 +91,17 @@ class LocalCounter final : public SharedCounter {
 
  private:
   std::int64_t count_ = 0;
+};
+
+// The items a caller takes without a shared count: `first`, first + stride, first + 2 stride...
+// (for handing out work in turn when no counter can be shared).
+class StridedCounter final : public SharedCounter {
+ public:
+  StridedCounter(std::int64_t first, std::int64_t stride) : next_(first), stride_(stride) {}
+  std::int64_t next() override { return std::exchange(next_, next_ + stride_); }
+
+ private:
+  std::int64_t next_, stride_;
 };
 
 // One process, no communication.
