@@ -36,6 +36,7 @@ evowalk_test(test_run)
 evowalk_test(test_island)
 evowalk_test(test_names)
 evowalk_test(test_sweep)
+evowalk_test(test_evaluator)
 # Two hosts on this machine (network namespaces): `ctest -L hosts`.
 evowalk_test(test_hosts LABELS hosts)
 evowalk_test(test_lock)

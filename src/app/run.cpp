@@ -586,6 +586,7 @@ RunSummary run_job(const Job& job, const RunOptions& options, Transport& transpo
   // milliseconds, however long it is: it is not logged, and a resume evaluates it again.
   const std::unique_ptr<StopNotice> notice = transport.stop_notice();
   evaluator.set_stop(stop_requested, notice.get());
+  evaluator.set_progress(options.progress);
   const bool several = transport.size() > 1;
   if (several && job.parallel.writer_rank == WriterRank::kAlways) {
     evaluator.set_rank0_evaluates(false);

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 
@@ -18,6 +19,9 @@ struct RunOptions {
   bool restart = false;      // start over even if the output holds a run of this job
   bool quiet = false;        // no progress lines
   std::string command_line;  // for the provenance record
+  // Called every few milliseconds while the run evaluates, on the thread that talks MPI: a
+  // sweep's point lets the sweep's count on this rank answer the other groups meanwhile.
+  std::function<void()> progress;
 };
 
 // Where the time of a run went, summed over the generations this process ran, and what crossed

@@ -444,6 +444,7 @@ SweepSummary run_sweep(const Job& job, const SweepOptions& options, Transport& w
     run.restart = options.restart;
     run.quiet = true;  // one line per point instead of one per generation
     run.command_line = options.command_line;
+    run.progress = [&queue] { queue->progress(); };
     std::string outcome;
     const auto point_start = std::chrono::steady_clock::now();
     try {

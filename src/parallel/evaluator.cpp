@@ -122,8 +122,12 @@ GenerationResults Evaluator::evaluate(std::int64_t generation, std::vector<Popul
   if (stop_requested_) {
     stop.requested = stop_requested_;
     // Only this, the calling, thread talks to the other ranks.
-    if (notice_ != nullptr && ranks > 1) {
-      stop.poll = [this] { return notice_->heard(); };
+    const bool listen = notice_ != nullptr && ranks > 1;
+    if (listen || progress_) {
+      stop.poll = [this, listen] {
+        if (progress_) progress_();
+        return listen && notice_->heard();
+      };
     }
   }
   const std::vector<EvalResult> evaluated =

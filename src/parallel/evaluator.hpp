@@ -78,6 +78,10 @@ class Evaluator {
     notice_ = notice;
   }
 
+  // Called every few milliseconds on the calling thread while a generation is evaluated (with a
+  // stop set): lets MPI progress what others ask of this rank, such as a sweep's count.
+  void set_progress(std::function<void()> progress) { progress_ = std::move(progress); }
+
   // Whether rank 0 takes its share of the next generations (with one rank it always does). Every
   // rank must be told the same.
   void set_rank0_evaluates(bool evaluates) { rank0_evaluates_ = evaluates; }
@@ -91,6 +95,7 @@ class Evaluator {
   bool rank0_evaluates_ = true;
   std::function<bool()> stop_requested_;
   StopNotice* notice_ = nullptr;
+  std::function<void()> progress_;
 };
 
 }  // namespace evowalk

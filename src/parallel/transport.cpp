@@ -102,14 +102,15 @@ std::unique_ptr<Transport> split_on(MPI_Comm comm, int color, int on_node, int n
 
 // The count lives in a one-rank RMA window on rank 0; next() is one atomic MPI_Fetch_and_op in
 // a passive-target epoch, so rank 0 need not take part where the window is in shared memory (one
-// node) or the network does atomics itself. Elsewhere (TCP) a call waits for rank 0's next MPI
-// call: a generation of rank 0's own point, or the whole point when rank 0's group is rank 0
-// alone (ranks_per_run = 1: its run makes no call that progresses the window).
+// node) or the network does atomics itself. Elsewhere (TCP: Open MPI's osc pt2pt) a call waits
+// until rank 0 enters MPI, which progress() does: without it, a leader waited for the end of
+// rank 0's point when rank 0's group is rank 0 alone (its run makes no MPI call).
 class MpiCounter final : public SharedCounter {
  public:
   // The counter on `comm`, or null on every rank if a rank cannot make its window (collective).
   static std::unique_ptr<MpiCounter> make(MPI_Comm comm) {
     auto counter = std::unique_ptr<MpiCounter>(new MpiCounter);
+    counter->comm_ = comm;
     int rank = 0;
     MPI_Comm_rank(comm, &rank);
     const MPI_Aint bytes = rank == 0 ? sizeof(std::int64_t) : 0;
@@ -143,6 +144,12 @@ class MpiCounter final : public SharedCounter {
   MpiCounter(const MpiCounter&) = delete;
   MpiCounter& operator=(const MpiCounter&) = delete;
 
+  // Any MPI call that enters the progress engine serves the others' operations on the window.
+  void progress() override {
+    int flag = 0;
+    MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, comm_, &flag, MPI_STATUS_IGNORE);
+  }
+
   std::int64_t next() override {
     const std::int64_t one = 1;
     std::int64_t value = 0;
@@ -155,6 +162,7 @@ class MpiCounter final : public SharedCounter {
  private:
   MpiCounter() = default;
 
+  MPI_Comm comm_ = MPI_COMM_NULL;
   std::int64_t* base_ = nullptr;
   MPI_Win window_ = MPI_WIN_NULL;
 };

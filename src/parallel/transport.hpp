@@ -15,6 +15,8 @@ class SharedCounter {
  public:
   virtual ~SharedCounter() = default;
   virtual std::int64_t next() = 0;
+  // Answers what other ranks asked of the count meanwhile, where that needs this rank's help.
+  virtual void progress() {}
   // Ends the counter, on every rank together (collective). One destroyed without it, as by an
   // error on its way out, releases nothing, so that no collective holds the error up.
   virtual void close() {}
