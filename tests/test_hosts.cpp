@@ -18,6 +18,7 @@
 #include <string>
 
 #include "runlog.hpp"
+#include "test_jobs.hpp"
 #include "test_logs.hpp"
 #include "test_support.hpp"
 
@@ -28,6 +29,8 @@ using evowalk::testing::contains;
 using evowalk::testing::evowalk_command;
 using evowalk::testing::expect_same_run;
 using evowalk::testing::generations_in;
+using evowalk::testing::kIslandJob;
+using evowalk::testing::kSweep;
 using evowalk::testing::Outcome;
 using evowalk::testing::Process;
 using evowalk::testing::read_all;
@@ -93,29 +96,13 @@ class TwoHosts : public ::testing::Test {
   bool made_ = false;
 };
 
-const std::string kIslandJob = R"([run]
-name = "isl"
-seed = 11
-generations = 12
-fitness_threshold = 2.0
-
-[ga]
-population = 6
-elitism = 1
-
-[islands]
-count = 4
-topology = "two_way_ring"
-interval = 2
-migrants = 1
-
-[sim]
-max_time = 3.0
-)";
+// The islands job on 4 islands, one for each rank.
+const std::string kIslandSettings = " --set islands.count=4";
 
 TEST_F(TwoHosts, ARunGivesTheBitsOfOneProcess) {
   ScratchDir dir;
-  const std::string job = dir.file("isl.toml", kIslandJob);
+  const std::string job =
+      dir.file("isl.toml", kIslandJob) + kIslandSettings + " --set run.generations=12";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("one")).code, 0);
   const Outcome o =
       run_evowalk("run " + job + " --quiet --out " + dir.path("two"), across_hosts(2), 600);
@@ -124,28 +111,6 @@ TEST_F(TwoHosts, ARunGivesTheBitsOfOneProcess) {
   expect_same_run(read_all(dir.path("one/isl/run.h5")), read_all(log));
   EXPECT_EQ(hosts_of(log), (std::set<std::string>{"hosta", "hostb"}));
 }
-
-const std::string kSweepJob = R"([run]
-name = "sw"
-seed = 5
-generations = 3
-fitness_threshold = 2.0
-
-[ga]
-population = 6
-elitism = 1
-
-[islands]
-count = 2
-interval = 1
-
-[sim]
-max_time = 3.0
-
-[sweep]
-ga.mutation_rate = [0.05, 0.3]
-repeats = 4
-)";
 
 // Each of the 4 groups of one rank takes its points: every point gets the bits it gets in one
 // process, and both hosts run points. With Debian's Open MPI as it comes, no one-sided component
@@ -156,7 +121,7 @@ class SweepAcrossHosts : public TwoHosts, public ::testing::WithParamInterface<b
 TEST_P(SweepAcrossHosts, GivesTheBitsOfOneProcessAndBothHostsRunPoints) {
   const bool shared = GetParam();
   ScratchDir dir;
-  const std::string job = dir.file("sw.toml", kSweepJob);
+  const std::string job = dir.file("sw.toml", kSweep) + " --set sweep.repeats=4";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("one")).code, 0);
   const std::string summary = dir.path("summary.json");
   const Outcome o = run_evowalk("run " + job + " --quiet --set sweep.ranks_per_run=1 --out " +
@@ -203,7 +168,8 @@ pid_t rank_pid_on(pid_t sid, int rank, const std::string& ns) {
 // uninterrupted run in one process.
 TEST_F(TwoHosts, ARankKilledOnTheOtherHostEndsTheJobAndTheRunResumes) {
   ScratchDir dir;
-  const std::string job = dir.file("isl.toml", kIslandJob) + " --set run.generations=30";
+  const std::string job =
+      dir.file("isl.toml", kIslandJob) + kIslandSettings + " --set run.generations=30";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("one")).code, 0);
   const std::string log = dir.path("two/isl/run.h5");
   Process run(
@@ -231,7 +197,8 @@ TEST_F(TwoHosts, ARankKilledOnTheOtherHostEndsTheJobAndTheRunResumes) {
 // uninterrupted run in one process.
 TEST_F(TwoHosts, SigusrOneToMpirunStopsEveryRankOnBothHostsResumably) {
   ScratchDir dir;
-  const std::string job = dir.file("isl.toml", kIslandJob) + " --set run.generations=40";
+  const std::string job =
+      dir.file("isl.toml", kIslandJob) + kIslandSettings + " --set run.generations=40";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("one")).code, 0);
   const std::string log = dir.path("two/isl/run.h5");
   std::int64_t before_signal = 0;

@@ -25,6 +25,7 @@
 #include "regenerate.hpp"
 #include "registry.hpp"
 #include "runlog.hpp"
+#include "test_jobs.hpp"
 #include "test_logs.hpp"
 #include "test_support.hpp"
 
@@ -36,6 +37,7 @@ using evowalk::testing::expect_generations_kept;
 using evowalk::testing::expect_same_run;
 using evowalk::testing::generations_in;
 using evowalk::testing::generations_of;
+using evowalk::testing::kIslandJob;
 using evowalk::testing::Log;
 using evowalk::testing::mpiexec;
 using evowalk::testing::open_for_writing_and_die;
@@ -712,26 +714,6 @@ void expect_same_bits_on_ranks_and_after_a_stop(const Log& reference, const std:
   expect_same_run(reference, final_log);
   expect_generations_kept(stopped.log, stopped.generations, final_log);
 }
-
-const std::string kIslandJob = R"([run]
-name = "isl"
-seed = 11
-generations = 7
-fitness_threshold = 2.0
-
-[ga]
-population = 6
-elitism = 1
-
-[islands]
-count = 3
-topology = "two_way_ring"
-interval = 2
-migrants = 1
-
-[sim]
-max_time = 3.0
-)";
 
 // Islands: every generation logs every island; migrations at the interval are recorded, and a
 // migrant is a bit-for-bit copy of its source with origin "migrant".

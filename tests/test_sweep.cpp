@@ -18,6 +18,7 @@
 #include "error.hpp"
 #include "job.hpp"
 #include "sweep_points.hpp"
+#include "test_jobs.hpp"
 #include "test_logs.hpp"
 #include "test_support.hpp"
 
@@ -33,6 +34,7 @@ using evowalk::testing::error_of;
 using evowalk::testing::evowalk_command;
 using evowalk::testing::expect_same_run;
 using evowalk::testing::generations_in;
+using evowalk::testing::kSweep;
 using evowalk::testing::mpiexec;
 using evowalk::testing::open_for_writing_and_die;
 using evowalk::testing::Outcome;
@@ -153,29 +155,6 @@ TEST(SweepGrid, BadDefinitionsAreRefusedNamingTheKeyOrPoint) {
       sweep_error("[sweep]\nga.mutation = [\"reset\", \"often\"]\n"),
       "sweep point 1 (mutation=often,repeat=0) is invalid: sweep: ga.mutation=\"often\"");
 }
-
-// A sweep of 4 points on 2 islands each, a fraction of a second per point.
-const std::string kSweep = R"([run]
-name = "sw"
-seed = 5
-generations = 3
-fitness_threshold = 2.0
-
-[ga]
-population = 6
-elitism = 1
-
-[islands]
-count = 2
-interval = 1
-
-[sim]
-max_time = 3.0
-
-[sweep]
-ga.mutation_rate = [0.05, 0.3]
-repeats = 2
-)";
 
 const std::vector<std::string> kPoints = {
     "mutation_rate=0.05,repeat=0", "mutation_rate=0.05,repeat=1", "mutation_rate=0.3,repeat=0",
