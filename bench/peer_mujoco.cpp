@@ -92,7 +92,7 @@ std::array<double, 3> minus(const std::array<double, 3>& a, const std::array<dou
 
 // The MJCF text of the walker of `spec`, read off a fresh Bullet world of it.
 std::string walker_mjcf(const evowalk::WalkerSpec& spec, double timestep) {
-  const evowalk::WalkerWorld world(spec, 10);
+  const evowalk::WalkerWorld world(spec);
   const std::vector<evowalk::Primitive> prims = evowalk::walker_primitives(spec);
   const double ground = spec.ground_friction;
   const double smallest = std::min(spec.leg_friction, spec.body_friction) * ground;
@@ -235,7 +235,7 @@ std::array<double, 3> rotate(const std::array<double, 4>& q, const std::array<do
 class Fidelity final : public evowalk::StepObserver {
  public:
   explicit Fidelity(const evowalk::WalkerSpec& spec) : prims_(evowalk::walker_primitives(spec)) {
-    const evowalk::WalkerWorld world(spec, 1);
+    const evowalk::WalkerWorld world(spec);
     for (int leg = 0; leg < kLegs; ++leg) {
       const int upper = 1 + 2 * leg;
       const auto& top = world.position(upper);
@@ -372,7 +372,7 @@ Motion run_mujoco(MujocoModel& mj, Damping damping, const evowalk::EvalSettings&
 Motion run_evaluation(const evowalk::EvalSettings& s, const std::vector<evowalk::Genome>& genomes) {
   Motion motion;
   double total = 0;
-  const double start_y = evowalk::WalkerWorld(s.walker, 1).position(0)[1];
+  const double start_y = evowalk::WalkerWorld(s.walker).position(0)[1];
   const auto start = std::chrono::steady_clock::now();
   for (const evowalk::Genome& genome : genomes) {
     const evowalk::EvalResult r = evowalk::evaluate(s, genome);

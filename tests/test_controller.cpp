@@ -235,7 +235,7 @@ TEST(ControllerRegistry, EveryKindDeclaresItsNameGenesAndSensors) {
 }
 
 TEST(Sensors, AControllerIsGivenWhatItReadsAndNothingElse) {
-  WalkerWorld world(WalkerSpec{}, 10);
+  WalkerWorld world(WalkerSpec{});
   for (int k = 0; k < 240; ++k) world.step(1.0 / 240.0);
   Senses none;
   read_senses(world, SensorSet{Sensor::kClock, Sensor::kJointAngles}, none);
@@ -266,7 +266,7 @@ TEST(Sensors, AStandingWalkerSensesItsWeightGravityAndHeight) {
       w.step(1.0 / 240.0);
     }
   };
-  WalkerWorld world(spec, 10);
+  WalkerWorld world(spec);
   stand(world);
   Senses s;
   read_senses(world,
@@ -291,7 +291,7 @@ TEST(Sensors, AStandingWalkerSensesItsWeightGravityAndHeight) {
   up.step_spacing = 0.6;
   up.step_height = 0.05;
   const Terrain steps = make_terrain(up, 1);
-  WalkerWorld on_steps(spec, 10, DriveMode::kSpringDamper, &steps);
+  WalkerWorld on_steps(spec, {}, DriveMode::kSpringDamper, &steps);
   stand(on_steps);
   EXPECT_LT(on_steps.height_above_ground(), on_steps.position(0)[1]);
 }

@@ -497,7 +497,7 @@ TEST(Damage, AShortOrMissingLowerSegmentIsShorterInTheWorldAndItsPictures) {
       }
     }
     // In the world the elbow stays where it was: the short segment's centre is higher.
-    const WalkerWorld whole(spec, 10), hurt(spec, 10, DriveMode::kSpringDamper, nullptr, d);
+    const WalkerWorld whole(spec), hurt(spec, {}, DriveMode::kSpringDamper, nullptr, d);
     EXPECT_EQ(whole.position(3), hurt.position(3));  // the front right upper segment
     EXPECT_NEAR(hurt.position(4)[1] - hurt.position(3)[1], -(spec.upper_leg_length + expected) / 2,
                 1e-12);
@@ -512,6 +512,85 @@ TEST(Damage, NoneIsTheWholeWalkerBitForBit) {
   s.damage.fraction = 0.2;
   s.damage.angle = 30;
   expect_same_bits(whole, evaluate(s, kWalker));
+}
+
+// Bullet's constraint solver ([sim] solver, sor, warm_starting, row_order).
+
+// A choice of the solver other than the default.
+struct SolverChoice {
+  const char* name;
+  void (*set)(SimConfig&);
+};
+const SolverChoice kSolverChoices[] = {
+    {"sor 1.3", [](SimConfig& s) { s.sor = 1.3; }},
+    {"sor 0.8 at 5 iterations",
+     [](SimConfig& s) {
+       s.sor = 0.8;
+       s.solver_iterations = 5;
+     }},
+    {"warm starting 0.95", [](SimConfig& s) { s.warm_starting = 0.95; }},
+    {"warm starting 1", [](SimConfig& s) { s.warm_starting = 1; }},
+    {"warm starting 0", [](SimConfig& s) { s.warm_starting = 0; }},
+    {"randomized", [](SimConfig& s) { s.row_order = RowOrder::kRandomized; }},
+    {"nncg", [](SimConfig& s) { s.solver = SolverKind::kNncg; }},
+    {"nncg at 5 iterations",
+     [](SimConfig& s) {
+       s.solver = SolverKind::kNncg;
+       s.solver_iterations = 5;
+     }},
+};
+
+// `s` with every mass of the walker and its torque limit `scale` times larger.
+EvalSettings heavier(EvalSettings s, double scale) {
+  for (double* mass : {&s.walker.body_mass, &s.walker.head_mass, &s.walker.upper_leg_mass,
+                       &s.walker.lower_leg_mass, &s.walker.torque_limit}) {
+    *mass *= scale;
+  }
+  return s;
+}
+
+// Each choice is applied (other bits than the default's) and replays bit for bit, twice in a row
+// and over many genomes on one thread and on two in another order: the randomized order's
+// generator is each world's own, seeded alike. NNCG blows up the shipped walker (walker.hpp), so
+// its episodes are checked on a walker 1,000 times heavier too, which it holds together.
+TEST(Solver, EachChoiceChangesTheEpisodeAndReplaysBitForBitOnAnyThreads) {
+  for (const double scale : {1.0, 1000.0}) {
+    EvalSettings today = heavier(default_settings(), scale);
+    today.sim.max_time = 8;
+    const EvalResult plain = evaluate(today, kWalker);
+    ASSERT_TRUE(plain.valid);
+    const auto genomes = random_genomes(today.genes, 6, 3);
+    for (const SolverChoice& choice : kSolverChoices) {
+      SCOPED_TRACE(::testing::Message() << choice.name << ", walker x" << scale);
+      EvalSettings s = today;
+      choice.set(s.sim);
+      const EvalResult a = evaluate(s, kWalker);
+      EXPECT_EQ(a.valid, s.sim.solver == SolverKind::kSequentialImpulse || scale > 1);
+      expect_same_bits(a, evaluate(s, kWalker));
+      EXPECT_NE(bits(a.energy), bits(plain.energy));
+      EXPECT_NE(bits(a.distance), bits(plain.distance));
+      const auto one = evaluate_batch(s, genomes, 1);
+      const std::vector<Genome> reversed(genomes.rbegin(), genomes.rend());
+      const auto two = evaluate_batch(s, reversed, 2);
+      for (std::size_t k = 0; k < genomes.size(); ++k) {
+        SCOPED_TRACE(k);
+        expect_same_bits(one[k], two[genomes.size() - 1 - k]);
+      }
+    }
+  }
+}
+
+// The defaults stated are the solver of before the keys: the same bits as settings that never
+// name them (tests/reference/ holds whole logs of before, which every build reproduces).
+TEST(Solver, TheDefaultsStatedAreTheBitsOfBefore) {
+  EvalSettings s = default_settings();
+  s.sim.max_time = 8;
+  const EvalResult plain = evaluate(s, kWalker);
+  s.sim.solver = SolverKind::kSequentialImpulse;
+  s.sim.sor = 1.0;
+  s.sim.warm_starting = 0.85;
+  s.sim.row_order = RowOrder::kFixed;
+  expect_same_bits(plain, evaluate(s, kWalker));
 }
 
 }  // namespace

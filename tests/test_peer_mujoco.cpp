@@ -36,7 +36,7 @@ TEST(PeerMujoco, TheMujocoWalkerHasEvowalksMassesJointsAndGait) {
   mjData* d = mj_makeData(m);
   mj_kinematics(m, d);
   const WalkerSpec spec;
-  const WalkerWorld world(spec, 10);
+  const WalkerWorld world(spec);
   for (int b = 0; b < kBodies; ++b) {
     const int id = mj_name2id(m, mjOBJ_BODY, body_name(b));
     ASSERT_GE(id, 0) << body_name(b);

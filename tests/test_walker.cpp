@@ -46,7 +46,7 @@ class LimitWatcher final : public StepObserver {
 
 TEST(Walker, PositiveShoulderAngleSwingsTheLegBackward) {
   WalkerSpec spec;
-  WalkerWorld world(spec, 10);
+  WalkerWorld world(spec);
   for (int i = 0; i < 240; ++i) {
     for (int j = 0; j < kJoints; ++j) {
       world.set_drive(j, {j == 0 ? 0.5 : 0.0, 500, 20}, kDt);
@@ -62,7 +62,7 @@ TEST(Walker, PositiveShoulderAngleSwingsTheLegBackward) {
 
 TEST(Walker, StiffStandingPoseKeepsTheBodyUp) {
   WalkerSpec spec;
-  WalkerWorld world(spec, 10);
+  WalkerWorld world(spec);
   double min_height = 1e9;
   double max_tilt = 0;
   for (int i = 0; i < 2400; ++i) {
@@ -76,8 +76,59 @@ TEST(Walker, StiffStandingPoseKeepsTheBodyUp) {
   EXPECT_LT(max_tilt * 180 / M_PI, 2.0);
 }
 
+// evowalk's solver defaults are Bullet's own: a world built without them is the world before.
+TEST(Walker, TheSolverDefaultsAreBulletsOwn) {
+  const btContactSolverInfo bullet;
+  const SolverSettings ours;
+  EXPECT_EQ(ours.kind, SolverKind::kSequentialImpulse);
+  EXPECT_EQ(ours.iterations, bullet.m_numIterations);
+  EXPECT_EQ(ours.sor, bullet.m_sor);
+  EXPECT_EQ(ours.warm_starting, bullet.m_warmstartingFactor);
+  EXPECT_EQ(ours.row_order, RowOrder::kFixed);
+  EXPECT_EQ(bullet.m_solverMode & SOLVER_RANDMIZE_ORDER, 0);
+  EXPECT_NE(bullet.m_solverMode & SOLVER_USE_WARMSTARTING, 0);
+}
+
+// Every choice of the sequential impulse solver stands the walker on its feet, and the feet carry
+// its weight as the foot-force sensor reads it: without warm starting too, which still writes the
+// contacts' impulses back. NNCG blows up the shipped walker, and stands one 1,000 times heavier.
+TEST(Walker, EverySolverStandsTheWalkerAndMeasuresItsFootForces) {
+  for (const SolverSettings& solver :
+       {SolverSettings{}, SolverSettings{.iterations = 5, .sor = 1.3},
+        SolverSettings{.warm_starting = 0}, SolverSettings{.row_order = RowOrder::kRandomized},
+        SolverSettings{.kind = SolverKind::kNncg}}) {
+    for (const double scale : {1.0, 1000.0}) {
+      SCOPED_TRACE(::testing::Message()
+                   << name_of(kSolverKindNames, solver.kind) << " " << solver.iterations
+                   << " iterations, sor " << solver.sor << ", warm " << solver.warm_starting << ", "
+                   << name_of(kRowOrderNames, solver.row_order) << ", walker x" << scale);
+      WalkerSpec spec;
+      for (double* mass : {&spec.body_mass, &spec.head_mass, &spec.upper_leg_mass,
+                           &spec.lower_leg_mass, &spec.torque_limit}) {
+        *mass *= scale;
+      }
+      WalkerWorld world(spec, solver);
+      for (int i = 0; i < 480; ++i) {
+        for (int j = 0; j < kJoints; ++j) world.set_drive(j, {0.0, 1000 * scale, 50 * scale}, kDt);
+        world.step(kDt);
+      }
+      const double height = world.position(0)[1];
+      if (solver.kind == SolverKind::kNncg && scale == 1) {
+        EXPECT_FALSE(std::isfinite(height));
+        continue;
+      }
+      const double standing = spec.upper_leg_length + spec.lower_leg_length - spec.leg_attach[1];
+      EXPECT_GT(height, 0.95 * standing);
+      double carried = 0;
+      for (double f : world.foot_forces()) carried += f;
+      const double weight = spec.total_mass() * 9.81;
+      EXPECT_NEAR(carried, weight, 0.1 * weight);
+    }
+  }
+}
+
 TEST(Walker, LegsCollideOnlyWithTheGround) {
-  WalkerWorld world(WalkerSpec{}, 10);
+  WalkerWorld world(WalkerSpec{});
   const auto* body = world.body(0).getBroadphaseHandle();
   for (int b = 1; b < kBodies; ++b) {
     const auto* leg = world.body(b).getBroadphaseHandle();

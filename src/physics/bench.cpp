@@ -29,7 +29,7 @@ EvalSettings fixed_length(EvalSettings s, int steps) {
 
 double raw_rate(const EvalSettings& s, int steps) {
   const auto start = std::chrono::steady_clock::now();
-  WalkerWorld world(s.walker, s.sim.solver_iterations, DriveMode::kBulletMotor);
+  WalkerWorld world(s.walker, s.sim.solver_settings(), DriveMode::kBulletMotor);
   for (int i = 0; i < steps; ++i) {
     for (int j = 0; j < kJoints; ++j) world.set_bullet_motor_target(j, 0.0, s.sim.timestep);
     world.step(s.sim.timestep);
@@ -126,7 +126,7 @@ BenchReport run_bench(const EvalSettings& settings, const Genome& genome,
     constexpr int kWorlds = 200;
     const auto start = std::chrono::steady_clock::now();
     for (int w = 0; w < kWorlds; ++w) {
-      WalkerWorld world(settings.walker, settings.sim.solver_iterations);
+      WalkerWorld world(settings.walker, settings.sim.solver_settings());
     }
     build.push_back(seconds_since(start) / kWorlds * 1e6);
   }

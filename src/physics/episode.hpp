@@ -19,14 +19,22 @@
 
 namespace evowalk {
 
-// The `[sim]` table.
+// The `[sim]` table; the solver's keys are SolverSettings' (walker.hpp).
 struct SimConfig {
   double timestep = 1.0 / 240.0;  // s, one fixed Bullet step
-  int solver_iterations = 10;
+  int solver_iterations = SolverSettings{}.iterations;
   double max_time = 180.0;       // s of simulated time
   double progress_window = 5.0;  // s; 0 disables the progress rule
   double progress_min = 0.2;     // m along +x the walker must advance in every window
   double blowup_speed = 100.0;   // m/s; any body faster than this has exploded
+  SolverKind solver = SolverSettings{}.kind;
+  double sor = SolverSettings{}.sor;
+  double warm_starting = SolverSettings{}.warm_starting;
+  RowOrder row_order = SolverSettings{}.row_order;
+
+  SolverSettings solver_settings() const {
+    return {solver, solver_iterations, sor, warm_starting, row_order};
+  }
 };
 
 enum class FitnessKind : std::int8_t {

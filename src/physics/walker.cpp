@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 
+#include <BulletDynamics/ConstraintSolver/btNNCGConstraintSolver.h>
 #include <btBulletDynamicsCommon.h>
 
 #include "check.hpp"
@@ -168,9 +169,10 @@ std::vector<Primitive> walker_primitives(const WalkerSpec& s, const DamageConfig
   return prims;
 }
 
-WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMode mode,
+WalkerWorld::WalkerWorld(const WalkerSpec& spec, const SolverSettings& solver, DriveMode mode,
                          const Terrain* terrain, const DamageConfig& damage)
     : spec_(spec) {
+  EVOWALK_CHECK(solver_takes_order(solver.kind, solver.row_order));
   // Small pools: a walker has a handful of contact pairs, and the default pools of 4096 entries
   // would dominate the cost of building a world for every evaluation.
   btDefaultCollisionConstructionInfo info;
@@ -184,11 +186,20 @@ WalkerWorld::WalkerWorld(const WalkerSpec& spec, int solver_iterations, DriveMod
     grid_contacts_->use_in(*dispatcher_);
   }
   broadphase_ = std::make_unique<btDbvtBroadphase>();
-  solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
+  if (solver.kind == SolverKind::kNncg) {
+    solver_ = std::make_unique<btNNCGConstraintSolver>();
+  } else {
+    solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
+  }
   world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
                                                      solver_.get(), collision_config_.get());
   world_->setGravity(btVector3(0, -9.81, 0));
-  world_->getSolverInfo().m_numIterations = solver_iterations;
+  btContactSolverInfo& solving = world_->getSolverInfo();
+  solving.m_numIterations = solver.iterations;
+  solving.m_sor = solver.sor;
+  // Warm starting stays on at 0 too: it also writes back the impulses that foot_forces reads.
+  solving.m_warmstartingFactor = solver.warm_starting;
+  if (solver.row_order == RowOrder::kRandomized) solving.m_solverMode |= SOLVER_RANDMIZE_ORDER;
 
   add_ground(terrain);
 

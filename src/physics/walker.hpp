@@ -1,10 +1,12 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
 #include "damage.hpp"
+#include "names.hpp"
 #include "terrain.hpp"
 
 // Bullet is the physics library's own: its headers are included by the physics sources alone
@@ -97,6 +99,42 @@ struct JointDrive {
   double damper;  // N m s / rad
 };
 
+// Bullet's constraint solver: sequential impulse (projected Gauss-Seidel, the default) or NNCG
+// (each sweep followed by a conjugate-direction step). Bullet 3.24's NNCG steps along velocity
+// changes, not impulses, so the walker's light legs make it diverge at 2 iterations or more.
+enum class SolverKind : std::int8_t { kSequentialImpulse = 0, kNncg = 1 };
+
+inline constexpr std::array<Named<SolverKind>, 2> kSolverKindNames = {{
+    {SolverKind::kSequentialImpulse, "sequential_impulse"},
+    {SolverKind::kNncg, "nncg"},
+}};
+
+// The order the solver sweeps the rows in; a randomized one comes from the solver's own
+// generator, seeded alike in every world, so an episode replays bit for bit.
+enum class RowOrder : std::int8_t { kFixed = 0, kRandomized = 1 };
+
+inline constexpr std::array<Named<RowOrder>, 2> kRowOrderNames = {{
+    {RowOrder::kFixed, "fixed"},
+    {RowOrder::kRandomized, "randomized"},
+}};
+
+// How Bullet's constraint solver runs ([sim]); the defaults are Bullet's own, so old logs replay.
+struct SolverSettings {
+  SolverKind kind = SolverKind::kSequentialImpulse;
+  int iterations = 10;
+  double sor = 1.0;             // over-relaxation of the contact and friction rows only
+  double warm_starting = 0.85;  // share of a contact's last impulse its solve starts from
+  RowOrder row_order = RowOrder::kFixed;
+};
+// Over-relaxation converges for factors in (0, 2), and neither end solves or settles.
+inline constexpr std::array<double, 2> kSorRange = {0.1, 1.9};
+inline constexpr std::array<double, 2> kWarmStartingRange = {0.0, 1.0};
+
+// NNCG keeps each row's conjugate direction at the row's place in the order: no shuffle with it.
+constexpr bool solver_takes_order(SolverKind kind, RowOrder order) {
+  return kind == SolverKind::kSequentialImpulse || order == RowOrder::kFixed;
+}
+
 class DriveConstraint;
 
 // How the joints are driven: by evowalk's spring-damper drives, or (for the raw-stepping
@@ -110,12 +148,12 @@ enum class DriveMode { kSpringDamper, kBulletMotor };
 // shorter lower segment (short, or a stump where it is missing) keeps the elbow where it was,
 // and the walker starts as a whole one would, its shorter leg clear of the ground; a locked joint
 // has its hinge's limits closed on the angle and no drive torque; a weak one a lower torque
-// limit.
+// limit. Its constraint solver runs as `solver` says.
 class WalkerWorld {
  public:
-  WalkerWorld(const WalkerSpec& spec, int solver_iterations,
-              DriveMode mode = DriveMode::kSpringDamper, const Terrain* terrain = nullptr,
-              const DamageConfig& damage = {});
+  explicit WalkerWorld(const WalkerSpec& spec, const SolverSettings& solver = {},
+                       DriveMode mode = DriveMode::kSpringDamper, const Terrain* terrain = nullptr,
+                       const DamageConfig& damage = {});
   ~WalkerWorld();
   WalkerWorld(const WalkerWorld&) = delete;
   WalkerWorld& operator=(const WalkerWorld&) = delete;

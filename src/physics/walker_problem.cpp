@@ -136,7 +136,7 @@ EvalResult WalkerProblem::evaluate(const EvalSettings& settings, const Genome& g
   EVOWALK_CHECK(!settings.damage.drawn() ||
                 (scenario.damaged_leg >= 0 && scenario.damaged_leg < 4));
   const DamageConfig damage = settings.damage.in_scenario(scenario.damaged_leg);
-  WalkerWorld world(walker, sim.solver_iterations, DriveMode::kSpringDamper, scenario.terrain.get(),
+  WalkerWorld world(walker, sim.solver_settings(), DriveMode::kSpringDamper, scenario.terrain.get(),
                     damage);
   const auto controller = make_controller(settings.controller, settings.walker, genome);
   const SensorSet reads = controller_reads(settings.controller);
