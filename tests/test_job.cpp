@@ -280,6 +280,54 @@ TEST(ParseJobErrors, NonIntegerForIntegerKey) {
   EXPECT_CONTAINS(msg, "sim.solver_iterations: expected an integer in [1, 1000], got 2.5");
 }
 
+// Bullet's solver ([sim] solver, sor, warm_starting, row_order): read, checked, and resolved
+// only where one differs from Bullet's defaults, so that a job of before resolves as it did.
+TEST(JobTables, SimSolverSettingsAreReadCheckedAndResolved) {
+  const Job job = parse_job("[sim]\nsolver = \"nncg\"\nsor = 1.3\nwarm_starting = 0.0\n", "s.toml");
+  EXPECT_EQ(job.eval.sim.solver, SolverKind::kNncg);
+  EXPECT_EQ(job.eval.sim.sor, 1.3);
+  EXPECT_EQ(job.eval.sim.warm_starting, 0.0);
+  EXPECT_EQ(job.eval.sim.row_order, RowOrder::kFixed);
+  const SolverSettings solver = job.eval.sim.solver_settings();
+  EXPECT_EQ(solver.kind, SolverKind::kNncg);
+  EXPECT_EQ(solver.iterations, 10);
+  EXPECT_EQ(solver.sor, 1.3);
+  const std::string resolved = resolved_toml(job);
+  EXPECT_CONTAINS(resolved,
+                  "solver = \"nncg\"\nsor = 1.3\nwarm_starting = 0.0\nrow_order = \"fixed\"\n");
+  EXPECT_EQ(resolved_toml(parse_job(resolved, "r.toml")), resolved);
+  const Job shuffled = parse_job("[sim]\nrow_order = \"randomized\"\n", "o.toml");
+  EXPECT_EQ(shuffled.eval.sim.row_order, RowOrder::kRandomized);
+  EXPECT_CONTAINS(resolved_toml(shuffled), "solver = \"sequential_impulse\"\nsor = 1.0\n");
+  // The defaults, stated or not, resolve as before the keys existed.
+  const std::string plain = resolved_toml(parse_job("", "p.toml"));
+  for (const char* absent : {"\nsolver = ", "\nsor = ", "\nwarm_starting = ", "\nrow_order = "}) {
+    EXPECT_EQ(plain.find(absent), std::string::npos) << absent;
+  }
+  EXPECT_EQ(resolved_toml(parse_job("[sim]\nsolver = \"sequential_impulse\"\nsor = 1.0\n"
+                                    "warm_starting = 0.85\nrow_order = \"fixed\"\n",
+                                    "d.toml")),
+            plain);
+
+  EXPECT_CONTAINS(job_error("[sim]\nsolver = \"pgs\"\n"),
+                  "job.toml:2:10: sim.solver: expected one of 'sequential_impulse', 'nncg', got "
+                  "the string \"pgs\"");
+  EXPECT_CONTAINS(job_error("[sim]\nsor = 2.0\n"),
+                  "job.toml:2:7: sim.sor: expected a number in [0.1, 1.9], got 2");
+  EXPECT_CONTAINS(job_error("[sim]\nsor = 0\n"), "sim.sor: expected a number in [0.1, 1.9], got 0");
+  EXPECT_CONTAINS(job_error("[sim]\nwarm_starting = 1.5\n"),
+                  "job.toml:2:17: sim.warm_starting: expected a number in [0, 1], got 1.5");
+  EXPECT_CONTAINS(job_error("[sim]\nwarm_starting = -0.1\n"),
+                  "sim.warm_starting: expected a number in [0, 1], got -0.1");
+  EXPECT_CONTAINS(job_error("[sim]\nrow_order = \"random\"\n"),
+                  "job.toml:2:13: sim.row_order: expected one of 'fixed', 'randomized', got the "
+                  "string \"random\"");
+  EXPECT_CONTAINS(job_error("[sim]\nsolver = \"nncg\"\nrow_order = \"randomized\"\n"),
+                  "job.toml:3:13: sim.row_order: \"randomized\" needs sim.solver = "
+                  "\"sequential_impulse\": Bullet's NNCG solver keeps each row's conjugate "
+                  "direction at the row's place in the order");
+}
+
 TEST(ParseJobErrors, UnknownControllerKind) {
   const std::string msg = job_error("[controller]\nkind = \"neural\"\n");
   EXPECT_CONTAINS(msg, "job.toml:2:");

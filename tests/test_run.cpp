@@ -2048,6 +2048,40 @@ TEST(GroundContacts, VerticesKeepTheSameBitsOnRanksAfterAKillAndInReplay) {
             a.at("population/fitness").bytes);
 }
 
+// Bullet's solver settings ([sim] solver, sor, warm_starting, row_order) keep the guarantees: the
+// log records them, and a randomized row order's bits hold on 3 ranks of 2 threads, after a stop,
+// after kill -9 and in replay; the NNCG solver's replay too; the defaults give other bits.
+TEST(SolverSettings, TheLogRecordsThemAndTheirBitsHoldOnRanksAfterAKillAndInReplay) {
+  ScratchDir dir;
+  const std::string solver =
+      "solver = \"sequential_impulse\"\nsor = 1.3\nwarm_starting = 0.95\n"
+      "row_order = \"randomized\"\n";
+  const std::string job = dir.file("budget.toml", kBudgetJob + solver);
+  const Outcome o =
+      run_evowalk("run " + job + " --quiet --out " + dir.path("a"), "OMP_NUM_THREADS=1");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const std::string log = dir.path("a/budget/run.h5");
+  EXPECT_CONTAINS(evowalk::read_run_info(log).job_text, solver);
+  const auto a = read_all(log);
+  expect_same_bits_on_ranks_and_after_a_stop(a, job, dir, "budget", 3);
+  expect_replay_and_resume_after_a_kill(a, log, job, dir);
+
+  const std::string nncg = dir.file("nncg.toml", kBudgetJob + "solver = \"nncg\"\n");
+  ASSERT_EQ(run_evowalk("run " + nncg + " --quiet --out " + dir.path("n")).code, 0);
+  const std::string nncg_log = dir.path("n/budget/run.h5");
+  EXPECT_CONTAINS(evowalk::read_run_info(nncg_log).job_text, "solver = \"nncg\"\n");
+  const Outcome replay = run_evowalk("evaluate --from " + nncg_log + " --best");
+  ASSERT_EQ(replay.code, 0) << replay.output;
+  EXPECT_CONTAINS(replay.output, "reproduced bit for bit");
+
+  const std::string plain = dir.file("plain.toml", kBudgetJob);
+  ASSERT_EQ(run_evowalk("run " + plain + " --quiet --out " + dir.path("p")).code, 0);
+  const auto defaults = read_all(dir.path("p/budget/run.h5"));
+  EXPECT_NE(defaults.at("population/fitness").bytes, a.at("population/fitness").bytes);
+  EXPECT_NE(defaults.at("population/fitness").bytes,
+            read_all(nncg_log).at("population/fitness").bytes);
+}
+
 // A genome policy ([log] genomes) with an algorithm it suits.
 struct PolicyCase {
   std::string algorithm, policy;

@@ -35,6 +35,12 @@ SimConfig read_sim(TableReader r) {
     r.fail(r.get("progress_window"), "progress_window",
            cat("must be 0 (off) or at least one timestep (", s.timestep, " s)"));
   }
+  if (!solver_takes_order(s.solver, s.row_order)) {
+    r.fail(r.get("row_order"), "row_order",
+           "\"randomized\" needs sim.solver = \"sequential_impulse\": Bullet's NNCG solver keeps "
+           "each row's conjugate direction at the row's place in the order, so a shuffled order "
+           "hands it to another row");
+  }
   r.finish();
   return s;
 }

@@ -67,6 +67,11 @@ void fields(const SimConfig&, auto&& visit) {
   visit("progress_window", &SimConfig::progress_window, 0, 1e6);
   visit("progress_min", &SimConfig::progress_min, -1e3, 1e3);
   visit("blowup_speed", &SimConfig::blowup_speed, 1, 1e6);
+  visit({"solver", kAddedLater}, &SimConfig::solver, choices(kSolverKindNames));
+  visit({"sor", kAddedLater}, &SimConfig::sor, kSorRange[0], kSorRange[1]);
+  visit({"warm_starting", kAddedLater}, &SimConfig::warm_starting, kWarmStartingRange[0],
+        kWarmStartingRange[1]);
+  visit({"row_order", kAddedLater}, &SimConfig::row_order, choices(kRowOrderNames));
 }
 
 void fields(const FitnessConfig&, auto&& visit) {
