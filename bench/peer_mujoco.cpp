@@ -36,7 +36,9 @@
 // dependency only), and as evowalk-peer-mujoco-float against Bullet in single precision:
 //   cmake --build --preset release --target evowalk-peer-mujoco evowalk-peer-mujoco-float
 //   build/release/evowalk-peer-mujoco [--job JOB.toml] [--set KEY=VALUE]... [--json]
-// jobs/studies/mujoco_peer.py runs it over solver iterations and both precisions.
+//       [--iterations N] [--solver S] [--sor X] [--warm-starting X] [--row-order O]
+// The solver's options are the [sim] keys of the same names, applied over the job's.
+// jobs/studies/mujoco_peer.py runs it over Bullet's solver settings and both precisions.
 
 #include <btBulletDynamicsCommon.h>
 #include <mujoco/mujoco.h>
@@ -55,6 +57,7 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -80,6 +83,13 @@ double median(std::vector<double> v) {
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The names of an enum's table (names.hpp), the choices of an option that takes one.
+template <typename Table>
+std::vector<std::string> option_choices(const Table& table) {
+  const std::vector<std::string_view> names = evowalk::names_of(table);
+  return {names.begin(), names.end()};
 }
 
 std::string vec3(const std::array<double, 3>& v) {
@@ -206,6 +216,7 @@ struct Motion {
   double rate = 0;                // steps/s
   double distance = 0;            // mean over the episodes, m along +x
   double fallen = 0;              // share of episodes whose body sank below half its start height
+  double invalid = 0;             // evowalk: share of episodes that blew up (invalid, fitness 0)
   double contacts = 0;            // contacts per step (Bullet: its contact points)
   double rows = 0;                // MuJoCo: constraint rows per step
   std::vector<double> distances;  // each episode's
@@ -381,10 +392,12 @@ Motion run_evaluation(const evowalk::EvalSettings& s, const std::vector<evowalk:
     motion.distance += r.distance;
     motion.falls.push_back(r.min_height < start_y / 2);
     motion.fallen += motion.falls.back() ? 1 : 0;
+    motion.invalid += r.valid ? 0 : 1;
   }
   motion.rate = total / seconds_since(start);
   motion.distance /= static_cast<double>(genomes.size());
   motion.fallen /= static_cast<double>(genomes.size());
+  motion.invalid /= static_cast<double>(genomes.size());
   return motion;
 }
 
@@ -418,6 +431,8 @@ int main(int argc, char** argv) {
   int genomes_count = 16;
   int repeats = 5;
   int iterations = 0;
+  std::string solver, row_order;
+  double sor = 0, warm_starting = 0;
   bool json = false;
   app.add_option("--job", job_path, "Job file (TOML) whose walker, sim and controller to use");
   app.add_option("--set", sets, "Override a job key, KEY=VALUE");
@@ -429,6 +444,16 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1000));
   app.add_option("--iterations", iterations, "Bullet's solver iterations (default: the job's)")
       ->check(CLI::Range(1, 1000));
+  app.add_option("--solver", solver, "Bullet's constraint solver (default: the job's)")
+      ->check(CLI::IsMember(option_choices(evowalk::kSolverKindNames)));
+  app.add_option("--sor", sor, "Bullet's over-relaxation of contacts (default: the job's)")
+      ->check(CLI::Range(evowalk::kSorRange[0], evowalk::kSorRange[1]));
+  app.add_option("--warm-starting", warm_starting,
+                 "Share of a contact's last impulse Bullet starts from (default: the job's)")
+      ->check(CLI::Range(evowalk::kWarmStartingRange[0], evowalk::kWarmStartingRange[1]));
+  app.add_option("--row-order", row_order,
+                 "The order Bullet's solver sweeps the rows in (default: the job's)")
+      ->check(CLI::IsMember(option_choices(evowalk::kRowOrderNames)));
   app.add_option("--mjcf", mjcf_path, "Also write the MuJoCo model (MJCF) to this file");
   app.add_flag("--json", json, "Print the figures as one JSON object");
   CLI11_PARSE(app, argc, argv);
@@ -447,6 +472,17 @@ int main(int argc, char** argv) {
     evowalk::EvalSettings s = job.eval;
 #endif
     if (iterations > 0) s.sim.solver_iterations = iterations;
+    if (!solver.empty()) s.sim.solver = *evowalk::parse_name(evowalk::kSolverKindNames, solver);
+    if (app.count("--sor") > 0) s.sim.sor = sor;
+    if (app.count("--warm-starting") > 0) s.sim.warm_starting = warm_starting;
+    if (!row_order.empty()) {
+      s.sim.row_order = *evowalk::parse_name(evowalk::kRowOrderNames, row_order);
+    }
+    if (!evowalk::solver_takes_order(s.sim.solver, s.sim.row_order)) {
+      throw evowalk::InputError(
+          "the row order \"randomized\" needs the solver \"sequential_impulse\": Bullet's NNCG "
+          "solver keeps each row's conjugate direction at the row's place in the order");
+    }
     if (s.controller.kind != evowalk::ControllerKind::kSeed || s.task.function ||
         !s.terrain.plain() || !s.perturbation.none()) {
       throw evowalk::InputError(
@@ -494,6 +530,8 @@ int main(int argc, char** argv) {
       motion->limit_excess_deg = measured.limit_excess_deg;
       motion->warnings += measured.warnings;
     }
+    const char* solver_name = evowalk::name_of(evowalk::kSolverKindNames, s.sim.solver);
+    const char* row_order_name = evowalk::name_of(evowalk::kRowOrderNames, s.sim.row_order);
     const auto motion_json = [](const Motion& m) {
       return nlohmann::ordered_json{{"steps_per_s", m.rate},
                                     {"joint_gap_mm", m.joint_gap_mm},
@@ -501,6 +539,7 @@ int main(int argc, char** argv) {
                                     {"limit_excess_deg", m.limit_excess_deg},
                                     {"mean_distance", m.distance},
                                     {"fallen", m.fallen},
+                                    {"invalid", m.invalid},
                                     {"contacts_per_step", m.contacts},
                                     {"rows_per_step", m.rows},
                                     {"warnings", m.warnings},
@@ -513,6 +552,10 @@ int main(int argc, char** argv) {
                                     {"repeats", repeats},
                                     {"timestep", s.sim.timestep},
                                     {"solver_iterations", s.sim.solver_iterations},
+                                    {"solver", solver_name},
+                                    {"sor", s.sim.sor},
+                                    {"warm_starting", s.sim.warm_starting},
+                                    {"row_order", row_order_name},
                                     {"bullet_double_precision", evowalk::bullet_double_precision()},
                                     {"mujoco_version", mj_versionString()},
                                     {"evowalk_steps_per_s", median(ours)},
@@ -526,13 +569,16 @@ int main(int argc, char** argv) {
       out["evowalk"].erase("warnings");
       out["mujoco_euler"] = motion_json(euler_motion);
       out["mujoco_implicit"] = motion_json(implicit_motion);
+      for (const char* engine : {"mujoco_euler", "mujoco_implicit"}) out[engine].erase("invalid");
       std::printf("%s\n", out.dump().c_str());
       return 0;
     }
     fmt::print(
         "the walker on one core: {} episodes of {} steps of {:.6g} s per measurement (the seed's "
-        "default genome, then random ones), medians of {}; MuJoCo {}\n",
-        genomes_count, steps, s.sim.timestep, repeats, mj_versionString());
+        "default genome, then random ones), medians of {}; MuJoCo {}; Bullet's solver {}, sor "
+        "{}, warm starting {}, row order {}\n",
+        genomes_count, steps, s.sim.timestep, repeats, mj_versionString(), solver_name, s.sim.sor,
+        s.sim.warm_starting, row_order_name);
     const std::string ours_label = fmt::format(
         "evowalk, Bullet {}, {} iterations",
         evowalk::bullet_double_precision() ? "double" : "float", s.sim.solver_iterations);

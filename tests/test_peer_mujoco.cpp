@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "test_support.hpp"
 #include "walker.hpp"
@@ -105,6 +107,45 @@ TEST(PeerMujoco, TheMujocoWalkerHasEvowalksMassesJointsAndGait) {
   }
   EXPECT_LT(report["evowalk"]["joint_gap_mm"].get<double>(), 5);
   EXPECT_GE(report["evowalk"]["contacts_per_step"].get<double>(), 3.0);
+}
+
+// The solver's options are the [sim] keys', applied to evowalk's world and reported; bad values
+// are refused naming the option.
+TEST(PeerMujoco, AppliesBulletsSolverSettingsAndRefusesBadOnes) {
+  const std::string run = "--genomes 3 --steps 240 --repeats 1 --json";
+  const auto plain = run_command(peer(run + " 2>/dev/null"));
+  ASSERT_EQ(plain.code, 0) << plain.output;
+  const auto tuned =
+      run_command(peer(run + " --iterations 7 --sor 1.3 --warm-starting 1 --row-order "
+                             "randomized 2>/dev/null"));
+  ASSERT_EQ(tuned.code, 0) << tuned.output;
+  const auto a = nlohmann::json::parse(plain.output), b = nlohmann::json::parse(tuned.output);
+  EXPECT_EQ(a["solver"], "sequential_impulse");
+  EXPECT_EQ(a["sor"], 1.0);
+  EXPECT_EQ(a["warm_starting"], 0.85);
+  EXPECT_EQ(a["row_order"], "fixed");
+  EXPECT_EQ(b["solver_iterations"], 7);
+  EXPECT_EQ(b["sor"], 1.3);
+  EXPECT_EQ(b["warm_starting"], 1.0);
+  EXPECT_EQ(b["row_order"], "randomized");
+  EXPECT_NE(a["evowalk"]["distances"], b["evowalk"]["distances"]);
+  EXPECT_EQ(b["evowalk"]["invalid"], 0.0);
+  // NNCG blows up the shipped walker (walker.hpp): the report says so.
+  const auto nncg = run_command(peer(run + " --solver nncg 2>/dev/null"));
+  ASSERT_EQ(nncg.code, 0) << nncg.output;
+  EXPECT_EQ(nlohmann::json::parse(nncg.output)["solver"], "nncg");
+  EXPECT_EQ(nlohmann::json::parse(nncg.output)["evowalk"]["invalid"], 1.0);
+
+  for (const auto& [option, message] : std::vector<std::pair<std::string, std::string>>{
+           {"--sor 2.5", "--sor"},
+           {"--warm-starting -1", "--warm-starting"},
+           {"--solver pgs", "--solver"},
+           {"--row-order shuffled", "--row-order"},
+           {"--solver nncg --row-order randomized", "\"randomized\" needs the solver"}}) {
+    const auto out = run_command(peer("--steps 10 --repeats 1 " + option + " 2>&1"));
+    EXPECT_NE(out.code, 0) << option;
+    EXPECT_CONTAINS(out.output, message) << option;
+  }
 }
 
 TEST(PeerMujoco, RefusesAJobWithAnotherControllerNamingWhy) {
