@@ -80,10 +80,13 @@ class TwoHosts : public ::testing::Test {
   }
 
   // The launcher of `evowalk ARGS` on 2 x `per_host` ranks, `per_host` on each host, one thread
-  // each; exec'd, so that mpirun leads the session (a signal to the Process reaches it).
+  // each; exec'd, so that mpirun leads the session (a signal to the Process reaches it). As
+  // mpiexec() does, it turns leak checking off in the sanitizer build (Open MPI's plugins are
+  // unloaded with memory still held).
   std::string across_hosts(int per_host, const std::string& mpirun_options = "") const {
     return "exec " + kTwoHosts + " mpirun " + tag_ + " " + std::to_string(per_host) + " " +
-           mpirun_options + " env OMP_NUM_THREADS=1";
+           mpirun_options +
+           " env OMP_NUM_THREADS=1 ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\"";
   }
 
   // The host names the log at `path` was written from (its provenance).
