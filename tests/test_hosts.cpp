@@ -172,7 +172,7 @@ pid_t rank_pid_on(pid_t sid, int rank, const std::string& ns) {
 TEST_F(TwoHosts, ARankKilledOnTheOtherHostEndsTheJobAndTheRunResumes) {
   ScratchDir dir;
   const std::string job =
-      dir.file("isl.toml", kIslandJob) + kIslandSettings + " --set run.generations=30";
+      dir.file("isl.toml", kIslandJob) + kIslandSettings + " --set run.generations=16";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("one")).code, 0);
   const std::string log = dir.path("two/isl/run.h5");
   Process run(
@@ -187,7 +187,7 @@ TEST_F(TwoHosts, ARankKilledOnTheOtherHostEndsTheJobAndTheRunResumes) {
   EXPECT_NE(killed.code, evowalk::testing::kTimedOut) << "mpirun hung after a rank died";
   EXPECT_EQ(evowalk::testing::session_members(run.pid()).size(), 0u) << "processes left";
   const std::int64_t logged = generations_in(log);
-  ASSERT_LT(logged, 30);
+  ASSERT_LT(logged, 16);
   const Outcome resumed =
       run_evowalk("run " + job + " --out " + dir.path("two"), across_hosts(2), 600);
   ASSERT_EQ(resumed.code, 0) << resumed.output;
@@ -201,7 +201,7 @@ TEST_F(TwoHosts, ARankKilledOnTheOtherHostEndsTheJobAndTheRunResumes) {
 TEST_F(TwoHosts, SigusrOneToMpirunStopsEveryRankOnBothHostsResumably) {
   ScratchDir dir;
   const std::string job =
-      dir.file("isl.toml", kIslandJob) + kIslandSettings + " --set run.generations=40";
+      dir.file("isl.toml", kIslandJob) + kIslandSettings + " --set run.generations=20";
   ASSERT_EQ(run_evowalk("run " + job + " --quiet --out " + dir.path("one")).code, 0);
   const std::string log = dir.path("two/isl/run.h5");
   std::int64_t before_signal = 0;
@@ -213,7 +213,7 @@ TEST_F(TwoHosts, SigusrOneToMpirunStopsEveryRankOnBothHostsResumably) {
   const evowalk::RunInfo info = evowalk::read_run_info(log);
   EXPECT_EQ(info.status, "stopped");
   EXPECT_GE(info.generations, before_signal);
-  ASSERT_LT(info.generations, 40);
+  ASSERT_LT(info.generations, 20);
   const Outcome resumed =
       run_evowalk("run " + job + " --out " + dir.path("two"), across_hosts(2), 600);
   ASSERT_EQ(resumed.code, 0) << resumed.output;
