@@ -12,7 +12,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <limits>
@@ -28,6 +27,7 @@
 #include "lock.hpp"
 #include "owners.hpp"
 #include "problem.hpp"
+#include "provenance.hpp"
 #include "recorder.hpp"
 #include "regenerate.hpp"
 #include "registry.hpp"
@@ -42,48 +42,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
-}
-
-// The host name of every rank's node, each once, in the order of the first rank on it.
-std::vector<std::string> hosts_of(Transport& transport) {
-  char host[256] = {};
-  gethostname(host, sizeof host - 1);
-  std::vector<unsigned char> name(host, host + std::strlen(host) + 1);  // each ends with its NUL
-  const std::vector<unsigned char> all = transport.allgather(name);
-  std::vector<std::string> hosts;
-  for (auto at = all.begin(); at != all.end();) {
-    const auto end = std::find(at, all.end(), '\0');
-    std::string next(at, end);
-    if (std::find(hosts.begin(), hosts.end(), next) == hosts.end()) hosts.push_back(next);
-    at = end == all.end() ? end : end + 1;
-  }
-  return hosts;
-}
-
-std::string provenance_json(const RunOptions& options, int threads, int ranks,
-                            const std::vector<std::string>& hosts) {
-  char start[64];
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  std::strftime(start, sizeof start, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  const nlohmann::ordered_json libraries = {
-      {"bullet", bullet_version()},
-      {"bullet_double_precision", bullet_double_precision()},
-      {"hdf5", hdf5_version()},
-      {"eigen",
-       fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
-      {"tomlplusplus", fmt::format("{}.{}.{}", TOML_LIB_MAJOR, TOML_LIB_MINOR, TOML_LIB_PATCH)},
-      {"openmp", _OPENMP}};
-  const nlohmann::ordered_json provenance = {{"hosts", hosts},
-                                             {"ranks", ranks},
-                                             {"threads", threads},
-                                             {"command_line", options.command_line},
-                                             {"start_time", start},
-                                             {"evowalk_version", EVOWALK_VERSION},
-                                             {"git_commit", EVOWALK_GIT_COMMIT},
-                                             {"libraries", libraries}};
-  return provenance.dump();
 }
 
 // The run's directory with its lock, held by rank 0. The directories rank 0 made for it are
@@ -293,7 +251,7 @@ RunHeader make_header(const Job& job, const std::string& resolved, const RunOpti
                       const Algorithms& algorithms) {
   RunHeader header;
   header.job_text = resolved;
-  header.provenance_json = provenance_json(options, threads, ranks, hosts);
+  header.provenance_json = provenance_json(options.command_line, threads, ranks, hosts);
   header.seed = job.run.seed;
   header.islands = job.islands.count;
   header.population = job.island.population;
