@@ -73,9 +73,9 @@ class GridContactAlgorithm final : public btCollisionAlgorithm {
     threshold_ = manifold_->getContactBreakingThreshold() + out->m_closestPointDistanceThreshold;
     const btTransform& pose = convex->getWorldTransform();
     const btCollisionShape* shape = convex->getCollisionShape();
-    ceiling_ = highest_under(pose, *shape) + threshold_;
     btVector3 low, high;
     shape->getAabb(pose, low, high);
+    ceiling_ = highest_under(low, high) + threshold_;
     if (low.y() > ceiling_) {
       // Clear of the ground: no new contacts; the refresh below drops the old ones.
     } else if (shape->getShapeType() == BOX_SHAPE_PROXYTYPE) {
@@ -120,11 +120,9 @@ class GridContactAlgorithm final : public btCollisionAlgorithm {
   }
 
  private:
-  // The highest grid point of the cells under the shape's bounds.
-  double highest_under(const btTransform& pose, const btCollisionShape& shape) const {
+  // The highest grid point of the cells under the bounds from `low` to `high`.
+  double highest_under(const btVector3& low, const btVector3& high) const {
     const Terrain& t = terrain_;
-    btVector3 low, high;
-    shape.getAabb(pose, low, high);
     if (low.y() > t.max_height + threshold_) return t.max_height;
     const auto cell_of = [&](double v, double origin, int n) {
       return std::clamp(static_cast<int>(std::floor((v - origin) / t.cell)), 0, n - 1);
