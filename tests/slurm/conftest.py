@@ -1,5 +1,6 @@
-"""Fixtures for the Slurm tests: the evowalk binary and a single-node Slurm for the whole session
-(tests/slurm/cluster.sh), stopped at the end whatever the tests did."""
+"""Fixtures for the Slurm tests: the evowalk binary and a Slurm for the whole session
+(tests/slurm/cluster.sh; two nodes made of network namespaces, or one with
+EVOWALK_SLURM_NODES=1), stopped at the end whatever the tests did."""
 
 import os
 import shutil
@@ -64,7 +65,8 @@ def cluster(request):
             pytest.fail(f"cluster.sh stop exited {stopped.returncode}:\n{stopped.stderr}")
 
     try:
-        started = run([CLUSTER_SH, "start", directory], 120, env=env)
+        nodes = os.environ.get("EVOWALK_SLURM_NODES", "2")
+        started = run([CLUSTER_SH, "start", "--nodes", nodes, directory], 120, env=env)
     except BaseException:  # timed out (and killed) or interrupted
         if (directory / "slurm.conf").exists():
             stop()

@@ -187,10 +187,28 @@ def poll(condition, timeout, what, interval=0.25, describe=lambda: ""):
 
 @dataclass
 class Cluster:
-    """The session's single-node Slurm."""
+    """The session's Slurm: two nodes, hosta and hostb, made of network namespaces
+    (tests/slurm/cluster.sh start --nodes 2), or one node, this machine (EVOWALK_SLURM_NODES=1).
+    """
 
     directory: Path
     evowalk: Path
+
+    @property
+    def nodes(self):
+        """The names of the cluster's nodes."""
+        if (self.directory / "hosts").exists():
+            return ["hosta", "hostb"]
+        return [os.uname().nodename.split(".")[0]]
+
+    def two_ranks(self, nodes=None, cpus=1):
+        """sbatch options for two ranks of `cpus` CPUs each, on `nodes` nodes (default: one rank
+        on each node, where there are two); skips the test on a cluster with fewer nodes."""
+        nodes = nodes or len(self.nodes)
+        if nodes > len(self.nodes):
+            pytest.skip(f"needs {nodes} nodes; the cluster has {len(self.nodes)} "
+                        "(EVOWALK_SLURM_NODES=1)")
+        return ["--ntasks=2", f"--cpus-per-task={cpus}", f"--nodes={nodes}"]
 
     def env(self, **extra):
         # The jobs inherit this environment (sbatch --export=ALL); a developer's own launcher
@@ -201,7 +219,9 @@ class Cluster:
         return env
 
     def command(self, *args, check=True, **env):
-        done = run(args, 60, env=self.env(**env), cwd=REPOSITORY)
+        """Runs a Slurm command where the controller can be reached (cluster.sh exec)."""
+        done = run([CLUSTER_SH, "exec", self.directory, *args], 60, env=self.env(**env),
+                   cwd=REPOSITORY)
         if check and done.returncode != 0:
             pytest.fail(f"{' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}")
         return done
@@ -219,7 +239,7 @@ class Cluster:
         for line in done.stdout.splitlines():
             record = {}
             for key in ("JobId", "ArrayTaskId", "JobState", "Reason", "Restarts", "ExitCode",
-                        "StdOut"):
+                        "StdOut", "BatchHost"):
                 match = re.search(rf"(?:^|\s){key}=(\S*)", line)
                 if match:
                     record[key] = match.group(1)
@@ -230,7 +250,7 @@ class Cluster:
         """What to show when a test fails: scontrol's view, the job's output, the daemon logs."""
         parts = [self.command("scontrol", "show", "job", job_id, check=False).stdout]
         for path in (*files, self.directory / "log" / "slurmctld.log",
-                     self.directory / "log" / "slurmd.log"):
+                     *sorted((self.directory / "log").glob("slurmd-*.log"))):
             path = Path(path)
             if path.exists():
                 lines = path.read_text(errors="replace").splitlines()[-40:]

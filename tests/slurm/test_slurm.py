@@ -1,6 +1,7 @@
-"""jobs/slurm/*.sbatch on a real single-node Slurm: runs with srun and with mpirun, the USR1
-stop with requeue and resume, cancellation and other SIGTERMs, bad submissions, and a sweep as a
-job array.
+"""jobs/slurm/*.sbatch on a real Slurm of two nodes (two hosts made of network namespaces on this
+machine): runs with srun and with mpirun on one node and across both, the USR1 stop with requeue
+and resume, cancellation and other SIGTERMs, bad submissions, and a sweep as a job array. The
+two-rank jobs put a rank on each node.
 
 Every finished log is compared, bit for bit, with an uninterrupted run of the same job made
 outside Slurm: the same job gives the same log whatever the ranks, threads and interruptions.
@@ -34,8 +35,6 @@ LONG = {**SMALL, "run.generations": 10, "ga.population": 12}
 # cluster's KillWait (30 s). The stop comes after the second generation; the third is left for
 # the resumption.
 SLOW = {**SMALL, "run.generations": 3, "ga.population": 40, "sim.max_time": 10}
-# Two ranks of one CPU each.
-TWO_RANKS = ["--ntasks=2", "--cpus-per-task=1"]
 # The point directories of jobs/tiny_sweep.toml, in the order of their indices.
 SWEEP_POINTS = [f"mutation_rate={rate},population={population},repeat={repeat}"
                 for rate in ("0.05", "0.2") for population in (6, 8) for repeat in (0, 1)]
@@ -122,19 +121,23 @@ def stop_requeue_resume(cluster, job_id, target, log, total, output):
     return stopped_at
 
 
-@pytest.mark.parametrize("launcher, cpus", [("srun", 2), ("mpirun", 1)])
-def test_run_sbatch_completes_a_two_rank_run(cluster, reference, tmp_path, launcher, cpus):
+@pytest.mark.parametrize("launcher, cpus, nodes",
+                         [("srun", 2, 1), ("mpirun", 1, 1), ("srun", 1, 2), ("mpirun", 2, 2)])
+def test_run_sbatch_completes_a_two_rank_run(cluster, reference, tmp_path, launcher, cpus, nodes):
     out, output = tmp_path / "out", tmp_path / "job.out"
     job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, "--quiet", *settings(SMALL)],
-                         ["--ntasks=2", f"--cpus-per-task={cpus}", f"--output={output}"],
+                         [*cluster.two_ranks(nodes, cpus), f"--output={output}"],
                          EVOWALK_LAUNCHER=launcher)
     [record] = cluster.wait_finished(job, 120, output)
     why = cluster.describe(job, output)
     assert outcome(record) == ("COMPLETED", "0:0", "0"), why
     log = out / "quickstart" / "run.h5"
     assert read_status(log) == ("complete", SMALL["run.generations"]), why
-    # Two MPI ranks, and one OpenMP thread per CPU of --cpus-per-task.
-    assert (provenance(log)["ranks"], provenance(log)["threads"]) == (2, cpus), why
+    # Two MPI ranks, one OpenMP thread per CPU of --cpus-per-task, on one node or on both.
+    ran = provenance(log)
+    assert (ran["ranks"], ran["threads"]) == (2, cpus), why
+    expected_hosts = cluster.nodes if nodes == 2 else [record["BatchHost"]]
+    assert sorted(ran["hosts"]) == sorted(expected_hosts), why
     assert_same_run(reference(QUICKSTART, SMALL), log)
 
 
@@ -144,7 +147,7 @@ def test_usr1_stops_requeues_and_resumes(cluster, reference, tmp_path, launcher)
     log = out / "quickstart" / "run.h5"
     total = LONG["run.generations"]
     job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(LONG)],
-                         ["--ntasks=2", "--cpus-per-task=1", f"--output={output}"],
+                         [*cluster.two_ranks(), f"--output={output}"],
                          EVOWALK_LAUNCHER=launcher)
     stopped_at = stop_requeue_resume(cluster, job, job, log, total, output)
     text = output.read_text()
@@ -184,7 +187,7 @@ def test_scancel_stops_the_run_and_does_not_requeue(cluster, evowalk, reference,
     log = out / "quickstart" / "run.h5"
     total = SLOW["run.generations"]
     args = [QUICKSTART, "--out", out, *settings(SLOW)]
-    job = cluster.sbatch(RUN_SBATCH, args, [*TWO_RANKS, f"--output={output}"],
+    job = cluster.sbatch(RUN_SBATCH, args, [*cluster.two_ranks(), f"--output={output}"],
                          EVOWALK_LAUNCHER=launcher)
     # SIGTERM to every process of the job: the batch shell, the launcher and the ranks.
     logged = signal_mid_generation(cluster, job, log, output)
@@ -212,7 +215,7 @@ def test_term_to_the_batch_shell_alone_stops_the_run(cluster, tmp_path, launcher
     out, output = tmp_path / "out", tmp_path / "job.out"
     log = out / "quickstart" / "run.h5"
     job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(SLOW)],
-                         [*TWO_RANKS, f"--output={output}"], EVOWALK_LAUNCHER=launcher)
+                         [*cluster.two_ranks(), f"--output={output}"], EVOWALK_LAUNCHER=launcher)
     logged = signal_mid_generation(cluster, job, log, output, "--batch", "--signal=TERM")
     [record] = cluster.wait_finished(job, 60, output)
     why = cluster.describe(job, output)
@@ -236,7 +239,7 @@ def test_a_stop_ends_a_generation_of_hours_at_once(cluster, tmp_path, launcher, 
     out, output = tmp_path / "out", tmp_path / "job.out"
     log = out / "quickstart" / "run.h5"
     job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(HOURS)],
-                         [*TWO_RANKS, f"--output={output}"], EVOWALK_LAUNCHER=launcher)
+                         [*cluster.two_ranks(), f"--output={output}"], EVOWALK_LAUNCHER=launcher)
     poll(lambda: log.exists(), 90, f"{log} to be created",
          describe=lambda: cluster.describe(job, output))
     if how == "scancel":
@@ -270,7 +273,7 @@ def test_mpirun_without_perl_warns_and_runs(cluster, tmp_path):
     out, output = tmp_path / "out", tmp_path / "job.out"
     values = {**SMALL, "run.generations": 2}
     job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, "--quiet", *settings(values)],
-                         [*TWO_RANKS, f"--output={output}"], EVOWALK_LAUNCHER="mpirun",
+                         [*cluster.two_ranks(), f"--output={output}"], EVOWALK_LAUNCHER="mpirun",
                          PATH=os.pathsep.join([str(fake), PATH]))
     [record] = cluster.wait_finished(job, 120, output)
     why = cluster.describe(job, output)
@@ -293,7 +296,7 @@ def test_time_limit_stops_the_run(cluster, tmp_path):
         # Far more generations than fit in 90 s: the limit ends the run, not its last generation.
         values = {**SLOW, "run.generations": 1000}
         job = cluster.sbatch(RUN_SBATCH, [QUICKSTART, "--out", out, *settings(values)],
-                             [*TWO_RANKS, "--time=1", "--signal=B:CONT@1",
+                             [*cluster.two_ranks(), "--time=1", "--signal=B:CONT@1",
                               f"--output={output}"], EVOWALK_LAUNCHER=launcher)
         jobs[launcher] = job, out / "quickstart" / "run.h5", output
     for launcher, (job, log, output) in jobs.items():
@@ -342,6 +345,8 @@ def test_sweep_array_runs_every_point(cluster, evowalk, reference, tmp_path):
     why = cluster.describe(job, *sorted(tmp_path.glob("sweep-*.out")))
     assert sorted(int(r["ArrayTaskId"]) for r in records) == list(range(count)), why
     assert all(outcome(r) == ("COMPLETED", "0:0", "0") for r in records), why
+    # Four tasks at once, each to the least loaded node: every node ran some.
+    assert {r["BatchHost"] for r in records} == set(cluster.nodes), why
     sweep = out / "tiny_sweep"
     for point in SWEEP_POINTS:
         assert read_status(sweep / point / "run.h5") == ("complete", 3), f"{point}\n{why}"
@@ -358,7 +363,7 @@ def test_sweep_array_task_requeues_and_resumes(cluster, reference, tmp_path):
     out = tmp_path / "out"
     log = out / "tiny_sweep" / SWEEP_POINTS[0] / "run.h5"
     job = cluster.sbatch(SWEEP_SBATCH, [TINY_SWEEP, "--out", out, *settings(SWEEP_LONG)],
-                         ["--array=0", "--ntasks=2", "--cpus-per-task=1",
+                         ["--array=0", *cluster.two_ranks(),
                           f"--output={tmp_path}/sweep-%A_%a.out"])
     output = tmp_path / f"sweep-{job}_0.out"
     stop_requeue_resume(cluster, job, f"{job}_0", log, SWEEP_LONG["run.generations"], output)
