@@ -127,13 +127,14 @@ function(evowalk_missing_peer)
 endfunction()
 
 # The peer check of our CMA-ES against pagmo2's (bench/peer_cmaes.cpp): built where Debian's
-# libpagmo-dev is installed, a benchmark dependency only; evowalk itself never links pagmo.
+# libpagmo-dev is installed, a benchmark dependency only; evowalk itself never links pagmo. No
+# test runs it, so a sanitizer build leaves it out, as it does the float MuJoCo peer below.
 find_package(Pagmo CONFIG QUIET)
-if(Pagmo_FOUND)
+if(Pagmo_FOUND AND NOT EVOWALK_SANITIZE)
   add_executable(evowalk-peer-cmaes bench/peer_cmaes.cpp)
   target_compile_options(evowalk-peer-cmaes PRIVATE ${EVOWALK_WARNINGS})
   target_link_libraries(evowalk-peer-cmaes PRIVATE evowalk_core Pagmo::pagmo)
-else()
+elseif(NOT Pagmo_FOUND)
   evowalk_missing_peer("pagmo2 not found (libpagmo-dev): evowalk-peer-cmaes, the CMA-ES peer "
                        "check against pagmo2 (docs/results.md), is not built")
 endif()
@@ -155,8 +156,9 @@ if(MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
   # precision costs: the physics and base layers built once more against Debian's float Bullet,
   # the default walker only (no job files: the io layer links the double physics). Never part of
   # evowalk; its sources are not written for float, so their conversion warnings are off here.
+  # No test runs it, so a sanitizer build leaves it out.
   pkg_check_modules(BULLET_FLOAT QUIET IMPORTED_TARGET bullet)
-  if(BULLET_FLOAT_FOUND)
+  if(BULLET_FLOAT_FOUND AND NOT EVOWALK_SANITIZE)
     # Every source of the two layers but bench.cpp, which needs the io layer.
     file(GLOB float_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/base/*.cpp
          ${PROJECT_SOURCE_DIR}/src/physics/*.cpp)

@@ -37,8 +37,6 @@ evowalk_test(test_island)
 evowalk_test(test_names)
 evowalk_test(test_sweep)
 evowalk_test(test_evaluator)
-# Two hosts on this machine (network namespaces): `ctest -L hosts`.
-evowalk_test(test_hosts LABELS hosts)
 evowalk_test(test_lock)
 evowalk_test(test_faults)
 evowalk_test(test_reference)
@@ -61,7 +59,13 @@ target_compile_definitions(test_run PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABL
 target_compile_definitions(test_sweep PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_faults PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 target_compile_definitions(test_reference PRIVATE EVOWALK_MPIEXEC="${MPIEXEC_EXECUTABLE}")
-target_link_libraries(test_hosts PRIVATE hdf5::hdf5)
+# Two hosts on this machine (network namespaces): `ctest -L hosts`. Not in sanitizer builds, as
+# the Slurm tests are not: they test the launch across hosts, whose evowalk code the one-host MPI
+# tests run under the sanitizers.
+if(NOT EVOWALK_SANITIZE)
+  evowalk_test(test_hosts LABELS hosts)
+  target_link_libraries(test_hosts PRIVATE hdf5::hdf5)
+endif()
 target_link_libraries(test_walker PRIVATE PkgConfig::BULLET)
 target_link_libraries(test_ground_contact PRIVATE PkgConfig::BULLET)
 
