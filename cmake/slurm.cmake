@@ -1,4 +1,4 @@
-# The Slurm tests (tests/slurm): jobs/slurm/*.sbatch on a real single-node Slurm that the tests
+# The Slurm tests (tests/slurm): jobs/slurm/*.sbatch on a real two-node Slurm that the tests
 # start and stop themselves. One CTest test for the whole file, because the cluster is started
 # once per pytest session. It skips, and CTest reports it skipped, where Slurm is not installed
 # or the tests do not run as root; CTest also reports it skipped when only some of its cases
@@ -26,7 +26,7 @@ set_tests_properties(slurm PROPERTIES
   LABELS slurm
   # Its jobs use every CPU and its waits have deadlines: nothing else should run beside it.
   RUN_SERIAL TRUE
-  # About two minutes here; each wait in the tests has its own, shorter deadline.
+  # About three minutes here; each wait in the tests has its own, shorter deadline.
   TIMEOUT 900
   # A session that skipped a test and failed none exits EVOWALK_SKIP_RETURN_CODE
   # (tests/slurm/conftest.py).

@@ -251,8 +251,10 @@ cmd_stop() {
       sleep 0.5
     done
   fi
+  # The nodes' daemons side by side: each takes a second or two to go.
   local pid
-  for pid in "${slurmds[@]}"; do stop_pid slurmd "$pid"; done
+  for pid in "${slurmds[@]}"; do stop_pid slurmd "$pid" & done
+  wait
   stop_pid slurmctld "$ctld"
 
   # Whatever is left of ours (a step daemon or job process orphaned by a dead slurmd).
@@ -267,7 +269,7 @@ cmd_stop() {
   # The hosts go last, with anything still in them.
   local tag
   tag=$(hosts_tag "$dir")
-  if [[ -n $tag ]]; then two_hosts down "$tag"; fi
+  if [[ -n $tag ]]; then two_hosts down "$tag" || die "could not remove the hosts $tag"; fi
 
   local survivors=()
   for pid in "$ctld" "${slurmds[@]}" "$munged"; do alive "$pid" && survivors+=("$pid"); done
